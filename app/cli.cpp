@@ -1,0 +1,89 @@
+#include "cli.h"
+
+#include <charconv>
+
+namespace tg::app {
+
+std::string usage_text() {
+  return R"(twinguard - digital twin for human-robot collision avoidance
+
+Usage:
+  twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
+  twinguard --help
+  twinguard --version
+
+Commands:
+  run          Run a scene script (default: scenes/dual_arm_tour.lua).
+
+Options:
+  --set NAME=VALUE  Override a parameter that the scene declares with tg.param
+                    (type and range checked; repeatable).
+  --seed N          Seed for the scene's random numbers (default 1).
+  --out DIR         Write metrics.json, trace.csv and params.json into DIR
+                    (created if missing; existing files are replaced).
+                    Default: a new folder out/<scene>-<date>-<time>.
+  --quiet           Print only errors and the output folder.
+  -h, --help        Show this help.
+  --version         Show the version and the libraries in use.
+
+Environment:
+  TWINGUARD_ROOT    Folder holding robots/, scenes/ and scripts/ (default: the
+                    source tree the binary was built from).
+
+Exit status: 0 success, 1 the scene failed, 2 bad command line or missing file.
+)";
+}
+
+Command parse_command_line(const std::vector<std::string>& args) {
+  Command cmd;
+  if (args.empty()) return cmd;
+  std::size_t i = 0;
+  const std::string& first = args[0];
+  if (first == "-h" || first == "--help" || first == "help") return cmd;
+  if (first == "--version") {
+    cmd.kind = Command::Kind::Version;
+    return cmd;
+  }
+  if (first != "run") {
+    if (!first.empty() && first[0] == '-') throw UsageError{"unknown option '" + first + "' (see twinguard --help)"};
+    throw UsageError{"unknown command '" + first + "' (see twinguard --help)"};
+  }
+  cmd.kind = Command::Kind::Run;
+  for (i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* opt) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
+      return args[++i];
+    };
+    if (a == "--set") {
+      cmd.sets.push_back(value("--set"));
+      if (cmd.sets.back().find('=') == std::string::npos || cmd.sets.back()[0] == '=')
+        throw UsageError{"--set " + cmd.sets.back() + ": expected NAME=VALUE"};
+    } else if (a.rfind("--set=", 0) == 0) {
+      cmd.sets.push_back(a.substr(6));
+    } else if (a == "--seed") {
+      const std::string& v = value("--seed");
+      std::uint64_t seed = 0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), seed);
+      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
+        throw UsageError{"--seed expects a non-negative integer, got '" + v + "'"};
+      cmd.seed = seed;
+    } else if (a == "--out") {
+      cmd.out_dir = value("--out");
+    } else if (a == "--quiet" || a == "-q") {
+      cmd.quiet = true;
+    } else if (a == "-h" || a == "--help") {
+      cmd.kind = Command::Kind::Help;
+      return cmd;
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
+    } else if (cmd.scene.empty()) {
+      cmd.scene = a;
+    } else {
+      throw UsageError{"unexpected argument '" + a + "' (one scene per run)"};
+    }
+  }
+  return cmd;
+}
+
+}  // namespace tg::app

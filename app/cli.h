@@ -1,0 +1,26 @@
+#pragma once
+// Command-line parsing for `twinguard`, kept apart from main() so that tests can call it.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace tg::app {
+
+struct Command {
+  enum class Kind { Help, Version, Run } kind = Kind::Help;
+  std::string scene;  // empty: the default scene
+  std::vector<std::string> sets;
+  std::uint64_t seed = 1;
+  std::string out_dir;  // empty: a new folder under out/
+  bool quiet = false;
+};
+
+// Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.
+struct UsageError {
+  std::string message;
+};
+
+Command parse_command_line(const std::vector<std::string>& args);
+std::string usage_text();
+
+}  // namespace tg::app

@@ -1,0 +1,105 @@
+// twinguard: the command line. Exit 0 on success, 1 when the scene fails, 2 on usage errors.
+#include <lua.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+
+#include "cli.h"
+#include "script/runtime.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string project_root() {
+  if (const char* env = std::getenv("TWINGUARD_ROOT"); env && *env) return env;
+  return TWINGUARD_DEFAULT_ROOT;
+}
+
+std::string default_out_dir(const std::string& scene) {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  localtime_r(&now, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
+  std::string base = "out/" + fs::path(scene).stem().string() + "-" + stamp;
+  std::string dir = base;
+  for (int k = 2; fs::exists(dir); ++k) dir = base + "-" + std::to_string(k);
+  return dir;
+}
+
+int run(const tg::app::Command& cmd) {
+  const std::string root = project_root();
+  std::string scene = cmd.scene;
+  if (scene.empty()) scene = (fs::path(root) / "scenes" / "dual_arm_tour.lua").string();
+  if (!fs::exists(scene)) {
+    std::cerr << "twinguard: scene file not found: " << scene << "\n";
+    return 2;
+  }
+  if (fs::is_directory(scene)) {
+    std::cerr << "twinguard: " << scene << " is a folder, not a scene file\n";
+    return 2;
+  }
+  const std::string out = cmd.out_dir.empty() ? default_out_dir(scene) : cmd.out_dir;
+  if (fs::exists(out) && !fs::is_directory(out)) {
+    std::cerr << "twinguard: --out " << out << " exists and is not a folder\n";
+    return 2;
+  }
+  tg::script::RunOptions opt;
+  opt.scene_path = scene;
+  opt.sets = cmd.sets;
+  opt.seed = cmd.seed;
+  opt.root = root;
+  std::unique_ptr<tg::script::Runtime> rt;
+  try {
+    rt = std::make_unique<tg::script::Runtime>(opt);
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 2;
+  }
+  std::string failure;
+  try {
+    rt->run();
+  } catch (const tg::Error& e) {
+    failure = e.what();
+  }
+  try {
+    rt->write_outputs(out, failure);
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 1;
+  }
+  if (!failure.empty()) {
+    std::cerr << "twinguard: " << failure << "\n";
+    std::cerr << "twinguard: partial results in " << out << "\n";
+    return 1;
+  }
+  if (!cmd.quiet) std::cout << "twinguard: finished " << scene << " in " << rt->wall_time_s() << " s\n";
+  std::cout << "twinguard: results in " << out << "/ (metrics.json, trace.csv, params.json)\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  tg::app::Command cmd;
+  try {
+    cmd = tg::app::parse_command_line(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const tg::app::UsageError& e) {
+    std::cerr << "twinguard: " << e.message << "\n";
+    return 2;
+  }
+  switch (cmd.kind) {
+    case tg::app::Command::Kind::Help: std::cout << tg::app::usage_text(); return 0;
+    case tg::app::Command::Kind::Version:
+      std::cout << "twinguard " << TWINGUARD_VERSION << "\n"
+                << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION
+                << ", " << LUA_RELEASE << "\n";
+      return 0;
+    case tg::app::Command::Kind::Run: return run(cmd);
+  }
+  return 0;
+}

@@ -1,0 +1,25 @@
+# One static library per layer; each links only the layers DESIGN.md allows below it.
+function(twinguard_layer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(tg_${name} STATIC ${ARG_SOURCES})
+  target_include_directories(tg_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(tg_${name} PUBLIC ${ARG_DEPS} PRIVATE twinguard_warnings twinguard_sanitize)
+endfunction()
+
+twinguard_layer(core
+  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp
+  DEPS Eigen3::Eigen)
+
+twinguard_layer(model
+  SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp
+  DEPS tg_core PkgConfig::URDFDOM PkgConfig::TINYXML PkgConfig::ASSIMP PkgConfig::BULLET)
+
+twinguard_layer(world
+  SOURCES world/model.cpp world/state.cpp
+  DEPS tg_core tg_model PkgConfig::BULLET)
+
+twinguard_layer(script
+  SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
+          script/bind_world.cpp script/runtime.cpp
+  DEPS tg_core tg_model tg_world PkgConfig::LUA)
+target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

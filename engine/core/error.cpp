@@ -1,0 +1,14 @@
+#include "core/error.h"
+
+#include <cstdio>
+#include <cstdlib>
+
+namespace tg {
+
+void invariant_failed(const char* expr, const char* file, int line, const std::string& message) {
+  std::fprintf(stderr, "twinguard: internal error at %s:%d: %s (%s)\n", file, line,
+               message.c_str(), expr);
+  std::abort();
+}
+
+}  // namespace tg

@@ -1,0 +1,24 @@
+#pragma once
+// Three kinds of checks (DESIGN.md): internal invariants abort with file:line (TG_ASSERT);
+// user input errors throw tg::Error with a message that says what, where and what was
+// expected; numeric trouble is counted as a warning in the simulation state (world/state.h).
+#include <stdexcept>
+#include <string>
+
+namespace tg {
+
+// A user-facing error. The message is complete and printed as it is ("file:line: what").
+class Error : public std::runtime_error {
+ public:
+  explicit Error(const std::string& message) : std::runtime_error(message) {}
+};
+
+[[noreturn]] void invariant_failed(const char* expr, const char* file, int line,
+                                   const std::string& message);
+
+}  // namespace tg
+
+#define TG_ASSERT(cond, message)                                        \
+  do {                                                                  \
+    if (!(cond)) ::tg::invariant_failed(#cond, __FILE__, __LINE__, (message)); \
+  } while (0)

@@ -1,0 +1,387 @@
+#include "model/urdf_loader.h"
+
+#include <console_bridge/console.h>
+#include <tinyxml.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "core/error.h"
+#include "model/mesh_loader.h"
+
+namespace tg::model {
+namespace {
+
+namespace fs = std::filesystem;
+
+// urdfdom reports through console_bridge; this handler keeps its messages for our error text.
+class CaptureHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) messages.push_back(text);
+  }
+  std::vector<std::string> messages;
+};
+
+// console_bridge's handler is process-wide: parse one file at a time.
+std::mutex g_parse_mutex;
+
+// Line numbers of <link name=..> and <joint name=..> elements, from a tinyxml pass.
+struct LineIndex {
+  std::map<std::string, int> links, joints;
+  int robot_line = 0;
+};
+
+struct Context {
+  std::string xml;
+  std::string source;
+  std::string base_dir;
+  LineIndex lines;
+  UrdfOptions options;
+
+  std::string at_link(const std::string& name) const { return where(lines.links, name) + "link '" + name + "'"; }
+  std::string at_joint(const std::string& name) const {
+    return where(lines.joints, name) + "joint '" + name + "'";
+  }
+  std::string where(const std::map<std::string, int>& m, const std::string& name) const {
+    auto it = m.find(name);
+    return source + ":" + (it != m.end() ? std::to_string(it->second) + ":" : std::string()) + " ";
+  }
+};
+
+LineIndex index_lines(const std::string& xml, const std::string& source) {
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  if (doc.Error()) {
+    std::ostringstream msg;
+    msg << source << ":" << doc.ErrorRow() << ":" << doc.ErrorCol() << ": malformed XML: " << doc.ErrorDesc();
+    throw Error(msg.str());
+  }
+  const TiXmlElement* robot = doc.FirstChildElement("robot");
+  if (!robot) throw Error(source + ": not a URDF file: no <robot> element");
+  LineIndex out;
+  out.robot_line = robot->Row();
+  for (const TiXmlElement* e = robot->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    const char* name = e->Attribute("name");
+    if (!name) continue;
+    if (e->ValueStr() == "link") out.links.emplace(name, e->Row());
+    if (e->ValueStr() == "joint") out.joints.emplace(name, e->Row());
+  }
+  return out;
+}
+
+// Prefixes urdfdom's message with the file and the line of the first element it names in [..].
+std::string locate_message(const std::string& text, const Context& ctx) {
+  std::size_t open = text.find('[');
+  while (open != std::string::npos) {
+    const std::size_t close = text.find(']', open);
+    if (close == std::string::npos) break;
+    const std::string name = text.substr(open + 1, close - open - 1);
+    if (auto it = ctx.lines.joints.find(name); it != ctx.lines.joints.end())
+      return ctx.source + ":" + std::to_string(it->second) + ": " + text;
+    if (auto it = ctx.lines.links.find(name); it != ctx.lines.links.end())
+      return ctx.source + ":" + std::to_string(it->second) + ": " + text;
+    open = text.find('[', close);
+  }
+  // No element named: find the offending value in an attribute and name its element.
+  if (const std::size_t o = text.find('['), c = text.find(']'); o != std::string::npos && c > o + 1) {
+    const std::string token = text.substr(o + 1, c - o - 1);
+    auto bounded = [](char ch) { return ch == '"' || ch == '\'' || ch == ' ' || ch == '\t'; };
+    for (std::size_t at = ctx.xml.find(token); at != std::string::npos; at = ctx.xml.find(token, at + 1)) {
+      const std::size_t end = at + token.size();
+      if (at == 0 || end >= ctx.xml.size() || !bounded(ctx.xml[at - 1]) || !bounded(ctx.xml[end])) continue;
+      const int line = 1 + static_cast<int>(std::count(ctx.xml.begin(), ctx.xml.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+      std::string owner;
+      int owner_line = 0;
+      for (const auto* m : {&ctx.lines.joints, &ctx.lines.links})
+        for (const auto& [name, l] : *m)
+          if (l <= line && l > owner_line) {
+            owner_line = l;
+            owner = (m == &ctx.lines.joints ? "joint '" : "link '") + name + "'";
+          }
+      return ctx.source + ":" + std::to_string(line) + ": " + (owner.empty() ? "" : owner + ": ") + text;
+    }
+  }
+  return ctx.source + ": " + text;
+}
+
+Pose to_pose(const urdf::Pose& p) {
+  const Quat q(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z);
+  Pose X = Pose::Identity();
+  X.translation() = Vec3(p.position.x, p.position.y, p.position.z);
+  // A NaN quaternion must stay NaN so that validation sees it; normalized() would hide nothing.
+  X.linear() = q.norm() > 0.0 ? q.normalized().toRotationMatrix() : Mat3::Constant(std::nan(""));
+  return X;
+}
+
+std::string resolve_mesh_path(const std::string& filename, const Context& ctx, const std::string& owner) {
+  std::string f = filename;
+  if (f.rfind("file://", 0) == 0) f = f.substr(7);
+  fs::path rel;
+  if (f.rfind("package://", 0) == 0) {
+    // package://PKG/path: without a ROS package index, look beside the URDF and one level up.
+    const std::string rest = f.substr(10);
+    const std::size_t slash = rest.find('/');
+    rel = slash == std::string::npos ? fs::path(rest) : fs::path(rest.substr(slash + 1));
+    for (const fs::path& dir : {fs::path(ctx.base_dir), fs::path(ctx.base_dir).parent_path()}) {
+      const fs::path candidate = dir / rel;
+      if (fs::exists(candidate)) return candidate.lexically_normal().string();
+    }
+    throw Error(owner + ": mesh '" + filename + "' not found (looked for '" + rel.string() + "' in " +
+                ctx.base_dir + " and its parent)");
+  }
+  fs::path p(f);
+  if (p.is_relative()) p = fs::path(ctx.base_dir) / p;
+  p = p.lexically_normal();
+  if (!fs::exists(p)) throw Error(owner + ": mesh file '" + filename + "' not found (resolved to " + p.string() + ")");
+  return p.string();
+}
+
+Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origin, bool collision,
+                       const Context& ctx, const std::string& owner) {
+  if (!g) throw Error(owner + ": " + (collision ? "collision" : "visual") + " element has no geometry");
+  Shape s;
+  s.X_LS = to_pose(origin);
+  if (!all_finite(s.X_LS))
+    throw Error(owner + ": " + (collision ? "collision" : "visual") + " origin has a non-finite value");
+  auto positive = [&](double v, const char* what) {
+    if (!(std::isfinite(v) && v > 0.0))
+      throw Error(owner + ": " + what + " must be a positive finite number, got " + std::to_string(v));
+  };
+  switch (g->type) {
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(*g);
+      s.kind = ShapeKind::Box;
+      s.box_size = Vec3(b.dim.x, b.dim.y, b.dim.z);
+      positive(b.dim.x, "box size x");
+      positive(b.dim.y, "box size y");
+      positive(b.dim.z, "box size z");
+      break;
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& c = static_cast<const urdf::Cylinder&>(*g);
+      s.kind = ShapeKind::Cylinder;
+      s.radius = c.radius;
+      s.length = c.length;
+      positive(c.radius, "cylinder radius");
+      positive(c.length, "cylinder length");
+      break;
+    }
+    case urdf::Geometry::SPHERE: {
+      const auto& sp = static_cast<const urdf::Sphere&>(*g);
+      s.kind = ShapeKind::Sphere;
+      s.radius = sp.radius;
+      positive(sp.radius, "sphere radius");
+      break;
+    }
+    case urdf::Geometry::MESH: {
+      const auto& m = static_cast<const urdf::Mesh&>(*g);
+      s.kind = ShapeKind::Mesh;
+      s.mesh_scale = Vec3(m.scale.x, m.scale.y, m.scale.z);
+      if (!s.mesh_scale.allFinite()) throw Error(owner + ": mesh scale has a non-finite value");
+      s.mesh_path = resolve_mesh_path(m.filename, ctx, owner);
+      if (collision || ctx.options.load_visual_meshes) {
+        TriangleMesh mesh;
+        try {
+          mesh = load_mesh(s.mesh_path, s.mesh_scale);
+        } catch (const Error& e) {
+          throw Error(owner + ": " + e.what());
+        }
+        if (collision) {
+          s.points = convex_hull_vertices(mesh.vertices);
+        } else {
+          s.points = std::move(mesh.vertices);
+          s.triangles = std::move(mesh.triangles);
+        }
+      }
+      break;
+    }
+  }
+  return s;
+}
+
+JointType convert_joint_type(const urdf::Joint& j, const Context& ctx) {
+  switch (j.type) {
+    case urdf::Joint::REVOLUTE: return JointType::Revolute;
+    case urdf::Joint::CONTINUOUS: return JointType::Continuous;
+    case urdf::Joint::PRISMATIC: return JointType::Prismatic;
+    case urdf::Joint::FIXED: return JointType::Fixed;
+    case urdf::Joint::FLOATING: throw Error(ctx.at_joint(j.name) + ": joint type 'floating' is not supported (use revolute, continuous, prismatic or fixed)");
+    case urdf::Joint::PLANAR: throw Error(ctx.at_joint(j.name) + ": joint type 'planar' is not supported (use revolute, continuous, prismatic or fixed)");
+    default: throw Error(ctx.at_joint(j.name) + ": unknown joint type (expected revolute, continuous, prismatic or fixed)");
+  }
+}
+
+RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
+  RobotModel out;
+  out.name = in.getName();
+  out.prefix = ctx.options.prefix;
+  out.source = ctx.source;
+  const std::string& px = ctx.options.prefix;
+
+  // Links in document order, so indices and q order follow the file.
+  std::vector<std::pair<int, std::string>> link_order;
+  for (const auto& [name, link] : in.links_) {
+    auto it = ctx.lines.links.find(name);
+    link_order.emplace_back(it != ctx.lines.links.end() ? it->second : 0, name);
+  }
+  std::sort(link_order.begin(), link_order.end());
+  std::map<std::string, int> link_index;
+  for (const auto& [line, name] : link_order) {
+    const urdf::Link& l = *in.links_.at(name);
+    Link link;
+    link.name = px + name;
+    const std::string owner = ctx.at_link(name);
+    if (l.inertial) {
+      link.has_inertial = true;
+      link.inertial.mass = l.inertial->mass;
+      link.inertial.X_LI = to_pose(l.inertial->origin);
+      const auto& I = *l.inertial;
+      link.inertial.I_I << I.ixx, I.ixy, I.ixz, I.ixy, I.iyy, I.iyz, I.ixz, I.iyz, I.izz;
+      if (!std::isfinite(I.mass) || I.mass < 0.0)
+        throw Error(owner + ": inertial mass must be a non-negative finite number");
+      if (!all_finite(link.inertial.X_LI)) throw Error(owner + ": inertial origin has a non-finite value");
+      if (!link.inertial.I_I.allFinite()) throw Error(owner + ": inertia has a non-finite value");
+    }
+    for (const auto& c : l.collision_array) link.collisions.push_back(convert_geometry(c->geometry, c->origin, true, ctx, owner));
+    for (const auto& v : l.visual_array) {
+      Shape s = convert_geometry(v->geometry, v->origin, false, ctx, owner);
+      if (v->material) {
+        const auto& c = v->material->color;
+        s.rgba = Eigen::Vector4d(c.r, c.g, c.b, c.a);
+      }
+      link.visuals.push_back(std::move(s));
+    }
+    link_index[name] = static_cast<int>(out.links.size());
+    out.links.push_back(std::move(link));
+  }
+
+  std::vector<std::pair<int, std::string>> joint_order;
+  for (const auto& [name, joint] : in.joints_) {
+    auto it = ctx.lines.joints.find(name);
+    joint_order.emplace_back(it != ctx.lines.joints.end() ? it->second : 0, name);
+  }
+  std::sort(joint_order.begin(), joint_order.end());
+  for (const auto& [line, name] : joint_order) {
+    const urdf::Joint& j = *in.joints_.at(name);
+    const std::string owner = ctx.at_joint(name);
+    Joint joint;
+    joint.name = px + name;
+    joint.type = convert_joint_type(j, ctx);
+    auto parent = link_index.find(j.parent_link_name);
+    auto child = link_index.find(j.child_link_name);
+    if (parent == link_index.end()) throw Error(owner + ": parent link '" + j.parent_link_name + "' does not exist");
+    if (child == link_index.end()) throw Error(owner + ": child link '" + j.child_link_name + "' does not exist");
+    joint.parent_link = parent->second;
+    joint.child_link = child->second;
+    joint.X_PJ = to_pose(j.parent_to_joint_origin_transform);
+    if (!all_finite(joint.X_PJ)) throw Error(owner + ": origin has a non-finite value");
+    if (joint.moves()) {
+      const Vec3 axis(j.axis.x, j.axis.y, j.axis.z);
+      if (!axis.allFinite() || axis.norm() < 1e-9)
+        throw Error(owner + ": axis must be a finite non-zero vector");
+      joint.axis = axis.normalized();
+    }
+    if (j.limits) {
+      joint.velocity = j.limits->velocity;
+      joint.effort = j.limits->effort;
+      if (!std::isfinite(joint.velocity) || joint.velocity < 0.0 || !std::isfinite(joint.effort) || joint.effort < 0.0)
+        throw Error(owner + ": limit velocity and effort must be non-negative finite numbers");
+      if (joint.type == JointType::Revolute || joint.type == JointType::Prismatic) {
+        joint.has_limits = true;
+        joint.lower = j.limits->lower;
+        joint.upper = j.limits->upper;
+        if (!std::isfinite(joint.lower) || !std::isfinite(joint.upper) || joint.lower > joint.upper)
+          throw Error(owner + ": limit lower/upper must be finite with lower <= upper");
+      }
+    } else if (joint.type == JointType::Revolute || joint.type == JointType::Prismatic) {
+      throw Error(owner + ": a " + std::string(joint_type_name(joint.type)) + " joint needs a <limit> element");
+    }
+    Link& child_link = out.links[static_cast<std::size_t>(joint.child_link)];
+    if (child_link.parent_joint >= 0)
+      throw Error(owner + ": link '" + j.child_link_name + "' already has parent joint '" +
+                  out.joints[static_cast<std::size_t>(child_link.parent_joint)].name +
+                  "' (kinematic loops are not supported)");
+    const int index = static_cast<int>(out.joints.size());
+    child_link.parent_joint = index;
+    out.links[static_cast<std::size_t>(joint.parent_link)].child_joints.push_back(index);
+    out.joints.push_back(std::move(joint));
+  }
+
+  // Exactly one root, and every link reachable from it: anything else is a loop or a forest.
+  std::vector<int> roots;
+  for (std::size_t i = 0; i < out.links.size(); ++i)
+    if (out.links[i].parent_joint < 0) roots.push_back(static_cast<int>(i));
+  if (roots.size() != 1) {
+    std::string names;
+    for (int r : roots) names += (names.empty() ? "'" : ", '") + out.links[static_cast<std::size_t>(r)].name + "'";
+    throw Error(ctx.source + ":" + std::to_string(ctx.lines.robot_line) + ": robot '" + out.name + "' must have exactly one root link, found " +
+                (roots.empty() ? std::string("none (the joints form a loop)") : names));
+  }
+  out.root_link = roots.front();
+  // Breadth-first from the root: parents before children, siblings in file order.
+  std::vector<bool> seen(out.links.size(), false);
+  std::vector<int> queue = {out.root_link};
+  for (std::size_t k = 0; k < queue.size(); ++k) {
+    seen[static_cast<std::size_t>(queue[k])] = true;
+    for (int jn : out.links[static_cast<std::size_t>(queue[k])].child_joints) {
+      out.joint_order.push_back(jn);
+      queue.push_back(out.joints[static_cast<std::size_t>(jn)].child_link);
+    }
+  }
+  for (std::size_t i = 0; i < seen.size(); ++i)
+    if (!seen[i]) throw Error(ctx.at_link(link_order[i].second) + ": not connected to the root link (the joints form a loop)");
+  for (int jn : out.joint_order) {
+    Joint& joint = out.joints[static_cast<std::size_t>(jn)];
+    if (joint.moves()) {
+      joint.q_index = out.dof();
+      out.dof_joints.push_back(jn);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+RobotModel load_urdf_string(const std::string& xml, const std::string& source, const std::string& base_dir,
+                            const UrdfOptions& options) {
+  Context ctx{xml, source, base_dir, index_lines(xml, source), options};
+  urdf::ModelInterfaceSharedPtr parsed;
+  std::vector<std::string> messages;
+  {
+    std::lock_guard<std::mutex> lock(g_parse_mutex);
+    CaptureHandler handler;
+    console_bridge::useOutputHandler(&handler);
+    try {
+      parsed = urdf::parseURDF(xml);
+    } catch (const std::exception& e) {
+      handler.messages.push_back(e.what());
+    }
+    console_bridge::restorePreviousOutputHandler();
+    messages = std::move(handler.messages);
+  }
+  if (!parsed) {
+    if (messages.empty()) throw Error(source + ": urdfdom could not parse the robot description");
+    // The first message is the cause; urdfdom's later ones only say that parsing stopped.
+    throw Error(locate_message(messages.front(), ctx));
+  }
+  return convert(*parsed, ctx);
+}
+
+RobotModel load_urdf_file(const std::string& path, const UrdfOptions& options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!fs::exists(path)) throw Error(path + ": URDF file not found");
+  if (!in || fs::is_directory(path)) throw Error(path + ": cannot read URDF file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::string base = fs::path(path).parent_path().string();
+  return load_urdf_string(text.str(), path, base.empty() ? "." : base, options);
+}
+
+}  // namespace tg::model

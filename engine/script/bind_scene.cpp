@@ -1,0 +1,207 @@
+// tg.* functions that declare parameters, assemble the scene spec and record metrics.
+#include <filesystem>
+
+#include "model/urdf_loader.h"
+#include "script/lua_support.h"
+
+namespace tg::script {
+namespace {
+
+std::string where(lua_State* L) {
+  luaL_where(L, 1);
+  std::string w = lua_tostring(L, -1);
+  lua_pop(L, 1);
+  while (!w.empty() && (w.back() == ' ' || w.back() == ':')) w.pop_back();
+  return w.empty() ? "?" : w;
+}
+
+void push_param_value(lua_State* L, const ParamValue& v) {
+  if (const double* d = std::get_if<double>(&v)) lua_pushnumber(L, *d);
+  else if (const long long* i = std::get_if<long long>(&v)) lua_pushinteger(L, *i);
+  else if (const bool* b = std::get_if<bool>(&v)) lua_pushboolean(L, *b);
+  else lua_pushstring(L, std::get<std::string>(v).c_str());
+}
+
+// tg.param(name, {default = v, min = a, max = b, choices = {...}, doc = "..."}) -> value
+int l_param(lua_State* L) {
+  const char* name = luaL_checkstring(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  ParamDecl d;
+  d.name = name;
+  d.where = where(L);
+  const std::string fn = std::string("tg.param('") + name + "')";
+  lua_getfield(L, 2, "default");
+  switch (lua_type(L, -1)) {
+    case LUA_TNUMBER:
+      if (lua_isinteger(L, -1)) {
+        d.type = ParamType::Integer;
+        d.default_value = static_cast<long long>(lua_tointeger(L, -1));
+      } else {
+        d.type = ParamType::Number;
+        d.default_value = lua_tonumber(L, -1);
+      }
+      break;
+    case LUA_TBOOLEAN:
+      d.type = ParamType::Boolean;
+      d.default_value = static_cast<bool>(lua_toboolean(L, -1));
+      break;
+    case LUA_TSTRING:
+      d.type = ParamType::String;
+      d.default_value = std::string(lua_tostring(L, -1));
+      break;
+    default: throw Error(fn + ": needs a default that is a number, an integer, a boolean or a string");
+  }
+  lua_pop(L, 1);
+  if (has_field(L, 2, "min")) d.min = get_number(L, 2, "min", 0.0, fn.c_str());
+  if (has_field(L, 2, "max")) d.max = get_number(L, 2, "max", 0.0, fn.c_str());
+  if ((d.min || d.max) && d.type != ParamType::Number && d.type != ParamType::Integer)
+    throw Error(fn + ": min and max apply to numbers only");
+  d.doc = get_string(L, 2, "doc", "", fn.c_str());
+  if (lua_getfield(L, 2, "choices") == LUA_TTABLE) {
+    const int n = static_cast<int>(luaL_len(L, -1));
+    for (int i = 1; i <= n; ++i) {
+      lua_geti(L, -1, i);
+      if (!lua_isstring(L, -1)) throw Error(fn + ": choices must be strings");
+      d.choices.emplace_back(lua_tostring(L, -1));
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+  push_param_value(L, runtime_of(L).params_mut().declare(d));
+  return 1;
+}
+
+// tg.params() -> {name = value, ...}
+int l_params(lua_State* L) {
+  const auto& all = runtime_of(L).params().resolved();
+  lua_createtable(L, 0, static_cast<int>(all.size()));
+  for (const auto& p : all) {
+    push_param_value(L, p.value);
+    lua_setfield(L, -2, p.decl.name.c_str());
+  }
+  return 1;
+}
+
+// tg.path("robots/iiwa14.urdf") -> resolved path
+int l_path(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  const std::string p = resolve_data_path(luaL_checkstring(L, 1), rt.impl().scene_dir, rt.options().root);
+  lua_pushstring(L, p.c_str());
+  return 1;
+}
+
+// tg.add_robot{name = "left", urdf = "robots/iiwa14.urdf", prefix = "left_", xyz = {..}, rpy = {..}}
+int l_add_robot(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  Runtime& rt = runtime_of(L);
+  const char* fn = "tg.add_robot";
+  const std::string name = get_string(L, 1, "name", "", fn);
+  if (name.empty()) throw Error(std::string(fn) + ": needs a name");
+  const std::string urdf = get_string(L, 1, "urdf", "", fn);
+  if (urdf.empty()) throw Error(std::string(fn) + ": needs a urdf file");
+  model::UrdfOptions opt;
+  opt.prefix = get_string(L, 1, "prefix", name + "_", fn);
+  opt.load_visual_meshes = get_bool(L, 1, "visual_meshes", true, fn);
+  const Pose X_WB = get_pose(L, 1, fn);
+  if (rt.impl().builder.frozen())
+    throw Error("cannot add a robot: the model is already compiled (build the scene before tg.compile())");
+  const std::string path = resolve_data_path(urdf, rt.impl().scene_dir, rt.options().root);
+  rt.impl().builder.add_robot(name, model::load_urdf_file(path, opt), X_WB);
+  lua_pushstring(L, name.c_str());
+  return 1;
+}
+
+// tg.add_prop{name =, shape = "box"|"cylinder"|"sphere", size =, radius =, length =, xyz =, rpy =,
+//             kind = "static"|"kinematic", color = {r, g, b[, a]}}
+int l_add_prop(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.add_prop";
+  world::PropSpec p;
+  p.name = get_string(L, 1, "name", "", fn);
+  const std::string shape = get_string(L, 1, "shape", "box", fn);
+  if (shape == "box") p.shape = model::ShapeKind::Box;
+  else if (shape == "cylinder") p.shape = model::ShapeKind::Cylinder;
+  else if (shape == "sphere") p.shape = model::ShapeKind::Sphere;
+  else throw Error(std::string(fn) + ": shape '" + shape + "' is not one of box, cylinder, sphere");
+  p.size = get_vec3(L, 1, "size", Vec3::Zero(), fn);
+  p.radius = get_number(L, 1, "radius", 0.0, fn);
+  p.length = get_number(L, 1, "length", 0.0, fn);
+  p.X_WP = get_pose(L, 1, fn);
+  const std::string kind = get_string(L, 1, "kind", "static", fn);
+  if (kind == "static") p.kind = world::PropKind::Static;
+  else if (kind == "kinematic") p.kind = world::PropKind::Kinematic;
+  else throw Error(std::string(fn) + ": kind '" + kind + "' is not one of static, kinematic");
+  p.rgba = get_rgba(L, 1, "color", p.rgba, fn);
+  runtime_of(L).impl().builder.add_prop(p);
+  lua_pushstring(L, p.name.c_str());
+  return 1;
+}
+
+// tg.physics{rate = 1000, mode = "dynamic"|"kinematic", gravity = {..}, floor = true, self_collision = true}
+int l_physics(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.physics";
+  auto& builder = runtime_of(L).impl().builder;
+  world::PhysicsSettings s = builder.settings();
+  s.rate_hz = get_number(L, 1, "rate", s.rate_hz, fn);
+  const std::string mode = get_string(L, 1, "mode", world::sim_mode_name(s.mode), fn);
+  if (mode == "dynamic") s.mode = world::SimMode::Dynamic;
+  else if (mode == "kinematic") s.mode = world::SimMode::Kinematic;
+  else throw Error(std::string(fn) + ": mode '" + mode + "' is not one of dynamic, kinematic");
+  s.gravity = get_vec3(L, 1, "gravity", s.gravity, fn);
+  s.floor = get_bool(L, 1, "floor", s.floor, fn);
+  s.self_collision = get_bool(L, 1, "self_collision", s.self_collision, fn);
+  builder.set_settings(s);
+  return 0;
+}
+
+// tg.compile() -> Model
+int l_compile(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  // Catch a mistyped --set before a long run starts: parameters come before tg.compile().
+  rt.params().check_all_overrides_used(" before tg.compile()");
+  push_model(L, rt.impl().builder.compile());
+  return 1;
+}
+
+// tg.metric(name, value): number, boolean, string or list of numbers, into metrics.json
+int l_metric(lua_State* L) {
+  const std::string name = luaL_checkstring(L, 1);
+  Metrics& m = runtime_of(L).metrics_mut();
+  switch (lua_type(L, 2)) {
+    case LUA_TNUMBER: m.set(name, lua_tonumber(L, 2)); break;
+    case LUA_TBOOLEAN: m.set(name, static_cast<bool>(lua_toboolean(L, 2))); break;
+    case LUA_TSTRING: m.set(name, std::string(lua_tostring(L, 2))); break;
+    case LUA_TTABLE: {
+      const VecX v = check_vector(L, 2, -1, "tg.metric");
+      m.set(name, std::vector<double>(v.data(), v.data() + v.size()));
+      break;
+    }
+    default: throw Error("tg.metric('" + name + "'): value must be a number, boolean, string or list of numbers");
+  }
+  return 0;
+}
+
+int l_seed(lua_State* L) {
+  lua_pushinteger(L, static_cast<lua_Integer>(runtime_of(L).options().seed));
+  return 1;
+}
+
+int l_root(lua_State* L) {
+  lua_pushstring(L, runtime_of(L).options().root.c_str());
+  return 1;
+}
+
+}  // namespace
+
+void open_scene_bindings(lua_State* L) {
+  const luaL_Reg fns[] = {{"param", guarded<l_param>},     {"params", guarded<l_params>},
+                          {"path", guarded<l_path>},       {"add_robot", guarded<l_add_robot>},
+                          {"add_prop", guarded<l_add_prop>}, {"physics", guarded<l_physics>},
+                          {"compile", guarded<l_compile>}, {"metric", guarded<l_metric>},
+                          {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
+                          {nullptr, nullptr}};
+  luaL_setfuncs(L, fns, 0);
+}
+
+}  // namespace tg::script

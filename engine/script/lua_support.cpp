@@ -1,0 +1,173 @@
+#include "script/lua_support.h"
+
+#include <cmath>
+
+#include "world/state.h"
+
+namespace tg::script {
+namespace {
+
+[[noreturn]] void bad_field(const char* fn, const char* key, const char* expected, lua_State* L, int index) {
+  throw Error(std::string(fn) + ": field '" + key + "' must be " + expected + ", got " + luaL_typename(L, index));
+}
+
+// Pushes t[key] and returns its type.
+int push_field(lua_State* L, int table, const char* key) {
+  return lua_getfield(L, table, key);
+}
+
+}  // namespace
+
+Runtime& runtime_of(lua_State* L) {
+  return **static_cast<Runtime**>(lua_getextraspace(L));
+}
+
+int raise_error(lua_State* L, const std::string& message) {
+  luaL_where(L, 1);
+  lua_pushlstring(L, message.data(), message.size());
+  lua_concat(L, 2);
+  return lua_error(L);
+}
+
+bool has_field(lua_State* L, int table, const char* key) {
+  const bool present = push_field(L, table, key) != LUA_TNIL;
+  lua_pop(L, 1);
+  return present;
+}
+
+double get_number(lua_State* L, int table, const char* key, double fallback, const char* fn) {
+  const int t = push_field(L, table, key);
+  double v = fallback;
+  if (t == LUA_TNUMBER) v = lua_tonumber(L, -1);
+  else if (t != LUA_TNIL) bad_field(fn, key, "a number", L, -1);
+  lua_pop(L, 1);
+  if (t == LUA_TNUMBER && !std::isfinite(v)) throw Error(std::string(fn) + ": field '" + key + "' must be finite");
+  return v;
+}
+
+bool get_bool(lua_State* L, int table, const char* key, bool fallback, const char* fn) {
+  const int t = push_field(L, table, key);
+  bool v = fallback;
+  if (t == LUA_TBOOLEAN) v = lua_toboolean(L, -1);
+  else if (t != LUA_TNIL) bad_field(fn, key, "a boolean", L, -1);
+  lua_pop(L, 1);
+  return v;
+}
+
+std::string get_string(lua_State* L, int table, const char* key, const std::string& fallback, const char* fn) {
+  const int t = push_field(L, table, key);
+  std::string v = fallback;
+  if (t == LUA_TSTRING) v = lua_tostring(L, -1);
+  else if (t != LUA_TNIL) bad_field(fn, key, "a string", L, -1);
+  lua_pop(L, 1);
+  return v;
+}
+
+VecX check_vector(lua_State* L, int index, int n, const char* fn) {
+  index = lua_absindex(L, index);
+  if (!lua_istable(L, index))
+    throw Error(std::string(fn) + ": expected a list of numbers, got " + luaL_typename(L, index));
+  const int len = static_cast<int>(luaL_len(L, index));
+  if (n >= 0 && len != n)
+    throw Error(std::string(fn) + ": expected " + std::to_string(n) + " numbers, got " + std::to_string(len));
+  VecX v(len);
+  for (int i = 0; i < len; ++i) {
+    if (lua_geti(L, index, i + 1) != LUA_TNUMBER) {
+      const std::string type = luaL_typename(L, -1);
+      lua_pop(L, 1);
+      throw Error(std::string(fn) + ": element " + std::to_string(i + 1) + " must be a number, got " + type);
+    }
+    v[i] = lua_tonumber(L, -1);
+    lua_pop(L, 1);
+  }
+  return v;
+}
+
+Vec3 get_vec3(lua_State* L, int table, const char* key, const Vec3& fallback, const char* fn) {
+  const int t = push_field(L, table, key);
+  if (t == LUA_TNIL) {
+    lua_pop(L, 1);
+    return fallback;
+  }
+  if (t != LUA_TTABLE) bad_field(fn, key, "a list of 3 numbers", L, -1);
+  const std::string what = std::string(fn) + " " + key;
+  VecX v = check_vector(L, -1, 3, what.c_str());
+  lua_pop(L, 1);
+  if (!v.allFinite()) throw Error(what + ": values must be finite");
+  return v;
+}
+
+Eigen::Vector4d get_rgba(lua_State* L, int table, const char* key, const Eigen::Vector4d& fallback, const char* fn) {
+  const int t = push_field(L, table, key);
+  if (t == LUA_TNIL) {
+    lua_pop(L, 1);
+    return fallback;
+  }
+  if (t != LUA_TTABLE) bad_field(fn, key, "a list of 3 or 4 numbers in [0, 1]", L, -1);
+  const std::string what = std::string(fn) + " " + key;
+  VecX v = check_vector(L, -1, -1, what.c_str());
+  lua_pop(L, 1);
+  if ((v.size() != 3 && v.size() != 4) || (v.array() < 0.0).any() || (v.array() > 1.0).any())
+    throw Error(what + ": expected 3 or 4 numbers in [0, 1]");
+  return {v[0], v[1], v[2], v.size() == 4 ? v[3] : 1.0};
+}
+
+Pose get_pose(lua_State* L, int table, const char* fn) {
+  const Vec3 xyz = get_vec3(L, table, "xyz", Vec3::Zero(), fn);
+  Mat3 R = Mat3::Identity();
+  if (has_field(L, table, "quat")) {
+    if (has_field(L, table, "rpy")) throw Error(std::string(fn) + ": give either rpy or quat, not both");
+    lua_getfield(L, table, "quat");
+    const std::string what = std::string(fn) + " quat";
+    VecX q = check_vector(L, -1, 4, what.c_str());
+    lua_pop(L, 1);
+    const Quat quat(q[0], q[1], q[2], q[3]);
+    if (!q.allFinite() || quat.norm() < 1e-9) throw Error(what + ": expected a finite non-zero quaternion {w, x, y, z}");
+    R = quat.normalized().toRotationMatrix();
+  } else {
+    const Vec3 rpy = get_vec3(L, table, "rpy", Vec3::Zero(), fn);
+    R = rpy_to_matrix(rpy.x(), rpy.y(), rpy.z());
+  }
+  return make_pose(xyz, R);
+}
+
+void push_vector(lua_State* L, const double* v, int n) {
+  lua_createtable(L, n, 0);
+  for (int i = 0; i < n; ++i) {
+    lua_pushnumber(L, v[i]);
+    lua_rawseti(L, -2, i + 1);
+  }
+}
+
+void push_vec3(lua_State* L, const Vec3& v) { push_vector(L, v.data(), 3); }
+
+void push_pose(lua_State* L, const Pose& X) {
+  lua_createtable(L, 0, 3);
+  push_vec3(L, X.translation());
+  lua_setfield(L, -2, "pos");
+  const Quat q(X.linear());
+  const double wxyz[4] = {q.w(), q.x(), q.y(), q.z()};
+  push_vector(L, wxyz, 4);
+  lua_setfield(L, -2, "quat");
+  push_vec3(L, matrix_to_rpy(X.linear()));
+  lua_setfield(L, -2, "rpy");
+}
+
+SimSummary summarize(const world::State& state) {
+  SimSummary s;
+  s.sim_time = state.time();
+  s.steps = state.steps();
+  s.mode = world::sim_mode_name(state.model().settings.mode);
+  s.warnings_non_finite_command = state.warnings().non_finite_command;
+  s.warnings_non_finite_state = state.warnings().non_finite_state;
+  s.warnings_velocity_clamped = state.warnings().velocity_clamped;
+  for (std::size_t i = 0; i < kStageNames.size(); ++i) {
+    const StageStats& st = state.timings()[i];
+    if (st.count == 0) continue;
+    s.stages.emplace_back(std::string(kStageNames[i]),
+                          std::array<double, 4>{st.mean_s(), st.stddev_s(), st.max_s, static_cast<double>(st.count)});
+  }
+  return s;
+}
+
+}  // namespace tg::script

@@ -1,0 +1,83 @@
+#pragma once
+// Internal helpers of the Lua bindings: error translation, argument readers, value pushers.
+#include <lua.hpp>
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "core/types.h"
+#include "script/runtime.h"
+#include "world/model.h"
+
+namespace tg::world {
+class State;
+}
+
+namespace tg::script {
+
+struct SimSummary {
+  double sim_time = 0.0;
+  long long steps = 0;
+  std::string mode;
+  long long warnings_non_finite_command = 0, warnings_non_finite_state = 0, warnings_velocity_clamped = 0;
+  std::vector<std::pair<std::string, std::array<double, 4>>> stages;  // mean, std, max (s), count
+};
+
+struct Runtime::Impl {
+  world::ModelBuilder builder;
+  std::string scene_dir;
+  struct Sim {
+    std::shared_ptr<world::State> state;  // null once closed
+    SimSummary summary;
+  };
+  std::vector<Sim> sims;
+};
+
+SimSummary summarize(const world::State& state);
+
+Runtime& runtime_of(lua_State* L);
+
+// Calls F and turns C++ exceptions into Lua errors prefixed with the caller's file:line.
+// Lua's own errors (C++ build: thrown as lua_longjmp*) pass through untouched.
+int raise_error(lua_State* L, const std::string& message);
+template <lua_CFunction F>
+int guarded(lua_State* L) {
+  std::string message;
+  try {
+    return F(L);
+  } catch (const Error& e) {
+    message = e.what();
+  } catch (const std::bad_alloc&) {
+    message = "out of memory";
+  } catch (const std::exception& e) {
+    message = std::string("internal error: ") + e.what();
+  }
+  return raise_error(L, message);
+}
+
+// Argument readers: a bad argument is a tg::Error naming the function and the field.
+double get_number(lua_State* L, int table, const char* key, double fallback, const char* fn);
+bool get_bool(lua_State* L, int table, const char* key, bool fallback, const char* fn);
+std::string get_string(lua_State* L, int table, const char* key, const std::string& fallback, const char* fn);
+bool has_field(lua_State* L, int table, const char* key);
+Vec3 get_vec3(lua_State* L, int table, const char* key, const Vec3& fallback, const char* fn);
+Eigen::Vector4d get_rgba(lua_State* L, int table, const char* key, const Eigen::Vector4d& fallback, const char* fn);
+// {xyz = {x,y,z}, rpy = {r,p,y}} or {xyz = .., quat = {w,x,y,z}}, both optional.
+Pose get_pose(lua_State* L, int table, const char* fn);
+// A Lua array of numbers at `index`, of exactly `n` values (n < 0: any length).
+VecX check_vector(lua_State* L, int index, int n, const char* fn);
+
+void push_vector(lua_State* L, const double* v, int n);
+void push_vec3(lua_State* L, const Vec3& v);
+void push_pose(lua_State* L, const Pose& X);  // {pos=, quat={w,x,y,z}, rpy=}
+
+// Registers the tg.Model, tg.Sim and tg.Prop types and the functions that use them.
+void open_world_bindings(lua_State* L);
+// Registers the scene-building functions (tg.param, tg.add_robot, ...) into the table on top.
+void open_scene_bindings(lua_State* L);
+void push_model(lua_State* L, std::shared_ptr<const world::Model> model);
+
+}  // namespace tg::script

@@ -1,0 +1,222 @@
+#include "script/runtime.h"
+
+#include <filesystem>
+
+#include "core/clock.h"
+#include "core/json.h"
+#include "script/lua_support.h"
+#include "world/state.h"
+
+#ifndef TWINGUARD_VERSION
+#define TWINGUARD_VERSION "unknown"
+#endif
+
+namespace tg::script {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Message handler: the error text plus a traceback, as the user will read it.
+int traceback(lua_State* L) {
+  const char* msg = lua_tostring(L, 1);
+  if (!msg) msg = luaL_tolstring(L, 1, nullptr);
+  luaL_traceback(L, L, msg, 1);
+  return 1;
+}
+
+int open_twinguard(lua_State* L) {
+  lua_getglobal(L, "tg");
+  return 1;
+}
+
+}  // namespace
+
+std::string resolve_data_path(const std::string& path, const std::string& scene_dir, const std::string& root) {
+  if (path.empty()) throw Error("empty file name");
+  const fs::path p(path);
+  if (p.is_absolute()) {
+    if (!fs::exists(p)) throw Error("file not found: " + path);
+    return path;
+  }
+  std::vector<fs::path> tried = {p};
+  if (!scene_dir.empty()) tried.push_back(fs::path(scene_dir) / p);
+  if (!root.empty()) tried.push_back(fs::path(root) / p);
+  for (const fs::path& c : tried)
+    if (fs::exists(c)) return c.lexically_normal().string();
+  std::string list;
+  for (const fs::path& c : tried) list += (list.empty() ? "" : ", ") + c.lexically_normal().string();
+  throw Error("file not found: " + path + " (looked in: " + list + ")");
+}
+
+Runtime::Runtime(RunOptions options)
+    : options_(std::move(options)), impl_(std::make_unique<Impl>()), start_time_(now_seconds()) {
+  for (const auto& s : options_.sets) params_.add_override(s);
+  impl_->scene_dir = fs::path(options_.scene_path).parent_path().string();
+  L_ = luaL_newstate();
+  if (!L_) throw Error("cannot create a Lua state (out of memory)");
+  *static_cast<Runtime**>(lua_getextraspace(L_)) = this;
+  luaL_openlibs(L_);
+
+  lua_newtable(L_);
+  open_scene_bindings(L_);
+  lua_pushstring(L_, TWINGUARD_VERSION);
+  lua_setfield(L_, -2, "version");
+  lua_setglobal(L_, "tg");
+  open_world_bindings(L_);
+
+  // require "twinguard" gives the same table; scripts/ and the scene's folder are on the path.
+  luaL_getsubtable(L_, LUA_REGISTRYINDEX, LUA_PRELOAD_TABLE);
+  lua_pushcfunction(L_, open_twinguard);
+  lua_setfield(L_, -2, "twinguard");
+  lua_pop(L_, 1);
+  lua_getglobal(L_, "package");
+  std::string path;
+  if (!impl_->scene_dir.empty()) path += impl_->scene_dir + "/?.lua;";
+  if (!options_.root.empty()) path += options_.root + "/scripts/?.lua;";
+  lua_getfield(L_, -1, "path");
+  path += lua_tostring(L_, -1);
+  lua_pop(L_, 1);
+  lua_pushstring(L_, path.c_str());
+  lua_setfield(L_, -2, "path");
+  lua_pop(L_, 1);
+
+  // Same seed, same run: math.random is seeded from --seed.
+  lua_getglobal(L_, "math");
+  lua_getfield(L_, -1, "randomseed");
+  lua_pushinteger(L_, static_cast<lua_Integer>(options_.seed));
+  lua_call(L_, 1, 0);
+  lua_pop(L_, 1);
+}
+
+Runtime::~Runtime() {
+  if (L_) lua_close(L_);
+}
+
+double Runtime::wall_time_s() const { return now_seconds() - start_time_; }
+
+void Runtime::protected_call(int nargs, const std::string& what) {
+  const int base = lua_gettop(L_) - nargs;
+  lua_pushcfunction(L_, traceback);
+  lua_insert(L_, base);
+  const int rc = lua_pcall(L_, nargs, 0, base);
+  lua_remove(L_, base);
+  if (rc != LUA_OK) {
+    std::string msg = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "unknown error";
+    lua_pop(L_, 1);
+    throw ScriptError(what + ": " + msg);
+  }
+}
+
+void Runtime::run() {
+  const std::string& scene = options_.scene_path;
+  if (!fs::exists(scene)) throw Error(scene + ": scene file not found");
+  if (luaL_loadfile(L_, scene.c_str()) != LUA_OK) {
+    std::string msg = lua_tostring(L_, -1);
+    lua_pop(L_, 1);
+    throw ScriptError("error in scene " + msg);
+  }
+  protected_call(0, "error in scene");
+  params_.check_all_overrides_used();
+  trace_.finish();
+}
+
+void Runtime::run_string(const std::string& code, const std::string& chunk_name) {
+  if (luaL_loadbuffer(L_, code.data(), code.size(), chunk_name.c_str()) != LUA_OK) {
+    std::string msg = lua_tostring(L_, -1);
+    lua_pop(L_, 1);
+    throw ScriptError("error in " + msg);
+  }
+  protected_call(0, "error");
+}
+
+void Runtime::write_outputs(const std::string& dir, const std::string& error_message) const {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir)) throw Error(dir + ": cannot create the output folder" + (ec ? " (" + ec.message() + ")" : ""));
+
+  JsonWriter m;
+  m.begin_object();
+  m.key("scene").value(options_.scene_path);
+  m.key("seed").value(static_cast<long long>(options_.seed));
+  m.key("status").value(error_message.empty() ? "ok" : "error");
+  if (!error_message.empty()) m.key("error").value(error_message);
+  m.key("metrics").begin_object();
+  for (const auto& [name, v] : metrics_.items()) {
+    m.key(name);
+    if (const double* d = std::get_if<double>(&v)) m.value(*d);
+    else if (const bool* b = std::get_if<bool>(&v)) m.value(*b);
+    else if (const std::string* s = std::get_if<std::string>(&v)) m.value(*s);
+    else {
+      m.begin_array();
+      for (double x : std::get<std::vector<double>>(v)) m.value(x);
+      m.end_array();
+    }
+  }
+  m.end_object();
+  const double wall = wall_time_s();
+  m.key("run").begin_object();
+  m.key("wall_time_s").value(wall);
+  m.key("simulations").begin_array();
+  for (const auto& sim : impl_->sims) {
+    const SimSummary s = sim.state ? summarize(*sim.state) : sim.summary;
+    m.begin_object();
+    m.key("mode").value(s.mode);
+    m.key("sim_time_s").value(s.sim_time);
+    m.key("steps").value(s.steps);
+    m.key("real_time_factor").value(wall > 0.0 ? s.sim_time / wall : 0.0);
+    m.key("warnings").begin_object();
+    m.key("non_finite_command").value(s.warnings_non_finite_command);
+    m.key("non_finite_state").value(s.warnings_non_finite_state);
+    m.key("velocity_clamped").value(s.warnings_velocity_clamped);
+    m.end_object();
+    m.key("stages").begin_object();
+    for (const auto& [name, st] : s.stages) {
+      m.key(name).begin_object();
+      m.key("mean_ms").value(st[0] * 1e3);
+      m.key("std_ms").value(st[1] * 1e3);
+      m.key("max_ms").value(st[2] * 1e3);
+      m.key("count").value(static_cast<long long>(st[3]));
+      m.end_object();
+    }
+    m.end_object();
+    m.end_object();
+  }
+  m.end_array();
+  m.end_object();
+  m.end_object();
+  write_text_file((fs::path(dir) / "metrics.json").string(), m.str());
+
+  write_text_file((fs::path(dir) / "trace.csv").string(), trace_.csv());
+
+  JsonWriter p;
+  p.begin_object();
+  for (const auto& r : params_.resolved()) {
+    p.key(r.decl.name).begin_object();
+    auto put = [&](const ParamValue& v) {
+      if (const double* d = std::get_if<double>(&v)) p.value(*d);
+      else if (const long long* i = std::get_if<long long>(&v)) p.value(*i);
+      else if (const bool* b = std::get_if<bool>(&v)) p.value(*b);
+      else p.value(std::get<std::string>(v));
+    };
+    p.key("value");
+    put(r.value);
+    p.key("default");
+    put(r.decl.default_value);
+    p.key("type").value(param_type_name(r.decl.type));
+    if (r.decl.min) p.key("min").value(*r.decl.min);
+    if (r.decl.max) p.key("max").value(*r.decl.max);
+    if (!r.decl.choices.empty()) {
+      p.key("choices").begin_array();
+      for (const auto& c : r.decl.choices) p.value(c);
+      p.end_array();
+    }
+    p.key("source").value(r.overridden ? "--set" : "default");
+    if (!r.decl.doc.empty()) p.key("doc").value(r.decl.doc);
+    p.key("declared_at").value(r.decl.where);
+    p.end_object();
+  }
+  p.end_object();
+  write_text_file((fs::path(dir) / "params.json").string(), p.str());
+}
+
+}  // namespace tg::script

@@ -1,0 +1,77 @@
+#pragma once
+// Runs a Lua 5.4 scene script with the engine's API (global `tg`, also `require "twinguard"`)
+// and writes what it recorded. One Runtime per run; it owns its lua_State.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "script/params.h"
+#include "script/record.h"
+
+struct lua_State;
+
+namespace tg::world {
+class State;
+}
+
+namespace tg::script {
+
+// A script error: Lua's message ("file:line: what") and its traceback, ready to print.
+class ScriptError : public Error {
+ public:
+  using Error::Error;
+};
+
+struct RunOptions {
+  std::string scene_path;
+  std::vector<std::string> sets;  // "name=value"
+  std::uint64_t seed = 1;
+  std::string root;  // project data root: robots/, scenes/, scripts/
+};
+
+class Runtime {
+ public:
+  explicit Runtime(RunOptions options);
+  ~Runtime();
+  Runtime(const Runtime&) = delete;
+  Runtime& operator=(const Runtime&) = delete;
+
+  // Runs the scene to its end. Throws ScriptError (Lua) or Error (bad options).
+  void run();
+  // Runs a chunk of Lua in the same environment (tests, later the REPL).
+  void run_string(const std::string& code, const std::string& chunk_name);
+  // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
+  void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
+
+  const ParamSet& params() const { return params_; }
+  const Trace& trace() const { return trace_; }
+  const Metrics& metrics() const { return metrics_; }
+  const RunOptions& options() const { return options_; }
+  double wall_time_s() const;
+
+  // Used by the bindings.
+  struct Impl;
+  Impl& impl() { return *impl_; }
+  ParamSet& params_mut() { return params_; }
+  Trace& trace_mut() { return trace_; }
+  Metrics& metrics_mut() { return metrics_; }
+
+ private:
+  void protected_call(int nargs, const std::string& what);
+  RunOptions options_;
+  ParamSet params_;
+  Trace trace_;
+  Metrics metrics_;
+  std::unique_ptr<Impl> impl_;
+  lua_State* L_ = nullptr;
+  double start_time_ = 0.0;
+};
+
+// Resolves a data path as the Lua API does: absolute as given; else relative to the working
+// directory, then to the scene's folder, then to the project root. tg::Error listing the
+// places it looked when none exists.
+std::string resolve_data_path(const std::string& path, const std::string& scene_dir, const std::string& root);
+
+}  // namespace tg::script

@@ -1,0 +1,133 @@
+#include "world/model.h"
+
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "core/error.h"
+
+namespace tg::world {
+
+const char* sim_mode_name(SimMode mode) { return mode == SimMode::Dynamic ? "dynamic" : "kinematic"; }
+
+int Model::find_robot(const std::string& name) const {
+  for (std::size_t i = 0; i < robots.size(); ++i)
+    if (robots[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int Model::find_prop(const std::string& name) const {
+  for (std::size_t i = 0; i < props.size(); ++i)
+    if (props[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int Model::find_q(const std::string& joint_name) const {
+  for (std::size_t i = 0; i < q_names.size(); ++i)
+    if (q_names[i] == joint_name) return static_cast<int>(i);
+  return -1;
+}
+
+int Model::link_index(const std::string& name) const {
+  const int i = tree.find_link(name);
+  if (i >= 0) return i;
+  std::string known;
+  for (const auto& l : tree.links())
+    if (known.size() < 400) known += (known.empty() ? "" : ", ") + l.name;
+  throw Error("unknown link '" + name + "'; links are: " + known);
+}
+
+void ModelBuilder::require_open(const char* what) const {
+  if (frozen_)
+    throw Error(std::string("cannot ") + what + ": the model is already compiled (build the scene before compile())");
+}
+
+void ModelBuilder::add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB) {
+  require_open("add a robot");
+  if (name.empty()) throw Error("a robot needs a non-empty name");
+  for (const auto& r : robots_)
+    if (r.name == name) throw Error("robot name '" + name + "' is used twice");
+  if (!all_finite(X_WB)) throw Error("robot '" + name + "': base pose has a non-finite value");
+  RobotInstance inst;
+  inst.name = name;
+  inst.robot = std::move(robot);
+  inst.X_WB = X_WB;
+  robots_.push_back(std::move(inst));
+}
+
+void ModelBuilder::add_prop(const PropSpec& prop) {
+  require_open("add a prop");
+  const std::string where = "prop '" + prop.name + "'";
+  if (prop.name.empty()) throw Error("a prop needs a non-empty name");
+  for (const auto& p : props_)
+    if (p.name == prop.name) throw Error("prop name '" + prop.name + "' is used twice");
+  if (!all_finite(prop.X_WP)) throw Error(where + ": pose has a non-finite value");
+  auto positive = [&](double v, const char* what) {
+    if (!(std::isfinite(v) && v > 0.0)) throw Error(where + ": " + what + " must be a positive number");
+  };
+  switch (prop.shape) {
+    case model::ShapeKind::Box:
+      positive(prop.size.x(), "size x");
+      positive(prop.size.y(), "size y");
+      positive(prop.size.z(), "size z");
+      break;
+    case model::ShapeKind::Cylinder:
+      positive(prop.radius, "radius");
+      positive(prop.length, "length");
+      break;
+    case model::ShapeKind::Sphere: positive(prop.radius, "radius"); break;
+    case model::ShapeKind::Mesh: throw Error(where + ": mesh props are not supported (use box, cylinder or sphere)");
+  }
+  props_.push_back(prop);
+}
+
+void ModelBuilder::set_settings(const PhysicsSettings& s) {
+  require_open("change physics settings");
+  if (!(std::isfinite(s.rate_hz) && s.rate_hz >= 10.0 && s.rate_hz <= 100000.0))
+    throw Error("physics rate must be between 10 and 100000 Hz, got " + std::to_string(s.rate_hz));
+  if (!s.gravity.allFinite()) throw Error("gravity has a non-finite value");
+  settings_ = s;
+}
+
+std::shared_ptr<const Model> ModelBuilder::compile() {
+  require_open("compile");
+  auto m = std::make_shared<Model>();
+  std::set<std::string> names;
+  for (auto& r : robots_) {
+    for (const auto& l : r.robot.links)
+      if (!names.insert(l.name).second)
+        throw Error("robot '" + r.name + "': link name '" + l.name + "' is used by another robot (load it with a prefix)");
+    for (const auto& j : r.robot.joints)
+      if (!names.insert(j.name).second)
+        throw Error("robot '" + r.name + "': joint name '" + j.name + "' is used by another robot (load it with a prefix)");
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  for (auto& r : robots_) {
+    r.tree_root = m->tree.link_count();
+    r.q_offset = m->tree.add_robot(r.robot, r.X_WB);
+  }
+  const int n = m->tree.dof();
+  m->q_lower = VecX::Constant(n, -inf);
+  m->q_upper = VecX::Constant(n, inf);
+  m->qd_max = VecX::Constant(n, inf);
+  m->effort_max = VecX::Constant(n, inf);
+  for (const auto& r : robots_)
+    for (int jn : r.robot.dof_joints) {
+      const model::Joint& j = r.robot.joints[static_cast<std::size_t>(jn)];
+      const int qi = r.q_offset + j.q_index;
+      m->q_names.push_back(j.name);
+      if (j.has_limits) {
+        m->q_lower[qi] = j.lower;
+        m->q_upper[qi] = j.upper;
+      }
+      if (j.velocity > 0.0) m->qd_max[qi] = j.velocity;
+      if (j.effort > 0.0) m->effort_max[qi] = j.effort;
+    }
+  m->robots = robots_;
+  m->props = props_;
+  m->settings = settings_;
+  frozen_ = true;
+  return m;
+}
+
+}  // namespace tg::world

@@ -1,0 +1,84 @@
+#pragma once
+// The immutable Model (DESIGN.md): robots with their base poses, props and physics settings,
+// built once through ModelBuilder::compile() and shared read-only by any number of States.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/types.h"
+#include "model/kinematic_tree.h"
+#include "model/robot_model.h"
+
+namespace tg::world {
+
+enum class SimMode { Dynamic, Kinematic };
+enum class PropKind { Static, Kinematic };
+
+const char* sim_mode_name(SimMode mode);
+
+struct PropSpec {
+  std::string name;
+  model::ShapeKind shape = model::ShapeKind::Box;
+  Vec3 size = Vec3::Zero();  // box: full edge lengths
+  double radius = 0.0;       // cylinder, sphere
+  double length = 0.0;       // cylinder along its z axis
+  Pose X_WP = Pose::Identity();
+  PropKind kind = PropKind::Static;
+  Eigen::Vector4d rgba{0.6, 0.6, 0.6, 1.0};
+};
+
+struct PhysicsSettings {
+  double rate_hz = 1000.0;
+  SimMode mode = SimMode::Dynamic;
+  Vec3 gravity{0.0, 0.0, -9.81};
+  bool floor = true;           // a static plane at z = 0
+  bool self_collision = true;  // between non-adjacent links of one arm and between arms
+  double dt() const { return 1.0 / rate_hz; }
+};
+
+struct RobotInstance {
+  std::string name;  // e.g. "left"
+  model::RobotModel robot;
+  Pose X_WB = Pose::Identity();
+  int q_offset = 0;   // first generalized coordinate of this robot
+  int tree_root = 0;  // tree link index of its root link
+};
+
+struct Model {
+  std::vector<RobotInstance> robots;
+  model::KinematicTree tree;
+  std::vector<PropSpec> props;
+  PhysicsSettings settings;
+  // Per generalized coordinate, from the URDF joints.
+  std::vector<std::string> q_names;
+  VecX q_lower, q_upper;  // -inf/+inf where unlimited
+  VecX qd_max;            // +inf where unlimited
+  VecX effort_max;        // +inf where unlimited
+
+  int dof() const { return tree.dof(); }
+  int find_robot(const std::string& name) const;
+  int find_prop(const std::string& name) const;
+  int find_q(const std::string& joint_name) const;
+  // Tree link index of a link by its full name, or a tg::Error listing close names.
+  int link_index(const std::string& name) const;
+};
+
+// The mutable spec a scene assembles. compile() validates it and freezes it.
+class ModelBuilder {
+ public:
+  void add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB);
+  void add_prop(const PropSpec& prop);
+  void set_settings(const PhysicsSettings& settings);
+  const PhysicsSettings& settings() const { return settings_; }
+  bool frozen() const { return frozen_; }
+  std::shared_ptr<const Model> compile();
+
+ private:
+  void require_open(const char* what) const;
+  std::vector<RobotInstance> robots_;
+  std::vector<PropSpec> props_;
+  PhysicsSettings settings_;
+  bool frozen_ = false;
+};
+
+}  // namespace tg::world

@@ -1,0 +1,93 @@
+#pragma once
+// One simulation's mutable state (DESIGN.md Model/State split): its own Bullet world, joint
+// positions and velocities, commands, time, per-stage timings and numeric warnings.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/clock.h"
+#include "core/types.h"
+#include "model/kinematic_tree.h"
+#include "world/model.h"
+
+namespace tg::world {
+
+struct Contact {
+  std::string body_a, body_b;  // link or prop names
+  Vec3 p_W_a = Vec3::Zero(), p_W_b = Vec3::Zero();
+  Vec3 n_W = Vec3::Zero();     // from b to a
+  double distance = 0.0;       // negative when penetrating
+};
+
+// Numeric trouble, counted instead of thrown (a tuning run then scores 0 instead of crashing).
+struct Warnings {
+  std::int64_t non_finite_command = 0;  // a NaN/inf joint velocity command was replaced by 0
+  std::int64_t non_finite_state = 0;    // the physics produced NaN/inf; the state was reset
+  std::int64_t velocity_clamped = 0;    // commands scaled down to the joint velocity limits
+  std::int64_t total() const { return non_finite_command + non_finite_state; }
+};
+
+class State {
+ public:
+  explicit State(std::shared_ptr<const Model> model);
+  ~State();
+  State(const State&) = delete;
+  State& operator=(const State&) = delete;
+
+  const Model& model() const { return *model_; }
+  const std::shared_ptr<const Model>& model_ptr() const { return model_; }
+
+  // Teleports the joints (velocities become 0); each q is clamped into its limits.
+  void set_q(const VecX& q);
+  // Joint velocity command held until the next call. Scaled down (keeping its direction)
+  // so that no joint exceeds its velocity limit; NaN entries become 0 and are counted.
+  void command(const VecX& u);
+  void step();
+
+  const VecX& q() const { return q_; }
+  const VecX& qd() const { return qd_; }
+  const VecX& u() const { return u_; }
+  double time() const { return time_; }
+  std::int64_t steps() const { return steps_; }
+
+  const model::KinematicsData& kinematics() const { return kin_; }
+  const Pose& link_pose(int tree_link) const { return kin_.X_WL[static_cast<std::size_t>(tree_link)]; }
+  // 6 x dof world-frame Jacobian of p_W on the link (J_W is resized once if needed).
+  void jacobian(int tree_link, const Vec3& p_W, Mat6X& J_W) const;
+  // The link frame as the physics engine holds it (for checks against kinematics).
+  Pose physics_link_pose(int tree_link) const;
+
+  // Props: kinematic ones can be moved; any prop can be removed. Accessing a removed prop
+  // is a tg::Error.
+  bool prop_removed(int prop) const;
+  Pose prop_pose(int prop) const;
+  void set_prop_pose(int prop, const Pose& X_WP);
+  void remove_prop(int prop);
+
+  // Current contacts between robot links, props and the floor (collision detection runs
+  // here in kinematic mode, where the physics is not stepped).
+  std::vector<Contact> contacts();
+
+  std::uint64_t hash() const;
+  const StageTimings& timings() const { return timings_; }
+  StageTimings& timings() { return timings_; }
+  const Warnings& warnings() const { return warnings_; }
+
+ private:
+  struct Physics;
+  void check_prop(int prop, const char* what) const;
+  void read_back();
+
+  std::shared_ptr<const Model> model_;
+  std::unique_ptr<Physics> physics_;
+  VecX q_, qd_, u_;
+  VecX q_ref_;  // dynamic mode: the servo's position reference
+  double time_ = 0.0;
+  std::int64_t steps_ = 0;
+  model::KinematicsData kin_;
+  StageTimings timings_{};
+  Warnings warnings_;
+};
+
+}  // namespace tg::world

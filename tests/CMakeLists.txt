@@ -1,0 +1,27 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Data checked against lives beside the project (../shared); tests skip when it is absent.
+get_filename_component(TWINGUARD_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
+
+function(twinguard_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE tg_script GTest::gtest GTest::gtest_main twinguard_warnings twinguard_sanitize)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/app)
+  target_compile_definitions(${name} PRIVATE
+    TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
+    TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}"
+    TWINGUARD_BINARY="$<TARGET_FILE:twinguard>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+twinguard_test(core_test core/json_test.cpp core/types_test.cpp)
+twinguard_test(model_test model/urdf_loader_test.cpp model/kinematics_test.cpp model/drake_check_test.cpp)
+twinguard_test(world_test world/model_test.cpp world/state_test.cpp)
+twinguard_test(script_test script/params_test.cpp script/record_test.cpp script/runtime_test.cpp)
+twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)
+add_dependencies(app_test twinguard)
+
+if(TWINGUARD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,121 @@
+// The twinguard binary as a user runs it: exit codes and the text on the terminal.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "test_support.h"
+
+namespace tg::app {
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result twinguard(const std::string& args) {
+  const std::string cmd = std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(Command, HelpAndVersion) {
+  const Result h = twinguard("--help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.out.find("twinguard run [SCENE.lua]"), std::string::npos);
+  const Result v = twinguard("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.out.find("Bullet 3.24 (double precision)"), std::string::npos) << v.out;
+  EXPECT_NE(v.out.find("Lua 5.4"), std::string::npos) << v.out;
+}
+
+TEST(Command, UnknownOptionIsOneLineAndExitTwo) {
+  const Result r = twinguard("run --frobnicate");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: unknown option '--frobnicate' (see twinguard --help)\n");
+}
+
+TEST(Command, MissingSceneIsOneLineAndExitTwo) {
+  const Result r = twinguard("run /nonexistent/scene.lua");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: scene file not found: /nonexistent/scene.lua\n");
+}
+
+TEST(Command, ScriptErrorPrintsFileLineAndTracebackAndExitsOne) {
+  test::TempDir d;
+  const std::string scene = d.file("bad.lua", "local t = nil\nprint(t.x)\n");
+  const Result r = twinguard("run " + scene + " --out " + d.path("out"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(scene + ":2: attempt to index a nil value"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stack traceback"), std::string::npos) << r.out;
+  EXPECT_NE(read(d.path("out/metrics.json")).find("\"status\": \"error\""), std::string::npos);
+}
+
+TEST(Command, MalformedUrdfNamesFileAndElement) {
+  test::TempDir d;
+  const std::string urdf = d.file("bad.urdf", R"(<?xml version="1.0"?>
+<robot name="x">
+  <link name="a"/>
+  <link name="b"/>
+  <joint name="spin" type="screw"><parent link="a"/><child link="b"/></joint>
+</robot>
+)");
+  const std::string scene = d.file("s.lua", "tg.add_robot{ name = 'r', urdf = '" + urdf + "' }\n");
+  const Result r = twinguard("run " + scene + " --out " + d.path("out"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(scene + ":1: " + urdf + ":5: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[spin]"), std::string::npos) << r.out;
+}
+
+TEST(Command, BadParameterValueExitsOne) {
+  test::TempDir d;
+  const Result r = twinguard("run --set speed=7 --set mode=kinematic --out " + d.path("out"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--set speed=7: parameter 'speed'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("out of range [0.05, 1]"), std::string::npos) << r.out;
+}
+
+TEST(Command, DefaultSceneRunsAndWritesItsResults) {
+  test::TempDir d;
+  const Result r = twinguard("run --set mode=kinematic --seed 3 --out " + d.path("res"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: finished"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("results in " + d.path("res")), std::string::npos) << r.out;
+  const std::string metrics = read(d.path("res/metrics.json"));
+  EXPECT_NE(metrics.find("\"finished\": true"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\"seed\": 3"), std::string::npos);
+  const std::string trace = read(d.path("res/trace.csv"));
+  EXPECT_EQ(trace.rfind("time,left_tool_x,left_tool_y,left_tool_z,right_tool_x", 0), 0u) << trace.substr(0, 200);
+  EXPECT_NE(read(d.path("res/params.json")).find("\"mode\""), std::string::npos);
+}
+
+TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
+  test::TempDir d;
+  const Result r = twinguard("run --quiet --out " + d.path("res"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string metrics = read(d.path("res/metrics.json"));
+  EXPECT_NE(metrics.find("\"finished\": true"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\"mode\": \"dynamic\""), std::string::npos) << metrics;
+}
+
+}  // namespace
+}  // namespace tg::app

@@ -1,0 +1,6 @@
+find_package(benchmark REQUIRED)
+add_executable(world_bench world_bench.cpp)
+target_link_libraries(world_bench PRIVATE tg_world benchmark::benchmark twinguard_warnings twinguard_sanitize)
+target_include_directories(world_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_compile_definitions(world_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
+  TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")

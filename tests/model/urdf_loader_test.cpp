@@ -1,0 +1,268 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/error.h"
+#include "model/urdf_loader.h"
+#include "test_support.h"
+
+namespace tg::model {
+namespace {
+
+using test::TempDir;
+
+// Expects load to fail with a message that contains every fragment.
+void expect_error(const std::string& path, std::initializer_list<std::string> fragments) {
+  try {
+    load_urdf_file(path);
+    FAIL() << "loading " << path << " should have failed";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << "message: " << msg << "\nmissing: " << f;
+  }
+}
+
+const char* kTwoLinks = R"(<?xml version="1.0"?>
+<robot name="two">
+  <link name="a"/>
+  <link name="b"/>
+  <joint name="j" type="%TYPE%">
+    <parent link="a"/>
+    <child link="b"/>
+    <origin xyz="%XYZ%" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    %LIMIT%
+  </joint>
+</robot>
+)";
+
+std::string two_links(const std::string& type, const std::string& xyz = "0 0 1",
+                      const std::string& limit = R"(<limit lower="-1" upper="1" velocity="1" effort="1"/>)") {
+  std::string s = kTwoLinks;
+  s.replace(s.find("%TYPE%"), 6, type);
+  s.replace(s.find("%XYZ%"), 5, xyz);
+  s.replace(s.find("%LIMIT%"), 7, limit);
+  return s;
+}
+
+TEST(UrdfLoader, LoadsOurIiwa14) {
+  const RobotModel r = test::iiwa();
+  EXPECT_EQ(r.name, "iiwa14");
+  EXPECT_EQ(r.links.size(), 9u);  // link_0..link_7 and tool
+  EXPECT_EQ(r.joints.size(), 8u);
+  ASSERT_EQ(r.dof(), 7);
+  const double deg = M_PI / 180.0;
+  const double lim[] = {170, 120, 170, 120, 170, 120, 175};
+  const double vel[] = {85, 85, 100, 75, 130, 135, 135};
+  const double eff[] = {320, 320, 176, 176, 110, 40, 40};
+  for (int i = 0; i < 7; ++i) {
+    const Joint& j = r.joints[static_cast<std::size_t>(r.dof_joints[static_cast<std::size_t>(i)])];
+    EXPECT_EQ(j.name, "joint_" + std::to_string(i + 1));
+    EXPECT_EQ(j.q_index, i);
+    EXPECT_NEAR(j.upper, lim[i] * deg, 1e-5);
+    EXPECT_NEAR(j.lower, -lim[i] * deg, 1e-5);
+    EXPECT_NEAR(j.velocity, vel[i] * deg, 1e-5);
+    EXPECT_NEAR(j.effort, eff[i], 1e-9);
+  }
+  EXPECT_EQ(r.links[static_cast<std::size_t>(r.root_link)].name, "link_0");
+  for (const Link& l : r.links) {
+    if (l.name == "tool") continue;
+    EXPECT_TRUE(l.has_inertial) << l.name;
+    EXPECT_GT(l.inertial.mass, 0.0) << l.name;
+    ASSERT_EQ(l.collisions.size(), 1u) << l.name;
+    EXPECT_EQ(l.collisions[0].kind, ShapeKind::Cylinder);
+    EXPECT_FALSE(l.visuals.empty());
+  }
+}
+
+TEST(UrdfLoader, PrefixMakesNamesUnique) {
+  const RobotModel r = test::iiwa("left_");
+  EXPECT_GE(r.find_link("left_link_7"), 0);
+  EXPECT_GE(r.find_joint("left_joint_2"), 0);
+  EXPECT_EQ(r.find_link("link_7"), -1);
+}
+
+TEST(UrdfLoader, AllJointTypes) {
+  TempDir dir;
+  for (const char* type : {"revolute", "prismatic", "continuous", "fixed"}) {
+    const RobotModel r = load_urdf_file(dir.file("r.urdf", two_links(type)));
+    EXPECT_EQ(joint_type_name(r.joints[0].type), std::string(type));
+    EXPECT_EQ(r.dof(), std::string(type) == "fixed" ? 0 : 1);
+  }
+}
+
+TEST(UrdfLoader, MissingFile) { expect_error("/nonexistent/robot.urdf", {"/nonexistent/robot.urdf", "not found"}); }
+
+TEST(UrdfLoader, MalformedXmlNamesFileAndLine) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", "<?xml version=\"1.0\"?>\n<robot name=\"x\">\n  <link name=\"a\">\n</robot>\n");
+  expect_error(p, {p + ":", "malformed XML"});
+}
+
+TEST(UrdfLoader, NotAUrdf) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", "<?xml version=\"1.0\"?>\n<robots/>\n");
+  expect_error(p, {p, "no <robot> element"});
+}
+
+TEST(UrdfLoader, UnknownJointTypeNamesTheJointLine) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", two_links("ball"));
+  expect_error(p, {p + ":5:", "[j]", "ball"});
+}
+
+TEST(UrdfLoader, FloatingJointIsRejected) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", two_links("floating", "0 0 1", ""));
+  expect_error(p, {p + ":5:", "joint 'j'", "floating", "not supported"});
+}
+
+TEST(UrdfLoader, NanOriginNamesTheJoint) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", two_links("revolute", "0 nan 1"));
+  expect_error(p, {p + ":8:", "joint 'j'", "[nan]"});
+}
+
+TEST(UrdfLoader, RevoluteWithoutLimit) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", two_links("revolute", "0 0 1", ""));
+  expect_error(p, {p, "j"});
+}
+
+TEST(UrdfLoader, LoopIsRejected) {
+  TempDir dir;
+  const std::string p = dir.file("loop.urdf", R"(<?xml version="1.0"?>
+<robot name="loop">
+  <link name="a"/>
+  <link name="b"/>
+  <link name="c"/>
+  <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
+  <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>
+  <joint name="ca" type="fixed"><parent link="c"/><child link="a"/></joint>
+</robot>
+)");
+  expect_error(p, {p});
+}
+
+TEST(UrdfLoader, TwoParentsIsRejected) {
+  TempDir dir;
+  const std::string p = dir.file("two.urdf", R"(<?xml version="1.0"?>
+<robot name="two">
+  <link name="a"/>
+  <link name="b"/>
+  <link name="c"/>
+  <joint name="ab" type="fixed"><parent link="a"/><child link="c"/></joint>
+  <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>
+</robot>
+)");
+  expect_error(p, {p});
+}
+
+TEST(UrdfLoader, NegativeCylinderRadius) {
+  TempDir dir;
+  const std::string p = dir.file("neg.urdf", R"(<?xml version="1.0"?>
+<robot name="neg">
+  <link name="a">
+    <collision><geometry><cylinder radius="-0.1" length="0.2"/></geometry></collision>
+  </link>
+</robot>
+)");
+  expect_error(p, {p});
+}
+
+const char* kCubeObj =
+    "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\nv 0 0 0\n"
+    "f 1 2 3\nf 1 3 4\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\nf 9 1 2\n";
+
+std::string mesh_robot(const std::string& file) {
+  return R"(<?xml version="1.0"?>
+<robot name="m">
+  <link name="a">
+    <visual><geometry><mesh filename=")" + file + R"(" scale="0.5 0.5 0.5"/></geometry></visual>
+    <collision><geometry><mesh filename=")" + file + R"(" scale="0.5 0.5 0.5"/></geometry></collision>
+  </link>
+</robot>
+)";
+}
+
+TEST(UrdfLoader, ObjMeshBecomesConvexHullForCollision) {
+  TempDir dir;
+  dir.file("cube.obj", kCubeObj);
+  const RobotModel r = load_urdf_file(dir.file("m.urdf", mesh_robot("cube.obj")));
+  const Shape& c = r.links[0].collisions[0];
+  EXPECT_EQ(c.kind, ShapeKind::Mesh);
+  EXPECT_EQ(c.points.size(), 8u);  // the inner vertex is gone
+  for (const Vec3& p : c.points) EXPECT_NEAR(p.cwiseAbs().maxCoeff(), 0.5, 1e-12);  // scaled
+  const Shape& v = r.links[0].visuals[0];
+  EXPECT_EQ(v.points.size(), 9u);
+  EXPECT_EQ(v.triangles.size(), 13u);
+}
+
+TEST(UrdfLoader, StlMeshLoads) {
+  TempDir dir;
+  // ASCII STL tetrahedron.
+  const std::string stl = R"(solid t
+facet normal 0 0 -1
+ outer loop
+  vertex 0 0 0
+  vertex 1 0 0
+  vertex 0 1 0
+ endloop
+endfacet
+facet normal 0 -1 0
+ outer loop
+  vertex 0 0 0
+  vertex 0 0 1
+  vertex 1 0 0
+ endloop
+endfacet
+facet normal -1 0 0
+ outer loop
+  vertex 0 0 0
+  vertex 0 1 0
+  vertex 0 0 1
+ endloop
+endfacet
+facet normal 1 1 1
+ outer loop
+  vertex 1 0 0
+  vertex 0 0 1
+  vertex 0 1 0
+ endloop
+endfacet
+endsolid t
+)";
+  dir.file("t.stl", stl);
+  const RobotModel r = load_urdf_file(dir.file("m.urdf", mesh_robot("t.stl")));
+  EXPECT_EQ(r.links[0].collisions[0].points.size(), 4u);
+}
+
+TEST(UrdfLoader, MissingMeshNamesLinkAndFile) {
+  TempDir dir;
+  const std::string p = dir.file("m.urdf", mesh_robot("nothere.obj"));
+  expect_error(p, {p + ":3:", "link 'a'", "nothere.obj", "not found"});
+}
+
+TEST(UrdfLoader, CorruptMeshNamesFile) {
+  TempDir dir;
+  dir.file("junk.stl", "this is not a mesh at all");
+  const std::string p = dir.file("m.urdf", mesh_robot("junk.stl"));
+  expect_error(p, {p + ":3:", "link 'a'", "junk.stl"});
+}
+
+TEST(UrdfLoader, LoadsDrakePolytopeModelWithMeshes) {
+  TG_REQUIRE_SHARED(path, "drake-iiwa14/iiwa14_polytope_collision.relpath.urdf");
+  const RobotModel r = load_urdf_file(path);
+  EXPECT_EQ(r.dof(), 7);
+  int mesh_collisions = 0;
+  for (const Link& l : r.links)
+    for (const Shape& s : l.collisions)
+      if (s.kind == ShapeKind::Mesh) {
+        ++mesh_collisions;
+        EXPECT_GE(s.points.size(), 4u);
+      }
+  EXPECT_GT(mesh_collisions, 0);
+}
+
+}  // namespace
+}  // namespace tg::model

@@ -1,0 +1,100 @@
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "script/params.h"
+
+namespace tg::script {
+namespace {
+
+ParamDecl number(const std::string& name, double def, double lo, double hi) {
+  ParamDecl d;
+  d.name = name;
+  d.type = ParamType::Number;
+  d.default_value = def;
+  d.min = lo;
+  d.max = hi;
+  d.where = "scene.lua:3";
+  return d;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Params, DefaultAndOverride) {
+  ParamSet p;
+  p.add_override("speed=1.25");
+  EXPECT_EQ(std::get<double>(p.declare(number("speed", 0.5, 0.0, 2.0))), 1.25);
+  EXPECT_EQ(std::get<double>(p.declare(number("other", 0.5, 0.0, 2.0))), 0.5);
+  EXPECT_TRUE(p.find("speed")->overridden);
+  EXPECT_FALSE(p.find("other")->overridden);
+  EXPECT_NO_THROW(p.check_all_overrides_used());
+}
+
+TEST(Params, OutOfRangeOverrideNamesTheDeclaration) {
+  ParamSet p;
+  p.add_override("speed=5");
+  EXPECT_EQ(error_of([&] { p.declare(number("speed", 0.5, 0.0, 2.0)); }),
+            "--set speed=5: parameter 'speed' (declared at scene.lua:3): value 5 is out of range [0, 2]");
+}
+
+TEST(Params, WrongTypes) {
+  ParamSet p;
+  p.add_override("speed=fast");
+  p.add_override("n=2.5");
+  p.add_override("flag=maybe");
+  EXPECT_EQ(error_of([&] { p.declare(number("speed", 0.5, 0.0, 2.0)); }),
+            "--set speed=fast: parameter 'speed' expects a number, got 'fast'");
+  ParamDecl n;
+  n.name = "n";
+  n.type = ParamType::Integer;
+  n.default_value = 3ll;
+  n.where = "s.lua:1";
+  EXPECT_EQ(error_of([&] { p.declare(n); }), "--set n=2.5: parameter 'n' expects an integer, got '2.5'");
+  ParamDecl f;
+  f.name = "flag";
+  f.type = ParamType::Boolean;
+  f.default_value = false;
+  f.where = "s.lua:2";
+  EXPECT_EQ(error_of([&] { p.declare(f); }), "--set flag=maybe: parameter 'flag' expects true or false, got 'maybe'");
+}
+
+TEST(Params, ChoicesAreChecked) {
+  ParamSet p;
+  p.add_override("mode=fast");
+  ParamDecl d;
+  d.name = "mode";
+  d.type = ParamType::String;
+  d.default_value = std::string("dynamic");
+  d.choices = {"dynamic", "kinematic"};
+  d.where = "s.lua:4";
+  EXPECT_EQ(error_of([&] { p.declare(d); }),
+            "--set mode=fast: parameter 'mode' (declared at s.lua:4): 'fast' is not one of: dynamic, kinematic");
+}
+
+TEST(Params, UnknownOverrideListsDeclaredNames) {
+  ParamSet p;
+  p.add_override("sped=1");
+  p.declare(number("speed", 0.5, 0.0, 2.0));
+  EXPECT_EQ(error_of([&] { p.check_all_overrides_used(); }),
+            "--set sped=1: the scene declares no parameter 'sped'; it declares: speed");
+}
+
+TEST(Params, BadDeclarations) {
+  ParamSet p;
+  EXPECT_NE(error_of([&] { p.declare(number("x", 5.0, 0.0, 2.0)); }).find("out of range"), std::string::npos);
+  p.declare(number("y", 1.0, 0.0, 2.0));
+  EXPECT_NE(error_of([&] { p.declare(number("y", 1.0, 0.0, 2.0)); }).find("already declared"), std::string::npos);
+  EXPECT_NE(error_of([&] { p.declare(number("z", 1.0, 3.0, 2.0)); }).find("min is greater than max"), std::string::npos);
+  EXPECT_NE(error_of([&] { p.add_override("novalue"); }).find("expected name=value"), std::string::npos);
+  p.add_override("a=1");
+  EXPECT_NE(error_of([&] { p.add_override("a=2"); }).find("given twice"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tg::script

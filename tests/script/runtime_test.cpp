@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "script/runtime.h"
+#include "test_support.h"
+
+namespace tg::script {
+namespace {
+
+using test::TempDir;
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct SceneRun {
+  TempDir dir;
+  std::unique_ptr<Runtime> rt;
+  std::string error;
+
+  explicit SceneRun(const std::string& code, std::vector<std::string> sets = {}) {
+    RunOptions o;
+    o.scene_path = dir.file("scene.lua", code);
+    o.sets = std::move(sets);
+    o.root = TWINGUARD_ROOT_DIR;
+    rt = std::make_unique<Runtime>(o);
+    try {
+      rt->run();
+    } catch (const Error& e) {
+      error = e.what();
+    }
+  }
+};
+
+const char* kCell = R"(
+local dual = require("dual_arm")
+dual.build{ mode = "kinematic" }
+local model = tg.compile()
+local sim = model:new_state()
+)";
+
+TEST(Runtime, BuildsTheDualArmCellAndReadsState) {
+  SceneRun r(std::string(kCell) + R"(
+assert(model:dof() == 14)
+assert(model:joints()[1] == "left_joint_1" and model:joints()[14] == "right_joint_7")
+sim:set_q({0, 1.5707963267948966, 0, 0, 0, 0, 0}, "left")
+local p = sim:link_pose("left_link_7").pos
+-- base at (0, 0.3, 0.9): link 7 at (0.901, 0.3, 0.9 + 0.36)
+assert(math.abs(p[1] - 0.901) < 1e-3 and math.abs(p[2] - 0.3) < 1e-9 and math.abs(p[3] - 1.26) < 1e-3)
+local J = sim:jacobian("left_tool")
+assert(#J == 6 and #J[1] == 14)
+for c = 8, 14 do for r = 1, 6 do assert(J[r][c] == 0) end end
+sim:command({0.1, 0, 0, 0, 0, 0, 0}, "left")
+sim:step(100)
+assert(math.abs(sim:q("left")[1] - 0.01) < 1e-12)
+assert(math.abs(sim:time() - 0.1) < 1e-12)
+tg.metric("q1", sim:q()[1])
+)");
+  EXPECT_EQ(r.error, "");
+  ASSERT_EQ(r.rt->metrics().items().size(), 1u);
+}
+
+TEST(Runtime, RunCallsBackEveryStepAndStopsOnFalse) {
+  SceneRun r(std::string(kCell) + R"(
+local n = 0
+sim:run(1.0, function(s) n = n + 1; s:log("n", n); if n == 250 then return false end end)
+assert(n == 250, n)
+assert(sim:steps() == 249)
+)");
+  EXPECT_EQ(r.error, "");
+  EXPECT_EQ(r.rt->trace().rows(), 250u);
+}
+
+TEST(Runtime, ScriptErrorHasFileLineAndTraceback) {
+  SceneRun r("local x = 1\nlocal function f() error('boom') end\nf()\n");
+  EXPECT_NE(r.error.find("scene.lua:2: boom"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("stack traceback"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, SyntaxErrorNamesTheLine) {
+  SceneRun r("local x = = 1\n");
+  EXPECT_NE(r.error.find("scene.lua:1:"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, EngineErrorsCarryTheCallersLine) {
+  SceneRun r("tg.physics{ rate = 1 }\n");
+  EXPECT_NE(r.error.find("scene.lua:1: physics rate must be between 10 and 100000 Hz"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, MissingUrdfListsWhereItLooked) {
+  SceneRun r("tg.add_robot{ name = 'a', urdf = 'robots/nothere.urdf' }\n");
+  EXPECT_NE(r.error.find("scene.lua:1: file not found: robots/nothere.urdf (looked in:"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, BadUrdfErrorReachesTheUser) {
+  TempDir d;
+  const std::string urdf = d.file("bad.urdf", "<robot name='x'><link name='a'>\n</robot>");
+  SceneRun r("tg.add_robot{ name = 'a', urdf = '" + urdf + "' }\n");
+  EXPECT_NE(r.error.find(urdf + ":"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("malformed XML"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, RemovedPropHandleIsAnErrorNotACrash) {
+  SceneRun r(std::string(kCell) + R"(
+local t = sim:prop("table")
+t:remove()
+assert(t:removed())
+t:pose()
+)");
+  EXPECT_NE(r.error.find("prop 'table' was removed"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, ClosedSimulationHandleIsAnError) {
+  SceneRun r(std::string(kCell) + R"(
+local t = sim:prop("table")
+sim:close()
+local ok, err = pcall(function() return t:pose() end)
+assert(not ok and err:find("its simulation was closed"), err)
+sim:step()
+)");
+  EXPECT_NE(r.error.find("this simulation was closed"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, CloseInsideRunCallbackIsAnError) {
+  SceneRun r(std::string(kCell) + "sim:run(1.0, function(s) s:close() end)\n");
+  EXPECT_NE(r.error.find("closed inside its own callback"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, WrongArgumentsAreErrors) {
+  SceneRun a(std::string(kCell) + "sim:set_q({1, 2, 3})\n");
+  EXPECT_NE(a.error.find("sim:set_q: expected 14 numbers, got 3"), std::string::npos) << a.error;
+  SceneRun b(std::string(kCell) + "sim:q('middle')\n");
+  EXPECT_NE(b.error.find("unknown robot 'middle'; robots are: left, right"), std::string::npos) << b.error;
+  SceneRun c(std::string(kCell) + "sim:link_pose('nope')\n");
+  EXPECT_NE(c.error.find("unknown link 'nope'"), std::string::npos) << c.error;
+  SceneRun d("tg.add_prop{ name = 'b', shape = 'cone' }\n");
+  EXPECT_NE(d.error.find("shape 'cone' is not one of box, cylinder, sphere"), std::string::npos) << d.error;
+  SceneRun e("tg.add_prop{ name = 'b', size = {1, 'x', 1} }\n");
+  EXPECT_NE(e.error.find("element 2 must be a number"), std::string::npos) << e.error;
+}
+
+TEST(Runtime, AddingToACompiledModelIsAnError) {
+  SceneRun r(std::string(kCell) + "tg.add_prop{ name = 'late', size = {1, 1, 1} }\n");
+  EXPECT_NE(r.error.find("already compiled"), std::string::npos) << r.error;
+}
+
+TEST(Runtime, ParametersAndOverrides) {
+  SceneRun ok("local v = tg.param('speed', { default = 0.5, min = 0, max = 2 })\nassert(v == 1.5)\n", {"speed=1.5"});
+  EXPECT_EQ(ok.error, "");
+  SceneRun range("tg.param('speed', { default = 0.5, min = 0, max = 2 })\n", {"speed=3"});
+  EXPECT_NE(range.error.find("--set speed=3: parameter 'speed' (declared at"), std::string::npos) << range.error;
+  EXPECT_NE(range.error.find("scene.lua:1): value 3 is out of range [0, 2]"), std::string::npos) << range.error;
+  SceneRun unknown("tg.param('speed', { default = 0.5 })\n", {"sped=3"});
+  EXPECT_NE(unknown.error.find("the scene declares no parameter 'sped'; it declares: speed"), std::string::npos)
+      << unknown.error;
+}
+
+TEST(Runtime, OutputsAreWrittenAndReplaced) {
+  TempDir out;
+  const std::string code = "local k = tg.param('k', { default = 2 })\n" + std::string(kCell) + R"(
+sim:run(0.01, function(s) s:log("x", s:time() * k); s:log("v", {1, 2, 3}) end)
+tg.metric("answer", 42)
+)";
+  {
+    SceneRun r(code);
+    ASSERT_EQ(r.error, "");
+    r.rt->write_outputs(out.path("res"));
+  }
+  // A stale file from an earlier run is replaced, not appended to.
+  {
+    std::ofstream(out.path("res/trace.csv"), std::ios::app) << "garbage\n";
+    SceneRun r(code, {"k=3"});
+    ASSERT_EQ(r.error, "");
+    r.rt->write_outputs(out.path("res"));
+  }
+  const std::string trace = read(out.path("res/trace.csv"));
+  EXPECT_EQ(trace.substr(0, trace.find('\n')), "time,x,v_x,v_y,v_z");
+  EXPECT_EQ(trace.find("garbage"), std::string::npos);
+  EXPECT_NE(trace.find("\n0.001,0.003,1,2,3\n"), std::string::npos) << trace;
+  EXPECT_EQ(std::count(trace.begin(), trace.end(), '\n'), 11);
+  const std::string metrics = read(out.path("res/metrics.json"));
+  EXPECT_NE(metrics.find("\"answer\": 42"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\"status\": \"ok\""), std::string::npos);
+  EXPECT_NE(metrics.find("\"mode\": \"kinematic\""), std::string::npos);
+  const std::string params = read(out.path("res/params.json"));
+  EXPECT_NE(params.find("\"value\": 3"), std::string::npos) << params;
+  EXPECT_NE(params.find("\"source\": \"--set\""), std::string::npos) << params;
+}
+
+TEST(Runtime, ParametersComeBeforeCompile) {
+  SceneRun r(std::string(kCell) + "tg.param('late', { default = 1 })\n", {"late=2"});
+  EXPECT_NE(r.error.find("--set late=2: the scene declares no parameter 'late' before tg.compile(); it declares: none"),
+            std::string::npos)
+      << r.error;
+}
+
+TEST(Runtime, SameSeedSameRandomNumbers) {
+  const std::string code = "tg.metric('r', math.random())\n";
+  SceneRun a(code), b(code);
+  EXPECT_EQ(std::get<double>(a.rt->metrics().items()[0].second), std::get<double>(b.rt->metrics().items()[0].second));
+}
+
+}  // namespace
+}  // namespace tg::script

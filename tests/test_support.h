@@ -1,0 +1,88 @@
+#pragma once
+// Shared helpers of the test suite: the dual-arm model, temporary files, the ../shared data.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "model/urdf_loader.h"
+#include "world/model.h"
+
+namespace tg::test {
+
+inline std::string root_path(const std::string& rel) { return std::string(TWINGUARD_ROOT_DIR) + "/" + rel; }
+
+// ../shared/data/<rel>, or "" when the shared folder is absent (a user's fresh clone).
+inline std::string shared_data(const std::string& rel) {
+  const std::string p = std::string(TWINGUARD_SHARED_DIR) + "/data/" + rel;
+  return std::filesystem::exists(p) ? p : std::string();
+}
+
+#define TG_REQUIRE_SHARED(var, rel)                                                   \
+  const std::string var = ::tg::test::shared_data(rel);                              \
+  if (var.empty()) GTEST_SKIP() << "reference data ../shared/data/" << rel            \
+                                << " is absent; skipping the check against it"
+
+// A fresh folder under the system temp dir, removed with the object.
+class TempDir {
+ public:
+  TempDir() {
+    static int counter = 0;
+    path_ = std::filesystem::temp_directory_path() /
+            ("twinguard-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name, const std::string& content) const {
+    const std::string p = (path_ / name).string();
+    std::ofstream(p, std::ios::binary) << content;
+    return p;
+  }
+  std::string path(const std::string& name = "") const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline model::RobotModel iiwa(const std::string& prefix = "") {
+  model::UrdfOptions o;
+  o.prefix = prefix;
+  return model::load_urdf_file(root_path("robots/iiwa14.urdf"), o);
+}
+
+// The cell of scripts/dual_arm.lua: two arms on the stand at y = +-0.3 m, z = 0.9 m.
+inline std::shared_ptr<const world::Model> dual_arm_model(world::SimMode mode = world::SimMode::Dynamic,
+                                                          bool with_table = true) {
+  world::ModelBuilder b;
+  world::PhysicsSettings s;
+  s.mode = mode;
+  b.set_settings(s);
+  world::PropSpec stand;
+  stand.name = "stand";
+  stand.size = Vec3(0.4, 1.0, 0.9);
+  stand.X_WP.translation() = Vec3(0, 0, 0.45);
+  b.add_prop(stand);
+  if (with_table) {
+    world::PropSpec table;
+    table.name = "table";
+    table.size = Vec3(0.8, 1.4, 0.75);
+    table.X_WP.translation() = Vec3(0.9, 0, 0.375);
+    b.add_prop(table);
+  }
+  b.add_robot("left", iiwa("left_"), make_pose(Vec3(0, 0.3, 0.9), Mat3::Identity()));
+  b.add_robot("right", iiwa("right_"), make_pose(Vec3(0, -0.3, 0.9), Mat3::Identity()));
+  return b.compile();
+}
+
+inline VecX home_q() {
+  VecX q(14);
+  q << 0.0, 0.5, 0.0, -1.4, 0.0, 1.0, 0.0, 0.0, 0.5, 0.0, -1.4, 0.0, 1.0, 0.0;
+  return q;
+}
+
+}  // namespace tg::test
