@@ -15,7 +15,7 @@ function(twinguard_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-twinguard_test(core_test core/json_test.cpp core/types_test.cpp)
+twinguard_test(core_test core/json_test.cpp core/types_test.cpp layering_test.cpp)
 twinguard_test(model_test model/urdf_loader_test.cpp model/kinematics_test.cpp model/drake_check_test.cpp)
 twinguard_test(world_test world/model_test.cpp world/state_test.cpp)
 twinguard_test(script_test script/params_test.cpp script/record_test.cpp script/runtime_test.cpp)

@@ -67,11 +67,35 @@ LineIndex index_lines(const std::string& xml, const std::string& source) {
   if (!robot) throw Error(source + ": not a URDF file: no <robot> element");
   LineIndex out;
   out.robot_line = robot->Row();
+  // Parent of each child link, to reject loops here: urdfdom leaks the cyclic graph it builds.
+  std::map<std::string, std::pair<std::string, std::string>> parent_of;  // child -> (parent, joint)
   for (const TiXmlElement* e = robot->FirstChildElement(); e; e = e->NextSiblingElement()) {
     const char* name = e->Attribute("name");
     if (!name) continue;
     if (e->ValueStr() == "link") out.links.emplace(name, e->Row());
-    if (e->ValueStr() == "joint") out.joints.emplace(name, e->Row());
+    if (e->ValueStr() != "joint") continue;
+    out.joints.emplace(name, e->Row());
+    const TiXmlElement* parent = e->FirstChildElement("parent");
+    const TiXmlElement* child = e->FirstChildElement("child");
+    const char* p = parent ? parent->Attribute("link") : nullptr;
+    const char* c = child ? child->Attribute("link") : nullptr;
+    if (!p || !c) continue;  // urdfdom reports the missing element
+    const std::string at = source + ":" + std::to_string(e->Row()) + ": joint '" + name + "': ";
+    if (auto it = parent_of.find(c); it != parent_of.end())
+      throw Error(at + "link '" + c + "' already has parent joint '" + it->second.second +
+                  "' (kinematic loops are not supported)");
+    parent_of[c] = {p, name};
+  }
+  for (const auto& [start, unused] : parent_of) {
+    std::string link = start;
+    for (std::size_t hops = 0; parent_of.count(link); ++hops) {
+      link = parent_of.at(link).first;
+      if (link == start || hops > parent_of.size()) {
+        const std::string joint = parent_of.at(start).second;
+        throw Error(source + ":" + std::to_string(out.joints.at(joint)) + ": joint '" + joint + "': link '" + start +
+                    "' is its own ancestor (the joints form a loop; URDF needs a tree)");
+      }
+    }
   }
   return out;
 }

@@ -141,7 +141,7 @@ TEST(UrdfLoader, LoopIsRejected) {
   <joint name="ca" type="fixed"><parent link="c"/><child link="a"/></joint>
 </robot>
 )");
-  expect_error(p, {p});
+  expect_error(p, {p + ":8:", "joint 'ca'", "is its own ancestor"});
 }
 
 TEST(UrdfLoader, TwoParentsIsRejected) {
@@ -155,7 +155,7 @@ TEST(UrdfLoader, TwoParentsIsRejected) {
   <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>
 </robot>
 )");
-  expect_error(p, {p});
+  expect_error(p, {p + ":7:", "joint 'bc'", "link 'c' already has parent joint 'ab'"});
 }
 
 TEST(UrdfLoader, NegativeCylinderRadius) {
