@@ -14,9 +14,14 @@ twinguard_layer(model
   SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp
   DEPS tg_core PkgConfig::URDFDOM PkgConfig::TINYXML PkgConfig::ASSIMP PkgConfig::BULLET)
 
+pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)
+twinguard_layer(geometry
+  SOURCES geometry/volume.cpp geometry/distance.cpp geometry/hull.cpp geometry/fit_volume.cpp
+  DEPS tg_core PkgConfig::QHULL_R)
+
 twinguard_layer(world
   SOURCES world/model.cpp world/state.cpp
-  DEPS tg_core tg_model PkgConfig::BULLET)
+  DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp

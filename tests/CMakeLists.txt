@@ -17,6 +17,7 @@ endfunction()
 
 twinguard_test(core_test core/json_test.cpp core/types_test.cpp layering_test.cpp)
 twinguard_test(model_test model/urdf_loader_test.cpp model/kinematics_test.cpp model/drake_check_test.cpp)
+twinguard_test(geometry_test geometry/distance_test.cpp geometry/hull_fit_test.cpp)
 twinguard_test(world_test world/model_test.cpp world/state_test.cpp)
 twinguard_test(script_test script/params_test.cpp script/record_test.cpp script/runtime_test.cpp)
 twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)

@@ -1,0 +1,46 @@
+#pragma once
+// Signed distance between two KCCD volumes: GJK on the support points with the buffer radii
+// applied analytically, EPA when the point hulls overlap. Plain structs in the manner of
+// Box2D's b2DistanceInput/Output, with a warm-start cache reused from the last cycle.
+#include <array>
+#include <cstdint>
+#include <span>
+
+#include "core/types.h"
+
+namespace tg::geometry {
+
+enum class DistanceStatus : std::uint8_t {
+  Separated,      // distance > 0 or touching, from GJK
+  Penetrating,    // the volumes overlap; distance < 0 is minus the penetration depth
+  Degenerate,     // overlapping with a flat or collinear Minkowski difference: depth from its plane
+  MaxIterations,  // the iteration cap was reached; the result is the best found
+  EmptyInput,     // a volume had no points: distance is +inf
+};
+const char* distance_status_name(DistanceStatus s);
+
+struct DistanceInput {
+  std::span<const Vec3> a, b;  // support points, both in the same (world) frame
+  double radius_a = 0.0, radius_b = 0.0;
+  int max_iterations = 64;
+};
+
+// The last simplex: pairs of support indices (into a and b). Reuse it for the same pair.
+struct DistanceCache {
+  std::uint8_t count = 0;
+  std::array<std::uint16_t, 4> index_a{}, index_b{};
+};
+
+struct DistanceOutput {
+  double distance = 0.0;        // signed: < 0 when penetrating
+  Vec3 point_a = Vec3::Zero();  // closest (or deepest) point on volume a's surface
+  Vec3 point_b = Vec3::Zero();  // on volume b's surface
+  Vec3 normal = Vec3::UnitX();  // unit, from a towards b: moving b along it increases distance
+  DistanceStatus status = DistanceStatus::Separated;
+  int iterations = 0;  // GJK + EPA iterations
+};
+
+// `cache` may be null. Never NaN: degenerate input has a defined result.
+DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr);
+
+}  // namespace tg::geometry

@@ -1,0 +1,87 @@
+#include "geometry/fit_volume.h"
+
+#include <cmath>
+#include <string>
+
+#include "core/error.h"
+#include "geometry/distance.h"
+
+namespace tg::geometry {
+namespace {
+
+// Signed distance from p to the hull of `points` grown by r (<= 0: covered).
+double point_distance(const Vec3& p, std::span<const Vec3> points, double r) {
+  DistanceInput in;
+  in.a = std::span<const Vec3>(&p, 1);
+  in.b = points;
+  in.radius_b = r;
+  return distance(in).distance;
+}
+
+}  // namespace
+
+void validate(const FitParams& p) {
+  if (!(std::isfinite(p.r_init) && p.r_init >= 0.0))
+    throw Error("volume fit: r_init must be a finite number >= 0, got " + std::to_string(p.r_init));
+  if (!(std::isfinite(p.r_step) && p.r_step > 0.0))
+    throw Error("volume fit: r_step must be a finite number > 0, got " + std::to_string(p.r_step));
+  if (p.n_max < 1) throw Error("volume fit: n_max must be at least 1, got " + std::to_string(p.n_max));
+  if (p.max_passes < 1) throw Error("volume fit: max_passes must be at least 1");
+}
+
+FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, const FitParams& p) {
+  validate(p);
+  FitResult out;
+  double r = p.r_init;
+  double used = p.r_init;  // the radius of the last removal pass
+  std::vector<Vec3> simpler;
+  simpler.reserve(pts.size());
+  while (static_cast<int>(pts.size()) > p.n_max) {
+    if (out.passes >= p.max_passes)
+      throw Error("volume fit: still " + std::to_string(pts.size()) + " points after " + std::to_string(p.max_passes) +
+                  " passes (r_step " + std::to_string(p.r_step) + " m is too small for this cluster)");
+    ++out.passes;
+    used = r;
+    for (std::size_t i = 0; i < pts.size() && pts.size() > 1;) {
+      simpler.clear();
+      for (std::size_t k = 0; k < pts.size(); ++k)
+        if (k != i) simpler.push_back(pts[k]);
+      if (point_distance(pts[i], simpler, r) <= 0.0) {
+        pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
+      } else {
+        ++i;
+      }
+    }
+    r += p.r_step;
+  }
+  // Every point to cover must be inside: grow the radius by the largest shortfall.
+  double shortfall = 0.0;
+  for (const Vec3& q : cover) shortfall = std::max(shortfall, point_distance(q, pts, used));
+  out.coverage_growth = shortfall > 0.0 ? shortfall + 1e-12 : 0.0;
+  out.volume.points = std::move(pts);
+  out.volume.radius = used + out.coverage_growth;
+  return out;
+}
+
+FitResult fit_volume(std::span<const Vec3> cluster, const FitParams& p) {
+  validate(p);
+  if (cluster.empty()) throw Error("volume fit: the cluster has no points");
+  Hull hull;
+  try {
+    hull = convex_hull(cluster);
+  } catch (const Error& e) {
+    throw Error(std::string("volume fit: ") + e.what());
+  }
+  std::vector<Vec3> support;
+  support.reserve(hull.vertices.size());
+  for (int i : hull.vertices) support.push_back(cluster[static_cast<std::size_t>(i)]);
+  // The hull's vertices span the cluster: covering them covers every point.
+  const std::vector<Vec3> cover = support;
+  FitResult out = simplify_volume(std::move(support), cover, p);
+  out.hull_kind = hull.kind;
+  out.hull_vertices = static_cast<int>(hull.vertices.size());
+  out.hull_facets = hull.facets;
+  return out;
+}
+
+}  // namespace tg::geometry

@@ -1,0 +1,153 @@
+#include "geometry/hull.h"
+
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include "core/error.h"
+
+namespace tg::geometry {
+namespace {
+
+// Relative thickness below which a cluster counts as flat (or thin, or a point).
+constexpr double kFlat = 1e-9;
+
+// Extreme points of a 2-D point set, by Andrew's monotone chain; returns input indices.
+std::vector<int> hull_2d(const std::vector<Eigen::Vector2d>& p) {
+  std::vector<int> idx(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) idx[i] = static_cast<int>(i);
+  std::sort(idx.begin(), idx.end(), [&](int a, int b) {
+    return p[static_cast<std::size_t>(a)].x() < p[static_cast<std::size_t>(b)].x() ||
+           (p[static_cast<std::size_t>(a)].x() == p[static_cast<std::size_t>(b)].x() &&
+            p[static_cast<std::size_t>(a)].y() < p[static_cast<std::size_t>(b)].y());
+  });
+  auto cross = [&](int o, int a, int b) {
+    const Eigen::Vector2d oa = p[static_cast<std::size_t>(a)] - p[static_cast<std::size_t>(o)];
+    const Eigen::Vector2d ob = p[static_cast<std::size_t>(b)] - p[static_cast<std::size_t>(o)];
+    return oa.x() * ob.y() - oa.y() * ob.x();
+  };
+  std::vector<int> h(2 * idx.size());
+  std::size_t k = 0;
+  for (int i : idx) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], i) <= 0.0) --k;
+    h[k++] = i;
+  }
+  for (std::size_t j = idx.size() - 1, t = k + 1; j-- > 0;) {
+    const int i = idx[j];
+    while (k >= t && cross(h[k - 2], h[k - 1], i) <= 0.0) --k;
+    h[k++] = i;
+  }
+  h.resize(k > 1 ? k - 1 : k);
+  return h;
+}
+
+Hull qhull_solid(std::span<const Vec3> points) {
+  std::vector<coordT> coords(points.size() * 3);
+  for (std::size_t i = 0; i < points.size(); ++i)
+    for (int d = 0; d < 3; ++d) coords[3 * i + static_cast<std::size_t>(d)] = points[i][d];
+  char* err_text = nullptr;
+  std::size_t err_size = 0;
+  FILE* err = open_memstream(&err_text, &err_size);
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  QHULL_LIB_CHECK
+  qh_zero(qh, err);
+  char options[] = "qhull Qt";
+  const int code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(), False, options, nullptr, err);
+  Hull h;
+  if (code == 0) {
+    vertexT* vertex;
+    FORALLvertices h.vertices.push_back(qh_pointid(qh, vertex->point));
+    facetT* facet;
+    FORALLfacets++ h.facets;
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int curlong = 0, totlong = 0;
+  qh_memfreeshort(qh, &curlong, &totlong);
+  std::fclose(err);
+  std::string message = err_text ? std::string(err_text, err_size) : std::string();
+  std::free(err_text);
+  if (code != 0) {
+    // First line only: the rest is Qhull's option dump.
+    message = message.substr(0, message.find('\n'));
+    throw Error("convex hull failed (Qhull code " + std::to_string(code) + "): " + message);
+  }
+  std::sort(h.vertices.begin(), h.vertices.end());
+  return h;
+}
+
+}  // namespace
+
+const char* hull_kind_name(HullKind k) {
+  switch (k) {
+    case HullKind::Solid: return "solid";
+    case HullKind::Planar: return "planar";
+    case HullKind::Linear: return "linear";
+    case HullKind::Point: return "point";
+  }
+  return "?";
+}
+
+Hull convex_hull(std::span<const Vec3> points) {
+  if (points.empty()) throw Error("convex hull of an empty point set");
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (!points[i].allFinite())
+      throw Error("point " + std::to_string(i + 1) + " of " + std::to_string(points.size()) +
+                  " has a non-finite coordinate");
+  // Principal axes decide the dimension before Qhull sees the points.
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Mat3 cov = Mat3::Zero();
+  for (const Vec3& p : points) cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(cov);
+  const Mat3 axes = eig.eigenvectors();  // ascending eigenvalues: column 2 is the longest axis
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec3& p : points) {
+    const Vec3 c = axes.transpose() * (p - mean);
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  const Vec3 extent = hi - lo;
+  const double size = std::max(extent[2], 1e-300);
+  Hull h;
+  if (extent[2] <= 1e-12 * (1.0 + mean.norm())) {
+    h.kind = HullKind::Point;
+    h.vertices = {0};
+    return h;
+  }
+  if (extent[1] <= kFlat * size) {
+    h.kind = HullKind::Linear;
+    int a = 0, b = 0;
+    double amin = std::numeric_limits<double>::infinity(), bmax = -amin;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double t = axes.col(2).dot(points[i] - mean);
+      if (t < amin) amin = t, a = static_cast<int>(i);
+      if (t > bmax) bmax = t, b = static_cast<int>(i);
+    }
+    h.vertices = {std::min(a, b), std::max(a, b)};
+    return h;
+  }
+  if (extent[0] > kFlat * size && points.size() >= 4) {
+    try {
+      return qhull_solid(points);
+    } catch (const Error&) {
+      // Nearly flat input that Qhull rejects: treat it as planar below.
+    }
+  }
+  h.kind = HullKind::Planar;
+  std::vector<Eigen::Vector2d> p2(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    p2[i] = Eigen::Vector2d(axes.col(2).dot(points[i] - mean), axes.col(1).dot(points[i] - mean));
+  h.vertices = hull_2d(p2);
+  std::sort(h.vertices.begin(), h.vertices.end());
+  return h;
+}
+
+}  // namespace tg::geometry

@@ -1,0 +1,202 @@
+// Distances against closed forms: spheres, capsules, boxes; touching, penetrating, degenerate.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "geometry/distance.h"
+#include "geometry/volume.h"
+
+namespace tg::geometry {
+namespace {
+
+DistanceOutput dist(const Volume& a, const Volume& b, DistanceCache* cache = nullptr) {
+  DistanceInput in;
+  in.a = a.points;
+  in.b = b.points;
+  in.radius_a = a.radius;
+  in.radius_b = b.radius;
+  return distance(in, cache);
+}
+
+// Closest distance between segments p1-q1 and p2-q2 (Ericson 5.1.9), as an independent oracle.
+double segment_distance(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Vec3& q2) {
+  const Vec3 d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+  const double a = d1.dot(d1), e = d2.dot(d2), f = d2.dot(r);
+  double s, t;
+  const double c = d1.dot(r), b = d1.dot(d2), denom = a * e - b * b;
+  s = denom > 1e-15 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  t = (b * s + f) / e;
+  if (t < 0.0) {
+    t = 0.0;
+    s = std::clamp(-c / a, 0.0, 1.0);
+  } else if (t > 1.0) {
+    t = 1.0;
+    s = std::clamp((b - c) / a, 0.0, 1.0);
+  }
+  return ((p1 + d1 * s) - (p2 + d2 * t)).norm();
+}
+
+TEST(Distance, SphereSphere) {
+  const auto o = dist(Volume::sphere({0, 0, 0}, 0.5), Volume::sphere({2, 0, 0}, 0.25));
+  EXPECT_EQ(o.status, DistanceStatus::Separated);
+  EXPECT_NEAR(o.distance, 1.25, 1e-12);
+  EXPECT_TRUE(o.point_a.isApprox(Vec3(0.5, 0, 0), 1e-12));
+  EXPECT_TRUE(o.point_b.isApprox(Vec3(1.75, 0, 0), 1e-12));
+  EXPECT_TRUE(o.normal.isApprox(Vec3(1, 0, 0), 1e-12));
+}
+
+TEST(Distance, SphereSpherePenetrating) {
+  const auto o = dist(Volume::sphere({0, 0, 0}, 0.5), Volume::sphere({0, 0.6, 0}, 0.5));
+  EXPECT_NEAR(o.distance, -0.4, 1e-12);
+  EXPECT_TRUE(o.normal.isApprox(Vec3(0, 1, 0), 1e-12));
+}
+
+TEST(Distance, ConcentricSpheresHaveADefinedDirection) {
+  const auto o = dist(Volume::sphere({1, 1, 1}, 0.5), Volume::sphere({1, 1, 1}, 0.25));
+  EXPECT_NEAR(o.distance, -0.75, 1e-12);
+  EXPECT_NEAR(o.normal.norm(), 1.0, 1e-12);
+  EXPECT_TRUE(o.point_a.allFinite() && o.point_b.allFinite());
+}
+
+TEST(Distance, SphereCapsule) {
+  const Volume cap = Volume::capsule({-1, 0, 0}, {1, 0, 0}, 0.1);
+  // Beside the segment.
+  auto o = dist(Volume::sphere({0.3, 1, 0}, 0.2), cap);
+  EXPECT_NEAR(o.distance, 0.7, 1e-12);
+  EXPECT_TRUE(o.point_b.isApprox(Vec3(0.3, 0.1, 0), 1e-12));
+  // Beyond an end: distance to the end point.
+  o = dist(Volume::sphere({2, 1, 0}, 0.2), cap);
+  EXPECT_NEAR(o.distance, std::sqrt(2.0) - 0.3, 1e-12);
+}
+
+TEST(Distance, CapsuleCapsuleParallelCrossingCollinear) {
+  // Parallel, offset by 0.5 in y.
+  auto o = dist(Volume::capsule({0, 0, 0}, {1, 0, 0}, 0.1), Volume::capsule({0.5, 0.5, 0}, {1.5, 0.5, 0}, 0.1));
+  EXPECT_NEAR(o.distance, 0.3, 1e-12);
+  // Crossing at right angles, 0.4 apart in z.
+  o = dist(Volume::capsule({-1, 0, 0}, {1, 0, 0}, 0.05), Volume::capsule({0, -1, 0.4}, {0, 1, 0.4}, 0.05));
+  EXPECT_NEAR(o.distance, 0.3, 1e-12);
+  EXPECT_TRUE(o.point_a.isApprox(Vec3(0, 0, 0.05), 1e-12));
+  EXPECT_TRUE(o.point_b.isApprox(Vec3(0, 0, 0.35), 1e-12));
+  // Collinear with a gap of 0.5.
+  o = dist(Volume::capsule({0, 0, 0}, {1, 0, 0}, 0.1), Volume::capsule({1.5, 0, 0}, {3, 0, 0}, 0.1));
+  EXPECT_NEAR(o.distance, 0.3, 1e-12);
+  // Axes that cross: penetration depth is the sum of the radii, direction across both axes.
+  o = dist(Volume::capsule({-1, 0, 0}, {1, 0, 0}, 0.1), Volume::capsule({0, -1, 0}, {0, 1, 0}, 0.2));
+  EXPECT_NEAR(o.distance, -0.3, 1e-12);
+  EXPECT_NEAR(std::abs(o.normal.z()), 1.0, 1e-9);
+  // Collinear and overlapping.
+  o = dist(Volume::capsule({0, 0, 0}, {1, 0, 0}, 0.1), Volume::capsule({0.5, 0, 0}, {3, 0, 0}, 0.1));
+  EXPECT_NEAR(o.distance, -0.2, 1e-12);
+  EXPECT_NEAR(o.normal.x(), 0.0, 1e-9);
+}
+
+TEST(Distance, CapsulesAgainstSegmentOracle) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  DistanceCache cache;
+  for (int k = 0; k < 2000; ++k) {
+    const Vec3 p1(u(rng), u(rng), u(rng)), q1(u(rng), u(rng), u(rng));
+    const Vec3 p2(u(rng) + 1.5, u(rng), u(rng)), q2(u(rng) + 1.5, u(rng), u(rng));
+    const double expected = segment_distance(p1, q1, p2, q2) - 0.03;
+    const auto o = dist(Volume::capsule(p1, q1, 0.01), Volume::capsule(p2, q2, 0.02), k % 2 ? &cache : nullptr);
+    if (expected > 1e-9) {
+      ASSERT_NEAR(o.distance, expected, 1e-9) << "pair " << k;
+      // Witness points are on the surfaces and their gap is the distance.
+      EXPECT_NEAR((o.point_b - o.point_a).norm(), o.distance, 1e-9);
+    }
+  }
+}
+
+TEST(Distance, BoxBoxFaceEdgeVertex) {
+  const Volume a = Volume::box(Pose::Identity(), Vec3(1, 1, 1));
+  // Face to face.
+  auto o = dist(a, Volume::box(make_pose(Vec3(2, 0.2, 0.1), Mat3::Identity()), Vec3(1, 1, 1)));
+  EXPECT_NEAR(o.distance, 1.0, 1e-12);
+  EXPECT_NEAR(o.point_a.x(), 0.5, 1e-12);
+  // Edge to face: b rotated 45 deg about z, its vertical edge towards a.
+  const double h = std::sqrt(0.5);
+  o = dist(a, Volume::box(make_pose(Vec3(1.5 + h, 0, 0), rpy_to_matrix(0, 0, M_PI / 4)), Vec3(1, 1, 1)));
+  EXPECT_NEAR(o.distance, 1.0, 1e-12);
+  // Vertex to vertex along the diagonal.
+  const Vec3 c(2, 2, 2);
+  o = dist(a, Volume::box(make_pose(c, Mat3::Identity()), Vec3(1, 1, 1)));
+  EXPECT_NEAR(o.distance, std::sqrt(3.0), 1e-12);
+  EXPECT_TRUE(o.point_a.isApprox(Vec3(0.5, 0.5, 0.5), 1e-12));
+  EXPECT_TRUE(o.point_b.isApprox(Vec3(1.5, 1.5, 1.5), 1e-12));
+}
+
+TEST(Distance, BoxBoxPenetrating) {
+  const Volume a = Volume::box(Pose::Identity(), Vec3(1, 1, 1));
+  const auto o = dist(a, Volume::box(make_pose(Vec3(0.9, 0.05, -0.02), Mat3::Identity()), Vec3(1, 1, 1)));
+  EXPECT_EQ(o.status, DistanceStatus::Penetrating);
+  EXPECT_NEAR(o.distance, -0.1, 1e-9);
+  EXPECT_TRUE(o.normal.isApprox(Vec3(1, 0, 0), 1e-9));
+}
+
+TEST(Distance, TouchingIsZero) {
+  auto o = dist(Volume::sphere({0, 0, 0}, 0.5), Volume::sphere({1, 0, 0}, 0.5));
+  EXPECT_NEAR(o.distance, 0.0, 1e-9);
+  const Volume a = Volume::box(Pose::Identity(), Vec3(1, 1, 1));
+  o = dist(a, Volume::box(make_pose(Vec3(1, 0.3, 0), Mat3::Identity()), Vec3(1, 1, 1)));
+  EXPECT_NEAR(o.distance, 0.0, 1e-9);
+}
+
+TEST(Distance, DegenerateInputHasDefinedResults) {
+  // Coincident points, collinear and coplanar sets, a single point inside.
+  const Volume dup{{Vec3(1, 0, 0), Vec3(1, 0, 0), Vec3(1, 0, 0)}, 0.1};
+  auto o = dist(dup, Volume::sphere({3, 0, 0}, 0.1));
+  EXPECT_NEAR(o.distance, 1.8, 1e-12);
+  const Volume line{{Vec3(0, 0, 0), Vec3(0.5, 0, 0), Vec3(1, 0, 0)}, 0.0};
+  o = dist(line, Volume::sphere({0.5, 1, 0}, 0.0));
+  EXPECT_NEAR(o.distance, 1.0, 1e-12);
+  const Volume plane{{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(1, 1, 0)}, 0.0};
+  o = dist(plane, Volume::sphere({0.5, 0.5, 0.3}, 0.0));
+  EXPECT_NEAR(o.distance, 0.3, 1e-12);
+  o = dist(plane, Volume::sphere({0.5, 0.5, 0.0}, 0.1));  // point in the plane
+  EXPECT_NEAR(o.distance, -0.1, 1e-12);
+  EXPECT_NEAR(std::abs(o.normal.z()), 1.0, 1e-9);
+  // Empty volume.
+  o = dist(Volume{}, plane);
+  EXPECT_EQ(o.status, DistanceStatus::EmptyInput);
+  EXPECT_TRUE(std::isinf(o.distance));
+}
+
+TEST(Distance, SignedDistanceIsContinuousThroughAnOverlap) {
+  const Volume a = Volume::box(Pose::Identity(), Vec3(0.4, 0.3, 0.2), 0.02);
+  Volume b = Volume::box(Pose::Identity(), Vec3(0.2, 0.2, 0.2), 0.03);
+  const std::vector<Vec3> base = b.points;
+  double last = 0.0;
+  for (int k = 0; k <= 400; ++k) {
+    const Vec3 shift(-1.0 + 0.005 * k, 0.03, 0.01);
+    for (std::size_t i = 0; i < base.size(); ++i) b.points[i] = base[i] + shift;
+    const double d = dist(a, b).distance;
+    ASSERT_TRUE(std::isfinite(d));
+    if (k > 0) {
+      EXPECT_LT(std::abs(d - last), 0.0051) << "jump at step " << k;
+    }
+    last = d;
+  }
+}
+
+TEST(Distance, WarmStartGivesTheSameAnswerInFewerIterations) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  Volume a, b;
+  for (int i = 0; i < 16; ++i) a.points.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 16; ++i) b.points.emplace_back(u(rng) + 1.0, u(rng), u(rng));
+  DistanceCache cache;
+  int cold = 0, warm = 0;
+  for (int k = 0; k < 50; ++k) {
+    for (auto& p : b.points) p.y() += 0.001;
+    const auto c = dist(a, b);
+    const auto w = dist(a, b, &cache);
+    EXPECT_NEAR(c.distance, w.distance, 1e-12);
+    cold += c.iterations;
+    if (k > 0) warm += w.iterations;
+  }
+  EXPECT_LT(warm, cold);
+}
+
+}  // namespace
+}  // namespace tg::geometry
