@@ -16,11 +16,11 @@ twinguard_layer(model
 
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)
 twinguard_layer(geometry
-  SOURCES geometry/volume.cpp geometry/distance.cpp geometry/hull.cpp geometry/fit_volume.cpp
+  SOURCES geometry/volume.cpp geometry/distance.cpp geometry/hull.cpp geometry/fit_volume.cpp geometry/tracker.cpp
   DEPS tg_core PkgConfig::QHULL_R)
 
 twinguard_layer(world
-  SOURCES world/model.cpp world/state.cpp
+  SOURCES world/model.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp
   DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
 twinguard_layer(script

@@ -123,6 +123,12 @@ std::shared_ptr<const Model> ModelBuilder::compile() {
       if (j.velocity > 0.0) m->qd_max[qi] = j.velocity;
       if (j.effort > 0.0) m->effort_max[qi] = j.effort;
     }
+  for (int li = 0; li < m->tree.link_count(); ++li) {
+    const model::TreeLink& tl = m->tree.link(li);
+    const RobotInstance& r = robots_[static_cast<std::size_t>(tl.robot)];
+    for (const model::Shape& s : r.robot.links[static_cast<std::size_t>(tl.robot_link)].collisions)
+      m->link_volumes.push_back({li, tl.robot, shape_volume(s, geometry::FitParams{})});
+  }
   m->robots = robots_;
   m->props = props_;
   m->settings = settings_;

@@ -8,6 +8,7 @@
 #include "core/types.h"
 #include "model/kinematic_tree.h"
 #include "model/robot_model.h"
+#include "world/link_volumes.h"
 
 namespace tg::world {
 
@@ -54,6 +55,8 @@ struct Model {
   VecX q_lower, q_upper;  // -inf/+inf where unlimited
   VecX qd_max;            // +inf where unlimited
   VecX effort_max;        // +inf where unlimited
+  // Collision geometry of every link as KCCD volumes in link frames (see link_volumes.h).
+  std::vector<LinkVolume> link_volumes;
 
   int dof() const { return tree.dof(); }
   int find_robot(const std::string& name) const;

@@ -1,0 +1,117 @@
+#include "geometry/tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "core/error.h"
+#include "geometry/distance.h"
+
+namespace tg::geometry {
+namespace {
+
+Vec3 centroid(std::span<const Vec3> pts) {
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& p : pts) c += p;
+  return c / static_cast<double>(pts.size());
+}
+
+// Volume for a matched track: the previous support points that the data still supports
+// (within drop_distance of a current point) joined with the cluster's own hull vertices, then
+// hull + Algorithm 1 over that set, covering the whole cluster. Measuring coverage against the
+// cluster's hull, not the previous radius, keeps the radius from ratcheting up frame by frame.
+Volume refit(const Volume& previous, std::span<const Vec3> cluster, const TrackParams& p) {
+  const Hull cluster_hull = convex_hull(cluster);
+  std::vector<Vec3> cover;
+  cover.reserve(cluster_hull.vertices.size());
+  for (int i : cluster_hull.vertices) cover.push_back(cluster[static_cast<std::size_t>(i)]);
+  std::vector<Vec3> seed = cover;
+  const double drop2 = p.drop_distance * p.drop_distance;
+  for (const Vec3& s : previous.points)
+    for (const Vec3& q : cluster)
+      if ((q - s).squaredNorm() <= drop2) {
+        seed.push_back(s);
+        break;
+      }
+  const Hull hull = convex_hull(seed);
+  std::vector<Vec3> support;
+  support.reserve(hull.vertices.size());
+  for (int i : hull.vertices) support.push_back(seed[static_cast<std::size_t>(i)]);
+  return simplify_volume(std::move(support), cover, p.fit).volume;
+}
+
+}  // namespace
+
+void validate(const TrackParams& p) {
+  validate(p.fit);
+  if (!(std::isfinite(p.match_distance) && p.match_distance > 0.0))
+    throw Error("tracker: match_distance must be a finite number > 0");
+  if (!(std::isfinite(p.drop_distance) && p.drop_distance >= 0.0))
+    throw Error("tracker: drop_distance must be a finite number >= 0");
+  if (p.max_missed < 0) throw Error("tracker: max_missed must be >= 0");
+}
+
+VolumeTracker::VolumeTracker(const TrackParams& params) : params_(params) { validate(params_); }
+
+void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters) {
+  std::vector<Vec3> centroids;
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    if (clusters[c].empty()) throw Error("tracker: cluster " + std::to_string(c + 1) + " has no points");
+    for (const Vec3& q : clusters[c])
+      if (!q.allFinite()) throw Error("tracker: cluster " + std::to_string(c + 1) + " has a non-finite point");
+    centroids.push_back(centroid(clusters[c]));
+  }
+  // Greedy one-to-one matching, nearest pairs first.
+  struct Pair {
+    double d;
+    std::size_t track, cluster;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t t = 0; t < tracks_.size(); ++t)
+    for (std::size_t c = 0; c < clusters.size(); ++c) {
+      const double d = (tracks_[t].centroid - centroids[c]).norm();
+      if (d <= params_.match_distance) pairs.push_back({d, t, c});
+    }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+    return a.d < b.d || (a.d == b.d && (a.track < b.track || (a.track == b.track && a.cluster < b.cluster)));
+  });
+  std::vector<int> track_cluster(tracks_.size(), -1);
+  std::vector<bool> used(clusters.size(), false);
+  for (const Pair& p : pairs) {
+    if (track_cluster[p.track] >= 0 || used[p.cluster]) continue;
+    track_cluster[p.track] = static_cast<int>(p.cluster);
+    used[p.cluster] = true;
+  }
+  std::vector<Track> next;
+  for (std::size_t t = 0; t < tracks_.size(); ++t) {
+    Track tr = tracks_[t];
+    ++tr.age;
+    const int c = track_cluster[t];
+    if (c >= 0) {
+      tr.volume = refit(tr.volume, clusters[static_cast<std::size_t>(c)], params_);
+      tr.centroid = centroids[static_cast<std::size_t>(c)];
+      tr.missed = 0;
+      tr.cluster = c;
+    } else {
+      tr.cluster = -1;
+      if (++tr.missed > params_.max_missed) {
+        ++retired_;
+        continue;
+      }
+    }
+    next.push_back(std::move(tr));
+  }
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    if (used[c]) continue;
+    Track tr;
+    tr.id = next_id_++;
+    tr.volume = fit_volume(clusters[c], params_.fit).volume;
+    tr.centroid = centroids[c];
+    tr.cluster = static_cast<int>(c);
+    ++born_;
+    next.push_back(std::move(tr));
+  }
+  tracks_ = std::move(next);
+}
+
+}  // namespace tg::geometry

@@ -1,0 +1,153 @@
+#include "world/proximity.h"
+
+#include <limits>
+
+#include "core/error.h"
+
+namespace tg::world {
+namespace {
+
+geometry::DistanceOutput query(const geometry::Volume& a, const geometry::Volume& b, geometry::DistanceCache* cache) {
+  geometry::DistanceInput in;
+  in.a = a.points;
+  in.b = b.points;
+  in.radius_a = a.radius;
+  in.radius_b = b.radius;
+  return geometry::distance(in, cache);
+}
+
+// Number of moving joints on the tree path between two links.
+int joint_hops(const model::KinematicTree& tree, int a, int b) {
+  std::vector<int> path_a;
+  for (int l = a; l >= 0; l = tree.link(l).parent) path_a.push_back(l);
+  int hops_b = 0;
+  for (int l = b; l >= 0; l = tree.link(l).parent) {
+    for (std::size_t k = 0; k < path_a.size(); ++k)
+      if (path_a[k] == l) {
+        int hops = hops_b;
+        for (std::size_t m = 0; m < k; ++m) hops += tree.link(path_a[m]).q_index >= 0 ? 1 : 0;
+        return hops;
+      }
+    hops_b += tree.link(l).q_index >= 0 ? 1 : 0;
+  }
+  return std::numeric_limits<int>::max();  // different robots
+}
+
+}  // namespace
+
+geometry::Volume prop_volume(const PropSpec& p, const Pose& X) {
+  switch (p.shape) {
+    case model::ShapeKind::Sphere: return geometry::Volume::sphere(X.translation(), p.radius);
+    case model::ShapeKind::Cylinder:
+      return geometry::Volume::capsule(X * Vec3(0, 0, -0.5 * p.length), X * Vec3(0, 0, 0.5 * p.length), p.radius);
+    case model::ShapeKind::Box: return geometry::Volume::box(X, p.size);
+    case model::ShapeKind::Mesh: break;
+  }
+  throw Error("prop '" + p.name + "': no volume for this shape");
+}
+
+Proximity::Proximity(std::shared_ptr<const Model> model) : model_(std::move(model)) {
+  const auto& lv = model_->link_volumes;
+  world_.resize(lv.size());
+  spheres_.resize(lv.size());
+  for (std::size_t i = 0; i < lv.size(); ++i) world_[i] = lv[i].volume;
+  // Pair list at the reference pose q = 0.
+  model::KinematicsData kin;
+  kin.resize(model_->tree);
+  forward_kinematics(model_->tree, VecX::Zero(model_->dof()), kin);
+  update_links(kin);
+  for (std::size_t i = 0; i < lv.size(); ++i)
+    for (std::size_t j = i + 1; j < lv.size(); ++j) {
+      const int li = lv[i].link, lj = lv[j].link;
+      if (li == lj) continue;
+      if (lv[i].robot != lv[j].robot) {
+        // Two fixed bases never move relative to each other.
+        if (model_->tree.link(li).parent < 0 && model_->tree.link(lj).parent < 0) continue;
+      } else {
+        if (joint_hops(model_->tree, li, lj) <= 1) continue;
+        if (query(world_[i], world_[j], nullptr).distance <= 0.0) continue;
+      }
+      pairs_.emplace_back(static_cast<int>(i), static_cast<int>(j));
+    }
+  pair_cache_.assign(pairs_.size(), {});
+}
+
+void Proximity::update_links(const model::KinematicsData& kin) {
+  const auto& lv = model_->link_volumes;
+  for (std::size_t i = 0; i < lv.size(); ++i) {
+    geometry::transform_points(kin.X_WL[static_cast<std::size_t>(lv[i].link)], lv[i].volume.points, world_[i].points);
+    world_[i].radius = lv[i].volume.radius;
+    spheres_[i] = geometry::bounding_sphere(world_[i].points, world_[i].radius);
+  }
+}
+
+void Proximity::nearest_obstacles(std::span<const geometry::Volume> obstacles, double cutoff,
+                                  std::vector<ObstacleDistance>& out) {
+  const std::size_t nv = world_.size();
+  if (obstacles.size() > cache_obstacles_) {
+    // Grow the warm-start table (rare: when more obstacles appear than ever before).
+    std::vector<geometry::DistanceCache> grown(nv * obstacles.size());
+    for (std::size_t v = 0; v < nv; ++v)
+      for (std::size_t o = 0; o < cache_obstacles_; ++o) grown[v * obstacles.size() + o] = obstacle_cache_[v * cache_obstacles_ + o];
+    obstacle_cache_ = std::move(grown);
+    cache_obstacles_ = obstacles.size();
+  }
+  // Obstacle bounding spheres, on the stack for the usual handful.
+  constexpr std::size_t kLocal = 32;
+  geometry::BoundingSphere local[kLocal];
+  std::vector<geometry::BoundingSphere> heap;
+  geometry::BoundingSphere* osph = local;
+  if (obstacles.size() > kLocal) {
+    heap.resize(obstacles.size());
+    osph = heap.data();
+  }
+  for (std::size_t o = 0; o < obstacles.size(); ++o) osph[o] = geometry::bounding_sphere(obstacles[o].points, obstacles[o].radius);
+  out.resize(nv);
+  for (std::size_t v = 0; v < nv; ++v) {
+    ObstacleDistance& r = out[v];
+    r.volume = static_cast<int>(v);
+    r.link = model_->link_volumes[v].link;
+    r.obstacle = -1;
+    r.result = {};
+    r.result.distance = std::numeric_limits<double>::infinity();
+    double best = cutoff;
+    for (std::size_t o = 0; o < obstacles.size(); ++o) {
+      const double lower = (spheres_[v].center - osph[o].center).norm() - spheres_[v].radius - osph[o].radius;
+      if (lower >= best) {
+        ++stats_.culled;
+        continue;
+      }
+      ++stats_.queries;
+      const auto d = query(world_[v], obstacles[o], &obstacle_cache_[v * cache_obstacles_ + o]);
+      if (d.distance < best) {
+        best = d.distance;
+        r.obstacle = static_cast<int>(o);
+        r.result = d;
+      }
+    }
+  }
+}
+
+void Proximity::link_pairs(double cutoff, std::vector<LinkPairDistance>& out) {
+  out.resize(pairs_.size());
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    const auto [a, b] = pairs_[k];
+    LinkPairDistance& r = out[k];
+    r.volume_a = a;
+    r.volume_b = b;
+    r.link_a = model_->link_volumes[static_cast<std::size_t>(a)].link;
+    r.link_b = model_->link_volumes[static_cast<std::size_t>(b)].link;
+    const auto& sa = spheres_[static_cast<std::size_t>(a)];
+    const auto& sb = spheres_[static_cast<std::size_t>(b)];
+    if ((sa.center - sb.center).norm() - sa.radius - sb.radius >= cutoff) {
+      ++stats_.culled;
+      r.result = {};
+      r.result.distance = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    ++stats_.queries;
+    r.result = query(world_[static_cast<std::size_t>(a)], world_[static_cast<std::size_t>(b)], &pair_cache_[k]);
+  }
+}
+
+}  // namespace tg::world
