@@ -16,7 +16,7 @@ twinguard_layer(model
 
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)
 twinguard_layer(geometry
-  SOURCES geometry/volume.cpp geometry/distance.cpp geometry/hull.cpp geometry/fit_volume.cpp geometry/tracker.cpp
+  SOURCES geometry/volume.cpp geometry/distance.cpp geometry/hull.cpp geometry/quickhull.cpp geometry/fit_volume.cpp geometry/tracker.cpp
   DEPS tg_core PkgConfig::QHULL_R)
 
 twinguard_layer(world

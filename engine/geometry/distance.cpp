@@ -396,7 +396,8 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache) {
     }
   }
   if (s.n == 0) {
-    s.v[0] = {in.a[0] - in.b[0], 0, 0};
+    // Cold start: the extreme vertex towards b from a's first point, not an arbitrary pair.
+    s.v[0] = support(in, in.b[0] - in.a[0]);
     s.lambda[0] = 1.0;
     s.n = 1;
   }

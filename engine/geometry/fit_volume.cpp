@@ -36,6 +36,16 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
   double used = p.r_init;  // the radius of the last removal pass
   std::vector<Vec3> simpler;
   simpler.reserve(pts.size());
+  // gap[i]: distance from point i to the hull of the others. Removing points only shrinks the
+  // hull, so a stored gap is a lower bound of the current one: a point whose stored gap exceeds
+  // r cannot be covered and needs no query. The decisions are exactly the paper's, in order.
+  auto gap_of = [&](std::size_t i) {
+    simpler.clear();
+    for (std::size_t k = 0; k < pts.size(); ++k)
+      if (k != i) simpler.push_back(pts[k]);
+    return point_distance(pts[i], simpler, 0.0);
+  };
+  std::vector<double> gap(pts.size(), -1.0);  // -1: not computed yet (always a candidate)
   while (static_cast<int>(pts.size()) > p.n_max) {
     if (out.passes >= p.max_passes)
       throw Error("volume fit: still " + std::to_string(pts.size()) + " points after " + std::to_string(p.max_passes) +
@@ -43,11 +53,14 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
     ++out.passes;
     used = r;
     for (std::size_t i = 0; i < pts.size() && pts.size() > 1;) {
-      simpler.clear();
-      for (std::size_t k = 0; k < pts.size(); ++k)
-        if (k != i) simpler.push_back(pts[k]);
-      if (point_distance(pts[i], simpler, r) <= 0.0) {
+      if (gap[i] > r) {
+        ++i;
+        continue;
+      }
+      gap[i] = gap_of(i);
+      if (gap[i] <= r) {
         pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
+        gap.erase(gap.begin() + static_cast<std::ptrdiff_t>(i));
       } else {
         ++i;
       }

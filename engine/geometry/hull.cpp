@@ -11,6 +11,7 @@ extern "C" {
 #include <string>
 
 #include "core/error.h"
+#include "geometry/quickhull.h"
 
 namespace tg::geometry {
 namespace {
@@ -65,7 +66,14 @@ Hull qhull_solid(std::span<const Vec3> points) {
     vertexT* vertex;
     FORALLvertices h.vertices.push_back(qh_pointid(qh, vertex->point));
     facetT* facet;
-    FORALLfacets++ h.facets;
+    FORALLfacets {
+      ++h.facets;
+      std::array<int, 3> tri{};
+      int k = 0;
+      vertexT** vertexp;
+      FOREACHvertex_(facet->vertices) if (k < 3) tri[static_cast<std::size_t>(k++)] = qh_pointid(qh, vertex->point);
+      if (k == 3) h.triangles.push_back(tri);
+    }
   }
   qh_freeqhull(qh, !qh_ALL);
   int curlong = 0, totlong = 0;
@@ -79,6 +87,15 @@ Hull qhull_solid(std::span<const Vec3> points) {
     throw Error("convex hull failed (Qhull code " + std::to_string(code) + "): " + message);
   }
   std::sort(h.vertices.begin(), h.vertices.end());
+  // Wind every triangle outward: its normal points away from an interior point.
+  Vec3 inside = Vec3::Zero();
+  for (int i : h.vertices) inside += points[static_cast<std::size_t>(i)];
+  inside /= static_cast<double>(h.vertices.size());
+  for (auto& t : h.triangles) {
+    const Vec3& a = points[static_cast<std::size_t>(t[0])];
+    const Vec3 n = (points[static_cast<std::size_t>(t[1])] - a).cross(points[static_cast<std::size_t>(t[2])] - a);
+    if (n.dot(inside - a) > 0.0) std::swap(t[1], t[2]);
+  }
   return h;
 }
 
@@ -94,7 +111,7 @@ const char* hull_kind_name(HullKind k) {
   return "?";
 }
 
-Hull convex_hull(std::span<const Vec3> points) {
+Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
   if (points.empty()) throw Error("convex hull of an empty point set");
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!points[i].allFinite())
@@ -135,6 +152,13 @@ Hull convex_hull(std::span<const Vec3> points) {
     return h;
   }
   if (extent[0] > kFlat * size && points.size() >= 4) {
+    if (method == HullMethod::Fast) {
+      Hull fast;
+      if (quickhull(points, fast.vertices, fast.triangles)) {
+        fast.facets = static_cast<int>(fast.triangles.size());
+        return fast;
+      }
+    }
     try {
       return qhull_solid(points);
     } catch (const Error&) {
@@ -147,6 +171,15 @@ Hull convex_hull(std::span<const Vec3> points) {
     p2[i] = Eigen::Vector2d(axes.col(2).dot(points[i] - mean), axes.col(1).dot(points[i] - mean));
   h.vertices = hull_2d(p2);
   std::sort(h.vertices.begin(), h.vertices.end());
+  // Wind every triangle outward: its normal points away from an interior point.
+  Vec3 inside = Vec3::Zero();
+  for (int i : h.vertices) inside += points[static_cast<std::size_t>(i)];
+  inside /= static_cast<double>(h.vertices.size());
+  for (auto& t : h.triangles) {
+    const Vec3& a = points[static_cast<std::size_t>(t[0])];
+    const Vec3 n = (points[static_cast<std::size_t>(t[1])] - a).cross(points[static_cast<std::size_t>(t[2])] - a);
+    if (n.dot(inside - a) > 0.0) std::swap(t[1], t[2]);
+  }
   return h;
 }
 

@@ -4,3 +4,10 @@ target_link_libraries(world_bench PRIVATE tg_world benchmark::benchmark twinguar
 target_include_directories(world_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 target_compile_definitions(world_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
   TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")
+
+add_executable(geometry_bench geometry_bench.cpp)
+target_link_libraries(geometry_bench PRIVATE tg_world benchmark::benchmark ${FCL_LINK_LIBRARIES} twinguard_warnings twinguard_sanitize)
+target_include_directories(geometry_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_include_directories(geometry_bench SYSTEM PRIVATE ${FCL_INCLUDE_DIRS})
+target_compile_definitions(geometry_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
+  TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")

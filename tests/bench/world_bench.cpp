@@ -43,7 +43,8 @@ void BM_FkAndAllLinkJacobians(benchmark::State& bs) {
       sink += J(0, 0);
     }
   }
-  benchmark::DoNotOptimize(sink);
+  const double total = sink;
+  benchmark::DoNotOptimize(total);
   bs.counters["links"] = m->tree.link_count();
 }
 

@@ -49,10 +49,30 @@ TEST(Hull, StanfordBunny) {
   TG_REQUIRE_SHARED(path, "pcl-bun0/bun0.pcd");
   const auto pts = read_ascii_pcd(path);
   ASSERT_EQ(pts.size(), 397u);
-  const Hull h = convex_hull(pts);
-  EXPECT_EQ(h.kind, HullKind::Solid);
-  EXPECT_EQ(h.facets, 206);
-  EXPECT_EQ(h.vertices.size(), 105u);
+  for (HullMethod m : {HullMethod::Qhull, HullMethod::Fast}) {
+    const Hull h = convex_hull(pts, m);
+    EXPECT_EQ(h.kind, HullKind::Solid);
+    EXPECT_EQ(h.facets, 206);
+    EXPECT_EQ(h.vertices.size(), 105u);
+  }
+  EXPECT_EQ(convex_hull(pts, HullMethod::Fast).vertices, convex_hull(pts, HullMethod::Qhull).vertices);
+}
+
+TEST(Hull, OurQuickhullMatchesQhullOnRandomClouds) {
+  std::mt19937 rng(17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<Vec3> pts;
+    const int n = 4 + trial * 10;
+    for (int i = 0; i < n; ++i) {
+      if (trial % 3 == 0) pts.emplace_back(u(rng), u(rng), u(rng));  // box-like
+      else pts.emplace_back(0.2 * g(rng), 0.1 * g(rng), 0.4 * g(rng) + 1.0);  // blob
+    }
+    const Hull fast = convex_hull(pts, HullMethod::Fast), ref = convex_hull(pts, HullMethod::Qhull);
+    ASSERT_EQ(fast.vertices, ref.vertices) << "trial " << trial;
+    EXPECT_EQ(fast.facets, ref.facets) << "trial " << trial;
+  }
 }
 
 TEST(Hull, CubeWithInnerPoints) {
@@ -60,9 +80,16 @@ TEST(Hull, CubeWithInnerPoints) {
   for (int i = 0; i < 8; ++i) pts.emplace_back(i & 1, (i >> 1) & 1, (i >> 2) & 1);
   pts.emplace_back(0.5, 0.5, 0.5);
   pts.emplace_back(0.2, 0.3, 0.4);
-  const Hull h = convex_hull(pts);
+  const Hull h = convex_hull(pts, HullMethod::Qhull);
   EXPECT_EQ(h.vertices, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
   EXPECT_EQ(h.facets, 12);
+  ASSERT_EQ(h.triangles.size(), 12u);
+  const Vec3 centre(0.5, 0.5, 0.5);
+  for (const auto& t : h.triangles) {
+    const Vec3& a = pts[static_cast<std::size_t>(t[0])];
+    const Vec3 n = (pts[static_cast<std::size_t>(t[1])] - a).cross(pts[static_cast<std::size_t>(t[2])] - a);
+    EXPECT_LT(n.dot(centre - a), 0.0) << "inward triangle";
+  }
 }
 
 TEST(Hull, DegenerateClustersNeedNoQhull) {

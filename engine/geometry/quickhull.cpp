@@ -1,0 +1,195 @@
+#include "geometry/quickhull.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tg::geometry {
+namespace {
+
+struct Face {
+  int v[3];
+  Vec3 n;
+  double d;
+  std::vector<int> outside;
+  int farthest = -1;
+  double far_dist = 0.0;
+  bool alive = true;
+};
+
+class Builder {
+ public:
+  Builder(std::span<const Vec3> p, double eps) : p_(p), eps_(eps) {}
+
+  bool add_face(int a, int b, int c, const Vec3& interior) {
+    Face f;
+    f.v[0] = a;
+    f.v[1] = b;
+    f.v[2] = c;
+    const Vec3 n = (p_[static_cast<std::size_t>(b)] - p_[static_cast<std::size_t>(a)])
+                       .cross(p_[static_cast<std::size_t>(c)] - p_[static_cast<std::size_t>(a)]);
+    const double len = n.norm();
+    if (!(len > eps_ * eps_)) return false;
+    f.n = n / len;
+    f.d = f.n.dot(p_[static_cast<std::size_t>(a)]);
+    if (f.n.dot(interior) - f.d > -eps_) return false;  // interior must be strictly inside
+    faces_.push_back(std::move(f));
+    return true;
+  }
+
+  // Puts point i in the outside set of the first face (from `first`) it is above.
+  void assign(int i, std::size_t first) {
+    const Vec3& q = p_[static_cast<std::size_t>(i)];
+    for (std::size_t k = first; k < faces_.size(); ++k) {
+      Face& f = faces_[k];
+      if (!f.alive) continue;
+      const double h = f.n.dot(q) - f.d;
+      if (h > eps_) {
+        f.outside.push_back(i);
+        if (h > f.far_dist) {
+          f.far_dist = h;
+          f.farthest = i;
+        }
+        return;
+      }
+    }
+  }
+
+  bool build(int i0, int i1, int i2, int i3, std::vector<int>& vertices, std::vector<std::array<int, 3>>& tris) {
+    const Vec3 interior = 0.25 * (p_[static_cast<std::size_t>(i0)] + p_[static_cast<std::size_t>(i1)] +
+                                  p_[static_cast<std::size_t>(i2)] + p_[static_cast<std::size_t>(i3)]);
+    // Orient the tetrahedron so that (i0, i1, i2) faces away from i3.
+    const Vec3 n = (p_[static_cast<std::size_t>(i1)] - p_[static_cast<std::size_t>(i0)])
+                       .cross(p_[static_cast<std::size_t>(i2)] - p_[static_cast<std::size_t>(i0)]);
+    if (n.dot(p_[static_cast<std::size_t>(i3)] - p_[static_cast<std::size_t>(i0)]) > 0.0) std::swap(i1, i2);
+    if (!add_face(i0, i1, i2, interior) || !add_face(i0, i3, i1, interior) || !add_face(i1, i3, i2, interior) ||
+        !add_face(i2, i3, i0, interior))
+      return false;
+    for (int i = 0; i < static_cast<int>(p_.size()); ++i)
+      if (i != i0 && i != i1 && i != i2 && i != i3) assign(i, 0);
+
+    std::vector<std::size_t> visible;
+    std::vector<std::array<int, 2>> horizon;
+    std::vector<int> orphans;
+    const std::size_t max_steps = 4 * p_.size() + 16;
+    for (std::size_t step = 0;; ++step) {
+      if (step > max_steps) return false;
+      std::size_t fi = faces_.size();
+      for (std::size_t k = 0; k < faces_.size(); ++k)
+        if (faces_[k].alive && !faces_[k].outside.empty()) {
+          fi = k;
+          break;
+        }
+      if (fi == faces_.size()) break;
+      const int apex = faces_[fi].farthest;
+      const Vec3& q = p_[static_cast<std::size_t>(apex)];
+      visible.clear();
+      for (std::size_t k = 0; k < faces_.size(); ++k)
+        if (faces_[k].alive && faces_[k].n.dot(q) - faces_[k].d > eps_) visible.push_back(k);
+      // Horizon: directed edges of visible faces whose reverse is not on another visible face.
+      horizon.clear();
+      for (std::size_t k : visible)
+        for (int e = 0; e < 3; ++e) {
+          const int a = faces_[k].v[e], b = faces_[k].v[(e + 1) % 3];
+          bool shared = false;
+          for (std::size_t m : visible) {
+            const Face& g = faces_[m];
+            for (int t = 0; t < 3 && !shared; ++t) shared = g.v[t] == b && g.v[(t + 1) % 3] == a;
+            if (shared) break;
+          }
+          if (!shared) horizon.push_back({a, b});
+        }
+      if (horizon.size() < 3) return false;
+      orphans.clear();
+      for (std::size_t k : visible) {
+        faces_[k].alive = false;
+        for (int i : faces_[k].outside)
+          if (i != apex) orphans.push_back(i);
+        faces_[k].outside.clear();
+        faces_[k].outside.shrink_to_fit();
+      }
+      const std::size_t first_new = faces_.size();
+      for (const auto& e : horizon)
+        if (!add_face(e[0], e[1], apex, interior)) return false;
+      for (int i : orphans) assign(i, first_new);
+    }
+    std::vector<bool> used(p_.size(), false);
+    for (const Face& f : faces_) {
+      if (!f.alive) continue;
+      tris.push_back({f.v[0], f.v[1], f.v[2]});
+      for (int v : f.v) used[static_cast<std::size_t>(v)] = true;
+    }
+    for (std::size_t i = 0; i < used.size(); ++i)
+      if (used[i]) vertices.push_back(static_cast<int>(i));
+    // Euler check for a closed triangulated sphere: F = 2V - 4.
+    return tris.size() == 2 * vertices.size() - 4;
+  }
+
+ private:
+  std::span<const Vec3> p_;
+  double eps_;
+  std::vector<Face> faces_;
+};
+
+}  // namespace
+
+bool quickhull(std::span<const Vec3> p, std::vector<int>& vertices, std::vector<std::array<int, 3>>& triangles) {
+  vertices.clear();
+  triangles.clear();
+  if (p.size() < 4) return false;
+  // Extreme points along the axes give the first edge; then the farthest from it and from
+  // the plane through the three.
+  int ext[6] = {0, 0, 0, 0, 0, 0};
+  double scale = 0.0;
+  for (int i = 0; i < static_cast<int>(p.size()); ++i) {
+    const Vec3& q = p[static_cast<std::size_t>(i)];
+    for (int d = 0; d < 3; ++d) {
+      if (q[d] < p[static_cast<std::size_t>(ext[2 * d])][d]) ext[2 * d] = i;
+      if (q[d] > p[static_cast<std::size_t>(ext[2 * d + 1])][d]) ext[2 * d + 1] = i;
+    }
+    scale = std::max(scale, q.cwiseAbs().maxCoeff());
+  }
+  const double eps = 1e-11 * (1.0 + scale);
+  int i0 = ext[0], i1 = ext[1];
+  double best = -1.0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = a + 1; b < 6; ++b) {
+      const double d = (p[static_cast<std::size_t>(ext[a])] - p[static_cast<std::size_t>(ext[b])]).squaredNorm();
+      if (d > best) {
+        best = d;
+        i0 = ext[a];
+        i1 = ext[b];
+      }
+    }
+  const Vec3 a = p[static_cast<std::size_t>(i0)], u = (p[static_cast<std::size_t>(i1)] - a).normalized();
+  int i2 = -1;
+  best = 0.0;
+  for (int i = 0; i < static_cast<int>(p.size()); ++i) {
+    const Vec3 w = p[static_cast<std::size_t>(i)] - a;
+    const double d = (w - u * u.dot(w)).squaredNorm();
+    if (d > best) {
+      best = d;
+      i2 = i;
+    }
+  }
+  if (i2 < 0) return false;
+  const Vec3 n = u.cross(p[static_cast<std::size_t>(i2)] - a).normalized();
+  int i3 = -1;
+  best = 0.0;
+  for (int i = 0; i < static_cast<int>(p.size()); ++i) {
+    const double d = std::abs(n.dot(p[static_cast<std::size_t>(i)] - a));
+    if (d > best) {
+      best = d;
+      i3 = i;
+    }
+  }
+  if (i3 < 0 || best <= 1e3 * eps) return false;
+  Builder b(p, eps);
+  if (!b.build(i0, i1, i2, i3, vertices, triangles)) {
+    vertices.clear();
+    triangles.clear();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace tg::geometry
