@@ -9,11 +9,14 @@ std::string usage_text() {
 
 Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
+  twinguard plot TABLE.csv --x COLUMN --y COLUMN[,COLUMN...] --out FILE.png
+                 [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T] [--markers]
   twinguard --help
   twinguard --version
 
 Commands:
   run          Run a scene script (default: scenes/dual_arm_tour.lua).
+  plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
 
 Options:
   --set NAME=VALUE  Override a parameter that the scene declares with tg.param
@@ -34,6 +37,54 @@ Exit status: 0 success, 1 the scene failed, 2 bad command line or missing file.
 )";
 }
 
+namespace {
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t comma = s.find(',', start);
+    const std::string item = s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (!item.empty()) out.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+Command parse_plot(const std::vector<std::string>& args) {
+  Command cmd;
+  cmd.kind = Command::Kind::Plot;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* opt) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
+      return args[++i];
+    };
+    if (a == "--x") cmd.x_column = value("--x");
+    else if (a == "--y") cmd.y_columns = split_list(value("--y"));
+    else if (a == "--right") cmd.right_columns = split_list(value("--right"));
+    else if (a == "--out") cmd.png = value("--out");
+    else if (a == "--title") cmd.title = value("--title");
+    else if (a == "--xlabel") cmd.xlabel = value("--xlabel");
+    else if (a == "--ylabel") cmd.ylabel = value("--ylabel");
+    else if (a == "--markers") cmd.markers = true;
+    else if (a == "-h" || a == "--help") {
+      cmd.kind = Command::Kind::Help;
+      return cmd;
+    } else if (!a.empty() && a[0] == '-') throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
+    else if (cmd.csv.empty()) cmd.csv = a;
+    else throw UsageError{"unexpected argument '" + a + "' (one table per plot)"};
+  }
+  if (cmd.csv.empty()) throw UsageError{"plot needs a CSV file"};
+  if (cmd.x_column.empty()) throw UsageError{"plot needs --x COLUMN"};
+  if (cmd.y_columns.empty() && cmd.right_columns.empty()) throw UsageError{"plot needs --y COLUMN[,COLUMN...]"};
+  if (cmd.png.empty()) throw UsageError{"plot needs --out FILE.png"};
+  return cmd;
+}
+
+}  // namespace
+
 Command parse_command_line(const std::vector<std::string>& args) {
   Command cmd;
   if (args.empty()) return cmd;
@@ -44,6 +95,7 @@ Command parse_command_line(const std::vector<std::string>& args) {
     cmd.kind = Command::Kind::Version;
     return cmd;
   }
+  if (first == "plot") return parse_plot(args);
   if (first != "run") {
     if (!first.empty() && first[0] == '-') throw UsageError{"unknown option '" + first + "' (see twinguard --help)"};
     throw UsageError{"unknown command '" + first + "' (see twinguard --help)"};

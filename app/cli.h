@@ -7,12 +7,16 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot } kind = Kind::Help;
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
   std::string out_dir;  // empty: a new folder under out/
   bool quiet = false;
+  // plot
+  std::string csv, x_column, title, xlabel, ylabel, png;
+  std::vector<std::string> y_columns, right_columns;
+  bool markers = false;
 };
 
 // Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.

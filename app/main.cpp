@@ -8,6 +8,8 @@
 #include <iostream>
 
 #include "cli.h"
+#include "report/csv.h"
+#include "report/plot.h"
 #include "script/runtime.h"
 
 namespace {
@@ -82,6 +84,38 @@ int run(const tg::app::Command& cmd) {
   return 0;
 }
 
+int plot(const tg::app::Command& cmd) {
+  if (!fs::exists(cmd.csv)) {
+    std::cerr << "twinguard: CSV file not found: " << cmd.csv << "\n";
+    return 2;
+  }
+  try {
+    const tg::report::Table t = tg::report::read_csv(cmd.csv);
+    auto column = [&](const std::string& name) {
+      const int c = t.column(name);
+      if (c < 0) {
+        std::string known;
+        for (const auto& k : t.columns) known += (known.empty() ? "" : ", ") + k;
+        throw tg::Error(cmd.csv + ": no column '" + name + "'; columns are: " + known);
+      }
+      return t.values(c);
+    };
+    tg::report::Plot p;
+    p.title = cmd.title.empty() ? cmd.csv : cmd.title;
+    p.xlabel = cmd.xlabel.empty() ? cmd.x_column : cmd.xlabel;
+    p.ylabel = cmd.ylabel;
+    const std::vector<double> x = column(cmd.x_column);
+    for (const auto& y : cmd.y_columns) p.series.push_back({y, x, column(y), cmd.markers, false});
+    for (const auto& y : cmd.right_columns) p.series.push_back({y, x, column(y), cmd.markers, true});
+    tg::report::write_png(p, cmd.png);
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 1;
+  }
+  std::cout << "twinguard: wrote " << cmd.png << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -100,6 +134,7 @@ int main(int argc, char** argv) {
                 << ", " << LUA_RELEASE << "\n";
       return 0;
     case tg::app::Command::Kind::Run: return run(cmd);
+    case tg::app::Command::Kind::Plot: return plot(cmd);
   }
   return 0;
 }

@@ -20,8 +20,9 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"sensors", {"core", "render"}},
     {"perception", {"core", "geometry"}},
     {"control", {"core", "model"}},
-    {"tuning", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control"}},
-    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "tuning"}},
+    {"report", {"core"}},  // plots and tables of results
+    {"tuning", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "report"}},
+    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "tuning", "report"}},
 };
 
 // The path of an #include line, or "" for any other line.

@@ -2,8 +2,10 @@
 // handle into a Sim). Handles hold owning or weak references, never raw pointers, so a
 // script cannot crash the process through a closed simulation or a removed prop.
 #include <cstdio>
+#include <limits>
 
 #include "script/lua_support.h"
+#include "world/proximity.h"
 #include "world/state.h"
 
 namespace tg::script {
@@ -19,6 +21,7 @@ struct ModelBox {
 struct SimBox {
   std::shared_ptr<world::State> state;
   std::size_t record = 0;  // index into Runtime::Impl::sims
+  std::unique_ptr<world::Proximity> proximity;  // made on first use
 };
 struct PropBox {
   std::weak_ptr<world::State> state;
@@ -355,6 +358,98 @@ int sim_close(lua_State* L) {
   return 0;
 }
 
+world::Proximity& proximity_of(lua_State* L, int i) {
+  SimBox& b = check_sim_box(L, i);
+  world::State& s = check_sim(L, i);
+  if (!b.proximity) b.proximity = std::make_unique<world::Proximity>(s.model_ptr());
+  b.proximity->update_links(s.kinematics());
+  return *b.proximity;
+}
+
+double optional_cutoff(lua_State* L, int i) {
+  const double c = luaL_optnumber(L, i, std::numeric_limits<double>::infinity());
+  if (!(c > 0.0)) throw Error("cutoff must be > 0");
+  return c;
+}
+
+// sim:link_volumes() -> {{link, points (world), radius}, ...}
+int sim_link_volumes(lua_State* L) {
+  world::Proximity& prox = proximity_of(L, 1);
+  const world::Model& m = check_sim(L, 1).model();
+  lua_createtable(L, static_cast<int>(prox.world_volumes().size()), 0);
+  for (std::size_t i = 0; i < prox.world_volumes().size(); ++i) {
+    lua_push_volume(L, prox.world_volumes()[i]);
+    lua_pushstring(L, m.tree.link(m.link_volumes[i].link).name.c_str());
+    lua_setfield(L, -2, "link");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// sim:obstacle_distances(obstacles [, cutoff]) -> per link volume {link, obstacle, distance,
+// link_point, obstacle_point, normal}; obstacle is nil when none is within the cutoff.
+int sim_obstacle_distances(lua_State* L) {
+  world::Proximity& prox = proximity_of(L, 1);
+  const world::Model& m = check_sim(L, 1).model();
+  luaL_checktype(L, 2, LUA_TTABLE);
+  std::vector<geometry::Volume> obstacles;
+  const int n = static_cast<int>(luaL_len(L, 2));
+  for (int i = 1; i <= n; ++i) {
+    lua_geti(L, 2, i);
+    const std::string what = "sim:obstacle_distances obstacle " + std::to_string(i);
+    obstacles.push_back(lua_check_volume(L, -1, what.c_str()));
+    lua_pop(L, 1);
+  }
+  std::vector<world::ObstacleDistance> out;
+  prox.nearest_obstacles(obstacles, optional_cutoff(L, 3), out);
+  lua_createtable(L, static_cast<int>(out.size()), 0);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto& r = out[i];
+    lua_createtable(L, 0, 6);
+    lua_pushstring(L, m.tree.link(r.link).name.c_str());
+    lua_setfield(L, -2, "link");
+    lua_pushnumber(L, r.result.distance);
+    lua_setfield(L, -2, "distance");
+    if (r.obstacle >= 0) {
+      lua_pushinteger(L, r.obstacle + 1);
+      lua_setfield(L, -2, "obstacle");
+      push_vec3(L, r.result.point_a);
+      lua_setfield(L, -2, "link_point");
+      push_vec3(L, r.result.point_b);
+      lua_setfield(L, -2, "obstacle_point");
+      push_vec3(L, r.result.normal);
+      lua_setfield(L, -2, "normal");
+    }
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// sim:link_pair_distances([cutoff]) -> {{link_a, link_b, distance, point_a, point_b}, ...}
+int sim_link_pair_distances(lua_State* L) {
+  world::Proximity& prox = proximity_of(L, 1);
+  const world::Model& m = check_sim(L, 1).model();
+  std::vector<world::LinkPairDistance> out;
+  prox.link_pairs(optional_cutoff(L, 2), out);
+  lua_createtable(L, static_cast<int>(out.size()), 0);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto& r = out[i];
+    lua_createtable(L, 0, 5);
+    lua_pushstring(L, m.tree.link(r.link_a).name.c_str());
+    lua_setfield(L, -2, "link_a");
+    lua_pushstring(L, m.tree.link(r.link_b).name.c_str());
+    lua_setfield(L, -2, "link_b");
+    lua_pushnumber(L, r.result.distance);
+    lua_setfield(L, -2, "distance");
+    push_vec3(L, r.result.point_a);
+    lua_setfield(L, -2, "point_a");
+    push_vec3(L, r.result.point_b);
+    lua_setfield(L, -2, "point_b");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
 // ---- Prop ----
 
 std::pair<world::State&, int> check_prop(lua_State* L, int i) {
@@ -376,6 +471,13 @@ int prop_set_pose(lua_State* L) {
   luaL_checktype(L, 2, LUA_TTABLE);
   s.set_prop_pose(p, get_pose(L, 2, "prop:set_pose"));
   return 0;
+}
+
+// prop:volume() -> the prop as a KCCD volume at its current pose (cylinders become capsules)
+int prop_volume(lua_State* L) {
+  auto [s, p] = check_prop(L, 1);
+  lua_push_volume(L, world::prop_volume(s.model().props[static_cast<std::size_t>(p)], s.prop_pose(p)));
+  return 1;
 }
 
 int prop_remove(lua_State* L) {
@@ -429,8 +531,11 @@ void open_world_bindings(lua_State* L) {
       {"contacts", guarded<sim_contacts>}, {"prop", guarded<sim_prop>},
       {"hash", guarded<sim_hash>},         {"warnings", guarded<sim_warnings>},
       {"timings", guarded<sim_timings>},   {"log", guarded<sim_log>},
-      {"close", guarded<sim_close>},       {nullptr, nullptr}};
+      {"close", guarded<sim_close>},       {"link_volumes", guarded<sim_link_volumes>},
+      {"obstacle_distances", guarded<sim_obstacle_distances>},
+      {"link_pair_distances", guarded<sim_link_pair_distances>}, {nullptr, nullptr}};
   const luaL_Reg prop_methods[] = {{"pose", guarded<prop_pose>},     {"set_pose", guarded<prop_set_pose>},
+                                   {"volume", guarded<prop_volume>},
                                    {"remove", guarded<prop_remove>}, {"name", guarded<prop_name>},
                                    {"removed", guarded<prop_removed>}, {nullptr, nullptr}};
   new_type(L, kModel, model_methods, gc_box<ModelBox>);

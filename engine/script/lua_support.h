@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/types.h"
+#include "geometry/volume.h"
 #include "script/runtime.h"
 #include "world/model.h"
 
@@ -79,5 +80,9 @@ void open_world_bindings(lua_State* L);
 // Registers the scene-building functions (tg.param, tg.add_robot, ...) into the table on top.
 void open_scene_bindings(lua_State* L);
 void push_model(lua_State* L, std::shared_ptr<const world::Model> model);
+// Registers tg.distance, tg.hull, tg.fit_volume, tg.tracker and tg.plot into the table on top.
+void open_geometry_bindings(lua_State* L);
+geometry::Volume lua_check_volume(lua_State* L, int index, const char* fn);
+void lua_push_volume(lua_State* L, const geometry::Volume& v);
 
 }  // namespace tg::script

@@ -108,6 +108,24 @@ TEST(Command, DefaultSceneRunsAndWritesItsResults) {
   EXPECT_NE(read(d.path("res/params.json")).find("\"mode\""), std::string::npos);
 }
 
+TEST(Command, PlotDrawsCsvColumns) {
+  test::TempDir d;
+  const std::string csv = d.file("t.csv", "time,a,b\n0,1,2\n1,2,3\n2,0,1\n");
+  Result r = twinguard("plot " + csv + " --x time --y a,b --out " + d.path("t.png"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("t.png")));
+  r = twinguard("plot " + csv + " --x time --y c --out " + d.path("u.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, "twinguard: " + csv + ": no column 'c'; columns are: time, a, b\n");
+  r = twinguard("plot " + csv + " --y a --out x.png");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: plot needs --x COLUMN\n");
+  const std::string ragged = d.file("r.csv", "a,b\n1,2\n3\n");
+  r = twinguard("plot " + ragged + " --x a --y b --out " + d.path("r.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, "twinguard: " + ragged + ":3: 1 cells, the header has 2\n");
+}
+
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   test::TempDir d;
   const Result r = twinguard("run --quiet --out " + d.path("res"));

@@ -199,6 +199,75 @@ TEST(Runtime, ParametersComeBeforeCompile) {
       << r.error;
 }
 
+TEST(Runtime, VolumesDistancesAndFits) {
+  TempDir d;
+  SceneRun r(R"(
+local a = { points = { { 0, 0, 0 } }, radius = 0.5 }
+local b = { points = { { 2, 0, 0 }, { 2, 1, 0 } }, radius = 0.25 }
+local o = tg.distance(a, b)
+assert(math.abs(o.distance - 1.25) < 1e-12 and o.status == "separated", o.distance)
+assert(math.abs(o.point_b[1] - 1.75) < 1e-12)
+local pts = {}
+for i = 1, 200 do pts[i] = { math.random(), math.random() * 0.5, math.random() * 2 } end
+local h = tg.hull(pts)
+assert(h.kind == "solid" and #h.vertices >= 4 and h.facets == 2 * #h.vertices - 4)
+local v = tg.fit_volume(pts, { n_max = 8, r_step = 0.01 })
+assert(#v.points <= 8)
+for _, p in ipairs(pts) do
+  assert(tg.distance({ points = { p } }, v).distance <= 1e-9)
+end
+local flat = tg.fit_volume({ { 0, 0, 1 }, { 1, 0, 1 }, { 0, 1, 1 }, { 1, 1, 1 }, { 0.5, 0.5, 1 } })
+assert(flat.hull_kind == "planar" and #flat.points == 4)
+local tr = tg.tracker{ max_missed = 1 }
+local tracks = tr:update({ pts })
+assert(#tracks == 1 and tracks[1].id == 1 and tracks[1].cluster == 1)
+tr:update({})
+tr:update({})
+assert(#tr:tracks() == 0)
+)");
+  EXPECT_EQ(r.error, "");
+}
+
+TEST(Runtime, GeometryErrorsAreClear) {
+  SceneRun a("tg.fit_volume({ { 0, 0, 0 }, { 0, 0 / 0, 1 } })\n");
+  EXPECT_NE(a.error.find("scene.lua:1: volume fit: point 2 of 2 has a non-finite coordinate"), std::string::npos) << a.error;
+  SceneRun b("tg.fit_volume({ { 0, 0, 0 } }, { r_step = -1 })\n");
+  EXPECT_NE(b.error.find("r_step must be a finite number > 0"), std::string::npos) << b.error;
+  SceneRun c("tg.distance({ points = {} }, { points = { { 0, 0, 0 } } })\n");
+  EXPECT_NE(c.error.find("a volume needs at least one point"), std::string::npos) << c.error;
+  SceneRun e("tg.hull({ { 1, 2 } })\n");
+  EXPECT_NE(e.error.find("tg.hull point 1: expected 3 numbers, got 2"), std::string::npos) << e.error;
+}
+
+TEST(Runtime, RobotDistancesFromLua) {
+  SceneRun r(std::string(kCell) + R"(
+sim:set_q(require("dual_arm").home, "left")
+local vols = sim:link_volumes()
+assert(#vols == 16 and vols[1].link == "left_link_0" and #vols[1].points == 2)
+local table_volume = sim:prop("table"):volume()
+assert(#table_volume.points == 8)
+local near = sim:obstacle_distances({ table_volume, { points = { { 5, 5, 5 } }, radius = 0.1 } })
+assert(#near == 16)
+for _, n in ipairs(near) do assert(n.obstacle == 1 and n.distance > 0, n.link) end
+local cut = sim:obstacle_distances({ { points = { { 5, 5, 5 } }, radius = 0.1 } }, 0.5)
+for _, n in ipairs(cut) do assert(n.obstacle == nil and n.distance == math.huge) end
+local pairs_ = sim:link_pair_distances()
+assert(#pairs_ > 50)
+for _, p in ipairs(pairs_) do assert(p.distance > 0, p.link_a .. " " .. p.link_b) end
+)");
+  EXPECT_EQ(r.error, "");
+}
+
+TEST(Runtime, PlotWritesAPng) {
+  TempDir d;
+  const std::string png = d.path("p.png");
+  SceneRun r("tg.plot{ file = '" + png + "', title = 't', series = { { name = 'a', x = { 0, 1, 2 }, y = { 1, 0, 1 } } } }\n");
+  EXPECT_EQ(r.error, "");
+  EXPECT_TRUE(std::filesystem::exists(png));
+  SceneRun bad("tg.plot{ file = 'x.png', series = { { x = { 0, 1 }, y = { 1 } } } }\n");
+  EXPECT_NE(bad.error.find("has 2 x and 1 y values"), std::string::npos) << bad.error;
+}
+
 TEST(Runtime, SameSeedSameRandomNumbers) {
   const std::string code = "tg.metric('r', math.random())\n";
   SceneRun a(code), b(code);

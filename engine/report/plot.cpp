@@ -1,0 +1,166 @@
+#include "report/plot.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "core/error.h"
+
+namespace tg::report {
+namespace {
+
+const cv::Scalar kColors[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
+                              {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {127, 127, 127}};
+
+struct Range {
+  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
+  void add(double v) {
+    if (!std::isfinite(v)) return;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  bool valid() const { return lo <= hi; }
+  void pad() {
+    if (hi - lo < 1e-12) {
+      const double d = std::max(1e-3, std::abs(lo) * 0.1);
+      lo -= d;
+      hi += d;
+    }
+  }
+};
+
+// "Nice" tick step (1, 2 or 5 times a power of ten) for about n ticks.
+double tick_step(double span, int n) {
+  const double raw = span / n;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double r = raw / mag;
+  return (r < 1.5 ? 1.0 : r < 3.5 ? 2.0 : r < 7.5 ? 5.0 : 10.0) * mag;
+}
+
+std::string label(double v, double step) {
+  char buf[32];
+  const int decimals = step >= 1.0 ? 0 : static_cast<int>(std::ceil(-std::log10(step) - 1e-9));
+  std::snprintf(buf, sizeof buf, "%.*f", std::min(decimals, 6), std::abs(v) < step * 1e-6 ? 0.0 : v);
+  return buf;
+}
+
+void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.5, int thick = 1) {
+  cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(30, 30, 30), thick, cv::LINE_AA);
+}
+
+}  // namespace
+
+void write_png(const Plot& plot, const std::string& path) {
+  Range xr, yl, yr;
+  bool any_right = false;
+  for (const Series& s : plot.series) {
+    if (s.x.size() != s.y.size())
+      throw Error("plot '" + plot.title + "': series '" + s.name + "' has " + std::to_string(s.x.size()) + " x and " +
+                  std::to_string(s.y.size()) + " y values");
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      xr.add(s.x[i]);
+      (s.right_axis ? yr : yl).add(s.y[i]);
+    }
+    any_right = any_right || s.right_axis;
+  }
+  if (!xr.valid() || (!yl.valid() && !yr.valid())) throw Error("plot '" + plot.title + "': no finite data to draw");
+  if (!yl.valid()) yl = yr;
+  xr.pad();
+  yl.pad();
+  if (any_right) yr.pad();
+
+  cv::Mat img(plot.height, plot.width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int left = 100, right = any_right ? 80 : 30, top = 50, bottom = 60;
+  const cv::Rect area(left, top, plot.width - left - right, plot.height - top - bottom);
+  auto px = [&](double x) { return area.x + static_cast<int>(std::lround((x - xr.lo) / (xr.hi - xr.lo) * area.width)); };
+  auto py = [&](double y, const Range& r) {
+    return area.y + area.height - static_cast<int>(std::lround((y - r.lo) / (r.hi - r.lo) * area.height));
+  };
+  // Grid and ticks.
+  const double xs = tick_step(xr.hi - xr.lo, 8), ys = tick_step(yl.hi - yl.lo, 6);
+  for (double x = std::ceil(xr.lo / xs) * xs; x <= xr.hi + 1e-12 * xs; x += xs) {
+    cv::line(img, {px(x), area.y}, {px(x), area.y + area.height}, cv::Scalar(232, 232, 232));
+    text(img, label(x, xs), {px(x) - 14, area.y + area.height + 20}, 0.45);
+  }
+  for (double y = std::ceil(yl.lo / ys) * ys; y <= yl.hi + 1e-12 * ys; y += ys) {
+    cv::line(img, {area.x, py(y, yl)}, {area.x + area.width, py(y, yl)}, cv::Scalar(232, 232, 232));
+    const std::string t = label(y, ys);
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+    text(img, t, {area.x - 8 - sz.width, py(y, yl) + 5}, 0.45);
+  }
+  if (any_right) {
+    const double rs = tick_step(yr.hi - yr.lo, 6);
+    for (double y = std::ceil(yr.lo / rs) * rs; y <= yr.hi + 1e-12 * rs; y += rs)
+      text(img, label(y, rs), {area.x + area.width + 8, py(y, yr) + 5}, 0.45);
+  }
+  cv::rectangle(img, area, cv::Scalar(90, 90, 90));
+  // Data, then a faded box with the legend over it.
+  int k = 0;
+  for (const Series& s : plot.series) {
+    const cv::Scalar c = kColors[k++ % 8];
+    const Range& r = s.right_axis ? yr : yl;
+    std::vector<cv::Point> run;
+    auto flush = [&] {
+      if (run.size() > 1) cv::polylines(img, run, false, c, 2, cv::LINE_AA);
+      run.clear();
+    };
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+        flush();
+        continue;
+      }
+      const cv::Point p(px(s.x[i]), py(s.y[i], r));
+      if (s.markers) cv::circle(img, p, 4, c, cv::FILLED, cv::LINE_AA);
+      run.push_back(p);
+    }
+    flush();
+  }
+  int widest = 0;
+  for (const Series& s : plot.series) {
+    int base = 0;
+    widest = std::max(widest, cv::getTextSize(s.name + (s.right_axis ? " (right axis)" : ""), cv::FONT_HERSHEY_SIMPLEX,
+                                              0.5, 1, &base).width);
+  }
+  const cv::Rect box = cv::Rect(area.x + 6, area.y + 4, widest + 50, 20 * static_cast<int>(plot.series.size()) + 6) &
+                       cv::Rect(0, 0, img.cols, img.rows);
+  cv::Mat roi = img(box);
+  roi.convertTo(roi, -1, 0.2, 204.0);  // fade what is under the legend
+  k = 0;
+  for (const Series& s : plot.series) {
+    const int ly = area.y + 18 + 20 * k;
+    cv::line(img, {area.x + 12, ly - 5}, {area.x + 40, ly - 5}, kColors[k % 8], 3);
+    text(img, s.name + (s.right_axis ? " (right axis)" : ""), {area.x + 46, ly}, 0.5);
+    ++k;
+  }
+  text(img, plot.title, {left, 32}, 0.7, 2);
+  text(img, plot.xlabel, {area.x + area.width / 2 - 40, plot.height - 15}, 0.55);
+  // Vertical y label: draw horizontally into a strip and rotate it.
+  if (!plot.ylabel.empty()) {
+    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
+    text(strip, plot.ylabel, {10, 20}, 0.55);
+    cv::Mat rot;
+    cv::rotate(strip, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
+    rot.copyTo(img(cv::Rect(4, area.y, 30, area.height)));
+  }
+  if (any_right && !plot.ylabel_right.empty()) {
+    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
+    text(strip, plot.ylabel_right, {10, 20}, 0.55);
+    cv::Mat rot;
+    cv::rotate(strip, rot, cv::ROTATE_90_CLOCKWISE);
+    rot.copyTo(img(cv::Rect(plot.width - 32, area.y, 30, area.height)));
+  }
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, img);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": cannot write PNG: " + e.what());
+  }
+  if (!ok) throw Error(path + ": cannot write PNG");
+}
+
+}  // namespace tg::report

@@ -1,0 +1,26 @@
+#pragma once
+// Line and scatter plots written as PNG (OpenCV drawing): what runs and benchmarks use for
+// their figures (paper Fig. 10, 11, 13, 14). Axes get ticks from the data range.
+#include <string>
+#include <vector>
+
+namespace tg::report {
+
+struct Series {
+  std::string name;
+  std::vector<double> x, y;
+  bool markers = false;  // draw a dot at every point
+  bool right_axis = false;  // plot against the right-hand y axis
+};
+
+struct Plot {
+  std::string title, xlabel, ylabel, ylabel_right;
+  std::vector<Series> series;
+  int width = 900, height = 540;
+};
+
+// tg::Error when the file cannot be written, a series has x and y of different lengths, or
+// there is nothing finite to draw.
+void write_png(const Plot& plot, const std::string& path);
+
+}  // namespace tg::report
