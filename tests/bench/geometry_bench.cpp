@@ -258,6 +258,12 @@ void BM_HullOnly_Points(benchmark::State& bs) {
 }
 BENCHMARK(BM_HullOnly_Points)->Arg(100)->Arg(1000)->Arg(5000);
 
+void BM_HullQhull_Points(benchmark::State& bs) {
+  const auto pts = blob(static_cast<int>(bs.range(0)), 7, Vec3(1, 0, 1));
+  for (auto _ : bs) benchmark::DoNotOptimize(geometry::convex_hull(pts, geometry::HullMethod::Qhull).facets);
+}
+BENCHMARK(BM_HullQhull_Points)->Arg(100)->Arg(1000)->Arg(5000);
+
 void BM_Algorithm1_Objects(benchmark::State& bs) {
   std::vector<std::vector<Vec3>> objects;
   for (int k = 0; k < bs.range(0); ++k) objects.push_back(blob(1000, 11 + static_cast<std::uint32_t>(k), Vec3(k, 0, 1)));
