@@ -23,6 +23,10 @@ twinguard_layer(world
   SOURCES world/model.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp
   DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
+twinguard_layer(control
+  SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
+  DEPS tg_core tg_model)
+
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 twinguard_layer(report
   SOURCES report/plot.cpp report/csv.cpp
@@ -32,5 +36,5 @@ target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
           script/bind_world.cpp script/bind_geometry.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_report PkgConfig::LUA)
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_report PkgConfig::LUA)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

@@ -299,7 +299,8 @@ void State::command(const VecX& u) {
     }
     u_[i] = u[i];
     const double a = std::abs(u[i]);
-    if (a > m.qd_max[i]) scale = std::min(scale, m.qd_max[i] / a);
+    // A command already at the limit (up to rounding) is not a violation.
+    if (a > m.qd_max[i] * (1.0 + 1e-12)) scale = std::min(scale, m.qd_max[i] / a);
   }
   if (scale < 1.0) {
     ++warnings_.velocity_clamped;

@@ -1,0 +1,257 @@
+#include "control/controller.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace tg::control {
+namespace {
+
+// Rotation from actual to reference, as a rotation vector in the world (base) frame (Eq. 1).
+Vec3 rotation_error(const Mat3& R_a, const Mat3& R_r) {
+  const Eigen::AngleAxisd aa(R_a.transpose() * R_r);
+  return R_a * (aa.axis() * aa.angle());
+}
+
+Vec6 clamp6(const Vec6& y, const Vec6& ybar) { return y.cwiseMax(-ybar).cwiseMin(ybar); }
+
+void check_gains(const Vec6& kp, const Vec6& ybar, const Vec6& w, const std::string& name) {
+  if (!kp.allFinite() || (kp.array() < 0.0).any()) throw Error("task '" + name + "': kp must be finite and >= 0");
+  if (!ybar.allFinite() || (ybar.array() < 0.0).any()) throw Error("task '" + name + "': ybar must be finite and >= 0");
+  if (!w.allFinite() || (w.array() < 0.0).any()) throw Error("task '" + name + "': w must be finite and >= 0");
+}
+
+}  // namespace
+
+double avoidance_sigmoid(double d, double d0, double alpha) {
+  return 1.0 / (1.0 + std::exp(alpha * (1.0 - 2.0 * (d0 - d) / d0)));
+}
+
+double avoidance_weight(double d, double d0) {
+  if (d >= d0) return 0.0;
+  return std::clamp((d0 - d) / d0, 0.0, 1.0);
+}
+
+void validate(const ControllerParams& p) {
+  validate(p.solver);
+  if (!(std::isfinite(p.limits.position_margin) && p.limits.position_margin > 0.0))
+    throw Error("controller: position_margin must be > 0");
+  if (!(std::isfinite(p.limits.velocity_scale) && p.limits.velocity_scale > 0.0 && p.limits.velocity_scale <= 1.0))
+    throw Error("controller: velocity_scale must be in (0, 1]");
+}
+
+Controller::Controller(const model::KinematicTree& tree, const VecX& q_lower, const VecX& q_upper, const VecX& qd_max,
+                       const ControllerParams& params)
+    : tree_(tree), q_lower_(q_lower), q_upper_(q_upper), qd_max_(qd_max), params_(params), solver_(tree.dof()) {
+  validate(params_);
+  J_.resize(6, tree.dof());
+  J2_.resize(6, tree.dof());
+  u_.setZero(tree.dof());
+  link_input_.assign(static_cast<std::size_t>(tree.link_count()), -1);
+}
+
+int Controller::find_task(const std::string& name) const {
+  for (std::size_t i = 0; i < names_.size(); ++i)
+    if (names_[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+int Controller::add_pose_task(const PoseTaskSpec& spec) {
+  if (spec.name.empty() || find_task(spec.name) >= 0) throw Error("task name '" + spec.name + "' is empty or used twice");
+  if (spec.link < 0 || spec.link >= tree_.link_count()) throw Error("task '" + spec.name + "': no such link");
+  check_gains(spec.kp, spec.ybar, spec.w, spec.name);
+  validate(spec.reference, spec.name);
+  kinds_.push_back(Kind::Pose);
+  names_.push_back(spec.name);
+  slot_.push_back(static_cast<int>(pose_.size()));
+  pose_.push_back(spec);
+  reports_.emplace_back();
+  return task_count() - 1;
+}
+
+int Controller::add_keep_parallel(const KeepParallelSpec& spec) {
+  if (spec.name.empty() || find_task(spec.name) >= 0) throw Error("task name '" + spec.name + "' is empty or used twice");
+  if (spec.link < 0 || spec.other < 0 || spec.link >= tree_.link_count() || spec.other >= tree_.link_count() ||
+      spec.link == spec.other)
+    throw Error("task '" + spec.name + "': needs two different links");
+  check_gains(spec.kp, spec.ybar, spec.w, spec.name);
+  kinds_.push_back(Kind::Keep);
+  names_.push_back(spec.name);
+  slot_.push_back(static_cast<int>(keep_.size()));
+  keep_.push_back(spec);
+  keep_offset_.push_back(Pose::Identity());
+  keep_captured_.push_back(false);
+  reports_.emplace_back();
+  return task_count() - 1;
+}
+
+int Controller::add_avoidance(const AvoidSpec& spec) {
+  if (spec.name.empty() || find_task(spec.name) >= 0) throw Error("task name '" + spec.name + "' is empty or used twice");
+  for (int l : spec.links)
+    if (l < 0 || l >= tree_.link_count()) throw Error("task '" + spec.name + "': no such link");
+  if (!(std::isfinite(spec.d0) && spec.d0 > 0.0)) throw Error("task '" + spec.name + "': d0 must be > 0");
+  if (!(std::isfinite(spec.alpha) && spec.alpha > 0.0)) throw Error("task '" + spec.name + "': alpha must be > 0");
+  if (!spec.kp.allFinite() || (spec.kp.array() < 0.0).any() || !spec.ybar.allFinite() || (spec.ybar.array() < 0.0).any())
+    throw Error("task '" + spec.name + "': kp and ybar must be finite and >= 0");
+  kinds_.push_back(Kind::Avoid);
+  names_.push_back(spec.name);
+  slot_.push_back(static_cast<int>(avoid_.size()));
+  avoid_.push_back(spec);
+  reports_.emplace_back();
+  return task_count() - 1;
+}
+
+void Controller::set_parameter(const std::string& task, const std::string& name, double value) {
+  const int t = find_task(task);
+  if (t < 0) {
+    std::string known;
+    for (const auto& n : names_) known += (known.empty() ? "" : ", ") + n;
+    throw Error("unknown task '" + task + "'; tasks are: " + (known.empty() ? std::string("none") : known));
+  }
+  if (!std::isfinite(value) || value < 0.0) throw Error("task '" + task + "': " + name + " must be a finite number >= 0");
+  const std::size_t s = static_cast<std::size_t>(slot_[static_cast<std::size_t>(t)]);
+  switch (kinds_[static_cast<std::size_t>(t)]) {
+    case Kind::Pose:
+    case Kind::Keep: {
+      Vec6& kp = kinds_[static_cast<std::size_t>(t)] == Kind::Pose ? pose_[s].kp : keep_[s].kp;
+      Vec6& ybar = kinds_[static_cast<std::size_t>(t)] == Kind::Pose ? pose_[s].ybar : keep_[s].ybar;
+      Vec6& w = kinds_[static_cast<std::size_t>(t)] == Kind::Pose ? pose_[s].w : keep_[s].w;
+      if (name == "kp") kp.setConstant(value);
+      else if (name == "ybar") ybar.setConstant(value);
+      else if (name == "w") w.setConstant(value);
+      else throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, w)");
+      break;
+    }
+    case Kind::Avoid: {
+      AvoidSpec& a = avoid_[s];
+      if (name == "kp") a.kp.setConstant(value);
+      else if (name == "ybar") a.ybar.setConstant(value);
+      else if (name == "d0") {
+        if (value <= 0.0) throw Error("task '" + task + "': d0 must be > 0");
+        a.d0 = value;
+      } else if (name == "alpha") {
+        if (value <= 0.0) throw Error("task '" + task + "': alpha must be > 0");
+        a.alpha = value;
+      } else {
+        throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, d0, alpha)");
+      }
+      break;
+    }
+  }
+}
+
+void Controller::set_reference(int task, const MotionGenerator& reference) {
+  if (task < 0 || task >= task_count() || kinds_[static_cast<std::size_t>(task)] != Kind::Pose)
+    throw Error("set_reference: not a pose task");
+  validate(reference, names_[static_cast<std::size_t>(task)]);
+  pose_[static_cast<std::size_t>(slot_[static_cast<std::size_t>(task)])].reference = reference;
+}
+
+void Controller::reset_keep_parallel() { std::fill(keep_captured_.begin(), keep_captured_.end(), false); }
+
+const VecX& Controller::update(double t, const VecX& q, const model::KinematicsData& kin, std::span<const AvoidInput> avoid) {
+  solver_.clear();
+  // Nearest input per link (a link may have several volumes).
+  for (std::size_t i = 0; i < avoid.size(); ++i) {
+    const int l = avoid[i].link;
+    if (l < 0 || l >= tree_.link_count()) continue;
+    int& slot = link_input_[static_cast<std::size_t>(l)];
+    if (slot < 0 || avoid[i].distance < avoid[static_cast<std::size_t>(slot)].distance) slot = static_cast<int>(i);
+  }
+  for (std::size_t k = 0; k < kinds_.size(); ++k) {
+    TaskReport& rep = reports_[k];
+    const std::size_t s = static_cast<std::size_t>(slot_[k]);
+    if (kinds_[k] == Kind::Avoid) {
+      const AvoidSpec& a = avoid_[s];
+      rep = {};
+      rep.distance = std::numeric_limits<double>::infinity();
+      for (int l : a.links) {
+        const int in = link_input_[static_cast<std::size_t>(l)];
+        if (in < 0) continue;
+        const AvoidInput& d = avoid[static_cast<std::size_t>(in)];
+        rep.distance = std::min(rep.distance, d.distance);
+        const double w = avoidance_weight(d.distance, a.d0);
+        if (w <= 0.0) continue;
+        ++rep.active;
+        rep.weight = std::max(rep.weight, w);
+        // Eq. 3: along (x_a - x_0) / d, which is `away` (also defined when touching).
+        Eigen::Vector3d y = a.kp.cwiseProduct(d.away) * avoidance_sigmoid(d.distance, a.d0, a.alpha);
+        y = y.cwiseMax(-a.ybar).cwiseMin(a.ybar);
+        model::point_jacobian(tree_, kin, l, d.link_point, J_);
+        solver_.add_rows(J_.topRows<3>(), y, Eigen::Vector3d::Constant(w));
+        if (rep.active == 1) rep.y.head<3>() = y;
+      }
+      continue;
+    }
+    int link;
+    Pose X_r;
+    Vec6 kp, ybar, w;
+    if (kinds_[k] == Kind::Pose) {
+      const PoseTaskSpec& p = pose_[s];
+      link = p.link;
+      X_r = reference_at(p.reference, t);
+      kp = p.kp;
+      ybar = p.ybar;
+      w = p.w;
+    } else {
+      const KeepParallelSpec& p = keep_[s];
+      link = p.link;
+      const Pose& X_WO = kin.X_WL[static_cast<std::size_t>(p.other)];
+      if (!keep_captured_[s]) {
+        keep_offset_[s] = X_WO.inverse() * kin.X_WL[static_cast<std::size_t>(p.link)];
+        keep_captured_[s] = true;
+      }
+      X_r = X_WO * keep_offset_[s];
+      kp = p.kp;
+      ybar = p.ybar;
+      w = p.w;
+    }
+    const Pose& X_a = kin.X_WL[static_cast<std::size_t>(link)];
+    rep.error.head<3>() = X_r.translation() - X_a.translation();
+    rep.error.tail<3>() = rotation_error(X_a.linear(), X_r.linear());
+    rep.y = clamp6(kp.cwiseProduct(rep.error), ybar);
+    rep.weight = w.maxCoeff();
+    model::point_jacobian(tree_, kin, link, X_a.translation(), J_);
+    solver_.add_rows(J_, rep.y, w);
+  }
+  for (std::size_t i = 0; i < avoid.size(); ++i)
+    if (avoid[i].link >= 0 && avoid[i].link < tree_.link_count()) link_input_[static_cast<std::size_t>(avoid[i].link)] = -1;
+  const JointVector& u = solver_.solve(params_.solver);
+  for (int i = 0; i < tree_.dof(); ++i) u_[i] = u[i];
+  apply_limits(q);
+  return u_;
+}
+
+void Controller::apply_limits(const VecX& q) {
+  position_clipped_ = false;
+  const double m = params_.limits.position_margin;
+  for (int i = 0; i < u_.size(); ++i) {
+    if (!std::isfinite(u_[i])) u_[i] = 0.0;
+    const double vmax = std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3;
+    // Within the margin the speed towards the limit falls linearly to 0 at the limit.
+    if (u_[i] > 0.0 && std::isfinite(q_upper_[i])) {
+      const double cap = vmax * std::max(0.0, (q_upper_[i] - q[i]) / m);
+      if (u_[i] > cap) {
+        u_[i] = cap;
+        position_clipped_ = true;
+      }
+    } else if (u_[i] < 0.0 && std::isfinite(q_lower_[i])) {
+      const double cap = vmax * std::max(0.0, (q[i] - q_lower_[i]) / m);
+      if (-u_[i] > cap) {
+        u_[i] = -cap;
+        position_clipped_ = true;
+      }
+    }
+  }
+  double scale = 1.0;
+  for (int i = 0; i < u_.size(); ++i) {
+    const double vmax = params_.limits.velocity_scale * (std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3);
+    if (std::abs(u_[i]) > vmax) scale = std::min(scale, vmax / std::abs(u_[i]));
+  }
+  velocity_scaled_ = scale < 1.0;
+  if (velocity_scaled_) u_ *= scale;
+}
+
+}  // namespace tg::control

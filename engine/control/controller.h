@@ -1,0 +1,133 @@
+#pragma once
+// The constraint-based controller of the paper's section 3.3: each task is a motion generator,
+// a controller (Eq. 1 pose P-control or Eq. 2-4 potential-field avoidance) and a constraint
+// (its weighted Jacobian rows). All tasks of both arms are stacked and solved together
+// (Eq. 5-7); joint position and velocity limits shape the result. Nothing is allocated per cycle.
+#include <array>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "control/motion.h"
+#include "control/solver.h"
+#include "model/kinematic_tree.h"
+
+namespace tg::control {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+// Eq. 1 on one link frame (e.g. a flange), per-axis gains, saturation and weights (linear x, y,
+// z then angular x, y, z; a weight of 0 frees that axis).
+struct PoseTaskSpec {
+  std::string name;
+  int link = -1;
+  MotionGenerator reference = FixedPose{Pose::Identity()};
+  Vec6 kp = Vec6::Constant(1.0), ybar = Vec6::Constant(0.5), w = Vec6::Constant(1.0);
+};
+
+// Keeps the pose of `link` relative to `other` that it had when the task started (both arms
+// moving together as when carrying an object; paper section 4.4). Its Jacobian is the relative
+// one, so both arms take part.
+struct KeepParallelSpec {
+  std::string name;
+  int link = -1, other = -1;
+  Vec6 kp = Vec6::Constant(1.0), ybar = Vec6::Constant(0.5), w = Vec6::Constant(1.0);
+};
+
+// Eq. 2-4 and 8 for every listed link: a 3-row constraint on the control point of the link
+// that is nearest an obstacle, active within d0, weighted (d0 - d) / d0.
+struct AvoidSpec {
+  std::string name;
+  std::vector<int> links;
+  Eigen::Vector3d kp = Eigen::Vector3d::Constant(0.05), ybar = Eigen::Vector3d::Constant(0.5);
+  double d0 = 0.5;
+  double alpha = 6.0;  // sigmoid steepness of Eq. 4
+};
+
+// The nearest obstacle of one link, from the distance queries (world frame).
+struct AvoidInput {
+  int link = -1;
+  double distance = 0.0;            // signed, < 0 when penetrating
+  Vec3 link_point = Vec3::Zero();   // x_a: closest point on the link volume
+  Vec3 obstacle_point = Vec3::Zero();  // x_0: closest point on the obstacle volume
+  Vec3 away = Vec3::UnitX();        // unit, from the obstacle towards the link (valid for d <= 0)
+};
+
+struct LimitParams {
+  double position_margin = 0.1;  // rad (or m): joints slow down linearly within it of a limit
+  double velocity_scale = 1.0;   // fraction of the joint speed limits usable
+};
+
+struct ControllerParams {
+  SolverParams solver;
+  LimitParams limits;
+};
+void validate(const ControllerParams& p);
+
+// Per-cycle diagnostics of a task.
+struct TaskReport {
+  Vec6 y = Vec6::Zero();          // controller output (before weighting)
+  Vec6 error = Vec6::Zero();      // reference - actual (position; rotation vector)
+  double weight = 0.0;            // avoidance: the largest link weight; pose tasks: max w
+  double distance = 0.0;          // avoidance: the smallest link distance
+  int active = 0;                 // avoidance: links within d0
+};
+
+// Eq. 4 sigmoid and Eq. 8 weight, exposed for tests and plots.
+double avoidance_sigmoid(double d, double d0, double alpha);
+double avoidance_weight(double d, double d0);
+
+class Controller {
+ public:
+  Controller(const model::KinematicTree& tree, const VecX& q_lower, const VecX& q_upper, const VecX& qd_max,
+             const ControllerParams& params = {});
+
+  // Tasks; names are unique. Returns the task index. tg::Error for bad specs.
+  int add_pose_task(const PoseTaskSpec& spec);
+  int add_keep_parallel(const KeepParallelSpec& spec);
+  int add_avoidance(const AvoidSpec& spec);
+  int find_task(const std::string& name) const;  // -1 when absent
+  int task_count() const { return static_cast<int>(kinds_.size()); }
+  const std::string& task_name(int task) const { return names_[static_cast<std::size_t>(task)]; }
+
+  // Parameters by name ("kp", "ybar", "w" for pose/keep tasks; "kp", "ybar", "d0", "alpha" for
+  // avoidance); a scalar sets every axis. tg::Error for unknown names or bad values.
+  void set_parameter(const std::string& task, const std::string& name, double value);
+  void set_reference(int task, const MotionGenerator& reference);
+  ControllerParams& params() { return params_; }
+
+  // One cycle at time t: joint velocities for the current state. `avoid` holds the nearest
+  // obstacle of each link (any order, links without an obstacle may be absent).
+  const VecX& update(double t, const VecX& q, const model::KinematicsData& kin, std::span<const AvoidInput> avoid);
+
+  const TaskReport& report(int task) const { return reports_[static_cast<std::size_t>(task)]; }
+  const SolverReport& solver_report() const { return solver_.report(); }
+  // Whether the last cycle's command was scaled by the velocity limits or clipped by a position limit.
+  bool velocity_scaled() const { return velocity_scaled_; }
+  bool position_clipped() const { return position_clipped_; }
+  void reset_keep_parallel();  // the next cycle captures the offsets anew
+
+ private:
+  enum class Kind { Pose, Keep, Avoid };
+  void apply_limits(const VecX& q);
+
+  const model::KinematicTree& tree_;
+  VecX q_lower_, q_upper_, qd_max_;
+  ControllerParams params_;
+  std::vector<Kind> kinds_;
+  std::vector<std::string> names_;
+  std::vector<int> slot_;  // index into the per-kind vectors
+  std::vector<PoseTaskSpec> pose_;
+  std::vector<KeepParallelSpec> keep_;
+  std::vector<Pose> keep_offset_;
+  std::vector<bool> keep_captured_;
+  std::vector<AvoidSpec> avoid_;
+  std::vector<TaskReport> reports_;
+  DampedSolver solver_;
+  Mat6X J_, J2_;
+  VecX u_;
+  std::vector<int> link_input_;  // per tree link: index into this cycle's avoid inputs
+  bool velocity_scaled_ = false, position_clipped_ = false;
+};
+
+}  // namespace tg::control

@@ -1,0 +1,58 @@
+#pragma once
+// The paper's Eq. 5-7: stack weighted task Jacobians and outputs, u = A+ y by SVD with damping
+// (Maciejewski & Klein / Chiaverini): no damping while the smallest singular value that matters
+// is above eps, rising smoothly to lambda_max as it approaches zero. Singular values of rows
+// that carry no weight are structural zeros and do not count. All storage is fixed-capacity:
+// solving allocates nothing.
+#include <Eigen/SVD>
+
+#include "core/types.h"
+
+namespace tg::control {
+
+constexpr int kMaxRows = 96;  // stacked task rows
+constexpr int kMaxDof = 32;   // joints
+
+using StackMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxRows, kMaxDof>;
+using StackVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRows, 1>;
+using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1>;
+
+struct SolverParams {
+  double eps = 0.05;        // singular value below which damping starts
+  double lambda_max = 0.1;  // damping as the singular value reaches zero
+  double zero_tol = 1e-9;   // relative to the largest: smaller singular values are structural
+};
+void validate(const SolverParams& p);
+
+struct SolverReport {
+  int rows = 0;               // stacked rows with non-zero weight
+  double sigma_min = 0.0;     // smallest singular value that matters (0 when none)
+  double sigma_max = 0.0;
+  double damping = 0.0;       // delta of Eq. 7
+  int rank = 0;               // singular values above the structural tolerance
+};
+
+class DampedSolver {
+ public:
+  explicit DampedSolver(int dof);
+  void clear();
+  // Appends rows w_i * J_i (one per row of J) and outputs w_i * y_i; rows with w = 0 are skipped.
+  // tg::Error when the stack would exceed kMaxRows.
+  void add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::VectorXd>& y,
+                const Eigen::Ref<const Eigen::VectorXd>& w);
+  // u = A+ y with the damping of Eq. 7.
+  const JointVector& solve(const SolverParams& p);
+  const SolverReport& report() const { return report_; }
+  int dof() const { return dof_; }
+
+ private:
+  int dof_;
+  StackMatrix A_;
+  StackVector y_;
+  int rows_ = 0;
+  Eigen::JacobiSVD<StackMatrix, Eigen::ColPivHouseholderQRPreconditioner> svd_;
+  JointVector u_;
+  SolverReport report_;
+};
+
+}  // namespace tg::control

@@ -1,0 +1,272 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "control/controller.h"
+#include "core/error.h"
+#include "test_support.h"
+#include "world/state.h"
+
+namespace tg::control {
+namespace {
+
+struct Rig {
+  std::shared_ptr<const world::Model> model = test::dual_arm_model(world::SimMode::Kinematic);
+  world::State state{model};
+  Controller ctl{model->tree, model->q_lower, model->q_upper, model->qd_max};
+  Rig() { state.set_q(test::home_q()); }
+  int link(const std::string& n) const { return model->tree.find_link(n); }
+  Pose pose(const std::string& n) const { return state.link_pose(link(n)); }
+  void run(double seconds, std::span<const AvoidInput> avoid = {}) {
+    const int steps = static_cast<int>(std::lround(seconds / model->settings.dt()));
+    for (int k = 0; k < steps; ++k) {
+      state.command(ctl.update(state.time(), state.q(), state.kinematics(), avoid));
+      state.step();
+    }
+  }
+};
+
+Pose shifted(const Pose& X, const Vec3& d) {
+  Pose Y = X;
+  Y.translation() += d;
+  return Y;
+}
+
+TEST(Controller, FreeTrackingOfBothArmsConverges) {
+  Rig r;
+  const Pose goal_l = shifted(r.pose("left_tool"), Vec3(0.1, -0.05, -0.1));
+  const Pose goal_r = shifted(r.pose("right_tool"), Vec3(0.05, 0.08, 0.05));
+  PoseTaskSpec a;
+  a.name = "left";
+  a.link = r.link("left_tool");
+  a.reference = FixedPose{goal_l};
+  a.kp.setConstant(1.5);
+  PoseTaskSpec b = a;
+  b.name = "right";
+  b.link = r.link("right_tool");
+  b.reference = FixedPose{goal_r};
+  r.ctl.add_pose_task(a);
+  r.ctl.add_pose_task(b);
+  r.run(8.0);
+  EXPECT_LT((r.pose("left_tool").translation() - goal_l.translation()).norm(), 1e-3);
+  EXPECT_LT((r.pose("right_tool").translation() - goal_r.translation()).norm(), 1e-3);
+  EXPECT_LT(Eigen::AngleAxisd(r.pose("left_tool").linear().transpose() * goal_l.linear()).angle(), 1e-3);
+}
+
+TEST(Controller, CircleTrackingErrorStaysBounded) {
+  Rig r;
+  PoseTaskSpec a;
+  a.name = "circle";
+  a.link = r.link("left_tool");
+  a.reference = circle_from(r.pose("left_tool"), Vec3::UnitX(), 0.1, 8.0);
+  a.kp.setConstant(1.5);
+  r.ctl.add_pose_task(a);
+  double worst = 0.0;
+  for (int k = 0; k < 16000; ++k) {
+    r.state.command(r.ctl.update(r.state.time(), r.state.q(), r.state.kinematics(), {}));
+    r.state.step();
+    worst = std::max(worst, r.ctl.report(0).error.head<3>().norm());
+  }
+  // A pure P controller lags a moving reference by v / kp = (2 pi 0.1 / 8) / 1.5 = 5.2 cm.
+  EXPECT_LT(worst, 0.06);
+  EXPECT_GT(worst, 0.04);
+}
+
+TEST(Controller, OverConstrainedGivesTheWeightedCompromise) {
+  Rig r;
+  const Pose start = r.pose("left_tool");
+  PoseTaskSpec a;
+  a.name = "a";
+  a.link = r.link("left_tool");
+  a.reference = FixedPose{shifted(start, Vec3(0.1, 0, 0))};
+  a.w.setConstant(3.0);
+  a.kp.setConstant(2.0);
+  a.ybar.setConstant(10.0);
+  PoseTaskSpec b = a;
+  b.name = "b";
+  b.reference = FixedPose{shifted(start, Vec3(-0.1, 0, 0))};
+  b.w.setConstant(1.0);
+  r.ctl.add_pose_task(a);
+  r.ctl.add_pose_task(b);
+  r.run(10.0);
+  // Least squares of w_a^2 (x - 0.1)^2 + w_b^2 (x + 0.1)^2: x = 0.1 (9 - 1) / (9 + 1) = 0.08.
+  EXPECT_NEAR(r.pose("left_tool").translation().x() - start.translation().x(), 0.08, 1e-3);
+}
+
+TEST(Controller, ResultDoesNotDependOnTaskOrder) {
+  Rig r1, r2;
+  const Pose g = shifted(r1.pose("left_tool"), Vec3(0.05, 0.05, 0));
+  PoseTaskSpec a;
+  a.name = "a";
+  a.link = r1.link("left_tool");
+  a.reference = FixedPose{g};
+  KeepParallelSpec k;
+  k.name = "k";
+  k.link = r1.link("right_tool");
+  k.other = r1.link("left_tool");
+  AvoidSpec av;
+  av.name = "av";
+  av.links = {r1.link("left_link_4"), r1.link("left_link_5")};
+  av.kp.setConstant(0.3);
+  AvoidInput in;
+  in.link = r1.link("left_link_4");
+  in.distance = 0.2;
+  in.link_point = r1.pose("left_link_4").translation();
+  in.obstacle_point = in.link_point + Vec3(0, 0, 0.2);
+  in.away = Vec3(0, 0, -1);
+  r1.ctl.add_pose_task(a);
+  r1.ctl.add_keep_parallel(k);
+  r1.ctl.add_avoidance(av);
+  r2.ctl.add_avoidance(av);
+  r2.ctl.add_keep_parallel(k);
+  r2.ctl.add_pose_task(a);
+  const AvoidInput inputs[] = {in};
+  const VecX u1 = r1.ctl.update(0.0, r1.state.q(), r1.state.kinematics(), inputs);
+  const VecX u2 = r2.ctl.update(0.0, r2.state.q(), r2.state.kinematics(), inputs);
+  EXPECT_LT((u1 - u2).norm(), 1e-10);
+  EXPECT_GT(u1.norm(), 1e-3);
+}
+
+TEST(Controller, ZeroWeightTaskDoesNotTriggerDamping) {
+  Rig r;
+  PoseTaskSpec a;
+  a.name = "a";
+  a.link = r.link("left_tool");
+  a.reference = FixedPose{shifted(r.pose("left_tool"), Vec3(0.05, 0, 0))};
+  PoseTaskSpec b = a;
+  b.name = "b";
+  b.link = r.link("right_tool");
+  b.w.setZero();  // a task switched off: zero rows
+  r.ctl.add_pose_task(a);
+  r.ctl.add_pose_task(b);
+  r.ctl.update(0.0, r.state.q(), r.state.kinematics(), {});
+  EXPECT_EQ(r.ctl.solver_report().rows, 6);
+  EXPECT_EQ(r.ctl.solver_report().damping, 0.0);
+  EXPECT_GT(r.ctl.solver_report().sigma_min, r.ctl.params().solver.eps);
+}
+
+TEST(Controller, SingularitiesGiveBoundedVelocities) {
+  Rig r;
+  // Nearly stretched upwards, asked to reach beyond the workspace: the arm runs into the
+  // stretched singularity; then a wrist singularity (joint 6 at 0) with a rotation request.
+  VecX q = VecX::Zero(14);
+  q[1] = 0.15;
+  q[3] = -0.3;
+  r.state.set_q(q);
+  PoseTaskSpec a;
+  a.name = "reach";
+  a.link = r.link("left_tool");
+  a.reference = FixedPose{shifted(r.pose("left_tool"), Vec3(0.3, 0.0, 0.3))};
+  a.kp.setConstant(3.0);
+  r.ctl.add_pose_task(a);
+  double max_damping = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    const VecX& u = r.ctl.update(r.state.time(), r.state.q(), r.state.kinematics(), {});
+    ASSERT_TRUE(u.allFinite());
+    for (int i = 0; i < 14; ++i) ASSERT_LE(std::abs(u[i]), r.model->qd_max[i] * (1 + 1e-12));
+    max_damping = std::max(max_damping, r.ctl.solver_report().damping);
+    r.state.command(u);
+    r.state.step();
+  }
+  EXPECT_GT(max_damping, 0.0);
+  // Wrist singularity: joints 5 and 7 aligned.
+  q = test::home_q();
+  q[5] = 0.0;
+  r.state.set_q(q);
+  Pose g = r.pose("left_tool");
+  g.linear() = g.linear() * Eigen::AngleAxisd(0.5, Vec3::UnitX()).toRotationMatrix();
+  r.ctl.set_reference(0, FixedPose{g});
+  for (int k = 0; k < 2000; ++k) {
+    const VecX& u = r.ctl.update(r.state.time(), r.state.q(), r.state.kinematics(), {});
+    ASSERT_TRUE(u.allFinite());
+    for (int i = 0; i < 14; ++i) ASSERT_LE(std::abs(u[i]), r.model->qd_max[i] * (1 + 1e-12));
+    r.state.command(u);
+    r.state.step();
+  }
+}
+
+TEST(Controller, JointLimitsAreNeverExceeded) {
+  Rig r;
+  PoseTaskSpec a;
+  a.name = "far";
+  a.link = r.link("left_tool");
+  a.reference = FixedPose{shifted(r.pose("left_tool"), Vec3(-1.5, 1.0, -0.8))};  // unreachable
+  a.kp.setConstant(5.0);
+  a.ybar.setConstant(2.0);
+  r.ctl.add_pose_task(a);
+  for (int k = 0; k < 6000; ++k) {
+    const VecX& u = r.ctl.update(r.state.time(), r.state.q(), r.state.kinematics(), {});
+    for (int i = 0; i < 14; ++i) ASSERT_LE(std::abs(u[i]), r.model->qd_max[i] * (1 + 1e-12));
+    r.state.command(u);
+    r.state.step();
+    for (int i = 0; i < 14; ++i) {
+      ASSERT_LE(r.state.q()[i], r.model->q_upper[i]);
+      ASSERT_GE(r.state.q()[i], r.model->q_lower[i]);
+    }
+  }
+  EXPECT_EQ(r.state.warnings().velocity_clamped, 0);  // the controller already respected them
+}
+
+TEST(Controller, AvoidanceFollowsEquations3To4And8) {
+  EXPECT_NEAR(avoidance_sigmoid(0.0, 0.5, 6.0), 1.0 / (1.0 + std::exp(-6.0)), 1e-15);
+  EXPECT_NEAR(avoidance_sigmoid(0.5, 0.5, 6.0), 1.0 / (1.0 + std::exp(6.0)), 1e-15);
+  EXPECT_NEAR(avoidance_sigmoid(0.25, 0.5, 6.0), 0.5, 1e-15);
+  EXPECT_DOUBLE_EQ(avoidance_weight(0.25, 0.5), 0.5);
+  EXPECT_DOUBLE_EQ(avoidance_weight(0.6, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(avoidance_weight(-0.1, 0.5), 1.0);
+  Rig r;
+  AvoidSpec av;
+  av.name = "av";
+  av.links = {r.link("left_link_7")};
+  av.kp.setConstant(0.3);
+  r.ctl.add_avoidance(av);
+  AvoidInput in;
+  in.link = r.link("left_link_7");
+  in.distance = 0.1;
+  in.link_point = r.pose("left_link_7").translation();
+  in.obstacle_point = in.link_point + Vec3(0.1, 0, 0);
+  in.away = Vec3(-1, 0, 0);
+  const AvoidInput inputs[] = {in};
+  r.ctl.update(0.0, r.state.q(), r.state.kinematics(), inputs);
+  const TaskReport& rep = r.ctl.report(0);
+  EXPECT_EQ(rep.active, 1);
+  EXPECT_NEAR(rep.weight, 0.8, 1e-12);
+  EXPECT_NEAR(rep.y.x(), -0.3 * avoidance_sigmoid(0.1, 0.5, 6.0), 1e-12);
+  // Penetrating: still a defined push along `away`.
+  in.distance = -0.02;
+  const AvoidInput pen[] = {in};
+  const VecX& u = r.ctl.update(0.0, r.state.q(), r.state.kinematics(), pen);
+  EXPECT_TRUE(u.allFinite());
+  EXPECT_GT(u.norm(), 0.0);
+}
+
+TEST(Controller, ParametersByNameAndErrors) {
+  Rig r;
+  PoseTaskSpec a;
+  a.name = "track";
+  a.link = r.link("left_tool");
+  r.ctl.add_pose_task(a);
+  AvoidSpec av;
+  av.name = "avoid";
+  av.links = {r.link("left_link_7")};
+  r.ctl.add_avoidance(av);
+  r.ctl.set_parameter("track", "kp", 2.5);
+  r.ctl.set_parameter("avoid", "d0", 0.65);
+  EXPECT_THROW(r.ctl.set_parameter("track", "d0", 1.0), Error);
+  EXPECT_THROW(r.ctl.set_parameter("nope", "kp", 1.0), Error);
+  EXPECT_THROW(r.ctl.set_parameter("avoid", "d0", -1.0), Error);
+  EXPECT_THROW(r.ctl.add_pose_task(a), Error);  // name used twice
+  PoseTaskSpec bad = a;
+  bad.name = "bad";
+  bad.kp[0] = -1;
+  EXPECT_THROW(r.ctl.add_pose_task(bad), Error);
+  Circle c;
+  c.period = 0.0;
+  PoseTaskSpec badc = a;
+  badc.name = "badc";
+  badc.reference = c;
+  EXPECT_THROW(r.ctl.add_pose_task(badc), Error);
+}
+
+}  // namespace
+}  // namespace tg::control
