@@ -55,6 +55,7 @@ int run(const tg::app::Command& cmd) {
   opt.sets = cmd.sets;
   opt.seed = cmd.seed;
   opt.root = root;
+  opt.out_dir = out;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);

@@ -35,6 +35,6 @@ target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_geometry.cpp script/runtime.cpp
+          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/runtime.cpp
   DEPS tg_core tg_model tg_geometry tg_world tg_control tg_report PkgConfig::LUA)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

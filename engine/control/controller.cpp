@@ -180,7 +180,7 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
         Eigen::Vector3d y = a.kp.cwiseProduct(d.away) * avoidance_sigmoid(d.distance, a.d0, a.alpha);
         y = y.cwiseMax(-a.ybar).cwiseMin(a.ybar);
         model::point_jacobian(tree_, kin, l, d.link_point, J_);
-        solver_.add_rows(J_.topRows<3>(), y, Eigen::Vector3d::Constant(w));
+        solver_.add_rows(J_.topRows<3>(), y, Eigen::Vector3d::Constant(w), params_.solver.weight_outputs);
         if (rep.active == 1) rep.y.head<3>() = y;
       }
       continue;
@@ -214,7 +214,7 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
     rep.y = clamp6(kp.cwiseProduct(rep.error), ybar);
     rep.weight = w.maxCoeff();
     model::point_jacobian(tree_, kin, link, X_a.translation(), J_);
-    solver_.add_rows(J_, rep.y, w);
+    solver_.add_rows(J_, rep.y, w, params_.solver.weight_outputs);
   }
   for (std::size_t i = 0; i < avoid.size(); ++i)
     if (avoid[i].link >= 0 && avoid[i].link < tree_.link_count()) link_input_[static_cast<std::size_t>(avoid[i].link)] = -1;

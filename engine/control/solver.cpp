@@ -24,12 +24,12 @@ DampedSolver::DampedSolver(int dof) : dof_(dof) {
 void DampedSolver::clear() { rows_ = 0; }
 
 void DampedSolver::add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::VectorXd>& y,
-                            const Eigen::Ref<const Eigen::VectorXd>& w) {
+                            const Eigen::Ref<const Eigen::VectorXd>& w, bool weight_outputs) {
   for (Eigen::Index r = 0; r < J.rows(); ++r) {
     if (w[r] == 0.0) continue;
     if (rows_ >= kMaxRows) throw Error("solver: more than " + std::to_string(kMaxRows) + " task rows");
     A_.row(rows_) = w[r] * J.row(r);
-    y_[rows_] = w[r] * y[r];
+    y_[rows_] = weight_outputs ? w[r] * y[r] : y[r];
     ++rows_;
   }
 }

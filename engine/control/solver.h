@@ -21,6 +21,9 @@ struct SolverParams {
   double eps = 0.05;        // singular value below which damping starts
   double lambda_max = 0.1;  // damping as the singular value reaches zero
   double zero_tol = 1e-9;   // relative to the largest: smaller singular values are structural
+  // true: rows and outputs are weighted, W (J u - y), the weighted least-squares reading of
+  // Eq. 5. false: Eq. 5 as printed, W J u = y (outputs unweighted).
+  bool weight_outputs = true;
 };
 void validate(const SolverParams& p);
 
@@ -39,7 +42,7 @@ class DampedSolver {
   // Appends rows w_i * J_i (one per row of J) and outputs w_i * y_i; rows with w = 0 are skipped.
   // tg::Error when the stack would exceed kMaxRows.
   void add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::VectorXd>& y,
-                const Eigen::Ref<const Eigen::VectorXd>& w);
+                const Eigen::Ref<const Eigen::VectorXd>& w, bool weight_outputs = true);
   // u = A+ y with the damping of Eq. 7.
   const JointVector& solve(const SolverParams& p);
   const SolverReport& report() const { return report_; }

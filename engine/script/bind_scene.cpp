@@ -187,6 +187,34 @@ int l_seed(lua_State* L) {
   return 1;
 }
 
+// tg.out_dir() -> the run's output folder (created), or nil when the run writes none
+int l_out_dir(lua_State* L) {
+  const std::string& dir = runtime_of(L).options().out_dir;
+  if (dir.empty()) {
+    lua_pushnil(L);
+    return 1;
+  }
+  std::filesystem::create_directories(dir);
+  lua_pushstring(L, dir.c_str());
+  return 1;
+}
+
+// tg.output("plots/x.png") -> a path in the output folder, its folders created; nil without one
+int l_output(lua_State* L) {
+  const std::string rel = luaL_checkstring(L, 1);
+  const std::string& dir = runtime_of(L).options().out_dir;
+  if (dir.empty()) {
+    lua_pushnil(L);
+    return 1;
+  }
+  if (rel.empty() || rel[0] == '/' || rel.find("..") != std::string::npos)
+    throw Error("tg.output: '" + rel + "' must be a relative path inside the output folder");
+  const std::filesystem::path p = std::filesystem::path(dir) / rel;
+  std::filesystem::create_directories(p.parent_path());
+  lua_pushstring(L, p.string().c_str());
+  return 1;
+}
+
 int l_root(lua_State* L) {
   lua_pushstring(L, runtime_of(L).options().root.c_str());
   return 1;
@@ -200,6 +228,7 @@ void open_scene_bindings(lua_State* L) {
                           {"add_prop", guarded<l_add_prop>}, {"physics", guarded<l_physics>},
                           {"compile", guarded<l_compile>}, {"metric", guarded<l_metric>},
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
+                          {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

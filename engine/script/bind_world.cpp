@@ -43,6 +43,14 @@ int gc_box(lua_State* L) {
   return 0;
 }
 
+}  // namespace
+
+std::shared_ptr<const world::Model> lua_check_model(lua_State* L, int i) {
+  return static_cast<ModelBox*>(luaL_checkudata(L, i, kModel))->model;
+}
+
+namespace {
+
 const world::Model& check_model(lua_State* L, int i) {
   return *static_cast<ModelBox*>(luaL_checkudata(L, i, kModel))->model;
 }
@@ -511,6 +519,9 @@ void new_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunc
 }
 
 }  // namespace
+
+world::State& lua_check_state(lua_State* L, int index) { return check_sim(L, index); }
+world::Proximity& lua_proximity(lua_State* L, int index) { return proximity_of(L, index); }
 
 void push_model(lua_State* L, std::shared_ptr<const world::Model> model) {
   new_box<ModelBox>(L, kModel)->model = std::move(model);

@@ -113,10 +113,12 @@ Eigen::Vector4d get_rgba(lua_State* L, int table, const char* key, const Eigen::
 }
 
 Pose get_pose(lua_State* L, int table, const char* fn) {
-  const Vec3 xyz = get_vec3(L, table, "xyz", Vec3::Zero(), fn);
+  // "pos" is accepted for "xyz", so that the tables sim:link_pose returns can be passed back.
+  const Vec3 xyz = get_vec3(L, table, "xyz", get_vec3(L, table, "pos", Vec3::Zero(), fn), fn);
   Mat3 R = Mat3::Identity();
   if (has_field(L, table, "quat")) {
-    if (has_field(L, table, "rpy")) throw Error(std::string(fn) + ": give either rpy or quat, not both");
+    if (has_field(L, table, "rpy") && !has_field(L, table, "pos"))
+      throw Error(std::string(fn) + ": give either rpy or quat, not both");
     lua_getfield(L, table, "quat");
     const std::string what = std::string(fn) + " quat";
     VecX q = check_vector(L, -1, 4, what.c_str());

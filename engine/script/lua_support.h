@@ -15,6 +15,7 @@
 
 namespace tg::world {
 class State;
+class Proximity;
 }
 
 namespace tg::script {
@@ -82,6 +83,12 @@ void open_scene_bindings(lua_State* L);
 void push_model(lua_State* L, std::shared_ptr<const world::Model> model);
 // Registers tg.distance, tg.hull, tg.fit_volume, tg.tracker and tg.plot into the table on top.
 void open_geometry_bindings(lua_State* L);
+// Registers tg.controller and its methods into the table on top.
+void open_control_bindings(lua_State* L);
+// The State of a tg.Sim argument and its distance queries (updated to the current pose).
+world::State& lua_check_state(lua_State* L, int index);
+std::shared_ptr<const world::Model> lua_check_model(lua_State* L, int index);
+world::Proximity& lua_proximity(lua_State* L, int index);
 geometry::Volume lua_check_volume(lua_State* L, int index, const char* fn);
 void lua_push_volume(lua_State* L, const geometry::Volume& v);
 

@@ -60,6 +60,7 @@ Runtime::Runtime(RunOptions options)
   lua_newtable(L_);
   open_scene_bindings(L_);
   open_geometry_bindings(L_);
+  open_control_bindings(L_);
   lua_pushstring(L_, TWINGUARD_VERSION);
   lua_setfield(L_, -2, "version");
   lua_setglobal(L_, "tg");

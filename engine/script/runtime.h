@@ -29,6 +29,7 @@ struct RunOptions {
   std::vector<std::string> sets;  // "name=value"
   std::uint64_t seed = 1;
   std::string root;  // project data root: robots/, scenes/, scripts/
+  std::string out_dir;  // where the run writes its results ("" = nowhere)
 };
 
 class Runtime {

@@ -1,0 +1,311 @@
+// tg.controller: the constraint-based controller from Lua. Tasks and their parameters are
+// created and changed by name; ctl:update(sim, obstacles) runs one cycle (distance queries,
+// tasks, solver, limits) and commands the simulation's joints.
+#include "control/controller.h"
+#include "script/lua_support.h"
+#include "world/proximity.h"
+#include "world/state.h"
+
+namespace tg::script {
+namespace {
+
+constexpr const char* kController = "tg.Controller";
+
+struct ControllerBox {
+  std::shared_ptr<const world::Model> model;  // keeps the tree alive
+  std::unique_ptr<control::Controller> ctl;
+  std::vector<geometry::Volume> obstacles;
+  std::vector<world::ObstacleDistance> distances;
+  std::vector<control::AvoidInput> inputs;
+  VecX u;
+};
+
+ControllerBox& check_box(lua_State* L, int i) { return *static_cast<ControllerBox*>(luaL_checkudata(L, i, kController)); }
+
+// A gain: a number for every axis, or a list of n values.
+template <int N>
+Eigen::Matrix<double, N, 1> get_gain(lua_State* L, int table, const char* key, const Eigen::Matrix<double, N, 1>& fallback,
+                                     const std::string& fn) {
+  const int t = lua_getfield(L, table, key);
+  Eigen::Matrix<double, N, 1> v = fallback;
+  if (t == LUA_TNUMBER) {
+    v.setConstant(lua_tonumber(L, -1));
+  } else if (t == LUA_TTABLE) {
+    const std::string what = fn + " " + key;
+    v = check_vector(L, -1, N, what.c_str());
+  } else if (t != LUA_TNIL) {
+    lua_pop(L, 1);
+    throw Error(fn + ": " + key + " must be a number or a list of " + std::to_string(N) + " numbers");
+  }
+  lua_pop(L, 1);
+  return v;
+}
+
+int link_arg(lua_State* L, const world::Model& m, int table, const char* key, const std::string& fn) {
+  const std::string name = get_string(L, table, key, "", fn.c_str());
+  if (name.empty()) throw Error(fn + ": needs " + key + " (a link name)");
+  return m.link_index(name);
+}
+
+Pose pose_field(lua_State* L, int table, const char* key, const std::string& fn) {
+  if (lua_getfield(L, table, key) != LUA_TTABLE) {
+    lua_pop(L, 1);
+    throw Error(fn + ": needs " + key + " (a pose {xyz =, rpy = | quat =})");
+  }
+  const Pose X = get_pose(L, lua_gettop(L), fn.c_str());
+  lua_pop(L, 1);
+  return X;
+}
+
+// reference = {kind = "fixed" | "step" | "waypoints" | "circle", ...}
+control::MotionGenerator get_reference(lua_State* L, int table, const std::string& fn) {
+  if (lua_getfield(L, table, "reference") != LUA_TTABLE) {
+    lua_pop(L, 1);
+    throw Error(fn + ": needs reference = {kind = \"fixed\" | \"step\" | \"waypoints\" | \"circle\", ...}");
+  }
+  const int r = lua_gettop(L);
+  const std::string kind = get_string(L, r, "kind", "fixed", fn.c_str());
+  control::MotionGenerator g;
+  if (kind == "fixed") {
+    g = control::FixedPose{get_pose(L, r, fn.c_str())};
+  } else if (kind == "step") {
+    control::StepInput s;
+    s.before = pose_field(L, r, "before", fn);
+    s.after = pose_field(L, r, "after", fn);
+    s.t_step = get_number(L, r, "t", 0.0, fn.c_str());
+    g = s;
+  } else if (kind == "waypoints") {
+    control::Waypoints w;
+    if (lua_getfield(L, r, "poses") != LUA_TTABLE) throw Error(fn + ": waypoints need poses = {...}");
+    const int n = static_cast<int>(luaL_len(L, -1));
+    for (int i = 1; i <= n; ++i) {
+      lua_geti(L, -1, i);
+      w.poses.push_back(get_pose(L, lua_gettop(L), fn.c_str()));
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+    lua_getfield(L, r, "times");
+    const VecX times = check_vector(L, -1, static_cast<int>(w.poses.size()), (fn + " times").c_str());
+    lua_pop(L, 1);
+    w.times.assign(times.data(), times.data() + times.size());
+    g = w;
+  } else if (kind == "circle") {
+    const Pose start = pose_field(L, r, "start", fn);
+    const Vec3 normal = get_vec3(L, r, "normal", Vec3::UnitX(), fn.c_str());
+    if (normal.norm() < 1e-9) throw Error(fn + ": circle normal must be non-zero");
+    control::Circle c = control::circle_from(start, normal, get_number(L, r, "radius", 0.1, fn.c_str()),
+                                             get_number(L, r, "period", 10.0, fn.c_str()));
+    c.phase = get_number(L, r, "phase", 0.0, fn.c_str());
+    g = c;
+  } else {
+    throw Error(fn + ": reference kind '" + kind + "' is not one of fixed, step, waypoints, circle");
+  }
+  lua_pop(L, 1);
+  return g;
+}
+
+// tg.controller(model, {eps, lambda_max, position_margin, velocity_scale}) -> Controller
+int l_controller(lua_State* L) {
+  auto model = lua_check_model(L, 1);
+  control::ControllerParams p;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    const char* fn = "tg.controller";
+    p.solver.eps = get_number(L, 2, "eps", p.solver.eps, fn);
+    p.solver.lambda_max = get_number(L, 2, "lambda_max", p.solver.lambda_max, fn);
+    p.solver.weight_outputs = get_bool(L, 2, "weight_outputs", p.solver.weight_outputs, fn);
+    p.limits.position_margin = get_number(L, 2, "position_margin", p.limits.position_margin, fn);
+    p.limits.velocity_scale = get_number(L, 2, "velocity_scale", p.limits.velocity_scale, fn);
+  }
+  control::validate(p);
+  void* mem = lua_newuserdatauv(L, sizeof(ControllerBox), 0);
+  ControllerBox* box = new (mem) ControllerBox();
+  luaL_setmetatable(L, kController);
+  box->model = model;
+  box->ctl = std::make_unique<control::Controller>(model->tree, model->q_lower, model->q_upper, model->qd_max, p);
+  box->u = VecX::Zero(model->dof());
+  return 1;
+}
+
+// ctl:pose_task{name, link, reference, kp, ybar, w}
+int ctl_pose_task(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  control::PoseTaskSpec s;
+  s.name = get_string(L, 2, "name", "", "ctl:pose_task");
+  const std::string fn = "ctl:pose_task('" + s.name + "')";
+  s.link = link_arg(L, *b.model, 2, "link", fn);
+  s.reference = get_reference(L, 2, fn);
+  s.kp = get_gain<6>(L, 2, "kp", s.kp, fn);
+  s.ybar = get_gain<6>(L, 2, "ybar", s.ybar, fn);
+  s.w = get_gain<6>(L, 2, "w", s.w, fn);
+  lua_pushinteger(L, b.ctl->add_pose_task(s) + 1);
+  return 1;
+}
+
+// ctl:keep_parallel{name, link, other, kp, ybar, w}
+int ctl_keep_parallel(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  control::KeepParallelSpec s;
+  s.name = get_string(L, 2, "name", "", "ctl:keep_parallel");
+  const std::string fn = "ctl:keep_parallel('" + s.name + "')";
+  s.link = link_arg(L, *b.model, 2, "link", fn);
+  s.other = link_arg(L, *b.model, 2, "other", fn);
+  s.kp = get_gain<6>(L, 2, "kp", s.kp, fn);
+  s.ybar = get_gain<6>(L, 2, "ybar", s.ybar, fn);
+  s.w = get_gain<6>(L, 2, "w", s.w, fn);
+  lua_pushinteger(L, b.ctl->add_keep_parallel(s) + 1);
+  return 1;
+}
+
+// ctl:avoidance{name, robot = "left" | links = {...}, kp, ybar, d0, alpha}
+int ctl_avoidance(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  control::AvoidSpec s;
+  s.name = get_string(L, 2, "name", "", "ctl:avoidance");
+  const std::string fn = "ctl:avoidance('" + s.name + "')";
+  const world::Model& m = *b.model;
+  if (lua_getfield(L, 2, "links") == LUA_TTABLE) {
+    const int n = static_cast<int>(luaL_len(L, -1));
+    for (int i = 1; i <= n; ++i) {
+      lua_geti(L, -1, i);
+      if (!lua_isstring(L, -1)) throw Error(fn + ": links must be link names");
+      s.links.push_back(m.link_index(lua_tostring(L, -1)));
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+  const std::string robot = get_string(L, 2, "robot", "", fn.c_str());
+  if (!robot.empty()) {
+    const int r = m.find_robot(robot);
+    if (r < 0) throw Error(fn + ": unknown robot '" + robot + "'");
+    for (const auto& lv : m.link_volumes)
+      if (lv.robot == r && m.tree.link(lv.link).parent >= 0 &&
+          std::find(s.links.begin(), s.links.end(), lv.link) == s.links.end())
+        s.links.push_back(lv.link);  // every moving link with collision geometry
+  }
+  if (s.links.empty()) throw Error(fn + ": needs robot = NAME or links = {...}");
+  s.kp = get_gain<3>(L, 2, "kp", s.kp, fn);
+  s.ybar = get_gain<3>(L, 2, "ybar", s.ybar, fn);
+  s.d0 = get_number(L, 2, "d0", s.d0, fn.c_str());
+  s.alpha = get_number(L, 2, "alpha", s.alpha, fn.c_str());
+  lua_pushinteger(L, b.ctl->add_avoidance(s) + 1);
+  return 1;
+}
+
+// ctl:set(task, parameter, value)
+int ctl_set(lua_State* L) {
+  check_box(L, 1).ctl->set_parameter(luaL_checkstring(L, 2), luaL_checkstring(L, 3), luaL_checknumber(L, 4));
+  return 0;
+}
+
+// ctl:update(sim, [obstacles], [{refresh = true}]) -> u: one cycle; also commands the simulation.
+int ctl_update(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  world::State& s = lua_check_state(L, 2);
+  if (s.model_ptr() != b.model) throw Error("ctl:update: the simulation belongs to another model");
+  b.obstacles.clear();
+  if (!lua_isnoneornil(L, 3)) {
+    luaL_checktype(L, 3, LUA_TTABLE);
+    const int n = static_cast<int>(luaL_len(L, 3));
+    for (int i = 1; i <= n; ++i) {
+      lua_geti(L, 3, i);
+      b.obstacles.push_back(lua_check_volume(L, -1, "ctl:update obstacle"));
+      lua_pop(L, 1);
+    }
+  }
+  // refresh = false reuses the last cycle's distance information (a sensor-rate hold).
+  bool refresh = true;
+  if (!lua_isnoneornil(L, 4)) {
+    luaL_checktype(L, 4, LUA_TTABLE);
+    refresh = get_bool(L, 4, "refresh", true, "ctl:update");
+  }
+  if (refresh) b.inputs.clear();
+  if (refresh && !b.obstacles.empty()) {
+    ScopedStage stage(s.timings(), Stage::Distance);
+    world::Proximity& prox = lua_proximity(L, 2);
+    prox.nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
+    for (const auto& d : b.distances) {
+      if (d.obstacle < 0) continue;
+      control::AvoidInput in;
+      in.link = d.link;
+      in.distance = d.result.distance;
+      in.link_point = d.result.point_a;
+      in.obstacle_point = d.result.point_b;
+      in.away = -d.result.normal;
+      b.inputs.push_back(in);
+    }
+  }
+  {
+    ScopedStage stage(s.timings(), Stage::Control);
+    b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), b.inputs);
+  }
+  s.command(b.u);
+  push_vector(L, b.u.data(), static_cast<int>(b.u.size()));
+  return 1;
+}
+
+// ctl:report(task) -> {y, error, weight, distance, active}
+int ctl_report(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  const std::string name = luaL_checkstring(L, 2);
+  const int t = b.ctl->find_task(name);
+  if (t < 0) throw Error("ctl:report: unknown task '" + name + "'");
+  const control::TaskReport& r = b.ctl->report(t);
+  lua_createtable(L, 0, 5);
+  push_vector(L, r.y.data(), 6);
+  lua_setfield(L, -2, "y");
+  push_vector(L, r.error.data(), 6);
+  lua_setfield(L, -2, "error");
+  lua_pushnumber(L, r.weight);
+  lua_setfield(L, -2, "weight");
+  lua_pushnumber(L, r.distance);
+  lua_setfield(L, -2, "distance");
+  lua_pushinteger(L, r.active);
+  lua_setfield(L, -2, "active");
+  return 1;
+}
+
+// ctl:solver() -> {rows, rank, sigma_min, sigma_max, damping}
+int ctl_solver(lua_State* L) {
+  const control::SolverReport& r = check_box(L, 1).ctl->solver_report();
+  lua_createtable(L, 0, 5);
+  lua_pushinteger(L, r.rows);
+  lua_setfield(L, -2, "rows");
+  lua_pushinteger(L, r.rank);
+  lua_setfield(L, -2, "rank");
+  lua_pushnumber(L, r.sigma_min);
+  lua_setfield(L, -2, "sigma_min");
+  lua_pushnumber(L, r.sigma_max);
+  lua_setfield(L, -2, "sigma_max");
+  lua_pushnumber(L, r.damping);
+  lua_setfield(L, -2, "damping");
+  return 1;
+}
+
+int ctl_gc(lua_State* L) {
+  static_cast<ControllerBox*>(lua_touserdata(L, 1))->~ControllerBox();
+  return 0;
+}
+
+}  // namespace
+
+void open_control_bindings(lua_State* L) {
+  lua_pushcfunction(L, guarded<l_controller>);
+  lua_setfield(L, -2, "controller");
+  luaL_newmetatable(L, kController);
+  lua_newtable(L);
+  const luaL_Reg methods[] = {{"pose_task", guarded<ctl_pose_task>}, {"keep_parallel", guarded<ctl_keep_parallel>},
+                              {"avoidance", guarded<ctl_avoidance>}, {"set", guarded<ctl_set>},
+                              {"update", guarded<ctl_update>},       {"report", guarded<ctl_report>},
+                              {"solver", guarded<ctl_solver>},       {nullptr, nullptr}};
+  luaL_setfuncs(L, methods, 0);
+  lua_setfield(L, -2, "__index");
+  lua_pushcfunction(L, ctl_gc);
+  lua_setfield(L, -2, "__gc");
+  lua_pop(L, 1);
+}
+
+}  // namespace tg::script

@@ -1,0 +1,113 @@
+-- Paper section 4.3: the left arm's flange follows a circle over the table while an obstacle
+-- is put into its path for a while; potential-field avoidance (Eq. 2-4, weights Eq. 8) pushes
+-- the arm around it and the arm returns to the circle afterwards. The obstacle is a known
+-- volume (no perception here). Aggressive avoidance gains make the avoidance task switch on and
+-- off repeatedly ("recurrence"); gentler ones do not.
+local dual_arm = require("dual_arm")
+
+local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
+local duration = tg.param("duration", { default = 30.0, min = 1, max = 600, doc = "run length (s)" })
+local kp_track = tg.param("kp_track", { default = 1.5, min = 0, max = 20, doc = "tracking gain (1/s), all axes" })
+local ybar_track = tg.param("ybar_track", { default = 0.5, min = 0, max = 5, doc = "tracking saturation" })
+local kp_avoid = tg.param("kp_avoid", { default = 0.05, min = 0, max = 20, doc = "avoidance gain (m/s)" })
+local ybar_avoid = tg.param("ybar_avoid", { default = 0.5, min = 0, max = 5, doc = "avoidance saturation (m/s)" })
+local d0 = tg.param("d0", { default = 0.5, min = 0.01, max = 2, doc = "avoidance influence distance (m)" })
+local radius = tg.param("radius", { default = 0.15, min = 0.01, max = 0.4, doc = "circle radius (m)" })
+local period = tg.param("period", { default = 12.0, min = 1, max = 120, doc = "circle period (s)" })
+local obstacle_r = tg.param("obstacle_radius", { default = 0.06, min = 0.01, max = 0.5, doc = "obstacle sphere radius (m)" })
+local hold = tg.param("obstacle_hold", { default = 8.0, min = 0.5, max = 100, doc = "time the obstacle stays (s)" })
+local lead = tg.param("obstacle_lead", { default = 0.4, min = 0, max = 1,
+  doc = "how far ahead on the circle the obstacle is put, as a fraction of a revolution" })
+local distance_rate = tg.param("distance_rate", { default = 30.0, min = 1, max = 100000,
+  doc = "rate (Hz) at which robot-obstacle distances are refreshed, held in between (the paper's sensor PC delivers them at camera rate)" })
+local eq5 = tg.param("eq5", { default = "weighted", choices = { "printed", "weighted" },
+  doc = "Eq. 5 as printed in the paper (W J u = y) or as weighted least squares (W (J u - y))" })
+local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
+local plots = tg.param("plots", { default = true, doc = "write plots/trajectory.png into the output folder" })
+
+dual_arm.build { mode = mode }
+-- Parked far away until it is put into the path.
+tg.add_prop { name = "obstacle", shape = "sphere", radius = obstacle_r, xyz = { 5, 5, 0.5 }, kind = "kinematic",
+              color = { 0.85, 0.2, 0.2 } }
+local model = tg.compile()
+local sim = model:new_state()
+sim:set_q(dual_arm.home, "left")
+sim:set_q(dual_arm.home, "right")
+
+local start = sim:link_pose("left_tool")
+local ctl = tg.controller(model, { weight_outputs = eq5 == "weighted" })
+ctl:pose_task { name = "circle", link = "left_tool", kp = kp_track, ybar = ybar_track, w = 1,
+                reference = { kind = "circle", start = start, normal = { 0, 0, 1 }, radius = radius, period = period } }
+ctl:pose_task { name = "right_hold", link = "right_tool", kp = 1.5, ybar = 0.5, w = 1,
+                reference = sim:link_pose("right_tool") }
+ctl:avoidance { name = "avoid", robot = "left", kp = kp_avoid, ybar = ybar_avoid, d0 = d0 }
+
+-- The circle's centre and the seeded moment and place where the obstacle enters the path.
+local c = { start.pos[1] - radius, start.pos[2], start.pos[3] }
+local t_in = 4.0 + 4.0 * math.random()                 -- between 4 and 8 s
+local ahead = 2 * math.pi * (t_in / period + lead)      -- the reference gets there lead * period later
+local place = { c[1] + radius * math.cos(ahead), c[2] + radius * math.sin(ahead), c[3] }
+local t_out = t_in + hold
+local obstacle = sim:prop("obstacle")
+
+local sum2, n_free, min_d, recurrences, active_time = 0.0, 0, math.huge, 0, 0.0
+local was_active = false
+local times, xd, xa, wts, dists = {}, {}, {}, {}, {}
+local present = false
+
+sim:run(duration, function(s)
+  local t = s:time()
+  if not present and t >= t_in and t < t_out then
+    obstacle:set_pose { xyz = place }
+    present = true
+  elseif present and t >= t_out then
+    obstacle:set_pose { xyz = { 5, 5, 0.5 } }
+    present = false
+  end
+  local obstacles = present and { obstacle:volume() } or {}
+  local tick = math.floor(t * distance_rate + 1e-9) ~= math.floor((t - s:dt()) * distance_rate + 1e-9)
+  ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present })
+  local track = ctl:report("circle")
+  local avoid = ctl:report("avoid")
+  local pos = s:link_pose("left_tool").pos
+  local desired = { pos[1] + track.error[1], pos[2] + track.error[2], pos[3] + track.error[3] }
+  local active = avoid.weight > 0
+  if active and not was_active then recurrences = recurrences + 1 end
+  was_active = active
+  if active then
+    active_time = active_time + s:dt()
+  else
+    local e2 = track.error[1] ^ 2 + track.error[2] ^ 2 + track.error[3] ^ 2
+    sum2, n_free = sum2 + e2, n_free + 1
+  end
+  if present then min_d = math.min(min_d, avoid.distance) end
+  if s:steps() % log_every == 0 then
+    s:log("desired", desired)
+    s:log("actual", pos)
+    s:log("avoid_weight", avoid.weight)
+    s:log("distance", present and avoid.distance or 0 / 0)
+    times[#times + 1], xd[#xd + 1], xa[#xa + 1] = t, desired[1], pos[1]
+    wts[#wts + 1], dists[#dists + 1] = avoid.weight, present and avoid.distance or 0 / 0
+  end
+end)
+
+local rms = n_free > 0 and math.sqrt(sum2 / n_free) or 0
+tg.metric("tracking_rms_m", rms)
+tg.metric("min_distance_m", min_d)
+tg.metric("recurrence", recurrences)
+tg.metric("avoidance_time_s", active_time)
+tg.metric("obstacle_in_s", t_in)
+tg.metric("obstacle_out_s", t_out)
+tg.metric("obstacle_position", place)
+tg.metric("final_tracking_error_m", math.sqrt(ctl:report("circle").error[1] ^ 2 + ctl:report("circle").error[2] ^ 2 +
+                                              ctl:report("circle").error[3] ^ 2))
+print(string.format("circle_avoid: tracking RMS %.1f mm outside avoidance, min distance %.1f mm, %d activations, " ..
+                    "%.1f s avoiding", 1000 * rms, 1000 * min_d, recurrences, active_time))
+
+local png = tg.output("plots/trajectory.png")
+if plots and png then
+  tg.plot { file = png, title = "Circle with an obstacle (paper Fig. 11)",
+            xlabel = "time (s)", ylabel = "x (m)", ylabel_right = "avoidance weight",
+            series = { { name = "desired x", x = times, y = xd }, { name = "actual x", x = times, y = xa },
+                       { name = "avoidance weight", x = times, y = wts, right = true } } }
+end
