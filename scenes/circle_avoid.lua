@@ -52,6 +52,8 @@ local obstacle = sim:prop("obstacle")
 
 local sum2, n_free, min_d, recurrences, active_time = 0.0, 0, math.huge, 0, 0.0
 local was_active = false
+local limits = model:limits()
+local max_speed_ratio, limits_ok = 0.0, true
 local times, xd, xa, wts, dists = {}, {}, {}, {}, {}
 local present = false
 
@@ -81,6 +83,11 @@ sim:run(duration, function(s)
     sum2, n_free = sum2 + e2, n_free + 1
   end
   if present then min_d = math.min(min_d, avoid.distance) end
+  local q, qd = s:q(), s:qd()
+  for i = 1, #q do
+    if q[i] < limits.lower[i] or q[i] > limits.upper[i] then limits_ok = false end
+    max_speed_ratio = math.max(max_speed_ratio, math.abs(qd[i]) / limits.velocity[i])
+  end
   if s:steps() % log_every == 0 then
     s:log("desired", desired)
     s:log("actual", pos)
@@ -96,6 +103,8 @@ tg.metric("tracking_rms_m", rms)
 tg.metric("min_distance_m", min_d)
 tg.metric("recurrence", recurrences)
 tg.metric("avoidance_time_s", active_time)
+tg.metric("limits_ok", limits_ok and max_speed_ratio <= 1 + 1e-9)
+tg.metric("max_joint_speed_ratio", max_speed_ratio)
 tg.metric("obstacle_in_s", t_in)
 tg.metric("obstacle_out_s", t_out)
 tg.metric("obstacle_position", place)

@@ -180,7 +180,9 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
         Eigen::Vector3d y = a.kp.cwiseProduct(d.away) * avoidance_sigmoid(d.distance, a.d0, a.alpha);
         y = y.cwiseMax(-a.ybar).cwiseMin(a.ybar);
         model::point_jacobian(tree_, kin, l, d.link_point, J_);
-        solver_.add_rows(J_.topRows<3>(), y, Eigen::Vector3d::Constant(w), params_.solver.weight_outputs);
+        // A named vector: an expression bound to Ref<const VectorXd> would be copied to the heap.
+        const Eigen::Vector3d w3 = Eigen::Vector3d::Constant(w);
+        solver_.add_rows(J_.topRows<3>(), y, w3, params_.solver.weight_outputs);
         if (rep.active == 1) rep.y.head<3>() = y;
       }
       continue;

@@ -126,6 +126,27 @@ TEST(Command, PlotDrawsCsvColumns) {
   EXPECT_EQ(r.out, "twinguard: " + ragged + ":3: 1 cells, the header has 2\n");
 }
 
+double metric(const std::string& json, const std::string& name) {
+  const std::size_t at = json.find("\"" + name + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + at + name.size() + 4, nullptr);
+}
+
+TEST(Command, CircleAvoidWithThePaperParameters) {
+  test::TempDir d;
+  const Result r = twinguard("run " + test::root_path("scenes/circle_avoid.lua") + " --set duration=24 --out " + d.path("res"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string m = read(d.path("res/metrics.json"));
+  EXPECT_GT(metric(m, "min_distance_m"), 0.0) << m;            // never touches the obstacle
+  EXPECT_NE(m.find("\"limits_ok\": true"), std::string::npos) << m;  // checked every step
+  EXPECT_GE(metric(m, "recurrence"), 1.0);
+  // Back on the circle after the obstacle left: the error is the P controller's lag again.
+  EXPECT_LT(metric(m, "final_tracking_error_m"), 0.06) << m;
+  EXPECT_TRUE(std::filesystem::exists(d.path("res/plots/trajectory.png")));
+  const std::string trace = read(d.path("res/trace.csv"));
+  EXPECT_EQ(trace.rfind("time,desired_x,desired_y,desired_z,actual_x,actual_y,actual_z,avoid_weight,distance", 0), 0u);
+}
+
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   test::TempDir d;
   const Result r = twinguard("run --quiet --out " + d.path("res"));
