@@ -20,6 +20,11 @@ local lead = tg.param("obstacle_lead", { default = 0.4, min = 0, max = 1,
   doc = "how far ahead on the circle the obstacle is put, as a fraction of a revolution" })
 local distance_rate = tg.param("distance_rate", { default = 30.0, min = 1, max = 100000,
   doc = "rate (Hz) at which robot-obstacle distances are refreshed, held in between (the paper's sensor PC delivers them at camera rate)" })
+local approach = tg.param("obstacle_approach", { default = 1.0, min = 0, max = 3,
+  doc = "distance (m, along +x) from which the obstacle moves into its place" })
+local speed = tg.param("obstacle_speed", { default = 0.5, min = 0.01, max = 3, doc = "obstacle speed (m/s)" })
+local latency = tg.param("latency", { default = 0.0, min = 0, max = 1,
+  doc = "age (s) of the distance information when the controller uses it" })
 local eq5 = tg.param("eq5", { default = "weighted", choices = { "printed", "weighted" },
   doc = "Eq. 5 as printed in the paper (W J u = y) or as weighted least squares (W (J u - y))" })
 local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
@@ -59,16 +64,22 @@ local present = false
 
 sim:run(duration, function(s)
   local t = s:time()
-  if not present and t >= t_in and t < t_out then
-    obstacle:set_pose { xyz = place }
+  -- The obstacle comes in from `approach` metres in front of its place, at `speed`, holds, and
+  -- goes back the same way (like a hand reaching into the path).
+  local travel = approach / speed
+  if t >= t_in - travel and t < t_out + travel then
+    local f = 1.0
+    if t < t_in then f = (t - (t_in - travel)) / travel elseif t > t_out then f = 1.0 - (t - t_out) / travel end
+    obstacle:set_pose { xyz = { place[1] + (1 - f) * approach, place[2], place[3] } }
     present = true
-  elseif present and t >= t_out then
+  elseif present then
     obstacle:set_pose { xyz = { 5, 5, 0.5 } }
     present = false
   end
   local obstacles = present and { obstacle:volume() } or {}
   local tick = math.floor(t * distance_rate + 1e-9) ~= math.floor((t - s:dt()) * distance_rate + 1e-9)
-  ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present })
+  ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present,
+                            delay = math.floor(latency / s:dt() + 0.5) })
   local track = ctl:report("circle")
   local avoid = ctl:report("avoid")
   local pos = s:link_pose("left_tool").pos

@@ -17,6 +17,9 @@ struct ControllerBox {
   std::vector<geometry::Volume> obstacles;
   std::vector<world::ObstacleDistance> distances;
   std::vector<control::AvoidInput> inputs;
+  // Distance information delayed by `delay` cycles (a sensor pipeline's latency): a ring.
+  std::vector<std::vector<control::AvoidInput>> ring;
+  std::size_t ring_head = 0;
   VecX u;
 };
 
@@ -238,9 +241,25 @@ int ctl_update(lua_State* L) {
       b.inputs.push_back(in);
     }
   }
+  int delay = 0;
+  if (!lua_isnoneornil(L, 4)) {
+    delay = static_cast<int>(get_number(L, 4, "delay", 0, "ctl:update"));
+    if (delay < 0 || delay > 10000) throw Error("ctl:update: delay must be between 0 and 10000 cycles");
+  }
+  const std::vector<control::AvoidInput>* used = &b.inputs;
+  if (delay > 0) {
+    if (b.ring.size() != static_cast<std::size_t>(delay) + 1) {
+      b.ring.assign(static_cast<std::size_t>(delay) + 1, {});
+      for (auto& r : b.ring) r.reserve(64);
+      b.ring_head = 0;
+    }
+    b.ring[b.ring_head] = b.inputs;  // capacity reused
+    b.ring_head = (b.ring_head + 1) % b.ring.size();
+    used = &b.ring[b.ring_head];  // the oldest entry: `delay` cycles ago
+  }
   {
     ScopedStage stage(s.timings(), Stage::Control);
-    b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), b.inputs);
+    b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), *used);
   }
   s.command(b.u);
   push_vector(L, b.u.data(), static_cast<int>(b.u.size()));
