@@ -9,6 +9,8 @@ std::string usage_text() {
 
 Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
+  twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
+                 [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
   twinguard plot TABLE.csv --x COLUMN --y COLUMN[,COLUMN...] --out FILE.png
                  [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T] [--markers]
   twinguard --help
@@ -16,6 +18,8 @@ Usage:
 
 Commands:
   run          Run a scene script (default: scenes/dual_arm_tour.lua).
+  optimize     Tune the scene's tunable parameters with the genetic algorithm
+               (scripts/ga.lua); defaults: 50 generations of 100, 2 threads.
   plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
 
 Options:
@@ -96,11 +100,19 @@ Command parse_command_line(const std::vector<std::string>& args) {
     return cmd;
   }
   if (first == "plot") return parse_plot(args);
-  if (first != "run") {
+  const bool optimize = first == "optimize";
+  if (first != "run" && !optimize) {
     if (!first.empty() && first[0] == '-') throw UsageError{"unknown option '" + first + "' (see twinguard --help)"};
     throw UsageError{"unknown command '" + first + "' (see twinguard --help)"};
   }
-  cmd.kind = Command::Kind::Run;
+  cmd.kind = optimize ? Command::Kind::Optimize : Command::Kind::Run;
+  auto positive = [](const std::string& opt, const std::string& v, int lo, int hi) {
+    int n = 0;
+    const auto r = std::from_chars(v.data(), v.data() + v.size(), n);
+    if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || n < lo || n > hi)
+      throw UsageError{opt + " expects an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'"};
+    return n;
+  };
   for (i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&](const char* opt) -> const std::string& {
@@ -122,6 +134,14 @@ Command parse_command_line(const std::vector<std::string>& args) {
       cmd.seed = seed;
     } else if (a == "--out") {
       cmd.out_dir = value("--out");
+    } else if (optimize && a == "--generations") {
+      cmd.generations = positive(a, value("--generations"), 0, 100000);
+    } else if (optimize && a == "--population") {
+      cmd.population = positive(a, value("--population"), 2, 100000);
+    } else if (optimize && a == "--threads") {
+      cmd.threads = positive(a, value("--threads"), 1, 256);
+    } else if (optimize && a == "--resume") {
+      cmd.resume = true;
     } else if (a == "--quiet" || a == "-q") {
       cmd.quiet = true;
     } else if (a == "-h" || a == "--help") {
@@ -135,6 +155,8 @@ Command parse_command_line(const std::vector<std::string>& args) {
       throw UsageError{"unexpected argument '" + a + "' (one scene per run)"};
     }
   }
+  if (optimize && cmd.scene.empty()) throw UsageError{"optimize needs a scene (e.g. scenes/step_pole.lua)"};
+  if (optimize && cmd.resume && cmd.out_dir.empty()) throw UsageError{"--resume needs the --out folder of the run to continue"};
   return cmd;
 }
 

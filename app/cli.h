@@ -7,12 +7,15 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run, Plot } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot, Optimize } kind = Kind::Help;
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
   std::string out_dir;  // empty: a new folder under out/
   bool quiet = false;
+  // optimize
+  int generations = 50, population = 100, threads = 2;
+  bool resume = false;
   // plot
   std::string csv, x_column, title, xlabel, ylabel, png;
   std::vector<std::string> y_columns, right_columns;

@@ -56,6 +56,7 @@ int run(const tg::app::Command& cmd) {
   opt.seed = cmd.seed;
   opt.root = root;
   opt.out_dir = out;
+  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);
@@ -66,6 +67,14 @@ int run(const tg::app::Command& cmd) {
   std::string failure;
   try {
     rt->run();
+    if (opt.tuning) {
+      char code[256];
+      std::snprintf(code, sizeof code,
+                    "require('optimize').main{generations = %d, population = %d, threads = %d, seed = %llu, resume = %s}",
+                    cmd.generations, cmd.population, cmd.threads, static_cast<unsigned long long>(cmd.seed),
+                    cmd.resume ? "true" : "false");
+      rt->run_string(code, "=optimize");
+    }
   } catch (const tg::Error& e) {
     failure = e.what();
   }
@@ -134,7 +143,8 @@ int main(int argc, char** argv) {
                 << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION
                 << ", " << LUA_RELEASE << "\n";
       return 0;
-    case tg::app::Command::Kind::Run: return run(cmd);
+    case tg::app::Command::Kind::Run:
+    case tg::app::Command::Kind::Optimize: return run(cmd);
     case tg::app::Command::Kind::Plot: return plot(cmd);
   }
   return 0;

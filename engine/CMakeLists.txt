@@ -33,8 +33,12 @@ twinguard_layer(report
   DEPS tg_core opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
+twinguard_layer(tuning
+  SOURCES tuning/criteria.cpp
+  DEPS tg_core)
+
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_report PkgConfig::LUA)
+          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/runtime.cpp
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

@@ -1,6 +1,7 @@
 #include "control/solver.h"
 
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 
@@ -17,6 +18,8 @@ DampedSolver::DampedSolver(int dof) : dof_(dof) {
   if (dof < 1 || dof > kMaxDof) throw Error("solver: " + std::to_string(dof) + " joints, at most " + std::to_string(kMaxDof));
   A_.resize(kMaxRows, dof_);
   y_.resize(kMaxRows);
+  B_.resize(kMaxRows, dof_);
+  yb_.resize(kMaxRows);
   u_.setZero(dof_);
   clear();
 }
@@ -37,35 +40,85 @@ void DampedSolver::add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Ei
 const JointVector& DampedSolver::solve(const SolverParams& p) {
   report_ = {};
   report_.rows = rows_;
+  report_.sigma_min = std::numeric_limits<double>::infinity();
   u_.setZero(dof_);
-  if (rows_ == 0) return u_;
-  svd_.compute(A_.topRows(rows_), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  if (rows_ == 0) {
+    report_.sigma_min = 0.0;
+    return u_;
+  }
+  // Union-find over joints: a row joins every joint it touches.
+  int parent[kMaxDof];
+  for (int c = 0; c < dof_; ++c) parent[c] = c;
+  auto find = [&](int c) {
+    while (parent[c] != c) c = parent[c] = parent[parent[c]];
+    return c;
+  };
+  bool used[kMaxDof] = {};
+  for (int r = 0; r < rows_; ++r) {
+    int first = -1;
+    for (int c = 0; c < dof_; ++c) {
+      if (A_(r, c) == 0.0) continue;
+      used[c] = true;
+      if (first < 0) first = c;
+      else parent[find(c)] = find(first);
+    }
+  }
+  bool done[kMaxDof] = {};
+  for (int c0 = 0; c0 < dof_; ++c0) {
+    if (!used[c0]) continue;
+    const int root = find(c0);
+    if (done[root]) continue;
+    done[root] = true;
+    ncols_ = 0;
+    for (int c = 0; c < dof_; ++c)
+      if (used[c] && find(c) == root) block_cols_[ncols_++] = c;
+    solve_block(p);
+    ++report_.blocks;
+  }
+  if (!std::isfinite(report_.sigma_min)) report_.sigma_min = 0.0;
+  return u_;
+}
+
+void DampedSolver::solve_block(const SolverParams& p) {
+  // Gather the rows that touch this block's joints (they touch no other joint).
+  int nr = 0;
+  B_.resize(kMaxRows, ncols_);
+  for (int r = 0; r < rows_; ++r) {
+    bool touches = false;
+    for (int k = 0; k < ncols_ && !touches; ++k) touches = A_(r, block_cols_[k]) != 0.0;
+    if (!touches) continue;
+    for (int k = 0; k < ncols_; ++k) B_(nr, k) = A_(r, block_cols_[k]);
+    yb_[nr] = y_[r];
+    ++nr;
+  }
+  svd_.compute(B_.topRows(nr), Eigen::ComputeThinU | Eigen::ComputeThinV);
   const auto& s = svd_.singularValues();
-  report_.sigma_max = s.size() ? s[0] : 0.0;
-  const double tol = p.zero_tol * std::max(report_.sigma_max, 1e-300);
+  const double smax = s.size() ? s[0] : 0.0;
+  report_.sigma_max = std::max(report_.sigma_max, smax);
+  const double tol = p.zero_tol * std::max(smax, 1e-300);
   double smin = 0.0;
+  int rank = 0;
   for (Eigen::Index i = 0; i < s.size(); ++i)
     if (s[i] > tol) {
       smin = s[i];
-      ++report_.rank;
+      ++rank;
     }
-  report_.sigma_min = smin;
+  report_.rank += rank;
+  if (rank > 0) report_.sigma_min = std::min(report_.sigma_min, smin);
   // Eq. 7 damping: delta^2 = (1 - (sigma_min / eps)^2) lambda_max^2 below eps, else 0.
   double delta2 = 0.0;
-  if (report_.rank > 0 && smin < p.eps) {
-    const double r = smin / p.eps;
-    delta2 = (1.0 - r * r) * p.lambda_max * p.lambda_max;
+  if (rank > 0 && smin < p.eps) {
+    const double ratio = smin / p.eps;
+    delta2 = (1.0 - ratio * ratio) * p.lambda_max * p.lambda_max;
   }
-  report_.damping = std::sqrt(delta2);
+  report_.damping = std::max(report_.damping, std::sqrt(delta2));
   const auto& U = svd_.matrixU();
   const auto& V = svd_.matrixV();
   for (Eigen::Index i = 0; i < s.size(); ++i) {
     if (s[i] <= tol) continue;
-    const double gain = s[i] / (s[i] * s[i] + delta2);
-    const double c = gain * U.col(i).head(rows_).dot(y_.head(rows_));
-    u_ += c * V.col(i);
+    const double c = s[i] / (s[i] * s[i] + delta2) * U.col(i).head(nr).dot(yb_.head(nr));
+    for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * V(k, i);
   }
-  return u_;
 }
 
 }  // namespace tg::control

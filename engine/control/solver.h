@@ -2,8 +2,10 @@
 // The paper's Eq. 5-7: stack weighted task Jacobians and outputs, u = A+ y by SVD with damping
 // (Maciejewski & Klein / Chiaverini): no damping while the smallest singular value that matters
 // is above eps, rising smoothly to lambda_max as it approaches zero. Singular values of rows
-// that carry no weight are structural zeros and do not count. All storage is fixed-capacity:
-// solving allocates nothing.
+// that carry no weight are structural zeros and do not count. Rows and joints that do not
+// interact (the two arms, when no task couples them) form separate blocks, each solved and
+// damped on its own: one arm near a singularity does not slow the other. All storage is
+// fixed-capacity: solving allocates nothing.
 #include <Eigen/SVD>
 
 #include "core/types.h"
@@ -31,8 +33,9 @@ struct SolverReport {
   int rows = 0;               // stacked rows with non-zero weight
   double sigma_min = 0.0;     // smallest singular value that matters (0 when none)
   double sigma_max = 0.0;
-  double damping = 0.0;       // delta of Eq. 7
+  double damping = 0.0;       // delta of Eq. 7 (the largest over the blocks)
   int rank = 0;               // singular values above the structural tolerance
+  int blocks = 0;             // independent groups of joints solved separately
 };
 
 class DampedSolver {
@@ -49,10 +52,17 @@ class DampedSolver {
   int dof() const { return dof_; }
 
  private:
+  void solve_block(const SolverParams& p);
+
   int dof_;
   StackMatrix A_;
   StackVector y_;
   int rows_ = 0;
+  // Per block: its rows and joints gathered into B_ / yb_.
+  StackMatrix B_;
+  StackVector yb_;
+  int block_cols_[kMaxDof];
+  int ncols_ = 0;
   Eigen::JacobiSVD<StackMatrix, Eigen::ColPivHouseholderQRPreconditioner> svd_;
   JointVector u_;
   SolverReport report_;

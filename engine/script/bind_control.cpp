@@ -266,6 +266,130 @@ int ctl_update(lua_State* L) {
   return 1;
 }
 
+// ctl:run(sim, duration, {obstacles = {...}, record = {link names}, every = 1}) -> recording
+// The whole loop in C++ (distance queries, one control cycle and one physics step per step):
+// what tuning episodes use. The obstacles are fixed for the run. Returns
+// {t = {...}, links = {name = {x, y, z}}, tasks = {name = {error, weight, distance,
+// min_distance, max_error}}, steps}.
+int ctl_run(lua_State* L) {
+  ControllerBox& b = check_box(L, 1);
+  world::State& s = lua_check_state(L, 2);
+  if (s.model_ptr() != b.model) throw Error("ctl:run: the simulation belongs to another model");
+  const double duration = luaL_checknumber(L, 3);
+  if (!(std::isfinite(duration) && duration >= 0.0)) throw Error("ctl:run: duration must be >= 0");
+  const char* fn = "ctl:run";
+  b.obstacles.clear();
+  std::vector<int> links;
+  std::vector<std::string> link_names;
+  long every = 1;
+  if (!lua_isnoneornil(L, 4)) {
+    luaL_checktype(L, 4, LUA_TTABLE);
+    if (lua_getfield(L, 4, "obstacles") == LUA_TTABLE) {
+      const int n = static_cast<int>(luaL_len(L, -1));
+      for (int i = 1; i <= n; ++i) {
+        lua_geti(L, -1, i);
+        b.obstacles.push_back(lua_check_volume(L, -1, "ctl:run obstacle"));
+        lua_pop(L, 1);
+      }
+    }
+    lua_pop(L, 1);
+    if (lua_getfield(L, 4, "record") == LUA_TTABLE) {
+      const int n = static_cast<int>(luaL_len(L, -1));
+      for (int i = 1; i <= n; ++i) {
+        lua_geti(L, -1, i);
+        const std::string name = luaL_checkstring(L, -1);
+        links.push_back(s.model().link_index(name));
+        link_names.push_back(name);
+        lua_pop(L, 1);
+      }
+    }
+    lua_pop(L, 1);
+    every = static_cast<long>(get_number(L, 4, "every", 1, fn));
+    if (every < 1) throw Error("ctl:run: every must be >= 1");
+  }
+  const long long steps = std::llround(duration / s.model().settings.dt());
+  const std::size_t rows = static_cast<std::size_t>(steps / every + 1);
+  const int ntask = b.ctl->task_count();
+  std::vector<double> t;
+  std::vector<std::vector<double>> pos(links.size() * 3), err(static_cast<std::size_t>(ntask)),
+      weight(static_cast<std::size_t>(ntask)), dist(static_cast<std::size_t>(ntask));
+  t.reserve(rows);
+  for (auto* group : {&pos, &err, &weight, &dist})
+    for (auto& v : *group) v.reserve(rows);
+  std::vector<double> min_d(static_cast<std::size_t>(ntask), std::numeric_limits<double>::infinity());
+  std::vector<double> max_e(static_cast<std::size_t>(ntask), 0.0);
+  for (long long k = 0; k < steps; ++k) {
+    if ((k & 255) == 0) check_deadline(L);
+    b.inputs.clear();
+    if (!b.obstacles.empty()) {
+      ScopedStage stage(s.timings(), Stage::Distance);
+      world::Proximity& prox = lua_proximity(L, 2);
+      prox.nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
+      for (const auto& d : b.distances)
+        if (d.obstacle >= 0)
+          b.inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
+    }
+    {
+      ScopedStage stage(s.timings(), Stage::Control);
+      b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), b.inputs);
+    }
+    for (int i = 0; i < ntask; ++i) {
+      const control::TaskReport& r = b.ctl->report(i);
+      min_d[static_cast<std::size_t>(i)] = std::min(min_d[static_cast<std::size_t>(i)], r.distance);
+      max_e[static_cast<std::size_t>(i)] = std::max(max_e[static_cast<std::size_t>(i)], r.error.head<3>().norm());
+    }
+    if (k % every == 0) {
+      t.push_back(s.time());
+      for (std::size_t l = 0; l < links.size(); ++l)
+        for (int d = 0; d < 3; ++d) pos[3 * l + static_cast<std::size_t>(d)].push_back(s.link_pose(links[l]).translation()[d]);
+      for (int i = 0; i < ntask; ++i) {
+        const control::TaskReport& r = b.ctl->report(i);
+        err[static_cast<std::size_t>(i)].push_back(r.error.head<3>().norm());
+        weight[static_cast<std::size_t>(i)].push_back(r.weight);
+        dist[static_cast<std::size_t>(i)].push_back(r.distance);
+      }
+    }
+    s.command(b.u);
+    s.step();
+    if (!s.q().allFinite()) throw Error("ctl:run: the simulation state became non-finite");
+  }
+  lua_createtable(L, 0, 4);
+  push_vector(L, t.data(), static_cast<int>(t.size()));
+  lua_setfield(L, -2, "t");
+  lua_createtable(L, 0, static_cast<int>(links.size()));
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    lua_createtable(L, 0, 3);
+    const char* axes[] = {"x", "y", "z"};
+    for (int d = 0; d < 3; ++d) {
+      const auto& v = pos[3 * l + static_cast<std::size_t>(d)];
+      push_vector(L, v.data(), static_cast<int>(v.size()));
+      lua_setfield(L, -2, axes[d]);
+    }
+    lua_setfield(L, -2, link_names[l].c_str());
+  }
+  lua_setfield(L, -2, "links");
+  lua_createtable(L, 0, ntask);
+  for (int i = 0; i < ntask; ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    lua_createtable(L, 0, 5);
+    push_vector(L, err[k].data(), static_cast<int>(err[k].size()));
+    lua_setfield(L, -2, "error");
+    push_vector(L, weight[k].data(), static_cast<int>(weight[k].size()));
+    lua_setfield(L, -2, "weight");
+    push_vector(L, dist[k].data(), static_cast<int>(dist[k].size()));
+    lua_setfield(L, -2, "distance");
+    lua_pushnumber(L, min_d[k]);
+    lua_setfield(L, -2, "min_distance");
+    lua_pushnumber(L, max_e[k]);
+    lua_setfield(L, -2, "max_error");
+    lua_setfield(L, -2, b.ctl->task_name(i).c_str());
+  }
+  lua_setfield(L, -2, "tasks");
+  lua_pushinteger(L, steps);
+  lua_setfield(L, -2, "steps");
+  return 1;
+}
+
 // ctl:report(task) -> {y, error, weight, distance, active}
 int ctl_report(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
@@ -301,6 +425,8 @@ int ctl_solver(lua_State* L) {
   lua_setfield(L, -2, "sigma_max");
   lua_pushnumber(L, r.damping);
   lua_setfield(L, -2, "damping");
+  lua_pushinteger(L, r.blocks);
+  lua_setfield(L, -2, "blocks");
   return 1;
 }
 
@@ -319,7 +445,8 @@ void open_control_bindings(lua_State* L) {
   const luaL_Reg methods[] = {{"pose_task", guarded<ctl_pose_task>}, {"keep_parallel", guarded<ctl_keep_parallel>},
                               {"avoidance", guarded<ctl_avoidance>}, {"set", guarded<ctl_set>},
                               {"update", guarded<ctl_update>},       {"report", guarded<ctl_report>},
-                              {"solver", guarded<ctl_solver>},       {nullptr, nullptr}};
+                              {"solver", guarded<ctl_solver>},       {"run", guarded<ctl_run>},
+                              {nullptr, nullptr}};
   luaL_setfuncs(L, methods, 0);
   lua_setfield(L, -2, "__index");
   lua_pushcfunction(L, ctl_gc);

@@ -57,6 +57,9 @@ int l_param(lua_State* L) {
   if ((d.min || d.max) && d.type != ParamType::Number && d.type != ParamType::Integer)
     throw Error(fn + ": min and max apply to numbers only");
   d.doc = get_string(L, 2, "doc", "", fn.c_str());
+  d.tune = get_bool(L, 2, "tune", false, fn.c_str());
+  if (d.tune && (!d.min || !d.max || d.type != ParamType::Number))
+    throw Error(fn + ": a tunable parameter must be a number with min and max");
   if (lua_getfield(L, 2, "choices") == LUA_TTABLE) {
     const int n = static_cast<int>(luaL_len(L, -1));
     for (int i = 1; i <= n; ++i) {
@@ -82,6 +85,43 @@ int l_params(lua_State* L) {
   return 1;
 }
 
+// tg.param_info() -> {{name, value, default, min, max, type, tune, doc}, ...} in declaration order
+int l_param_info(lua_State* L) {
+  const auto& all = runtime_of(L).params().resolved();
+  lua_createtable(L, static_cast<int>(all.size()), 0);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const auto& p = all[i];
+    lua_createtable(L, 0, 8);
+    lua_pushstring(L, p.decl.name.c_str());
+    lua_setfield(L, -2, "name");
+    push_param_value(L, p.value);
+    lua_setfield(L, -2, "value");
+    push_param_value(L, p.decl.default_value);
+    lua_setfield(L, -2, "default");
+    if (p.decl.min) {
+      lua_pushnumber(L, *p.decl.min);
+      lua_setfield(L, -2, "min");
+    }
+    if (p.decl.max) {
+      lua_pushnumber(L, *p.decl.max);
+      lua_setfield(L, -2, "max");
+    }
+    lua_pushstring(L, param_type_name(p.decl.type));
+    lua_setfield(L, -2, "type");
+    lua_pushboolean(L, p.decl.tune);
+    lua_setfield(L, -2, "tune");
+    lua_pushstring(L, p.decl.doc.c_str());
+    lua_setfield(L, -2, "doc");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+int l_wall_time(lua_State* L) {
+  lua_pushnumber(L, runtime_of(L).wall_time_s());
+  return 1;
+}
+
 // tg.path("robots/iiwa14.urdf") -> resolved path
 int l_path(lua_State* L) {
   Runtime& rt = runtime_of(L);
@@ -94,6 +134,10 @@ int l_path(lua_State* L) {
 int l_add_robot(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   Runtime& rt = runtime_of(L);
+  if (rt.options().worker_model) {  // a tuning worker reuses the model: nothing to build
+    lua_getfield(L, 1, "name");
+    return 1;
+  }
   const char* fn = "tg.add_robot";
   const std::string name = get_string(L, 1, "name", "", fn);
   if (name.empty()) throw Error(std::string(fn) + ": needs a name");
@@ -115,6 +159,10 @@ int l_add_robot(lua_State* L) {
 //             kind = "static"|"kinematic", color = {r, g, b[, a]}}
 int l_add_prop(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  if (runtime_of(L).options().worker_model) {
+    lua_getfield(L, 1, "name");
+    return 1;
+  }
   const char* fn = "tg.add_prop";
   world::PropSpec p;
   p.name = get_string(L, 1, "name", "", fn);
@@ -140,6 +188,7 @@ int l_add_prop(lua_State* L) {
 // tg.physics{rate = 1000, mode = "dynamic"|"kinematic", gravity = {..}, floor = true, self_collision = true}
 int l_physics(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  if (runtime_of(L).options().worker_model) return 0;
   const char* fn = "tg.physics";
   auto& builder = runtime_of(L).impl().builder;
   world::PhysicsSettings s = builder.settings();
@@ -160,7 +209,13 @@ int l_compile(lua_State* L) {
   Runtime& rt = runtime_of(L);
   // Catch a mistyped --set before a long run starts: parameters come before tg.compile().
   rt.params().check_all_overrides_used(" before tg.compile()");
-  push_model(L, rt.impl().builder.compile());
+  if (rt.options().worker_model) {
+    if (rt.impl().model) throw Error("tg.compile: the model is already compiled");
+    rt.impl().model = rt.options().worker_model;
+  } else {
+    rt.impl().model = rt.impl().builder.compile();
+  }
+  push_model(L, rt.impl().model);
   return 1;
 }
 
@@ -179,6 +234,18 @@ int l_metric(lua_State* L) {
     }
     default: throw Error("tg.metric('" + name + "'): value must be a number, boolean, string or list of numbers");
   }
+  return 0;
+}
+
+// tg.log(time, name, value): a trace.csv value at an explicit time (a number or a boolean)
+int l_log(lua_State* L) {
+  const double t = luaL_checknumber(L, 1);
+  const std::string name = luaL_checkstring(L, 2);
+  double v = 0.0;
+  if (lua_type(L, 3) == LUA_TNUMBER) v = lua_tonumber(L, 3);
+  else if (lua_isboolean(L, 3)) v = lua_toboolean(L, 3) ? 1.0 : 0.0;
+  else throw Error("tg.log('" + name + "'): value must be a number or a boolean");
+  runtime_of(L).trace_mut().log(t, name, v);
   return 0;
 }
 
@@ -227,6 +294,8 @@ void open_scene_bindings(lua_State* L) {
                           {"path", guarded<l_path>},       {"add_robot", guarded<l_add_robot>},
                           {"add_prop", guarded<l_add_prop>}, {"physics", guarded<l_physics>},
                           {"compile", guarded<l_compile>}, {"metric", guarded<l_metric>},
+                          {"log", guarded<l_log>},         {"param_info", guarded<l_param_info>},
+                          {"wall_time", guarded<l_wall_time>},
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
                           {nullptr, nullptr}};

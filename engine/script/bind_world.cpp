@@ -171,6 +171,7 @@ int sim_run(lua_State* L) {
   const double dt = s.model().settings.dt();
   const long long steps = std::llround(duration / dt);
   for (long long i = 0; i < steps; ++i) {
+    if ((i & 255) == 0) check_deadline(L);
     if (has_fn) {
       ScopedStage record(s.timings(), Stage::Record);
       lua_pushvalue(L, 3);

@@ -155,6 +155,11 @@ void push_pose(lua_State* L, const Pose& X) {
   lua_setfield(L, -2, "rpy");
 }
 
+void check_deadline(lua_State* L) {
+  const double d = runtime_of(L).impl().deadline;
+  if (d > 0.0 && now_seconds() > d) throw Error("episode timed out (wall-clock limit reached)");
+}
+
 SimSummary summarize(const world::State& state) {
   SimSummary s;
   s.sim_time = state.time();

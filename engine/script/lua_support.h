@@ -36,7 +36,17 @@ struct Runtime::Impl {
     SimSummary summary;
   };
   std::vector<Sim> sims;
+  double deadline = 0.0;  // now_seconds() after which long loops fail (0 = none): tuning timeouts
+  std::shared_ptr<const world::Model> model;  // the model tg.compile() returned last
+  int episode_ref = -2;  // LUA_NOREF: the function given to tg.episode
+  std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
 };
+
+// Registers tg.episode, tg.tuning, tg.evaluate, tg.step_response, tg.rms, tg.fitness.
+void open_tuning_bindings(lua_State* L);
+
+// tg::Error when the runtime's deadline has passed (checked by long C++ loops).
+void check_deadline(lua_State* L);
 
 SimSummary summarize(const world::State& state);
 

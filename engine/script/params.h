@@ -22,6 +22,7 @@ struct ParamDecl {
   std::vector<std::string> choices;  // strings; empty = any
   std::string doc;
   std::string where;  // file:line of the declaration
+  bool tune = false;  // a gene for `twinguard optimize`
 };
 
 struct ResolvedParam {

@@ -1,5 +1,7 @@
 #include "script/runtime.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "core/clock.h"
@@ -61,6 +63,7 @@ Runtime::Runtime(RunOptions options)
   open_scene_bindings(L_);
   open_geometry_bindings(L_);
   open_control_bindings(L_);
+  open_tuning_bindings(L_);
   lua_pushstring(L_, TWINGUARD_VERSION);
   lua_setfield(L_, -2, "version");
   lua_setglobal(L_, "tg");
@@ -91,7 +94,107 @@ Runtime::Runtime(RunOptions options)
 }
 
 Runtime::~Runtime() {
+  impl_->workers.clear();
   if (L_) lua_close(L_);
+}
+
+std::shared_ptr<const world::Model> Runtime::compiled_model() const { return impl_->model; }
+
+bool Runtime::has_episode() const { return impl_->episode_ref != LUA_NOREF; }
+
+EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s) {
+  EpisodeResult out;
+  const double start = now_seconds();
+  auto fail = [&](const std::string& why) {
+    out = {};
+    out.failure = why;
+    out.wall_s = now_seconds() - start;
+    return out;
+  };
+  if (!has_episode()) return fail("the scene registered no episode");
+  // Parameter values must be declared and in range; the rest keep their resolved values.
+  for (const auto& [name, v] : params) {
+    const ResolvedParam* r = params_.find(name);
+    if (!r) return fail("unknown parameter '" + name + "'");
+    if (r->decl.type != ParamType::Number && r->decl.type != ParamType::Integer)
+      return fail("parameter '" + name + "' is not numeric");
+    if (!std::isfinite(v) || (r->decl.min && v < *r->decl.min) || (r->decl.max && v > *r->decl.max))
+      return fail("parameter '" + name + "' = " + param_value_text(ParamValue(v)) + " is out of range");
+  }
+  const int top = lua_gettop(L_);
+  lua_pushcfunction(L_, traceback);
+  lua_rawgeti(L_, LUA_REGISTRYINDEX, impl_->episode_ref);
+  lua_newtable(L_);
+  for (const auto& r : params_.resolved()) {
+    if (const double* d = std::get_if<double>(&r.value)) lua_pushnumber(L_, *d);
+    else if (const long long* i = std::get_if<long long>(&r.value)) lua_pushinteger(L_, *i);
+    else if (const bool* b = std::get_if<bool>(&r.value)) lua_pushboolean(L_, *b);
+    else lua_pushstring(L_, std::get<std::string>(r.value).c_str());
+    lua_setfield(L_, -2, r.decl.name.c_str());
+  }
+  for (const auto& [name, v] : params) {
+    lua_pushnumber(L_, v);
+    lua_setfield(L_, -2, name.c_str());
+  }
+  // Every episode starts from the same random state: results do not depend on the worker.
+  lua_getglobal(L_, "math");
+  lua_getfield(L_, -1, "randomseed");
+  lua_pushinteger(L_, static_cast<lua_Integer>(options_.seed));
+  lua_call(L_, 1, 0);
+  lua_pop(L_, 1);
+  const std::size_t sims_before = impl_->sims.size();
+  impl_->deadline = start + timeout_s;
+  const int rc = lua_pcall(L_, 1, 1, top + 1);
+  impl_->deadline = 0.0;
+  long long non_finite = 0;
+  for (std::size_t k = sims_before; k < impl_->sims.size(); ++k)
+    if (impl_->sims[k].state) non_finite += impl_->sims[k].state->warnings().total();
+  impl_->sims.resize(sims_before);  // the episode's states are not part of the run's report
+  if (rc != LUA_OK) {
+    std::string msg = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "error";
+    lua_settop(L_, top);
+    lua_gc(L_, LUA_GCCOLLECT);
+    return fail(msg.substr(0, msg.find("\nstack traceback")));
+  }
+  if (!lua_istable(L_, -1)) {
+    lua_settop(L_, top);
+    return fail("the episode must return a table with a number f");
+  }
+  const int res = lua_gettop(L_);
+  lua_pushnil(L_);
+  while (lua_next(L_, res)) {
+    if (lua_type(L_, -2) == LUA_TSTRING) {
+      const std::string key = lua_tostring(L_, -2);
+      if (lua_type(L_, -1) == LUA_TNUMBER) {
+        out.values.emplace_back(key, lua_tonumber(L_, -1));
+      } else if (lua_istable(L_, -1)) {
+        std::vector<std::pair<std::string, double>> g;
+        lua_pushnil(L_);
+        while (lua_next(L_, -2)) {
+          if (lua_type(L_, -2) == LUA_TSTRING && lua_type(L_, -1) == LUA_TNUMBER) g.emplace_back(lua_tostring(L_, -2), lua_tonumber(L_, -1));
+          lua_pop(L_, 1);
+        }
+        std::sort(g.begin(), g.end());
+        out.groups.emplace_back(key, std::move(g));
+      }
+    }
+    lua_pop(L_, 1);
+  }
+  lua_settop(L_, top);
+  lua_gc(L_, LUA_GCCOLLECT);  // frees the episode's simulation states now
+  std::sort(out.values.begin(), out.values.end());
+  std::sort(out.groups.begin(), out.groups.end());
+  out.wall_s = now_seconds() - start;
+  bool has_f = false;
+  for (const auto& [k, v] : out.values)
+    if (k == "f") {
+      has_f = true;
+      out.f = v;
+    }
+  if (!has_f) return fail("the episode returned no number f");
+  if (!std::isfinite(out.f)) return fail("the episode's fitness is not finite");
+  if (non_finite > 0) return fail("the simulation produced non-finite values (" + std::to_string(non_finite) + " warnings)");
+  return out;
 }
 
 double Runtime::wall_time_s() const { return now_seconds() - start_time_; }

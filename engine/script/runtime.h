@@ -14,6 +14,7 @@ struct lua_State;
 
 namespace tg::world {
 class State;
+struct Model;
 }
 
 namespace tg::script {
@@ -30,6 +31,20 @@ struct RunOptions {
   std::uint64_t seed = 1;
   std::string root;  // project data root: robots/, scenes/, scripts/
   std::string out_dir;  // where the run writes its results ("" = nowhere)
+  // Tuning: tg.tuning() is true, and the scene only builds its model and registers tg.episode.
+  bool tuning = false;
+  // A tuning worker: scene-building calls are skipped and tg.compile() returns this model.
+  std::shared_ptr<const world::Model> worker_model;
+};
+
+// One episode's outcome: the numbers the episode function returned (its "f" is the fitness),
+// or fitness 0 with the reason it failed.
+struct EpisodeResult {
+  double f = 0.0;
+  std::string failure;  // empty on success
+  std::vector<std::pair<std::string, double>> values;  // top-level numbers, e.g. f, xi
+  std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> groups;  // e.g. subtasks
+  double wall_s = 0.0;
 };
 
 class Runtime {
@@ -45,6 +60,11 @@ class Runtime {
   void run_string(const std::string& code, const std::string& chunk_name);
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
+
+  // Tuning: the model the scene compiled, and one episode with these parameter values.
+  std::shared_ptr<const world::Model> compiled_model() const;
+  bool has_episode() const;
+  EpisodeResult run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s);
 
   const ParamSet& params() const { return params_; }
   const Trace& trace() const { return trace_; }

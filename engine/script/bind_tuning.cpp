@@ -1,0 +1,266 @@
+// Tuning from Lua: criteria (tg.step_response, tg.rms), fitness (tg.fitness, Eq. 9-13),
+// episodes (tg.episode) and their parallel batch evaluation (tg.evaluate): one Model, one
+// worker runtime (Lua state) per thread, each episode on a fresh State of that Model.
+#include <atomic>
+#include <thread>
+
+#include "script/lua_support.h"
+#include "tuning/criteria.h"
+#include "world/state.h"
+
+namespace tg::script {
+namespace {
+
+std::vector<double> number_list(lua_State* L, int index, const char* what) {
+  const VecX v = check_vector(L, index, -1, what);
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+// tg.step_response(t, y, {start, target, t_step = 0, band = 0.02, band_min = 0})
+int l_step_response(lua_State* L) {
+  const auto t = number_list(L, 1, "tg.step_response t");
+  const auto y = number_list(L, 2, "tg.step_response y");
+  luaL_checktype(L, 3, LUA_TTABLE);
+  const char* fn = "tg.step_response";
+  if (!has_field(L, 3, "start") || !has_field(L, 3, "target")) throw Error("tg.step_response: needs start and target");
+  const auto r = tuning::step_response(t, y, get_number(L, 3, "start", 0, fn), get_number(L, 3, "target", 0, fn),
+                                       get_number(L, 3, "t_step", 0, fn), get_number(L, 3, "band", 0.02, fn),
+                                       get_number(L, 3, "band_min", 0, fn));
+  lua_createtable(L, 0, 4);
+  lua_pushnumber(L, r.steady_state_error);
+  lua_setfield(L, -2, "steady_state_error");
+  lua_pushnumber(L, r.overshoot_pct);
+  lua_setfield(L, -2, "overshoot_pct");
+  lua_pushnumber(L, r.settling_time);
+  lua_setfield(L, -2, "settling_time");
+  lua_pushboolean(L, r.settled);
+  lua_setfield(L, -2, "settled");
+  return 1;
+}
+
+int l_rms(lua_State* L) {
+  lua_pushnumber(L, tuning::rms(number_list(L, 1, "tg.rms")));
+  return 1;
+}
+
+tuning::FitnessSpec check_spec(lua_State* L, int index) {
+  index = lua_absindex(L, index);
+  luaL_checktype(L, index, LUA_TTABLE);
+  const char* fn = "tg.fitness spec";
+  tuning::FitnessSpec spec;
+  spec.regularize = get_bool(L, index, "regularize", true, fn);
+  if (lua_getfield(L, index, "criteria") != LUA_TTABLE) throw Error("tg.fitness: spec needs criteria = {{name, centre, slope, higher}, ...}");
+  for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
+    lua_geti(L, -1, i);
+    const int c = lua_gettop(L);
+    tuning::CriterionMap m;
+    m.name = get_string(L, c, "name", "", fn);
+    m.centre = get_number(L, c, "centre", 0.0, fn);
+    m.slope = get_number(L, c, "slope", 1.0, fn);
+    m.higher_is_better = get_bool(L, c, "higher", false, fn);
+    spec.criteria.push_back(m);
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+  if (lua_getfield(L, index, "subtasks") != LUA_TTABLE) throw Error("tg.fitness: spec needs subtasks = {{name, weight, criteria}, ...}");
+  for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
+    lua_geti(L, -1, i);
+    const int c = lua_gettop(L);
+    tuning::Subtask s;
+    s.name = get_string(L, c, "name", "", fn);
+    s.weight = get_number(L, c, "weight", 0.0, fn);
+    if (lua_getfield(L, c, "criteria") == LUA_TTABLE)
+      for (int k = 1; k <= static_cast<int>(luaL_len(L, -1)); ++k) {
+        lua_geti(L, -1, k);
+        s.criteria.emplace_back(luaL_checkstring(L, -1));
+        lua_pop(L, 1);
+      }
+    lua_pop(L, 1);
+    spec.subtasks.push_back(s);
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+  tuning::validate(spec);
+  return spec;
+}
+
+// tg.fitness(raw, spec) -> {f, xi, subtasks = {name = f_i}, mapped = {name = S(raw)}}
+int l_fitness(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  const tuning::FitnessSpec spec = check_spec(L, 2);
+  std::vector<double> raw;
+  for (const auto& c : spec.criteria) {
+    if (lua_getfield(L, 1, c.name.c_str()) != LUA_TNUMBER) throw Error("tg.fitness: no raw value for criterion '" + c.name + "'");
+    raw.push_back(lua_tonumber(L, -1));
+    lua_pop(L, 1);
+  }
+  const tuning::Fitness f = tuning::fitness(spec, raw);
+  lua_createtable(L, 0, 4);
+  lua_pushnumber(L, f.total);
+  lua_setfield(L, -2, "f");
+  lua_pushnumber(L, f.xi);
+  lua_setfield(L, -2, "xi");
+  lua_createtable(L, 0, static_cast<int>(spec.subtasks.size()));
+  for (std::size_t i = 0; i < spec.subtasks.size(); ++i) {
+    lua_pushnumber(L, f.subtask[i]);
+    lua_setfield(L, -2, spec.subtasks[i].name.c_str());
+  }
+  lua_setfield(L, -2, "subtasks");
+  lua_createtable(L, 0, static_cast<int>(spec.criteria.size()));
+  for (std::size_t i = 0; i < spec.criteria.size(); ++i) {
+    lua_pushnumber(L, f.mapped[i]);
+    lua_setfield(L, -2, spec.criteria[i].name.c_str());
+  }
+  lua_setfield(L, -2, "mapped");
+  return 1;
+}
+
+// tg.episode(function(params) ... return {f = ..., ...} end, [trace_function])
+// The optional second function returns curves {{name, x, y}, ...} of one run (for plots).
+int l_episode(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TFUNCTION);
+  Runtime::Impl& impl = runtime_of(L).impl();
+  if (impl.episode_ref != LUA_NOREF) luaL_unref(L, LUA_REGISTRYINDEX, impl.episode_ref);
+  lua_pushvalue(L, 1);
+  impl.episode_ref = luaL_ref(L, LUA_REGISTRYINDEX);
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TFUNCTION);
+    lua_pushvalue(L, 2);
+    lua_setfield(L, LUA_REGISTRYINDEX, "twinguard.trace_episode");
+  }
+  return 0;
+}
+
+// tg.trace_episode(params) -> what the scene's trace function returns (nil without one)
+int l_trace_episode(lua_State* L) {
+  if (lua_getfield(L, LUA_REGISTRYINDEX, "twinguard.trace_episode") != LUA_TFUNCTION) {
+    lua_pushnil(L);
+    return 1;
+  }
+  // Defaults first, then the given values, as an episode sees them.
+  lua_newtable(L);
+  for (const auto& r : runtime_of(L).params().resolved()) {
+    if (const double* d = std::get_if<double>(&r.value)) lua_pushnumber(L, *d);
+    else if (const long long* i = std::get_if<long long>(&r.value)) lua_pushinteger(L, *i);
+    else if (const bool* b = std::get_if<bool>(&r.value)) lua_pushboolean(L, *b);
+    else lua_pushstring(L, std::get<std::string>(r.value).c_str());
+    lua_setfield(L, -2, r.decl.name.c_str());
+  }
+  if (lua_istable(L, 1)) {
+    lua_pushnil(L);
+    while (lua_next(L, 1)) {
+      lua_pushvalue(L, -2);
+      lua_insert(L, -2);
+      lua_settable(L, -4);
+    }
+  }
+  lua_call(L, 1, 1);
+  return 1;
+}
+
+int l_tuning(lua_State* L) {
+  lua_pushboolean(L, runtime_of(L).options().tuning);
+  return 1;
+}
+
+void push_result(lua_State* L, const EpisodeResult& r) {
+  lua_createtable(L, 0, static_cast<int>(r.values.size() + r.groups.size() + 2));
+  for (const auto& [k, v] : r.values) {
+    lua_pushnumber(L, v);
+    lua_setfield(L, -2, k.c_str());
+  }
+  for (const auto& [k, g] : r.groups) {
+    lua_createtable(L, 0, static_cast<int>(g.size()));
+    for (const auto& [n, v] : g) {
+      lua_pushnumber(L, v);
+      lua_setfield(L, -2, n.c_str());
+    }
+    lua_setfield(L, -2, k.c_str());
+  }
+  lua_pushnumber(L, r.f);
+  lua_setfield(L, -2, "f");
+  if (!r.failure.empty()) {
+    lua_pushstring(L, r.failure.c_str());
+    lua_setfield(L, -2, "failure");
+  }
+  lua_pushnumber(L, r.wall_s);
+  lua_setfield(L, -2, "wall_s");
+}
+
+// tg.evaluate(individuals, {threads = 1, timeout = 60}) -> results, in order. Each individual
+// is a table {parameter = value, ...}; a failed episode has f = 0 and a `failure` reason.
+int l_evaluate(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  luaL_checktype(L, 1, LUA_TTABLE);
+  int threads = 1;
+  double timeout = 60.0;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    threads = static_cast<int>(get_number(L, 2, "threads", 1, "tg.evaluate"));
+    timeout = get_number(L, 2, "timeout", timeout, "tg.evaluate");
+  }
+  if (threads < 1 || threads > 256) throw Error("tg.evaluate: threads must be between 1 and 256");
+  if (!(timeout > 0.0)) throw Error("tg.evaluate: timeout must be > 0");
+  if (!rt.compiled_model()) throw Error("tg.evaluate: the scene has not compiled its model (tg.compile) yet");
+  if (!rt.has_episode()) throw Error("tg.evaluate: the scene registered no episode (tg.episode)");
+  std::vector<std::vector<std::pair<std::string, double>>> jobs;
+  const int n = static_cast<int>(luaL_len(L, 1));
+  for (int i = 1; i <= n; ++i) {
+    lua_geti(L, 1, i);
+    if (!lua_istable(L, -1)) throw Error("tg.evaluate: individual " + std::to_string(i) + " must be a table of parameters");
+    std::vector<std::pair<std::string, double>> p;
+    lua_pushnil(L);
+    while (lua_next(L, -2)) {
+      if (lua_type(L, -2) != LUA_TSTRING || lua_type(L, -1) != LUA_TNUMBER)
+        throw Error("tg.evaluate: individual " + std::to_string(i) + ": entries must be name = number");
+      p.emplace_back(lua_tostring(L, -2), lua_tonumber(L, -1));
+      lua_pop(L, 1);
+    }
+    std::sort(p.begin(), p.end());
+    jobs.push_back(std::move(p));
+    lua_pop(L, 1);
+  }
+  // Worker runtimes, made once per run and reused: each loads the scene against the shared Model.
+  auto& workers = rt.impl().workers;
+  while (static_cast<int>(workers.size()) < threads) {
+    RunOptions o = rt.options();
+    o.tuning = true;
+    o.worker_model = rt.compiled_model();
+    o.out_dir.clear();
+    auto w = std::make_unique<Runtime>(o);
+    w->run();
+    if (!w->has_episode()) throw Error("tg.evaluate: the scene registers no episode when run as a worker");
+    workers.push_back(std::move(w));
+  }
+  std::vector<EpisodeResult> results(jobs.size());
+  std::atomic<std::size_t> next{0};
+  auto work = [&](Runtime* w) {
+    for (std::size_t i = next++; i < jobs.size(); i = next++) results[i] = w->run_episode(jobs[i], timeout);
+  };
+  if (threads == 1) {
+    work(workers[0].get());
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) pool.emplace_back(work, workers[static_cast<std::size_t>(t)].get());
+    for (auto& th : pool) th.join();
+  }
+  lua_createtable(L, static_cast<int>(results.size()), 0);
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    push_result(L, results[i]);
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+}  // namespace
+
+void open_tuning_bindings(lua_State* L) {
+  const luaL_Reg fns[] = {{"step_response", guarded<l_step_response>}, {"rms", guarded<l_rms>},
+                          {"fitness", guarded<l_fitness>},             {"episode", guarded<l_episode>},
+                          {"tuning", guarded<l_tuning>},               {"evaluate", guarded<l_evaluate>},
+                          {"trace_episode", guarded<l_trace_episode>},
+                          {nullptr, nullptr}};
+  luaL_setfuncs(L, fns, 0);
+}
+
+}  // namespace tg::script

@@ -1,0 +1,120 @@
+-- Paper section 4.4 (Fig. 12): a step input to the right arm's flange (Step Response), the left
+-- flange keeping its pose relative to the right one (Keep Parallel), and the left arm avoiding
+-- a vertical pole in its path (Avoid Collisions). The pole is a known obstacle. The 9
+-- parameters of Eq. 11 are scene parameters, so `--set` and the GA (twinguard optimize) can
+-- change them; the fitness follows Eq. 9-13.
+local dual_arm = require("dual_arm")
+
+-- Eq. 11, the paper's manual set as defaults (Table 2).
+local P = {
+  kp_s = tg.param("kp_s", { default = 1.5, min = 0.001, max = 5, tune = true, doc = "Step: gain (1/s)" }),
+  w_s = tg.param("w_s", { default = 1.0, min = 0, max = 1, tune = true, doc = "Step: task weight" }),
+  ybar_s = tg.param("ybar_s", { default = 0.2, min = 0.01, max = 1, tune = true, doc = "Step: saturation" }),
+  kp_k = tg.param("kp_k", { default = 2.5, min = 0.001, max = 5, tune = true, doc = "Keep: gain (1/s)" }),
+  w_k = tg.param("w_k", { default = 1.0, min = 0, max = 1, tune = true, doc = "Keep: task weight" }),
+  ybar_k = tg.param("ybar_k", { default = 0.2, min = 0.01, max = 1, tune = true, doc = "Keep: saturation" }),
+  kp_a = tg.param("kp_a", { default = 0.1, min = 0.001, max = 2, tune = true, doc = "Avoid: gain (m/s)" }),
+  d0_a = tg.param("d0_a", { default = 0.5, min = 0.05, max = 1, tune = true, doc = "Avoid: influence distance (m)" }),
+  ybar_a = tg.param("ybar_a", { default = 0.5, min = 0.01, max = 1, tune = true, doc = "Avoid: saturation (m/s)" }),
+}
+local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
+local duration = tg.param("duration", { default = 6.0, min = 1, max = 60, doc = "episode length (s)" })
+local t_step = tg.param("t_step", { default = 0.5, min = 0, max = 10, doc = "time of the step (s)" })
+local step = tg.param("step", { default = 0.2, min = 0.01, max = 0.4, doc = "step of the right flange along +x (m)" })
+local regularize = tg.param("regularize", { default = true, doc = "use the xi term of Eq. 10" })
+local every = tg.param("record_every", { default = 10, min = 1, max = 1000, doc = "recording interval (steps)" })
+
+dual_arm.build { mode = mode }
+-- The pole stands on the table in the left flange's way as it follows the step.
+local pole_xyz = { 0.92, 0.32, 1.05 }
+tg.add_prop { name = "pole", shape = "cylinder", radius = 0.025, length = 0.7, xyz = pole_xyz,
+              color = { 0.3, 0.3, 0.8 } }
+local model = tg.compile()
+
+-- Eq. 9 maps; Eq. 13 subtasks and weights (alpha 0.2, 0.3, 0.5).
+local spec = {
+  regularize = regularize,
+  criteria = {
+    { name = "steady_state_error", centre = 0.005, slope = 0.002 },   -- m
+    { name = "overshoot_pct", centre = 10.0, slope = 3.0 },          -- %
+    { name = "settling_time", centre = 2.0, slope = 0.5 },           -- s (2 % band, at least 2 mm)
+    { name = "keep_rms", centre = 0.06, slope = 0.02 },              -- m
+    { name = "min_distance", centre = 0.05, slope = 0.015, higher = true },  -- m
+  },
+  subtasks = {
+    { name = "step", weight = 0.2, criteria = { "steady_state_error", "overshoot_pct", "settling_time" } },
+    { name = "keep", weight = 0.3, criteria = { "keep_rms" } },
+    { name = "avoid", weight = 0.5, criteria = { "min_distance" } },
+  },
+}
+
+local function episode(p, keep_trace)
+  local sim = model:new_state()
+  sim:set_q(dual_arm.home, "left")
+  sim:set_q(dual_arm.home, "right")
+  local start = sim:link_pose("right_tool")
+  local after = { pos = { start.pos[1] + step, start.pos[2], start.pos[3] }, quat = start.quat }
+  local ctl = tg.controller(model)
+  ctl:pose_task { name = "step", link = "right_tool", kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
+                  reference = { kind = "step", before = start, after = after, t = t_step } }
+  ctl:keep_parallel { name = "keep", link = "left_tool", other = "right_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
+  ctl:avoidance { name = "avoid", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
+  local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { "right_tool", "left_tool" },
+                                       every = keep_trace and every or 1 })
+  local sr = tg.step_response(rec.t, rec.links.right_tool.x,
+                              { start = start.pos[1], target = after.pos[1], t_step = t_step, band = 0.02, band_min = 0.002 })
+  local raw = {
+    steady_state_error = sr.steady_state_error,
+    overshoot_pct = sr.overshoot_pct,
+    settling_time = sr.settling_time,
+    keep_rms = tg.rms(rec.tasks.keep.error),
+    min_distance = rec.tasks.avoid.min_distance,
+  }
+  local fit = tg.fitness(raw, spec)
+  local result = { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw }
+  return result, rec
+end
+
+-- The paper's sets (Table 2), which `twinguard optimize` evaluates beside its own best.
+REFERENCE_SETS = {
+  { name = "manual (paper)", params = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2,
+                                        kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 } },
+  { name = "optimized (paper)", params = { kp_s = 2.651, w_s = 1.000, ybar_s = 0.361, kp_k = 1.578, w_k = 0.919,
+                                           ybar_k = 0.371, kp_a = 0.001, d0_a = 0.654, ybar_a = 0.768 } },
+}
+
+tg.episode(function(p) return (episode(p, false)) end, function(p)
+  local _, rec = episode(p, true)
+  return { { name = "right x", x = rec.t, y = rec.links.right_tool.x }, { name = "left x", x = rec.t, y = rec.links.left_tool.x } }
+end)
+
+if not tg.tuning() then
+  -- A plain run: one episode with the given parameters, its figures and a trace.
+  local r, rec = episode(tg.params(), true)
+  for k, v in pairs(r.criteria) do tg.metric(k, v) end
+  tg.metric("f", r.f)
+  tg.metric("xi", r.xi)
+  tg.metric("f_step", r.subtasks.step)
+  tg.metric("f_keep", r.subtasks.keep)
+  tg.metric("f_avoid", r.subtasks.avoid)
+  for i, t in ipairs(rec.t) do
+    tg.log(t, "right_x", rec.links.right_tool.x[i])
+    tg.log(t, "left_x", rec.links.left_tool.x[i])
+    tg.log(t, "left_y", rec.links.left_tool.y[i])
+    tg.log(t, "keep_error", rec.tasks.keep.error[i])
+    tg.log(t, "avoid_weight", rec.tasks.avoid.weight[i])
+    tg.log(t, "pole_distance", rec.tasks.avoid.distance[i])
+  end
+  print(string.format("step_pole: f = %.4f (step %.3f, keep %.3f, avoid %.3f, xi %.3f); overshoot %.1f %%, " ..
+                      "settling %.2f s, keep RMS %.1f mm, min distance %.1f mm",
+                      r.f, r.subtasks.step, r.subtasks.keep, r.subtasks.avoid, r.xi, r.criteria.overshoot_pct,
+                      r.criteria.settling_time, 1000 * r.criteria.keep_rms, 1000 * r.criteria.min_distance))
+  local png = tg.output("plots/step_response.png")
+  if png then
+    tg.plot { file = png, title = "Step response and the left flange near the pole", xlabel = "time (s)",
+              ylabel = "x (m)", ylabel_right = "distance to the pole (m)",
+              series = { { name = "right flange x", x = rec.t, y = rec.links.right_tool.x },
+                         { name = "left flange x", x = rec.t, y = rec.links.left_tool.x },
+                         { name = "left arm - pole distance", x = rec.t, y = rec.tasks.avoid.distance, right = true } } }
+  end
+end

@@ -1,0 +1,161 @@
+-- `twinguard optimize SCENE`: the GA of scripts/ga.lua over the scene's tunable parameters
+-- (declared with tg.param{..., tune = true}), each individual an episode of the scene (tg.episode),
+-- evaluated in parallel (tg.evaluate). Writes, after every generation, ga.csv, best.json and
+-- checkpoint.lua (from which --resume continues); at the end table2.md/json (the scene's
+-- reference sets against the GA's best) and plots of the run.
+local ga = require("ga")
+local ser = require("serialize")
+local M = {}
+
+local function fmt_time(s)
+  if s >= 3600 then return string.format("%dh%02dm", s // 3600, (s % 3600) // 60) end
+  if s >= 60 then return string.format("%dm%02ds", s // 60, math.floor(s % 60)) end
+  return string.format("%.0fs", s)
+end
+
+local function stats(values)
+  local lo, hi, sum = math.huge, -math.huge, 0
+  for _, v in ipairs(values) do lo, hi, sum = math.min(lo, v), math.max(hi, v), sum + v end
+  return lo, sum / #values, hi
+end
+
+function M.main(opts)
+  local out = assert(tg.out_dir(), "optimize needs an output folder")
+  local genes = {}
+  for _, p in ipairs(tg.param_info()) do
+    if p.tune then
+      assert(p.min and p.max, "tunable parameter " .. p.name .. " needs min and max")
+      genes[#genes + 1] = { name = p.name, lo = p.min, hi = p.max }
+    end
+  end
+  assert(#genes > 0, "the scene declares no tunable parameters (tg.param{..., tune = true})")
+  local subtask_names = {}
+  local start
+  local checkpoint = out .. "/checkpoint.lua"
+  if opts.resume then
+    local f = io.open(checkpoint)
+    if not f then error("--resume: no checkpoint in " .. out) end
+    f:close()
+    start = dofile(checkpoint)
+    io.write(string.format("twinguard: resuming at generation %d of %d\n", start.generation, opts.generations))
+  end
+  local t0 = os.clock()
+  local wall0 = tg.wall_time()
+  local evals_at_start = start and start.evaluations or 0
+
+  local function on_generation(state, genes_)
+    local pop = state.population
+    local f = {}
+    for i, ind in ipairs(pop) do f[i] = ind.result.f end
+    local row = { generation = state.generation, evaluations = state.evaluations }
+    row.f_min, row.f_mean, row.f_max = stats(f)
+    if #subtask_names == 0 and pop[1].result.subtasks then
+      for k in pairs(pop[1].result.subtasks) do subtask_names[#subtask_names + 1] = k end
+      table.sort(subtask_names)
+    end
+    for _, s in ipairs(subtask_names) do
+      local v = {}
+      for i, ind in ipairs(pop) do v[i] = ind.result.subtasks and ind.result.subtasks[s] or 0 end
+      row[s .. "_min"], row[s .. "_mean"], row[s .. "_max"] = stats(v)
+    end
+    local failures = 0
+    for _, ind in ipairs(pop) do if ind.result.failure then failures = failures + 1 end end
+    row.failures = failures
+    row.best_f = state.hall.result.f
+    for k, g in ipairs(genes_) do row["best_" .. g.name] = state.hall.genes[k] end
+    state.history[state.generation + 1] = row
+    -- ga.csv from the whole history (rewritten, never appended to).
+    local cols = { "generation", "evaluations", "f_min", "f_mean", "f_max" }
+    for _, s in ipairs(subtask_names) do for _, a in ipairs { "_min", "_mean", "_max" } do cols[#cols + 1] = s .. a end end
+    cols[#cols + 1] = "failures"
+    cols[#cols + 1] = "best_f"
+    for _, g in ipairs(genes_) do cols[#cols + 1] = "best_" .. g.name end
+    local lines = { table.concat(cols, ",") }
+    for _, r in ipairs(state.history) do
+      local cells = {}
+      for i, c in ipairs(cols) do cells[i] = r[c] ~= nil and string.format("%.10g", r[c]) or "" end
+      lines[#lines + 1] = table.concat(cells, ",")
+    end
+    ser.write(out .. "/ga.csv", table.concat(lines, "\n") .. "\n")
+    local best = { f = state.hall.result.f, generation = state.generation, parameters = {}, result = state.hall.result }
+    for k, g in ipairs(genes_) do best.parameters[g.name] = state.hall.genes[k] end
+    ser.write(out .. "/best.json", ser.json(best) .. "\n")
+    ser.write(checkpoint, "return " .. ser.lua(state) .. "\n")
+    local elapsed = tg.wall_time() - wall0
+    local done = state.evaluations - evals_at_start
+    local rate = elapsed > 0 and done / elapsed or 0
+    local left = (opts.generations - state.generation) * opts.population * (1 - 0.2) -- about 80 % re-evaluated
+    io.write(string.format("gen %3d/%d  best %.4f  mean %.4f  %.1f eval/s  left %s\n", state.generation,
+                           opts.generations, row.f_max, row.f_mean, rate, rate > 0 and fmt_time(left / rate) or "?"))
+    io.flush()
+  end
+
+  local state = ga.run {
+    genes = genes, population = opts.population, generations = opts.generations, seed = opts.seed, start = start,
+    evaluate = function(pop) return tg.evaluate(pop, { threads = opts.threads }) end,
+    on_generation = on_generation,
+  }
+  local _ = t0
+
+  -- Table 2: the scene's reference sets and the GA's best, evaluated in this scenario.
+  local sets = {}
+  for _, s in ipairs(REFERENCE_SETS or {}) do sets[#sets + 1] = s end
+  local best = {}
+  for k, g in ipairs(genes) do best[g.name] = state.hall.genes[k] end
+  sets[#sets + 1] = { name = "GA optimized (this run)", params = best }
+  local pops = {}
+  for i, s in ipairs(sets) do pops[i] = s.params end
+  local results = tg.evaluate(pops, { threads = opts.threads })
+  local md = { "| set | " .. table.concat(subtask_names, " | ") .. " | f | " .. (function()
+    local n = {}
+    for _, g in ipairs(genes) do n[#n + 1] = g.name end
+    return table.concat(n, " | ")
+  end)() .. " |" }
+  md[2] = string.rep("|---", #subtask_names + 2 + #genes) .. "|"
+  local json = {}
+  for i, s in ipairs(sets) do
+    local r = results[i]
+    local cells = { s.name }
+    for _, n in ipairs(subtask_names) do cells[#cells + 1] = string.format("%.4f", r.subtasks and r.subtasks[n] or 0) end
+    cells[#cells + 1] = string.format("%.4f", r.f)
+    for _, g in ipairs(genes) do cells[#cells + 1] = string.format("%.3f", s.params[g.name]) end
+    md[#md + 1] = "| " .. table.concat(cells, " | ") .. " |"
+    json[i] = { name = s.name, parameters = s.params, result = r }
+  end
+  ser.write(out .. "/table2.md", table.concat(md, "\n") .. "\n")
+  ser.write(out .. "/table2.json", ser.json(json) .. "\n")
+  print(table.concat(md, "\n"))
+
+  -- Plots: fitness per generation, the task weights of the best, the best's trace.
+  local gx, fmax, fmean, ws, wk = {}, {}, {}, {}, {}
+  for i, r in ipairs(state.history) do
+    gx[i], fmax[i], fmean[i] = r.generation, r.f_max, r.f_mean
+    ws[i], wk[i] = r.best_w_s or 0, r.best_w_k or 0
+  end
+  local series = { { name = "best f", x = gx, y = fmax, markers = true }, { name = "mean f", x = gx, y = fmean } }
+  for _, n in ipairs(subtask_names) do
+    local y = {}
+    for i, r in ipairs(state.history) do y[i] = r[n .. "_max"] end
+    series[#series + 1] = { name = "best f_" .. n, x = gx, y = y }
+  end
+  tg.plot { file = tg.output("plots/fitness.png"), title = "Fitness per generation", xlabel = "generation",
+            ylabel = "fitness", series = series }
+  tg.plot { file = tg.output("plots/weights.png"), title = "Task weights of the best individual",
+            xlabel = "generation", ylabel = "weight",
+            series = { { name = "w_s (step)", x = gx, y = ws, markers = true }, { name = "w_k (keep)", x = gx, y = wk, markers = true } } }
+  if tg.trace_episode then
+    local curves = {}
+    for i, s in ipairs(sets) do
+      local tr = tg.trace_episode(s.params)
+      if tr then for _, c in ipairs(tr) do curves[#curves + 1] = { name = c.name .. " (" .. s.name .. ")", x = c.x, y = c.y } end end
+      local _ = i
+    end
+    if #curves > 0 then
+      tg.plot { file = tg.output("plots/step_response.png"), title = "Step responses of the parameter sets",
+                xlabel = "time (s)", ylabel = "x (m)", series = curves }
+    end
+  end
+  return state
+end
+
+return M

@@ -1,0 +1,74 @@
+-- Writing Lua values as JSON and as Lua source (for checkpoints that `dofile` reads back).
+local M = {}
+
+local function sorted_keys(t)
+  local keys = {}
+  for k in pairs(t) do keys[#keys + 1] = k end
+  table.sort(keys, function(a, b)
+    if type(a) == type(b) then return a < b end
+    return type(a) == "number"
+  end)
+  return keys
+end
+
+local function is_array(t)
+  local n = #t
+  for k in pairs(t) do
+    if type(k) ~= "number" or k < 1 or k > n or math.type(k) ~= "integer" then return false end
+  end
+  return true
+end
+
+local function number_text(x)
+  if x ~= x or x == math.huge or x == -math.huge then return nil end
+  if math.type(x) == "integer" then return tostring(x) end
+  return string.format("%.17g", x)
+end
+
+function M.json(v, indent)
+  indent = indent or ""
+  local t = type(v)
+  if t == "number" then return number_text(v) or "null" end
+  if t == "boolean" then return tostring(v) end
+  if t == "string" then return string.format("%q", v):gsub("\\\n", "\\n") end
+  if t ~= "table" then return "null" end
+  local inner = indent .. "  "
+  local parts = {}
+  if is_array(v) then
+    if #v == 0 then return "[]" end
+    for _, x in ipairs(v) do parts[#parts + 1] = inner .. M.json(x, inner) end
+    return "[\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "]"
+  end
+  for _, k in ipairs(sorted_keys(v)) do parts[#parts + 1] = inner .. string.format("%q", tostring(k)) .. ": " .. M.json(v[k], inner) end
+  if #parts == 0 then return "{}" end
+  return "{\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "}"
+end
+
+function M.lua(v, indent)
+  indent = indent or ""
+  local t = type(v)
+  if t == "number" then
+    if v ~= v then return "0/0" end
+    if v == math.huge then return "math.huge" end
+    if v == -math.huge then return "-math.huge" end
+    return number_text(v)
+  end
+  if t == "boolean" then return tostring(v) end
+  if t == "string" then return string.format("%q", v) end
+  if t ~= "table" then return "nil" end
+  local inner = indent .. "  "
+  local parts = {}
+  for _, k in ipairs(sorted_keys(v)) do
+    local key = type(k) == "number" and ("[" .. k .. "]") or ("[" .. string.format("%q", k) .. "]")
+    parts[#parts + 1] = inner .. key .. " = " .. M.lua(v[k], inner)
+  end
+  return "{\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "}"
+end
+
+function M.write(path, text)
+  local f = assert(io.open(path, "w"))
+  f:write(text)
+  f:close()
+end
+
+return M
