@@ -27,10 +27,12 @@ twinguard_layer(control
   SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
   DEPS tg_core tg_model)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+# Only OpenCV's core and imgproc (drawing): imgcodecs drags in a hundred libraries at start-up.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 twinguard_layer(report
-  SOURCES report/plot.cpp report/csv.cpp
-  DEPS tg_core opencv_core opencv_imgproc opencv_imgcodecs)
+  SOURCES report/plot.cpp report/csv.cpp report/png.cpp
+  DEPS tg_core opencv_core opencv_imgproc PkgConfig::PNG)
 target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 twinguard_layer(tuning

@@ -79,23 +79,10 @@ const JointVector& DampedSolver::solve(const SolverParams& p) {
   return u_;
 }
 
-void DampedSolver::solve_block(const SolverParams& p) {
-  // Gather the rows that touch this block's joints (they touch no other joint).
-  int nr = 0;
-  B_.resize(kMaxRows, ncols_);
-  for (int r = 0; r < rows_; ++r) {
-    bool touches = false;
-    for (int k = 0; k < ncols_ && !touches; ++k) touches = A_(r, block_cols_[k]) != 0.0;
-    if (!touches) continue;
-    for (int k = 0; k < ncols_; ++k) B_(nr, k) = A_(r, block_cols_[k]);
-    yb_[nr] = y_[r];
-    ++nr;
-  }
-  svd_.compute(B_.topRows(nr), Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const auto& s = svd_.singularValues();
-  const double smax = s.size() ? s[0] : 0.0;
+template <class Values>
+double DampedSolver::damping_for(const SolverParams& p, const Values& s, double smax, double zero_tol) {
   report_.sigma_max = std::max(report_.sigma_max, smax);
-  const double tol = p.zero_tol * std::max(smax, 1e-300);
+  const double tol = zero_tol * std::max(smax, 1e-300);
   double smin = 0.0;
   int rank = 0;
   for (Eigen::Index i = 0; i < s.size(); ++i)
@@ -112,12 +99,72 @@ void DampedSolver::solve_block(const SolverParams& p) {
     delta2 = (1.0 - ratio * ratio) * p.lambda_max * p.lambda_max;
   }
   report_.damping = std::max(report_.damping, std::sqrt(delta2));
-  const auto& U = svd_.matrixU();
-  const auto& V = svd_.matrixV();
-  for (Eigen::Index i = 0; i < s.size(); ++i) {
-    if (s[i] <= tol) continue;
-    const double c = s[i] / (s[i] * s[i] + delta2) * U.col(i).head(nr).dot(yb_.head(nr));
-    for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * V(k, i);
+  return delta2;
+}
+
+void DampedSolver::solve_block(const SolverParams& p) {
+  // Gather the rows that touch this block's joints (they touch no other joint).
+  int nr = 0;
+  B_.resize(kMaxRows, ncols_);
+  for (int r = 0; r < rows_; ++r) {
+    bool touches = false;
+    for (int k = 0; k < ncols_ && !touches; ++k) touches = A_(r, block_cols_[k]) != 0.0;
+    if (!touches) continue;
+    for (int k = 0; k < ncols_; ++k) B_(nr, k) = A_(r, block_cols_[k]);
+    yb_[nr] = y_[r];
+    ++nr;
+  }
+  if (p.method == SolverParams::Method::Svd) {
+    svd_.compute(B_.topRows(nr), Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const auto& s = svd_.singularValues();
+    const double smax = s.size() ? s[0] : 0.0;
+    const double delta2 = damping_for(p, s, smax, p.zero_tol);
+    const auto& U = svd_.matrixU();
+    const auto& V = svd_.matrixV();
+    const double tol = p.zero_tol * std::max(smax, 1e-300);
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      if (s[i] <= tol) continue;
+      const double c = s[i] / (s[i] * s[i] + delta2) * U.col(i).head(nr).dot(yb_.head(nr));
+      for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * V(k, i);
+    }
+    return;
+  }
+  // Normal equations: B^T B = V S^2 V^T (tall) or B B^T = U S^2 U^T (wide), the smaller one.
+  const auto Bb = B_.topRows(nr);
+  const bool tall = nr >= ncols_;
+  if (tall) normal_.noalias() = Bb.transpose() * Bb;
+  else normal_.noalias() = Bb * Bb.transpose();
+  eig_.compute(normal_);
+  const auto& lam = eig_.eigenvalues();  // ascending
+  const auto& E = eig_.eigenvectors();
+  const Eigen::Index m = lam.size();
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> s(m);
+  for (Eigen::Index i = 0; i < m; ++i) s[i] = std::sqrt(std::max(0.0, lam[m - 1 - i]));  // descending
+  const double smax = m ? s[0] : 0.0;
+  const double ztol = std::max(p.zero_tol, 1e-7);
+  const double delta2 = damping_for(p, s, smax, ztol);
+  const double tol = ztol * std::max(smax, 1e-300);
+  if (tall) {
+    // u = V diag(1 / (s^2 + d^2)) V^T B^T y
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> g = Bb.transpose() * yb_.head(nr);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const double si = s[i];
+      if (si <= tol) continue;
+      const auto v = E.col(m - 1 - i);
+      const double c = v.dot(g) / (si * si + delta2);
+      for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * v[k];
+    }
+  } else {
+    // u = B^T U diag(1 / (s^2 + d^2)) U^T y
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> z = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1>::Zero(nr);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const double si = s[i];
+      if (si <= tol) continue;
+      const auto uvec = E.col(m - 1 - i);
+      z += (uvec.dot(yb_.head(nr)) / (si * si + delta2)) * uvec;
+    }
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> ub = Bb.transpose() * z;
+    for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += ub[k];
   }
 }
 

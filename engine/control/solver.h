@@ -6,6 +6,7 @@
 // interact (the two arms, when no task couples them) form separate blocks, each solved and
 // damped on its own: one arm near a singularity does not slow the other. All storage is
 // fixed-capacity: solving allocates nothing.
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "core/types.h"
@@ -26,6 +27,10 @@ struct SolverParams {
   // true: rows and outputs are weighted, W (J u - y), the weighted least-squares reading of
   // Eq. 5. false: Eq. 5 as printed, W J u = y (outputs unweighted).
   bool weight_outputs = true;
+  // How each block's singular values and vectors are found: Eigen's JacobiSVD of the block, or
+  // the symmetric eigen-decomposition of its normal matrix (the same V and sigma, several times
+  // faster on these sizes; singular values below 1e-7 of the largest count as zero there).
+  enum class Method { Svd, NormalEquations } method = Method::NormalEquations;
 };
 void validate(const SolverParams& p);
 
@@ -53,6 +58,8 @@ class DampedSolver {
 
  private:
   void solve_block(const SolverParams& p);
+  template <class Values>
+  double damping_for(const SolverParams& p, const Values& s, double smax, double zero_tol);
 
   int dof_;
   StackMatrix A_;
@@ -64,6 +71,9 @@ class DampedSolver {
   int block_cols_[kMaxDof];
   int ncols_ = 0;
   Eigen::JacobiSVD<StackMatrix, Eigen::ColPivHouseholderQRPreconditioner> svd_;
+  using SquareMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDof, kMaxDof>;
+  SquareMatrix normal_;
+  Eigen::SelfAdjointEigenSolver<SquareMatrix> eig_;
   JointVector u_;
   SolverReport report_;
 };

@@ -1,6 +1,5 @@
 #include "report/plot.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -8,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "report/png.h"
 
 namespace tg::report {
 namespace {
@@ -154,13 +154,9 @@ void write_png(const Plot& plot, const std::string& path) {
     cv::rotate(strip, rot, cv::ROTATE_90_CLOCKWISE);
     rot.copyTo(img(cv::Rect(plot.width - 32, area.y, 30, area.height)));
   }
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, img);
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": cannot write PNG: " + e.what());
-  }
-  if (!ok) throw Error(path + ": cannot write PNG");
+  cv::Mat rgb;
+  cv::cvtColor(img, rgb, cv::COLOR_BGR2RGB);
+  write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));
 }
 
 }  // namespace tg::report

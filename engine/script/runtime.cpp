@@ -7,6 +7,7 @@
 #include "core/clock.h"
 #include "core/json.h"
 #include "script/lua_support.h"
+#include "world/model.h"
 #include "world/state.h"
 
 #ifndef TWINGUARD_VERSION
@@ -24,6 +25,12 @@ int traceback(lua_State* L) {
   if (!msg) msg = luaL_tolstring(L, 1, nullptr);
   luaL_traceback(L, L, msg, 1);
   return 1;
+}
+
+// Count hook of an episode: ends a script that runs past its deadline (a loop in Lua).
+void deadline_hook(lua_State* L, lua_Debug*) {
+  const double d = runtime_of(L).impl().deadline;
+  if (d > 0.0 && now_seconds() > d) luaL_error(L, "episode timed out (wall-clock limit reached)");
 }
 
 int open_twinguard(lua_State* L) {
@@ -144,7 +151,9 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   lua_pop(L_, 1);
   const std::size_t sims_before = impl_->sims.size();
   impl_->deadline = start + timeout_s;
+  lua_sethook(L_, deadline_hook, LUA_MASKCOUNT, 100000);
   const int rc = lua_pcall(L_, 1, 1, top + 1);
+  lua_sethook(L_, nullptr, 0, 0);
   impl_->deadline = 0.0;
   long long non_finite = 0;
   for (std::size_t k = sims_before; k < impl_->sims.size(); ++k)

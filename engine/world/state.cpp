@@ -284,6 +284,7 @@ void State::set_q(const VecX& q) {
   btAlignedObjectArray<btQuaternion> scratch_q;
   btAlignedObjectArray<btVector3> scratch_m;
   for (auto& mb : P.bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+  physics_stale_ = false;
   forward_kinematics(m.tree, q_, kin_);
 }
 
@@ -320,11 +321,8 @@ void State::step() {
       qd_[i] = (next - q_[i]) / dt;
       q_[i] = next;
     }
-    for (int qi = 0; qi < q_.size(); ++qi) {
-      btMultiBody* mb = P.bodies[static_cast<std::size_t>(P.q_robot[static_cast<std::size_t>(qi)])].get();
-      mb->setJointPos(P.q_mb[static_cast<std::size_t>(qi)], q_[qi]);
-      mb->setJointVel(P.q_mb[static_cast<std::size_t>(qi)], qd_[qi]);
-    }
+    // Bullet's copy of the joints is refreshed only when something reads it (contacts).
+    physics_stale_ = true;
   } else {
     // Like the arm's own joint servo under FRI: track the integral of the velocity command
     // as a position reference (no sag under gravity), the command itself as feed-forward.
@@ -365,7 +363,8 @@ void State::jacobian(int tree_link, const Vec3& p_W, Mat6X& J_W) const {
   model::point_jacobian(model_->tree, kin_, tree_link, p_W, J_W);
 }
 
-Pose State::physics_link_pose(int tree_link) const {
+Pose State::physics_link_pose(int tree_link) {
+  sync_physics();
   const Physics& P = *physics_;
   const std::size_t li = static_cast<std::size_t>(tree_link);
   const btMultiBody* mb = P.bodies[static_cast<std::size_t>(P.link_robot[li])].get();
@@ -420,7 +419,22 @@ void State::remove_prop(int prop) {
   body.reset();
 }
 
+void State::sync_physics() {
+  if (!physics_stale_) return;
+  Physics& P = *physics_;
+  for (int qi = 0; qi < q_.size(); ++qi) {
+    btMultiBody* mb = P.bodies[static_cast<std::size_t>(P.q_robot[static_cast<std::size_t>(qi)])].get();
+    mb->setJointPos(P.q_mb[static_cast<std::size_t>(qi)], q_[qi]);
+    mb->setJointVel(P.q_mb[static_cast<std::size_t>(qi)], qd_[qi]);
+  }
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_m;
+  for (auto& mb : P.bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+  physics_stale_ = false;
+}
+
 std::vector<Contact> State::contacts() {
+  sync_physics();
   Physics& P = *physics_;
   if (model_->settings.mode == SimMode::Kinematic || steps_ == 0) {
     btAlignedObjectArray<btQuaternion> scratch_q;

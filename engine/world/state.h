@@ -56,7 +56,7 @@ class State {
   // 6 x dof world-frame Jacobian of p_W on the link (J_W is resized once if needed).
   void jacobian(int tree_link, const Vec3& p_W, Mat6X& J_W) const;
   // The link frame as the physics engine holds it (for checks against kinematics).
-  Pose physics_link_pose(int tree_link) const;
+  Pose physics_link_pose(int tree_link);
 
   // Props: kinematic ones can be moved; any prop can be removed. Accessing a removed prop
   // is a tg::Error.
@@ -78,11 +78,13 @@ class State {
   struct Physics;
   void check_prop(int prop, const char* what) const;
   void read_back();
+  void sync_physics();  // kinematic mode: copy q into the physics engine when it is read
 
   std::shared_ptr<const Model> model_;
   std::unique_ptr<Physics> physics_;
   VecX q_, qd_, u_;
   VecX q_ref_;  // dynamic mode: the servo's position reference
+  bool physics_stale_ = false;  // kinematic mode: Bullet's joints lag q_
   double time_ = 0.0;
   std::int64_t steps_ = 0;
   model::KinematicsData kin_;

@@ -147,6 +147,49 @@ TEST(Command, CircleAvoidWithThePaperParameters) {
   EXPECT_EQ(trace.rfind("time,desired_x,desired_y,desired_z,actual_x,actual_y,actual_z,avoid_weight,distance", 0), 0u);
 }
 
+TEST(Command, OptimizeWritesItsFilesAndResumes) {
+  test::TempDir d;
+  const std::string scene = test::root_path("scenes/step_pole.lua");
+  Result r = twinguard("optimize " + scene + " --generations 2 --population 6 --threads 2 --seed 3 --set duration=1 --out " +
+                       d.path("ga"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("gen   2/2  best"), std::string::npos) << r.out;
+  for (const char* f : {"ga.csv", "best.json", "checkpoint.lua", "table2.md", "table2.json", "plots/fitness.png",
+                        "plots/weights.png", "plots/step_response.png"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(std::string("ga/") + f))) << f;
+  const std::string csv = read(d.path("ga/ga.csv"));
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + generations 0, 1, 2
+  // Continue to 4 generations from the checkpoint: the first rows stay as they were.
+  r = twinguard("optimize " + scene + " --generations 4 --population 6 --threads 2 --seed 3 --set duration=1 --resume --out " +
+                d.path("ga"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("resuming at generation 2 of 4"), std::string::npos) << r.out;
+  const std::string csv2 = read(d.path("ga/ga.csv"));
+  EXPECT_EQ(std::count(csv2.begin(), csv2.end(), '\n'), 6);
+  EXPECT_EQ(csv2.substr(0, csv.size()), csv);
+  // The same seed from scratch gives the same history as the resumed run.
+  r = twinguard("optimize " + scene + " --generations 4 --population 6 --threads 1 --seed 3 --set duration=1 --out " +
+                d.path("ga2"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read(d.path("ga2/ga.csv")), csv2);
+}
+
+TEST(Command, OptimizeUsageErrors) {
+  Result r = twinguard("optimize");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: optimize needs a scene (e.g. scenes/step_pole.lua)\n");
+  r = twinguard("optimize x.lua --population 1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: --population expects an integer from 2 to 100000, got '1'\n");
+  r = twinguard("optimize x.lua --resume");
+  EXPECT_EQ(r.code, 2);
+  test::TempDir d;
+  const std::string plain = d.file("plain.lua", "tg.param('a', { default = 1.0 })\n");
+  r = twinguard("optimize " + plain + " --generations 1 --population 2 --out " + d.path("o"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("the scene declares no tunable parameters"), std::string::npos) << r.out;
+}
+
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   test::TempDir d;
   const Result r = twinguard("run --quiet --out " + d.path("res"));

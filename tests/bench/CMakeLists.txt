@@ -17,3 +17,7 @@ target_link_libraries(control_bench PRIVATE tg_world tg_control benchmark::bench
 target_include_directories(control_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 target_compile_definitions(control_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
   TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")
+
+add_executable(tuning_bench tuning_bench.cpp)
+target_link_libraries(tuning_bench PRIVATE tg_script benchmark::benchmark twinguard_warnings twinguard_sanitize)
+target_compile_definitions(tuning_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")

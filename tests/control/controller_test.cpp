@@ -270,3 +270,59 @@ TEST(Controller, ParametersByNameAndErrors) {
 
 }  // namespace
 }  // namespace tg::control
+
+namespace tg::control {
+namespace {
+
+// The fast normal-equation path against Eigen's JacobiSVD on random stacks, near-singular ones
+// included: the same joint velocities, damping and singular values.
+TEST(Solver, NormalEquationsAgreeWithJacobiSvd) {
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int dof = 14;
+    DampedSolver a(dof), b(dof);
+    const int rows = 1 + trial % 30;
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, dof);
+    for (int r = 0; r < rows; ++r) {
+      // Rows on one arm, the other, or both; some nearly dependent.
+      const int lo = (r % 3 == 1) ? 7 : 0, hi = (r % 3 == 0) ? 7 : 14;
+      for (int c = lo; c < hi; ++c) J(r, c) = g(rng);
+      if (r > 0 && trial % 4 == 0) J.row(r) = J.row(r - 1) + 1e-3 * J.row(r);
+    }
+    const Eigen::VectorXd y = Eigen::VectorXd::NullaryExpr(rows, [&] { return g(rng); });
+    const Eigen::VectorXd w = Eigen::VectorXd::Constant(rows, 0.7);
+    a.add_rows(J, y, w);
+    b.add_rows(J, y, w);
+    SolverParams ps, pn;
+    ps.method = SolverParams::Method::Svd;
+    ps.zero_tol = 1e-7;
+    pn.method = SolverParams::Method::NormalEquations;
+    const JointVector ua = a.solve(ps), ub = b.solve(pn);
+    ASSERT_LT((ua - ub).norm(), 1e-6 * (1.0 + ua.norm())) << "trial " << trial;
+    EXPECT_NEAR(a.report().damping, b.report().damping, 1e-6);
+    EXPECT_EQ(a.report().blocks, b.report().blocks);
+  }
+}
+
+TEST(Solver, IndependentArmsAreSolvedAndDampedApart) {
+  DampedSolver s(14);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(4, 14);
+  J(0, 0) = 1.0;
+  J(0, 1) = 0.5;
+  J(1, 1) = 1e-3;  // the left arm nearly singular
+  J(2, 7) = 1.0;
+  J(3, 7) = 1.0;
+  J(3, 8) = 2.0;
+  s.add_rows(J, Eigen::Vector4d(1, 1, 1, 1), Eigen::Vector4d::Ones());
+  const JointVector u = s.solve({});
+  EXPECT_EQ(s.report().blocks, 2);
+  EXPECT_GT(s.report().damping, 0.0);
+  // The right arm's rows are solved exactly: no damping spills over from the left.
+  EXPECT_NEAR(u[7], 1.0, 1e-12);
+  EXPECT_NEAR(u[8], 0.0, 1e-12);
+  EXPECT_LT(std::abs(u[1]), 1.0);  // damped instead of 1000
+}
+
+}  // namespace
+}  // namespace tg::control

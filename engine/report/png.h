@@ -1,0 +1,14 @@
+#pragma once
+// PNG files through libpng: 8-bit RGB images and 16-bit single-channel images (depth in mm).
+// libpng directly, not OpenCV's imgcodecs, whose dependencies cost every start of the program.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace tg::report {
+
+// rgb holds width * height * 3 bytes, rows top to bottom. tg::Error naming the file on failure.
+void write_png_rgb(const std::string& path, int width, int height, const std::uint8_t* rgb);
+void write_png_gray16(const std::string& path, int width, int height, const std::uint16_t* values);
+
+}  // namespace tg::report

@@ -1,0 +1,110 @@
+// Episodes, parallel batch evaluation and the GA, through the Lua runtime.
+#include <gtest/gtest.h>
+
+#include "script/runtime.h"
+#include "test_support.h"
+
+namespace tg::script {
+namespace {
+
+struct Tuning {
+  test::TempDir dir;
+  std::unique_ptr<Runtime> rt;
+  std::string error;
+  Tuning(const std::string& scene, std::vector<std::string> sets = {}) {
+    RunOptions o;
+    o.scene_path = dir.file("scene.lua", scene);
+    o.sets = std::move(sets);
+    o.root = TWINGUARD_ROOT_DIR;
+    o.tuning = true;
+    rt = std::make_unique<Runtime>(o);
+    rt->run();
+  }
+  std::string run(const std::string& code) {
+    try {
+      rt->run_string(code, "=test");
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
+
+const char* kToy = R"(
+local names = {}
+for i = 1, 9 do names[i] = "x" .. i; tg.param(names[i], { default = 0.0, min = -2, max = 2, tune = true }) end
+tg.physics{ mode = "kinematic" }
+tg.add_prop{ name = "p", size = { 1, 1, 1 } }
+local model = tg.compile()
+-- A 9-D test function with its maximum 1 at x_i = i / 10.
+tg.episode(function(p)
+  local s = 0
+  for i = 1, 9 do s = s + (p["x" .. i] - i / 10) ^ 2 end
+  if p.x1 > 1.9 then error("x1 too large") end
+  if p.x2 > 1.9 then return { f = 0 / 0 } end
+  if p.x3 > 1.9 then while true do end end
+  return { f = math.exp(-s), sub = { a = s } }
+end)
+)";
+
+TEST(Episodes, FailuresScoreZeroWithAReason) {
+  Tuning t(kToy);
+  EXPECT_EQ(t.run(R"(
+local r = tg.evaluate({ { x1 = 0.1 }, { x1 = 1.95 }, { x2 = 1.95 }, { x3 = 1.95 }, { x4 = 5 }, { nope = 1 } },
+                      { threads = 2, timeout = 0.5 })
+assert(r[1].failure == nil and math.abs(r[1].f - math.exp(-2.84)) < 1e-12 and r[1].sub.a > 0, tostring(r[1].f))
+assert(r[2].f == 0 and r[2].failure:find("x1 too large"), r[2].failure)
+assert(r[3].f == 0 and r[3].failure:find("not finite"), r[3].failure)
+assert(r[4].f == 0 and r[4].failure:find("timed out"), r[4].failure)
+assert(r[5].f == 0 and r[5].failure:find("out of range"), r[5].failure)
+assert(r[6].f == 0 and r[6].failure:find("unknown parameter 'nope'"), r[6].failure)
+)"), "");
+}
+
+TEST(Episodes, GaFindsTheOptimumOfA9DFunction) {
+  Tuning t(kToy);
+  EXPECT_EQ(t.run(R"(
+local ga = require("ga")
+local genes = {}
+for i = 1, 9 do genes[i] = { name = "x" .. i, lo = -1, hi = 1 } end
+local function run(threads)
+  local history = {}
+  local st = ga.run{ genes = genes, population = 60, generations = 40, seed = 7,
+                     evaluate = function(pop) return tg.evaluate(pop, { threads = threads }) end,
+                     on_generation = function(s) history[#history + 1] = s.hall.result.f end }
+  return st, history
+end
+local st, h1 = run(1)
+assert(st.hall.result.f > 0.95, "best " .. st.hall.result.f)
+for i = 1, 9 do assert(math.abs(st.hall.genes[i] - i / 10) < 0.15, "gene " .. i .. " = " .. st.hall.genes[i]) end
+-- Same seed, same history, whatever the number of threads.
+local st2, h2 = run(2)
+assert(#h1 == #h2)
+for i = 1, #h1 do assert(h1[i] == h2[i], "generation " .. i .. ": " .. h1[i] .. " vs " .. h2[i]) end
+)"), "");
+}
+
+TEST(Episodes, StepPoleIsIdenticalForOneAndTwoThreads) {
+  RunOptions o;
+  o.scene_path = test::root_path("scenes/step_pole.lua");
+  o.sets = {"duration=1.5"};
+  o.root = TWINGUARD_ROOT_DIR;
+  o.tuning = true;
+  Runtime rt(o);
+  rt.run();
+  rt.run_string(R"(
+local pop = {}
+for i = 1, 6 do pop[i] = { kp_s = 0.5 + 0.5 * i, kp_a = 0.05 * i, d0_a = 0.2 + 0.05 * i } end
+local a = tg.evaluate(pop, { threads = 1 })
+local b = tg.evaluate(pop, { threads = 2 })
+for i = 1, #pop do
+  assert(a[i].failure == nil, a[i].failure)
+  assert(a[i].f == b[i].f, "individual " .. i .. ": " .. a[i].f .. " vs " .. b[i].f)
+  assert(a[i].subtasks.step == b[i].subtasks.step and a[i].criteria.min_distance == b[i].criteria.min_distance)
+end
+)", "=test");
+  SUCCEED();
+}
+
+}  // namespace
+}  // namespace tg::script
