@@ -1,6 +1,8 @@
 #include "cli.h"
 
+#include <cctype>
 #include <charconv>
+#include <cmath>
 
 namespace tg::app {
 
@@ -11,6 +13,9 @@ Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
   twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
                  [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
+  twinguard sweep SCENE.lua --grid NAME=LOW:HIGH:N [--grid ...] [--log NAME]
+                 [--random N] [--threads N] [--seed N] [--set NAME=VALUE ...] --out DIR
+  twinguard repl [SCENE.lua]
   twinguard plot TABLE.csv --x COLUMN --y COLUMN[,COLUMN...] --out FILE.png
                  [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T] [--markers]
   twinguard --help
@@ -20,6 +25,9 @@ Commands:
   run          Run a scene script (default: scenes/dual_arm_tour.lua).
   optimize     Tune the scene's tunable parameters with the genetic algorithm
                (scripts/ga.lua); defaults: 50 generations of 100, 2 threads.
+  sweep        Run the scene's episode over a grid (or a random sample) of parameters;
+               writes sweep.csv, summary.json and plots. Ctrl-C keeps what is done.
+  repl         A Lua prompt with the engine and the scene loaded: help() lists what it does.
   plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
 
 Options:
@@ -100,12 +108,27 @@ Command parse_command_line(const std::vector<std::string>& args) {
     return cmd;
   }
   if (first == "plot") return parse_plot(args);
+  if (first == "repl") {
+    cmd.kind = Command::Kind::Repl;
+    for (std::size_t k = 1; k < args.size(); ++k) {
+      if (args[k] == "-h" || args[k] == "--help") {
+        cmd.kind = Command::Kind::Help;
+        return cmd;
+      }
+      if (!args[k].empty() && args[k][0] == '-') throw UsageError{"unknown option '" + args[k] + "' (see twinguard --help)"};
+      if (!cmd.scene.empty()) throw UsageError{"unexpected argument '" + args[k] + "' (one scene)"};
+      cmd.scene = args[k];
+    }
+    return cmd;
+  }
   const bool optimize = first == "optimize";
-  if (first != "run" && !optimize) {
+  const bool sweep = first == "sweep";
+  if (first != "run" && !optimize && !sweep) {
     if (!first.empty() && first[0] == '-') throw UsageError{"unknown option '" + first + "' (see twinguard --help)"};
     throw UsageError{"unknown command '" + first + "' (see twinguard --help)"};
   }
-  cmd.kind = optimize ? Command::Kind::Optimize : Command::Kind::Run;
+  cmd.kind = optimize ? Command::Kind::Optimize : sweep ? Command::Kind::Sweep : Command::Kind::Run;
+  std::vector<std::string> log_names;
   auto positive = [](const std::string& opt, const std::string& v, int lo, int hi) {
     int n = 0;
     const auto r = std::from_chars(v.data(), v.data() + v.size(), n);
@@ -138,7 +161,32 @@ Command parse_command_line(const std::vector<std::string>& args) {
       cmd.generations = positive(a, value("--generations"), 0, 100000);
     } else if (optimize && a == "--population") {
       cmd.population = positive(a, value("--population"), 2, 100000);
-    } else if (optimize && a == "--threads") {
+    } else if (sweep && a == "--grid") {
+      const std::string& g = value("--grid");
+      const std::size_t eq = g.find('=');
+      const std::size_t c1 = g.find(':', eq == std::string::npos ? 0 : eq);
+      const std::size_t c2 = c1 == std::string::npos ? std::string::npos : g.find(':', c1 + 1);
+      Command::Grid grid;
+      auto num = [&](const std::string& t, double& out) {
+        const auto r = std::from_chars(t.data(), t.data() + t.size(), out);
+        return !t.empty() && r.ec == std::errc() && r.ptr == t.data() + t.size();
+      };
+      bool ok = eq != std::string::npos && eq > 0 && c2 != std::string::npos;
+      if (ok) {
+        grid.name = g.substr(0, eq);
+        ok = num(g.substr(eq + 1, c1 - eq - 1), grid.lo) && num(g.substr(c1 + 1, c2 - c1 - 1), grid.hi);
+        double n = 0;
+        ok = ok && num(g.substr(c2 + 1), n) && n >= 1 && n <= 10000 && n == std::floor(n);
+        grid.n = static_cast<int>(n);
+      }
+      for (char ch : grid.name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
+      if (!ok) throw UsageError{"--grid " + g + ": expected NAME=LOW:HIGH:N (N points from LOW to HIGH)"};
+      cmd.grids.push_back(grid);
+    } else if (sweep && a == "--log") {
+      log_names.push_back(value("--log"));
+    } else if (sweep && a == "--random") {
+      cmd.random = positive(a, value("--random"), 1, 1000000);
+    } else if ((optimize || sweep) && a == "--threads") {
       cmd.threads = positive(a, value("--threads"), 1, 256);
     } else if (optimize && a == "--resume") {
       cmd.resume = true;
@@ -156,6 +204,17 @@ Command parse_command_line(const std::vector<std::string>& args) {
     }
   }
   if (optimize && cmd.scene.empty()) throw UsageError{"optimize needs a scene (e.g. scenes/step_pole.lua)"};
+  if (sweep) {
+    if (cmd.scene.empty()) throw UsageError{"sweep needs a scene (e.g. scenes/step_pole.lua)"};
+    if (cmd.grids.empty()) throw UsageError{"sweep needs at least one --grid NAME=LOW:HIGH:N"};
+    if (cmd.out_dir.empty()) throw UsageError{"sweep needs --out DIR"};
+    for (const auto& name : log_names) {
+      bool found = false;
+      for (auto& g : cmd.grids)
+        if (g.name == name) g.log = found = true;
+      if (!found) throw UsageError{"--log " + name + ": no --grid for that parameter"};
+    }
+  }
   if (optimize && cmd.resume && cmd.out_dir.empty()) throw UsageError{"--resume needs the --out folder of the run to continue"};
   return cmd;
 }

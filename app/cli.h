@@ -7,7 +7,7 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run, Plot, Optimize } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Repl } kind = Kind::Help;
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
@@ -16,6 +16,15 @@ struct Command {
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;
+  // sweep: "name", low, high, points, log scale
+  struct Grid {
+    std::string name;
+    double lo = 0.0, hi = 0.0;
+    int n = 1;
+    bool log = false;
+  };
+  std::vector<Grid> grids;
+  int random = 0;  // > 0: a random sample of that many points instead of the grid
   // plot
   std::string csv, x_column, title, xlabel, ylabel, png;
   std::vector<std::string> y_columns, right_columns;

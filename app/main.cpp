@@ -1,7 +1,10 @@
 // twinguard: the command line. Exit 0 on success, 1 when the scene fails, 2 on usage errors.
 #include <lua.hpp>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -10,6 +13,8 @@
 #include "cli.h"
 #include "report/csv.h"
 #include "report/plot.h"
+#include "repl.h"
+#include "script/interrupt.h"
 #include "script/runtime.h"
 
 namespace {
@@ -56,7 +61,7 @@ int run(const tg::app::Command& cmd) {
   opt.seed = cmd.seed;
   opt.root = root;
   opt.out_dir = out;
-  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize;
+  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);
@@ -67,13 +72,26 @@ int run(const tg::app::Command& cmd) {
   std::string failure;
   try {
     rt->run();
-    if (opt.tuning) {
+    if (cmd.kind == tg::app::Command::Kind::Optimize) {
       char code[256];
       std::snprintf(code, sizeof code,
                     "require('optimize').main{generations = %d, population = %d, threads = %d, seed = %llu, resume = %s}",
                     cmd.generations, cmd.population, cmd.threads, static_cast<unsigned long long>(cmd.seed),
                     cmd.resume ? "true" : "false");
       rt->run_string(code, "=optimize");
+    }
+    if (cmd.kind == tg::app::Command::Kind::Sweep) {
+      std::string code = "require('sweep').main{threads = " + std::to_string(cmd.threads) + ", seed = " +
+                         std::to_string(cmd.seed) + (cmd.random > 0 ? ", random = " + std::to_string(cmd.random) : "") +
+                         ", grids = {";
+      for (const auto& g : cmd.grids) {
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "{name = '%s', lo = %.17g, hi = %.17g, n = %d, log = %s},", g.name.c_str(), g.lo, g.hi,
+                      g.n, g.log ? "true" : "false");
+        code += buf;
+      }
+      code += "}}";
+      rt->run_string(code, "=sweep");
     }
   } catch (const tg::Error& e) {
     failure = e.what();
@@ -84,6 +102,7 @@ int run(const tg::app::Command& cmd) {
     std::cerr << "twinguard: " << e.what() << "\n";
     return 1;
   }
+  if (tg::script::interrupted()) std::cout << "twinguard: interrupted; what was computed is kept\n";
   if (!failure.empty()) {
     std::cerr << "twinguard: " << failure << "\n";
     std::cerr << "twinguard: partial results in " << out << "\n";
@@ -128,7 +147,14 @@ int plot(const tg::app::Command& cmd) {
 
 }  // namespace
 
+extern "C" void on_sigint(int) {
+  // The first Ctrl-C asks long runs to stop at the next episode; a second one ends the process.
+  if (tg::script::interrupted()) std::_Exit(130);
+  tg::script::request_interrupt();
+}
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, on_sigint);
   tg::app::Command cmd;
   try {
     cmd = tg::app::parse_command_line(std::vector<std::string>(argv + 1, argv + argc));
@@ -144,7 +170,16 @@ int main(int argc, char** argv) {
                 << ", " << LUA_RELEASE << "\n";
       return 0;
     case tg::app::Command::Kind::Run:
-    case tg::app::Command::Kind::Optimize: return run(cmd);
+    case tg::app::Command::Kind::Optimize:
+    case tg::app::Command::Kind::Sweep: return run(cmd);
+    case tg::app::Command::Kind::Repl: {
+      std::string scene = cmd.scene;
+      if (!scene.empty() && !fs::exists(scene)) {
+        std::cerr << "twinguard: scene file not found: " << scene << "\n";
+        return 2;
+      }
+      return tg::app::run_repl(scene, project_root(), cmd.seed, std::cin, std::cout, isatty(STDIN_FILENO) != 0);
+    }
     case tg::app::Command::Kind::Plot: return plot(cmd);
   }
   return 0;

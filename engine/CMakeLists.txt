@@ -41,6 +41,6 @@ twinguard_layer(tuning
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/runtime.cpp
+          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/interrupt.cpp script/runtime.cpp
   DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

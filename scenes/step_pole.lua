@@ -48,7 +48,7 @@ local spec = {
   },
 }
 
-local function episode(p, keep_trace)
+local function episode(p)
   local sim = model:new_state()
   sim:set_q(dual_arm.home, "left")
   sim:set_q(dual_arm.home, "right")
@@ -59,8 +59,8 @@ local function episode(p, keep_trace)
                   reference = { kind = "step", before = start, after = after, t = t_step } }
   ctl:keep_parallel { name = "keep", link = "left_tool", other = "right_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
   ctl:avoidance { name = "avoid", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
-  local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { "right_tool", "left_tool" },
-                                       every = keep_trace and every or 1 })
+  -- Every step is recorded: the criteria must not depend on how a run is traced.
+  local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { "right_tool", "left_tool" } })
   local sr = tg.step_response(rec.t, rec.links.right_tool.x,
                               { start = start.pos[1], target = after.pos[1], t_step = t_step, band = 0.02, band_min = 0.002 })
   local raw = {
@@ -69,6 +69,7 @@ local function episode(p, keep_trace)
     settling_time = sr.settling_time,
     keep_rms = tg.rms(rec.tasks.keep.error),
     min_distance = rec.tasks.avoid.min_distance,
+    recurrence = rec.tasks.avoid.activations,  -- reported, not part of the fitness
   }
   local fit = tg.fitness(raw, spec)
   local result = { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw }
@@ -83,21 +84,22 @@ REFERENCE_SETS = {
                                            ybar_k = 0.371, kp_a = 0.001, d0_a = 0.654, ybar_a = 0.768 } },
 }
 
-tg.episode(function(p) return (episode(p, false)) end, function(p)
-  local _, rec = episode(p, true)
+tg.episode(function(p) return (episode(p)) end, function(p)
+  local _, rec = episode(p)
   return { { name = "right x", x = rec.t, y = rec.links.right_tool.x }, { name = "left x", x = rec.t, y = rec.links.left_tool.x } }
 end)
 
 if not tg.tuning() then
   -- A plain run: one episode with the given parameters, its figures and a trace.
-  local r, rec = episode(tg.params(), true)
+  local r, rec = episode(tg.params())
   for k, v in pairs(r.criteria) do tg.metric(k, v) end
   tg.metric("f", r.f)
   tg.metric("xi", r.xi)
   tg.metric("f_step", r.subtasks.step)
   tg.metric("f_keep", r.subtasks.keep)
   tg.metric("f_avoid", r.subtasks.avoid)
-  for i, t in ipairs(rec.t) do
+  for i = 1, #rec.t, every do
+    local t = rec.t[i]
     tg.log(t, "right_x", rec.links.right_tool.x[i])
     tg.log(t, "left_x", rec.links.left_tool.x[i])
     tg.log(t, "left_y", rec.links.left_tool.y[i])

@@ -98,6 +98,11 @@ function M.run(opts)
   end
 
   while state.generation < o.generations do
+    -- Ctrl-C: stop between generations; the last checkpoint is complete.
+    if tg and tg.interrupted and tg.interrupted() then
+      state.interrupted = true
+      break
+    end
     local gen = state.generation + 1
     math.randomseed(o.seed, gen)
     local pop = state.population

@@ -16,7 +16,7 @@ cd "$here"
 
 packages=(
   build-essential cmake pkg-config ccache
-  libbullet-dev libeigen3-dev liburdfdom-dev libtinyxml-dev libassimp-dev liblua5.4-dev
+  libbullet-dev libeigen3-dev liburdfdom-dev libtinyxml-dev libassimp-dev liblua5.4-dev libedit-dev
   libpcl-dev libqhull-dev libopencv-dev libpng-dev
   libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev

@@ -159,4 +159,99 @@ void write_png(const Plot& plot, const std::string& path) {
   write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));
 }
 
+namespace {
+
+// A perceptually ordered blue-to-yellow ramp (viridis-like), t in [0, 1], as BGR.
+cv::Scalar ramp(double t) {
+  static const double stops[5][3] = {{84, 1, 68}, {139, 82, 59}, {141, 145, 33}, {98, 201, 94}, {37, 231, 253}};
+  t = std::clamp(t, 0.0, 1.0) * 4.0;
+  const int i = std::min(3, static_cast<int>(t));
+  const double f = t - i;
+  return {stops[i][0] + f * (stops[i + 1][0] - stops[i][0]), stops[i][1] + f * (stops[i + 1][1] - stops[i][1]),
+          stops[i][2] + f * (stops[i + 1][2] - stops[i][2])};
+}
+
+}  // namespace
+
+void write_png(const Heatmap& map, const std::string& path) {
+  const std::size_t nx = map.x.size(), ny = map.y.size();
+  if (nx == 0 || ny == 0 || map.values.size() != ny)
+    throw Error("heatmap '" + map.title + "': needs " + std::to_string(ny) + " rows of " + std::to_string(nx) + " values");
+  for (const auto& row : map.values)
+    if (row.size() != nx) throw Error("heatmap '" + map.title + "': every row needs " + std::to_string(nx) + " values");
+  Range vr;
+  for (const auto& row : map.values)
+    for (double v : row) vr.add(v);
+  if (!vr.valid()) throw Error("heatmap '" + map.title + "': no finite values");
+  vr.pad();
+  cv::Mat img(map.height, map.width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int left = 100, right = 130, top = 50, bottom = 70;
+  const cv::Rect area(left, top, map.width - left - right, map.height - top - bottom);
+  const double cw = static_cast<double>(area.width) / static_cast<double>(nx);
+  const double ch = static_cast<double>(area.height) / static_cast<double>(ny);
+  for (std::size_t iy = 0; iy < ny; ++iy)
+    for (std::size_t ix = 0; ix < nx; ++ix) {
+      const double v = map.values[iy][ix];
+      const cv::Point a(area.x + static_cast<int>(std::lround(ix * cw)), area.y + area.height - static_cast<int>(std::lround((iy + 1) * ch)));
+      const cv::Point b(area.x + static_cast<int>(std::lround((ix + 1) * cw)), area.y + area.height - static_cast<int>(std::lround(iy * ch)));
+      cv::rectangle(img, a, b, std::isfinite(v) ? ramp((v - vr.lo) / (vr.hi - vr.lo)) : cv::Scalar(190, 190, 190), cv::FILLED);
+    }
+  cv::rectangle(img, area, cv::Scalar(90, 90, 90));
+  // Axis labels at a few cells.
+  auto tick = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return std::string(buf);
+  };
+  const std::size_t xstep = std::max<std::size_t>(1, nx / 8), ystep = std::max<std::size_t>(1, ny / 8);
+  for (std::size_t ix = 0; ix < nx; ix += xstep)
+    text(img, tick(map.x[ix]), {area.x + static_cast<int>((ix + 0.5) * cw) - 14, area.y + area.height + 20}, 0.45);
+  for (std::size_t iy = 0; iy < ny; iy += ystep) {
+    const std::string t = tick(map.y[iy]);
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+    text(img, t, {area.x - 8 - sz.width, area.y + area.height - static_cast<int>((iy + 0.5) * ch) + 5}, 0.45);
+  }
+  // Markers at their position between the cell centres.
+  auto mx = [&](double x) {
+    if (nx == 1) return area.x + area.width / 2;
+    const double f = (x - map.x.front()) / (map.x.back() - map.x.front());
+    return area.x + static_cast<int>(std::lround((0.5 + f * (nx - 1)) * cw));
+  };
+  auto my = [&](double y) {
+    if (ny == 1) return area.y + area.height / 2;
+    const double f = (y - map.y.front()) / (map.y.back() - map.y.front());
+    return area.y + area.height - static_cast<int>(std::lround((0.5 + f * (ny - 1)) * ch));
+  };
+  for (const Marker& m : map.markers) {
+    const cv::Point p(mx(m.x), my(m.y));
+    cv::drawMarker(img, p, cv::Scalar(255, 255, 255), cv::MARKER_TILTED_CROSS, 18, 4, cv::LINE_AA);
+    cv::drawMarker(img, p, cv::Scalar(20, 20, 20), cv::MARKER_TILTED_CROSS, 16, 2, cv::LINE_AA);
+    cv::putText(img, m.label, {p.x + 10, p.y - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
+    text(img, m.label, {p.x + 10, p.y - 8}, 0.5);
+  }
+  // Colour bar.
+  const cv::Rect bar(area.x + area.width + 20, area.y, 22, area.height);
+  for (int r = 0; r < bar.height; ++r)
+    cv::line(img, {bar.x, bar.y + r}, {bar.x + bar.width, bar.y + r}, ramp(1.0 - static_cast<double>(r) / bar.height));
+  cv::rectangle(img, bar, cv::Scalar(90, 90, 90));
+  for (int k = 0; k <= 4; ++k) {
+    const double v = vr.lo + (vr.hi - vr.lo) * k / 4.0;
+    text(img, tick(v), {bar.x + bar.width + 6, bar.y + bar.height - k * bar.height / 4 + 5}, 0.45);
+  }
+  text(img, map.value_label, {bar.x - 10, bar.y - 10}, 0.5);
+  text(img, map.title, {left, 32}, 0.7, 2);
+  text(img, map.xlabel, {area.x + area.width / 2 - 40, map.height - 20}, 0.55);
+  if (!map.ylabel.empty()) {
+    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
+    text(strip, map.ylabel, {10, 20}, 0.55);
+    cv::Mat rot;
+    cv::rotate(strip, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
+    rot.copyTo(img(cv::Rect(4, area.y, 30, area.height)));
+  }
+  cv::Mat rgb;
+  cv::cvtColor(img, rgb, cv::COLOR_BGR2RGB);
+  write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));
+}
+
 }  // namespace tg::report

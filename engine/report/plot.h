@@ -23,4 +23,19 @@ struct Plot {
 // there is nothing finite to draw.
 void write_png(const Plot& plot, const std::string& path);
 
+// A heatmap of values[iy][ix] over the grid x[ix], y[iy], with a colour bar and labelled
+// markers (e.g. known parameter sets). NaN cells are grey.
+struct Marker {
+  double x = 0.0, y = 0.0;
+  std::string label;
+};
+struct Heatmap {
+  std::string title, xlabel, ylabel, value_label;
+  std::vector<double> x, y;
+  std::vector<std::vector<double>> values;
+  std::vector<Marker> markers;
+  int width = 900, height = 640;
+};
+void write_png(const Heatmap& map, const std::string& path);
+
 }  // namespace tg::report

@@ -270,7 +270,8 @@ int ctl_update(lua_State* L) {
 // The whole loop in C++ (distance queries, one control cycle and one physics step per step):
 // what tuning episodes use. The obstacles are fixed for the run. Returns
 // {t = {...}, links = {name = {x, y, z}}, tasks = {name = {error, weight, distance,
-// min_distance, max_error}}, steps}.
+// min_distance, max_error, activations}}, steps}; activations counts a weight rising from 0
+// after the first step (an avoidance task switching on again: "recurrence").
 int ctl_run(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   world::State& s = lua_check_state(L, 2);
@@ -318,6 +319,9 @@ int ctl_run(lua_State* L) {
     for (auto& v : *group) v.reserve(rows);
   std::vector<double> min_d(static_cast<std::size_t>(ntask), std::numeric_limits<double>::infinity());
   std::vector<double> max_e(static_cast<std::size_t>(ntask), 0.0);
+  // Activations: a task's weight rising from 0 (an avoidance task switching on; "recurrence").
+  std::vector<int> activations(static_cast<std::size_t>(ntask), 0);
+  std::vector<bool> was_active(static_cast<std::size_t>(ntask), false);
   for (long long k = 0; k < steps; ++k) {
     if ((k & 255) == 0) check_deadline(L);
     b.inputs.clear();
@@ -337,6 +341,9 @@ int ctl_run(lua_State* L) {
       const control::TaskReport& r = b.ctl->report(i);
       min_d[static_cast<std::size_t>(i)] = std::min(min_d[static_cast<std::size_t>(i)], r.distance);
       max_e[static_cast<std::size_t>(i)] = std::max(max_e[static_cast<std::size_t>(i)], r.error.head<3>().norm());
+      const bool active = r.weight > 0.0;
+      if (active && !was_active[static_cast<std::size_t>(i)] && k > 0) ++activations[static_cast<std::size_t>(i)];
+      was_active[static_cast<std::size_t>(i)] = active;
     }
     if (k % every == 0) {
       t.push_back(s.time());
@@ -382,6 +389,8 @@ int ctl_run(lua_State* L) {
     lua_setfield(L, -2, "min_distance");
     lua_pushnumber(L, max_e[k]);
     lua_setfield(L, -2, "max_error");
+    lua_pushinteger(L, activations[k]);
+    lua_setfield(L, -2, "activations");
     lua_setfield(L, -2, b.ctl->task_name(i).c_str());
   }
   lua_setfield(L, -2, "tasks");

@@ -236,12 +236,48 @@ int l_plot(lua_State* L) {
   return 0;
 }
 
+// tg.heatmap{file, title, xlabel, ylabel, value_label, x = {...}, y = {...},
+//            values = {{row for y[1]}, ...}, markers = {{x, y, label}, ...}}
+int l_heatmap(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.heatmap";
+  report::Heatmap h;
+  const std::string file = get_string(L, 1, "file", "", fn);
+  if (file.empty()) throw Error("tg.heatmap: needs a file name");
+  h.title = get_string(L, 1, "title", "", fn);
+  h.xlabel = get_string(L, 1, "xlabel", "", fn);
+  h.ylabel = get_string(L, 1, "ylabel", "", fn);
+  h.value_label = get_string(L, 1, "value_label", "", fn);
+  h.x = number_list(L, 1, "x", fn);
+  h.y = number_list(L, 1, "y", fn);
+  if (lua_getfield(L, 1, "values") != LUA_TTABLE) throw Error("tg.heatmap: needs values = {{...}, ...}");
+  for (int r = 1; r <= static_cast<int>(luaL_len(L, -1)); ++r) {
+    lua_geti(L, -1, r);
+    // NaN cells arrive as 0/0 numbers; nil is not allowed inside a Lua list.
+    const VecX v = check_vector(L, -1, -1, "tg.heatmap row");
+    h.values.emplace_back(v.data(), v.data() + v.size());
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+  if (lua_getfield(L, 1, "markers") == LUA_TTABLE)
+    for (int m = 1; m <= static_cast<int>(luaL_len(L, -1)); ++m) {
+      lua_geti(L, -1, m);
+      const int t = lua_gettop(L);
+      h.markers.push_back({get_number(L, t, "x", 0, fn), get_number(L, t, "y", 0, fn), get_string(L, t, "label", "", fn)});
+      lua_pop(L, 1);
+    }
+  lua_pop(L, 1);
+  report::write_png(h, file);
+  return 0;
+}
+
 }  // namespace
 
 void open_geometry_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"distance", guarded<l_distance>},     {"hull", guarded<l_hull>},
                           {"fit_volume", guarded<l_fit_volume>}, {"tracker", guarded<l_tracker>},
-                          {"plot", guarded<l_plot>},             {nullptr, nullptr}};
+                          {"plot", guarded<l_plot>},             {"heatmap", guarded<l_heatmap>},
+                          {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
   luaL_newmetatable(L, kTracker);
   lua_newtable(L);

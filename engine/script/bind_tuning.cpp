@@ -4,6 +4,7 @@
 #include <atomic>
 #include <thread>
 
+#include "script/interrupt.h"
 #include "script/lua_support.h"
 #include "tuning/criteria.h"
 #include "world/state.h"
@@ -158,6 +159,11 @@ int l_trace_episode(lua_State* L) {
   return 1;
 }
 
+int l_interrupted(lua_State* L) {
+  lua_pushboolean(L, interrupted());
+  return 1;
+}
+
 int l_tuning(lua_State* L) {
   lua_pushboolean(L, runtime_of(L).options().tuning);
   return 1;
@@ -235,7 +241,14 @@ int l_evaluate(lua_State* L) {
   std::vector<EpisodeResult> results(jobs.size());
   std::atomic<std::size_t> next{0};
   auto work = [&](Runtime* w) {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) results[i] = w->run_episode(jobs[i], timeout);
+    for (std::size_t i = next++; i < jobs.size(); i = next++) {
+      if (interrupted()) {
+        results[i].failure = "interrupted";
+        results[i].values.emplace_back("interrupted", 1.0);
+        continue;
+      }
+      results[i] = w->run_episode(jobs[i], timeout);
+    }
   };
   if (threads == 1) {
     work(workers[0].get());
@@ -258,7 +271,7 @@ void open_tuning_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"step_response", guarded<l_step_response>}, {"rms", guarded<l_rms>},
                           {"fitness", guarded<l_fitness>},             {"episode", guarded<l_episode>},
                           {"tuning", guarded<l_tuning>},               {"evaluate", guarded<l_evaluate>},
-                          {"trace_episode", guarded<l_trace_episode>},
+                          {"trace_episode", guarded<l_trace_episode>}, {"interrupted", guarded<l_interrupted>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

@@ -243,6 +243,21 @@ void Runtime::run_string(const std::string& code, const std::string& chunk_name)
   protected_call(0, "error");
 }
 
+bool Runtime::compiles(const std::string& code, std::string* message) {
+  const bool ok = luaL_loadbuffer(L_, code.data(), code.size(), "=stdin") == LUA_OK;
+  if (!ok && message) *message = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "";
+  lua_pop(L_, 1);
+  return ok;
+}
+
+std::string Runtime::eval_string(const std::string& code) {
+  run_string("__tg_eval = tostring((function() " + code + " end)())", "=eval");
+  lua_getglobal(L_, "__tg_eval");
+  std::string out = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "";
+  lua_pop(L_, 1);
+  return out;
+}
+
 void Runtime::write_outputs(const std::string& dir, const std::string& error_message) const {
   std::error_code ec;
   fs::create_directories(dir, ec);

@@ -56,8 +56,12 @@ class Runtime {
 
   // Runs the scene to its end. Throws ScriptError (Lua) or Error (bad options).
   void run();
-  // Runs a chunk of Lua in the same environment (tests, later the REPL).
+  // Runs a chunk of Lua in the same environment (tests, the REPL).
   void run_string(const std::string& code, const std::string& chunk_name);
+  // Whether `code` compiles; the syntax error otherwise (the REPL tells unfinished input apart).
+  bool compiles(const std::string& code, std::string* message = nullptr);
+  // Runs `code` and returns tostring() of its first result ("" for none).
+  std::string eval_string(const std::string& code);
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
 

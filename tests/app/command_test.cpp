@@ -190,6 +190,104 @@ TEST(Command, OptimizeUsageErrors) {
   EXPECT_NE(r.out.find("the scene declares no tunable parameters"), std::string::npos) << r.out;
 }
 
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream s(text);
+  std::string l;
+  while (std::getline(s, l)) out.push_back(l);
+  return out;
+}
+
+TEST(Command, SweepGridMatchesSingleEpisodes) {
+  test::TempDir d;
+  const std::string scene = test::root_path("scenes/step_pole.lua");
+  const std::string args = "sweep " + scene + " --grid kp_s=0.5:2.5:3 --grid d0_a=0.2:0.6:3 --threads 2 --set duration=1.5";
+  Result r = twinguard(args + " --out " + d.path("s1"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sweep 9/9 points"), std::string::npos) << r.out;
+  const auto rows = lines_of(read(d.path("s1/sweep.csv")));
+  ASSERT_EQ(rows.size(), 10u);  // header + 9
+  EXPECT_EQ(rows[0].rfind("kp_s,d0_a,", 0), 0u) << rows[0];
+  // Every row equals a single run with the same parameters.
+  for (int k : {1, 5, 9}) {
+    std::istringstream cells(rows[static_cast<std::size_t>(k)]);
+    std::string kp, d0;
+    std::getline(cells, kp, ',');
+    std::getline(cells, d0, ',');
+    const Result one = twinguard("run " + scene + " --set duration=1.5 --set kp_s=" + kp + " --set d0_a=" + d0 + " --out " +
+                                 d.path("one" + std::to_string(k)));
+    ASSERT_EQ(one.code, 0) << one.out;
+    const std::string m = read(d.path("one" + std::to_string(k) + "/metrics.json"));
+    const std::string f = rows[static_cast<std::size_t>(k)].substr(rows[static_cast<std::size_t>(k)].rfind(',', rows[static_cast<std::size_t>(k)].size() - 2) + 1);
+    const std::size_t last_comma = rows[static_cast<std::size_t>(k)].find_last_of(',');
+    const std::string before = rows[static_cast<std::size_t>(k)].substr(0, last_comma);
+    const std::string f_cell = before.substr(before.find_last_of(',') + 1);
+    EXPECT_NEAR(std::stod(f_cell), metric(m, "f"), 1e-9) << rows[static_cast<std::size_t>(k)];
+    (void)f;
+  }
+  for (const char* f : {"summary.json", "plots/heatmap_f.png", "plots/heatmap_min_distance.png"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(std::string("s1/") + f))) << f;
+  // Same seed, same files.
+  r = twinguard(args + " --threads 1 --out " + d.path("s2"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read(d.path("s1/sweep.csv")), read(d.path("s2/sweep.csv")));
+  EXPECT_EQ(read(d.path("s1/summary.json")), read(d.path("s2/summary.json")));
+}
+
+TEST(Command, SweepOneDimensionRandomAndFailures) {
+  test::TempDir d;
+  const std::string scene = d.file("toy.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1 })
+tg.param("b", { default = 0.5, min = 0, max = 1 })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  if p.a > 0.9 then error("a is too large here") end
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, criteria = { err = math.abs(p.a - 0.3) } }
+end)
+)");
+  Result r = twinguard("sweep " + scene + " --grid a=0:1:6 --out " + d.path("s"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string csv = read(d.path("s/sweep.csv"));
+  EXPECT_NE(csv.find("\"" + scene + ":7: a is too large here\""), std::string::npos) << csv;
+  EXPECT_EQ(lines_of(csv).size(), 7u);
+  EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/f.png")));
+  EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/err.png")));
+  EXPECT_NE(read(d.path("s/summary.json")).find("\"failures\": 1"), std::string::npos);
+  r = twinguard("sweep " + scene + " --grid a=0:1:2 --grid b=0:1:2 --random 7 --seed 4 --out " + d.path("r"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(lines_of(read(d.path("r/sweep.csv"))).size(), 8u);
+  // Errors: unknown name, out of range, malformed grid.
+  r = twinguard("sweep " + scene + " --grid c=0:1:3 --out " + d.path("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("sweep: the scene has no parameter 'c'; it declares: a, b"), std::string::npos) << r.out;
+  r = twinguard("sweep " + scene + " --grid a=0:2:3 --out " + d.path("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("sweep: a=0:2 is outside its declared range [0, 1]"), std::string::npos) << r.out;
+  r = twinguard("sweep " + scene + " --grid a=0:1 --out " + d.path("x"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: --grid a=0:1: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)\n");
+}
+
+TEST(Command, ReplRunsAScriptedSession) {
+  test::TempDir d;
+  const std::string input = d.file("in.txt", "params()\nset(\"kp_s\", 2.0)\nrun()\nset(\"kp_s\", 99)\nprint(1 +\n2)\n"
+                                             "reload()\nprint(require('repl').values().kp_s)\nexit\n");
+  const Result r = twinguard("repl " + test::root_path("scenes/step_pole.lua") + " --set duration=1 < " + input);
+  // --set is not a repl option: usage error. The session itself runs without it:
+  EXPECT_EQ(r.code, 2);
+  const Result s = twinguard("repl " + test::root_path("scenes/step_pole.lua") + " < " + input);
+  ASSERT_EQ(s.code, 0) << s.out;
+  EXPECT_NE(s.out.find("kp_s          1.5"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("kp_s = 2"), std::string::npos);
+  EXPECT_NE(s.out.find("criterion           value"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("min_distance"), std::string::npos);
+  EXPECT_NE(s.out.find("kp_s = 99 is out of range [0.001, 5]"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("..> 2)\n3\n"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("reloading the scene"), std::string::npos);
+  EXPECT_NE(s.out.find("values().kp_s)\n2\n"), std::string::npos) << s.out;
+}
+
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   test::TempDir d;
   const Result r = twinguard("run --quiet --out " + d.path("res"));

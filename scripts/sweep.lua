@@ -1,0 +1,235 @@
+-- Parameter sweeps over a scene's episodes (tg.episode), evaluated in parallel by tg.evaluate:
+-- a full grid over one or more parameters, or a seeded random sample over their ranges.
+--
+--   local sweep = require("sweep")
+--   local rows = sweep.run{ grids = {{name = "kp_a", lo = 0.01, hi = 1, n = 5, log = true}}, threads = 2 }
+--   sweep.write(rows, "out/sweep")          -- sweep.csv, summary.json, plots/
+local ser = require("serialize")
+local M = {}
+
+local function param_table()
+  local by_name, names = {}, {}
+  for _, p in ipairs(tg.param_info()) do
+    by_name[p.name] = p
+    names[#names + 1] = p.name
+  end
+  return by_name, names
+end
+
+-- Values of one dimension: n points from lo to hi, evenly or on a log scale.
+function M.levels(d)
+  local v = {}
+  if d.n == 1 then return { d.lo } end
+  for i = 0, d.n - 1 do
+    local f = i / (d.n - 1)
+    v[#v + 1] = d.log and d.lo * (d.hi / d.lo) ^ f or d.lo + f * (d.hi - d.lo)
+  end
+  return v
+end
+
+-- Checks names and ranges against the scene's declarations; errors list the parameters.
+function M.check(dims)
+  local by_name, names = param_table()
+  for _, d in ipairs(dims) do
+    local p = by_name[d.name]
+    if not p then error(string.format("sweep: the scene has no parameter '%s'; it declares: %s", d.name, table.concat(names, ", ")), 0) end
+    if p.type ~= "number" then error(string.format("sweep: parameter '%s' is a %s, not a number", d.name, p.type), 0) end
+    if not (d.lo <= d.hi) then error(string.format("sweep: %s: low %g is above high %g", d.name, d.lo, d.hi), 0) end
+    if (p.min and d.lo < p.min) or (p.max and d.hi > p.max) then
+      error(string.format("sweep: %s=%g:%g is outside its declared range [%g, %g]", d.name, d.lo, d.hi,
+                          p.min or -math.huge, p.max or math.huge), 0)
+    end
+    if d.log and d.lo <= 0 then error(string.format("sweep: --log %s needs a positive range", d.name), 0) end
+  end
+end
+
+-- opts: grids = {{name, lo, hi, n, log}}, random = N (sample instead of the grid), seed,
+-- threads, chunk (points per evaluation call), progress (bool).
+function M.run(opts)
+  local dims = assert(opts.grids, "sweep.run: grids needed")
+  assert(#dims > 0, "sweep.run: at least one parameter to sweep")
+  M.check(dims)
+  local points = {}
+  if opts.random then
+    math.randomseed(opts.seed or 1, 7)
+    for i = 1, opts.random do
+      local p = {}
+      for n, v in pairs(opts.base or {}) do p[n] = v end
+      for _, d in ipairs(dims) do
+        local u = math.random()
+        p[d.name] = d.log and d.lo * (d.hi / d.lo) ^ u or d.lo + u * (d.hi - d.lo)
+      end
+      points[i] = p
+    end
+  else
+    local levels = {}
+    for k, d in ipairs(dims) do levels[k] = M.levels(d) end
+    local idx = {}
+    for k = 1, #dims do idx[k] = 1 end
+    while true do
+      local p = {}
+      for n, v in pairs(opts.base or {}) do p[n] = v end
+      for k, d in ipairs(dims) do p[d.name] = levels[k][idx[k]] end
+      points[#points + 1] = p
+      local k = #dims
+      while k >= 1 do
+        idx[k] = idx[k] + 1
+        if idx[k] <= #levels[k] then break end
+        idx[k] = 1
+        k = k - 1
+      end
+      if k == 0 then break end
+    end
+  end
+  local threads = opts.threads or 1
+  local chunk = opts.chunk or math.max(2 * threads, 4)
+  local rows, t0 = {}, tg.wall_time()
+  local stopped = false
+  for first = 1, #points, chunk do
+    if tg.interrupted() then stopped = true; break end
+    local batch = {}
+    for i = first, math.min(#points, first + chunk - 1) do batch[#batch + 1] = points[i] end
+    local results = tg.evaluate(batch, { threads = threads })
+    for k, r in ipairs(results) do
+      if r.interrupted then stopped = true; break end
+      rows[#rows + 1] = { params = batch[k], result = r }
+    end
+    if opts.progress ~= false then
+      local dt = tg.wall_time() - t0
+      local rate = #rows / math.max(dt, 1e-9)
+      io.write(string.format("sweep %d/%d points  %.1f points/s  left %.0fs\n", #rows, #points, rate, (#points - #rows) / math.max(rate, 1e-9)))
+      io.flush()
+    end
+    if stopped then break end
+  end
+  return rows, { dims = dims, total = #points, interrupted = stopped }
+end
+
+local function sorted_keys(t)
+  local k = {}
+  for n in pairs(t or {}) do k[#k + 1] = n end
+  table.sort(k)
+  return k
+end
+
+-- sweep.csv, summary.json and plots/ into `dir`.
+function M.write(rows, info, dir, markers)
+  local dims = info.dims
+  if #rows == 0 then
+    ser.write(dir .. "/sweep.csv", "")
+    return
+  end
+  local crit, subs = {}, {}
+  for _, r in ipairs(rows) do
+    for _, k in ipairs(sorted_keys(r.result.criteria)) do crit[k] = true end
+    for _, k in ipairs(sorted_keys(r.result.subtasks)) do subs[k] = true end
+  end
+  local crit_names, sub_names = sorted_keys(crit), sorted_keys(subs)
+  local cols = {}
+  for _, d in ipairs(dims) do cols[#cols + 1] = d.name end
+  for _, c in ipairs(crit_names) do cols[#cols + 1] = c end
+  for _, s in ipairs(sub_names) do cols[#cols + 1] = "f_" .. s end
+  cols[#cols + 1] = "f"
+  cols[#cols + 1] = "failure"
+  local lines = { table.concat(cols, ",") }
+  for _, r in ipairs(rows) do
+    local cells = {}
+    for _, d in ipairs(dims) do cells[#cells + 1] = string.format("%.10g", r.params[d.name]) end
+    for _, c in ipairs(crit_names) do cells[#cells + 1] = r.result.criteria and r.result.criteria[c] and string.format("%.10g", r.result.criteria[c]) or "" end
+    for _, s in ipairs(sub_names) do cells[#cells + 1] = r.result.subtasks and r.result.subtasks[s] and string.format("%.10g", r.result.subtasks[s]) or "" end
+    cells[#cells + 1] = string.format("%.10g", r.result.f)
+    cells[#cells + 1] = r.result.failure and ('"' .. r.result.failure:gsub('"', "'"):gsub("\n", " ") .. '"') or ""
+    lines[#lines + 1] = table.concat(cells, ",")
+  end
+  ser.write(dir .. "/sweep.csv", table.concat(lines, "\n") .. "\n")
+  -- Summary: the best point, and per parameter how much the mean fitness moves across its values.
+  local best
+  for _, r in ipairs(rows) do if not best or r.result.f > best.result.f then best = r end end
+  local sensitivity = {}
+  for _, d in ipairs(dims) do
+    local groups = {}
+    for _, r in ipairs(rows) do
+      local key = string.format("%.10g", r.params[d.name])
+      local g = groups[key] or { sum = 0, n = 0 }
+      g.sum, g.n = g.sum + r.result.f, g.n + 1
+      groups[key] = g
+    end
+    local lo, hi = math.huge, -math.huge
+    for _, g in pairs(groups) do lo, hi = math.min(lo, g.sum / g.n), math.max(hi, g.sum / g.n) end
+    sensitivity[d.name] = { mean_f_range = hi - lo, levels = #sorted_keys(groups) }
+  end
+  local failures = 0
+  for _, r in ipairs(rows) do if r.result.failure then failures = failures + 1 end end
+  local best_result = {}
+  for k, v in pairs(best.result) do if k ~= "wall_s" then best_result[k] = v end end
+  local summary = { points = #rows, planned = info.total, interrupted = info.interrupted, failures = failures,
+                    best = { f = best.result.f, parameters = best.params, result = best_result }, sensitivity = sensitivity }
+  ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
+  -- Plots: one sweep dimension -> a line plot per criterion; two -> heatmaps of f and min distance.
+  if info.random then return summary end
+  if #dims == 1 then
+    local d = dims[1]
+    local xs = {}
+    for i, r in ipairs(rows) do xs[i] = r.params[d.name] end
+    local names = { "f" }
+    for _, s in ipairs(sub_names) do names[#names + 1] = "f_" .. s end
+    for _, c in ipairs(crit_names) do names[#names + 1] = c end
+    for _, n in ipairs(names) do
+      local ys = {}
+      for i, r in ipairs(rows) do
+        local v
+        if n == "f" then v = r.result.f
+        elseif n:sub(1, 2) == "f_" and r.result.subtasks and r.result.subtasks[n:sub(3)] then v = r.result.subtasks[n:sub(3)]
+        else v = r.result.criteria and r.result.criteria[n] end
+        ys[i] = v or 0 / 0
+      end
+      tg.plot { file = tg.output("plots/" .. n .. ".png") or (dir .. "/plots/" .. n .. ".png"), title = n .. " against " .. d.name,
+                xlabel = d.name, ylabel = n, series = { { name = n, x = xs, y = ys, markers = true } } }
+    end
+  elseif #dims == 2 and not info.interrupted then
+    local a, b = dims[1], dims[2]
+    local xa, yb = M.levels(a), M.levels(b)
+    local function grid(get)
+      local values = {}
+      for iy = 1, #yb do values[iy] = {} end
+      local k = 0
+      for ix = 1, #xa do
+        for iy = 1, #yb do
+          k = k + 1
+          values[iy][ix] = get(rows[k]) or 0 / 0
+        end
+      end
+      return values
+    end
+    local ms = {}
+    for _, m in ipairs(markers or {}) do
+      local x, y = m.params[a.name], m.params[b.name]
+      if x and y and x >= a.lo and x <= a.hi and y >= b.lo and y <= b.hi then ms[#ms + 1] = { x = x, y = y, label = m.name } end
+    end
+    local heat = function(name, get, label)
+      tg.heatmap { file = tg.output("plots/" .. name .. ".png"), title = label .. " over " .. a.name .. " and " .. b.name,
+                   xlabel = a.name, ylabel = b.name, value_label = label, x = xa, y = yb, values = grid(get), markers = ms }
+    end
+    heat("heatmap_f", function(r) return r.result.f end, "global fitness f")
+    if crit.min_distance then heat("heatmap_min_distance", function(r) return r.result.criteria.min_distance end, "min distance (m)") end
+    if crit.recurrence then heat("heatmap_recurrence", function(r) return r.result.criteria.recurrence end, "avoidance activations") end
+  end
+  return summary
+end
+
+-- The command line's entry: parses nothing, everything comes in opts.
+function M.main(opts)
+  local out = assert(tg.out_dir(), "sweep needs an output folder")
+  local rows, info = M.run(opts)
+  info.random = opts.random ~= nil
+  local summary = M.write(rows, info, out, REFERENCE_SETS)
+  if info.interrupted then io.write(string.format("sweep: interrupted after %d of %d points; results kept\n", #rows, info.total)) end
+  if summary and summary.best then
+    local parts = {}
+    for _, d in ipairs(opts.grids) do parts[#parts + 1] = string.format("%s=%.4g", d.name, summary.best.parameters[d.name]) end
+    io.write(string.format("sweep: best f = %.4f at %s\n", summary.best.f, table.concat(parts, " ")))
+  end
+  return rows
+end
+
+return M
