@@ -69,14 +69,15 @@ function M.run(opts)
     return p
   end
   local function evaluate(pop)
-    local todo, idx = {}, {}
+    -- Only individuals without a result (new or changed) are evaluated.
+    local pending, idx = {}, {}
     for i, ind in ipairs(pop) do
-      if not ind.result then todo[#todo + 1] = params_of(ind); idx[#idx + 1] = i end
+      if not ind.result then pending[#pending + 1] = params_of(ind); idx[#idx + 1] = i end
     end
-    if #todo == 0 then return 0 end
-    local results = o.evaluate(todo)
+    if #pending == 0 then return 0 end
+    local results = o.evaluate(pending)
     for k, i in ipairs(idx) do pop[i].result = results[k] end
-    return #todo
+    return #pending
   end
 
   local state = o.start

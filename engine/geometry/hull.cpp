@@ -171,15 +171,6 @@ Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
     p2[i] = Eigen::Vector2d(axes.col(2).dot(points[i] - mean), axes.col(1).dot(points[i] - mean));
   h.vertices = hull_2d(p2);
   std::sort(h.vertices.begin(), h.vertices.end());
-  // Wind every triangle outward: its normal points away from an interior point.
-  Vec3 inside = Vec3::Zero();
-  for (int i : h.vertices) inside += points[static_cast<std::size_t>(i)];
-  inside /= static_cast<double>(h.vertices.size());
-  for (auto& t : h.triangles) {
-    const Vec3& a = points[static_cast<std::size_t>(t[0])];
-    const Vec3 n = (points[static_cast<std::size_t>(t[1])] - a).cross(points[static_cast<std::size_t>(t[2])] - a);
-    if (n.dot(inside - a) > 0.0) std::swap(t[1], t[2]);
-  }
   return h;
 }
 

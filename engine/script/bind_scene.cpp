@@ -15,13 +15,6 @@ std::string where(lua_State* L) {
   return w.empty() ? "?" : w;
 }
 
-void push_param_value(lua_State* L, const ParamValue& v) {
-  if (const double* d = std::get_if<double>(&v)) lua_pushnumber(L, *d);
-  else if (const long long* i = std::get_if<long long>(&v)) lua_pushinteger(L, *i);
-  else if (const bool* b = std::get_if<bool>(&v)) lua_pushboolean(L, *b);
-  else lua_pushstring(L, std::get<std::string>(v).c_str());
-}
-
 // tg.param(name, {default = v, min = a, max = b, choices = {...}, doc = "..."}) -> value
 int l_param(lua_State* L) {
   const char* name = luaL_checkstring(L, 1);
@@ -76,12 +69,7 @@ int l_param(lua_State* L) {
 
 // tg.params() -> {name = value, ...}
 int l_params(lua_State* L) {
-  const auto& all = runtime_of(L).params().resolved();
-  lua_createtable(L, 0, static_cast<int>(all.size()));
-  for (const auto& p : all) {
-    push_param_value(L, p.value);
-    lua_setfield(L, -2, p.decl.name.c_str());
-  }
+  push_param_values(L, runtime_of(L).params());
   return 1;
 }
 

@@ -139,14 +139,7 @@ int l_trace_episode(lua_State* L) {
     return 1;
   }
   // Defaults first, then the given values, as an episode sees them.
-  lua_newtable(L);
-  for (const auto& r : runtime_of(L).params().resolved()) {
-    if (const double* d = std::get_if<double>(&r.value)) lua_pushnumber(L, *d);
-    else if (const long long* i = std::get_if<long long>(&r.value)) lua_pushinteger(L, *i);
-    else if (const bool* b = std::get_if<bool>(&r.value)) lua_pushboolean(L, *b);
-    else lua_pushstring(L, std::get<std::string>(r.value).c_str());
-    lua_setfield(L, -2, r.decl.name.c_str());
-  }
+  push_param_values(L, runtime_of(L).params());
   if (lua_istable(L, 1)) {
     lua_pushnil(L);
     while (lua_next(L, 1)) {

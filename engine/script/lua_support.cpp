@@ -155,6 +155,21 @@ void push_pose(lua_State* L, const Pose& X) {
   lua_setfield(L, -2, "rpy");
 }
 
+void push_param_value(lua_State* L, const ParamValue& v) {
+  if (const double* d = std::get_if<double>(&v)) lua_pushnumber(L, *d);
+  else if (const long long* i = std::get_if<long long>(&v)) lua_pushinteger(L, *i);
+  else if (const bool* b = std::get_if<bool>(&v)) lua_pushboolean(L, *b);
+  else lua_pushstring(L, std::get<std::string>(v).c_str());
+}
+
+void push_param_values(lua_State* L, const ParamSet& params) {
+  lua_newtable(L);
+  for (const auto& r : params.resolved()) {
+    push_param_value(L, r.value);
+    lua_setfield(L, -2, r.decl.name.c_str());
+  }
+}
+
 void check_deadline(lua_State* L) {
   const double d = runtime_of(L).impl().deadline;
   if (d > 0.0 && now_seconds() > d) throw Error("episode timed out (wall-clock limit reached)");

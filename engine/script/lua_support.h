@@ -42,6 +42,11 @@ struct Runtime::Impl {
   std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
 };
 
+// Pushes one parameter value, or a table of every resolved parameter (name = value): what an
+// episode receives.
+void push_param_value(lua_State* L, const ParamValue& v);
+void push_param_values(lua_State* L, const ParamSet& params);
+
 // Registers tg.episode, tg.tuning, tg.evaluate, tg.step_response, tg.rms, tg.fitness.
 void open_tuning_bindings(lua_State* L);
 

@@ -131,14 +131,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   const int top = lua_gettop(L_);
   lua_pushcfunction(L_, traceback);
   lua_rawgeti(L_, LUA_REGISTRYINDEX, impl_->episode_ref);
-  lua_newtable(L_);
-  for (const auto& r : params_.resolved()) {
-    if (const double* d = std::get_if<double>(&r.value)) lua_pushnumber(L_, *d);
-    else if (const long long* i = std::get_if<long long>(&r.value)) lua_pushinteger(L_, *i);
-    else if (const bool* b = std::get_if<bool>(&r.value)) lua_pushboolean(L_, *b);
-    else lua_pushstring(L_, std::get<std::string>(r.value).c_str());
-    lua_setfield(L_, -2, r.decl.name.c_str());
-  }
+  push_param_values(L_, params_);
   for (const auto& [name, v] : params) {
     lua_pushnumber(L_, v);
     lua_setfield(L_, -2, name.c_str());
