@@ -13,6 +13,7 @@
 #include "cli.h"
 #include "report/csv.h"
 #include "report/plot.h"
+#include "render/gl_context.h"
 #include "repl.h"
 #include "script/interrupt.h"
 #include "script/runtime.h"
@@ -168,6 +169,12 @@ int main(int argc, char** argv) {
       std::cout << "twinguard " << TWINGUARD_VERSION << "\n"
                 << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION
                 << ", " << LUA_RELEASE << "\n";
+      {
+        std::string why;
+        const auto gl = tg::render::GlContext::create(&why);
+        if (gl) std::cout << "  renderer: " << gl->renderer() << " (EGL " << gl->platform() << " platform)\n";
+        else std::cout << "  renderer: none: " << why << "\n";
+      }
       return 0;
     case tg::app::Command::Kind::Run:
     case tg::app::Command::Kind::Optimize:

@@ -23,6 +23,12 @@ twinguard_layer(world
   SOURCES world/model.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp
   DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
+# Headless rendering: EGL + desktop OpenGL (GLVND), no X.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+twinguard_layer(render
+  SOURCES render/gl_context.cpp render/scene.cpp render/renderer.cpp
+  DEPS tg_core OpenGL::OpenGL OpenGL::EGL)
+
 twinguard_layer(control
   SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
   DEPS tg_core tg_model)

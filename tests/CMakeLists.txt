@@ -5,6 +5,8 @@ include(GoogleTest)
 get_filename_component(TWINGUARD_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
 
 function(twinguard_test name)
+  cmake_parse_arguments(ARG "" "" "ENVIRONMENT" ${ARGN})
+  set(ARGN ${ARG_UNPARSED_ARGUMENTS})
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tg_script GTest::gtest GTest::gtest_main twinguard_warnings twinguard_sanitize)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/app)
@@ -12,7 +14,7 @@ function(twinguard_test name)
     TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
     TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}"
     TWINGUARD_BINARY="$<TARGET_FILE:twinguard>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${ARG_ENVIRONMENT}")
 endfunction()
 
 twinguard_test(core_test core/json_test.cpp core/types_test.cpp layering_test.cpp)
@@ -24,6 +26,10 @@ twinguard_test(fcl_oracle_test geometry/fcl_oracle_test.cpp)
 target_include_directories(fcl_oracle_test SYSTEM PRIVATE ${FCL_INCLUDE_DIRS})
 target_link_libraries(fcl_oracle_test PRIVATE ${FCL_LINK_LIBRARIES})
 twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proximity_test.cpp)
+# Mesa's llvmpipe keeps allocations in JIT-compiled code that LeakSanitizer reports as leaks
+# without a module to suppress by: leak checking is off for this one binary.
+twinguard_test(render_test render/renderer_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+target_link_libraries(render_test PRIVATE tg_render)
 twinguard_test(control_test control/controller_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE)

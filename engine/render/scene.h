@@ -1,0 +1,53 @@
+#pragma once
+// What the renderer draws: a snapshot of meshes at poses with colours and object ids, seen by a
+// pinhole camera. Nothing here knows about the physics engine.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "core/types.h"
+
+namespace tg::render {
+
+struct MeshData {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<Eigen::Vector3f> normals;  // per vertex
+  std::vector<std::uint32_t> indices;    // triangles
+};
+
+// Unit-size primitives in their own frame: a box of the given full size, a cylinder and a capsule
+// along z centred at the origin, a sphere.
+MeshData box_mesh(const Vec3& size);
+MeshData cylinder_mesh(double radius, double length, int segments = 32);
+MeshData sphere_mesh(double radius, int segments = 24);
+MeshData capsule_mesh(double radius, double length, int segments = 24);
+
+struct Instance {
+  int mesh = -1;  // index into Snapshot::meshes
+  Pose X_WM = Pose::Identity();
+  Eigen::Vector3f color{0.7f, 0.7f, 0.7f};
+  std::int32_t object_id = 0;  // written to the id image (0 = background)
+};
+
+struct Snapshot {
+  std::vector<MeshData> meshes;
+  std::vector<Instance> instances;
+};
+
+// Pinhole intrinsics (OpenCV convention: x right, y down, z along the optical axis).
+struct Intrinsics {
+  int width = 320, height = 240;
+  double fx = 290.0, fy = 290.0, cx = 159.5, cy = 119.5;
+  double near_m = 0.1, far_m = 10.0;
+};
+
+// Images of one view: row-major, row 0 at the top. Depth is metric (m) along the optical axis,
+// 0 where nothing was hit.
+struct Frame {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+  std::vector<float> depth;
+  std::vector<std::int32_t> ids;
+};
+
+}  // namespace tg::render

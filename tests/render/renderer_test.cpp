@@ -1,0 +1,110 @@
+// Rendered depth against closed forms; skips when no EGL display can be opened.
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "render/renderer.h"
+
+namespace tg::render {
+namespace {
+
+std::unique_ptr<GlContext> context_or_skip() {
+  std::string why;
+  auto c = GlContext::create(&why);
+  return c;
+}
+
+#define TG_REQUIRE_GL(ctx)                                                     \
+  auto ctx = context_or_skip();                                                \
+  if (!ctx) GTEST_SKIP() << "no EGL display: headless rendering unavailable here"
+
+// Camera at the origin looking along +x (camera z = world x, camera x = world -y, camera y = -z).
+Pose camera_along_x() {
+  Mat3 R;
+  R.col(0) = Vec3(0, -1, 0);
+  R.col(1) = Vec3(0, 0, -1);
+  R.col(2) = Vec3(1, 0, 0);
+  return make_pose(Vec3::Zero(), R);
+}
+
+TEST(Renderer, BoxFaceDepthIsAnalytic) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
+  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {0.8f, 0.2f, 0.2f}, 7});
+  Intrinsics K;
+  Frame f;
+  r.render(s, K, camera_along_x(), f);
+  ASSERT_EQ(f.width, 320);
+  // The face at x = 1.5 fills the view: depth 1.5 m everywhere it is hit.
+  int hit = 0;
+  for (std::size_t i = 0; i < f.depth.size(); ++i) {
+    if (f.ids[i] != 7) continue;
+    ++hit;
+    ASSERT_NEAR(f.depth[i], 1.5f, 1e-3f) << "pixel " << i;
+  }
+  EXPECT_GT(hit, 320 * 240 * 9 / 10);
+  EXPECT_GT(f.rgb[(120 * 320 + 160) * 3], 150);  // lit red
+}
+
+TEST(Renderer, SphereCentreDepthAndProjectedPosition) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  Snapshot s;
+  s.meshes.push_back(sphere_mesh(0.2, 96));
+  // Sphere centred 2 m ahead and 0.3 m to the camera's right (world -y).
+  s.instances.push_back({0, make_pose(Vec3(2.0, -0.3, 0.0), Mat3::Identity()), {0.2f, 0.8f, 0.2f}, 3});
+  Intrinsics K;
+  Frame f;
+  r.render(s, K, camera_along_x(), f);
+  // Its nearest point projects at u = cx + fx * 0.3 / 1.8 (approximately); the pixel at the
+  // centre's projection sees depth 2 - sqrt(0.2^2 - 0) = 1.8 m along that ray, z = 1.8 * cos.
+  const int u = static_cast<int>(std::lround(K.cx + K.fx * 0.3 / 2.0)), v = static_cast<int>(std::lround(K.cy));
+  const std::size_t i = static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u);
+  ASSERT_EQ(f.ids[i], 3);
+  // Ray through pixel (u, v): direction d = ((u - cx)/fx, 0, 1) in camera frame; intersect the sphere.
+  const double dx = (u - K.cx) / K.fx;
+  const Vec3 d(dx, 0, 1), c(0.3, 0, 2.0);
+  const double a = d.squaredNorm(), b = -2 * d.dot(c), cc = c.squaredNorm() - 0.04;
+  const double t = (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+  EXPECT_NEAR(f.depth[i], t, 1.5e-3);  // z along the optical axis = t (d.z = 1)
+  EXPECT_EQ(f.ids[0], 0);
+  EXPECT_EQ(f.depth[0], 0.0f);
+}
+
+TEST(Renderer, DeprojectedPlanePointsLieOnThePlane) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(0.01, 4.0, 4.0)));
+  // A plane tilted 30 degrees about the world z axis, 2 m ahead.
+  s.instances.push_back({0, make_pose(Vec3(2.0, 0, 0), rpy_to_matrix(0, 0, M_PI / 6)), {1, 1, 1}, 1});
+  Intrinsics K;
+  Frame f;
+  const Pose X_WC = camera_along_x();
+  r.render(s, K, X_WC, f);
+  const Vec3 n_W = rpy_to_matrix(0, 0, M_PI / 6) * Vec3::UnitX();
+  const Vec3 p0 = Vec3(2.0, 0, 0) - 0.005 * n_W;  // the face towards the camera
+  double worst = 0.0;
+  for (int v = 0; v < K.height; v += 7)
+    for (int u = 0; u < K.width; u += 7) {
+      const float z = f.depth[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)];
+      if (z <= 0) continue;
+      const Vec3 p_C((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
+      worst = std::max(worst, std::abs(n_W.dot(X_WC * p_C - p0)));
+    }
+  EXPECT_LT(worst, 1e-3);
+}
+
+TEST(Renderer, BadIntrinsicsAreAnError) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  Snapshot s;
+  Intrinsics K;
+  K.near_m = 0;
+  Frame f;
+  EXPECT_THROW(r.render(s, K, Pose::Identity(), f), Error);
+}
+
+}  // namespace
+}  // namespace tg::render
