@@ -11,6 +11,7 @@ std::string usage_text() {
 
 Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
+                [--screenshot FILE.png]
   twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
                  [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
   twinguard sweep SCENE.lua --grid NAME=LOW:HIGH:N [--grid ...] [--log NAME]
@@ -37,6 +38,7 @@ Options:
   --out DIR         Write metrics.json, trace.csv and params.json into DIR
                     (created if missing; existing files are replaced).
                     Default: a new folder out/<scene>-<date>-<time>.
+  --screenshot F    run: write a PNG of the last frame from a three-quarter view.
   --quiet           Print only errors and the output folder.
   -h, --help        Show this help.
   --version         Show the version and the libraries in use.
@@ -190,6 +192,8 @@ Command parse_command_line(const std::vector<std::string>& args) {
       cmd.threads = positive(a, value("--threads"), 1, 256);
     } else if (optimize && a == "--resume") {
       cmd.resume = true;
+    } else if (!optimize && !sweep && a == "--screenshot") {
+      cmd.screenshot = value("--screenshot");
     } else if (a == "--quiet" || a == "-q") {
       cmd.quiet = true;
     } else if (a == "-h" || a == "--help") {

@@ -13,6 +13,7 @@ struct Command {
   std::uint64_t seed = 1;
   std::string out_dir;  // empty: a new folder under out/
   bool quiet = false;
+  std::string screenshot;  // run: a PNG of the last frame
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;

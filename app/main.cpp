@@ -81,6 +81,7 @@ int run(const tg::app::Command& cmd) {
                     cmd.resume ? "true" : "false");
       rt->run_string(code, "=optimize");
     }
+    if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
     if (cmd.kind == tg::app::Command::Kind::Sweep) {
       std::string code = "require('sweep').main{threads = " + std::to_string(cmd.threads) + ", seed = " +
                          std::to_string(cmd.seed) + (cmd.random > 0 ? ", random = " + std::to_string(cmd.random) : "") +

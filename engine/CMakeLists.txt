@@ -29,6 +29,10 @@ twinguard_layer(render
   SOURCES render/gl_context.cpp render/scene.cpp render/renderer.cpp
   DEPS tg_core OpenGL::OpenGL OpenGL::EGL)
 
+twinguard_layer(sensors
+  SOURCES sensors/depth_noise.cpp
+  DEPS tg_core tg_render)
+
 twinguard_layer(control
   SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
   DEPS tg_core tg_model)
@@ -47,6 +51,6 @@ twinguard_layer(tuning
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/interrupt.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report PkgConfig::LUA Threads::Threads)
+          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/interrupt.cpp script/runtime.cpp
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

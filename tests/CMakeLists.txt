@@ -30,6 +30,8 @@ twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proxim
 # without a module to suppress by: leak checking is off for this one binary.
 twinguard_test(render_test render/renderer_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(render_test PRIVATE tg_render)
+twinguard_test(sensors_test sensors/depth_noise_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+target_link_libraries(sensors_test PRIVATE tg_sensors)
 twinguard_test(control_test control/controller_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE)

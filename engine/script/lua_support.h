@@ -40,6 +40,7 @@ struct Runtime::Impl {
   std::shared_ptr<const world::Model> model;  // the model tg.compile() returned last
   int episode_ref = -2;  // LUA_NOREF: the function given to tg.episode
   std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
+  std::shared_ptr<struct RenderCache> render;     // GL context, renderer, snapshot (made on first use)
 };
 
 // Pushes one parameter value, or a table of every resolved parameter (name = value): what an
@@ -98,6 +99,10 @@ void open_scene_bindings(lua_State* L);
 void push_model(lua_State* L, std::shared_ptr<const world::Model> model);
 // Registers tg.distance, tg.hull, tg.fit_volume, tg.tracker and tg.plot into the table on top.
 void open_geometry_bindings(lua_State* L);
+// Registers tg.camera, tg.screenshot and the Camera and Frame types into the table on top.
+void open_render_bindings(lua_State* L);
+// The last open simulation from the default three-quarter view (for --screenshot).
+void screenshot_last_sim(lua_State* L, const std::string& path);
 // Registers tg.controller and its methods into the table on top.
 void open_control_bindings(lua_State* L);
 // The State of a tg.Sim argument and its distance queries (updated to the current pose).

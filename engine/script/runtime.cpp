@@ -71,6 +71,7 @@ Runtime::Runtime(RunOptions options)
   open_geometry_bindings(L_);
   open_control_bindings(L_);
   open_tuning_bindings(L_);
+  open_render_bindings(L_);
   lua_pushstring(L_, TWINGUARD_VERSION);
   lua_setfield(L_, -2, "version");
   lua_setglobal(L_, "tg");
@@ -235,6 +236,8 @@ void Runtime::run_string(const std::string& code, const std::string& chunk_name)
   }
   protected_call(0, "error");
 }
+
+void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }
 
 bool Runtime::compiles(const std::string& code, std::string* message) {
   const bool ok = luaL_loadbuffer(L_, code.data(), code.size(), "=stdin") == LUA_OK;

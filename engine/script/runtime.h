@@ -62,6 +62,8 @@ class Runtime {
   bool compiles(const std::string& code, std::string* message = nullptr);
   // Runs `code` and returns tostring() of its first result ("" for none).
   std::string eval_string(const std::string& code);
+  // A PNG of the last open simulation from the default view; tg::Error without one or without EGL.
+  void screenshot(const std::string& path);
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
 

@@ -288,6 +288,32 @@ TEST(Command, ReplRunsAScriptedSession) {
   EXPECT_NE(s.out.find("values().kp_s)\n2\n"), std::string::npos) << s.out;
 }
 
+TEST(Command, ScreenshotAndCameraImages) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  test::TempDir d;
+  Result r = twinguard("run --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("shot.png")));
+  const std::string scene = d.file("cam.lua", R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.add_prop{ name = "box", size = { 0.2, 0.2, 0.2 }, xyz = { 0.8, 0, 0.85 } }
+local sim = tg.compile():new_state()
+local cam = tg.camera{ width = 320, height = 240, eye = { 2.0, 0, 1.6 }, target = { 0.6, 0, 0.9 }, noise = false }
+local f = cam:capture(sim)
+f:save_color(tg.output("c.png")); f:save_depth(tg.output("d.png")); f:save_info(tg.output("k.json"))
+local w, h = f:size()
+assert(w == 320 and h == 240)
+assert(f:id(160, 155) == 1002, f:id(160, 155))   -- props are 1000 + index: stand 0, table 1, box 2
+assert(math.abs(f:depth(160, 155) - 1.31) < 0.01, f:depth(160, 155))
+local ok, err = pcall(f.depth, f, 320, 0)
+assert(not ok and err:find("outside 320 x 240"), err)
+)");
+  r = twinguard("run " + scene + " --out " + d.path("c"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"c/c.png", "c/d.png", "c/k.json"}) EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
+  EXPECT_NE(read(d.path("c/k.json")).find("\"depth_scale\": 1000"), std::string::npos);
+}
+
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   test::TempDir d;
   const Result r = twinguard("run --quiet --out " + d.path("res"));
