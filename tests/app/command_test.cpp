@@ -18,8 +18,8 @@ struct Result {
   std::string out;  // stdout and stderr together
 };
 
-Result twinguard(const std::string& args) {
-  const std::string cmd = std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
+Result twinguard(const std::string& args, const std::string& env = "") {
+  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -291,7 +291,9 @@ TEST(Command, ReplRunsAScriptedSession) {
 TEST(Command, ScreenshotAndCameraImages) {
   if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
   test::TempDir d;
-  Result r = twinguard("run --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"));
+  // Mesa's llvmpipe keeps JIT allocations that LeakSanitizer (sanitizer builds) reports as leaks.
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";
+  Result r = twinguard("run --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(d.path("shot.png")));
   const std::string scene = d.file("cam.lua", R"(
@@ -308,7 +310,7 @@ assert(math.abs(f:depth(160, 155) - 1.31) < 0.01, f:depth(160, 155))
 local ok, err = pcall(f.depth, f, 320, 0)
 assert(not ok and err:find("outside 320 x 240"), err)
 )");
-  r = twinguard("run " + scene + " --out " + d.path("c"));
+  r = twinguard("run " + scene + " --out " + d.path("c"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"c/c.png", "c/d.png", "c/k.json"}) EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
   EXPECT_NE(read(d.path("c/k.json")).find("\"depth_scale\": 1000"), std::string::npos);

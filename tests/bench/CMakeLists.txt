@@ -21,3 +21,7 @@ target_compile_definitions(control_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOU
 add_executable(tuning_bench tuning_bench.cpp)
 target_link_libraries(tuning_bench PRIVATE tg_script benchmark::benchmark twinguard_warnings twinguard_sanitize)
 target_compile_definitions(tuning_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE tg_script benchmark::benchmark twinguard_warnings twinguard_sanitize)
+target_compile_definitions(render_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")
