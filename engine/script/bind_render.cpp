@@ -44,8 +44,9 @@ struct FrameBox {
 render::MeshData mesh_for(const model::Shape& s) {
   switch (s.kind) {
     case model::ShapeKind::Box: return render::box_mesh(s.box_size);
-    case model::ShapeKind::Cylinder: return render::cylinder_mesh(s.radius, s.length);
-    case model::ShapeKind::Sphere: return render::sphere_mesh(s.radius);
+    // Tessellation: at sensor resolutions a 10 cm sphere spans a few dozen pixels.
+    case model::ShapeKind::Cylinder: return render::cylinder_mesh(s.radius, s.length, 20);
+    case model::ShapeKind::Sphere: return render::sphere_mesh(s.radius, 16);
     case model::ShapeKind::Mesh: {
       render::MeshData m;
       for (const Vec3& p : s.points) m.vertices.push_back(p.cast<float>());
