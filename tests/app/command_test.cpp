@@ -309,6 +309,12 @@ assert(f:id(160, 155) == 1002, f:id(160, 155))   -- props are 1000 + index: stan
 assert(math.abs(f:depth(160, 155) - 1.31) < 0.01, f:depth(160, 155))
 local ok, err = pcall(f.depth, f, 320, 0)
 assert(not ok and err:find("outside 320 x 240"), err)
+-- The paper's set-ups: three 320 x 240 cameras, or one 640 x 480.
+local three = require("cameras").three{ seed = 2 }
+assert(#three == 3)
+for _, c in ipairs(three) do local w3, h3 = c:capture(sim):size(); assert(w3 == 320 and h3 == 240) end
+local w6, h6 = require("cameras").single():capture(sim):size()
+assert(w6 == 640 and h6 == 480)
 )");
   r = twinguard("run " + scene + " --out " + d.path("c"), env);
   ASSERT_EQ(r.code, 0) << r.out;
