@@ -11,7 +11,7 @@ std::string usage_text() {
 
 Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
-                [--screenshot FILE.png]
+                [--screenshot FILE.png] [--frames DIR [--every N]]
   twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
                  [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
   twinguard sweep SCENE.lua --grid NAME=LOW:HIGH:N [--grid ...] [--log NAME]
@@ -39,6 +39,7 @@ Options:
                     (created if missing; existing files are replaced).
                     Default: a new folder out/<scene>-<date>-<time>.
   --screenshot F    run: write a PNG of the last frame from a three-quarter view.
+  --frames DIR      run: write frame_000000.png ... every N steps (--every N, default 100).
   --quiet           Print only errors and the output folder.
   -h, --help        Show this help.
   --version         Show the version and the libraries in use.
@@ -194,6 +195,10 @@ Command parse_command_line(const std::vector<std::string>& args) {
       cmd.resume = true;
     } else if (!optimize && !sweep && a == "--screenshot") {
       cmd.screenshot = value("--screenshot");
+    } else if (!optimize && !sweep && a == "--frames") {
+      cmd.frames_dir = value("--frames");
+    } else if (!optimize && !sweep && a == "--every") {
+      cmd.every = positive(a, value("--every"), 1, 100000000);
     } else if (a == "--quiet" || a == "-q") {
       cmd.quiet = true;
     } else if (a == "-h" || a == "--help") {
@@ -208,6 +213,8 @@ Command parse_command_line(const std::vector<std::string>& args) {
     }
   }
   if (optimize && cmd.scene.empty()) throw UsageError{"optimize needs a scene (e.g. scenes/step_pole.lua)"};
+  if (!cmd.frames_dir.empty() && cmd.every == 0) cmd.every = 100;  // 10 frames per simulated second at 1 kHz
+  if (cmd.frames_dir.empty() && cmd.every > 0) throw UsageError{"--every needs --frames DIR"};
   if (sweep) {
     if (cmd.scene.empty()) throw UsageError{"sweep needs a scene (e.g. scenes/step_pole.lua)"};
     if (cmd.grids.empty()) throw UsageError{"sweep needs at least one --grid NAME=LOW:HIGH:N"};

@@ -14,6 +14,8 @@ struct Command {
   std::string out_dir;  // empty: a new folder under out/
   bool quiet = false;
   std::string screenshot;  // run: a PNG of the last frame
+  std::string frames_dir;  // run: a PNG sequence, one every `every` steps
+  int every = 0;
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;

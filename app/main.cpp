@@ -62,6 +62,16 @@ int run(const tg::app::Command& cmd) {
   opt.seed = cmd.seed;
   opt.root = root;
   opt.out_dir = out;
+  opt.frames_dir = cmd.frames_dir;
+  opt.frames_every = cmd.every;
+  if (!cmd.frames_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(cmd.frames_dir, ec);
+    if (!fs::is_directory(cmd.frames_dir)) {
+      std::cerr << "twinguard: --frames " << cmd.frames_dir << ": cannot create the folder\n";
+      return 2;
+    }
+  }
   opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep;
   std::unique_ptr<tg::script::Runtime> rt;
   try {

@@ -327,11 +327,9 @@ void type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction
 
 }  // namespace
 
-void screenshot_last_sim(lua_State* L, const std::string& path) {
-  const auto& sims = runtime_of(L).impl().sims;
-  const world::State* s = nullptr;
-  for (auto it = sims.rbegin(); it != sims.rend() && !s; ++it) s = it->state.get();
-  if (!s) throw Error("--screenshot: the scene left no open simulation to draw");
+namespace {
+
+void write_view(lua_State* L, const world::State& s, const std::string& path) {
   render::Intrinsics K;
   K.width = 960;
   K.height = 720;
@@ -341,8 +339,27 @@ void screenshot_last_sim(lua_State* L, const std::string& path) {
   K.far_m = 20.0;
   RenderCache& rc = cache_of(L);
   render::Frame f;
-  rc.renderer->render(snapshot_of(rc, *s), K, look_at(Vec3(2.4, -1.9, 2.1), Vec3(0.55, 0.0, 0.95)), f);
+  rc.renderer->render(snapshot_of(rc, s), K, look_at(Vec3(2.4, -1.9, 2.1), Vec3(0.55, 0.0, 0.95)), f);
   report::write_png_rgb(path, f.width, f.height, f.rgb.data());
+}
+
+}  // namespace
+
+void screenshot_last_sim(lua_State* L, const std::string& path) {
+  const auto& sims = runtime_of(L).impl().sims;
+  const world::State* s = nullptr;
+  for (auto it = sims.rbegin(); it != sims.rend() && !s; ++it) s = it->state.get();
+  if (!s) throw Error("--screenshot: the scene left no open simulation to draw");
+  write_view(L, *s, path);
+}
+
+void maybe_write_frame(lua_State* L, const world::State& state) {
+  Runtime& rt = runtime_of(L);
+  const int every = rt.options().frames_every;
+  if (every <= 0 || rt.options().frames_dir.empty() || state.steps() % every != 0) return;
+  char name[32];
+  std::snprintf(name, sizeof name, "/frame_%06lld.png", rt.impl().frames_written++);
+  write_view(L, state, rt.options().frames_dir + name);
 }
 
 void open_render_bindings(lua_State* L) {

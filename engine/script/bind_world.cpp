@@ -155,7 +155,10 @@ int sim_step(lua_State* L) {
   world::State& s = check_sim(L, 1);
   const lua_Integer n = luaL_optinteger(L, 2, 1);
   if (n < 0) throw Error("sim:step(n): n must be >= 0");
-  for (lua_Integer i = 0; i < n; ++i) s.step();
+  for (lua_Integer i = 0; i < n; ++i) {
+    s.step();
+    maybe_write_frame(L, s);
+  }
   return 0;
 }
 
@@ -183,6 +186,7 @@ int sim_run(lua_State* L) {
       if (!check_sim_box(L, 1).state) throw Error("sim:run: the simulation was closed inside its own callback");
     }
     s.step();
+    maybe_write_frame(L, s);
   }
   return 0;
 }

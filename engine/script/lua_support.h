@@ -41,6 +41,7 @@ struct Runtime::Impl {
   int episode_ref = -2;  // LUA_NOREF: the function given to tg.episode
   std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
   std::shared_ptr<struct RenderCache> render;     // GL context, renderer, snapshot (made on first use)
+  long long frames_written = 0;
 };
 
 // Pushes one parameter value, or a table of every resolved parameter (name = value): what an
@@ -103,6 +104,8 @@ void open_geometry_bindings(lua_State* L);
 void open_render_bindings(lua_State* L);
 // The last open simulation from the default three-quarter view (for --screenshot).
 void screenshot_last_sim(lua_State* L, const std::string& path);
+// --frames: after a step, the next numbered PNG of this simulation when its step count is due.
+void maybe_write_frame(lua_State* L, const world::State& state);
 // Registers tg.controller and its methods into the table on top.
 void open_control_bindings(lua_State* L);
 // The State of a tg.Sim argument and its distance queries (updated to the current pose).

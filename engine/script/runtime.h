@@ -31,6 +31,8 @@ struct RunOptions {
   std::uint64_t seed = 1;
   std::string root;  // project data root: robots/, scenes/, scripts/
   std::string out_dir;  // where the run writes its results ("" = nowhere)
+  std::string frames_dir;  // --frames: a numbered PNG every `frames_every` steps of each simulation
+  int frames_every = 0;
   // Tuning: tg.tuning() is true, and the scene only builds its model and registers tg.episode.
   bool tuning = false;
   // A tuning worker: scene-building calls are skipped and tg.compile() returns this model.

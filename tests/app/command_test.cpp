@@ -296,6 +296,11 @@ TEST(Command, ScreenshotAndCameraImages) {
   Result r = twinguard("run --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(d.path("shot.png")));
+  // A frame sequence: 1 s at 1 kHz, every 250 steps -> frames at steps 250, 500, 750, 1000.
+  r = twinguard("run --set mode=kinematic --set timeout=1 --frames " + d.path("frames") + " --every 250 --out " + d.path("o2"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("frames/frame_000003.png")));
+  EXPECT_FALSE(std::filesystem::exists(d.path("frames/frame_000004.png")));
   const std::string scene = d.file("cam.lua", R"(
 require("dual_arm").build{ mode = "kinematic" }
 tg.add_prop{ name = "box", size = { 0.2, 0.2, 0.2 }, xyz = { 0.8, 0, 0.85 } }
