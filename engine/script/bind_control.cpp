@@ -449,18 +449,12 @@ int ctl_gc(lua_State* L) {
 void open_control_bindings(lua_State* L) {
   lua_pushcfunction(L, guarded<l_controller>);
   lua_setfield(L, -2, "controller");
-  luaL_newmetatable(L, kController);
-  lua_newtable(L);
   const luaL_Reg methods[] = {{"pose_task", guarded<ctl_pose_task>}, {"keep_parallel", guarded<ctl_keep_parallel>},
                               {"avoidance", guarded<ctl_avoidance>}, {"set", guarded<ctl_set>},
                               {"update", guarded<ctl_update>},       {"report", guarded<ctl_report>},
                               {"solver", guarded<ctl_solver>},       {"run", guarded<ctl_run>},
                               {nullptr, nullptr}};
-  luaL_setfuncs(L, methods, 0);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, ctl_gc);
-  lua_setfield(L, -2, "__gc");
-  lua_pop(L, 1);
+  define_type(L, kController, methods, ctl_gc);
 }
 
 }  // namespace tg::script

@@ -279,14 +279,8 @@ void open_geometry_bindings(lua_State* L) {
                           {"plot", guarded<l_plot>},             {"heatmap", guarded<l_heatmap>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
-  luaL_newmetatable(L, kTracker);
-  lua_newtable(L);
   const luaL_Reg methods[] = {{"update", guarded<tracker_update>}, {"tracks", guarded<tracker_tracks>}, {nullptr, nullptr}};
-  luaL_setfuncs(L, methods, 0);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, tracker_gc);
-  lua_setfield(L, -2, "__gc");
-  lua_pop(L, 1);
+  define_type(L, kTracker, methods, tracker_gc);
 }
 
 // Exposed for bind_world.cpp (sim:obstacle_distances takes volume tables).

@@ -315,16 +315,6 @@ int gc(lua_State* L) {
   return 0;
 }
 
-void type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction g) {
-  luaL_newmetatable(L, name);
-  lua_newtable(L);
-  luaL_setfuncs(L, methods, 0);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, g);
-  lua_setfield(L, -2, "__gc");
-  lua_pop(L, 1);
-}
-
 }  // namespace
 
 namespace {
@@ -370,8 +360,8 @@ void open_render_bindings(lua_State* L) {
                             {"save_info", guarded<frame_save_info>},   {"depth", guarded<frame_depth>},
                             {"id", guarded<frame_id>},                 {"size", guarded<frame_size>},
                             {nullptr, nullptr}};
-  type(L, kCamera, cam, gc<CameraBox>);
-  type(L, kFrame, frame, gc<FrameBox>);
+  define_type(L, kCamera, cam, gc<CameraBox>);
+  define_type(L, kFrame, frame, gc<FrameBox>);
 }
 
 }  // namespace tg::script

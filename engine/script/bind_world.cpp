@@ -511,18 +511,6 @@ int prop_removed(lua_State* L) {
   return 1;
 }
 
-void new_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction gc) {
-  luaL_newmetatable(L, name);
-  lua_newtable(L);
-  luaL_setfuncs(L, methods, 0);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, gc);
-  lua_setfield(L, -2, "__gc");
-  lua_pushstring(L, name);
-  lua_setfield(L, -2, "__name");
-  lua_pop(L, 1);
-}
-
 }  // namespace
 
 world::State& lua_check_state(lua_State* L, int index) { return check_sim(L, index); }
@@ -554,9 +542,9 @@ void open_world_bindings(lua_State* L) {
                                    {"volume", guarded<prop_volume>},
                                    {"remove", guarded<prop_remove>}, {"name", guarded<prop_name>},
                                    {"removed", guarded<prop_removed>}, {nullptr, nullptr}};
-  new_type(L, kModel, model_methods, gc_box<ModelBox>);
-  new_type(L, kSim, sim_methods, gc_box<SimBox>);
-  new_type(L, kProp, prop_methods, gc_box<PropBox>);
+  define_type(L, kModel, model_methods, gc_box<ModelBox>);
+  define_type(L, kSim, sim_methods, gc_box<SimBox>);
+  define_type(L, kProp, prop_methods, gc_box<PropBox>);
 }
 
 }  // namespace tg::script

@@ -133,6 +133,18 @@ Pose get_pose(lua_State* L, int table, const char* fn) {
   return make_pose(xyz, R);
 }
 
+void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction gc) {
+  luaL_newmetatable(L, name);
+  lua_newtable(L);
+  luaL_setfuncs(L, methods, 0);
+  lua_setfield(L, -2, "__index");
+  lua_pushcfunction(L, gc);
+  lua_setfield(L, -2, "__gc");
+  lua_pushstring(L, name);
+  lua_setfield(L, -2, "__name");
+  lua_pop(L, 1);
+}
+
 void push_vector(lua_State* L, const double* v, int n) {
   lua_createtable(L, n, 0);
   for (int i = 0; i < n; ++i) {

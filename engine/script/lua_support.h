@@ -89,6 +89,9 @@ Pose get_pose(lua_State* L, int table, const char* fn);
 // A Lua array of numbers at `index`, of exactly `n` values (n < 0: any length).
 VecX check_vector(lua_State* L, int index, int n, const char* fn);
 
+// A userdata type: a metatable `name` whose __index holds `methods` and whose __gc is `gc`.
+void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction gc);
+
 void push_vector(lua_State* L, const double* v, int n);
 void push_vec3(lua_State* L, const Vec3& v);
 void push_pose(lua_State* L, const Pose& X);  // {pos=, quat={w,x,y,z}, rpy=}
