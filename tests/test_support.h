@@ -7,10 +7,22 @@
 #include <memory>
 #include <string>
 
+#include "core/error.h"
 #include "model/urdf_loader.h"
 #include "world/model.h"
 
 namespace tg::test {
+
+// The message of the tg::Error that f throws, or "" when it throws none.
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
 
 inline std::string root_path(const std::string& rel) { return std::string(TWINGUARD_ROOT_DIR) + "/" + rel; }
 

@@ -51,6 +51,15 @@ void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.5, i
   cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(30, 30, 30), thick, cv::LINE_AA);
 }
 
+// A vertical axis label: drawn into a horizontal strip, rotated, copied to x0 beside the area.
+void vertical_label(cv::Mat& img, const std::string& label, const cv::Rect& area, int x0, bool clockwise) {
+  cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
+  text(strip, label, {10, 20}, 0.55);
+  cv::Mat rot;
+  cv::rotate(strip, rot, clockwise ? cv::ROTATE_90_CLOCKWISE : cv::ROTATE_90_COUNTERCLOCKWISE);
+  rot.copyTo(img(cv::Rect(x0, area.y, 30, area.height)));
+}
+
 }  // namespace
 
 void write_png(const Plot& plot, const std::string& path) {
@@ -139,21 +148,8 @@ void write_png(const Plot& plot, const std::string& path) {
   }
   text(img, plot.title, {left, 32}, 0.7, 2);
   text(img, plot.xlabel, {area.x + area.width / 2 - 40, plot.height - 15}, 0.55);
-  // Vertical y label: draw horizontally into a strip and rotate it.
-  if (!plot.ylabel.empty()) {
-    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
-    text(strip, plot.ylabel, {10, 20}, 0.55);
-    cv::Mat rot;
-    cv::rotate(strip, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
-    rot.copyTo(img(cv::Rect(4, area.y, 30, area.height)));
-  }
-  if (any_right && !plot.ylabel_right.empty()) {
-    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
-    text(strip, plot.ylabel_right, {10, 20}, 0.55);
-    cv::Mat rot;
-    cv::rotate(strip, rot, cv::ROTATE_90_CLOCKWISE);
-    rot.copyTo(img(cv::Rect(plot.width - 32, area.y, 30, area.height)));
-  }
+  if (!plot.ylabel.empty()) vertical_label(img, plot.ylabel, area, 4, false);
+  if (any_right && !plot.ylabel_right.empty()) vertical_label(img, plot.ylabel_right, area, plot.width - 32, true);
   cv::Mat rgb;
   cv::cvtColor(img, rgb, cv::COLOR_BGR2RGB);
   write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));
@@ -242,13 +238,7 @@ void write_png(const Heatmap& map, const std::string& path) {
   text(img, map.value_label, {bar.x - 10, bar.y - 10}, 0.5);
   text(img, map.title, {left, 32}, 0.7, 2);
   text(img, map.xlabel, {area.x + area.width / 2 - 40, map.height - 20}, 0.55);
-  if (!map.ylabel.empty()) {
-    cv::Mat strip(30, area.height, CV_8UC3, cv::Scalar(255, 255, 255));
-    text(strip, map.ylabel, {10, 20}, 0.55);
-    cv::Mat rot;
-    cv::rotate(strip, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
-    rot.copyTo(img(cv::Rect(4, area.y, 30, area.height)));
-  }
+  if (!map.ylabel.empty()) vertical_label(img, map.ylabel, area, 4, false);
   cv::Mat rgb;
   cv::cvtColor(img, rgb, cv::COLOR_BGR2RGB);
   write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));

@@ -204,6 +204,17 @@ int ctl_set(lua_State* L) {
   return 0;
 }
 
+// This cycle's distance information: the nearest obstacle of every link volume of the
+// simulation at argument 2, as the avoidance tasks take it (timed as the distance stage).
+void sense_obstacles(lua_State* L, ControllerBox& b, world::State& s) {
+  b.inputs.clear();
+  if (b.obstacles.empty()) return;
+  ScopedStage stage(s.timings(), Stage::Distance);
+  lua_proximity(L, 2).nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
+  for (const auto& d : b.distances)
+    if (d.obstacle >= 0) b.inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
+}
+
 // ctl:update(sim, [obstacles], [{refresh = true}]) -> u: one cycle; also commands the simulation.
 int ctl_update(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
@@ -225,22 +236,7 @@ int ctl_update(lua_State* L) {
     luaL_checktype(L, 4, LUA_TTABLE);
     refresh = get_bool(L, 4, "refresh", true, "ctl:update");
   }
-  if (refresh) b.inputs.clear();
-  if (refresh && !b.obstacles.empty()) {
-    ScopedStage stage(s.timings(), Stage::Distance);
-    world::Proximity& prox = lua_proximity(L, 2);
-    prox.nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
-    for (const auto& d : b.distances) {
-      if (d.obstacle < 0) continue;
-      control::AvoidInput in;
-      in.link = d.link;
-      in.distance = d.result.distance;
-      in.link_point = d.result.point_a;
-      in.obstacle_point = d.result.point_b;
-      in.away = -d.result.normal;
-      b.inputs.push_back(in);
-    }
-  }
+  if (refresh) sense_obstacles(L, b, s);
   int delay = 0;
   if (!lua_isnoneornil(L, 4)) {
     delay = static_cast<int>(get_number(L, 4, "delay", 0, "ctl:update"));
@@ -324,15 +320,7 @@ int ctl_run(lua_State* L) {
   std::vector<bool> was_active(static_cast<std::size_t>(ntask), false);
   for (long long k = 0; k < steps; ++k) {
     if ((k & 255) == 0) check_deadline(L);
-    b.inputs.clear();
-    if (!b.obstacles.empty()) {
-      ScopedStage stage(s.timings(), Stage::Distance);
-      world::Proximity& prox = lua_proximity(L, 2);
-      prox.nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
-      for (const auto& d : b.distances)
-        if (d.obstacle >= 0)
-          b.inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
-    }
+    sense_obstacles(L, b, s);
     {
       ScopedStage stage(s.timings(), Stage::Control);
       b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), b.inputs);

@@ -36,14 +36,7 @@ double covered(const Vec3& p, const Volume& v) {
   return distance(in).distance;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 TEST(Hull, StanfordBunny) {
   TG_REQUIRE_SHARED(path, "pcl-bun0/bun0.pcd");

@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "script/params.h"
+#include "test_support.h"
 
 namespace tg::script {
 namespace {
@@ -17,14 +18,7 @@ ParamDecl number(const std::string& name, double def, double lo, double hi) {
   return d;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 TEST(Params, DefaultAndOverride) {
   ParamSet p;

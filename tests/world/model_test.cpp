@@ -6,15 +6,7 @@
 namespace tg::world {
 namespace {
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 TEST(WorldModel, DualArmHasFourteenNamedJoints) {
   const auto m = test::dual_arm_model();
