@@ -11,7 +11,7 @@ std::string usage_text() {
 
 Usage:
   twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
-                [--screenshot FILE.png] [--frames DIR [--every N]]
+                [--screenshot FILE.png] [--frames DIR [--every N]] [--video FILE.mp4]
   twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
                  [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
   twinguard sweep SCENE.lua --grid NAME=LOW:HIGH:N [--grid ...] [--log NAME]
@@ -38,8 +38,11 @@ Options:
   --out DIR         Write metrics.json, trace.csv and params.json into DIR
                     (created if missing; existing files are replaced).
                     Default: a new folder out/<scene>-<date>-<time>.
-  --screenshot F    run: write a PNG of the last frame from a three-quarter view.
+  --screenshot F    run: write a PNG of the last frame from the scene's view (tg.view;
+                    a three-quarter view of the cell by default).
   --frames DIR      run: write frame_000000.png ... every N steps (--every N, default 100).
+  --video F         run: write a video (.mp4 or .avi) of the run in real time (30 fps)
+                    from the same view, with the time and the nearest human overlaid.
   --quiet           Print only errors and the output folder.
   -h, --help        Show this help.
   --version         Show the version and the libraries in use.
@@ -195,6 +198,8 @@ Command parse_command_line(const std::vector<std::string>& args) {
       cmd.resume = true;
     } else if (!optimize && !sweep && a == "--screenshot") {
       cmd.screenshot = value("--screenshot");
+    } else if (!optimize && !sweep && a == "--video") {
+      cmd.video = value("--video");
     } else if (!optimize && !sweep && a == "--frames") {
       cmd.frames_dir = value("--frames");
     } else if (!optimize && !sweep && a == "--every") {

@@ -14,6 +14,7 @@ struct Command {
   std::string out_dir;  // empty: a new folder under out/
   bool quiet = false;
   std::string screenshot;  // run: a PNG of the last frame
+  std::string video;       // run: a video of the run
   std::string frames_dir;  // run: a PNG sequence, one every `every` steps
   int every = 0;
   // optimize

@@ -11,6 +11,7 @@
 #include <iostream>
 
 #include "cli.h"
+#include "core/heap.h"
 #include "report/csv.h"
 #include "report/plot.h"
 #include "render/gl_context.h"
@@ -64,6 +65,7 @@ int run(const tg::app::Command& cmd) {
   opt.out_dir = out;
   opt.frames_dir = cmd.frames_dir;
   opt.frames_every = cmd.every;
+  opt.video_path = cmd.video;
   if (!cmd.frames_dir.empty()) {
     std::error_code ec;
     fs::create_directories(cmd.frames_dir, ec);
@@ -92,6 +94,8 @@ int run(const tg::app::Command& cmd) {
       rt->run_string(code, "=optimize");
     }
     if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
+    const std::string video = rt->close_video();
+    if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
     if (cmd.kind == tg::app::Command::Kind::Sweep) {
       std::string code = "require('sweep').main{threads = " + std::to_string(cmd.threads) + ", seed = " +
                          std::to_string(cmd.seed) + (cmd.random > 0 ? ", random = " + std::to_string(cmd.random) : "") +
@@ -166,6 +170,7 @@ extern "C" void on_sigint(int) {
 }
 
 int main(int argc, char** argv) {
+  tg::configure_heap();
   std::signal(SIGINT, on_sigint);
   tg::app::Command cmd;
   try {

@@ -7,11 +7,11 @@ function(twinguard_layer name)
 endfunction()
 
 twinguard_layer(core
-  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp
+  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp
   DEPS Eigen3::Eigen)
 
 twinguard_layer(model
-  SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp
+  SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp model/bvh.cpp
   DEPS tg_core PkgConfig::URDFDOM PkgConfig::TINYXML PkgConfig::ASSIMP PkgConfig::BULLET)
 
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)
@@ -20,7 +20,7 @@ twinguard_layer(geometry
   DEPS tg_core PkgConfig::QHULL_R)
 
 twinguard_layer(world
-  SOURCES world/model.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp
+  SOURCES world/model.cpp world/human.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp
   DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
 # Headless rendering: EGL + desktop OpenGL (GLVND), no X.
@@ -30,7 +30,7 @@ twinguard_layer(render
   DEPS tg_core OpenGL::OpenGL OpenGL::EGL)
 
 twinguard_layer(sensors
-  SOURCES sensors/depth_noise.cpp
+  SOURCES sensors/depth_noise.cpp sensors/camera.cpp
   DEPS tg_core tg_render)
 
 twinguard_layer(control
@@ -41,9 +41,18 @@ twinguard_layer(control
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 twinguard_layer(report
-  SOURCES report/plot.cpp report/csv.cpp report/png.cpp
-  DEPS tg_core opencv_core opencv_imgproc PkgConfig::PNG)
+  SOURCES report/plot.cpp report/csv.cpp report/png.cpp report/video.cpp
+  DEPS tg_core opencv_core opencv_imgproc PkgConfig::PNG ${CMAKE_DL_LIBS})
 target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# Video files: OpenCV's videoio in a module loaded on demand (it costs 0.2 s of start-up).
+find_package(OpenCV REQUIRED COMPONENTS core videoio)
+add_library(tg_video MODULE report/video_module.cpp)
+target_link_libraries(tg_video PRIVATE opencv_core opencv_videoio twinguard_warnings twinguard_sanitize)
+target_include_directories(tg_video SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+set_target_properties(tg_video PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_compile_definitions(tg_report PRIVATE TG_VIDEO_MODULE="${CMAKE_BINARY_DIR}/libtg_video.so")
+add_dependencies(tg_report tg_video)
 
 twinguard_layer(tuning
   SOURCES tuning/criteria.cpp
@@ -51,6 +60,6 @@ twinguard_layer(tuning
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/interrupt.cpp script/runtime.cpp
+          script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/interrupt.cpp script/runtime.cpp
   DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

@@ -218,7 +218,7 @@ void Renderer::render(const Snapshot& snapshot, const Intrinsics& K, const Pose&
   const Pose X_CW = X_WC.inverse();
   for (const Instance& inst : snapshot.instances) {
     if (inst.mesh < 0 || inst.mesh >= static_cast<int>(I.meshes.size())) throw Error("renderer: instance names no mesh");
-    const Eigen::Matrix4f mv = (X_CW * inst.X_WM).matrix().cast<float>();
+    const Eigen::Matrix4f mv = (X_CW * inst.X_WM).matrix().cast<float>() * Eigen::Vector4f(inst.scale.x(), inst.scale.y(), inst.scale.z(), 1.0f).asDiagonal();
     glUniformMatrix4fv(I.u_mv, 1, GL_FALSE, mv.data());
     glUniform3f(I.u_color, inst.color.x(), inst.color.y(), inst.color.z());
     glUniform1i(I.u_id, inst.object_id);

@@ -27,6 +27,9 @@ struct Instance {
   Pose X_WM = Pose::Identity();
   Eigen::Vector3f color{0.7f, 0.7f, 0.7f};
   std::int32_t object_id = 0;  // written to the id image (0 = background)
+  // Scale of the mesh along its own axes before X_WM (a unit-length cylinder becomes any
+  // capsule's core; keep it uniform for meshes with slanted normals).
+  Eigen::Vector3f scale{1.0f, 1.0f, 1.0f};
 };
 
 struct Snapshot {

@@ -244,4 +244,13 @@ void write_png(const Heatmap& map, const std::string& path) {
   write_png_rgb(path, rgb.cols, rgb.rows, rgb.ptr<std::uint8_t>(0));
 }
 
+void overlay_text(unsigned char* rgb, int width, int height, int line, const std::string& text) {
+  cv::Mat img(height, width, CV_8UC3, rgb);
+  const double scale = std::max(0.4, width / 1600.0);
+  const int step = static_cast<int>(std::lround(28 * scale / 0.6));
+  const cv::Point p(10, 10 + step * (line + 1) - step / 4);
+  cv::putText(img, text, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(20, 20, 20), 4, cv::LINE_AA);
+  cv::putText(img, text, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
 }  // namespace tg::report

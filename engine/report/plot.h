@@ -38,4 +38,8 @@ struct Heatmap {
 };
 void write_png(const Heatmap& map, const std::string& path);
 
+// Writes a line of text into an RGB image (row-major, 3 bytes per pixel) at the top left,
+// line 0 first: white with a dark outline, readable on any background.
+void overlay_text(unsigned char* rgb, int width, int height, int line, const std::string& text);
+
 }  // namespace tg::report

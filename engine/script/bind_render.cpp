@@ -4,11 +4,16 @@
 #include <fstream>
 #include <random>
 
+#include <limits>
+
 #include "core/json.h"
 #include "render/renderer.h"
+#include "report/plot.h"
 #include "report/png.h"
+#include "report/video.h"
 #include "script/lua_support.h"
-#include "sensors/depth_noise.h"
+#include "sensors/camera.h"
+#include "world/proximity.h"
 #include "world/state.h"
 
 namespace tg::script {
@@ -21,6 +26,22 @@ struct RenderCache {
   render::Snapshot snapshot;
   std::vector<std::pair<int, Pose>> link_instances;  // tree link, X_LS per instance (robots)
   std::vector<std::pair<int, Pose>> prop_instances;  // prop index, X_PS
+  // Cameras that simulations render on their frame ticks (sim:attach_camera).
+  struct Attached {
+    std::weak_ptr<world::State> state;
+    std::shared_ptr<struct CameraBoxShared> camera;
+  };
+  std::vector<Attached> attached;
+  // The view of --screenshot, --frames and --video (tg.view), and the video being written.
+  render::Intrinsics view_K;
+  Pose view_X_WC = Pose::Identity();
+  bool view_set = false;
+  std::unique_ptr<report::VideoWriter> video;
+  std::string video_path;  // from tg.video (--video wins)
+  int video_every = 0;     // steps per video frame (0: a real-time 30 fps video)
+  render::Frame view_frame;
+  std::unique_ptr<world::Proximity> overlay_proximity;
+  const world::Model* overlay_proximity_model = nullptr;
 };
 
 namespace {
@@ -28,11 +49,20 @@ namespace {
 constexpr const char* kCamera = "tg.Camera";
 constexpr const char* kFrame = "tg.Frame";
 
+}  // namespace
+
+// A camera and where its mount link is in the model it last rendered.
+struct CameraBoxShared {
+  explicit CameraBoxShared(sensors::CameraSpec spec) : camera(std::move(spec)) {}
+  sensors::Camera camera;
+  const world::Model* model = nullptr;
+  int link = -1;
+};
+
+namespace {
+
 struct CameraBox {
-  render::Intrinsics K;
-  Pose X_WC = Pose::Identity();
-  sensors::DepthNoise noise;
-  std::mt19937_64 rng;
+  std::shared_ptr<CameraBoxShared> shared;
 };
 
 struct FrameBox {
@@ -113,6 +143,22 @@ const render::Snapshot& snapshot_of(RenderCache& c, const world::State& s) {
       c.snapshot.instances.push_back(inst);
       c.prop_instances.emplace_back(static_cast<int>(p), Pose::Identity());
     }
+    // Humans: per segment a unit-length cylinder stretched to the capsule's axis and two spheres.
+    for (std::size_t h = 0; h < m.humans.size(); ++h) {
+      for (int seg = 0; seg < world::kHumanSegments; ++seg) {
+        const double r = m.humans[h].radius(seg);
+        c.snapshot.meshes.push_back(render::cylinder_mesh(r, 1.0, 16));
+        c.snapshot.meshes.push_back(render::sphere_mesh(r, 12));
+        const int core = static_cast<int>(c.snapshot.meshes.size() - 2);
+        for (int k = 0; k < 3; ++k) {
+          render::Instance inst;
+          inst.mesh = k == 0 ? core : core + 1;
+          inst.color = m.humans[h].rgba.head<3>().cast<float>();
+          inst.object_id = 2000 + static_cast<int>(h) * 100 + seg;
+          c.snapshot.instances.push_back(inst);
+        }
+      }
+    }
     if (m.settings.floor) {
       c.snapshot.meshes.push_back(render::box_mesh(Vec3(8.0, 8.0, 0.01)));
       render::Instance inst;
@@ -130,6 +176,24 @@ const render::Snapshot& snapshot_of(RenderCache& c, const world::State& s) {
     render::Instance& inst = c.snapshot.instances[k++];
     if (s.prop_removed(p)) inst.X_WM.translation() = Vec3(1e6, 1e6, 1e6);  // out of every view
     else inst.X_WM = s.prop_pose(p);
+  }
+  for (int h = 0; h < s.human_count(); ++h) {
+    const bool present = s.human_pose(h).present;
+    for (int seg = 0; seg < world::kHumanSegments; ++seg) {
+      Vec3 a, b;
+      double r;
+      s.human_capsule(h, seg, a, b, r);
+      const Vec3 axis = b - a;
+      const double len = axis.norm();
+      const Mat3 R = len > 1e-9 ? Quat::FromTwoVectors(Vec3::UnitZ(), axis).toRotationMatrix() : Mat3::Identity();
+      render::Instance* inst = &c.snapshot.instances[k];
+      k += 3;
+      const Vec3 away(1e6, 1e6, 1e6);  // out of every view
+      inst[0].X_WM = make_pose(present ? Vec3(0.5 * (a + b)) : away, R);
+      inst[0].scale = Eigen::Vector3f(1.0f, 1.0f, static_cast<float>(std::max(len, 1e-6)));
+      inst[1].X_WM = make_pose(present ? a : away, Mat3::Identity());
+      inst[2].X_WM = make_pose(present ? b : away, Mat3::Identity());
+    }
   }
   return c.snapshot;
 }
@@ -182,32 +246,100 @@ void push_frame(lua_State* L, render::Frame&& f, const render::Intrinsics& K, co
   b->X_WC = X_WC;
 }
 
-// tg.camera{...camera table..., noise = true, seed = 1} -> Camera
+// tg.camera{...camera table..., noise = true, seed = 1, rate_hz = 30, link = name, name = ""}
+// -> Camera. With a link, the pose (eye/target or xyz/rpy) is in that link's frame.
 int l_camera(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   const char* fn = "tg.camera";
+  sensors::CameraSpec spec;
+  read_camera(L, 1, fn, spec.K, spec.X_MC);
+  spec.name = get_string(L, 1, "name", "", fn);
+  spec.link = get_string(L, 1, "link", "", fn);
+  spec.rate_hz = get_number(L, 1, "rate_hz", 30.0, fn);
+  spec.noise.enabled = get_bool(L, 1, "noise", true, fn);
+  spec.seed = static_cast<std::uint64_t>(get_number(L, 1, "seed", static_cast<double>(runtime_of(L).options().seed), fn));
   void* mem = lua_newuserdatauv(L, sizeof(CameraBox), 0);
   CameraBox* c = new (mem) CameraBox();
   luaL_setmetatable(L, kCamera);
-  read_camera(L, 1, fn, c->K, c->X_WC);
-  c->noise.enabled = get_bool(L, 1, "noise", true, fn);
-  c->rng.seed(static_cast<std::uint64_t>(get_number(L, 1, "seed", static_cast<double>(runtime_of(L).options().seed), fn)));
+  c->shared = std::make_shared<CameraBoxShared>(std::move(spec));
   return 1;
 }
 
-// cam:capture(sim) -> Frame (colour, depth with the noise model, object ids)
-int camera_capture(lua_State* L) {
-  CameraBox& c = *static_cast<CameraBox*>(luaL_checkudata(L, 1, kCamera));
-  const world::State& s = lua_check_state(L, 2);
-  RenderCache& rc = cache_of(L);
-  render::Frame f;
-  {
-    ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
-    rc.renderer->render(snapshot_of(rc, s), c.K, c.X_WC, f);
-    sensors::apply_depth_noise(f, c.K, c.noise, c.rng);
+CameraBoxShared& check_camera(lua_State* L, int i) { return *static_cast<CameraBox*>(luaL_checkudata(L, i, kCamera))->shared; }
+
+// Camera pose in the world for a state: fixed, or on its link.
+Pose camera_pose(CameraBoxShared& c, const world::State& s) {
+  const auto& spec = c.camera.spec();
+  if (spec.link.empty()) return spec.X_MC;
+  if (c.model != &s.model()) {
+    c.link = s.model().link_index(spec.link);
+    c.model = &s.model();
   }
-  push_frame(L, std::move(f), c.K, c.X_WC);
+  return s.link_pose(c.link) * spec.X_MC;
+}
+
+void render_camera(RenderCache& rc, CameraBoxShared& c, const world::State& s) {
+  ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
+  c.camera.capture(*rc.renderer, snapshot_of(rc, s), camera_pose(c, s), s.time());
+}
+
+// cam:capture(sim) -> Frame now (colour, depth with the noise model, object ids)
+int camera_capture(lua_State* L) {
+  CameraBoxShared& c = check_camera(L, 1);
+  const world::State& s = lua_check_state(L, 2);
+  render_camera(cache_of(L), c, s);
+  render::Frame copy = c.camera.frame();
+  push_frame(L, std::move(copy), c.camera.spec().K, c.camera.last_pose());
   return 1;
+}
+
+// cam:render(sim): a new frame into the camera's own buffers (read it with cam:frame())
+int camera_render(lua_State* L) {
+  CameraBoxShared& c = check_camera(L, 1);
+  render_camera(cache_of(L), c, lua_check_state(L, 2));
+  return 0;
+}
+
+// cam:frame() -> the latest Frame (nil before the first)
+int camera_frame(lua_State* L) {
+  CameraBoxShared& c = check_camera(L, 1);
+  if (c.camera.frame_count() == 0) {
+    lua_pushnil(L);
+    return 1;
+  }
+  render::Frame copy = c.camera.frame();
+  push_frame(L, std::move(copy), c.camera.spec().K, c.camera.last_pose());
+  return 1;
+}
+
+int camera_frame_count(lua_State* L) {
+  lua_pushinteger(L, check_camera(L, 1).camera.frame_count());
+  return 1;
+}
+
+int camera_last_time(lua_State* L) {
+  lua_pushnumber(L, check_camera(L, 1).camera.last_time());
+  return 1;
+}
+
+// cam:pose(sim) -> its pose in the world for that simulation's state
+int camera_pose_l(lua_State* L) {
+  CameraBoxShared& c = check_camera(L, 1);
+  push_pose(L, camera_pose(c, lua_check_state(L, 2)));
+  return 1;
+}
+
+// sim:attach_camera(cam): the simulation renders it on every frame tick (rate_hz) as it steps
+int sim_attach_camera(lua_State* L) {
+  const auto s = lua_check_state_ptr(L, 1);
+  auto shared = static_cast<CameraBox*>(luaL_checkudata(L, 2, kCamera))->shared;
+  RenderCache& rc = cache_of(L);  // fails here, clearly, when there is no EGL
+  camera_pose(*shared, *s);       // an unknown link fails here too
+  for (const auto& a : rc.attached)
+    if (a.camera == shared && a.state.lock() == s) return 0;
+  rc.attached.push_back({s, shared});
+  if (shared->camera.due(s->time())) render_camera(rc, *shared, *s);
+  return 0;
 }
 
 FrameBox& check_frame(lua_State* L, int i) { return *static_cast<FrameBox*>(luaL_checkudata(L, i, kFrame)); }
@@ -281,31 +413,127 @@ int frame_size(lua_State* L) {
   return 2;
 }
 
-// tg.screenshot(sim, file, [{eye, target, width = 960, height = 720, fov_deg = 50}]); without an
-// eye (or xyz) the default three-quarter view of the cell.
+// A view for screenshots, frame sequences and videos: width = 960, height = 720, fov_deg = 50 and
+// eye/target (or xyz + rpy|quat) from the table at t; without eye or xyz, `fallback_X`.
+void read_view(lua_State* L, int t, const char* fn, render::Intrinsics& K, Pose& X_WC, const Pose fallback_X) {
+  for (const auto& [key, value] : {std::pair{"width", 960.0}, std::pair{"height", 720.0}, std::pair{"fov_deg", 50.0}})
+    if (!has_field(L, t, key)) {
+      lua_pushnumber(L, value);
+      lua_setfield(L, t, key);
+    }
+  const bool own_pose = has_field(L, t, "eye") || has_field(L, t, "xyz");
+  read_camera(L, t, fn, K, X_WC);
+  if (!own_pose) X_WC = fallback_X;
+}
+
+const Pose& default_view_pose() {
+  static const Pose X = look_at(Vec3(2.4, -1.9, 2.1), Vec3(0.55, 0.0, 0.95));
+  return X;
+}
+
+// The render state without a GL context (views and videos can be set up before one exists).
+RenderCache& render_state(lua_State* L) {
+  Runtime::Impl& impl = runtime_of(L).impl();
+  if (!impl.render) impl.render = std::make_shared<RenderCache>();
+  RenderCache& c = *impl.render;
+  if (!c.view_set) {
+    c.view_K.width = 960;
+    c.view_K.height = 720;
+    c.view_K.fx = c.view_K.fy = 0.5 * c.view_K.width / std::tan(0.5 * 50.0 * M_PI / 180.0);
+    c.view_K.cx = 0.5 * (c.view_K.width - 1);
+    c.view_K.cy = 0.5 * (c.view_K.height - 1);
+    c.view_K.far_m = 20.0;
+    c.view_X_WC = default_view_pose();
+    c.view_set = true;
+  }
+  return c;
+}
+
+// Optional table argument at i (an empty one when absent).
+void opt_table(lua_State* L, int i) {
+  lua_settop(L, i);
+  if (lua_isnil(L, i)) {
+    lua_newtable(L);
+    lua_replace(L, i);
+  }
+  luaL_checktype(L, i, LUA_TTABLE);
+}
+
+// Time and the true distance to the nearest human, top left.
+void draw_overlay(RenderCache& rc, const world::State& s, render::Frame& f) {
+  char line[160];
+  std::snprintf(line, sizeof line, "t = %.2f s", s.time());
+  report::overlay_text(f.rgb.data(), f.width, f.height, 0, line);
+  if (s.human_count() == 0) return;
+  if (!rc.overlay_proximity || rc.overlay_proximity_model != &s.model()) {
+    rc.overlay_proximity = std::make_unique<world::Proximity>(s.model_ptr());
+    rc.overlay_proximity_model = &s.model();
+  }
+  std::vector<geometry::Volume> vols;
+  for (int h = 0; h < s.human_count(); ++h) {
+    if (!s.human_pose(h).present) continue;
+    for (int seg = 0; seg < world::kHumanSegments; ++seg) {
+      Vec3 a, b;
+      double r;
+      s.human_capsule(h, seg, a, b, r);
+      vols.push_back(geometry::Volume::capsule(a, b, r));
+    }
+  }
+  if (vols.empty()) {
+    report::overlay_text(f.rgb.data(), f.width, f.height, 1, "no human in the cell");
+    return;
+  }
+  rc.overlay_proximity->update_links(s.kinematics());
+  std::vector<world::ObstacleDistance> out;
+  rc.overlay_proximity->nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& o : out)
+    if (o.obstacle >= 0) best = std::min(best, o.result.distance);
+  std::snprintf(line, sizeof line, "nearest human: %.3f m", best);
+  report::overlay_text(f.rgb.data(), f.width, f.height, 1, line);
+}
+
+// tg.screenshot(sim, file, [{eye, target, width, height, fov_deg, overlay = false}]): without a
+// pose, the tg.view pose (the default three-quarter view of the cell unless a scene set one).
 int l_screenshot(lua_State* L) {
   const world::State& s = lua_check_state(L, 1);
   const std::string file = luaL_checkstring(L, 2);
-  lua_settop(L, 3);
-  if (lua_isnil(L, 3)) {
-    lua_newtable(L);
-    lua_replace(L, 3);
-  }
-  luaL_checktype(L, 3, LUA_TTABLE);
-  for (const auto& [key, value] : {std::pair{"width", 960.0}, std::pair{"height", 720.0}, std::pair{"fov_deg", 50.0}})
-    if (!has_field(L, 3, key)) {
-      lua_pushnumber(L, value);
-      lua_setfield(L, 3, key);
-    }
-  const bool default_view = !has_field(L, 3, "eye") && !has_field(L, 3, "xyz");
+  opt_table(L, 3);
+  RenderCache& view = render_state(L);
   render::Intrinsics K;
   Pose X_WC;
-  read_camera(L, 3, "tg.screenshot", K, X_WC);
-  if (default_view) X_WC = look_at(Vec3(2.4, -1.9, 2.1), Vec3(0.55, 0.0, 0.95));
+  read_view(L, 3, "tg.screenshot", K, X_WC, view.view_X_WC);
+  const bool overlay = get_bool(L, 3, "overlay", false, "tg.screenshot");
   RenderCache& rc = cache_of(L);
   render::Frame f;
   rc.renderer->render(snapshot_of(rc, s), K, X_WC, f);
+  if (overlay) draw_overlay(rc, s, f);
   report::write_png_rgb(file, f.width, f.height, f.rgb.data());
+  return 0;
+}
+
+// tg.view{eye, target, width = 960, height = 720, fov_deg = 50}: the view of --screenshot,
+// --frames and --video
+int l_view(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  RenderCache& rc = render_state(L);
+  read_view(L, 1, "tg.view", rc.view_K, rc.view_X_WC, default_view_pose());
+  return 0;
+}
+
+// tg.video(file, {every = steps per frame (a real-time 30 fps video by default), width, height,
+// eye, target, fov_deg}): a video of the simulation as it steps; `--video FILE` overrides the file.
+int l_video(lua_State* L) {
+  const std::string file = luaL_checkstring(L, 1);
+  opt_table(L, 2);
+  RenderCache& rc = render_state(L);
+  if (rc.video) throw Error("tg.video: a video is already being written ('" + rc.video->path() + "')");
+  const bool has_view = has_field(L, 2, "eye") || has_field(L, 2, "xyz") || has_field(L, 2, "width");
+  if (has_view) read_view(L, 2, "tg.video", rc.view_K, rc.view_X_WC, rc.view_X_WC);
+  const double every = get_number(L, 2, "every", 0, "tg.video");
+  if (!(every >= 0 && every < 1e7)) throw Error("tg.video: every must be a number of steps >= 1");
+  rc.video_every = static_cast<int>(every);
+  rc.video_path = file;
   return 0;
 }
 
@@ -315,22 +543,34 @@ int gc(lua_State* L) {
   return 0;
 }
 
-}  // namespace
-
-namespace {
-
-void write_view(lua_State* L, const world::State& s, const std::string& path) {
-  render::Intrinsics K;
-  K.width = 960;
-  K.height = 720;
-  K.fx = K.fy = 0.5 * K.width / std::tan(0.5 * 50.0 * M_PI / 180.0);
-  K.cx = 0.5 * (K.width - 1);
-  K.cy = 0.5 * (K.height - 1);
-  K.far_m = 20.0;
+void write_view(lua_State* L, const world::State& s, const std::string& path, bool overlay) {
+  RenderCache& view = render_state(L);
   RenderCache& rc = cache_of(L);
-  render::Frame f;
-  rc.renderer->render(snapshot_of(rc, s), K, look_at(Vec3(2.4, -1.9, 2.1), Vec3(0.55, 0.0, 0.95)), f);
-  report::write_png_rgb(path, f.width, f.height, f.rgb.data());
+  rc.renderer->render(snapshot_of(rc, s), view.view_K, view.view_X_WC, rc.view_frame);
+  if (overlay) draw_overlay(rc, s, rc.view_frame);
+  report::write_png_rgb(path, rc.view_frame.width, rc.view_frame.height, rc.view_frame.rgb.data());
+}
+
+int video_every(const RenderCache& rc, const world::State& s) {
+  return rc.video_every > 0 ? rc.video_every : std::max(1, static_cast<int>(std::lround(s.model().settings.rate_hz / 30.0)));
+}
+
+void write_video_frame(lua_State* L, RenderCache& rc, const world::State& s, const std::string& path) {
+  cache_of(L);
+  // Codecs want even sizes: the last row / column of an odd view is cropped.
+  const int w = rc.view_K.width & ~1, h = rc.view_K.height & ~1;
+  if (!rc.video) rc.video = std::make_unique<report::VideoWriter>(path, w, h, s.model().settings.rate_hz / video_every(rc, s));
+  rc.renderer->render(snapshot_of(rc, s), rc.view_K, rc.view_X_WC, rc.view_frame);
+  draw_overlay(rc, s, rc.view_frame);
+  if (w != rc.view_frame.width || h != rc.view_frame.height) {
+    std::vector<std::uint8_t> even(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
+    for (int r = 0; r < h; ++r)
+      std::copy_n(rc.view_frame.rgb.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(rc.view_frame.width) * 3,
+                  static_cast<std::size_t>(w) * 3, even.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(w) * 3);
+    rc.video->write(even.data());
+  } else {
+    rc.video->write(rc.view_frame.rgb.data());
+  }
 }
 
 }  // namespace
@@ -340,28 +580,57 @@ void screenshot_last_sim(lua_State* L, const std::string& path) {
   const world::State* s = nullptr;
   for (auto it = sims.rbegin(); it != sims.rend() && !s; ++it) s = it->state.get();
   if (!s) throw Error("--screenshot: the scene left no open simulation to draw");
-  write_view(L, *s, path);
+  write_view(L, *s, path, false);
 }
 
-void maybe_write_frame(lua_State* L, const world::State& state) {
+void after_step(lua_State* L, const world::State& state) {
   Runtime& rt = runtime_of(L);
+  Runtime::Impl& impl = rt.impl();
   const int every = rt.options().frames_every;
-  if (every <= 0 || rt.options().frames_dir.empty() || state.steps() % every != 0) return;
-  char name[32];
-  std::snprintf(name, sizeof name, "/frame_%06lld.png", rt.impl().frames_written++);
-  write_view(L, state, rt.options().frames_dir + name);
+  const bool frames = every > 0 && !rt.options().frames_dir.empty();
+  if (!impl.render && !frames && rt.options().video_path.empty()) return;
+  RenderCache& rc = render_state(L);
+  for (auto& a : rc.attached) {
+    const auto s = a.state.lock();
+    if (s.get() == &state && a.camera->camera.due(state.time())) render_camera(cache_of(L), *a.camera, state);
+  }
+  if (frames && state.steps() % every == 0) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/frame_%06lld.png", impl.frames_written++);
+    write_view(L, state, rt.options().frames_dir + name, true);
+  }
+  const std::string& video = rt.options().video_path.empty() ? rc.video_path : rt.options().video_path;
+  if (!video.empty() && state.steps() % video_every(rc, state) == 0) write_video_frame(L, rc, state, video);
+}
+
+std::string close_video_file(lua_State* L) {
+  const auto& rc = runtime_of(L).impl().render;
+  if (!rc || !rc->video) return "";
+  const std::string note = rc->video->path() + " (" + std::to_string(rc->video->frames()) + " frames)";
+  rc->video.reset();
+  return note;
 }
 
 void open_render_bindings(lua_State* L) {
-  const luaL_Reg fns[] = {{"camera", guarded<l_camera>}, {"screenshot", guarded<l_screenshot>}, {nullptr, nullptr}};
+  const luaL_Reg fns[] = {{"camera", guarded<l_camera>}, {"screenshot", guarded<l_screenshot>},
+                          {"view", guarded<l_view>},     {"video", guarded<l_video>},
+                          {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
-  const luaL_Reg cam[] = {{"capture", guarded<camera_capture>}, {nullptr, nullptr}};
+  const luaL_Reg cam[] = {{"capture", guarded<camera_capture>},         {"render", guarded<camera_render>},
+                          {"frame", guarded<camera_frame>},             {"frame_count", guarded<camera_frame_count>},
+                          {"last_time", guarded<camera_last_time>},     {"pose", guarded<camera_pose_l>},
+                          {nullptr, nullptr}};
   const luaL_Reg frame[] = {{"save_color", guarded<frame_save_color>}, {"save_depth", guarded<frame_save_depth>},
                             {"save_info", guarded<frame_save_info>},   {"depth", guarded<frame_depth>},
                             {"id", guarded<frame_id>},                 {"size", guarded<frame_size>},
                             {nullptr, nullptr}};
   define_type(L, kCamera, cam, gc<CameraBox>);
   define_type(L, kFrame, frame, gc<FrameBox>);
+}
+
+void open_render_sim_bindings(lua_State* L) {
+  const luaL_Reg sim[] = {{"attach_camera", guarded<sim_attach_camera>}, {nullptr, nullptr}};
+  add_methods(L, "tg.Sim", sim);
 }
 
 }  // namespace tg::script

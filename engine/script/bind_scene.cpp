@@ -144,7 +144,7 @@ int l_add_robot(lua_State* L) {
 }
 
 // tg.add_prop{name =, shape = "box"|"cylinder"|"sphere", size =, radius =, length =, xyz =, rpy =,
-//             kind = "static"|"kinematic", color = {r, g, b[, a]}}
+//             kind = "static"|"kinematic"|"dynamic", mass = 1 (dynamic), color = {r, g, b[, a]}}
 int l_add_prop(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   if (runtime_of(L).options().worker_model) {
@@ -166,7 +166,9 @@ int l_add_prop(lua_State* L) {
   const std::string kind = get_string(L, 1, "kind", "static", fn);
   if (kind == "static") p.kind = world::PropKind::Static;
   else if (kind == "kinematic") p.kind = world::PropKind::Kinematic;
-  else throw Error(std::string(fn) + ": kind '" + kind + "' is not one of static, kinematic");
+  else if (kind == "dynamic") p.kind = world::PropKind::Dynamic;
+  else throw Error(std::string(fn) + ": kind '" + kind + "' is not one of static, kinematic, dynamic");
+  p.mass = get_number(L, 1, "mass", p.kind == world::PropKind::Dynamic ? 1.0 : 0.0, fn);
   p.rgba = get_rgba(L, 1, "color", p.rgba, fn);
   runtime_of(L).impl().builder.add_prop(p);
   lua_pushstring(L, p.name.c_str());

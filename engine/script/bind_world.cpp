@@ -157,7 +157,7 @@ int sim_step(lua_State* L) {
   if (n < 0) throw Error("sim:step(n): n must be >= 0");
   for (lua_Integer i = 0; i < n; ++i) {
     s.step();
-    maybe_write_frame(L, s);
+    after_step(L, s);
   }
   return 0;
 }
@@ -186,7 +186,7 @@ int sim_run(lua_State* L) {
       if (!check_sim_box(L, 1).state) throw Error("sim:run: the simulation was closed inside its own callback");
     }
     s.step();
-    maybe_write_frame(L, s);
+    after_step(L, s);
   }
   return 0;
 }
@@ -514,6 +514,10 @@ int prop_removed(lua_State* L) {
 }  // namespace
 
 world::State& lua_check_state(lua_State* L, int index) { return check_sim(L, index); }
+std::shared_ptr<world::State> lua_check_state_ptr(lua_State* L, int index) {
+  check_sim(L, index);
+  return check_sim_box(L, index).state;
+}
 world::Proximity& lua_proximity(lua_State* L, int index) { return proximity_of(L, index); }
 
 void push_model(lua_State* L, std::shared_ptr<const world::Model> model) {

@@ -145,6 +145,14 @@ void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CF
   lua_pop(L, 1);
 }
 
+void add_methods(lua_State* L, const char* type, const luaL_Reg* methods) {
+  luaL_getmetatable(L, type);
+  TG_ASSERT(lua_istable(L, -1), "add_methods: the type is not defined yet");
+  lua_getfield(L, -1, "__index");
+  luaL_setfuncs(L, methods, 0);
+  lua_pop(L, 2);
+}
+
 void push_vector(lua_State* L, const double* v, int n) {
   lua_createtable(L, n, 0);
   for (int i = 0; i < n; ++i) {

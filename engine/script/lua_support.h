@@ -107,12 +107,22 @@ void open_geometry_bindings(lua_State* L);
 void open_render_bindings(lua_State* L);
 // The last open simulation from the default three-quarter view (for --screenshot).
 void screenshot_last_sim(lua_State* L, const std::string& path);
-// --frames: after a step, the next numbered PNG of this simulation when its step count is due.
-void maybe_write_frame(lua_State* L, const world::State& state);
+// After every step of a simulation: its attached cameras on their frame ticks, --frames PNGs
+// and --video / tg.video frames when their step counts are due.
+void after_step(lua_State* L, const world::State& state);
+// Closes the video being written: "PATH (N frames)", or "" when there is none.
+std::string close_video_file(lua_State* L);
+// Registers sim:attach_camera (after the world's types).
+void open_render_sim_bindings(lua_State* L);
 // Registers tg.controller and its methods into the table on top.
 void open_control_bindings(lua_State* L);
 // The State of a tg.Sim argument and its distance queries (updated to the current pose).
 world::State& lua_check_state(lua_State* L, int index);
+std::shared_ptr<world::State> lua_check_state_ptr(lua_State* L, int index);
+// Registers tg.add_human, the tg.Human type and the Sim's human methods (after the world's).
+void open_human_bindings(lua_State* L);
+// Adds methods to an already defined userdata type.
+void add_methods(lua_State* L, const char* type, const luaL_Reg* methods);
 std::shared_ptr<const world::Model> lua_check_model(lua_State* L, int index);
 world::Proximity& lua_proximity(lua_State* L, int index);
 geometry::Volume lua_check_volume(lua_State* L, int index, const char* fn);

@@ -76,6 +76,8 @@ Runtime::Runtime(RunOptions options)
   lua_setfield(L_, -2, "version");
   lua_setglobal(L_, "tg");
   open_world_bindings(L_);
+  open_human_bindings(L_);
+  open_render_sim_bindings(L_);
 
   // require "twinguard" gives the same table; scripts/ and the scene's folder are on the path.
   luaL_getsubtable(L_, LUA_REGISTRYINDEX, LUA_PRELOAD_TABLE);
@@ -238,6 +240,7 @@ void Runtime::run_string(const std::string& code, const std::string& chunk_name)
 }
 
 void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }
+std::string Runtime::close_video() { return close_video_file(L_); }
 
 bool Runtime::compiles(const std::string& code, std::string* message) {
   const bool ok = luaL_loadbuffer(L_, code.data(), code.size(), "=stdin") == LUA_OK;

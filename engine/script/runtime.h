@@ -33,6 +33,7 @@ struct RunOptions {
   std::string out_dir;  // where the run writes its results ("" = nowhere)
   std::string frames_dir;  // --frames: a numbered PNG every `frames_every` steps of each simulation
   int frames_every = 0;
+  std::string video_path;  // --video: a video of the simulations as they step
   // Tuning: tg.tuning() is true, and the scene only builds its model and registers tg.episode.
   bool tuning = false;
   // A tuning worker: scene-building calls are skipped and tg.compile() returns this model.
@@ -66,6 +67,8 @@ class Runtime {
   std::string eval_string(const std::string& code);
   // A PNG of the last open simulation from the default view; tg::Error without one or without EGL.
   void screenshot(const std::string& path);
+  // Finishes the video of --video / tg.video; "PATH (N frames)", or "" when none was written.
+  std::string close_video();
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
 

@@ -5,6 +5,7 @@
 // surfaces. Seeded: the same seed gives the same images.
 #include <cstdint>
 #include <random>
+#include <vector>
 
 #include "render/scene.h"
 
@@ -23,6 +24,9 @@ struct DepthNoise {
 
 // Applies the model to frame.depth in place (and clears ids where depth was removed).
 void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& noise, std::mt19937_64& rng);
+// The same with a caller-owned copy buffer (no allocation once it has grown).
+void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& noise, std::mt19937_64& rng,
+                       std::vector<float>& scratch);
 
 // Depth quantization step at distance z for a camera of the given width: z^2 dd / (f b).
 double quantization_step(double z, int width, const DepthNoise& noise);

@@ -22,6 +22,12 @@ int Model::find_prop(const std::string& name) const {
   return -1;
 }
 
+int Model::find_human(const std::string& name) const {
+  for (std::size_t i = 0; i < humans.size(); ++i)
+    if (humans[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
 int Model::find_q(const std::string& joint_name) const {
   for (std::size_t i = 0; i < q_names.size(); ++i)
     if (q_names[i] == joint_name) return static_cast<int>(i);
@@ -78,7 +84,21 @@ void ModelBuilder::add_prop(const PropSpec& prop) {
     case model::ShapeKind::Sphere: positive(prop.radius, "radius"); break;
     case model::ShapeKind::Mesh: throw Error(where + ": mesh props are not supported (use box, cylinder or sphere)");
   }
+  if (prop.kind == PropKind::Dynamic && !(std::isfinite(prop.mass) && prop.mass > 0.0 && prop.mass < 1e4))
+    throw Error(where + ": a dynamic prop needs a mass in (0, 10000) kg");
   props_.push_back(prop);
+}
+
+void ModelBuilder::add_human(const HumanSpec& h) {
+  require_open("add a human");
+  const std::string where = "human '" + h.name + "'";
+  if (h.name.empty()) throw Error("a human needs a non-empty name");
+  for (const auto& o : humans_)
+    if (o.name == h.name) throw Error("human name '" + h.name + "' is used twice");
+  if (!(std::isfinite(h.height) && h.height >= 0.5 && h.height <= 2.5))
+    throw Error(where + ": height must be between 0.5 and 2.5 m, got " + std::to_string(h.height));
+  if (!h.start.allFinite() || !std::isfinite(h.heading)) throw Error(where + ": start or heading is not finite");
+  humans_.push_back(h);
 }
 
 void ModelBuilder::set_settings(const PhysicsSettings& s) {
@@ -131,6 +151,7 @@ std::shared_ptr<const Model> ModelBuilder::compile() {
   }
   m->robots = robots_;
   m->props = props_;
+  m->humans = humans_;
   m->settings = settings_;
   frozen_ = true;
   return m;

@@ -8,12 +8,15 @@
 #include "core/types.h"
 #include "model/kinematic_tree.h"
 #include "model/robot_model.h"
+#include "world/human.h"
 #include "world/link_volumes.h"
 
 namespace tg::world {
 
 enum class SimMode { Dynamic, Kinematic };
-enum class PropKind { Static, Kinematic };
+// Static props never move; kinematic ones move where a script puts them; dynamic ones have mass
+// and are pushed by arms and humans (in dynamic mode, where the physics is stepped).
+enum class PropKind { Static, Kinematic, Dynamic };
 
 const char* sim_mode_name(SimMode mode);
 
@@ -25,6 +28,7 @@ struct PropSpec {
   double length = 0.0;       // cylinder along its z axis
   Pose X_WP = Pose::Identity();
   PropKind kind = PropKind::Static;
+  double mass = 0.0;  // kg, dynamic props only
   Eigen::Vector4d rgba{0.6, 0.6, 0.6, 1.0};
 };
 
@@ -49,6 +53,7 @@ struct Model {
   std::vector<RobotInstance> robots;
   model::KinematicTree tree;
   std::vector<PropSpec> props;
+  std::vector<HumanSpec> humans;
   PhysicsSettings settings;
   // Per generalized coordinate, from the URDF joints.
   std::vector<std::string> q_names;
@@ -61,6 +66,7 @@ struct Model {
   int dof() const { return tree.dof(); }
   int find_robot(const std::string& name) const;
   int find_prop(const std::string& name) const;
+  int find_human(const std::string& name) const;
   int find_q(const std::string& joint_name) const;
   // Tree link index of a link by its full name, or a tg::Error listing close names.
   int link_index(const std::string& name) const;
@@ -71,6 +77,7 @@ class ModelBuilder {
  public:
   void add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB);
   void add_prop(const PropSpec& prop);
+  void add_human(const HumanSpec& human);
   void set_settings(const PhysicsSettings& settings);
   const PhysicsSettings& settings() const { return settings_; }
   bool frozen() const { return frozen_; }
@@ -80,6 +87,7 @@ class ModelBuilder {
   void require_open(const char* what) const;
   std::vector<RobotInstance> robots_;
   std::vector<PropSpec> props_;
+  std::vector<HumanSpec> humans_;
   PhysicsSettings settings_;
   bool frozen_ = false;
 };

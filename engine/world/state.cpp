@@ -89,6 +89,14 @@ struct State::Physics {
   std::vector<std::unique_ptr<btDefaultMotionState>> motion_states;
   std::vector<std::unique_ptr<btRigidBody>> props;  // per prop, null once removed
   std::unique_ptr<btRigidBody> floor;
+  // Human capsules, human-major (h * kHumanSegments + segment).
+  struct HumanBody {
+    std::unique_ptr<btCapsuleShapeZ> shape;
+    std::unique_ptr<btRigidBody> body;
+    double length = -1.0;
+    bool in_world = false;
+  };
+  std::vector<HumanBody> human_bodies;
 
   // Per tree link: robot index and multibody link index (-1 = base).
   std::vector<int> link_robot, link_mb;
@@ -115,6 +123,8 @@ struct State::Physics {
     for (auto& p : props)
       if (p) world.removeRigidBody(p.get());
     if (floor) world.removeRigidBody(floor.get());
+    for (auto& h : human_bodies)
+      if (h.in_world) world.removeRigidBody(h.body.get());
     for (auto& c : colliders) world.removeCollisionObject(c.get());
     for (auto& b : bodies) world.removeMultiBody(b.get());
   }
@@ -241,7 +251,11 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
     s.length = p.length;
     btCollisionShape* shape = P.own(make_shape(s));
     auto ms = std::make_unique<btDefaultMotionState>(bt(p.X_WP));
-    btRigidBody::btRigidBodyConstructionInfo info(0.0, ms.get(), shape);
+    const bool dynamic = p.kind == PropKind::Dynamic;
+    btVector3 inertia(0, 0, 0);
+    if (dynamic) shape->calculateLocalInertia(p.mass, inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(dynamic ? p.mass : 0.0, ms.get(), shape, inertia);
+    info.m_friction = 0.6;
     auto body = std::make_unique<btRigidBody>(info);
     body->setUserIndex(static_cast<int>(i));
     body->setUserIndex2(1);
@@ -249,7 +263,8 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
       body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
       body->setActivationState(DISABLE_DEACTIVATION);
     }
-    P.world.addRigidBody(body.get(), static_group, all ^ static_group);
+    if (dynamic) P.world.addRigidBody(body.get(), btBroadphaseProxy::DefaultFilter, all);
+    else P.world.addRigidBody(body.get(), static_group, all ^ static_group);
     P.motion_states.push_back(std::move(ms));
     P.props.push_back(std::move(body));
   }
@@ -261,7 +276,87 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
     P.floor->setUserIndex2(2);
     P.world.addRigidBody(P.floor.get(), static_group, all ^ static_group);
   }
+  for (const HumanSpec& spec : m.humans) {
+    humans_.emplace_back(spec);
+    human_poses_.emplace_back();
+    for (int seg = 0; seg < kHumanSegments; ++seg) {
+      Physics::HumanBody hb;
+      hb.shape = std::make_unique<btCapsuleShapeZ>(spec.radius(seg), 0.1);
+      btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, hb.shape.get());
+      hb.body = std::make_unique<btRigidBody>(info);
+      hb.body->setCollisionFlags(hb.body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+      hb.body->setActivationState(DISABLE_DEACTIVATION);
+      hb.body->setUserIndex(static_cast<int>(humans_.size() - 1) * kHumanSegments + seg);
+      hb.body->setUserIndex2(3);
+      P.human_bodies.push_back(std::move(hb));
+    }
+  }
   set_q(VecX::Zero(n));
+  refresh_humans();
+}
+
+void State::check_human(int h, const char* what) const {
+  if (h < 0 || h >= human_count()) throw Error(std::string(what) + ": no such human");
+}
+
+HumanMotion& State::human_motion(int h) {
+  check_human(h, "human motion");
+  return humans_[static_cast<std::size_t>(h)];
+}
+
+const HumanPose& State::human_pose(int h) const {
+  check_human(h, "human pose");
+  return human_poses_[static_cast<std::size_t>(h)];
+}
+
+void State::human_capsule(int h, int segment, Vec3& a, Vec3& b, double& radius) const {
+  check_human(h, "human capsule");
+  TG_ASSERT(segment >= 0 && segment < kHumanSegments, "human_capsule: segment out of range");
+  const HumanSegmentDef& def = human_segments()[static_cast<std::size_t>(segment)];
+  const HumanPose& pose = human_poses_[static_cast<std::size_t>(h)];
+  a = pose.p_W[static_cast<std::size_t>(def.a)];
+  b = pose.p_W[static_cast<std::size_t>(def.b)];
+  radius = model_->humans[static_cast<std::size_t>(h)].radius(segment);
+}
+
+// Poses every human at the current time and moves its kinematic bodies there (a body whose
+// length changed, e.g. when a BVH clip starts, gets a new capsule shape).
+void State::refresh_humans() {
+  Physics& P = *physics_;
+  const int filter_all = btBroadphaseProxy::DefaultFilter;
+  for (int h = 0; h < human_count(); ++h) {
+    HumanPose& pose = human_poses_[static_cast<std::size_t>(h)];
+    humans_[static_cast<std::size_t>(h)].pose_at(time_, pose);
+    for (int seg = 0; seg < kHumanSegments; ++seg) {
+      Physics::HumanBody& hb = P.human_bodies[static_cast<std::size_t>(h * kHumanSegments + seg)];
+      if (!pose.present) {
+        if (hb.in_world) P.world.removeRigidBody(hb.body.get());
+        hb.in_world = false;
+        continue;
+      }
+      Vec3 a, b;
+      double r;
+      human_capsule(h, seg, a, b, r);
+      const Vec3 axis = b - a;
+      const double len = axis.norm();
+      if (std::abs(len - hb.length) > 1e-4) {
+        if (hb.in_world) P.world.removeRigidBody(hb.body.get());
+        hb.in_world = false;
+        hb.shape = std::make_unique<btCapsuleShapeZ>(r, std::max(len, 1e-4));
+        hb.body->setCollisionShape(hb.shape.get());
+        hb.length = len;
+      }
+      const Mat3 R = len > 1e-9 ? Quat::FromTwoVectors(Vec3::UnitZ(), axis).toRotationMatrix() : Mat3::Identity();
+      const btTransform T = bt(make_pose(0.5 * (a + b), R));
+      hb.body->setWorldTransform(T);
+      hb.body->setInterpolationWorldTransform(T);
+      if (!hb.in_world) {
+        // Humans meet arms and dynamic props; static props and each other need no contacts.
+        P.world.addRigidBody(hb.body.get(), btBroadphaseProxy::KinematicFilter, filter_all);
+        hb.in_world = true;
+      }
+    }
+  }
 }
 
 State::~State() = default;
@@ -340,6 +435,7 @@ void State::step() {
   time_ += dt;
   ++steps_;
   forward_kinematics(m.tree, q_, kin_);
+  if (!humans_.empty()) refresh_humans();
 }
 
 void State::read_back() {
@@ -404,12 +500,18 @@ Pose State::prop_pose(int prop) const {
 void State::set_prop_pose(int prop, const Pose& X_WP) {
   check_prop(prop, "set prop pose");
   const PropSpec& spec = model_->props[static_cast<std::size_t>(prop)];
-  if (spec.kind != PropKind::Kinematic)
-    throw Error("prop '" + spec.name + "' is static; declare it kinematic to move it");
+  if (spec.kind == PropKind::Static)
+    throw Error("prop '" + spec.name + "' is static; declare it kinematic (or dynamic) to move it");
   if (!all_finite(X_WP)) throw Error("prop '" + spec.name + "': new pose has a non-finite value");
   btRigidBody* body = physics_->props[static_cast<std::size_t>(prop)].get();
   body->getMotionState()->setWorldTransform(bt(X_WP));
   body->setWorldTransform(bt(X_WP));
+  if (spec.kind == PropKind::Dynamic) {
+    // A teleported dynamic prop starts at rest.
+    body->setLinearVelocity(btVector3(0, 0, 0));
+    body->setAngularVelocity(btVector3(0, 0, 0));
+    body->activate(true);
+  }
 }
 
 void State::remove_prop(int prop) {
@@ -446,6 +548,9 @@ std::vector<Contact> State::contacts() {
     switch (o->getUserIndex2()) {
       case 0: return model_->tree.link(o->getUserIndex()).name;
       case 1: return model_->props[static_cast<std::size_t>(o->getUserIndex())].name;
+      case 3:
+        return model_->humans[static_cast<std::size_t>(o->getUserIndex() / kHumanSegments)].name + "/" +
+               human_segments()[static_cast<std::size_t>(o->getUserIndex() % kHumanSegments)].name;
       default: return "floor";
     }
   };
@@ -475,6 +580,11 @@ std::uint64_t State::hash() const {
   h.add(std::span<const double>(qd_.data(), static_cast<std::size_t>(qd_.size())));
   h.add(time_);
   for (const Pose& X : kin_.X_WL) h.add(std::span<const double>(X.data(), 16));
+  for (const HumanPose& p : human_poses_)
+    for (const Vec3& k : p.p_W) h.add(std::span<const double>(k.data(), 3));
+  for (const auto& body : physics_->props)
+    if (body && !body->isStaticOrKinematicObject())
+      h.add(std::span<const double>(body->getWorldTransform().getOrigin().m_floats, 3));
   return h.value();
 }
 

@@ -65,7 +65,17 @@ class State {
   void set_prop_pose(int prop, const Pose& X_WP);
   void remove_prop(int prop);
 
-  // Current contacts between robot links, props and the floor (collision detection runs
+  // Humans: each has a motion timeline (edited from scripts) and the keypoints it gives at the
+  // current time; their capsules are kinematic bodies in the physics (they push dynamic props
+  // and arms, nothing pushes them). Call refresh_humans() after editing a timeline.
+  int human_count() const { return static_cast<int>(humans_.size()); }
+  HumanMotion& human_motion(int h);
+  const HumanPose& human_pose(int h) const;
+  // Capsule `segment` of human h (world frame): axis end points and radius.
+  void human_capsule(int h, int segment, Vec3& a, Vec3& b, double& radius) const;
+  void refresh_humans();
+
+  // Current contacts between robot links, props, humans and the floor (collision detection runs
   // here in kinematic mode, where the physics is not stepped).
   std::vector<Contact> contacts();
 
@@ -79,6 +89,7 @@ class State {
   void check_prop(int prop, const char* what) const;
   void read_back();
   void sync_physics();  // kinematic mode: copy q into the physics engine when it is read
+  void check_human(int h, const char* what) const;
 
   std::shared_ptr<const Model> model_;
   std::unique_ptr<Physics> physics_;
@@ -88,6 +99,8 @@ class State {
   double time_ = 0.0;
   std::int64_t steps_ = 0;
   model::KinematicsData kin_;
+  std::vector<HumanMotion> humans_;
+  std::vector<HumanPose> human_poses_;
   StageTimings timings_{};
   Warnings warnings_;
 };

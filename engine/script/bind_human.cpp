@@ -1,0 +1,366 @@
+// Humans from Lua: tg.add_human (scene building), sim:human(name) -> tg.Human, whose methods
+// queue motions (walk_to, turn, reach, lower, stand, leave, play_bvh) on the simulation's
+// timeline and read the ground-truth body (points, capsules, volumes); sim:human_distance()
+// is the true human-robot distance that metrics and tests compare perception against.
+#include <cmath>
+#include <limits>
+
+#include "model/bvh.h"
+#include "script/lua_support.h"
+#include "world/proximity.h"
+#include "world/state.h"
+
+namespace tg::script {
+namespace {
+
+constexpr const char* kHuman = "tg.Human";
+
+struct HumanBox {
+  std::weak_ptr<world::State> state;
+  int human = -1;
+  std::string name;
+};
+
+std::pair<world::State&, int> check_human(lua_State* L, int i) {
+  HumanBox& b = *static_cast<HumanBox*>(luaL_checkudata(L, i, kHuman));
+  auto s = b.state.lock();
+  if (!s) throw Error("human '" + b.name + "': its simulation was closed");
+  return {*s, b.human};
+}
+
+// A point given as {x, y} (on the floor) or {x, y, z}.
+Vec3 check_point(lua_State* L, int i, const char* fn) {
+  luaL_checktype(L, i, LUA_TTABLE);
+  const int n = static_cast<int>(luaL_len(L, i));
+  if (n != 2 && n != 3) throw Error(std::string(fn) + ": expected a point {x, y} or {x, y, z}");
+  const VecX v = check_vector(L, i, n, fn);
+  if (!v.allFinite()) throw Error(std::string(fn) + ": the point has a non-finite coordinate");
+  return Vec3(v[0], v[1], n == 3 ? v[2] : 0.0);
+}
+
+int check_arm(lua_State* L, int i, const char* fn) {
+  const std::string arm = luaL_checkstring(L, i);
+  if (arm == "left") return 0;
+  if (arm == "right") return 1;
+  throw Error(std::string(fn) + ": arm must be 'left' or 'right', got '" + arm + "'");
+}
+
+double opt_duration(lua_State* L, int i, double fallback, const char* fn) {
+  const double d = luaL_optnumber(L, i, fallback);
+  if (!(std::isfinite(d) && d >= 0.0)) throw Error(std::string(fn) + ": duration must be a number >= 0 s");
+  return d;
+}
+
+// tg.add_human{name =, height = 1.75, xyz = {x, y, 0}, heading_deg = 0, color =, present = true}
+int l_add_human(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  if (runtime_of(L).options().worker_model) {
+    lua_getfield(L, 1, "name");
+    return 1;
+  }
+  const char* fn = "tg.add_human";
+  world::HumanSpec h;
+  h.name = get_string(L, 1, "name", "", fn);
+  h.height = get_number(L, 1, "height", h.height, fn);
+  h.start = get_vec3(L, 1, "xyz", Vec3::Zero(), fn);
+  h.heading = get_number(L, 1, "heading_deg", 0.0, fn) * M_PI / 180.0;
+  h.rgba = get_rgba(L, 1, "color", h.rgba, fn);
+  h.present = get_bool(L, 1, "present", true, fn);
+  runtime_of(L).impl().builder.add_human(h);
+  lua_pushstring(L, h.name.c_str());
+  return 1;
+}
+
+void push_human(lua_State* L, const std::shared_ptr<world::State>& s, int h) {
+  void* mem = lua_newuserdatauv(L, sizeof(HumanBox), 0);
+  HumanBox* box = new (mem) HumanBox();
+  luaL_setmetatable(L, kHuman);
+  box->state = s;
+  box->human = h;
+  box->name = s->model().humans[static_cast<std::size_t>(h)].name;
+}
+
+// sim:human(name) -> Human
+int sim_human(lua_State* L) {
+  const auto s = lua_check_state_ptr(L, 1);
+  const std::string name = luaL_checkstring(L, 2);
+  const int h = s->model().find_human(name);
+  if (h < 0) {
+    std::string known;
+    for (const auto& spec : s->model().humans) known += (known.empty() ? "" : ", ") + spec.name;
+    throw Error("unknown human '" + name + "'" + (known.empty() ? " (the scene has none)" : "; humans are: " + known));
+  }
+  push_human(L, s, h);
+  return 1;
+}
+
+// sim:humans() -> {Human, ...}
+int sim_humans(lua_State* L) {
+  const auto s = lua_check_state_ptr(L, 1);
+  lua_createtable(L, s->human_count(), 0);
+  for (int h = 0; h < s->human_count(); ++h) {
+    push_human(L, s, h);
+    lua_rawseti(L, -2, h + 1);
+  }
+  return 1;
+}
+
+// Capsules of every present human as volumes, with (human, segment) of each.
+void human_volumes(const world::State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>& ids) {
+  for (int h = 0; h < s.human_count(); ++h) {
+    if (!s.human_pose(h).present) continue;
+    for (int seg = 0; seg < world::kHumanSegments; ++seg) {
+      Vec3 a, b;
+      double r;
+      s.human_capsule(h, seg, a, b, r);
+      out.push_back(geometry::Volume::capsule(a, b, r));
+      ids.emplace_back(h, seg);
+    }
+  }
+}
+
+// sim:human_volumes() -> capsules of all present humans as volumes {points, radius, human, segment}
+int sim_human_volumes(lua_State* L) {
+  const world::State& s = lua_check_state(L, 1);
+  std::vector<geometry::Volume> vols;
+  std::vector<std::pair<int, int>> ids;
+  human_volumes(s, vols, ids);
+  lua_createtable(L, static_cast<int>(vols.size()), 0);
+  for (std::size_t i = 0; i < vols.size(); ++i) {
+    lua_push_volume(L, vols[i]);
+    lua_pushstring(L, s.model().humans[static_cast<std::size_t>(ids[i].first)].name.c_str());
+    lua_setfield(L, -2, "human");
+    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(ids[i].second)].name);
+    lua_setfield(L, -2, "segment");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// sim:human_distance() -> {distance, link, human, segment, link_point, human_point}: the true
+// smallest distance between any robot link volume and any present human capsule (distance =
+// inf and no names when no human is present).
+int sim_human_distance(lua_State* L) {
+  const world::State& s = lua_check_state(L, 1);
+  world::Proximity& prox = lua_proximity(L, 1);
+  std::vector<geometry::Volume> vols;
+  std::vector<std::pair<int, int>> ids;
+  human_volumes(s, vols, ids);
+  std::vector<world::ObstacleDistance> out;
+  prox.nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
+  const world::ObstacleDistance* best = nullptr;
+  for (const auto& o : out)
+    if (o.obstacle >= 0 && (!best || o.result.distance < best->result.distance)) best = &o;
+  lua_createtable(L, 0, 6);
+  lua_pushnumber(L, best ? best->result.distance : std::numeric_limits<double>::infinity());
+  lua_setfield(L, -2, "distance");
+  if (best) {
+    const auto [h, seg] = ids[static_cast<std::size_t>(best->obstacle)];
+    lua_pushstring(L, s.model().tree.link(best->link).name.c_str());
+    lua_setfield(L, -2, "link");
+    lua_pushstring(L, s.model().humans[static_cast<std::size_t>(h)].name.c_str());
+    lua_setfield(L, -2, "human");
+    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(seg)].name);
+    lua_setfield(L, -2, "segment");
+    push_vec3(L, best->result.point_a);
+    lua_setfield(L, -2, "link_point");
+    push_vec3(L, best->result.point_b);
+    lua_setfield(L, -2, "human_point");
+  }
+  return 1;
+}
+
+// After editing a timeline: the human's pose at the current time (and its bodies) follow.
+int finish(lua_State* L, world::State& s, double end) {
+  s.refresh_humans();
+  lua_pushnumber(L, end);
+  return 1;
+}
+
+// human:walk_to({x, y}, speed = 1.6) -> time the walk ends
+int human_walk_to(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const Vec3 p = check_point(L, 2, "human:walk_to");
+  return finish(L, s, s.human_motion(h).walk_to(s.time(), p, luaL_optnumber(L, 3, 1.6)));
+}
+
+// human:leave({x, y}, speed = 1.6): walk there, then be gone (no body, not seen)
+int human_leave(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const Vec3 p = check_point(L, 2, "human:leave");
+  return finish(L, s, s.human_motion(h).leave(s.time(), p, luaL_optnumber(L, 3, 1.6)));
+}
+
+// human:turn(heading_deg, duration = 1)
+int human_turn(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const double deg = luaL_checknumber(L, 2);
+  return finish(L, s, s.human_motion(h).turn_to(s.time(), deg * M_PI / 180.0, opt_duration(L, 3, 1.0, "human:turn")));
+}
+
+// human:reach("left"|"right", {x, y, z}, duration = 1)
+int human_reach(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const int arm = check_arm(L, 2, "human:reach");
+  const Vec3 p = check_point(L, 3, "human:reach");
+  return finish(L, s, s.human_motion(h).reach(s.time(), arm, p, opt_duration(L, 4, 1.0, "human:reach")));
+}
+
+// human:lower("left"|"right", duration = 1)
+int human_lower(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const int arm = check_arm(L, 2, "human:lower");
+  return finish(L, s, s.human_motion(h).lower(s.time(), arm, opt_duration(L, 3, 1.0, "human:lower")));
+}
+
+// human:stand(duration)
+int human_stand(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  return finish(L, s, s.human_motion(h).stand(s.time(), opt_duration(L, 2, 1.0, "human:stand")));
+}
+
+// human:stop(): drop what is queued, hold the current pose
+int human_stop(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  s.human_motion(h).stop(s.time());
+  return finish(L, s, s.time());
+}
+
+// human:play_bvh(file, {xyz, yaw_deg, scale, time_scale, start, stop, y_up, anchor, joints})
+int human_play_bvh(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const char* fn = "human:play_bvh";
+  Runtime& rt = runtime_of(L);
+  const std::string path = resolve_data_path(luaL_checkstring(L, 2), rt.impl().scene_dir, rt.options().root);
+  lua_settop(L, 3);
+  if (lua_isnil(L, 3)) {
+    lua_newtable(L);
+    lua_replace(L, 3);
+  }
+  luaL_checktype(L, 3, LUA_TTABLE);
+  world::BvhPlacement pl;
+  pl.xyz = get_vec3(L, 3, "xyz", pl.xyz, fn);
+  pl.yaw = get_number(L, 3, "yaw_deg", 0.0, fn) * M_PI / 180.0;
+  pl.scale = get_number(L, 3, "scale", pl.scale, fn);
+  pl.time_scale = get_number(L, 3, "time_scale", pl.time_scale, fn);
+  pl.start = get_number(L, 3, "start", pl.start, fn);
+  pl.stop = get_number(L, 3, "stop", pl.stop, fn);
+  pl.y_up = get_bool(L, 3, "y_up", pl.y_up, fn);
+  pl.anchor_start = get_bool(L, 3, "anchor", pl.anchor_start, fn);
+  if (has_field(L, 3, "joints")) {
+    lua_getfield(L, 3, "joints");
+    luaL_checktype(L, -1, LUA_TTABLE);
+    lua_pushnil(L);
+    while (lua_next(L, -2)) {
+      const std::string key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+      const int k = world::find_human_point(key);
+      if (k < 0) {
+        std::string names;
+        for (int i = 0; i < world::kHumanPoints; ++i) names += std::string(i ? ", " : "") + world::human_point_name(i);
+        throw Error(std::string(fn) + ": joints: '" + key + "' is not a keypoint; keypoints are: " + names);
+      }
+      if (lua_type(L, -1) != LUA_TSTRING) throw Error(std::string(fn) + ": joints." + key + " must be a BVH joint name");
+      pl.joints[static_cast<std::size_t>(k)] = lua_tostring(L, -1);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+  auto clip = std::make_shared<const model::BvhClip>(model::load_bvh(path));
+  return finish(L, s, s.human_motion(h).play(s.time(), clip, pl));
+}
+
+int human_done_at(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  lua_pushnumber(L, s.human_motion(h).end_time());
+  return 1;
+}
+
+int human_busy(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  lua_pushboolean(L, s.human_motion(h).end_time() > s.time());
+  return 1;
+}
+
+int human_present(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  lua_pushboolean(L, s.human_pose(h).present);
+  return 1;
+}
+
+int human_name(lua_State* L) {
+  lua_pushstring(L, static_cast<HumanBox*>(luaL_checkudata(L, 1, kHuman))->name.c_str());
+  return 1;
+}
+
+// human:point(name) -> {x, y, z}; human:points() -> {name = {x, y, z}, ...}
+int human_point(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const std::string name = luaL_checkstring(L, 2);
+  const int k = world::find_human_point(name);
+  if (k < 0) throw Error("human:point: unknown keypoint '" + name + "' (e.g. pelvis, head_top, hand_l, ankle_r)");
+  push_vec3(L, s.human_pose(h).p_W[static_cast<std::size_t>(k)]);
+  return 1;
+}
+
+int human_points(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  lua_createtable(L, 0, world::kHumanPoints);
+  for (int k = 0; k < world::kHumanPoints; ++k) {
+    push_vec3(L, s.human_pose(h).p_W[static_cast<std::size_t>(k)]);
+    lua_setfield(L, -2, world::human_point_name(k));
+  }
+  return 1;
+}
+
+// human:capsules() -> {{name, a, b, radius}, ...} (also when absent: where the body was)
+int human_capsules(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  lua_createtable(L, world::kHumanSegments, 0);
+  for (int seg = 0; seg < world::kHumanSegments; ++seg) {
+    Vec3 a, b;
+    double r;
+    s.human_capsule(h, seg, a, b, r);
+    lua_createtable(L, 0, 4);
+    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(seg)].name);
+    lua_setfield(L, -2, "name");
+    push_vec3(L, a);
+    lua_setfield(L, -2, "a");
+    push_vec3(L, b);
+    lua_setfield(L, -2, "b");
+    lua_pushnumber(L, r);
+    lua_setfield(L, -2, "radius");
+    lua_rawseti(L, -2, seg + 1);
+  }
+  return 1;
+}
+
+int gc_human(lua_State* L) {
+  static_cast<HumanBox*>(lua_touserdata(L, 1))->~HumanBox();
+  return 0;
+}
+
+}  // namespace
+
+void open_human_bindings(lua_State* L) {
+  lua_getglobal(L, "tg");
+  const luaL_Reg fns[] = {{"add_human", guarded<l_add_human>}, {nullptr, nullptr}};
+  luaL_setfuncs(L, fns, 0);
+  lua_pop(L, 1);
+  const luaL_Reg sim[] = {{"human", guarded<sim_human>},
+                          {"humans", guarded<sim_humans>},
+                          {"human_volumes", guarded<sim_human_volumes>},
+                          {"human_distance", guarded<sim_human_distance>},
+                          {nullptr, nullptr}};
+  add_methods(L, "tg.Sim", sim);
+  const luaL_Reg methods[] = {{"walk_to", guarded<human_walk_to>}, {"leave", guarded<human_leave>},
+                              {"turn", guarded<human_turn>},       {"reach", guarded<human_reach>},
+                              {"lower", guarded<human_lower>},     {"stand", guarded<human_stand>},
+                              {"stop", guarded<human_stop>},       {"play_bvh", guarded<human_play_bvh>},
+                              {"done_at", guarded<human_done_at>}, {"busy", guarded<human_busy>},
+                              {"present", guarded<human_present>}, {"name", guarded<human_name>},
+                              {"point", guarded<human_point>},     {"points", guarded<human_points>},
+                              {"capsules", guarded<human_capsules>}, {nullptr, nullptr}};
+  define_type(L, kHuman, methods, gc_human);
+}
+
+}  // namespace tg::script

@@ -1,0 +1,28 @@
+#include "sensors/camera.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace tg::sensors {
+
+Camera::Camera(CameraSpec spec) : spec_(std::move(spec)), rng_(spec_.seed) {
+  if (!(std::isfinite(spec_.rate_hz) && spec_.rate_hz > 0.0 && spec_.rate_hz <= 1000.0))
+    throw Error("camera '" + spec_.name + "': rate_hz must be in (0, 1000], got " + std::to_string(spec_.rate_hz));
+}
+
+bool Camera::due(double t) const {
+  // Tick k is at k / rate; 1e-9 absorbs the rounding of t accumulated step by step.
+  return static_cast<long long>(std::floor(t * spec_.rate_hz + 1e-6)) > last_tick_;
+}
+
+void Camera::capture(render::Renderer& renderer, const render::Snapshot& snapshot, const Pose& X_WC, double t) {
+  renderer.render(snapshot, spec_.K, X_WC, frame_);
+  apply_depth_noise(frame_, spec_.K, spec_.noise, rng_, scratch_);
+  X_WC_ = X_WC;
+  last_time_ = t;
+  last_tick_ = static_cast<long long>(std::floor(t * spec_.rate_hz + 1e-6));
+  ++frames_;
+}
+
+}  // namespace tg::sensors

@@ -1,0 +1,52 @@
+#pragma once
+// An RGB-D camera of the twin: pinhole intrinsics, a mount (fixed in the world or on a robot
+// link), a frame rate, and the structured-light noise model. The simulation renders it only on
+// its frame ticks (30 Hz by default); its latest frame and the time it was taken stay here,
+// in buffers reused frame after frame.
+#include <cstdint>
+#include <random>
+#include <string>
+
+#include "render/renderer.h"
+#include "sensors/depth_noise.h"
+
+namespace tg::sensors {
+
+struct CameraSpec {
+  std::string name;
+  render::Intrinsics K;
+  Pose X_MC = Pose::Identity();  // camera in its mount: the world, or the link named `link`
+  std::string link;              // empty: fixed in the world
+  double rate_hz = 30.0;
+  DepthNoise noise;
+  std::uint64_t seed = 1;
+};
+
+class Camera {
+ public:
+  // tg::Error when the rate is not in (0, 1000] Hz.
+  explicit Camera(CameraSpec spec);
+
+  const CameraSpec& spec() const { return spec_; }
+  // True when time t has reached the next frame tick (k / rate_hz) after the last frame.
+  bool due(double t) const;
+  // Renders colour, metric depth (noise applied when enabled) and ids from X_WC at time t.
+  void capture(render::Renderer& renderer, const render::Snapshot& snapshot, const Pose& X_WC, double t);
+
+  const render::Frame& frame() const { return frame_; }
+  const Pose& last_pose() const { return X_WC_; }
+  double last_time() const { return last_time_; }
+  long long frame_count() const { return frames_; }
+
+ private:
+  CameraSpec spec_;
+  std::mt19937_64 rng_;
+  render::Frame frame_;
+  std::vector<float> scratch_;
+  Pose X_WC_ = Pose::Identity();
+  double last_time_ = -1.0;
+  long long last_tick_ = -1;
+  long long frames_ = 0;
+};
+
+}  // namespace tg::sensors

@@ -1,0 +1,136 @@
+#pragma once
+// Humans of the twin: an articulated body of 12 capsules between 18 keypoints (head, torso,
+// upper and lower arms, hands, thighs, shanks), adult proportions scaled with the height, and
+// their motion: a timeline of actions (walk to, turn, reach, lower an arm, stand, leave, play a
+// BVH clip) evaluated at any time without allocation. Bullet never appears here: the State
+// poses kinematic bodies from these keypoints.
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/types.h"
+#include "model/bvh.h"
+
+namespace tg::world {
+
+enum HumanPoint : int {
+  Pelvis, Neck, HeadBase, HeadTop,
+  ShoulderL, ElbowL, WristL, HandL,
+  ShoulderR, ElbowR, WristR, HandR,
+  HipL, KneeL, AnkleL, HipR, KneeR, AnkleR,
+};
+constexpr int kHumanPoints = 18;
+constexpr int kHumanSegments = 12;
+
+struct HumanSegmentDef {
+  const char* name;
+  int a, b;       // keypoints: the capsule's axis runs from a to b
+  double radius;  // m, for a 1.75 m adult (scaled with the height)
+};
+const std::array<HumanSegmentDef, kHumanSegments>& human_segments();
+const char* human_point_name(int point);
+int find_human_point(const std::string& name);  // -1 when unknown
+
+struct HumanSpec {
+  std::string name;
+  double height = 1.75;       // m; every length and radius scales with it
+  Vec3 start = Vec3::Zero();  // floor position (z is ignored)
+  double heading = 0.0;       // rad: yaw of the body's forward (x) axis
+  Eigen::Vector4d rgba{0.86, 0.6, 0.45, 1.0};
+  bool present = true;        // in the world from t = 0 (otherwise from its first move)
+  double radius(int segment) const;
+};
+
+struct HumanPose {
+  std::array<Vec3, kHumanPoints> p_W{};
+  bool present = true;
+};
+
+// Where and how a BVH clip plays: p_W = xyz + Rz(yaw) * scale * (R_up * p_bvh - anchor), with
+// R_up turning a Y-up file into the world's Z-up, and anchor the root's first floor position
+// (so the clip starts at xyz) unless anchor_start is false.
+struct BvhPlacement {
+  Vec3 xyz = Vec3::Zero();
+  double yaw = 0.0;
+  double scale = 1.0;
+  double time_scale = 1.0;  // 2 = twice as fast
+  double start = 0.0;       // s into the clip
+  double stop = -1.0;       // s into the clip; < 0: its end
+  bool y_up = true;
+  bool anchor_start = true;
+  std::array<std::string, kHumanPoints> joints = cmu_joints();  // BVH joint of each keypoint
+
+  static std::array<std::string, kHumanPoints> cmu_joints();
+};
+
+class HumanMotion {
+ public:
+  explicit HumanMotion(const HumanSpec& spec);
+
+  // Each action starts when the previous one ends, or at `now` when the timeline ran out
+  // before; each returns the time it ends. Bad arguments throw tg::Error naming the action.
+  double walk_to(double now, const Vec3& target, double speed);  // turn toward it, then walk
+  double turn_to(double now, double heading, double duration);
+  double reach(double now, int arm, const Vec3& p_W, double duration);  // arm: 0 left, 1 right
+  double lower(double now, int arm, double duration);
+  double stand(double now, double duration);
+  double leave(double now, const Vec3& target, double speed);  // walk there, then be gone
+  double play(double now, std::shared_ptr<const model::BvhClip> clip, const BvhPlacement& placement);
+  // Drops the actions not yet finished; the human holds the pose it has at `now`.
+  void stop(double now);
+
+  double end_time() const;
+  bool present_at(double t) const;
+  // Keypoints at time t (no allocation).
+  void pose_at(double t, HumanPose& out) const;
+  const HumanSpec& spec() const { return spec_; }
+
+  // Walking and turning rates (m/s^2, rad/s), and the stride of one gait cycle (m at 1.75 m).
+  static constexpr double kAccel = 1.2, kTurnRate = 2.5, kStride = 1.4;
+
+ private:
+  struct Posture {
+    Eigen::Vector2d xy = Eigen::Vector2d::Zero();
+    double yaw = 0.0;
+    double phase = 0.0;  // gait phase (rad)
+    double gait = 0.0;   // 0 standing .. 1 walking at full swing
+    std::array<Vec3, 2> target{Vec3::Zero(), Vec3::Zero()};  // reach targets (world)
+    std::array<double, 2> reach{0.0, 0.0};                   // 0 rest .. 1 at the target
+    bool present = true;
+  };
+  enum class Kind { Walk, Turn, Reach, Stand, Bvh };
+  struct Action {
+    Kind kind = Kind::Stand;
+    double t0 = 0.0, t1 = 0.0;
+    Posture from, to;
+    // walk
+    double turn_time = 0.0, accel_time = 0.0, cruise_time = 0.0, vpeak = 0.0, distance = 0.0;
+    double yaw_goal = 0.0;
+    Eigen::Vector2d dir = Eigen::Vector2d::UnitX();
+    bool vanish = false;
+    // reach
+    int arm = 0;
+    // bvh
+    std::shared_ptr<const model::BvhClip> clip;
+    BvhPlacement placement;
+    std::array<int, kHumanPoints> joint_of{};
+    Pose X_WF = Pose::Identity();  // file frame -> world, scale applied separately
+    Vec3 anchor = Vec3::Zero();
+    mutable std::vector<Vec3> positions;
+    mutable std::vector<Pose> scratch;
+  };
+
+  Posture posture_end() const;
+  double begin(double now) const;
+  Posture posture_in(const Action& a, double t) const;
+  void keypoints(const Posture& p, HumanPose& out) const;
+  void bvh_keypoints(const Action& a, double t, HumanPose& out) const;
+  Posture bvh_end_posture(const Action& a) const;
+
+  HumanSpec spec_;
+  Posture initial_;
+  std::vector<Action> actions_;
+};
+
+}  // namespace tg::world
