@@ -13,35 +13,45 @@
 namespace tg::render {
 namespace {
 
+// Vertices arrive in the world frame (the renderer batches every instance into one buffer, so
+// one draw call renders the whole snapshot: on llvmpipe the cost of a frame was in its draw
+// calls, not its triangles).
 const char* kVertex = R"(#version 330 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
-uniform mat4 model_view;  // mesh frame -> camera frame (x right, y down, z forward)
+layout(location = 2) in vec3 color;
+layout(location = 3) in int object_id;
+uniform mat4 view;        // world -> camera frame (x right, y down, z forward)
 uniform mat4 projection;  // camera frame -> clip
 out vec3 n_c;
+out vec3 c_v;
 out float z_c;
+flat out int id_v;
 void main() {
-  vec4 p = model_view * vec4(position, 1.0);
-  n_c = mat3(model_view) * normal;
+  vec4 p = view * vec4(position, 1.0);
+  n_c = mat3(view) * normal;
+  c_v = color;
+  id_v = object_id;
   z_c = p.z;
-  gl_Position = projection * vec4(p.x, -p.y, -p.z, 1.0);
+  // y stays down: GL's bottom-up rows then read back top row first.
+  gl_Position = projection * vec4(p.x, p.y, -p.z, 1.0);
 }
 )";
 
 const char* kFragment = R"(#version 330 core
 in vec3 n_c;
+in vec3 c_v;
 in float z_c;
-uniform vec3 color;
-uniform int object_id;
+flat in int id_v;
 layout(location = 0) out vec4 out_color;
 layout(location = 1) out float out_depth;
 layout(location = 2) out int out_id;
 void main() {
   // A headlight: surfaces facing the camera are brightest.
   float lambert = abs(normalize(n_c).z);
-  out_color = vec4(color * (0.35 + 0.65 * lambert), 1.0);
+  out_color = vec4(c_v * (0.35 + 0.65 * lambert), 1.0);
   out_depth = z_c;
-  out_id = object_id;
+  out_id = id_v;
 }
 )";
 
@@ -59,33 +69,104 @@ GLuint compile(GLenum type, const char* src) {
   return s;
 }
 
-struct GpuMesh {
-  GLuint vao = 0, vbo = 0, ibo = 0;
-  GLsizei count = 0;
-};
-
 }  // namespace
 
 struct Renderer::Impl {
   GlContext& ctx;
   GLuint program = 0;
-  GLint u_mv = -1, u_proj = -1, u_color = -1, u_id = -1;
-  std::vector<GpuMesh> meshes;
-  const Snapshot* uploaded = nullptr;
-  std::size_t uploaded_count = 0;
+  GLint u_view = -1, u_proj = -1;
+  // The batch: static per-vertex colour and id, per-revision world positions and normals.
+  GLuint vao = 0, vbo_static = 0, vbo_dynamic = 0, ibo = 0;
+  GLsizei index_count = 0;
+  const Snapshot* layout_of = nullptr;  // the snapshot whose layout (meshes, instances) is loaded
+  std::size_t layout_meshes = 0, layout_instances = 0;
+  std::uint64_t uploaded_revision = 0;
+  std::vector<float> dynamic;  // x y z nx ny nz per vertex, world frame
   GLuint fbo = 0, tex_color = 0, tex_depth = 0, tex_id = 0, rb_depth = 0;
   int fb_w = 0, fb_h = 0;
-  std::vector<std::uint8_t> rgba;
+  int drawn_w = 0, drawn_h = 0;  // the frame draw() left in the framebuffer
 
   explicit Impl(GlContext& c) : ctx(c) {}
 
-  void free_meshes() {
-    for (auto& m : meshes) {
-      glDeleteVertexArrays(1, &m.vao);
-      glDeleteBuffers(1, &m.vbo);
-      glDeleteBuffers(1, &m.ibo);
+  void free_batch() {
+    if (vao) glDeleteVertexArrays(1, &vao);
+    GLuint b[] = {vbo_static, vbo_dynamic, ibo};
+    glDeleteBuffers(3, b);
+    vao = vbo_static = vbo_dynamic = ibo = 0;
+    layout_of = nullptr;
+  }
+
+  // Index buffer and static attributes for the snapshot's instances (once per layout).
+  void load_layout(const Snapshot& s) {
+    free_batch();
+    std::vector<float> colors;
+    std::vector<std::int32_t> ids;
+    std::vector<std::uint32_t> indices;
+    std::uint32_t base = 0;
+    for (const Instance& inst : s.instances) {
+      if (inst.mesh < 0 || inst.mesh >= static_cast<int>(s.meshes.size())) throw Error("renderer: instance names no mesh");
+      const MeshData& m = s.meshes[static_cast<std::size_t>(inst.mesh)];
+      for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+        colors.insert(colors.end(), {inst.color.x(), inst.color.y(), inst.color.z()});
+        ids.push_back(inst.object_id);
+      }
+      for (std::uint32_t k : m.indices) {
+        if (k >= m.vertices.size()) throw Error("renderer: a mesh index is out of range");
+        indices.push_back(base + k);
+      }
+      base += static_cast<std::uint32_t>(m.vertices.size());
     }
-    meshes.clear();
+    dynamic.assign(static_cast<std::size_t>(base) * 6, 0.0f);
+    glGenVertexArrays(1, &vao);
+    glBindVertexArray(vao);
+    glGenBuffers(1, &vbo_dynamic);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_dynamic);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(dynamic.size() * sizeof(float)), nullptr, GL_DYNAMIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+    glGenBuffers(1, &vbo_static);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_static);
+    const std::size_t color_bytes = colors.size() * sizeof(float), id_bytes = ids.size() * sizeof(std::int32_t);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(color_bytes + id_bytes), nullptr, GL_STATIC_DRAW);
+    glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(color_bytes), colors.data());
+    glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(color_bytes), static_cast<GLsizeiptr>(id_bytes), ids.data());
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(3);
+    glVertexAttribIPointer(3, 1, GL_INT, sizeof(std::int32_t), reinterpret_cast<void*>(color_bytes));
+    glGenBuffers(1, &ibo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(std::uint32_t)), indices.data(),
+                 GL_STATIC_DRAW);
+    glBindVertexArray(0);
+    index_count = static_cast<GLsizei>(indices.size());
+    layout_of = &s;
+    layout_meshes = s.meshes.size();
+    layout_instances = s.instances.size();
+    uploaded_revision = 0;
+  }
+
+  // World-frame vertices of every instance at its current pose (and scale).
+  void upload_poses(const Snapshot& s) {
+    std::size_t o = 0;
+    for (const Instance& inst : s.instances) {
+      const MeshData& m = s.meshes[static_cast<std::size_t>(inst.mesh)];
+      const Eigen::Matrix3f R = inst.X_WM.linear().cast<float>();
+      const Eigen::Matrix3f RS = R * inst.scale.asDiagonal();
+      const Eigen::Vector3f t = inst.X_WM.translation().cast<float>();
+      for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+        const Eigen::Vector3f p = RS * m.vertices[v] + t;
+        const Eigen::Vector3f n = R * (v < m.normals.size() ? m.normals[v] : Eigen::Vector3f::UnitZ());
+        float* d = dynamic.data() + o;
+        d[0] = p.x(), d[1] = p.y(), d[2] = p.z(), d[3] = n.x(), d[4] = n.y(), d[5] = n.z();
+        o += 6;
+      }
+    }
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_dynamic);
+    glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(dynamic.size() * sizeof(float)), dynamic.data());
+    uploaded_revision = s.revision;
   }
 
   void free_framebuffer() {
@@ -138,59 +219,35 @@ Renderer::Renderer(GlContext& context) : impl_(std::make_unique<Impl>(context)) 
   GLint ok = 0;
   glGetProgramiv(I.program, GL_LINK_STATUS, &ok);
   if (!ok) throw Error("renderer: shader program does not link on " + context.renderer());
-  I.u_mv = glGetUniformLocation(I.program, "model_view");
+  I.u_view = glGetUniformLocation(I.program, "view");
   I.u_proj = glGetUniformLocation(I.program, "projection");
-  I.u_color = glGetUniformLocation(I.program, "color");
-  I.u_id = glGetUniformLocation(I.program, "object_id");
 }
 
 Renderer::~Renderer() {
   impl_->ctx.make_current();
-  impl_->free_meshes();
+  impl_->free_batch();
   impl_->free_framebuffer();
   if (impl_->program) glDeleteProgram(impl_->program);
 }
 
 void Renderer::upload_meshes(const Snapshot& snapshot) {
-  Impl& I = *impl_;
-  I.ctx.make_current();
-  I.free_meshes();
-  for (const MeshData& m : snapshot.meshes) {
-    GpuMesh g;
-    std::vector<float> interleaved;
-    interleaved.reserve(m.vertices.size() * 6);
-    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
-      interleaved.insert(interleaved.end(), {m.vertices[i].x(), m.vertices[i].y(), m.vertices[i].z()});
-      const Eigen::Vector3f n = i < m.normals.size() ? m.normals[i] : Eigen::Vector3f::UnitZ();
-      interleaved.insert(interleaved.end(), {n.x(), n.y(), n.z()});
-    }
-    glGenVertexArrays(1, &g.vao);
-    glBindVertexArray(g.vao);
-    glGenBuffers(1, &g.vbo);
-    glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)), interleaved.data(), GL_STATIC_DRAW);
-    glGenBuffers(1, &g.ibo);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ibo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(m.indices.size() * sizeof(std::uint32_t)), m.indices.data(),
-                 GL_STATIC_DRAW);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
-    g.count = static_cast<GLsizei>(m.indices.size());
-    I.meshes.push_back(g);
-  }
-  glBindVertexArray(0);
-  I.uploaded = &snapshot;
-  I.uploaded_count = snapshot.meshes.size();
+  impl_->ctx.make_current();
+  impl_->load_layout(snapshot);
 }
 
 void Renderer::render(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC, Frame& out) {
+  draw(snapshot, K, X_WC);
+  read(out);
+}
+
+void Renderer::draw(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC) {
   Impl& I = *impl_;
   if (K.width <= 0 || K.height <= 0 || !(K.fx > 0 && K.fy > 0) || !(K.near_m > 0 && K.far_m > K.near_m))
     throw Error("renderer: bad intrinsics (positive size and focal lengths, 0 < near < far)");
   I.ctx.make_current();
-  if (I.uploaded != &snapshot || I.uploaded_count != snapshot.meshes.size()) upload_meshes(snapshot);
+  if (I.layout_of != &snapshot || I.layout_meshes != snapshot.meshes.size() || I.layout_instances != snapshot.instances.size())
+    I.load_layout(snapshot);
+  if (snapshot.revision == 0 || snapshot.revision != I.uploaded_revision) I.upload_poses(snapshot);
   I.ensure_framebuffer(K.width, K.height);
   glBindFramebuffer(GL_FRAMEBUFFER, I.fbo);
   glViewport(0, 0, K.width, K.height);
@@ -209,53 +266,47 @@ void Renderer::render(const Snapshot& snapshot, const Intrinsics& K, const Pose&
   P(0, 0) = static_cast<float>(2 * K.fx / w);
   P(0, 2) = static_cast<float>(1 - 2 * (K.cx + 0.5) / w);
   P(1, 1) = static_cast<float>(2 * K.fy / h);
-  P(1, 2) = static_cast<float>(2 * (K.cy + 0.5) / h - 1);
+  P(1, 2) = static_cast<float>(1 - 2 * (K.cy + 0.5) / h);
   P(2, 2) = static_cast<float>(-(f + n) / (f - n));
   P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
   P(3, 2) = -1.0f;
   glUseProgram(I.program);
   glUniformMatrix4fv(I.u_proj, 1, GL_FALSE, P.data());
-  const Pose X_CW = X_WC.inverse();
-  for (const Instance& inst : snapshot.instances) {
-    if (inst.mesh < 0 || inst.mesh >= static_cast<int>(I.meshes.size())) throw Error("renderer: instance names no mesh");
-    const Eigen::Matrix4f mv = (X_CW * inst.X_WM).matrix().cast<float>() * Eigen::Vector4f(inst.scale.x(), inst.scale.y(), inst.scale.z(), 1.0f).asDiagonal();
-    glUniformMatrix4fv(I.u_mv, 1, GL_FALSE, mv.data());
-    glUniform3f(I.u_color, inst.color.x(), inst.color.y(), inst.color.z());
-    glUniform1i(I.u_id, inst.object_id);
-    const GpuMesh& g = I.meshes[static_cast<std::size_t>(inst.mesh)];
-    glBindVertexArray(g.vao);
-    glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
-  }
+  const Eigen::Matrix4f V = X_WC.inverse().matrix().cast<float>();
+  glUniformMatrix4fv(I.u_view, 1, GL_FALSE, V.data());
+  glBindVertexArray(I.vao);
+  glDrawElements(GL_TRIANGLES, I.index_count, GL_UNSIGNED_INT, nullptr);
   glBindVertexArray(0);
-  // Read back; GL's rows run bottom to top.
+  glFlush();
+  I.drawn_w = K.width;
+  I.drawn_h = K.height;
+}
+
+void Renderer::read(Frame& out) {
+  Impl& I = *impl_;
+  TG_ASSERT(I.drawn_w > 0, "Renderer::read without draw");
+  I.ctx.make_current();
+  glBindFramebuffer(GL_FRAMEBUFFER, I.fbo);
+  const Intrinsics K = [&] {
+    Intrinsics k;
+    k.width = I.drawn_w;
+    k.height = I.drawn_h;
+    return k;
+  }();
+  // Read back: rows come out top first (the projection keeps y down).
   const std::size_t npx = static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height);
   out.width = K.width;
   out.height = K.height;
   out.rgb.resize(npx * 3);
   out.depth.resize(npx);
   out.ids.resize(npx);
-  I.rgba.resize(npx * 4);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, K.width, K.height, GL_RGBA, GL_UNSIGNED_BYTE, I.rgba.data());
-  std::vector<float>& depth = out.depth;
+  glReadPixels(0, 0, K.width, K.height, GL_RGB, GL_UNSIGNED_BYTE, out.rgb.data());
   glReadBuffer(GL_COLOR_ATTACHMENT1);
-  glReadPixels(0, 0, K.width, K.height, GL_RED, GL_FLOAT, depth.data());
+  glReadPixels(0, 0, K.width, K.height, GL_RED, GL_FLOAT, out.depth.data());
   glReadBuffer(GL_COLOR_ATTACHMENT2);
   glReadPixels(0, 0, K.width, K.height, GL_RED_INTEGER, GL_INT, out.ids.data());
-  const std::size_t W = static_cast<std::size_t>(K.width);
-  for (std::size_t r = 0; r < static_cast<std::size_t>(K.height) / 2; ++r) {
-    const std::size_t o = static_cast<std::size_t>(K.height) - 1 - r;
-    std::swap_ranges(depth.begin() + static_cast<std::ptrdiff_t>(r * W), depth.begin() + static_cast<std::ptrdiff_t>((r + 1) * W),
-                     depth.begin() + static_cast<std::ptrdiff_t>(o * W));
-    std::swap_ranges(out.ids.begin() + static_cast<std::ptrdiff_t>(r * W), out.ids.begin() + static_cast<std::ptrdiff_t>((r + 1) * W),
-                     out.ids.begin() + static_cast<std::ptrdiff_t>(o * W));
-  }
-  for (std::size_t r = 0; r < static_cast<std::size_t>(K.height); ++r) {
-    const std::size_t src = static_cast<std::size_t>(K.height) - 1 - r;
-    for (std::size_t c = 0; c < W; ++c)
-      for (int k = 0; k < 3; ++k) out.rgb[(r * W + c) * 3 + static_cast<std::size_t>(k)] = I.rgba[(src * W + c) * 4 + static_cast<std::size_t>(k)];
-  }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 

@@ -20,6 +20,11 @@ class Renderer {
   void upload_meshes(const Snapshot& snapshot);
   // Renders the instances seen from a camera at X_WC (camera frame: x right, y down, z forward).
   void render(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC, Frame& out);
+  // The same in two halves: draw() hands the frame to the GL and returns while it rasterizes
+  // (on llvmpipe, in its own threads); read() waits for it and reads it back. Work between the
+  // two overlaps the rasterization.
+  void draw(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC);
+  void read(Frame& out);
 
  private:
   struct Impl;

@@ -39,9 +39,10 @@ MeshData box_mesh(const Vec3& size) {
   return m;
 }
 
-MeshData sphere_mesh(double radius, int segments) {
+MeshData sphere_mesh(double radius, int segments, bool enclose) {
   MeshData m;
   const int rings = segments / 2;
+  if (enclose) radius /= std::cos(M_PI / segments) * std::cos(M_PI / (2 * rings));
   for (int i = 0; i <= rings; ++i) {
     const double th = M_PI * i / rings;
     for (int j = 0; j <= segments; ++j) {
@@ -61,8 +62,9 @@ MeshData sphere_mesh(double radius, int segments) {
   return m;
 }
 
-MeshData cylinder_mesh(double radius, double length, int segments) {
+MeshData cylinder_mesh(double radius, double length, int segments, bool enclose) {
   MeshData m;
+  if (enclose) radius /= std::cos(M_PI / segments);
   const float r = static_cast<float>(radius), h = static_cast<float>(0.5 * length);
   for (int j = 0; j <= segments; ++j) {
     const double ph = 2 * M_PI * j / segments;

@@ -16,10 +16,12 @@ struct MeshData {
 };
 
 // Unit-size primitives in their own frame: a box of the given full size, a cylinder and a capsule
-// along z centred at the origin, a sphere.
+// along z centred at the origin, a sphere. `enclose` pushes the vertices out so that the
+// tessellated surface contains the true one (faces tangent instead of chords): coarse meshes
+// then render conservatively large instead of small.
 MeshData box_mesh(const Vec3& size);
-MeshData cylinder_mesh(double radius, double length, int segments = 32);
-MeshData sphere_mesh(double radius, int segments = 24);
+MeshData cylinder_mesh(double radius, double length, int segments = 32, bool enclose = false);
+MeshData sphere_mesh(double radius, int segments = 24, bool enclose = false);
 MeshData capsule_mesh(double radius, double length, int segments = 24);
 
 struct Instance {
@@ -35,6 +37,9 @@ struct Instance {
 struct Snapshot {
   std::vector<MeshData> meshes;
   std::vector<Instance> instances;
+  // Changes whenever an instance pose changes; the renderer re-uploads poses only then.
+  // 0 = unknown: uploaded on every render.
+  std::uint64_t revision = 0;
 };
 
 // Pinhole intrinsics (OpenCV convention: x right, y down, z along the optical axis).

@@ -26,12 +26,15 @@ struct RenderCache {
   render::Snapshot snapshot;
   std::vector<std::pair<int, Pose>> link_instances;  // tree link, X_LS per instance (robots)
   std::vector<std::pair<int, Pose>> prop_instances;  // prop index, X_PS
+  std::uint64_t posed_revision = 0;  // the State revision the snapshot's poses are from
   // Cameras that simulations render on their frame ticks (sim:attach_camera).
   struct Attached {
     std::weak_ptr<world::State> state;
     std::shared_ptr<struct CameraBoxShared> camera;
   };
   std::vector<Attached> attached;
+  std::vector<sensors::Camera*> due_cameras;  // scratch of a frame set
+  std::vector<Pose> due_poses;
   // The view of --screenshot, --frames and --video (tg.view), and the video being written.
   render::Intrinsics view_K;
   Pose view_X_WC = Pose::Identity();
@@ -74,9 +77,10 @@ struct FrameBox {
 render::MeshData mesh_for(const model::Shape& s) {
   switch (s.kind) {
     case model::ShapeKind::Box: return render::box_mesh(s.box_size);
-    // Tessellation: at sensor resolutions a 10 cm sphere spans a few dozen pixels.
-    case model::ShapeKind::Cylinder: return render::cylinder_mesh(s.radius, s.length, 20);
-    case model::ShapeKind::Sphere: return render::sphere_mesh(s.radius, 16);
+    // Tessellation: at sensor resolutions a 10 cm sphere spans a few dozen pixels; on llvmpipe
+    // the triangle count is what a frame costs. Enclosing meshes never render smaller than true.
+    case model::ShapeKind::Cylinder: return render::cylinder_mesh(s.radius, s.length, 16, true);
+    case model::ShapeKind::Sphere: return render::sphere_mesh(s.radius, 10, true);
     case model::ShapeKind::Mesh: {
       render::MeshData m;
       for (const Vec3& p : s.points) m.vertices.push_back(p.cast<float>());
@@ -147,8 +151,8 @@ const render::Snapshot& snapshot_of(RenderCache& c, const world::State& s) {
     for (std::size_t h = 0; h < m.humans.size(); ++h) {
       for (int seg = 0; seg < world::kHumanSegments; ++seg) {
         const double r = m.humans[h].radius(seg);
-        c.snapshot.meshes.push_back(render::cylinder_mesh(r, 1.0, 16));
-        c.snapshot.meshes.push_back(render::sphere_mesh(r, 12));
+        c.snapshot.meshes.push_back(render::cylinder_mesh(r, 1.0, 12, true));
+        c.snapshot.meshes.push_back(render::sphere_mesh(r, 10, true));
         const int core = static_cast<int>(c.snapshot.meshes.size() - 2);
         for (int k = 0; k < 3; ++k) {
           render::Instance inst;
@@ -169,7 +173,12 @@ const render::Snapshot& snapshot_of(RenderCache& c, const world::State& s) {
       c.snapshot.instances.push_back(inst);
     }
     c.model = &m;
+    c.posed_revision = 0;
   }
+  // Three cameras of one frame set see the same poses: set them once per State revision.
+  if (c.posed_revision == s.revision()) return c.snapshot;
+  c.posed_revision = s.revision();
+  c.snapshot.revision = s.revision();
   std::size_t k = 0;
   for (const auto& [li, X_LS] : c.link_instances) c.snapshot.instances[k++].X_WM = s.link_pose(li) * X_LS;
   for (const auto& [p, unused] : c.prop_instances) {
@@ -327,6 +336,28 @@ int camera_pose_l(lua_State* L) {
   CameraBoxShared& c = check_camera(L, 1);
   push_pose(L, camera_pose(c, lua_check_state(L, 2)));
   return 1;
+}
+
+// The attached cameras of a state that are due at its time (all of them when `all`), rendered
+// as one frame set.
+void render_attached(RenderCache& rc, const world::State& s, bool all) {
+  rc.due_cameras.clear();
+  rc.due_poses.clear();
+  for (auto& a : rc.attached) {
+    if (a.state.lock().get() != &s || !(all || a.camera->camera.due(s.time()))) continue;
+    rc.due_cameras.push_back(&a.camera->camera);
+    rc.due_poses.push_back(camera_pose(*a.camera, s));
+  }
+  if (rc.due_cameras.empty()) return;
+  ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
+  sensors::capture_set(*rc.renderer, snapshot_of(rc, s), rc.due_cameras, rc.due_poses, s.time());
+}
+
+// sim:sense(): renders every attached camera now, whether or not a frame is due
+int sim_sense(lua_State* L) {
+  const world::State& s = lua_check_state(L, 1);
+  render_attached(cache_of(L), s, true);
+  return 0;
 }
 
 // sim:attach_camera(cam): the simulation renders it on every frame tick (rate_hz) as it steps
@@ -590,10 +621,7 @@ void after_step(lua_State* L, const world::State& state) {
   const bool frames = every > 0 && !rt.options().frames_dir.empty();
   if (!impl.render && !frames && rt.options().video_path.empty()) return;
   RenderCache& rc = render_state(L);
-  for (auto& a : rc.attached) {
-    const auto s = a.state.lock();
-    if (s.get() == &state && a.camera->camera.due(state.time())) render_camera(cache_of(L), *a.camera, state);
-  }
+  if (!rc.attached.empty()) render_attached(cache_of(L), state, false);
   if (frames && state.steps() % every == 0) {
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%06lld.png", impl.frames_written++);
@@ -629,7 +657,7 @@ void open_render_bindings(lua_State* L) {
 }
 
 void open_render_sim_bindings(lua_State* L) {
-  const luaL_Reg sim[] = {{"attach_camera", guarded<sim_attach_camera>}, {nullptr, nullptr}};
+  const luaL_Reg sim[] = {{"attach_camera", guarded<sim_attach_camera>}, {"sense", guarded<sim_sense>}, {nullptr, nullptr}};
   add_methods(L, "tg.Sim", sim);
 }
 

@@ -25,4 +25,27 @@ void Camera::capture(render::Renderer& renderer, const render::Snapshot& snapsho
   ++frames_;
 }
 
+void capture_set(render::Renderer& renderer, const render::Snapshot& snapshot, std::span<Camera* const> cameras,
+                 std::span<const Pose> X_WC, double t) {
+  TG_ASSERT(cameras.size() == X_WC.size(), "capture_set: one pose per camera");
+  const std::size_t n = cameras.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    Camera& c = *cameras[i];
+    renderer.draw(snapshot, c.spec_.K, X_WC[i]);
+    if (i > 0) {
+      Camera& p = *cameras[i - 1];
+      apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_);
+    }
+    renderer.read(c.frame_);
+    c.X_WC_ = X_WC[i];
+    c.last_time_ = t;
+    c.last_tick_ = static_cast<long long>(std::floor(t * c.spec_.rate_hz + 1e-6));
+    ++c.frames_;
+  }
+  if (n > 0) {
+    Camera& p = *cameras[n - 1];
+    apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_);
+  }
+}
+
 }  // namespace tg::sensors

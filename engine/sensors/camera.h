@@ -5,6 +5,7 @@
 // in buffers reused frame after frame.
 #include <cstdint>
 #include <random>
+#include <span>
 #include <string>
 
 #include "render/renderer.h"
@@ -34,6 +35,8 @@ class Camera {
   void capture(render::Renderer& renderer, const render::Snapshot& snapshot, const Pose& X_WC, double t);
 
   const render::Frame& frame() const { return frame_; }
+  friend void capture_set(render::Renderer&, const render::Snapshot&, std::span<Camera* const>, std::span<const Pose>,
+                          double);
   const Pose& last_pose() const { return X_WC_; }
   double last_time() const { return last_time_; }
   long long frame_count() const { return frames_; }
@@ -48,5 +51,10 @@ class Camera {
   long long last_tick_ = -1;
   long long frames_ = 0;
 };
+
+// Renders several cameras of one snapshot at time t; each camera's noise pass runs while the next
+// one rasterizes. X_WC[i] is the pose of cameras[i].
+void capture_set(render::Renderer& renderer, const render::Snapshot& snapshot, std::span<Camera* const> cameras,
+                 std::span<const Pose> X_WC, double t);
 
 }  // namespace tg::sensors

@@ -12,6 +12,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "core/error.h"
@@ -322,6 +323,7 @@ void State::human_capsule(int h, int segment, Vec3& a, Vec3& b, double& radius) 
 // Poses every human at the current time and moves its kinematic bodies there (a body whose
 // length changed, e.g. when a BVH clip starts, gets a new capsule shape).
 void State::refresh_humans() {
+  touch();
   Physics& P = *physics_;
   const int filter_all = btBroadphaseProxy::DefaultFilter;
   for (int h = 0; h < human_count(); ++h) {
@@ -361,6 +363,11 @@ void State::refresh_humans() {
 
 State::~State() = default;
 
+void State::touch() {
+  static std::atomic<std::uint64_t> counter{0};
+  revision_ = ++counter;
+}
+
 void State::set_q(const VecX& q) {
   TG_ASSERT(q.size() == model_->dof(), "set_q: wrong size");
   const Model& m = *model_;
@@ -381,6 +388,7 @@ void State::set_q(const VecX& q) {
   for (auto& mb : P.bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
   physics_stale_ = false;
   forward_kinematics(m.tree, q_, kin_);
+  touch();
 }
 
 void State::command(const VecX& u) {
@@ -436,6 +444,7 @@ void State::step() {
   ++steps_;
   forward_kinematics(m.tree, q_, kin_);
   if (!humans_.empty()) refresh_humans();
+  touch();
 }
 
 void State::read_back() {
@@ -506,6 +515,7 @@ void State::set_prop_pose(int prop, const Pose& X_WP) {
   btRigidBody* body = physics_->props[static_cast<std::size_t>(prop)].get();
   body->getMotionState()->setWorldTransform(bt(X_WP));
   body->setWorldTransform(bt(X_WP));
+  touch();
   if (spec.kind == PropKind::Dynamic) {
     // A teleported dynamic prop starts at rest.
     body->setLinearVelocity(btVector3(0, 0, 0));
@@ -519,6 +529,7 @@ void State::remove_prop(int prop) {
   auto& body = physics_->props[static_cast<std::size_t>(prop)];
   physics_->world.removeRigidBody(body.get());
   body.reset();
+  touch();
 }
 
 void State::sync_physics() {

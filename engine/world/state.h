@@ -80,6 +80,9 @@ class State {
   std::vector<Contact> contacts();
 
   std::uint64_t hash() const;
+  // A number that changes whenever anything visible changes (joints, props, humans); unique
+  // across States, so a cache keyed on it never confuses two simulations.
+  std::uint64_t revision() const { return revision_; }
   const StageTimings& timings() const { return timings_; }
   StageTimings& timings() { return timings_; }
   const Warnings& warnings() const { return warnings_; }
@@ -96,8 +99,10 @@ class State {
   VecX q_, qd_, u_;
   VecX q_ref_;  // dynamic mode: the servo's position reference
   bool physics_stale_ = false;  // kinematic mode: Bullet's joints lag q_
+  void touch();
   double time_ = 0.0;
   std::int64_t steps_ = 0;
+  std::uint64_t revision_ = 0;
   model::KinematicsData kin_;
   std::vector<HumanMotion> humans_;
   std::vector<HumanPose> human_poses_;

@@ -1,7 +1,7 @@
 // Rendering the demo scene (scenes/human_demo.lua's cell: both arms and a worker reaching over
 // the table) headless (EGL; llvmpipe without a GPU): the paper's three 320 x 240 cameras and
-// the single 640 x 480 camera, with and without the depth noise model, into the cameras' own
-// buffers as the simulation loop renders them.
+// the single 640 x 480 camera, with and without the depth noise model, as one frame set into
+// the cameras' own buffers, as the simulation loop renders them (sim:sense()).
 // Run: build/tests/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
@@ -24,8 +24,11 @@ w:walk_to({ 1.55, -0.45 }, 1.6)
 w:turn(180, 0.6)
 w:reach("right", { 1.0, -0.25, 0.95 }, 1.0)
 SIM:run(4.0)
-CAMS3 = cameras.three{ noise = NOISE }
-CAM640 = cameras.single{ noise = NOISE }
+if THREE then
+  for _, c in ipairs(cameras.three{ noise = NOISE }) do SIM:attach_camera(c) end
+else
+  SIM:attach_camera(cameras.single{ noise = NOISE })
+end
 )";
 
 void run(benchmark::State& bs, bool noise, bool three) {
@@ -33,9 +36,10 @@ void run(benchmark::State& bs, bool noise, bool three) {
   tg::script::RunOptions o;
   o.root = TWINGUARD_ROOT_DIR;
   tg::script::Runtime rt(o);
-  const std::string code = three ? "for _, c in ipairs(CAMS3) do c:render(SIM) end" : "CAM640:render(SIM)";
+  const std::string code = "SIM:sense()";
   try {
-    rt.run_string(std::string("NOISE = ") + (noise ? "true" : "false") + "\n" + kScene, "=bench");
+    rt.run_string(std::string("NOISE = ") + (noise ? "true" : "false") + "\nTHREE = " + (three ? "true" : "false") + "\n" + kScene,
+                  "=bench");
     rt.run_string(code, "=warmup");
   } catch (const std::exception& e) {
     bs.SkipWithError(e.what());
