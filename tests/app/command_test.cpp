@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -334,6 +335,39 @@ TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
   const std::string metrics = read(d.path("res/metrics.json"));
   EXPECT_NE(metrics.find("\"finished\": true"), std::string::npos) << metrics;
   EXPECT_NE(metrics.find("\"mode\": \"dynamic\""), std::string::npos) << metrics;
+}
+
+TEST(Command, VideoOfARun) {
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";
+  // 1 s at 1 kHz, a real-time 30 fps video: a frame every 33 steps.
+  Result r = twinguard("run --set mode=kinematic --set timeout=1 --video " + d.path("tour.mp4") + " --out " + d.path("o"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("video " + d.path("tour.mp4") + " (30 frames)"), std::string::npos) << r.out;
+  EXPECT_GT(std::filesystem::file_size(d.path("tour.mp4")), 1000u);
+  r = twinguard("run --set mode=kinematic --set timeout=1 --video " + d.path("tour.gif") + " --out " + d.path("o2"), env);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("cannot write video '" + d.path("tour.gif") + "': unknown video format (use .mp4 or .avi)"),
+            std::string::npos)
+      << r.out;
+  r = twinguard("run --set mode=kinematic --video", env);
+  EXPECT_EQ(r.code, 2) << r.out;
+}
+
+TEST(Command, HumanDemoWritesScreenshotDepthImagesAndVideo) {
+  test::TempDir d;
+  const Result r = twinguard("run " + test::root_path("scenes/human_demo.lua") + " --set mode=kinematic --set duration=4.3 --out " + d.path("demo"),
+                             "ASAN_OPTIONS=detect_leaks=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"screenshot.png", "depth_1.png", "depth_2.png", "depth_3.png", "camera_1.json", "human_demo.mp4"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(std::string("demo/") + f))) << f;
+  const std::string metrics = read(d.path("demo/metrics.json"));
+  // The worker is seen by the side cameras while reaching, and never touches an arm.
+  for (const char* key : {"\"human_pixels_camera_2\": ", "\"human_pixels_camera_3\": ", "\"min_human_distance_m\": "}) {
+    const std::size_t at = metrics.find(key);
+    ASSERT_NE(at, std::string::npos) << key << metrics;
+    EXPECT_GT(std::stod(metrics.substr(at + std::strlen(key))), 0.0) << key;
+  }
 }
 
 }  // namespace

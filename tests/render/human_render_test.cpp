@@ -1,0 +1,133 @@
+// Humans and cameras through the scene API: capsules in the depth image at the projected pixels,
+// frame ticks at the camera's rate, cameras mounted on links. Needs EGL (skips without it).
+#include <gtest/gtest.h>
+
+#include "render/gl_context.h"
+#include "script/runtime.h"
+#include "test_support.h"
+
+namespace tg::script {
+namespace {
+
+bool have_gl() {
+  std::string why;
+  static const bool ok = render::GlContext::create(&why) != nullptr;
+  return ok;
+}
+
+#define REQUIRE_GL() \
+  if (!have_gl()) GTEST_SKIP() << "no EGL display: headless rendering unavailable here"
+
+std::string run_scene(const std::string& code) {
+  test::TempDir dir;
+  RunOptions o;
+  o.scene_path = dir.file("scene.lua", code);
+  o.root = TWINGUARD_ROOT_DIR;
+  Runtime rt(o);
+  try {
+    rt.run();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A worker in front of the table, seen from behind by a camera looking along -x at its height.
+const char* kScene = R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.add_human{ name = "worker", xyz = { 2.5, 0, 0 }, heading_deg = 180 }
+SIM = tg.compile():new_state()
+W = SIM:human("worker")
+CAM = tg.camera{ width = 320, height = 240, fov_deg = 58, eye = { 4.5, 0, 1.2 }, target = { 2.5, 0, 1.2 }, noise = false }
+F = 0.5 * 320 / math.tan(math.rad(29))
+-- Pixel of a world point for this camera (x right = +y world, y down = -z world, depth along -x).
+function PIXEL(p)
+  local d = 4.5 - p[1]
+  return math.floor(159.5 + F * p[2] / d + 0.5), math.floor(119.5 - F * (p[3] - 1.2) / d + 0.5), d
+end
+)";
+
+TEST(HumanRender, CapsulesAppearAtTheirProjectedPixels) {
+  REQUIRE_GL();
+  const std::string err = run_scene(std::string(kScene) + R"(
+local f = CAM:capture(SIM)
+-- The torso's axis passes through the image centre; its surface is r in front of the axis.
+local torso
+for _, c in ipairs(W:capsules()) do if c.name == "torso" then torso = c end end
+assert(f:id(160, 120) == 2001, "torso id " .. f:id(160, 120))
+local expect = 4.5 - 2.5 - torso.radius
+assert(math.abs(f:depth(160, 120) - expect) < 0.007, "torso depth " .. f:depth(160, 120) .. " vs " .. expect)
+-- Every keypoint of the body projects onto that human (ids 2000 + segment), here or after a reach.
+W:reach("right", { 2.45, 0.75, 1.35 }, 0.5)
+SIM:run(0.6)
+f = CAM:capture(SIM)
+local p = W:points()
+local function mid(a, b) return { (a[1] + b[1]) / 2, (a[2] + b[2]) / 2, (a[3] + b[3]) / 2 } end
+for name, q in pairs({ head = mid(p.head_base, p.head_top), forearm_r = mid(p.elbow_r, p.wrist_r),
+                       hand_r = mid(p.wrist_r, p.hand_r), thigh_l = mid(p.hip_l, p.knee_l) }) do
+  local u, v = PIXEL(q)
+  local id = f:id(u, v)
+  assert(id >= 2000 and id < 2100, name .. ": pixel " .. u .. "," .. v .. " shows id " .. id)
+end
+local u, v = PIXEL(mid(p.wrist_r, p.hand_r))
+assert(f:id(u, v) == 2007, "hand_r pixel shows " .. f:id(u, v))
+-- Gone after leaving: the same pixel shows what is behind.
+W:leave({ 2.5, 3.5 }, 1.6)
+SIM:run(W:done_at() - SIM:time() + 0.01)
+assert(not W:present())
+f = CAM:capture(SIM)
+assert(f:id(160, 120) < 2000, "still seen after leaving: " .. f:id(160, 120))
+)");
+  EXPECT_EQ(err, "");
+}
+
+TEST(HumanRender, AttachedCamerasRenderOnTheirTicks) {
+  REQUIRE_GL();
+  const std::string err = run_scene(std::string(kScene) + R"(
+SIM:attach_camera(CAM)
+assert(CAM:frame_count() == 1 and CAM:last_time() == 0)
+local wrist = tg.camera{ width = 64, height = 48, link = "left_link_7", xyz = { 0, 0.1, 0.05 }, rate_hz = 10, noise = false }
+SIM:attach_camera(wrist)
+SIM:run(1.0)
+-- 30 Hz over 1 s: t = 0, 1/30, ..., 1 -> 31 frames; 10 Hz -> 11.
+assert(CAM:frame_count() == 31, "frames " .. CAM:frame_count())
+assert(wrist:frame_count() == 11, "wrist frames " .. wrist:frame_count())
+assert(math.abs(CAM:last_time() - 1.0) < 1e-6)
+-- The mounted camera moves with its link.
+local link = SIM:link_pose("left_link_7").pos
+local cam = wrist:pose(SIM).pos
+local d = math.sqrt((link[1] - cam[1]) ^ 2 + (link[2] - cam[2]) ^ 2 + (link[3] - cam[3]) ^ 2)
+assert(math.abs(d - math.sqrt(0.1 ^ 2 + 0.05 ^ 2)) < 1e-9, "mount offset " .. d)
+SIM:sense()
+assert(CAM:frame_count() == 32)
+local ok, e = pcall(SIM.attach_camera, SIM, tg.camera{ link = "left_link_9" })
+assert(not ok and e:find("unknown link 'left_link_9'"), e)
+ok, e = pcall(tg.camera, { rate_hz = 0 })
+assert(not ok and e:find("rate_hz must be in"), e)
+)");
+  EXPECT_EQ(err, "");
+}
+
+TEST(HumanRender, ScriptErrorsOnHumansAreClear) {
+  const std::string err = run_scene(std::string(R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.add_human{ name = "worker", xyz = { 2.5, 0, 0 } }
+local sim = tg.compile():new_state()
+local ok, e = pcall(sim.human, sim, "visitor")
+assert(not ok and e:find("unknown human 'visitor'; humans are: worker"), e)
+local w = sim:human("worker")
+ok, e = pcall(w.reach, w, "middle", { 1, 1, 1 })
+assert(not ok and e:find("arm must be 'left' or 'right'"), e)
+ok, e = pcall(w.walk_to, w, { 1 })
+assert(not ok and e:find("expected a point"), e)
+ok, e = pcall(w.play_bvh, w, "no/such/walk.bvh")
+assert(not ok and e:find("file not found: no/such/walk.bvh"), e)
+sim:close()
+ok, e = pcall(w.walk_to, w, { 1, 1 })
+assert(not ok and e:find("its simulation was closed"), e)
+)"));
+  EXPECT_EQ(err, "");
+}
+
+}  // namespace
+}  // namespace tg::script
