@@ -33,6 +33,10 @@ twinguard_layer(sensors
   SOURCES sensors/depth_noise.cpp sensors/camera.cpp
   DEPS tg_core tg_render)
 
+twinguard_layer(perception
+  SOURCES perception/clustering.cpp perception/pipeline.cpp
+  DEPS tg_core tg_geometry)
+
 twinguard_layer(control
   SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
   DEPS tg_core tg_model)
@@ -60,6 +64,6 @@ twinguard_layer(tuning
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/interrupt.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors PkgConfig::LUA Threads::Threads)
+          script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/bind_perception.cpp script/interrupt.cpp script/runtime.cpp
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors tg_perception PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

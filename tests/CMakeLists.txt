@@ -32,6 +32,11 @@ twinguard_test(render_test render/renderer_test.cpp render/human_render_test.cpp
 target_link_libraries(render_test PRIVATE tg_render)
 twinguard_test(sensors_test sensors/depth_noise_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(sensors_test PRIVATE tg_sensors)
+# PCL is the clustering reference of the tests (and benchmarks) only.
+pkg_check_modules(PCL_REF REQUIRED IMPORTED_TARGET pcl_segmentation pcl_search pcl_kdtree pcl_common)
+twinguard_test(perception_test perception/clustering_test.cpp perception/perception_scene_test.cpp
+               ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+target_link_libraries(perception_test PRIVATE tg_perception PkgConfig::PCL_REF)
 twinguard_test(control_test control/controller_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE)

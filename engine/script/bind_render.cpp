@@ -12,40 +12,12 @@
 #include "report/png.h"
 #include "report/video.h"
 #include "script/lua_support.h"
+#include "script/render_state.h"
 #include "sensors/camera.h"
 #include "world/proximity.h"
 #include "world/state.h"
 
 namespace tg::script {
-
-struct RenderCache {
-  std::unique_ptr<render::GlContext> gl;
-  std::unique_ptr<render::Renderer> renderer;
-  std::string why;  // when no context could be made
-  const world::Model* model = nullptr;
-  render::Snapshot snapshot;
-  std::vector<std::pair<int, Pose>> link_instances;  // tree link, X_LS per instance (robots)
-  std::vector<std::pair<int, Pose>> prop_instances;  // prop index, X_PS
-  std::uint64_t posed_revision = 0;  // the State revision the snapshot's poses are from
-  // Cameras that simulations render on their frame ticks (sim:attach_camera).
-  struct Attached {
-    std::weak_ptr<world::State> state;
-    std::shared_ptr<struct CameraBoxShared> camera;
-  };
-  std::vector<Attached> attached;
-  std::vector<sensors::Camera*> due_cameras;  // scratch of a frame set
-  std::vector<Pose> due_poses;
-  // The view of --screenshot, --frames and --video (tg.view), and the video being written.
-  render::Intrinsics view_K;
-  Pose view_X_WC = Pose::Identity();
-  bool view_set = false;
-  std::unique_ptr<report::VideoWriter> video;
-  std::string video_path;  // from tg.video (--video wins)
-  int video_every = 0;     // steps per video frame (0: a real-time 30 fps video)
-  render::Frame view_frame;
-  std::unique_ptr<world::Proximity> overlay_proximity;
-  const world::Model* overlay_proximity_model = nullptr;
-};
 
 namespace {
 
@@ -54,13 +26,6 @@ constexpr const char* kFrame = "tg.Frame";
 
 }  // namespace
 
-// A camera and where its mount link is in the model it last rendered.
-struct CameraBoxShared {
-  explicit CameraBoxShared(sensors::CameraSpec spec) : camera(std::move(spec)) {}
-  sensors::Camera camera;
-  const world::Model* model = nullptr;
-  int link = -1;
-};
 
 namespace {
 
@@ -99,6 +64,8 @@ render::MeshData mesh_for(const model::Shape& s) {
   }
   return {};
 }
+
+}  // namespace
 
 RenderCache& cache_of(lua_State* L) {
   Runtime::Impl& impl = runtime_of(L).impl();
@@ -207,6 +174,8 @@ const render::Snapshot& snapshot_of(RenderCache& c, const world::State& s) {
   return c.snapshot;
 }
 
+namespace {
+
 Pose look_at(const Vec3& eye, const Vec3& target) {
   const Vec3 z = (target - eye).normalized();
   Vec3 up = Vec3::UnitZ();
@@ -274,7 +243,12 @@ int l_camera(lua_State* L) {
   return 1;
 }
 
+}  // namespace
+
 CameraBoxShared& check_camera(lua_State* L, int i) { return *static_cast<CameraBox*>(luaL_checkudata(L, i, kCamera))->shared; }
+std::shared_ptr<CameraBoxShared> check_camera_ptr(lua_State* L, int i) {
+  return static_cast<CameraBox*>(luaL_checkudata(L, i, kCamera))->shared;
+}
 
 // Camera pose in the world for a state: fixed, or on its link.
 Pose camera_pose(CameraBoxShared& c, const world::State& s) {
@@ -286,6 +260,8 @@ Pose camera_pose(CameraBoxShared& c, const world::State& s) {
   }
   return s.link_pose(c.link) * spec.X_MC;
 }
+
+namespace {
 
 void render_camera(RenderCache& rc, CameraBoxShared& c, const world::State& s) {
   ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
@@ -338,8 +314,16 @@ int camera_pose_l(lua_State* L) {
   return 1;
 }
 
-// The attached cameras of a state that are due at its time (all of them when `all`), rendered
-// as one frame set.
+}  // namespace
+
+void attach_camera(RenderCache& rc, const std::shared_ptr<world::State>& s, const std::shared_ptr<CameraBoxShared>& cam) {
+  camera_pose(*cam, *s);  // an unknown link fails here
+  for (const auto& a : rc.attached)
+    if (a.camera == cam && a.state.lock() == s) return;
+  rc.attached.push_back({s, cam});
+  if (cam->camera.due(s->time())) render_camera(rc, *cam, *s);
+}
+
 void render_attached(RenderCache& rc, const world::State& s, bool all) {
   rc.due_cameras.clear();
   rc.due_poses.clear();
@@ -349,9 +333,17 @@ void render_attached(RenderCache& rc, const world::State& s, bool all) {
     rc.due_poses.push_back(camera_pose(*a.camera, s));
   }
   if (rc.due_cameras.empty()) return;
-  ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
-  sensors::capture_set(*rc.renderer, snapshot_of(rc, s), rc.due_cameras, rc.due_poses, s.time());
+  {
+    ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Sense);
+    sensors::capture_set(*rc.renderer, snapshot_of(rc, s), rc.due_cameras, rc.due_poses, s.time());
+  }
+  for (std::size_t k = 0; k < rc.listeners.size(); ++k) {
+    auto l = rc.listeners[k].lock();
+    if (l) l->on_frame_set(rc, s);
+  }
 }
+
+namespace {
 
 // sim:sense(): renders every attached camera now, whether or not a frame is due
 int sim_sense(lua_State* L) {
@@ -363,13 +355,7 @@ int sim_sense(lua_State* L) {
 // sim:attach_camera(cam): the simulation renders it on every frame tick (rate_hz) as it steps
 int sim_attach_camera(lua_State* L) {
   const auto s = lua_check_state_ptr(L, 1);
-  auto shared = static_cast<CameraBox*>(luaL_checkudata(L, 2, kCamera))->shared;
-  RenderCache& rc = cache_of(L);  // fails here, clearly, when there is no EGL
-  camera_pose(*shared, *s);       // an unknown link fails here too
-  for (const auto& a : rc.attached)
-    if (a.camera == shared && a.state.lock() == s) return 0;
-  rc.attached.push_back({s, shared});
-  if (shared->camera.due(s->time())) render_camera(rc, *shared, *s);
+  attach_camera(cache_of(L), s, check_camera_ptr(L, 2));  // cache_of fails clearly without EGL
   return 0;
 }
 

@@ -112,6 +112,8 @@ void screenshot_last_sim(lua_State* L, const std::string& path);
 void after_step(lua_State* L, const world::State& state);
 // Closes the video being written: "PATH (N frames)", or "" when there is none.
 std::string close_video_file(lua_State* L);
+// Registers tg.perception and the tg.Perception type.
+void open_perception_bindings(lua_State* L);
 // Registers sim:attach_camera (after the world's types).
 void open_render_sim_bindings(lua_State* L);
 // Registers tg.controller and its methods into the table on top.

@@ -78,6 +78,7 @@ Runtime::Runtime(RunOptions options)
   open_world_bindings(L_);
   open_human_bindings(L_);
   open_render_sim_bindings(L_);
+  open_perception_bindings(L_);
 
   // require "twinguard" gives the same table; scripts/ and the scene's folder are on the path.
   luaL_getsubtable(L_, LUA_REGISTRYINDEX, LUA_PRELOAD_TABLE);

@@ -1,0 +1,247 @@
+#include "perception/pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+#include "geometry/distance.h"
+
+namespace tg::perception {
+namespace {
+
+std::size_t slot_of(std::int64_t key, std::size_t mask) {
+  return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 20) & mask;
+}
+
+std::int64_t voxel_key(const Vec3& p, double inv) {
+  constexpr std::int64_t bias = 1 << 20;
+  const auto c = [&](double v) { return static_cast<std::int64_t>(std::floor(v * inv)) + bias; };
+  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+}
+
+// Distance from p to a volume's surface (negative inside): closed forms for spheres and
+// capsules (every robot link here), GJK otherwise.
+double point_distance(const Vec3& p, const geometry::Volume& v) {
+  if (v.points.size() == 1) return (p - v.points[0]).norm() - v.radius;
+  if (v.points.size() == 2) {
+    const Vec3 ab = v.points[1] - v.points[0];
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((p - v.points[0]).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    return (p - (v.points[0] + t * ab)).norm() - v.radius;
+  }
+  geometry::DistanceInput in;
+  in.a = std::span<const Vec3>(&p, 1);
+  in.b = v.points;
+  in.radius_b = v.radius;
+  return geometry::distance(in).distance;
+}
+
+class Timer {
+ public:
+  explicit Timer(StageStats& s) : s_(s), t0_(now_seconds()) {}
+  ~Timer() { s_.add(now_seconds() - t0_); }
+
+ private:
+  StageStats& s_;
+  double t0_;
+};
+
+}  // namespace
+
+void validate(const PerceptionParams& p) {
+  auto nonneg = [](double v, const char* what) {
+    if (!(std::isfinite(v) && v >= 0.0)) throw Error(std::string("perception: ") + what + " must be a number >= 0");
+  };
+  nonneg(p.bg_threshold, "bg_threshold");
+  nonneg(p.bg_threshold_z2, "bg_threshold_z2");
+  nonneg(p.self_margin, "self_margin");
+  nonneg(p.self_margin_z2, "self_margin_z2");
+  nonneg(p.inflate, "inflate");
+  nonneg(p.voxel, "voxel");
+  if (p.voxel > 0 && p.voxel < 1e-3) throw Error("perception: voxel must be 0 (off) or >= 0.001 m");
+  if (!(p.min_depth >= 0 && p.max_depth > p.min_depth)) throw Error("perception: needs 0 <= min_depth < max_depth");
+  validate(p.cluster);
+  geometry::validate(p.track);
+}
+
+Perception::Perception(const PerceptionParams& params) : params_(params), tracker_(params.track) { validate(params_); }
+
+void Perception::begin_background(int cameras) {
+  if (cameras < 1) throw Error("perception: the background needs at least one camera");
+  background_.assign(static_cast<std::size_t>(cameras), {});
+  bg_size_.assign(static_cast<std::size_t>(cameras) * 2, 0);
+  foreground_mask_.assign(static_cast<std::size_t>(cameras), {});
+}
+
+void Perception::learn_background(int camera, const DepthView& view) {
+  if (camera < 0 || camera >= static_cast<int>(background_.size()))
+    throw Error("perception: background camera " + std::to_string(camera) + " is not one of the " +
+                std::to_string(background_.size()) + " begun");
+  const std::size_t c = static_cast<std::size_t>(camera);
+  const int w = view.camera.width, h = view.camera.height;
+  if (w <= 0 || h <= 0 || !view.depth) throw Error("perception: background frame of camera " + std::to_string(camera) + " is empty");
+  auto& bg = background_[c];
+  if (bg.empty()) {
+    bg.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0f);
+    bg_size_[2 * c] = w;
+    bg_size_[2 * c + 1] = h;
+  } else if (bg_size_[2 * c] != w || bg_size_[2 * c + 1] != h) {
+    throw Error("perception: background frames of camera " + std::to_string(camera) + " change size");
+  }
+  // The nearest valid depth seen: noise never makes the background look closer than it was.
+  for (std::size_t i = 0; i < bg.size(); ++i) {
+    const float z = view.depth[i];
+    if (!(z > 0.0f) || !std::isfinite(z)) continue;
+    if (bg[i] <= 0.0f || z < bg[i]) bg[i] = z;
+  }
+}
+
+void Perception::add_point(const Vec3& p) {
+  // Grow the table (rarely) so that it stays at most half full.
+  if (2 * (voxel_sum_.size() + 1) > voxel_keys_.size()) {
+    const std::size_t cap = std::max<std::size_t>(1024, voxel_keys_.size() * 2);
+    voxel_keys_.assign(cap, -1);
+    voxel_slot_.assign(cap, -1);
+    const std::size_t mask = cap - 1;
+    const double inv = 1.0 / params_.voxel;
+    for (std::size_t k = 0; k < voxel_sum_.size(); ++k) {
+      const Vec3 centre = voxel_sum_[k] / voxel_count_[k];
+      std::size_t s = slot_of(voxel_key(centre, inv), mask);
+      while (voxel_keys_[s] != -1) s = (s + 1) & mask;
+      voxel_keys_[s] = voxel_key(centre, inv);
+      voxel_slot_[s] = static_cast<int>(k);
+    }
+  }
+  const std::size_t mask = voxel_keys_.size() - 1;
+  const std::int64_t key = voxel_key(p, 1.0 / params_.voxel);
+  std::size_t s = slot_of(key, mask);
+  while (voxel_keys_[s] != -1 && voxel_keys_[s] != key) s = (s + 1) & mask;
+  if (voxel_keys_[s] == -1) {
+    voxel_keys_[s] = key;
+    voxel_slot_[s] = static_cast<int>(voxel_sum_.size());
+    voxel_sum_.push_back(p);
+    voxel_count_.push_back(1);
+  } else {
+    const std::size_t k = static_cast<std::size_t>(voxel_slot_[s]);
+    voxel_sum_[k] += p;
+    ++voxel_count_[k];
+  }
+}
+
+void Perception::update(std::span<const DepthView> views, std::span<const geometry::Volume> robot) {
+  const double t_start = now_seconds();
+  if (!has_background()) throw Error("perception: no background model (learn one before the first update)");
+  if (views.size() != background_.size())
+    throw Error("perception: " + std::to_string(views.size()) + " views for a background of " +
+                std::to_string(background_.size()) + " cameras");
+  const PerceptionParams& P = params_;
+  // 1. Background subtraction.
+  foreground_ = 0;
+  {
+    Timer t(timings_.background);
+    for (std::size_t c = 0; c < views.size(); ++c) {
+      const DepthView& v = views[c];
+      if (v.camera.width != bg_size_[2 * c] || v.camera.height != bg_size_[2 * c + 1] || !v.depth)
+        throw Error("perception: camera " + std::to_string(c) + " gives " + std::to_string(v.camera.width) + " x " +
+                    std::to_string(v.camera.height) + " frames, its background is " + std::to_string(bg_size_[2 * c]) + " x " +
+                    std::to_string(bg_size_[2 * c + 1]));
+      const auto& bg = background_[c];
+      auto& fg = foreground_mask_[c];
+      fg.resize(bg.size());
+      for (std::size_t i = 0; i < bg.size(); ++i) {
+        const float z = v.depth[i];
+        const bool valid = z > P.min_depth && z < P.max_depth;  // false for NaN too
+        const float b = bg[i];
+        const bool f = valid && (b <= 0.0f || z < b - (P.bg_threshold + P.bg_threshold_z2 * b * b));
+        fg[i] = f;
+        foreground_ += f;
+      }
+    }
+  }
+  // 2. Depth to world points, all cameras merged, downsampled to voxel centroids.
+  {
+    Timer t(timings_.cloud);
+    raw_.clear();
+    raw_depth_.clear();
+    voxel_sum_.clear();
+    voxel_count_.clear();
+    if (P.voxel > 0 && !voxel_keys_.empty()) std::fill(voxel_keys_.begin(), voxel_keys_.end(), -1);
+    for (std::size_t c = 0; c < views.size(); ++c) {
+      const DepthCamera& K = views[c].camera;
+      const Mat3 R = K.X_WC.linear();
+      const Vec3 o = K.X_WC.translation();
+      const auto& fg = foreground_mask_[c];
+      const float* depth = views[c].depth;
+      for (int v = 0; v < K.height; ++v) {
+        const double y = (v - K.cy) / K.fy;
+        const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
+        for (int u = 0; u < K.width; ++u) {
+          if (!fg[row + static_cast<std::size_t>(u)]) continue;
+          const double z = depth[row + static_cast<std::size_t>(u)];
+          const Vec3 p = o + R * Vec3((u - K.cx) / K.fx * z, y * z, z);
+          if (P.voxel > 0) add_point(p);
+          else raw_.push_back(p);
+          raw_depth_.push_back(z);
+        }
+      }
+    }
+    if (P.voxel > 0) {
+      raw_.resize(voxel_sum_.size());
+      for (std::size_t k = 0; k < voxel_sum_.size(); ++k) raw_[k] = voxel_sum_[k] / voxel_count_[k];
+    }
+  }
+  points_before_ = static_cast<long long>(raw_.size());
+  // 3. Robot self-filter: drop points within a depth-dependent margin of a link volume.
+  {
+    Timer t(timings_.self_filter);
+    double zmax = 0.0;
+    for (double z : raw_depth_) zmax = std::max(zmax, z);
+    const double mmax = P.self_margin + P.self_margin_z2 * zmax * zmax;
+    robot_spheres_.resize(robot.size());
+    for (std::size_t k = 0; k < robot.size(); ++k) {
+      robot_spheres_[k] = geometry::bounding_sphere(robot[k].points, robot[k].radius);
+      robot_spheres_[k].radius += mmax;
+    }
+    // Voxel centroids mix depths: use the largest depth of the frame for their margin.
+    cloud_.clear();
+    for (std::size_t i = 0; i < raw_.size(); ++i) {
+      const Vec3& p = raw_[i];
+      const double z = P.voxel > 0 ? zmax : raw_depth_[i];
+      const double m = P.self_margin + P.self_margin_z2 * z * z;
+      bool on_robot = false;
+      for (std::size_t k = 0; k < robot.size() && !on_robot; ++k) {
+        if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) continue;
+        on_robot = point_distance(p, robot[k]) <= m;
+      }
+      if (!on_robot) cloud_.push_back(p);
+    }
+  }
+  // 4. Clustering.
+  {
+    Timer t(timings_.clustering);
+    clustering_.run(cloud_, P.cluster);
+  }
+  // 5. Cluster -> tracked volume (Algorithm 1), inflated.
+  {
+    Timer t(timings_.volumes);
+    const int n = clustering_.cluster_count();
+    if (static_cast<int>(cluster_points_.size()) < n) cluster_points_.resize(static_cast<std::size_t>(n));
+    cluster_spans_.clear();
+    for (int k = 0; k < n; ++k) {
+      auto& pts = cluster_points_[static_cast<std::size_t>(k)];
+      pts.clear();
+      for (int i : clustering_.cluster(k)) pts.push_back(cloud_[static_cast<std::size_t>(i)]);
+      cluster_spans_.emplace_back(pts);
+    }
+    tracker_.update(cluster_spans_);
+    obstacles_.resize(tracker_.tracks().size());
+    for (std::size_t k = 0; k < tracker_.tracks().size(); ++k) {
+      obstacles_[k].points = tracker_.tracks()[k].volume.points;
+      obstacles_[k].radius = tracker_.tracks()[k].volume.radius + P.inflate;
+    }
+  }
+  timings_.total.add(now_seconds() - t_start);
+}
+
+}  // namespace tg::perception

@@ -1,0 +1,101 @@
+#pragma once
+// The perception chain of the paper's section 3.1, per camera frame set: background
+// subtraction -> depth to world points (with voxel downsampling, all cameras merged) -> robot
+// self-filter -> Euclidean clustering -> tracked KCCD volumes (Algorithm 1). Only what the
+// depth images show reaches the obstacles; every sub-stage is timed (the rows of Table 1).
+// Buffers live here and are reused frame after frame.
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/clock.h"
+#include "core/types.h"
+#include "geometry/tracker.h"
+#include "geometry/volume.h"
+#include "perception/clustering.h"
+
+namespace tg::perception {
+
+// A pinhole depth camera as perception sees it: intrinsics and pose (x right, y down, z forward).
+struct DepthCamera {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  Pose X_WC = Pose::Identity();
+};
+
+// One depth image (metres along the optical axis; 0 or NaN = no measurement).
+struct DepthView {
+  DepthCamera camera;
+  const float* depth = nullptr;
+};
+
+struct PerceptionParams {
+  // Foreground: closer than the background by more than a + b z^2 (z the background depth), so
+  // that the sensor's noise, which grows with z^2, is not taken for an object.
+  double bg_threshold = 0.03, bg_threshold_z2 = 0.012;
+  double min_depth = 0.3, max_depth = 6.0;  // m: depths outside are ignored
+  double voxel = 0.02;                       // m: downsampling cell (0 = keep every point)
+  // Self-filter: points within margin + margin_z2 z^2 of a robot link volume are the robot.
+  double self_margin = 0.03, self_margin_z2 = 0.008;
+  ClusterParams cluster{0.15, 20, 1000000};  // wide: sensor shadows cut limbs off the body by a few cm
+  geometry::TrackParams track;
+  double inflate = 0.02;  // m added to every obstacle volume's radius (conservative margin)
+};
+
+void validate(const PerceptionParams& p);
+
+// Sub-stage timings of the chain, the rows of the paper's Table 1.
+struct PerceptionTimings {
+  StageStats background, self_filter, cloud, clustering, volumes, total;
+};
+
+class Perception {
+ public:
+  explicit Perception(const PerceptionParams& params = {});
+
+  // Background model: per camera, per pixel the nearest depth seen over the learning frames
+  // (frames of the scene without people, the robot masked out). Call begin, then learn with
+  // each camera's frames (any number), then the model is used by every later update.
+  void begin_background(int cameras);
+  void learn_background(int camera, const DepthView& view);
+  bool has_background() const { return !background_.empty(); }
+
+  // One frame set: the views in camera order, the robot's link volumes in the world frame.
+  // tg::Error when a view does not match its background (size) or the model is missing.
+  void update(std::span<const DepthView> views, std::span<const geometry::Volume> robot);
+
+  const std::vector<Vec3>& cloud() const { return cloud_; }  // after the self-filter
+  const EuclideanClustering& clusters() const { return clustering_; }
+  // Obstacle volumes of this frame (tracked; inflated), and the tracks behind them.
+  const std::vector<geometry::Volume>& obstacles() const { return obstacles_; }
+  const std::vector<geometry::Track>& tracks() const { return tracker_.tracks(); }
+  const PerceptionTimings& timings() const { return timings_; }
+  const PerceptionParams& params() const { return params_; }
+  // Counts of this frame: foreground pixels, cloud points before / after the self-filter.
+  long long foreground_pixels() const { return foreground_; }
+  long long points_before_filter() const { return points_before_; }
+
+ private:
+  void add_point(const Vec3& p);
+  PerceptionParams params_;
+  std::vector<std::vector<float>> background_;
+  std::vector<int> bg_size_;  // width, height per camera (pairs)
+  std::vector<std::vector<std::uint8_t>> foreground_mask_;
+  // Voxel grid of the merged cloud: open addressing key -> accumulated point.
+  std::vector<std::int64_t> voxel_keys_;
+  std::vector<int> voxel_slot_;
+  std::vector<Vec3> voxel_sum_;
+  std::vector<int> voxel_count_;
+  std::vector<Vec3> raw_, cloud_;
+  std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins)
+  std::vector<geometry::BoundingSphere> robot_spheres_;
+  EuclideanClustering clustering_;
+  std::vector<std::vector<Vec3>> cluster_points_;
+  std::vector<std::span<const Vec3>> cluster_spans_;
+  geometry::VolumeTracker tracker_;
+  std::vector<geometry::Volume> obstacles_;
+  PerceptionTimings timings_;
+  long long foreground_ = 0, points_before_ = 0;
+};
+
+}  // namespace tg::perception

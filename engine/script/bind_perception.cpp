@@ -1,0 +1,263 @@
+// Perception from Lua: tg.perception(sim, cameras, {...}) runs the chain of the paper's section
+// 3.1 (engine/perception) on every frame set the simulation renders of those cameras. Only the
+// depth images reach it; the robot's own link volumes (from its joint state) are what the
+// self-filter removes. Its obstacles are plain volumes for the distance queries and controller.
+#include <random>
+
+#include "perception/pipeline.h"
+#include "script/render_state.h"
+
+namespace tg::script {
+namespace {
+
+constexpr const char* kPerception = "tg.Perception";
+
+struct PerceptionBox : FrameSetListener {
+  PerceptionBox(const perception::PerceptionParams& p) : perc(p) {}
+  std::weak_ptr<world::State> state;
+  std::vector<std::shared_ptr<CameraBoxShared>> cameras;
+  perception::Perception perc;
+  std::unique_ptr<world::Proximity> proximity;
+  std::vector<long long> seen;  // each camera's frame count at the last update
+  std::vector<perception::DepthView> views;
+  long long updates = 0;
+
+  void run(const world::State& s) {
+    views.resize(cameras.size());
+    for (std::size_t i = 0; i < cameras.size(); ++i) {
+      const sensors::Camera& c = cameras[i]->camera;
+      if (c.frame_count() == 0) throw Error("perception: camera " + std::to_string(i + 1) + " has no frame yet");
+      const render::Intrinsics& K = c.spec().K;
+      views[i].camera = {K.width, K.height, K.fx, K.fy, K.cx, K.cy, c.last_pose()};
+      views[i].depth = c.frame().depth.data();
+      seen[i] = c.frame_count();
+    }
+    proximity->update_links(s.kinematics());
+    const double before = perc.timings().volumes.total_s;
+    {
+      ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Perceive);
+      perc.update(views, proximity->world_volumes());
+    }
+    // The volume fitting is its own stage of the step (DESIGN.md): move its share there.
+    auto& t = const_cast<world::State&>(s).timings();
+    const double vol = perc.timings().volumes.total_s - before;
+    t[static_cast<int>(Stage::Perceive)].total_s -= vol;
+    t[static_cast<int>(Stage::Volumes)].add(vol);
+    ++updates;
+  }
+
+  void on_frame_set(RenderCache&, const world::State& s) override {
+    if (state.lock().get() != &s) return;
+    for (std::size_t i = 0; i < cameras.size(); ++i)
+      if (cameras[i]->camera.frame_count() <= seen[i]) return;  // wait for a complete set
+    run(s);
+  }
+};
+
+struct PerceptionUd {
+  std::shared_ptr<PerceptionBox> box;
+};
+
+PerceptionBox& check(lua_State* L, int i) {
+  PerceptionBox& b = *static_cast<PerceptionUd*>(luaL_checkudata(L, i, kPerception))->box;
+  if (!b.state.lock()) throw Error("perception: its simulation was closed");
+  return b;
+}
+
+// Background frames: the cell with the robot and the humans hidden, through each camera with
+// its noise model (a separate random stream, so the camera's own frames are unchanged).
+void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, int frames) {
+  render::Snapshot& snap = const_cast<render::Snapshot&>(snapshot_of(rc, s));
+  std::vector<Pose> saved(snap.instances.size());
+  for (std::size_t k = 0; k < snap.instances.size(); ++k) {
+    saved[k] = snap.instances[k].X_WM;
+    const int id = snap.instances[k].object_id;
+    if ((id >= 1 && id < 999) || id >= 2000) snap.instances[k].X_WM.translation() = Vec3(1e6, 1e6, 1e6);
+  }
+  snap.revision = 0;
+  b.perc.begin_background(static_cast<int>(b.cameras.size()));
+  render::Frame f;
+  std::vector<float> scratch;
+  for (std::size_t i = 0; i < b.cameras.size(); ++i) {
+    const sensors::CameraSpec& spec = b.cameras[i]->camera.spec();
+    std::mt19937_64 rng(spec.seed ^ 0x6b67726f756e64ull);
+    const Pose X_WC = camera_pose(*b.cameras[i], s);
+    for (int k = 0; k < frames; ++k) {
+      rc.renderer->render(snap, spec.K, X_WC, f);
+      sensors::apply_depth_noise(f, spec.K, spec.noise, rng, scratch);
+      perception::DepthView v{{spec.K.width, spec.K.height, spec.K.fx, spec.K.fy, spec.K.cx, spec.K.cy, X_WC}, f.depth.data()};
+      b.perc.learn_background(static_cast<int>(i), v);
+    }
+  }
+  for (std::size_t k = 0; k < snap.instances.size(); ++k) snap.instances[k].X_WM = saved[k];
+  rc.posed_revision = 0;  // re-pose (and re-upload) on the next render
+}
+
+// tg.perception(sim, {cameras}, {background_frames = 10, bg_threshold = 0.03, bg_threshold_z2 =
+// 0.012, min_depth = 0.3, max_depth = 6, voxel = 0.02, self_margin = 0.03, self_margin_z2 =
+// 0.008, tolerance = 0.05, min_points = 20, max_points = 1e6, r_init, r_step, n_max,
+// match_distance, drop_distance, max_missed, inflate = 0.02}) -> Perception
+int l_perception(lua_State* L) {
+  const auto s = lua_check_state_ptr(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  lua_settop(L, 3);
+  if (lua_isnil(L, 3)) {
+    lua_newtable(L);
+    lua_replace(L, 3);
+  }
+  luaL_checktype(L, 3, LUA_TTABLE);
+  const char* fn = "tg.perception";
+  perception::PerceptionParams p;
+  p.bg_threshold = get_number(L, 3, "bg_threshold", p.bg_threshold, fn);
+  p.bg_threshold_z2 = get_number(L, 3, "bg_threshold_z2", p.bg_threshold_z2, fn);
+  p.min_depth = get_number(L, 3, "min_depth", p.min_depth, fn);
+  p.max_depth = get_number(L, 3, "max_depth", p.max_depth, fn);
+  p.voxel = get_number(L, 3, "voxel", p.voxel, fn);
+  p.self_margin = get_number(L, 3, "self_margin", p.self_margin, fn);
+  p.self_margin_z2 = get_number(L, 3, "self_margin_z2", p.self_margin_z2, fn);
+  p.cluster.tolerance = get_number(L, 3, "tolerance", p.cluster.tolerance, fn);
+  p.cluster.min_points = static_cast<int>(get_number(L, 3, "min_points", p.cluster.min_points, fn));
+  p.cluster.max_points = static_cast<int>(get_number(L, 3, "max_points", p.cluster.max_points, fn));
+  p.track.fit.r_init = get_number(L, 3, "r_init", p.track.fit.r_init, fn);
+  p.track.fit.r_step = get_number(L, 3, "r_step", p.track.fit.r_step, fn);
+  p.track.fit.n_max = static_cast<int>(get_number(L, 3, "n_max", p.track.fit.n_max, fn));
+  p.track.match_distance = get_number(L, 3, "match_distance", p.track.match_distance, fn);
+  p.track.drop_distance = get_number(L, 3, "drop_distance", p.track.drop_distance, fn);
+  p.track.max_missed = static_cast<int>(get_number(L, 3, "max_missed", p.track.max_missed, fn));
+  p.inflate = get_number(L, 3, "inflate", p.inflate, fn);
+  const double frames = get_number(L, 3, "background_frames", 10, fn);
+  if (!(frames >= 1 && frames <= 1000)) throw Error("tg.perception: background_frames must be 1..1000");
+  auto box = std::make_shared<PerceptionBox>(p);  // validates the parameters
+  box->state = s;
+  const int n = static_cast<int>(luaL_len(L, 2));
+  if (n < 1) throw Error("tg.perception: needs a list of at least one camera");
+  for (int i = 1; i <= n; ++i) {
+    lua_geti(L, 2, i);
+    box->cameras.push_back(check_camera_ptr(L, -1));
+    lua_pop(L, 1);
+  }
+  box->seen.assign(box->cameras.size(), 0);
+  box->proximity = std::make_unique<world::Proximity>(s->model_ptr());
+  RenderCache& rc = cache_of(L);
+  learn_background(rc, *box, *s, static_cast<int>(frames));
+  for (auto& c : box->cameras) attach_camera(rc, s, c);
+  for (std::size_t i = 0; i < box->cameras.size(); ++i) box->seen[i] = 0;
+  rc.listeners.push_back(box);
+  void* mem = lua_newuserdatauv(L, sizeof(PerceptionUd), 0);
+  auto* ud = new (mem) PerceptionUd();
+  luaL_setmetatable(L, kPerception);
+  ud->box = std::move(box);
+  return 1;
+}
+
+// perc:update(): the chain now on the cameras' latest frames
+int perc_update(lua_State* L) {
+  PerceptionBox& b = check(L, 1);
+  b.run(*b.state.lock());
+  return 0;
+}
+
+// perc:obstacles() -> {{points, radius, id}, ...}: this frame's tracked volumes (inflated)
+int perc_obstacles(lua_State* L) {
+  PerceptionBox& b = check(L, 1);
+  const auto& obs = b.perc.obstacles();
+  lua_createtable(L, static_cast<int>(obs.size()), 0);
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    lua_push_volume(L, obs[k]);
+    lua_pushinteger(L, b.perc.tracks()[k].id);
+    lua_setfield(L, -2, "id");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+  }
+  return 1;
+}
+
+void push_points(lua_State* L, std::span<const Vec3> pts) {
+  lua_createtable(L, static_cast<int>(pts.size()), 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    push_vec3(L, pts[i]);
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+}
+
+// perc:clusters() -> {{points}, ...}; perc:cloud() -> {points} (after the self-filter)
+int perc_clusters(lua_State* L) {
+  PerceptionBox& b = check(L, 1);
+  const auto& cl = b.perc.clusters();
+  lua_createtable(L, cl.cluster_count(), 0);
+  for (int k = 0; k < cl.cluster_count(); ++k) {
+    lua_createtable(L, static_cast<int>(cl.cluster(k).size()), 0);
+    int j = 1;
+    for (int i : cl.cluster(k)) {
+      push_vec3(L, b.perc.cloud()[static_cast<std::size_t>(i)]);
+      lua_rawseti(L, -2, j++);
+    }
+    lua_rawseti(L, -2, k + 1);
+  }
+  return 1;
+}
+
+int perc_cloud(lua_State* L) {
+  push_points(L, check(L, 1).perc.cloud());
+  return 1;
+}
+
+// perc:timings() -> {background, self_filter, cloud, clustering, volumes, total = {mean_ms, std_ms, max_ms, count}}
+int perc_timings(lua_State* L) {
+  const perception::PerceptionTimings& t = check(L, 1).perc.timings();
+  lua_newtable(L);
+  for (const auto& [name, st] : {std::pair<const char*, const StageStats*>{"background", &t.background},
+                                 {"self_filter", &t.self_filter}, {"cloud", &t.cloud}, {"clustering", &t.clustering},
+                                 {"volumes", &t.volumes}, {"total", &t.total}}) {
+    lua_createtable(L, 0, 4);
+    lua_pushnumber(L, st->mean_s() * 1e3);
+    lua_setfield(L, -2, "mean_ms");
+    lua_pushnumber(L, st->stddev_s() * 1e3);
+    lua_setfield(L, -2, "std_ms");
+    lua_pushnumber(L, st->max_s * 1e3);
+    lua_setfield(L, -2, "max_ms");
+    lua_pushinteger(L, st->count);
+    lua_setfield(L, -2, "count");
+    lua_setfield(L, -2, name);
+  }
+  return 1;
+}
+
+// perc:stats() -> {updates, foreground_pixels, points, filtered_points, clusters, tracks}
+int perc_stats(lua_State* L) {
+  PerceptionBox& b = check(L, 1);
+  lua_createtable(L, 0, 6);
+  lua_pushinteger(L, b.updates);
+  lua_setfield(L, -2, "updates");
+  lua_pushinteger(L, b.perc.foreground_pixels());
+  lua_setfield(L, -2, "foreground_pixels");
+  lua_pushinteger(L, b.perc.points_before_filter());
+  lua_setfield(L, -2, "points");
+  lua_pushinteger(L, static_cast<lua_Integer>(b.perc.cloud().size()));
+  lua_setfield(L, -2, "filtered_points");
+  lua_pushinteger(L, b.perc.clusters().cluster_count());
+  lua_setfield(L, -2, "clusters");
+  lua_pushinteger(L, static_cast<lua_Integer>(b.perc.tracks().size()));
+  lua_setfield(L, -2, "tracks");
+  return 1;
+}
+
+int gc_perc(lua_State* L) {
+  static_cast<PerceptionUd*>(lua_touserdata(L, 1))->~PerceptionUd();
+  return 0;
+}
+
+}  // namespace
+
+void open_perception_bindings(lua_State* L) {
+  lua_getglobal(L, "tg");
+  const luaL_Reg fns[] = {{"perception", guarded<l_perception>}, {nullptr, nullptr}};
+  luaL_setfuncs(L, fns, 0);
+  lua_pop(L, 1);
+  const luaL_Reg methods[] = {{"update", guarded<perc_update>},     {"obstacles", guarded<perc_obstacles>},
+                              {"clusters", guarded<perc_clusters>}, {"cloud", guarded<perc_cloud>},
+                              {"timings", guarded<perc_timings>},   {"stats", guarded<perc_stats>},
+                              {nullptr, nullptr}};
+  define_type(L, kPerception, methods, gc_perc);
+}
+
+}  // namespace tg::script
