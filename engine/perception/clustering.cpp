@@ -1,6 +1,7 @@
 #include "perception/clustering.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -39,16 +40,17 @@ int EuclideanClustering::find(int i) {
 void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams& params) {
   validate(params);
   const std::size_t n = points.size();
-  const double inv = 1.0 / params.tolerance, tol2 = params.tolerance * params.tolerance;
+  // Cells of edge tol / sqrt(3): any two points of one cell are within the tolerance, so a
+  // cell is connected by itself and union-find runs over cells, not points.
+  const double cell = params.tolerance / std::sqrt(3.0) * (1.0 - 1e-12);
+  const double inv = 1.0 / cell, tol2 = params.tolerance * params.tolerance;
   keys_.resize(n);
   cell_of_.resize(n);
-  parent_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& p = points[i];
     if (!p.allFinite()) throw Error("clustering: point " + std::to_string(i) + " has a non-finite coordinate");
     keys_[i] = pack(static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
                     static_cast<std::int64_t>(std::floor(p.z() * inv)));
-    parent_[i] = static_cast<int>(i);
   }
   // Hash grid: cell index per distinct key (capacity a power of two, at least twice the points).
   std::size_t cap = 64;
@@ -84,48 +86,69 @@ void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams&
     const std::size_t c = static_cast<std::size_t>(cell_of_[i]);
     cell_points_[static_cast<std::size_t>(cell_start_[c] + counts_[c]++)] = static_cast<int>(i);
   }
-  // Join points closer than the tolerance: within a cell, and with the 13 cells "after" it (the
-  // other 13 neighbours see this cell as theirs).
-  static const int kOffsets[13][3] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},  {1, 1, 0},  {1, -1, 0}, {1, 0, 1},  {1, 0, -1},
-                                      {0, 1, 1},  {0, 1, -1}, {1, 1, 1},  {1, 1, -1}, {1, -1, 1}, {1, -1, -1}};
-  auto join = [&](int a, int b) {
-    const int ra = find(a), rb = find(b);
-    if (ra == rb) return;
-    if ((points[static_cast<std::size_t>(a)] - points[static_cast<std::size_t>(b)]).squaredNorm() > tol2) return;
-    parent_[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
-  };
+  // Neighbour cells that can hold a point within the tolerance: offsets up to 2 cells on each
+  // axis, except (+-2, +-2, +-2) whose nearest points are exactly one tolerance apart; half of
+  // them ("after" this cell), the other half sees this cell as theirs.
+  static const std::vector<std::array<int, 3>> offsets = [] {
+    std::vector<std::array<int, 3>> o;
+    for (int dx = -2; dx <= 2; ++dx)
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dz = -2; dz <= 2; ++dz) {
+          if (std::abs(dx) == 2 && std::abs(dy) == 2 && std::abs(dz) == 2) continue;
+          if (dx > 0 || (dx == 0 && (dy > 0 || (dy == 0 && dz > 0)))) o.push_back({dx, dy, dz});
+        }
+    return o;
+  }();
+  parent_.resize(cells);
+  for (std::size_t c = 0; c < cells; ++c) parent_[c] = static_cast<int>(c);
   for (std::size_t c = 0; c < cells; ++c) {
     const int b0 = cell_start_[c], b1 = cell_start_[c + 1];
-    for (int i = b0; i < b1; ++i)
-      for (int j = i + 1; j < b1; ++j) join(cell_points_[static_cast<std::size_t>(i)], cell_points_[static_cast<std::size_t>(j)]);
     const std::int64_t key = cell_key_[c];
     const std::int64_t cx = (key >> 42) - kBias, cy = ((key >> 21) & ((1 << 21) - 1)) - kBias, cz = (key & ((1 << 21) - 1)) - kBias;
-    for (const auto& o : kOffsets) {
+    for (const auto& o : offsets) {
       const int other = lookup(pack(cx + o[0], cy + o[1], cz + o[2]));
       if (other < 0) continue;
+      const int ra = find(static_cast<int>(c)), rb = find(other);
+      if (ra == rb) continue;
+      // Joined when any pair is within the tolerance (first found ends the search).
       const int c0 = cell_start_[static_cast<std::size_t>(other)], c1 = cell_start_[static_cast<std::size_t>(other) + 1];
-      for (int i = b0; i < b1; ++i)
-        for (int j = c0; j < c1; ++j) join(cell_points_[static_cast<std::size_t>(i)], cell_points_[static_cast<std::size_t>(j)]);
+      bool near = false;
+      for (int i = b0; i < b1 && !near; ++i) {
+        const Vec3& a = points[static_cast<std::size_t>(cell_points_[static_cast<std::size_t>(i)])];
+        for (int j = c0; j < c1; ++j)
+          if ((a - points[static_cast<std::size_t>(cell_points_[static_cast<std::size_t>(j)])]).squaredNorm() <= tol2) {
+            near = true;
+            break;
+          }
+      }
+      if (near) parent_[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
     }
   }
-  // Components -> clusters in order of their smallest point (the root is always the smallest).
-  root_label_.assign(n, -1);
-  counts_.assign(n, 0);
-  for (std::size_t i = 0; i < n; ++i) ++counts_[static_cast<std::size_t>(find(static_cast<int>(i)))];
-  int k = 0;
-  offsets_.assign(1, 0);
+  // Components -> clusters, ordered by their smallest point index.
+  root_label_.assign(cells, -1);
+  counts_.assign(cells, 0);
+  std::vector<int>& first = table_cells_;  // reused: smallest point index per root
+  first.assign(cells, -1);
   for (std::size_t i = 0; i < n; ++i) {
-    if (parent_[i] != static_cast<int>(i)) continue;
-    if (counts_[i] < params.min_points || counts_[i] > params.max_points) continue;
-    root_label_[i] = k++;
-    offsets_.push_back(offsets_.back() + counts_[i]);
+    const std::size_t r = static_cast<std::size_t>(find(cell_of_[i]));
+    ++counts_[r];
+    if (first[r] < 0) first[r] = static_cast<int>(i);
   }
-  labels_.resize(n);
+  offsets_.assign(1, 0);
+  labels_.assign(n, -1);
+  int k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t r = static_cast<std::size_t>(find(cell_of_[i]));
+    if (first[r] != static_cast<int>(i)) continue;  // not the component's first point
+    if (counts_[r] < params.min_points || counts_[r] > params.max_points) continue;
+    root_label_[r] = k++;
+    offsets_.push_back(offsets_.back() + counts_[r]);
+  }
   indices_.resize(static_cast<std::size_t>(offsets_.back()));
   std::vector<int>& fill = counts_;
   fill.assign(static_cast<std::size_t>(k), 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const int l = root_label_[static_cast<std::size_t>(find(static_cast<int>(i)))];
+    const int l = root_label_[static_cast<std::size_t>(find(cell_of_[i]))];
     labels_[i] = l;
     if (l < 0) continue;
     indices_[static_cast<std::size_t>(offsets_[static_cast<std::size_t>(l)] + fill[static_cast<std::size_t>(l)]++)] = static_cast<int>(i);

@@ -1,9 +1,10 @@
 #pragma once
 // Euclidean clustering (the partition PCL's EuclideanClusterExtraction computes: connected
 // components of the graph joining points closer than a tolerance), fast: points are binned into
-// cells one tolerance wide in a hash grid, and only points of the same or adjacent cells are
-// compared, with union-find skipping pairs that are already connected. Buffers are kept between
-// calls (no allocation once they have grown).
+// cells of edge tolerance / sqrt(3) in a hash grid (all points of a cell are connected), and
+// union-find over cells compares two neighbouring cells only while they are still apart, stopping
+// at the first pair within the tolerance. Buffers are kept between calls (no allocation once they
+// have grown).
 #include <cstdint>
 #include <span>
 #include <vector>

@@ -25,3 +25,7 @@ target_compile_definitions(tuning_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOUR
 add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE tg_script benchmark::benchmark twinguard_warnings twinguard_sanitize)
 target_compile_definitions(render_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(perception_bench perception_bench.cpp)
+target_link_libraries(perception_bench PRIVATE tg_script tg_perception PkgConfig::PCL_REF benchmark::benchmark twinguard_warnings twinguard_sanitize)
+target_compile_definitions(perception_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")

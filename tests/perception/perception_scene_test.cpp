@@ -3,32 +3,13 @@
 // Needs EGL (skips without it).
 #include <gtest/gtest.h>
 
-#include "render/gl_context.h"
-#include "script/runtime.h"
-#include "test_support.h"
+#include "scene_support.h"
 
 namespace tg::script {
 namespace {
 
-bool have_gl() {
-  std::string why;
-  static const bool ok = render::GlContext::create(&why) != nullptr;
-  return ok;
-}
+using test::run_scene;
 
-std::string run_scene(const std::string& code) {
-  test::TempDir dir;
-  RunOptions o;
-  o.scene_path = dir.file("scene.lua", code);
-  o.root = TWINGUARD_ROOT_DIR;
-  Runtime rt(o);
-  try {
-    rt.run();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 const char* kCell = R"lua(
 local dual_arm = require("dual_arm")
@@ -51,11 +32,9 @@ function PERCEIVED(s)
 end
 )lua";
 
-#define REQUIRE_GL() \
-  if (!have_gl()) GTEST_SKIP() << "no EGL display: headless rendering unavailable here"
 
 TEST(PerceptionScene, EmptyCellWithMovingArmsReportsNothing) {
-  REQUIRE_GL();
+  TG_REQUIRE_GL();
   EXPECT_EQ(run_scene(std::string(kCell) + R"lua(
 local frames, worst = 0, 0
 SIM:run(4.0, function(s)
@@ -76,7 +55,7 @@ assert(frames >= 100 and PERC:stats().updates >= 100, "frames " .. PERC:stats().
 }
 
 TEST(PerceptionScene, AWalkingHumanIsOneConservativeObstacle) {
-  REQUIRE_GL();
+  TG_REQUIRE_GL();
   EXPECT_EQ(run_scene(std::string("HUMANS = {{ name = 'worker', xyz = { 2.4, -1.2, 0 }, heading_deg = 150 }}\n") + kCell + R"lua(
 local w = SIM:human("worker")
 w:walk_to({ 1.55, -0.45 }, 1.6)
@@ -103,7 +82,7 @@ assert(worst_under <= 0.25, "perceived is " .. worst_under .. " m below true")
 }
 
 TEST(PerceptionScene, TwoHumansTwoObstacles) {
-  REQUIRE_GL();
+  TG_REQUIRE_GL();
   EXPECT_EQ(run_scene(std::string("HUMANS = {{ name = 'a', xyz = { 1.6, -0.6, 0 }, heading_deg = 180 },"
                                   "          { name = 'b', xyz = { 1.6, 0.7, 0 }, heading_deg = 180 }}\n") +
                           kCell + R"lua(

@@ -2,35 +2,13 @@
 // frame ticks at the camera's rate, cameras mounted on links. Needs EGL (skips without it).
 #include <gtest/gtest.h>
 
-#include "render/gl_context.h"
-#include "script/runtime.h"
-#include "test_support.h"
+#include "scene_support.h"
 
 namespace tg::script {
 namespace {
 
-bool have_gl() {
-  std::string why;
-  static const bool ok = render::GlContext::create(&why) != nullptr;
-  return ok;
-}
+using test::run_scene;
 
-#define REQUIRE_GL() \
-  if (!have_gl()) GTEST_SKIP() << "no EGL display: headless rendering unavailable here"
-
-std::string run_scene(const std::string& code) {
-  test::TempDir dir;
-  RunOptions o;
-  o.scene_path = dir.file("scene.lua", code);
-  o.root = TWINGUARD_ROOT_DIR;
-  Runtime rt(o);
-  try {
-    rt.run();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 // A worker in front of the table, seen from behind by a camera looking along -x at its height.
 const char* kScene = R"(
@@ -48,7 +26,7 @@ end
 )";
 
 TEST(HumanRender, CapsulesAppearAtTheirProjectedPixels) {
-  REQUIRE_GL();
+  TG_REQUIRE_GL();
   const std::string err = run_scene(std::string(kScene) + R"(
 local f = CAM:capture(SIM)
 -- The torso's axis passes through the image centre; its surface is r in front of the axis.
@@ -82,7 +60,7 @@ assert(f:id(160, 120) < 2000, "still seen after leaving: " .. f:id(160, 120))
 }
 
 TEST(HumanRender, AttachedCamerasRenderOnTheirTicks) {
-  REQUIRE_GL();
+  TG_REQUIRE_GL();
   const std::string err = run_scene(std::string(kScene) + R"(
 SIM:attach_camera(CAM)
 assert(CAM:frame_count() == 1 and CAM:last_time() == 0)
