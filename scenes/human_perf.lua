@@ -1,0 +1,110 @@
+-- The paper's section 4.2.2 (Table 1): a human in the workspace, perceived by the single
+-- 640 x 480 camera or the three 320 x 240 cameras, at 30 Hz with the noise model; per frame set
+-- the time of each stage of the chain. With --out it writes table1.md and table1.json (mean and
+-- standard deviation in ms, the paper's rows) and the perceived-against-true distance error.
+--   twinguard run scenes/human_perf.lua --set setup=three --out out/table1-three
+--   twinguard run scenes/human_perf.lua --set setup=single --out out/table1-single
+local dual_arm = require("dual_arm")
+local motion = require("joint_motion")
+local cameras = require("cameras")
+
+local setup = tg.param("setup", { default = "three", choices = { "three", "single" }, doc = "camera set-up" })
+local duration = tg.param("duration", { default = 8.0, min = 1, max = 120, doc = "simulated time (s)" })
+local voxel = tg.param("voxel", { default = 0.02, min = 0, max = 0.2, doc = "cloud downsampling (m, 0 = off)" })
+local tolerance = tg.param("tolerance", { default = 0.15, min = 0.01, max = 1, doc = "clustering tolerance (m)" })
+
+dual_arm.build { mode = "kinematic" }
+tg.add_human { name = "worker", xyz = { 2.4, -1.3, 0 }, heading_deg = 150 }
+local model = tg.compile()
+local sim = model:new_state()
+sim:set_q(dual_arm.home, "left")
+sim:set_q(dual_arm.home, "right")
+local cams = setup == "three" and cameras.three { seed = tg.seed() } or { cameras.single { seed = tg.seed() } }
+local perc = tg.perception(sim, cams, { voxel = voxel, tolerance = tolerance })
+
+local w = sim:human("worker")
+w:walk_to({ 1.55, -0.45 }, 1.6)
+w:turn(180, 0.5)
+w:reach("right", { 1.05, -0.25, 0.95 }, 1.0)
+w:stand(1.5)
+w:lower("right", 0.8)
+w:walk_to({ 1.8, 0.4 }, 1.0)
+local left = motion.follower(sim, "left", { { 0.60, 0.90, 0.00, -1.00, 0.00, 1.20, 0.00 }, dual_arm.home }, { kp = 3, vmax = 0.3 })
+local right = motion.follower(sim, "right", { { -0.60, 0.90, 0.00, -1.00, 0.00, 1.20, 0.00 }, dual_arm.home }, { kp = 3, vmax = 0.3 })
+
+-- Distance computation (robot links against the perceived volumes), timed here per frame set.
+local dist_ms, errors, seen_frames, last = {}, {}, 0, 0
+sim:run(duration, function(s)
+  left.update()
+  right.update()
+  local n = perc:stats().updates
+  if n > last then
+    last = n
+    local obs = perc:obstacles()
+    local t0 = tg.wall_time()
+    local rows = s:obstacle_distances(obs)
+    dist_ms[#dist_ms + 1] = (tg.wall_time() - t0) * 1000
+    local d_seen = math.huge
+    for _, r in ipairs(rows) do if r.obstacle and r.distance < d_seen then d_seen = r.distance end end
+    local d_true = s:human_distance().distance
+    if d_seen < math.huge and d_true < math.huge then
+      errors[#errors + 1] = d_seen - d_true
+      seen_frames = seen_frames + 1
+      s:log("true_distance", d_true)
+      s:log("perceived_distance", d_seen)
+    end
+  end
+end)
+
+local function stats(xs)
+  local n, m, v = #xs, 0, 0
+  for _, x in ipairs(xs) do m = m + x end
+  m = n > 0 and m / n or 0
+  for _, x in ipairs(xs) do v = v + (x - m) ^ 2 end
+  return m, n > 1 and math.sqrt(v / (n - 1)) or 0, n
+end
+local t = perc:timings()
+local dm, ds = stats(dist_ms)
+local pre_m = t.background.mean_ms + t.self_filter.mean_ms + t.cloud.mean_ms + t.clustering.mean_ms
+local pre_s = math.sqrt(t.background.std_ms ^ 2 + t.self_filter.std_ms ^ 2 + t.cloud.std_ms ^ 2 + t.clustering.std_ms ^ 2)
+local rows = {
+  { "Background subtraction", t.background.mean_ms, t.background.std_ms },
+  { "Self filtering", t.self_filter.mean_ms, t.self_filter.std_ms },
+  { "Point cloud conversion", t.cloud.mean_ms, t.cloud.std_ms },
+  { "Clustering", t.clustering.mean_ms, t.clustering.std_ms },
+  { "Total preprocessing", pre_m, pre_s },
+  { "PC to volume conversion", t.volumes.mean_ms, t.volumes.std_ms },
+  { "Distance computation", dm, ds },
+  { "Total", pre_m + t.volumes.mean_ms + dm, math.sqrt(pre_s ^ 2 + t.volumes.std_ms ^ 2 + ds ^ 2) },
+}
+local em, es = stats(errors)
+local worst_over, worst_under = -math.huge, -math.huge
+for _, e in ipairs(errors) do worst_over = math.max(worst_over, e); worst_under = math.max(worst_under, -e) end
+
+local label = setup == "three" and "three 320 x 240 cameras" or "one 640 x 480 camera"
+local md = { "# Table 1: perception timings (" .. label .. ")", "",
+             string.format("%d frame sets at 30 Hz, %.1f s simulated; mean ± standard deviation in ms.", t.total.count, sim:time()),
+             "", "| stage | time (ms) |", "|---|---|" }
+for _, r in ipairs(rows) do md[#md + 1] = string.format("| %s | %.3f ± %.3f |", r[1], r[2], r[3]) end
+md[#md + 1] = ""
+md[#md + 1] = string.format("Perceived minus true human-robot distance over %d frame sets with the human in view: " ..
+                            "mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
+                            "(negative = conservative).", seen_frames, em, es, worst_over, worst_under)
+print(table.concat(md, "\n"))
+if tg.out_dir() then
+  local f = assert(io.open(tg.output("table1.md"), "w"))
+  f:write(table.concat(md, "\n"), "\n")
+  f:close()
+  local js = { '{\n  "setup": "' .. setup .. '",\n  "frame_sets": ' .. t.total.count .. ',\n  "rows": [' }
+  for i, r in ipairs(rows) do
+    js[#js + 1] = string.format('    {"stage": "%s", "mean_ms": %.6f, "std_ms": %.6f}%s', r[1], r[2], r[3], i < #rows and "," or "")
+  end
+  js[#js + 1] = string.format('  ],\n  "distance_error_m": {"mean": %.6f, "std": %.6f, "max_over": %.6f, "max_under": %.6f, "frames": %d}\n}',
+                              em, es, worst_over, worst_under, seen_frames)
+  f = assert(io.open(tg.output("table1.json"), "w"))
+  f:write(table.concat(js, "\n"), "\n")
+  f:close()
+end
+for _, r in ipairs(rows) do tg.metric(r[1]:lower():gsub(" ", "_") .. "_ms", r[2]) end
+tg.metric("distance_error_mean_m", em)
+tg.metric("distance_error_max_over_m", worst_over)
