@@ -124,8 +124,8 @@ void write_png(const Plot& plot, const std::string& path) {
         continue;
       }
       const cv::Point p(px(s.x[i]), py(s.y[i], r));
-      if (s.markers) cv::circle(img, p, 4, c, cv::FILLED, cv::LINE_AA);
-      run.push_back(p);
+      if (s.markers) cv::circle(img, p, s.line ? 4 : 2, c, cv::FILLED, cv::LINE_AA);
+      if (s.line) run.push_back(p);
     }
     flush();
   }

@@ -10,6 +10,7 @@ struct Series {
   std::string name;
   std::vector<double> x, y;
   bool markers = false;  // draw a dot at every point
+  bool line = true;      // join the points (false with markers: a scatter plot)
   bool right_axis = false;  // plot against the right-hand y axis
 };
 

@@ -205,7 +205,7 @@ std::vector<double> number_list(lua_State* L, int table, const char* key, const 
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
-// tg.plot{file, title, xlabel, ylabel, ylabel_right, series = {{name, x, y, markers, right}, ...}}
+// tg.plot{file, title, xlabel, ylabel, ylabel_right, series = {{name, x, y, markers, line, right}, ...}}
 int l_plot(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   const char* fn = "tg.plot";
@@ -227,6 +227,7 @@ int l_plot(lua_State* L) {
     s.x = number_list(L, t, "x", fn);
     s.y = number_list(L, t, "y", fn);
     s.markers = get_bool(L, t, "markers", false, fn);
+    s.line = get_bool(L, t, "line", true, fn);
     s.right_axis = get_bool(L, t, "right", false, fn);
     p.series.push_back(std::move(s));
     lua_pop(L, 1);

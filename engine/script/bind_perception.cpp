@@ -2,6 +2,7 @@
 // 3.1 (engine/perception) on every frame set the simulation renders of those cameras. Only the
 // depth images reach it; the robot's own link volumes (from its joint state) are what the
 // self-filter removes. Its obstacles are plain volumes for the distance queries and controller.
+#include <algorithm>
 #include <random>
 
 #include "perception/pipeline.h"
@@ -66,13 +67,15 @@ PerceptionBox& check(lua_State* L, int i) {
 
 // Background frames: the cell with the robot and the humans hidden, through each camera with
 // its noise model (a separate random stream, so the camera's own frames are unchanged).
-void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, int frames) {
+// Props named in `hide` are left out too (objects that are to be perceived, not background).
+void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, int frames, const std::vector<int>& hide) {
   render::Snapshot& snap = const_cast<render::Snapshot&>(snapshot_of(rc, s));
   std::vector<Pose> saved(snap.instances.size());
   for (std::size_t k = 0; k < snap.instances.size(); ++k) {
     saved[k] = snap.instances[k].X_WM;
     const int id = snap.instances[k].object_id;
-    if ((id >= 1 && id < 999) || id >= 2000) snap.instances[k].X_WM.translation() = Vec3(1e6, 1e6, 1e6);
+    const bool hidden_prop = id >= 1000 && id < 2000 && std::find(hide.begin(), hide.end(), id - 1000) != hide.end();
+    if ((id >= 1 && id < 999) || id >= 2000 || hidden_prop) snap.instances[k].X_WM.translation() = Vec3(1e6, 1e6, 1e6);
   }
   snap.revision = 0;
   b.perc.begin_background(static_cast<int>(b.cameras.size()));
@@ -96,7 +99,7 @@ void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, 
 // tg.perception(sim, {cameras}, {background_frames = 10, bg_threshold = 0.03, bg_threshold_z2 =
 // 0.012, min_depth = 0.3, max_depth = 6, voxel = 0.02, self_margin = 0.03, self_margin_z2 =
 // 0.008, tolerance = 0.05, min_points = 20, max_points = 1e6, r_init, r_step, n_max,
-// match_distance, drop_distance, max_missed, inflate = 0.02}) -> Perception
+// match_distance, drop_distance, max_missed, inflate = 0.02, hide = {prop names}}) -> Perception
 int l_perception(lua_State* L) {
   const auto s = lua_check_state_ptr(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
@@ -126,6 +129,20 @@ int l_perception(lua_State* L) {
   p.track.max_missed = static_cast<int>(get_number(L, 3, "max_missed", p.track.max_missed, fn));
   p.inflate = get_number(L, 3, "inflate", p.inflate, fn);
   const double frames = get_number(L, 3, "background_frames", 10, fn);
+  std::vector<int> hide;
+  if (has_field(L, 3, "hide")) {
+    lua_getfield(L, 3, "hide");
+    luaL_checktype(L, -1, LUA_TTABLE);
+    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
+      lua_geti(L, -1, i);
+      const std::string name = luaL_checkstring(L, -1);
+      const int prop = s->model().find_prop(name);
+      if (prop < 0) throw Error("tg.perception: hide: unknown prop '" + name + "'");
+      hide.push_back(prop);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
   if (!(frames >= 1 && frames <= 1000)) throw Error("tg.perception: background_frames must be 1..1000");
   auto box = std::make_shared<PerceptionBox>(p);  // validates the parameters
   box->state = s;
@@ -139,7 +156,7 @@ int l_perception(lua_State* L) {
   box->seen.assign(box->cameras.size(), 0);
   box->proximity = std::make_unique<world::Proximity>(s->model_ptr());
   RenderCache& rc = cache_of(L);
-  learn_background(rc, *box, *s, static_cast<int>(frames));
+  learn_background(rc, *box, *s, static_cast<int>(frames), hide);
   for (auto& c : box->cameras) attach_camera(rc, s, c);
   for (std::size_t i = 0; i < box->cameras.size(); ++i) box->seen[i] = 0;
   rc.listeners.push_back(box);

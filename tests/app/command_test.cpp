@@ -370,5 +370,15 @@ TEST(Command, HumanDemoWritesScreenshotDepthImagesAndVideo) {
   }
 }
 
+TEST(Command, Fig8ObjectsBecomeThreeVolumes) {
+  test::TempDir d;
+  const Result r = twinguard("run " + test::root_path("scenes/fig8_volumes.lua") + " --out " + d.path("f8"),
+                             "ASAN_OPTIONS=detect_leaks=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(read(d.path("f8/metrics.json")).find("\"clusters\": 3"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("f8/fig8_side.png")));
+  EXPECT_TRUE(std::filesystem::exists(d.path("f8/fig8_top.png")));
+}
+
 }  // namespace
 }  // namespace tg::app
