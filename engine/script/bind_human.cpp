@@ -105,26 +105,12 @@ int sim_humans(lua_State* L) {
   return 1;
 }
 
-// Capsules of every present human as volumes, with (human, segment) of each.
-void human_volumes(const world::State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>& ids) {
-  for (int h = 0; h < s.human_count(); ++h) {
-    if (!s.human_pose(h).present) continue;
-    for (int seg = 0; seg < world::kHumanSegments; ++seg) {
-      Vec3 a, b;
-      double r;
-      s.human_capsule(h, seg, a, b, r);
-      out.push_back(geometry::Volume::capsule(a, b, r));
-      ids.emplace_back(h, seg);
-    }
-  }
-}
-
 // sim:human_volumes() -> capsules of all present humans as volumes {points, radius, human, segment}
 int sim_human_volumes(lua_State* L) {
   const world::State& s = lua_check_state(L, 1);
   std::vector<geometry::Volume> vols;
   std::vector<std::pair<int, int>> ids;
-  human_volumes(s, vols, ids);
+  world::human_volumes(s, vols, &ids);
   lua_createtable(L, static_cast<int>(vols.size()), 0);
   for (std::size_t i = 0; i < vols.size(); ++i) {
     lua_push_volume(L, vols[i]);
@@ -142,29 +128,20 @@ int sim_human_volumes(lua_State* L) {
 // inf and no names when no human is present).
 int sim_human_distance(lua_State* L) {
   const world::State& s = lua_check_state(L, 1);
-  world::Proximity& prox = lua_proximity(L, 1);
-  std::vector<geometry::Volume> vols;
-  std::vector<std::pair<int, int>> ids;
-  human_volumes(s, vols, ids);
-  std::vector<world::ObstacleDistance> out;
-  prox.nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
-  const world::ObstacleDistance* best = nullptr;
-  for (const auto& o : out)
-    if (o.obstacle >= 0 && (!best || o.result.distance < best->result.distance)) best = &o;
+  const world::HumanDistance best = world::nearest_human(lua_proximity(L, 1), s);
   lua_createtable(L, 0, 6);
-  lua_pushnumber(L, best ? best->result.distance : std::numeric_limits<double>::infinity());
+  lua_pushnumber(L, best.distance);
   lua_setfield(L, -2, "distance");
-  if (best) {
-    const auto [h, seg] = ids[static_cast<std::size_t>(best->obstacle)];
-    lua_pushstring(L, s.model().tree.link(best->link).name.c_str());
+  if (best.link >= 0) {
+    lua_pushstring(L, s.model().tree.link(best.link).name.c_str());
     lua_setfield(L, -2, "link");
-    lua_pushstring(L, s.model().humans[static_cast<std::size_t>(h)].name.c_str());
+    lua_pushstring(L, s.model().humans[static_cast<std::size_t>(best.human)].name.c_str());
     lua_setfield(L, -2, "human");
-    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(seg)].name);
+    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(best.segment)].name);
     lua_setfield(L, -2, "segment");
-    push_vec3(L, best->result.point_a);
+    push_vec3(L, best.link_point);
     lua_setfield(L, -2, "link_point");
-    push_vec3(L, best->result.point_b);
+    push_vec3(L, best.human_point);
     lua_setfield(L, -2, "human_point");
   }
   return 1;

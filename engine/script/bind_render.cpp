@@ -486,26 +486,12 @@ void draw_overlay(RenderCache& rc, const world::State& s, render::Frame& f) {
     rc.overlay_proximity = std::make_unique<world::Proximity>(s.model_ptr());
     rc.overlay_proximity_model = &s.model();
   }
-  std::vector<geometry::Volume> vols;
-  for (int h = 0; h < s.human_count(); ++h) {
-    if (!s.human_pose(h).present) continue;
-    for (int seg = 0; seg < world::kHumanSegments; ++seg) {
-      Vec3 a, b;
-      double r;
-      s.human_capsule(h, seg, a, b, r);
-      vols.push_back(geometry::Volume::capsule(a, b, r));
-    }
-  }
-  if (vols.empty()) {
+  const world::HumanDistance near = world::nearest_human(*rc.overlay_proximity, s);
+  if (near.link < 0) {
     report::overlay_text(f.rgb.data(), f.width, f.height, 1, "no human in the cell");
     return;
   }
-  rc.overlay_proximity->update_links(s.kinematics());
-  std::vector<world::ObstacleDistance> out;
-  rc.overlay_proximity->nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
-  double best = std::numeric_limits<double>::infinity();
-  for (const auto& o : out)
-    if (o.obstacle >= 0) best = std::min(best, o.result.distance);
+  const double best = near.distance;
   std::snprintf(line, sizeof line, "nearest human: %.3f m", best);
   report::overlay_text(f.rgb.data(), f.width, f.height, 1, line);
 }

@@ -1,5 +1,7 @@
 #include "world/proximity.h"
 
+#include "world/state.h"
+
 #include <limits>
 
 #include "core/error.h"
@@ -148,6 +150,40 @@ void Proximity::link_pairs(double cutoff, std::vector<LinkPairDistance>& out) {
     ++stats_.queries;
     r.result = query(world_[static_cast<std::size_t>(a)], world_[static_cast<std::size_t>(b)], &pair_cache_[k]);
   }
+}
+
+void human_volumes(const State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>* ids) {
+  for (int h = 0; h < s.human_count(); ++h) {
+    if (!s.human_pose(h).present) continue;
+    for (int seg = 0; seg < kHumanSegments; ++seg) {
+      Vec3 a, b;
+      double r;
+      s.human_capsule(h, seg, a, b, r);
+      out.push_back(geometry::Volume::capsule(a, b, r));
+      if (ids) ids->emplace_back(h, seg);
+    }
+  }
+}
+
+HumanDistance nearest_human(Proximity& prox, const State& s) {
+  std::vector<geometry::Volume> vols;
+  std::vector<std::pair<int, int>> ids;
+  human_volumes(s, vols, &ids);
+  HumanDistance best;
+  if (vols.empty()) return best;
+  prox.update_links(s.kinematics());
+  std::vector<ObstacleDistance> out;
+  prox.nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
+  for (const auto& o : out) {
+    if (o.obstacle < 0 || o.result.distance >= best.distance) continue;
+    best.distance = o.result.distance;
+    best.link = o.link;
+    best.human = ids[static_cast<std::size_t>(o.obstacle)].first;
+    best.segment = ids[static_cast<std::size_t>(o.obstacle)].second;
+    best.link_point = o.result.point_a;
+    best.human_point = o.result.point_b;
+  }
+  return best;
 }
 
 }  // namespace tg::world

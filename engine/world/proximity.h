@@ -2,6 +2,7 @@
 // Robot-obstacle and arm-arm distance queries over a Model's link volumes: the input of the
 // controller's avoidance tasks. Buffers and warm-start caches live here, one per simulation;
 // bounding spheres cull pairs that cannot be nearest (or are beyond a cutoff).
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -60,6 +61,21 @@ class Proximity {
   std::vector<geometry::DistanceCache> pair_cache_;
   ProximityStats stats_;
 };
+
+class State;
+
+// The capsules of every present human as volumes, and (when ids is given) the human and
+// segment of each.
+void human_volumes(const State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>* ids = nullptr);
+
+// The true smallest distance between the robot's link volumes and any present human capsule.
+struct HumanDistance {
+  double distance = std::numeric_limits<double>::infinity();  // +inf when nobody is there
+  int link = -1, human = -1, segment = -1;
+  Vec3 link_point = Vec3::Zero(), human_point = Vec3::Zero();
+};
+// `prox` must be a Proximity of s's model; its links are updated to s here.
+HumanDistance nearest_human(Proximity& prox, const State& s);
 
 // A prop as an obstacle volume at its pose (cylinders become capsules).
 geometry::Volume prop_volume(const PropSpec& prop, const Pose& X_WP);
