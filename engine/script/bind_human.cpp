@@ -209,12 +209,7 @@ int human_play_bvh(lua_State* L) {
   const char* fn = "human:play_bvh";
   Runtime& rt = runtime_of(L);
   const std::string path = resolve_data_path(luaL_checkstring(L, 2), rt.impl().scene_dir, rt.options().root);
-  lua_settop(L, 3);
-  if (lua_isnil(L, 3)) {
-    lua_newtable(L);
-    lua_replace(L, 3);
-  }
-  luaL_checktype(L, 3, LUA_TTABLE);
+  opt_table(L, 3);
   world::BvhPlacement pl;
   pl.xyz = get_vec3(L, 3, "xyz", pl.xyz, fn);
   pl.yaw = get_number(L, 3, "yaw_deg", 0.0, fn) * M_PI / 180.0;

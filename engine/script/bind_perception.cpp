@@ -103,12 +103,7 @@ void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, 
 int l_perception(lua_State* L) {
   const auto s = lua_check_state_ptr(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
-  lua_settop(L, 3);
-  if (lua_isnil(L, 3)) {
-    lua_newtable(L);
-    lua_replace(L, 3);
-  }
-  luaL_checktype(L, 3, LUA_TTABLE);
+  opt_table(L, 3);
   const char* fn = "tg.perception";
   perception::PerceptionParams p;
   p.bg_threshold = get_number(L, 3, "bg_threshold", p.bg_threshold, fn);

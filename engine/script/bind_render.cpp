@@ -466,16 +466,6 @@ RenderCache& render_state(lua_State* L) {
   return c;
 }
 
-// Optional table argument at i (an empty one when absent).
-void opt_table(lua_State* L, int i) {
-  lua_settop(L, i);
-  if (lua_isnil(L, i)) {
-    lua_newtable(L);
-    lua_replace(L, i);
-  }
-  luaL_checktype(L, i, LUA_TTABLE);
-}
-
 // Time and the true distance to the nearest human, top left.
 void draw_overlay(RenderCache& rc, const world::State& s, render::Frame& f) {
   char line[160];

@@ -145,6 +145,15 @@ void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CF
   lua_pop(L, 1);
 }
 
+void opt_table(lua_State* L, int i) {
+  lua_settop(L, i);
+  if (lua_isnil(L, i)) {
+    lua_newtable(L);
+    lua_replace(L, i);
+  }
+  luaL_checktype(L, i, LUA_TTABLE);
+}
+
 void add_methods(lua_State* L, const char* type, const luaL_Reg* methods) {
   luaL_getmetatable(L, type);
   TG_ASSERT(lua_istable(L, -1), "add_methods: the type is not defined yet");

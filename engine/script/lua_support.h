@@ -86,6 +86,9 @@ Vec3 get_vec3(lua_State* L, int table, const char* key, const Vec3& fallback, co
 Eigen::Vector4d get_rgba(lua_State* L, int table, const char* key, const Eigen::Vector4d& fallback, const char* fn);
 // {xyz = {x,y,z}, rpy = {r,p,y}} or {xyz = .., quat = {w,x,y,z}}, both optional.
 Pose get_pose(lua_State* L, int table, const char* fn);
+// Makes argument i an options table: an empty one when absent (the stack is cut to i), an
+// error when it is something else.
+void opt_table(lua_State* L, int i);
 // A Lua array of numbers at `index`, of exactly `n` values (n < 0: any length).
 VecX check_vector(lua_State* L, int index, int n, const char* fn);
 

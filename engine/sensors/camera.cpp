@@ -17,12 +17,8 @@ bool Camera::due(double t) const {
 }
 
 void Camera::capture(render::Renderer& renderer, const render::Snapshot& snapshot, const Pose& X_WC, double t) {
-  renderer.render(snapshot, spec_.K, X_WC, frame_);
-  apply_depth_noise(frame_, spec_.K, spec_.noise, rng_, scratch_);
-  X_WC_ = X_WC;
-  last_time_ = t;
-  last_tick_ = static_cast<long long>(std::floor(t * spec_.rate_hz + 1e-6));
-  ++frames_;
+  Camera* self = this;
+  capture_set(renderer, snapshot, std::span<Camera* const>(&self, 1), std::span<const Pose>(&X_WC, 1), t);
 }
 
 void capture_set(render::Renderer& renderer, const render::Snapshot& snapshot, std::span<Camera* const> cameras,
