@@ -19,6 +19,9 @@ Usage:
   twinguard repl [SCENE.lua]
   twinguard plot TABLE.csv --x COLUMN --y COLUMN[,COLUMN...] --out FILE.png
                  [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T] [--markers]
+  twinguard perceive FRAME.png|CLOUD.pcd ... --out DIR [--intrinsics FILE.json]
+                 [--depth-scale S] [--trajectory FILE.log] [--background FILE.png ...]
+                 [--independent] [--set NAME=VALUE ...]
   twinguard --help
   twinguard --version
 
@@ -29,6 +32,11 @@ Commands:
   sweep        Run the scene's episode over a grid (or a random sample) of parameters;
                writes sweep.csv, summary.json and plots. Ctrl-C keeps what is done.
   repl         A Lua prompt with the engine and the scene loaded: help() lists what it does.
+  perceive     Run the perception chain on recorded data: 16-bit depth PNGs (with X.json
+               beside X.png or --intrinsics, as frame:save_info and Open3D write them;
+               depth in 1/S m, S = 1000 by default) and PCD clouds. Writes per frame
+               X_clusters.pcd|ply, X_volumes.json and X_overlay.png, and perceive.json.
+               --set takes the tg.perception options (voxel, tolerance, ...).
   plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
 
 Options:
@@ -101,6 +109,43 @@ Command parse_plot(const std::vector<std::string>& args) {
   return cmd;
 }
 
+Command parse_perceive(const std::vector<std::string>& args) {
+  Command cmd;
+  cmd.kind = Command::Kind::Perceive;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* opt) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
+      return args[++i];
+    };
+    if (a == "--out") cmd.out_dir = value("--out");
+    else if (a == "--intrinsics") cmd.intrinsics = value("--intrinsics");
+    else if (a == "--trajectory") cmd.trajectory = value("--trajectory");
+    else if (a == "--background") cmd.background.push_back(value("--background"));
+    else if (a == "--independent") cmd.independent = true;
+    else if (a == "--quiet" || a == "-q") cmd.quiet = true;
+    else if (a == "--depth-scale") {
+      const std::string& v = value("--depth-scale");
+      double s = 0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), s);
+      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || !(s > 0) || !std::isfinite(s))
+        throw UsageError{"--depth-scale expects a number > 0 (units per metre, 1000 for millimetres), got '" + v + "'"};
+      cmd.depth_scale = s;
+    } else if (a == "--set") {
+      cmd.sets.push_back(value("--set"));
+      if (cmd.sets.back().find('=') == std::string::npos || cmd.sets.back()[0] == '=')
+        throw UsageError{"--set " + cmd.sets.back() + ": expected NAME=VALUE"};
+    } else if (a == "-h" || a == "--help") {
+      cmd.kind = Command::Kind::Help;
+      return cmd;
+    } else if (!a.empty() && a[0] == '-') throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
+    else cmd.inputs.push_back(a);
+  }
+  if (cmd.inputs.empty()) throw UsageError{"perceive needs recorded frames (depth .png or .pcd files)"};
+  if (cmd.out_dir.empty()) throw UsageError{"perceive needs --out DIR"};
+  return cmd;
+}
+
 }  // namespace
 
 Command parse_command_line(const std::vector<std::string>& args) {
@@ -114,6 +159,7 @@ Command parse_command_line(const std::vector<std::string>& args) {
     return cmd;
   }
   if (first == "plot") return parse_plot(args);
+  if (first == "perceive") return parse_perceive(args);
   if (first == "repl") {
     cmd.kind = Command::Kind::Repl;
     for (std::size_t k = 1; k < args.size(); ++k) {

@@ -7,7 +7,7 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Repl } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Repl, Perceive } kind = Kind::Help;
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
@@ -33,6 +33,11 @@ struct Command {
   std::string csv, x_column, title, xlabel, ylabel, png;
   std::vector<std::string> y_columns, right_columns;
   bool markers = false;
+  // perceive: recorded frames (depth .png / .pcd) in, clusters and volumes out (--out)
+  std::vector<std::string> inputs, background;
+  std::string intrinsics, trajectory;
+  double depth_scale = 0.0;
+  bool independent = false;
 };
 
 // Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <charconv>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -12,6 +13,7 @@
 
 #include "cli.h"
 #include "core/heap.h"
+#include "recorded/perceive.h"
 #include "report/csv.h"
 #include "report/plot.h"
 #include "render/gl_context.h"
@@ -161,6 +163,52 @@ int plot(const tg::app::Command& cmd) {
   return 0;
 }
 
+int perceive(const tg::app::Command& cmd) {
+  tg::recorded::PerceiveOptions o;
+  o.inputs = cmd.inputs;
+  o.background = cmd.background;
+  o.intrinsics = cmd.intrinsics;
+  o.trajectory = cmd.trajectory;
+  o.depth_scale = cmd.depth_scale;
+  o.independent = cmd.independent;
+  o.out_dir = cmd.out_dir;
+  if (fs::exists(o.out_dir) && !fs::is_directory(o.out_dir)) {
+    std::cerr << "twinguard: --out " << o.out_dir << " exists and is not a folder\n";
+    return 2;
+  }
+  for (const std::string& in : cmd.inputs)
+    if (!fs::exists(in)) {
+      std::cerr << "twinguard: recorded frame not found: " << in << "\n";
+      return 2;
+    }
+  try {
+    for (const std::string& set : cmd.sets) {
+      const std::size_t eq = set.find('=');
+      const std::string name = set.substr(0, eq), v = set.substr(eq + 1);
+      double x = 0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
+      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
+        throw tg::Error("--set " + set + ": the value must be a number");
+      tg::perception::set_param(o.params, name, x);
+    }
+    tg::perception::validate(o.params);
+    const auto result = tg::recorded::perceive(o, cmd.quiet ? nullptr : &std::cout);
+    const auto& t = result.timings;
+    if (!cmd.quiet) {
+      std::printf("twinguard: chain per frame, mean ms: background %.3f, cloud %.3f, self-filter %.3f, clustering %.3f, "
+                  "volumes %.3f, total %.3f\n",
+                  t.background.mean_s() * 1e3, t.cloud.mean_s() * 1e3, t.self_filter.mean_s() * 1e3,
+                  t.clustering.mean_s() * 1e3, t.volumes.mean_s() * 1e3, t.total.mean_s() * 1e3);
+      std::fflush(stdout);
+    }
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 1;
+  }
+  std::cout << "twinguard: results in " << o.out_dir << "/ (perceive.json, *_clusters.pcd|ply, *_volumes.json, *_overlay.png)\n";
+  return 0;
+}
+
 }  // namespace
 
 extern "C" void on_sigint(int) {
@@ -204,6 +252,7 @@ int main(int argc, char** argv) {
       return tg::app::run_repl(scene, project_root(), cmd.seed, std::cin, std::cout, isatty(STDIN_FILENO) != 0);
     }
     case tg::app::Command::Kind::Plot: return plot(cmd);
+    case tg::app::Command::Kind::Perceive: return perceive(cmd);
   }
   return 0;
 }

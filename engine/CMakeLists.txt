@@ -7,8 +7,8 @@ function(twinguard_layer name)
 endfunction()
 
 twinguard_layer(core
-  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp
-  DEPS Eigen3::Eigen)
+  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp core/module.cpp
+  DEPS Eigen3::Eigen ${CMAKE_DL_LIBS})
 
 twinguard_layer(model
   SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp model/bvh.cpp
@@ -58,6 +58,19 @@ set_target_properties(tg_video PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINAR
 target_compile_definitions(tg_report PRIVATE TG_VIDEO_MODULE="${CMAKE_BINARY_DIR}/libtg_video.so")
 add_dependencies(tg_report tg_video)
 
+# Recorded data in: depth PNGs with JSON intrinsics, trajectories, and PCD clouds through PCL's
+# IO, which lives in a module loaded on first use (it links VTK: 60 libraries at start-up).
+twinguard_layer(recorded
+  SOURCES recorded/recorded.cpp recorded/perceive.cpp
+  DEPS tg_core tg_geometry tg_perception tg_report opencv_core opencv_imgproc ${CMAKE_DL_LIBS})
+target_include_directories(tg_recorded SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+pkg_check_modules(PCL_IO REQUIRED IMPORTED_TARGET pcl_io)
+add_library(tg_pcl_io MODULE recorded/pcl_module.cpp)
+target_link_libraries(tg_pcl_io PRIVATE PkgConfig::PCL_IO twinguard_warnings twinguard_sanitize)
+set_target_properties(tg_pcl_io PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_compile_definitions(tg_recorded PRIVATE TG_PCL_MODULE="${CMAKE_BINARY_DIR}/libtg_pcl_io.so")
+add_dependencies(tg_recorded tg_pcl_io)
+
 twinguard_layer(tuning
   SOURCES tuning/criteria.cpp
   DEPS tg_core)
@@ -65,5 +78,5 @@ twinguard_layer(tuning
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
           script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/bind_perception.cpp script/interrupt.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors tg_perception PkgConfig::LUA Threads::Threads)
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors tg_perception tg_recorded PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

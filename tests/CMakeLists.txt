@@ -37,6 +37,8 @@ pkg_check_modules(PCL_REF REQUIRED IMPORTED_TARGET pcl_segmentation pcl_search p
 twinguard_test(perception_test perception/clustering_test.cpp perception/perception_scene_test.cpp
                ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(perception_test PRIVATE tg_perception PkgConfig::PCL_REF)
+# Recorded data through the PCL IO module: no PCL linked into this binary itself.
+twinguard_test(recorded_test perception/recorded_test.cpp)
 twinguard_test(control_test control/controller_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE)

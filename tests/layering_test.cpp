@@ -21,8 +21,10 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"perception", {"core", "geometry"}},
     {"control", {"core", "model"}},
     {"report", {"core"}},  // plots and tables of results
+    {"recorded", {"core", "geometry", "perception", "report"}},  // recorded sensor data in
     {"tuning", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "report"}},
-    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "tuning", "report"}},
+    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "tuning", "report",
+                "recorded"}},
 };
 
 // The path of an #include line, or "" for any other line.

@@ -1,8 +1,9 @@
 #pragma once
-// A small JSON writer for run outputs (metrics.json, params.json). Non-finite numbers are
-// written as null, since JSON has no NaN.
+// A small JSON writer for run outputs (metrics.json, params.json; non-finite numbers are
+// written as null, since JSON has no NaN), and a reader for inputs such as camera intrinsics.
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace tg {
@@ -34,5 +35,41 @@ std::string json_escape(std::string_view s);
 
 // Writes `text` to `path`, replacing the file; tg::Error naming the path on failure.
 void write_text_file(const std::string& path, const std::string& text);
+
+}  // namespace tg
+
+namespace tg {
+
+// A parsed JSON document (for reading camera intrinsics and the like). Numbers are doubles;
+// objects keep their keys in file order.
+class JsonValue {
+ public:
+  enum class Type { Null, Bool, Number, String, Array, Object };
+  Type type() const { return type_; }
+  bool is_number() const { return type_ == Type::Number; }
+  bool is_array() const { return type_ == Type::Array; }
+  bool is_object() const { return type_ == Type::Object; }
+  double number() const { return number_; }
+  bool boolean() const { return bool_; }
+  const std::string& string() const { return string_; }
+  const std::vector<JsonValue>& array() const { return items_; }
+  // Object member or nullptr.
+  const JsonValue* find(std::string_view key) const;
+  const std::vector<std::pair<std::string, JsonValue>>& members() const { return members_; }
+
+ private:
+  friend class JsonParser;
+  Type type_ = Type::Null;
+  double number_ = 0.0;
+  bool bool_ = false;
+  std::string string_;
+  std::vector<JsonValue> items_;
+  std::vector<std::pair<std::string, JsonValue>> members_;
+};
+
+// Parses a whole document; tg::Error "<source>:<line>:<column>: what" on malformed text.
+JsonValue parse_json(std::string_view text, const std::string& source);
+// Reads and parses a file; tg::Error naming the file when it is missing or malformed.
+JsonValue read_json_file(const std::string& path);
 
 }  // namespace tg

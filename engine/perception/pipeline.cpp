@@ -65,6 +65,63 @@ void validate(const PerceptionParams& p) {
   geometry::validate(p.track);
 }
 
+namespace {
+
+struct ParamRef {
+  const char* name;
+  double* number;
+  int* count;
+};
+
+std::vector<ParamRef> param_refs(PerceptionParams& p) {
+  return {{"bg_threshold", &p.bg_threshold, nullptr},
+          {"bg_threshold_z2", &p.bg_threshold_z2, nullptr},
+          {"min_depth", &p.min_depth, nullptr},
+          {"max_depth", &p.max_depth, nullptr},
+          {"voxel", &p.voxel, nullptr},
+          {"self_margin", &p.self_margin, nullptr},
+          {"self_margin_z2", &p.self_margin_z2, nullptr},
+          {"tolerance", &p.cluster.tolerance, nullptr},
+          {"min_points", nullptr, &p.cluster.min_points},
+          {"max_points", nullptr, &p.cluster.max_points},
+          {"r_init", &p.track.fit.r_init, nullptr},
+          {"r_step", &p.track.fit.r_step, nullptr},
+          {"n_max", nullptr, &p.track.fit.n_max},
+          {"match_distance", &p.track.match_distance, nullptr},
+          {"drop_distance", &p.track.drop_distance, nullptr},
+          {"max_missed", nullptr, &p.track.max_missed},
+          {"inflate", &p.inflate, nullptr}};
+}
+
+}  // namespace
+
+const std::vector<std::string>& param_names() {
+  static const std::vector<std::string> names = [] {
+    PerceptionParams p;
+    std::vector<std::string> out;
+    for (const ParamRef& r : param_refs(p)) out.emplace_back(r.name);
+    return out;
+  }();
+  return names;
+}
+
+void set_param(PerceptionParams& p, const std::string& name, double value) {
+  for (const ParamRef& r : param_refs(p)) {
+    if (name != r.name) continue;
+    if (r.number) {
+      *r.number = value;
+      return;
+    }
+    if (!(std::isfinite(value) && value == std::floor(value) && std::fabs(value) <= 2e9))
+      throw Error("perception: " + name + " must be a whole number, got " + std::to_string(value));
+    *r.count = static_cast<int>(value);
+    return;
+  }
+  std::string known;
+  for (const std::string& n : param_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("perception: unknown parameter '" + name + "' (known: " + known + ")");
+}
+
 Perception::Perception(const PerceptionParams& params) : params_(params), tracker_(params.track) { validate(params_); }
 
 void Perception::begin_background(int cameras) {
@@ -72,6 +129,17 @@ void Perception::begin_background(int cameras) {
   background_.assign(static_cast<std::size_t>(cameras), {});
   bg_size_.assign(static_cast<std::size_t>(cameras) * 2, 0);
   foreground_mask_.assign(static_cast<std::size_t>(cameras), {});
+}
+
+void Perception::no_background(int camera, int width, int height) {
+  if (camera < 0 || camera >= static_cast<int>(background_.size()))
+    throw Error("perception: background camera " + std::to_string(camera) + " is not one of the " +
+                std::to_string(background_.size()) + " begun");
+  if (width <= 0 || height <= 0) throw Error("perception: camera " + std::to_string(camera) + " has an empty image size");
+  const std::size_t c = static_cast<std::size_t>(camera);
+  background_[c].assign(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), 0.0f);
+  bg_size_[2 * c] = width;
+  bg_size_[2 * c + 1] = height;
 }
 
 void Perception::learn_background(int camera, const DepthView& view) {
@@ -129,6 +197,20 @@ void Perception::add_point(const Vec3& p) {
   }
 }
 
+void Perception::begin_cloud() {
+  raw_.clear();
+  raw_depth_.clear();
+  voxel_sum_.clear();
+  voxel_count_.clear();
+  if (params_.voxel > 0 && !voxel_keys_.empty()) std::fill(voxel_keys_.begin(), voxel_keys_.end(), -1);
+}
+
+void Perception::end_cloud() {
+  if (params_.voxel <= 0) return;
+  raw_.resize(voxel_sum_.size());
+  for (std::size_t k = 0; k < voxel_sum_.size(); ++k) raw_[k] = voxel_sum_[k] / voxel_count_[k];
+}
+
 void Perception::update(std::span<const DepthView> views, std::span<const geometry::Volume> robot) {
   const double t_start = now_seconds();
   if (!has_background()) throw Error("perception: no background model (learn one before the first update)");
@@ -162,11 +244,7 @@ void Perception::update(std::span<const DepthView> views, std::span<const geomet
   // 2. Depth to world points, all cameras merged, downsampled to voxel centroids.
   {
     Timer t(timings_.cloud);
-    raw_.clear();
-    raw_depth_.clear();
-    voxel_sum_.clear();
-    voxel_count_.clear();
-    if (P.voxel > 0 && !voxel_keys_.empty()) std::fill(voxel_keys_.begin(), voxel_keys_.end(), -1);
+    begin_cloud();
     for (std::size_t c = 0; c < views.size(); ++c) {
       const DepthCamera& K = views[c].camera;
       const Mat3 R = K.X_WC.linear();
@@ -186,11 +264,33 @@ void Perception::update(std::span<const DepthView> views, std::span<const geomet
         }
       }
     }
-    if (P.voxel > 0) {
-      raw_.resize(voxel_sum_.size());
-      for (std::size_t k = 0; k < voxel_sum_.size(); ++k) raw_[k] = voxel_sum_[k] / voxel_count_[k];
-    }
+    end_cloud();
   }
+  finish(robot, t_start);
+}
+
+void Perception::update_points(std::span<const Vec3> points, std::span<const geometry::Volume> robot, double depth) {
+  const double t_start = now_seconds();
+  if (!(std::isfinite(depth) && depth >= 0.0)) throw Error("perception: the points' depth must be a number >= 0");
+  foreground_ = 0;
+  {
+    Timer t(timings_.cloud);
+    begin_cloud();
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Vec3& p = points[i];
+      if (!p.allFinite())
+        throw Error("perception: point " + std::to_string(i) + " of the cloud is not finite (NaN or infinity)");
+      if (params_.voxel > 0) add_point(p);
+      else raw_.push_back(p);
+      raw_depth_.push_back(depth);
+    }
+    end_cloud();
+  }
+  finish(robot, t_start);
+}
+
+void Perception::finish(std::span<const geometry::Volume> robot, double t_start) {
+  const PerceptionParams& P = params_;
   points_before_ = static_cast<long long>(raw_.size());
   // 3. Robot self-filter: drop points within a depth-dependent margin of a link volume.
   {

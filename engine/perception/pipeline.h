@@ -44,6 +44,13 @@ struct PerceptionParams {
 
 void validate(const PerceptionParams& p);
 
+// The parameters by name, as Lua options and `--set` name them: bg_threshold, bg_threshold_z2,
+// min_depth, max_depth, voxel, self_margin, self_margin_z2, tolerance, min_points, max_points,
+// r_init, r_step, n_max, match_distance, drop_distance, max_missed, inflate. tg::Error for an
+// unknown name (listing the known ones) or a count that is not a whole number.
+void set_param(PerceptionParams& p, const std::string& name, double value);
+const std::vector<std::string>& param_names();
+
 // Sub-stage timings of the chain, the rows of the paper's Table 1.
 struct PerceptionTimings {
   StageStats background, self_filter, cloud, clustering, volumes, total;
@@ -58,11 +65,22 @@ class Perception {
   // each camera's frames (any number), then the model is used by every later update.
   void begin_background(int cameras);
   void learn_background(int camera, const DepthView& view);
+  // Or no background for a camera: every valid depth of its frames is foreground (recorded
+  // frames of a scene that was never seen empty).
+  void no_background(int camera, int width, int height);
   bool has_background() const { return !background_.empty(); }
 
   // One frame set: the views in camera order, the robot's link volumes in the world frame.
   // tg::Error when a view does not match its background (size) or the model is missing.
   void update(std::span<const DepthView> views, std::span<const geometry::Volume> robot);
+
+  // A point cloud that is already in the world frame (a PCD file, say): voxel downsampling,
+  // self-filter, clustering and volumes, the background stage skipped. `depth` stands for the
+  // camera depth in the self-filter's depth-dependent margin. tg::Error on a non-finite point.
+  void update_points(std::span<const Vec3> points, std::span<const geometry::Volume> robot, double depth = 0.0);
+
+  // Forget the tracks (frames that follow are unrelated to those before).
+  void reset_tracks() { tracker_ = geometry::VolumeTracker(params_.track); }
 
   const std::vector<Vec3>& cloud() const { return cloud_; }  // after the self-filter
   const EuclideanClustering& clusters() const { return clustering_; }
@@ -77,6 +95,9 @@ class Perception {
 
  private:
   void add_point(const Vec3& p);
+  void begin_cloud();  // empties the cloud and the voxel grid
+  void end_cloud();    // voxel centroids into the cloud
+  void finish(std::span<const geometry::Volume> robot, double t_start);  // self-filter onwards
   PerceptionParams params_;
   std::vector<std::vector<float>> background_;
   std::vector<int> bg_size_;  // width, height per camera (pairs)

@@ -52,3 +52,77 @@ void write_png_gray16(const std::string& path, int width, int height, const std:
 }
 
 }  // namespace tg::report
+
+namespace tg::report {
+namespace {
+
+const char* color_name(int color_type) {
+  switch (color_type) {
+    case PNG_COLOR_TYPE_GRAY: return "grey";
+    case PNG_COLOR_TYPE_GRAY_ALPHA: return "grey with alpha";
+    case PNG_COLOR_TYPE_PALETTE: return "palette";
+    case PNG_COLOR_TYPE_RGB: return "RGB";
+    case PNG_COLOR_TYPE_RGB_ALPHA: return "RGBA";
+    default: return "unknown colour type";
+  }
+}
+
+// libpng errors go through longjmp; the message is kept for the tg::Error thrown afterwards.
+void on_png_error(png_structp png, png_const_charp message) {
+  auto* why = static_cast<std::string*>(png_get_error_ptr(png));
+  if (why) *why = message ? message : "libpng error";
+  png_longjmp(png, 1);
+}
+
+void on_png_warning(png_structp, png_const_charp) {}
+
+}  // namespace
+
+Gray16Image read_png_gray16(const std::string& path) {
+  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw Error(path + ": cannot open (missing file?)");
+  unsigned char sig[8] = {0};
+  if (std::fread(sig, 1, 8, f.get()) != 8 || png_sig_cmp(sig, 0, 8) != 0) throw Error(path + ": not a PNG file");
+  std::string why;
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &why, on_png_error, on_png_warning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw Error(path + ": out of memory reading PNG");
+  }
+  Gray16Image img;
+  std::vector<png_bytep> rows;
+  // Nothing declared between setjmp and the end needs its destructor skipped: img and rows
+  // live outside, and a longjmp lands here before they are used again.
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw Error(path + ": corrupt PNG (" + why + ")");
+  }
+  png_init_io(png, f.get());
+  png_set_sig_bytes(png, 8);
+  png_read_info(png, info);
+  const int depth = png_get_bit_depth(png, info), color = png_get_color_type(png, info);
+  const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
+  if (depth != 16 || color != PNG_COLOR_TYPE_GRAY) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw Error(path + ": a depth image must be a 16-bit single-channel (grey) PNG; this one is " + std::to_string(depth) +
+                "-bit " + color_name(color));
+  }
+  if (w == 0 || h == 0 || w > 20000 || h > 20000) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw Error(path + ": image size " + std::to_string(w) + " x " + std::to_string(h) + " is out of range");
+  }
+  png_set_swap(png);  // to the machine's little-endian uint16
+  png_read_update_info(png, info);
+  img.width = static_cast<int>(w);
+  img.height = static_cast<int>(h);
+  img.values.resize(static_cast<std::size_t>(w) * h);
+  rows.resize(h);
+  for (png_uint_32 y = 0; y < h; ++y) rows[y] = reinterpret_cast<png_bytep>(img.values.data() + static_cast<std::size_t>(y) * w);
+  png_read_image(png, rows.data());
+  png_read_end(png, nullptr);
+  png_destroy_read_struct(&png, &info, nullptr);
+  return img;
+}
+
+}  // namespace tg::report

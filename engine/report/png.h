@@ -12,3 +12,15 @@ void write_png_rgb(const std::string& path, int width, int height, const std::ui
 void write_png_gray16(const std::string& path, int width, int height, const std::uint16_t* values);
 
 }  // namespace tg::report
+
+namespace tg::report {
+
+// A 16-bit single-channel PNG read whole (rows top to bottom). tg::Error naming the file when
+// it is missing, not a PNG, or not 16-bit grey (a depth image saved as 8-bit or colour says so).
+struct Gray16Image {
+  int width = 0, height = 0;
+  std::vector<std::uint16_t> values;
+};
+Gray16Image read_png_gray16(const std::string& path);
+
+}  // namespace tg::report

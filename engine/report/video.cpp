@@ -1,12 +1,10 @@
 #include "report/video.h"
 
 #include <dlfcn.h>
-#include <unistd.h>
 
-#include <filesystem>
-#include <vector>
 
 #include "core/error.h"
+#include "core/module.h"
 
 namespace tg::report {
 namespace {
@@ -18,34 +16,20 @@ struct Module {
   std::string why;
 };
 
-// Next to the executable first, then where the build put it.
 const Module& module() {
   static const Module m = [] {
     Module r;
-    std::vector<std::string> tried;
-    char exe[4096];
-    const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (n > 0) {
-      exe[n] = '\0';
-      tried.push_back((std::filesystem::path(exe).parent_path() / "libtg_video.so").string());
-    }
+    static const char* const names[] = {"tg_video_open", "tg_video_write", "tg_video_close"};
 #ifdef TG_VIDEO_MODULE
-    tried.push_back(TG_VIDEO_MODULE);
+    const char* built = TG_VIDEO_MODULE;
+#else
+    const char* built = nullptr;
 #endif
-    for (const std::string& path : tried) {
-      void* lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-      if (!lib) {
-        const char* e = dlerror();
-        r.why += (r.why.empty() ? "" : "; ") + path + ": " + (e ? e : "cannot load");
-        continue;
-      }
-      r.open = reinterpret_cast<decltype(r.open)>(dlsym(lib, "tg_video_open"));
-      r.write = reinterpret_cast<decltype(r.write)>(dlsym(lib, "tg_video_write"));
-      r.close = reinterpret_cast<decltype(r.close)>(dlsym(lib, "tg_video_close"));
-      if (r.open && r.write && r.close) return r;
-      r.why += (r.why.empty() ? "" : "; ") + path + ": not a video module";
-      r.open = nullptr;
-    }
+    void* lib = load_module("libtg_video.so", built, names, 3, "a video module", r.why);
+    if (!lib) return r;
+    r.open = reinterpret_cast<decltype(r.open)>(dlsym(lib, names[0]));
+    r.write = reinterpret_cast<decltype(r.write)>(dlsym(lib, names[1]));
+    r.close = reinterpret_cast<decltype(r.close)>(dlsym(lib, names[2]));
     return r;
   }();
   return m;

@@ -6,6 +6,8 @@
 #include <random>
 
 #include "perception/pipeline.h"
+#include "recorded/perceive.h"
+#include "recorded/recorded.h"
 #include "script/render_state.h"
 
 namespace tg::script {
@@ -106,23 +108,8 @@ int l_perception(lua_State* L) {
   opt_table(L, 3);
   const char* fn = "tg.perception";
   perception::PerceptionParams p;
-  p.bg_threshold = get_number(L, 3, "bg_threshold", p.bg_threshold, fn);
-  p.bg_threshold_z2 = get_number(L, 3, "bg_threshold_z2", p.bg_threshold_z2, fn);
-  p.min_depth = get_number(L, 3, "min_depth", p.min_depth, fn);
-  p.max_depth = get_number(L, 3, "max_depth", p.max_depth, fn);
-  p.voxel = get_number(L, 3, "voxel", p.voxel, fn);
-  p.self_margin = get_number(L, 3, "self_margin", p.self_margin, fn);
-  p.self_margin_z2 = get_number(L, 3, "self_margin_z2", p.self_margin_z2, fn);
-  p.cluster.tolerance = get_number(L, 3, "tolerance", p.cluster.tolerance, fn);
-  p.cluster.min_points = static_cast<int>(get_number(L, 3, "min_points", p.cluster.min_points, fn));
-  p.cluster.max_points = static_cast<int>(get_number(L, 3, "max_points", p.cluster.max_points, fn));
-  p.track.fit.r_init = get_number(L, 3, "r_init", p.track.fit.r_init, fn);
-  p.track.fit.r_step = get_number(L, 3, "r_step", p.track.fit.r_step, fn);
-  p.track.fit.n_max = static_cast<int>(get_number(L, 3, "n_max", p.track.fit.n_max, fn));
-  p.track.match_distance = get_number(L, 3, "match_distance", p.track.match_distance, fn);
-  p.track.drop_distance = get_number(L, 3, "drop_distance", p.track.drop_distance, fn);
-  p.track.max_missed = static_cast<int>(get_number(L, 3, "max_missed", p.track.max_missed, fn));
-  p.inflate = get_number(L, 3, "inflate", p.inflate, fn);
+  for (const std::string& name : perception::param_names())
+    if (has_field(L, 3, name.c_str())) perception::set_param(p, name, get_number(L, 3, name.c_str(), 0.0, fn));
   const double frames = get_number(L, 3, "background_frames", 10, fn);
   std::vector<int> hide;
   if (has_field(L, 3, "hide")) {
@@ -214,8 +201,7 @@ int perc_cloud(lua_State* L) {
 }
 
 // perc:timings() -> {background, self_filter, cloud, clustering, volumes, total = {mean_ms, std_ms, max_ms, count}}
-int perc_timings(lua_State* L) {
-  const perception::PerceptionTimings& t = check(L, 1).perc.timings();
+void push_timings(lua_State* L, const perception::PerceptionTimings& t) {
   lua_newtable(L);
   for (const auto& [name, st] : {std::pair<const char*, const StageStats*>{"background", &t.background},
                                  {"self_filter", &t.self_filter}, {"cloud", &t.cloud}, {"clustering", &t.clustering},
@@ -231,6 +217,10 @@ int perc_timings(lua_State* L) {
     lua_setfield(L, -2, "count");
     lua_setfield(L, -2, name);
   }
+}
+
+int perc_timings(lua_State* L) {
+  push_timings(L, check(L, 1).perc.timings());
   return 1;
 }
 
@@ -258,11 +248,107 @@ int gc_perc(lua_State* L) {
   return 0;
 }
 
+std::vector<std::string> string_list(lua_State* L, int table, const char* key, const char* fn) {
+  std::vector<std::string> out;
+  if (!has_field(L, table, key)) return out;
+  lua_getfield(L, table, key);
+  if (lua_type(L, -1) == LUA_TSTRING) {
+    out.emplace_back(lua_tostring(L, -1));
+  } else {
+    if (!lua_istable(L, -1)) throw Error(std::string(fn) + ": field '" + key + "' must be a file name or a list of them");
+    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
+      lua_geti(L, -1, i);
+      if (lua_type(L, -1) != LUA_TSTRING)
+        throw Error(std::string(fn) + ": " + key + "[" + std::to_string(i) + "] must be a file name");
+      out.emplace_back(lua_tostring(L, -1));
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+  return out;
+}
+
+// tg.perceive{inputs = {files}, out = DIR, intrinsics, depth_scale, trajectory, background =
+// {files}, independent, <tg.perception options>} -> {frames = {{input, points, clusters =
+// {sizes}, volumes = {{points, radius, id}}, total_ms}}, timings = {...}}: `twinguard perceive`
+int l_perceive(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.perceive";
+  std::vector<std::string> known = {"inputs", "out", "intrinsics", "depth_scale", "trajectory", "background", "independent"};
+  for (const std::string& n : perception::param_names()) known.push_back(n);
+  lua_pushnil(L);
+  while (lua_next(L, 1) != 0) {
+    const std::string key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "";
+    if (std::find(known.begin(), known.end(), key) == known.end()) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw Error(std::string(fn) + ": unknown option '" + (key.empty() ? "(not a name)" : key) + "' (known: " + list + ")");
+    }
+    lua_pop(L, 1);
+  }
+  recorded::PerceiveOptions o;
+  o.inputs = string_list(L, 1, "inputs", fn);
+  o.background = string_list(L, 1, "background", fn);
+  o.out_dir = get_string(L, 1, "out", "", fn);
+  if (o.out_dir.empty()) throw Error(std::string(fn) + ": needs out = folder for the clusters and volumes");
+  o.intrinsics = get_string(L, 1, "intrinsics", "", fn);
+  o.trajectory = get_string(L, 1, "trajectory", "", fn);
+  o.depth_scale = get_number(L, 1, "depth_scale", 0.0, fn);
+  if (has_field(L, 1, "depth_scale") && !(o.depth_scale > 0)) throw Error(std::string(fn) + ": depth_scale must be > 0");
+  o.independent = get_bool(L, 1, "independent", false, fn);
+  for (const std::string& name : perception::param_names())
+    if (has_field(L, 1, name.c_str())) perception::set_param(o.params, name, get_number(L, 1, name.c_str(), 0.0, fn));
+  perception::validate(o.params);
+  const recorded::PerceiveResult r = recorded::perceive(o, nullptr);
+  lua_createtable(L, 0, 2);
+  lua_createtable(L, static_cast<int>(r.frames.size()), 0);
+  for (std::size_t f = 0; f < r.frames.size(); ++f) {
+    const recorded::FrameResult& fr = r.frames[f];
+    lua_createtable(L, 0, 5);
+    lua_pushstring(L, fr.input.c_str());
+    lua_setfield(L, -2, "input");
+    lua_pushinteger(L, fr.points);
+    lua_setfield(L, -2, "points");
+    lua_pushnumber(L, fr.total_ms);
+    lua_setfield(L, -2, "total_ms");
+    lua_createtable(L, static_cast<int>(fr.cluster_sizes.size()), 0);
+    for (std::size_t k = 0; k < fr.cluster_sizes.size(); ++k) {
+      lua_pushinteger(L, fr.cluster_sizes[k]);
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "clusters");
+    lua_createtable(L, static_cast<int>(fr.volumes.size()), 0);
+    for (std::size_t k = 0; k < fr.volumes.size(); ++k) {
+      lua_push_volume(L, fr.volumes[k]);
+      lua_pushinteger(L, fr.track_ids[k]);
+      lua_setfield(L, -2, "id");
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "volumes");
+    lua_rawseti(L, -2, static_cast<lua_Integer>(f + 1));
+  }
+  lua_setfield(L, -2, "frames");
+  push_timings(L, r.timings);
+  lua_setfield(L, -2, "timings");
+  return 1;
+}
+
+// tg.read_pcd(path) -> {points}, dropped: a PCD cloud through PCL's IO (non-finite points left out)
+int l_read_pcd(lua_State* L) {
+  const recorded::Cloud c = recorded::read_pcd(luaL_checkstring(L, 1));
+  push_points(L, c.points);
+  lua_pushinteger(L, c.dropped);
+  return 2;
+}
+
 }  // namespace
 
 void open_perception_bindings(lua_State* L) {
   lua_getglobal(L, "tg");
-  const luaL_Reg fns[] = {{"perception", guarded<l_perception>}, {nullptr, nullptr}};
+  const luaL_Reg fns[] = {{"perception", guarded<l_perception>},
+                          {"perceive", guarded<l_perceive>},
+                          {"read_pcd", guarded<l_read_pcd>},
+                          {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
   lua_pop(L, 1);
   const luaL_Reg methods[] = {{"update", guarded<perc_update>},     {"obstacles", guarded<perc_obstacles>},

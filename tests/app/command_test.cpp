@@ -9,6 +9,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/json.h"
+#include "geometry/distance.h"
+#include "report/png.h"
 #include "test_support.h"
 
 namespace tg::app {
@@ -326,6 +329,79 @@ assert(w6 == 640 and h6 == 480)
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"c/c.png", "c/d.png", "c/k.json"}) EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
   EXPECT_NE(read(d.path("c/k.json")).find("\"depth_scale\": 1000"), std::string::npos);
+  // The saved frame read back as recorded data: its world-frame volumes hold the box's centre,
+  // so intrinsics, pose and depth scale survive the round trip.
+  r = twinguard("perceive " + d.path("c/d.png") + " --intrinsics " + d.path("c/k.json") + " --out " + d.path("p"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const JsonValue vol = read_json_file(d.path("p/d_volumes.json"));
+  double nearest = 1e9;
+  const Vec3 box(0.8, 0, 0.85);
+  for (const JsonValue& v : vol.find("volumes")->array()) {
+    geometry::Volume g;
+    for (const JsonValue& q : v.find("points")->array()) g.points.emplace_back(q.array()[0].number(), q.array()[1].number(), q.array()[2].number());
+    g.radius = v.find("radius")->number();
+    geometry::DistanceInput in;
+    in.a = std::span<const Vec3>(&box, 1);
+    in.b = g.points;
+    in.radius_b = g.radius;
+    nearest = std::min(nearest, geometry::distance(in).distance);
+  }
+  EXPECT_LE(nearest, 0.0) << "the box's centre should be inside a perceived volume";
+}
+
+// Recorded frames through `twinguard perceive` and tg.perceive: a board in front of a wall,
+// the empty wall as background; then the bad inputs, each one line and a non-zero exit.
+TEST(Command, PerceiveRecordedFrames) {
+  test::TempDir d;
+  std::vector<std::uint16_t> wall(160 * 120, 2500), board = wall;
+  for (int v = 40; v < 80; ++v)
+    for (int u = 60; u < 100; ++u) board[static_cast<std::size_t>(v) * 160 + static_cast<std::size_t>(u)] = 1500;
+  report::write_png_gray16(d.path("bg.png"), 160, 120, wall.data());
+  report::write_png_gray16(d.path("f.png"), 160, 120, board.data());
+  const char* info = R"({"width": 160, "height": 120, "fx": 150, "fy": 150, "cx": 79.5, "cy": 59.5})";
+  d.file("bg.json", info);
+  d.file("f.json", info);
+  Result r = twinguard("perceive " + d.path("f.png") + " --background " + d.path("bg.png") + " --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("f.png: 160 x 120, 1600 foreground pixels"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", 1 clusters, 1 volumes"), std::string::npos) << r.out;
+  for (const char* f : {"o/f_clusters.pcd", "o/f_clusters.ply", "o/f_volumes.json", "o/f_overlay.png", "o/perceive.json"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
+  // The clusters file is a cloud again (PCD in, PCD out).
+  r = twinguard("perceive " + d.path("o/f_clusters.pcd") + " --out " + d.path("o2") + " --set voxel=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("1 clusters, 1 volumes"), std::string::npos) << r.out;
+  // From Lua.
+  const std::string lua = d.file("p.lua", "local r = tg.perceive{inputs = {'" + d.path("f.png") + "'}, background = '" +
+                                                d.path("bg.png") + "', out = tg.output('p'), tolerance = 0.1}\n"
+                                                "assert(#r.frames == 1 and #r.frames[1].clusters == 1 and #r.frames[1].volumes == 1)\n"
+                                                "assert(r.timings.total.count == 1)\n"
+                                                "local pts = tg.read_pcd(tg.output('p/f_clusters.pcd'))\n"
+                                                "assert(#pts == r.frames[1].clusters[1], #pts)\n");
+  r = twinguard("run " + lua + " --out " + d.path("l"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  // Bad input.
+  r = twinguard("perceive " + d.path("f.png"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: perceive needs --out DIR\n");
+  r = twinguard("perceive --out " + d.path("x"));
+  EXPECT_EQ(r.code, 2);
+  r = twinguard("perceive " + d.path("nothing.png") + " --out " + d.path("x"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: recorded frame not found: " + d.path("nothing.png") + "\n");
+  std::vector<std::uint8_t> rgb(160 * 120 * 3, 9);
+  report::write_png_rgb(d.path("c.png"), 160, 120, rgb.data());
+  r = twinguard("perceive " + d.path("c.png") + " --intrinsics " + d.path("f.json") + " --out " + d.path("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("c.png: a depth image must be a 16-bit single-channel (grey) PNG; this one is 8-bit RGB"), std::string::npos) << r.out;
+  r = twinguard("perceive " + d.file("bad.pcd", "garbage\n") + " --out " + d.path("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("bad.pcd:1: unknown header entry 'garbage'"), std::string::npos) << r.out;
+  r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --set tolerance=abc");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--set tolerance=abc: the value must be a number"), std::string::npos) << r.out;
+  r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --depth-scale 0");
+  EXPECT_EQ(r.code, 2);
 }
 
 TEST(Command, DefaultSceneInDynamicModeReturnsHome) {

@@ -1,0 +1,47 @@
+#pragma once
+// The perception chain on recorded data (`twinguard perceive`, tg.perceive): depth PNGs and
+// PCD clouds in, per frame the clusters (PCD and PLY, coloured and labelled), the volumes
+// (JSON) and an image of both over the depth frame (or a top view of a cloud) out.
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "geometry/volume.h"
+#include "perception/pipeline.h"
+
+namespace tg::recorded {
+
+struct PerceiveOptions {
+  std::vector<std::string> inputs;      // depth PNGs and PCD files, one frame each, in order
+  std::string intrinsics;               // JSON for every PNG without an X.json beside it
+  double depth_scale = 0.0;             // > 0: units per metre, overriding the JSON's
+  std::string trajectory;               // Redwood .log: the pose of the k-th depth frame
+  std::vector<std::string> background;  // depth PNGs of the scene without the obstacles
+  bool independent = false;             // frames are unrelated: no tracking from one to the next
+  perception::PerceptionParams params;
+  std::string out_dir;                  // required; created when missing
+};
+
+struct FrameResult {
+  std::string input, stem;
+  bool cloud_file = false;           // a PCD, not a depth image
+  long long valid_pixels = 0;        // depth frames: pixels with a measurement
+  long long foreground = 0;          // depth frames: pixels in front of the background
+  long long points = 0;              // cloud points after downsampling
+  long long dropped = 0;             // PCD: non-finite points left out
+  std::vector<int> cluster_sizes;    // points per cluster
+  std::vector<geometry::Volume> volumes;
+  std::vector<int> track_ids;
+  double total_ms = 0.0;
+};
+
+struct PerceiveResult {
+  std::vector<FrameResult> frames;
+  perception::PerceptionTimings timings;
+};
+
+// Runs the chain over the inputs and writes the files. tg::Error for bad input (a missing
+// file, wrong bit depth, sizes that do not match, missing intrinsics, a corrupt PCD).
+PerceiveResult perceive(const PerceiveOptions& options, std::ostream* log);
+
+}  // namespace tg::recorded

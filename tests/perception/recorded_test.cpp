@@ -1,0 +1,365 @@
+// Recorded data in: the JSON reader, 16-bit depth PNGs with intrinsics, trajectories, PCD
+// clouds through PCL's IO, the perceive run on a synthetic recording, every bad-input path,
+// and the real recordings of ../shared/data (Open3D's RGB-D frames, PCL's bunny).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "core/json.h"
+#include "geometry/distance.h"
+#include "recorded/perceive.h"
+#include "recorded/recorded.h"
+#include "report/png.h"
+#include "test_support.h"
+
+namespace tg {
+namespace {
+
+using test::error_of;
+namespace fs = std::filesystem;
+
+const char* kInfo320 = R"({"width": 320, "height": 240, "fx": 300, "fy": 300, "cx": 159.5, "cy": 119.5,
+  "depth_scale": 1000, "camera_to_world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
+
+// A wall 3 m away; with `box`, a 0.4 x 0.6 m board 2 m away in the middle of the view.
+std::vector<std::uint16_t> synthetic_depth(bool box) {
+  std::vector<std::uint16_t> mm(320 * 240, 3000);
+  if (box)
+    for (int v = 0; v < 240; ++v)
+      for (int u = 0; u < 320; ++u) {
+        const double x = (u - 159.5) / 300 * 2.0, y = (v - 119.5) / 300 * 2.0;
+        if (std::fabs(x) < 0.2 && std::fabs(y) < 0.3) mm[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)] = 2000;
+      }
+  for (int u = 0; u < 320; ++u) mm[static_cast<std::size_t>(u)] = 0;  // a row without measurements
+  return mm;
+}
+
+TEST(Json, ParsesDocuments) {
+  const JsonValue v = parse_json(R"({"a": [1, -2.5e1, true, null], "b": {"c": "x\"y\u0041"}, "e": []})", "t");
+  ASSERT_TRUE(v.is_object());
+  ASSERT_EQ(v.find("a")->array().size(), 4u);
+  EXPECT_EQ(v.find("a")->array()[1].number(), -25.0);
+  EXPECT_TRUE(v.find("a")->array()[2].boolean());
+  EXPECT_EQ(v.find("a")->array()[3].type(), JsonValue::Type::Null);
+  EXPECT_EQ(v.find("b")->find("c")->string(), "x\"yA");
+  EXPECT_TRUE(v.find("e")->array().empty());
+  EXPECT_EQ(v.find("zz"), nullptr);
+}
+
+TEST(Json, MalformedTextNamesLineAndColumn) {
+  EXPECT_EQ(error_of([] { parse_json("{\n  \"a\": 1,\n  \"b\" 2}", "cam.json"); }), "cam.json:3:7: expected ':' after the key \"b\"");
+  EXPECT_NE(error_of([] { parse_json("[1, 2", "x"); }).find("x:1:6: expected ',' or ']'"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_json("{} x", "x"); }).find("unexpected text after the document"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_json("\"abc", "x"); }).find("unterminated string"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_json("1e999", "x"); }).find("bad number"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_json(std::string(500, '['), "x"); }).find("nested too deeply"), std::string::npos);
+  EXPECT_NE(error_of([] { read_json_file("/nonexistent/cam.json"); }).find("cannot open"), std::string::npos);
+}
+
+TEST(Recorded, CameraInfoInBothFormats) {
+  test::TempDir dir;
+  const auto ours = recorded::read_camera_info(dir.file("a.json", R"({"width": 640, "height": 480, "fx": 525, "fy": 526,
+      "cx": 319.5, "cy": 239.5, "depth_scale": 5000,
+      "camera_to_world": [[0,-1,0,1],[1,0,0,2],[0,0,1,3],[0,0,0,1]]})"));
+  EXPECT_EQ(ours.camera.width, 640);
+  EXPECT_EQ(ours.camera.fy, 526);
+  EXPECT_EQ(ours.depth_scale, 5000);
+  EXPECT_TRUE(ours.has_pose);
+  EXPECT_TRUE(ours.camera.X_WC.translation().isApprox(Vec3(1, 2, 3)));
+  EXPECT_TRUE((ours.camera.X_WC.linear() * Vec3::UnitX()).isApprox(Vec3::UnitY()));
+  const auto o3d = recorded::read_camera_info(
+      dir.file("b.json", R"({"width": 640, "height": 480, "intrinsic_matrix": [525, 0, 0, 0, 520, 0, 319.5, 239.5, 1]})"));
+  EXPECT_EQ(o3d.camera.fx, 525);
+  EXPECT_EQ(o3d.camera.fy, 520);
+  EXPECT_EQ(o3d.camera.cy, 239.5);
+  EXPECT_EQ(o3d.depth_scale, 1000);
+  EXPECT_FALSE(o3d.has_pose);
+}
+
+TEST(Recorded, BadCameraInfoIsAClearError) {
+  test::TempDir dir;
+  auto err = [&](const std::string& text) {
+    const std::string p = dir.file("c.json", text);
+    return error_of([&] { recorded::read_camera_info(p); });
+  };
+  EXPECT_NE(err(R"({"width": 640, "height": 480})").find("no \"fx\""), std::string::npos);
+  EXPECT_NE(err(R"({"height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})").find("no \"width\""), std::string::npos);
+  EXPECT_NE(err(R"({"width": 64.5, "height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})").find("whole number"), std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "fx": 0, "fy": 1, "cx": 0, "cy": 0})").find("must be > 0"), std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "intrinsic_matrix": [1, 2, 3]})").find("9 numbers"), std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "fx": 1, "fy": 1, "cx": 0, "cy": 0, "depth_scale": -1})").find("depth_scale"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "fx": 1, "fy": 1, "cx": 0, "cy": 0,
+                   "camera_to_world": [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})").find("not a rigid transform"),
+            std::string::npos);
+  EXPECT_NE(err(R"([1, 2])").find("must be a JSON object"), std::string::npos);
+}
+
+TEST(Recorded, DepthPngRoundTripAndBadImages) {
+  test::TempDir dir;
+  const auto mm = synthetic_depth(true);
+  report::write_png_gray16(dir.path("d.png"), 320, 240, mm.data());
+  const auto info = recorded::read_camera_info(dir.file("d.json", kInfo320));
+  ASSERT_EQ(recorded::info_beside(dir.path("d.png")).value_or(""), dir.path("d.json"));
+  const auto f = recorded::read_depth_frame(dir.path("d.png"), info);
+  EXPECT_FLOAT_EQ(f.depth[160 * 1 + 120 * 320], 2.0f);
+  EXPECT_FLOAT_EQ(f.depth[5 + 120 * 320], 3.0f);
+  EXPECT_EQ(f.depth[7], 0.0f);
+  EXPECT_EQ(f.valid, 320 * 239);
+  // An 8-bit colour image is not a depth image.
+  std::vector<std::uint8_t> rgb(320 * 240 * 3, 100);
+  report::write_png_rgb(dir.path("c.png"), 320, 240, rgb.data());
+  EXPECT_NE(error_of([&] { recorded::read_depth_frame(dir.path("c.png"), info); }).find("must be a 16-bit single-channel (grey) PNG; this one is 8-bit RGB"),
+            std::string::npos);
+  // A size that differs from the intrinsics'.
+  std::vector<std::uint16_t> small(160 * 120, 1000);
+  report::write_png_gray16(dir.path("s.png"), 160, 120, small.data());
+  EXPECT_NE(error_of([&] { recorded::read_depth_frame(dir.path("s.png"), info); }).find("the image is 160 x 120 but its intrinsics"),
+            std::string::npos);
+  // Not a PNG, truncated PNG, missing file.
+  EXPECT_NE(error_of([&] { report::read_png_gray16(dir.file("t.png", "hello")); }).find("not a PNG file"), std::string::npos);
+  {
+    std::ifstream in(dir.path("d.png"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    dir.file("cut.png", bytes.substr(0, bytes.size() / 2));
+  }
+  EXPECT_NE(error_of([&] { report::read_png_gray16(dir.path("cut.png")); }).find("corrupt PNG"), std::string::npos);
+  EXPECT_NE(error_of([&] { report::read_png_gray16(dir.path("none.png")); }).find("cannot open"), std::string::npos);
+}
+
+TEST(Recorded, TrajectoryLog) {
+  test::TempDir dir;
+  const auto poses = recorded::read_trajectory_log(dir.file("t.log",
+      "0 0 1\n1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n1 1 2\n0 -1 0 0\n1 0 0 0\n0 0 1 2\n0 0 0 1\n"));
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_TRUE(poses[0].translation().isApprox(Vec3(0.5, 0, 0)));
+  EXPECT_TRUE(poses[1].translation().isApprox(Vec3(0, 0, 2)));
+  EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("a.log", "0 0 1\n1 0 0 0\n0 1 0 0\n")); })
+                .find("a.log:3: the file ends inside a 4x4 pose"), std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("b.log", "x y z\n")); }).find("b.log:1: expected a line of three"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("c.log", "\n")); }).find("no poses"), std::string::npos);
+}
+
+TEST(Recorded, PcdThroughPcl) {
+  test::TempDir dir;
+  const std::string ok = dir.file("ok.pcd",
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+      "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n1 2 3\nnan nan nan\n4 5 6\n");
+  const auto c = recorded::read_pcd(ok);
+  ASSERT_EQ(c.points.size(), 2u);
+  EXPECT_EQ(c.dropped, 1);
+  EXPECT_TRUE(c.points[1].isApprox(Vec3(4, 5, 6)));
+  // Written back (labelled, binary) and read again, as PCD and PLY.
+  recorded::write_labelled_cloud(dir.path("w.pcd"), c.points, {1, 2});
+  EXPECT_EQ(recorded::read_pcd(dir.path("w.pcd")).points.size(), 2u);
+  recorded::write_labelled_cloud(dir.path("w.ply"), c.points, {1, 2});
+  EXPECT_GT(fs::file_size(dir.path("w.ply")), 50u);
+  EXPECT_NE(error_of([&] { recorded::write_labelled_cloud(dir.path("w.txt"), c.points, {1, 2}); }).find(".pcd or .ply"),
+            std::string::npos);
+  // Corrupt: short data, no x y z fields, garbage, missing.
+  EXPECT_NE(error_of([&] {
+              recorded::read_pcd(dir.file("short.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                                                       "COUNT 1 1 1\nWIDTH 10\nHEIGHT 1\nPOINTS 10\nDATA ascii\n1 2 3\n4 5\n"));
+            }).find("short.pcd: PCL cannot read it"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              recorded::read_pcd(dir.file("rgb.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS intensity\nSIZE 4\nTYPE F\nCOUNT 1\n"
+                                                     "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n7\n"));
+            }).find("no x, y, z fields"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_pcd(dir.file("junk.pcd", "not a cloud at all\n")); })
+                .find("junk.pcd:1: unknown header entry 'not' (not a PCD file?)"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_pcd(dir.file("e.pcd", "")); }).find("ends before the header's DATA line"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              recorded::read_pcd(dir.file("s.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n"));
+            }).find("s.pcd:3: SIZE has 2 entries for 3 fields"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              recorded::read_pcd(dir.file("neg.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH -3\nDATA ascii\n"));
+            }).find("WIDTH must be a whole number"),
+            std::string::npos);
+  // A binary cloud cut short.
+  {
+    std::ifstream in(dir.path("w.pcd"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    dir.file("cut.pcd", bytes.substr(0, bytes.size() - 10));
+  }
+  EXPECT_NE(error_of([&] { recorded::read_pcd(dir.path("cut.pcd")); }).find("is too short for 2 points of 20 bytes"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_pcd(dir.path("none.pcd")); }).find("cannot open"), std::string::npos);
+  // A non-finite point handed to the chain directly is refused.
+  perception::Perception perc;
+  const std::vector<Vec3> bad = {Vec3(0, 0, 1), Vec3(NAN, 0, 1)};
+  EXPECT_NE(error_of([&] { perc.update_points(bad, {}); }).find("point 1 of the cloud is not finite"), std::string::npos);
+}
+
+// A recording of a board in front of a wall, with the empty wall as background: one cluster,
+// one volume that covers every board point, and every file written.
+TEST(Recorded, PerceiveFindsTheBoardOverTheBackground) {
+  test::TempDir dir;
+  const auto bg = synthetic_depth(false), fg = synthetic_depth(true);
+  report::write_png_gray16(dir.path("bg.png"), 320, 240, bg.data());
+  report::write_png_gray16(dir.path("f1.png"), 320, 240, fg.data());
+  report::write_png_gray16(dir.path("f2.png"), 320, 240, fg.data());
+  dir.file("bg.json", kInfo320);
+  dir.file("f1.json", kInfo320);
+  dir.file("f2.json", kInfo320);
+  recorded::PerceiveOptions o;
+  o.inputs = {dir.path("f1.png"), dir.path("f2.png")};
+  o.background = {dir.path("bg.png")};
+  o.out_dir = dir.path("out");
+  const auto r = recorded::perceive(o, nullptr);
+  ASSERT_EQ(r.frames.size(), 2u);
+  for (const auto& f : r.frames) {
+    ASSERT_EQ(f.cluster_sizes.size(), 1u) << f.input;
+    ASSERT_EQ(f.volumes.size(), 1u);
+    EXPECT_GT(f.foreground, 1000);
+    EXPECT_EQ(f.track_ids[0], 1);  // tracked from one frame to the next
+  }
+  // The board's corners (2 m away) lie inside the volume (points + radius).
+  const auto& v = r.frames[1].volumes[0];
+  for (const Vec3& corner : {Vec3(-0.19, -0.29, 2), Vec3(0.19, 0.29, 2), Vec3(0.19, -0.29, 2), Vec3(0, 0, 2)}) {
+    double d = 1e9;
+    geometry::DistanceInput in;
+    in.a = std::span<const Vec3>(&corner, 1);
+    in.b = v.points;
+    in.radius_b = v.radius;
+    d = geometry::distance(in).distance;
+    EXPECT_LE(d, 0.0) << corner.transpose();
+  }
+  for (const char* f : {"f1_clusters.pcd", "f1_clusters.ply", "f1_volumes.json", "f1_overlay.png", "f2_overlay.png", "perceive.json"})
+    EXPECT_TRUE(fs::exists(dir.path("out/") + f)) << f;
+  const auto back = recorded::read_pcd(dir.path("out/f1_clusters.pcd"));
+  EXPECT_EQ(static_cast<int>(back.points.size()), r.frames[0].cluster_sizes[0]);
+  const JsonValue vol = read_json_file(dir.path("out/f1_volumes.json"));
+  EXPECT_EQ(vol.find("volumes")->array().size(), 1u);
+  const JsonValue sum = read_json_file(dir.path("out/perceive.json"));
+  EXPECT_EQ(sum.find("timings")->find("total")->find("count")->number(), 2.0);
+  // Without the background, the wall is an obstacle too.
+  o.background.clear();
+  o.inputs = {dir.path("f1.png")};
+  o.out_dir = dir.path("out2");
+  EXPECT_EQ(recorded::perceive(o, nullptr).frames[0].cluster_sizes.size(), 2u);
+}
+
+TEST(Recorded, PerceiveBadInput) {
+  test::TempDir dir;
+  const auto fg = synthetic_depth(true);
+  report::write_png_gray16(dir.path("f.png"), 320, 240, fg.data());
+  recorded::PerceiveOptions o;
+  o.out_dir = dir.path("out");
+  o.inputs = {dir.path("f.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("no camera intrinsics: give --intrinsics"), std::string::npos);
+  o.intrinsics = dir.file("k.json", R"({"width": 640, "height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})");
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("the image is 320 x 240 but its intrinsics"), std::string::npos);
+  o.intrinsics = dir.file("k2.json", kInfo320);
+  o.trajectory = dir.file("t.log", "0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  o.inputs = {dir.path("f.png"), dir.path("f.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("has 1 poses, too few for depth frame 2"), std::string::npos);
+  o.trajectory.clear();
+  std::vector<std::uint16_t> small(160 * 120, 1000);
+  report::write_png_gray16(dir.path("s.png"), 160, 120, small.data());
+  o.intrinsics.clear();
+  dir.file("f.json", kInfo320);
+  dir.file("s.json", R"({"width": 160, "height": 120, "fx": 150, "fy": 150, "cx": 80, "cy": 60})");
+  o.inputs = {dir.path("f.png"), dir.path("s.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("but the frames before it (and the background) are 320 x 240"),
+            std::string::npos);
+  o.inputs = {dir.file("x.jpg", "x")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("unknown input type '.jpg'"), std::string::npos);
+  o.inputs = {dir.path("missing.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("cannot open"), std::string::npos);
+  o.inputs.clear();
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("no input files"), std::string::npos);
+  EXPECT_NE(error_of([&] { perception::PerceptionParams p; perception::set_param(p, "tolerence", 1); }).find("unknown parameter 'tolerence'"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { perception::PerceptionParams p; perception::set_param(p, "min_points", 2.5); }).find("whole number"),
+            std::string::npos);
+}
+
+// Open3D's RGB-D frames (Redwood living room, 640 x 480, millimetres) with their trajectory: the
+// world-frame clouds of consecutive frames lie on one another, so intrinsics, depth scale and
+// pose convention are read right.
+TEST(RecordedShared, Open3dFramesAlignInTheWorld) {
+  TG_REQUIRE_SHARED(data, "open3d-rgbd");
+  const auto info = recorded::read_camera_info(data + "/camera_primesense.json");
+  const auto poses = recorded::read_trajectory_log(data + "/RGBD/trajectory.log");
+  ASSERT_GE(poses.size(), 5u);
+  perception::PerceptionParams p;
+  p.voxel = 0.03;
+  auto cloud = [&](int k, const Pose& X) {
+    auto f = recorded::read_depth_frame(data + "/RGBD/depth/0000" + std::to_string(k) + ".png", info);
+    EXPECT_GT(f.valid, 200000);
+    f.camera.X_WC = X;
+    perception::Perception perc(p);
+    perc.begin_background(1);
+    perc.no_background(0, f.camera.width, f.camera.height);
+    const perception::DepthView v = f.view();
+    perc.update(std::span<const perception::DepthView>(&v, 1), {});
+    EXPECT_GE(perc.clusters().cluster_count(), 1);
+    return perc.cloud();
+  };
+  const std::vector<Vec3> a = cloud(0, poses[0]), b = cloud(4, poses[4]), wrong = cloud(4, poses[0]);
+  auto median_gap = [&](const std::vector<Vec3>& q) {
+    std::vector<double> d;
+    for (std::size_t i = 0; i < q.size(); i += 7) {
+      double best = 1e9;
+      for (const Vec3& r : a) best = std::min(best, (q[i] - r).squaredNorm());
+      d.push_back(std::sqrt(best));
+    }
+    std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+    return d[d.size() / 2];
+  };
+  const double with_pose = median_gap(b), without = median_gap(wrong);
+  EXPECT_LT(with_pose, 0.015) << "frames 0 and 4 should overlap in the world frame";
+  EXPECT_GT(without, 1.5 * with_pose) << "frame 4 under frame 0's pose should not fit as well";
+  // The chain as `twinguard perceive` runs it, through to files.
+  test::TempDir dir;
+  recorded::PerceiveOptions o;
+  o.inputs = {data + "/RGBD/depth/00000.png", data + "/RGBD/depth/00001.png"};
+  o.intrinsics = data + "/camera_primesense.json";
+  o.trajectory = data + "/RGBD/trajectory.log";
+  o.params.voxel = 0.03;
+  o.params.cluster.tolerance = 0.04;
+  o.out_dir = dir.path("out");
+  const auto r = recorded::perceive(o, nullptr);
+  ASSERT_EQ(r.frames.size(), 2u);
+  EXPECT_GE(r.frames[0].cluster_sizes.size(), 3u) << "walls, sofa, floor are apart at 4 cm";
+  EXPECT_TRUE(fs::exists(dir.path("out/00001_overlay.png")));
+}
+
+TEST(RecordedShared, BunnyCloud) {
+  TG_REQUIRE_SHARED(data, "pcl-bun0/bun0.pcd");
+  const auto c = recorded::read_pcd(data);
+  ASSERT_EQ(c.points.size(), 397u);
+  EXPECT_EQ(c.dropped, 0);
+  Vec3 lo = c.points[0], hi = c.points[0];
+  for (const Vec3& q : c.points) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  EXPECT_NEAR((hi - lo).maxCoeff(), 0.155, 0.02);  // the bunny is about 15 cm across
+  perception::PerceptionParams p;
+  p.voxel = 0;
+  p.cluster = {0.02, 20, 1000000};
+  perception::Perception perc(p);
+  perc.update_points(c.points, {});
+  ASSERT_EQ(perc.clusters().cluster_count(), 1);
+  ASSERT_EQ(perc.obstacles().size(), 1u);
+  // Every point of the bunny is inside its volume.
+  for (const Vec3& q : c.points) {
+    geometry::DistanceInput in;
+    in.a = std::span<const Vec3>(&q, 1);
+    in.b = perc.obstacles()[0].points;
+    in.radius_b = perc.obstacles()[0].radius;
+    EXPECT_LE(geometry::distance(in).distance, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace tg
