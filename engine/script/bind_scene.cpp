@@ -1,6 +1,7 @@
 // tg.* functions that declare parameters, assemble the scene spec and record metrics.
 #include <filesystem>
 
+#include "core/json.h"
 #include "model/urdf_loader.h"
 #include "script/lua_support.h"
 
@@ -102,6 +103,36 @@ int l_param_info(lua_State* L) {
     lua_setfield(L, -2, "doc");
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
   }
+  return 1;
+}
+
+void push_json(lua_State* L, const JsonValue& v) {
+  luaL_checkstack(L, 4, "tg.read_json: document nested too deeply");
+  switch (v.type()) {
+    case JsonValue::Type::Null: lua_pushnil(L); break;
+    case JsonValue::Type::Bool: lua_pushboolean(L, v.boolean()); break;
+    case JsonValue::Type::Number: lua_pushnumber(L, v.number()); break;
+    case JsonValue::Type::String: lua_pushlstring(L, v.string().data(), v.string().size()); break;
+    case JsonValue::Type::Array:
+      lua_createtable(L, static_cast<int>(v.array().size()), 0);
+      for (std::size_t i = 0; i < v.array().size(); ++i) {
+        push_json(L, v.array()[i]);
+        lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+      }
+      break;
+    case JsonValue::Type::Object:
+      lua_createtable(L, 0, static_cast<int>(v.members().size()));
+      for (const auto& [key, member] : v.members()) {
+        push_json(L, member);
+        lua_setfield(L, -2, key.c_str());
+      }
+      break;
+  }
+}
+
+// tg.read_json(path) -> value: objects become tables with string keys, arrays lists, null nil
+int l_read_json(lua_State* L) {
+  push_json(L, read_json_file(luaL_checkstring(L, 1)));
   return 1;
 }
 
@@ -285,7 +316,7 @@ void open_scene_bindings(lua_State* L) {
                           {"add_prop", guarded<l_add_prop>}, {"physics", guarded<l_physics>},
                           {"compile", guarded<l_compile>}, {"metric", guarded<l_metric>},
                           {"log", guarded<l_log>},         {"param_info", guarded<l_param_info>},
-                          {"wall_time", guarded<l_wall_time>},
+                          {"wall_time", guarded<l_wall_time>}, {"read_json", guarded<l_read_json>},
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
                           {nullptr, nullptr}};
