@@ -26,7 +26,7 @@ Usage:
   twinguard --version
 
 Commands:
-  run          Run a scene script (default: scenes/dual_arm_tour.lua).
+  run          Run a scene script (default: scenes/coexistence.lua, paper 4.5).
   optimize     Tune the scene's tunable parameters with the genetic algorithm
                (scripts/ga.lua); defaults: 50 generations of 100, 2 threads.
   sweep        Run the scene's episode over a grid (or a random sample) of parameters;

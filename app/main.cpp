@@ -45,7 +45,7 @@ std::string default_out_dir(const std::string& scene) {
 int run(const tg::app::Command& cmd) {
   const std::string root = project_root();
   std::string scene = cmd.scene;
-  if (scene.empty()) scene = (fs::path(root) / "scenes" / "dual_arm_tour.lua").string();
+  if (scene.empty()) scene = (fs::path(root) / "scenes" / "coexistence.lua").string();
   if (!fs::exists(scene)) {
     std::cerr << "twinguard: scene file not found: " << scene << "\n";
     return 2;

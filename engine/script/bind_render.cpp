@@ -527,7 +527,23 @@ int l_video(lua_State* L) {
   if (!(every >= 0 && every < 1e7)) throw Error("tg.video: every must be a number of steps >= 1");
   rc.video_every = static_cast<int>(every);
   rc.video_path = file;
+  rc.video_done = false;
   return 0;
+}
+
+// tg.video_stop() -> frames: finishes the video now (tg.video's or --video's); later steps of
+// any simulation add nothing to it (a scene's second episode, say)
+int l_video_stop(lua_State* L) {
+  RenderCache& rc = render_state(L);
+  lua_Integer frames = 0;
+  if (rc.video) {
+    frames = rc.video->frames();
+    rc.video_note = rc.video->path() + " (" + std::to_string(rc.video->frames()) + " frames)";
+    rc.video.reset();
+  }
+  rc.video_done = true;
+  lua_pushinteger(L, frames);
+  return 1;
 }
 
 template <class T>
@@ -590,11 +606,13 @@ void after_step(lua_State* L, const world::State& state) {
     write_view(L, state, rt.options().frames_dir + name, true);
   }
   const std::string& video = rt.options().video_path.empty() ? rc.video_path : rt.options().video_path;
-  if (!video.empty() && state.steps() % video_every(rc, state) == 0) write_video_frame(L, rc, state, video);
+  if (!video.empty() && !rc.video_done && state.steps() % video_every(rc, state) == 0)
+    write_video_frame(L, rc, state, video);
 }
 
 std::string close_video_file(lua_State* L) {
   const auto& rc = runtime_of(L).impl().render;
+  if (rc && !rc->video && !rc->video_note.empty()) return rc->video_note;
   if (!rc || !rc->video) return "";
   const std::string note = rc->video->path() + " (" + std::to_string(rc->video->frames()) + " frames)";
   rc->video.reset();
@@ -604,6 +622,7 @@ std::string close_video_file(lua_State* L) {
 void open_render_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"camera", guarded<l_camera>}, {"screenshot", guarded<l_screenshot>},
                           {"view", guarded<l_view>},     {"video", guarded<l_video>},
+                          {"video_stop", guarded<l_video_stop>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
   const luaL_Reg cam[] = {{"capture", guarded<camera_capture>},         {"render", guarded<camera_render>},

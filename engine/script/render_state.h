@@ -55,6 +55,8 @@ struct RenderCache {
   std::unique_ptr<report::VideoWriter> video;
   std::string video_path;  // from tg.video (--video wins)
   int video_every = 0;     // steps per video frame (0: a real-time 30 fps video)
+  bool video_done = false;  // tg.video_stop: no more frames, even with --video
+  std::string video_note;   // "PATH (N frames)" of a video finished early
   render::Frame view_frame;
   std::vector<std::weak_ptr<FrameSetListener>> listeners;
   std::unique_ptr<world::Proximity> overlay_proximity;

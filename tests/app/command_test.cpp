@@ -35,6 +35,8 @@ Result twinguard(const std::string& args, const std::string& env = "") {
   return r;
 }
 
+std::string tour() { return test::root_path("scenes/dual_arm_tour.lua"); }
+
 std::string read(const std::string& path) {
   std::ifstream in(path);
   std::stringstream s;
@@ -92,15 +94,15 @@ TEST(Command, MalformedUrdfNamesFileAndElement) {
 
 TEST(Command, BadParameterValueExitsOne) {
   test::TempDir d;
-  const Result r = twinguard("run --set speed=7 --set mode=kinematic --out " + d.path("out"));
+  const Result r = twinguard("run " + tour() + " --set speed=7 --set mode=kinematic --out " + d.path("out"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("--set speed=7: parameter 'speed'"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("out of range [0.05, 1]"), std::string::npos) << r.out;
 }
 
-TEST(Command, DefaultSceneRunsAndWritesItsResults) {
+TEST(Command, TourRunsAndWritesItsResults) {
   test::TempDir d;
-  const Result r = twinguard("run --set mode=kinematic --seed 3 --out " + d.path("res"));
+  const Result r = twinguard("run " + tour() + " --set mode=kinematic --seed 3 --out " + d.path("res"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("dual_arm_tour: finished"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("results in " + d.path("res")), std::string::npos) << r.out;
@@ -297,11 +299,11 @@ TEST(Command, ScreenshotAndCameraImages) {
   test::TempDir d;
   // Mesa's llvmpipe keeps JIT allocations that LeakSanitizer (sanitizer builds) reports as leaks.
   const std::string env = "ASAN_OPTIONS=detect_leaks=0";
-  Result r = twinguard("run --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"), env);
+  Result r = twinguard("run " + tour() + " --set mode=kinematic --set timeout=1 --screenshot " + d.path("shot.png") + " --out " + d.path("o"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(d.path("shot.png")));
   // A frame sequence: 1 s at 1 kHz, every 250 steps -> frames at steps 250, 500, 750, 1000.
-  r = twinguard("run --set mode=kinematic --set timeout=1 --frames " + d.path("frames") + " --every 250 --out " + d.path("o2"), env);
+  r = twinguard("run " + tour() + " --set mode=kinematic --set timeout=1 --frames " + d.path("frames") + " --every 250 --out " + d.path("o2"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(std::filesystem::exists(d.path("frames/frame_000003.png")));
   EXPECT_FALSE(std::filesystem::exists(d.path("frames/frame_000004.png")));
@@ -404,9 +406,9 @@ TEST(Command, PerceiveRecordedFrames) {
   EXPECT_EQ(r.code, 2);
 }
 
-TEST(Command, DefaultSceneInDynamicModeReturnsHome) {
+TEST(Command, TourInDynamicModeReturnsHome) {
   test::TempDir d;
-  const Result r = twinguard("run --quiet --out " + d.path("res"));
+  const Result r = twinguard("run " + tour() + " --quiet --out " + d.path("res"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string metrics = read(d.path("res/metrics.json"));
   EXPECT_NE(metrics.find("\"finished\": true"), std::string::npos) << metrics;
@@ -417,11 +419,11 @@ TEST(Command, VideoOfARun) {
   test::TempDir d;
   const std::string env = "ASAN_OPTIONS=detect_leaks=0";
   // 1 s at 1 kHz, a real-time 30 fps video: a frame every 33 steps.
-  Result r = twinguard("run --set mode=kinematic --set timeout=1 --video " + d.path("tour.mp4") + " --out " + d.path("o"), env);
+  Result r = twinguard("run " + tour() + " --set mode=kinematic --set timeout=1 --video " + d.path("tour.mp4") + " --out " + d.path("o"), env);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("video " + d.path("tour.mp4") + " (30 frames)"), std::string::npos) << r.out;
   EXPECT_GT(std::filesystem::file_size(d.path("tour.mp4")), 1000u);
-  r = twinguard("run --set mode=kinematic --set timeout=1 --video " + d.path("tour.gif") + " --out " + d.path("o2"), env);
+  r = twinguard("run " + tour() + " --set mode=kinematic --set timeout=1 --video " + d.path("tour.gif") + " --out " + d.path("o2"), env);
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("cannot write video '" + d.path("tour.gif") + "': unknown video format (use .mp4 or .avi)"),
             std::string::npos)
@@ -454,6 +456,60 @@ TEST(Command, Fig8ObjectsBecomeThreeVolumes) {
   EXPECT_NE(read(d.path("f8/metrics.json")).find("\"clusters\": 3"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(d.path("f8/fig8_side.png")));
   EXPECT_TRUE(std::filesystem::exists(d.path("f8/fig8_top.png")));
+}
+
+}  // namespace
+}  // namespace tg::app
+
+namespace tg::app {
+namespace {
+
+// The default scene, coexistence (paper 4.5), shortened: the worker comes, holds a hand in the
+// left arm's path for 1.5 s and leaves; the whole chain runs every step and the controller sees
+// only perceived volumes. The acceptance figures: no contact, back on the trajectory, limits kept.
+TEST(Command, CoexistenceShortRunMeetsTheAcceptance) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  test::TempDir d;
+  const Result r = twinguard("run --set duration=13 --set hold=1.5 --set compare=false --set video=false --set screens=2 --out " +
+                                 d.path("co"),
+                             "ASAN_OPTIONS=detect_leaks=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("coexistence (GA optimized): nearest true distance"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("report in " + d.path("co") + "/report.md"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("co/metrics.json")).find("metrics");
+  const double d_true = m.find("min_true_distance_m")->number(), d_perc = m.find("min_perceived_distance_m")->number();
+  EXPECT_GT(d_true, 0.0) << "a link touched the worker";
+  EXPECT_LT(d_true, 0.5) << "the worker should come close to the arm";
+  EXPECT_LT(d_perc, 0.5) << "the perceived worker should come within the avoidance zone";
+  EXPECT_TRUE(m.find("limits_ok")->boolean());
+  EXPECT_LE(m.find("max_joint_speed_ratio")->number(), 1.0);
+  EXPECT_GT(m.find("avoidance_time_s")->number(), 0.2);
+  EXPECT_GE(m.find("recurrence")->number(), 1.0);
+  ASSERT_TRUE(m.find("return_time_s")->is_number()) << "the avoidance was still on at the end";
+  EXPECT_LT(m.find("return_time_s")->number(), 5.0);
+  EXPECT_GT(m.find("real_time_factor")->number(), 0.0);
+  EXPECT_EQ(m.find("perception_total_ms")->array().size(), 3u);  // mean, std, worst
+  EXPECT_GT(m.find("camera_frames")->number(), 13 * 30 - 2);
+  for (const char* f : {"co/report.md", "co/trace.csv", "co/plots/fig14b_x.png", "co/plots/fig14b_y.png", "co/plots/distances.png",
+                        "co/plots/timings.png", "co/screens/screen_01.png", "co/screens/screen_02.png"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
+  const std::string trace = read(d.path("co/trace.csv"));
+  EXPECT_NE(trace.substr(0, 400).find("perceived_distance"), std::string::npos);
+  const std::string report = read(d.path("co/report.md"));
+  EXPECT_NE(report.find("No link touched a person."), std::string::npos) << report;
+}
+
+TEST(Command, CoexistenceBadParameters) {
+  test::TempDir d;
+  Result r = twinguard("run --set humans=5 --out " + d.path("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("parameter 'humans'"), std::string::npos) << r.out;
+  r = twinguard("run --set params_file=" + d.file("bad.json", "{\"parameters\": {\"kp_s\": 1}}") + " --out " + d.path("y"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("parameters.w_s is missing or not a number"), std::string::npos) << r.out;
+  r = twinguard("run --set params_file=" + d.path("none.json") + " --out " + d.path("z"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("none.json: cannot open"), std::string::npos) << r.out;
 }
 
 }  // namespace

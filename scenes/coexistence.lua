@@ -1,0 +1,392 @@
+-- Human-robot coexistence (paper section 4.5), the twin end to end: the left arm's flange
+-- follows a rectangle over the table, the right arm keeps parallel to it, and a worker walks
+-- up to the table, puts a hand into the left arm's path for a while and leaves. Every step runs
+-- the whole chain: the cameras (three 320 x 240 or one 640 x 480, 30 Hz, sensor noise) ->
+-- background subtraction -> robot self-filter -> cloud -> clusters -> tracked volumes ->
+-- link distances -> tasks and the damped pseudo-inverse at 1 kHz -> joint velocities ->
+-- physics. The controller sees only the perceived volumes, never the simulated humans.
+--
+-- Parameters: the set that the genetic algorithm found on scenes/step_pole.lua
+-- (docs/figures/ga_best_xi.json), transferred as the paper does: its step task drives the
+-- leading arm's trajectory task, its keep-parallel the follower, its avoidance both arms.
+-- `--set params=manual` uses the paper's manual set, `--set params_file=best.json` the result
+-- of any `twinguard optimize` run; single gains can still be overridden (`--set kp_a=0.2`).
+--
+-- With --out DIR: metrics.json, trace.csv, plots/ (Fig. 14b trajectories of both parameter
+-- sets, distances and weights, timings), screens/ (a Fig. 15-style sequence), coexistence.mp4
+-- and report.md, which states the figures in words.
+local dual_arm = require("dual_arm")
+local cameras = require("cameras")
+
+local mode = tg.param("mode", { default = "dynamic", choices = { "dynamic", "kinematic" }, doc = "physics mode" })
+local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc = "simulated time (s)" })
+local setup = tg.param("setup", { default = "three", choices = { "three", "single" },
+                                  doc = "cameras: three 320 x 240 or one 640 x 480 (paper 4.2.2)" })
+local noise = tg.param("noise", { default = true, doc = "sensor noise model on the cameras" })
+local humans = tg.param("humans", { default = 1, min = 0, max = 3, integer = true,
+                                    doc = "people: the first blocks the left arm, the others walk past" })
+local path = tg.param("path", { default = "front", choices = { "front", "left", "diagonal" },
+                                doc = "where the worker comes from" })
+local speed = tg.param("human_speed", { default = 1.2, min = 0.2, max = 2.5, doc = "walking speed (m/s)" })
+local hold = tg.param("hold", { default = 4.0, min = 0, max = 60, doc = "time the hand stays in the path (s)" })
+local arrive = tg.param("arrive", { default = 3.0, min = 0, max = 60, doc = "time the worker sets off (s)" })
+local jitter = tg.param("jitter", { default = 0.0, min = 0, max = 1,
+  doc = "seeded variation of start, stand and reach points (m), of the times (x 2 s) and of the speed (x 0.5)" })
+local set_name = tg.param("params", { default = "ga", choices = { "ga", "manual" }, doc = "controller parameter set" })
+local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (twinguard optimize's best.json)" })
+local compare = tg.param("compare", { default = true,
+  doc = "also run the other parameter set (no video) for the Fig. 14b comparison" })
+local video = tg.param("video", { default = true, doc = "write coexistence.mp4 (with --out)" })
+local screens = tg.param("screens", { default = 6, min = 0, max = 100, integer = true, doc = "screenshots in screens/" })
+local inflate = tg.param("inflate", { default = 0.05, min = 0, max = 0.5,
+  doc = "margin (m) added to every perceived volume: sensor noise plus a hand's travel over a frame and the tracking lag" })
+local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, integer = true, doc = "trace row every N steps" })
+
+-- The parameter sets.
+local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
+local function load_set(name)
+  if name == "manual" then return MANUAL, "manual (paper)" end
+  local file = params_file ~= "" and params_file or tg.root() .. "/docs/figures/ga_best_xi.json"
+  local doc = tg.read_json(file)
+  if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
+    error(file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
+  end
+  local set = {}
+  for k, v in pairs(MANUAL) do
+    set[k] = doc.parameters[k]
+    if type(set[k]) ~= "number" then error(file .. ": parameters." .. k .. " is missing or not a number") end
+  end
+  return set, params_file ~= "" and ("from " .. params_file) or "GA optimized"
+end
+local main_set, main_label = load_set(set_name)
+-- Single gains from the command line override the chosen set (declared with its values as defaults).
+local bounds = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
+                 ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 } }
+for _, k in ipairs { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" } do
+  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2],
+                              doc = "controller parameter (default: from the chosen set)" })
+end
+local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")
+
+-- The cell and the people.
+dual_arm.build { mode = mode }
+local rng_state = tg.seed()
+local function rand()  -- a small LCG so that variants depend on --seed only
+  rng_state = (rng_state * 1103515245 + 12345) % 2147483648
+  return rng_state / 2147483648
+end
+local function j(scale) return (2 * rand() - 1) * jitter * scale end
+local starts = { front = { 3.2, 0.6 }, left = { 1.5, 2.8 }, diagonal = { 2.8, -1.9 } }
+local plan = {}
+for i = 1, humans do
+  local s = i == 1 and starts[path] or (i == 2 and { 2.4, -2.8 } or { 2.6, 2.8 })
+  plan[i] = { name = i == 1 and "worker" or ("passer_" .. (i - 1)), start = { s[1] + j(0.3), s[2] + j(0.3) } }
+  tg.add_human { name = plan[i].name, height = i == 1 and 1.75 or 1.68, xyz = { plan[i].start[1], plan[i].start[2], 0 },
+                 heading_deg = 180, color = i == 1 and nil or { 0.3, 0.45, 0.7, 1 } }
+end
+local worker_plan = {
+  stand = { 1.45 + j(0.08), 0.40 + j(0.1) },
+  reach = { 0.86 + j(0.05), 0.32 + j(0.06), 1.15 + j(0.05) },
+  away = { 3.0, -1.6 },
+  set_off = arrive + math.abs(j(2.0)),
+  speed = speed * (1 + j(0.5)),
+  hold = hold + j(2.0),
+}
+
+local model = tg.compile()
+local limits = model:limits()
+
+-- One episode with one parameter set; returns its signals and figures.
+local function episode(p, opts)
+  local sim = model:new_state()
+  sim:set_q(dual_arm.home, "left")
+  sim:set_q(dual_arm.home, "right")
+  local cams = setup == "three" and cameras.three { noise = noise, seed = tg.seed() } or
+                 { cameras.single { noise = noise, seed = tg.seed() } }
+  local perc = tg.perception(sim, cams, { inflate = inflate })
+  if opts.video then tg.video(tg.output("coexistence.mp4"), { width = 640, height = 480 }) end
+
+  -- The leading arm's rectangle over the table (flange orientation held), 10 s a lap.
+  local start = sim:link_pose("left_tool")
+  local corners = { { 0.55, 0.15, 1.15 }, { 0.80, 0.15, 1.15 }, { 0.80, 0.45, 1.15 }, { 0.55, 0.45, 1.15 } }
+  local poses, times = { start }, { 0.0 }
+  local t, lap = 2.0, { 3.0, 2.0, 3.0, 2.0 }
+  poses[2], times[2] = { xyz = corners[1], quat = start.quat }, t
+  while t < duration + 10 do
+    for k = 2, 5 do
+      t = t + lap[k - 1]
+      poses[#poses + 1], times[#times + 1] = { xyz = corners[(k - 1) % 4 + 1], quat = start.quat }, t
+    end
+  end
+  -- 5 % below the iiwa's joint speed limits: in dynamic mode the joint servos overshoot a
+  -- command at the limit by about 1 %.
+  local ctl = tg.controller(model, { velocity_scale = 0.95 })
+  ctl:pose_task { name = "traj", link = "left_tool", kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
+                  reference = { kind = "waypoints", poses = poses, times = times } }
+  ctl:keep_parallel { name = "keep", link = "right_tool", other = "left_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
+  ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
+  ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
+
+  -- The people's day.
+  local leave_at = 0
+  for i, h in ipairs(plan) do
+    local human = sim:human(h.name)
+    if i == 1 then
+      human:stand(worker_plan.set_off)
+      human:walk_to(worker_plan.stand, worker_plan.speed)
+      human:turn(180, 0.6)
+      human:reach("right", worker_plan.reach, 2.0)
+      human:stand(math.max(0, worker_plan.hold))
+      human:lower("right", 0.8)
+      leave_at = human:leave(worker_plan.away, worker_plan.speed)
+    else
+      human:stand(2.0 + 3.0 * i)
+      human:leave(i == 2 and { 2.2, 2.8 } or { 2.4, -2.8 }, 1.0)
+    end
+  end
+
+  local r = { t = {}, ref_x = {}, ref_y = {}, act_x = {}, act_y = {}, d_true = {}, d_perc = {}, w_left = {}, w_right = {},
+              perc_ms = {}, perc_t = {} }
+  local min_true, min_true_link, min_perc = math.huge, "", math.huge
+  local sum_out, n_out, sum_in, n_in = { 0, 0 }, 0, { 0, 0 }, 0
+  local recurrences, avoid_time, was_active, last_off = 0, 0.0, false, 0.0
+  local limits_ok, max_speed = true, 0.0
+  local obstacles, frames_seen, last_perc_total = {}, 0, 0.0
+  local errs, calm = {}, {}  -- left error per trace row; rows free of avoidance with nobody within 1 m
+  local shots, next_shot = 0, 2.0
+  local w0 = tg.wall_time()
+  sim:run(duration, function(s)
+    -- New frame set perceived: its volumes are what the controller avoids until the next.
+    local n = cams[1]:frame_count()
+    if n ~= frames_seen then
+      frames_seen = n
+      obstacles = perc:obstacles()
+      local pt = perc:timings().total
+      local total = pt.mean_ms * pt.count
+      r.perc_t[#r.perc_t + 1], r.perc_ms[#r.perc_ms + 1] = s:time(), total - last_perc_total
+      last_perc_total = total
+    end
+    ctl:update(s, obstacles)
+    local traj, keep = ctl:report("traj"), ctl:report("keep")
+    local al, ar = ctl:report("avoid_left"), ctl:report("avoid_right")
+    local active = al.weight > 0 or ar.weight > 0
+    if active and not was_active then recurrences = recurrences + 1 end
+    if was_active and not active then last_off = s:time() end
+    was_active = active
+    local e_l = math.sqrt(traj.error[1] ^ 2 + traj.error[2] ^ 2 + traj.error[3] ^ 2)
+    local e_r = math.sqrt(keep.error[1] ^ 2 + keep.error[2] ^ 2 + keep.error[3] ^ 2)
+    if active then
+      avoid_time = avoid_time + s:dt()
+      sum_in[1], sum_in[2], n_in = sum_in[1] + e_l ^ 2, sum_in[2] + e_r ^ 2, n_in + 1
+    elseif s:time() > 3.0 then  -- after the first approach to the rectangle
+      sum_out[1], sum_out[2], n_out = sum_out[1] + e_l ^ 2, sum_out[2] + e_r ^ 2, n_out + 1
+    end
+    min_perc = math.min(min_perc, al.distance, ar.distance)
+    local q, qd = s:q(), s:qd()
+    for i = 1, #q do
+      if q[i] < limits.lower[i] - 1e-9 or q[i] > limits.upper[i] + 1e-9 then limits_ok = false end
+      max_speed = math.max(max_speed, math.abs(qd[i]) / limits.velocity[i])
+    end
+    if s:steps() % 5 == 0 then
+      local d = s:human_distance()
+      if d.distance < min_true then min_true, min_true_link = d.distance, d.link or "" end
+    end
+    if s:steps() % log_every == 0 then
+      local pos = s:link_pose("left_tool").pos
+      local d = s:human_distance().distance
+      local dp = math.min(al.distance, ar.distance)
+      local row = #r.t + 1
+      r.t[row], r.act_x[row], r.act_y[row] = s:time(), pos[1], pos[2]
+      r.ref_x[row], r.ref_y[row] = pos[1] + traj.error[1], pos[2] + traj.error[2]
+      r.d_true[row], r.d_perc[row] = d < math.huge and d or 0 / 0, dp < math.huge and dp or 0 / 0
+      r.w_left[row], r.w_right[row] = al.weight, ar.weight
+      errs[row] = e_l
+      calm[row] = not active and not (d < 1.0) and s:time() > 3.0
+      if opts.trace then
+        s:log("left_ref", { r.ref_x[row], r.ref_y[row], pos[3] + traj.error[3] })
+        s:log("left_actual", pos)
+        s:log("left_error", e_l)
+        s:log("right_keep_error", e_r)
+        s:log("true_distance", r.d_true[row])
+        s:log("perceived_distance", r.d_perc[row])
+        s:log("avoid_weight_left", al.weight)
+        s:log("avoid_weight_right", ar.weight)
+        s:log("avoiding", active)
+        s:log("obstacles", #obstacles)
+      end
+    end
+    if opts.screens and screens > 0 and s:time() >= next_shot and tg.out_dir() then
+      shots = shots + 1
+      tg.screenshot(s, tg.output(string.format("screens/screen_%02d.png", shots)), { overlay = true })
+      next_shot = next_shot + math.max(1.0, (duration - 2.0) / screens)
+      if shots >= screens then next_shot = math.huge end
+    end
+  end)
+  local wall = tg.wall_time() - w0
+
+  -- Back on the trajectory: the first time after the avoidance last switched off from which
+  -- the left error stays within its free-running band (the 99th percentile of the error while
+  -- no avoidance was active and nobody was within 1 m of a link), plus 5 mm.
+  local before = {}
+  for i = 1, #r.t do
+    if calm[i] then before[#before + 1] = errs[i] end
+  end
+  table.sort(before)
+  local band = (#before > 0 and before[math.max(1, math.floor(0.99 * #before))] or 0.02) + 0.005
+  local back_at = nil
+  if not was_active then
+    for i = #r.t, 1, -1 do
+      if errs[i] > band then back_at = r.t[i]; break end
+    end
+    back_at = math.max(back_at or last_off, last_off)
+  end
+  r.figures = {
+    min_true_distance_m = min_true, min_true_distance_link = min_true_link, min_perceived_distance_m = min_perc,
+    tracking_rms_left_outside_m = n_out > 0 and math.sqrt(sum_out[1] / n_out) or 0,
+    tracking_rms_right_outside_m = n_out > 0 and math.sqrt(sum_out[2] / n_out) or 0,
+    tracking_rms_left_avoiding_m = n_in > 0 and math.sqrt(sum_in[1] / n_in) or 0,
+    tracking_rms_right_avoiding_m = n_in > 0 and math.sqrt(sum_in[2] / n_in) or 0,
+    avoidance_time_s = avoid_time, recurrence = recurrences, avoidance_off_at_s = last_off,
+    worker_left_at_s = leave_at, back_on_trajectory_at_s = back_at or 0 / 0,
+    return_time_s = back_at and math.max(0, back_at - last_off) or 0 / 0, tracking_band_m = band,
+    limits_ok = limits_ok and max_speed <= 1 + 1e-9, max_joint_speed_ratio = max_speed,
+    real_time_factor = sim:time() / wall, wall_time_s = wall, sim_time_s = sim:time(),
+    camera_frames = cams[1]:frame_count(),
+  }
+  r.perc_timings, r.stage_timings = perc:timings(), sim:timings()
+  sim:close()
+  return r
+end
+
+local main = episode(main_set, { video = video and tg.out_dir() ~= nil, trace = true, screens = true })
+tg.video_stop()  -- the comparison episode is not filmed
+local other = compare and episode(other_set, {}) or nil
+local f = main.figures
+
+for k, v in pairs(f) do tg.metric(k, v) end
+tg.metric("parameter_set", main_label)
+for k, v in pairs(main_set) do tg.metric("param_" .. k, v) end
+if other then
+  for _, k in ipairs { "min_true_distance_m", "min_perceived_distance_m", "tracking_rms_left_outside_m",
+                       "tracking_rms_left_avoiding_m", "avoidance_time_s", "recurrence", "return_time_s" } do
+    tg.metric("other_" .. k, other.figures[k])
+  end
+  tg.metric("other_parameter_set", other_label)
+end
+-- Table 1 rows (perception sub-stages) and the step's stages: mean, std, worst.
+local rows = {}
+for _, name in ipairs { "background", "self_filter", "cloud", "clustering", "volumes", "total" } do
+  local st = main.perc_timings[name]
+  tg.metric("perception_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })
+  rows[#rows + 1] = { "perception: " .. name, st }
+end
+for _, name in ipairs { "sense", "perceive", "volumes", "distance", "control", "act" } do
+  local st = main.stage_timings[name]
+  if st then
+    tg.metric("stage_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })
+    rows[#rows + 1] = { "step stage: " .. name, st }
+  end
+end
+
+local verdict = f.min_true_distance_m > 0 and f.limits_ok
+print(string.format("coexistence (%s): nearest true distance %.1f cm (%s), nearest perceived %.1f cm; " ..
+                    "left tracking RMS %.1f mm outside avoidance, %.1f mm while avoiding (%.1f s, %d activations); " ..
+                    "back on the trajectory %.1f s after the avoidance ended; limits %s; %.2fx real time",
+                    main_label, 100 * f.min_true_distance_m, f.min_true_distance_link, 100 * f.min_perceived_distance_m,
+                    1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m, f.avoidance_time_s,
+                    f.recurrence, f.return_time_s, f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor))
+
+if not tg.out_dir() then return end
+
+-- Plots.
+local function series(name, x, y, extra)
+  local s = { name = name, x = x, y = y }
+  for k, v in pairs(extra or {}) do s[k] = v end
+  return s
+end
+local fig = {}
+for _, axis in ipairs { "x", "y" } do
+  local s = { series("reference " .. axis, main.t, main["ref_" .. axis]),
+              series(main_label .. ": actual " .. axis, main.t, main["act_" .. axis]) }
+  if other then s[#s + 1] = series(other_label .. ": actual " .. axis, other.t, other["act_" .. axis]) end
+  s[#s + 1] = series("avoidance weight (left)", main.t, main.w_left, { right = true })
+  local file = "plots/fig14b_" .. axis .. ".png"
+  tg.plot { file = tg.output(file), title = "Left end effector, " .. axis .. " (paper Fig. 14b)", xlabel = "time (s)",
+            ylabel = axis .. " (m)", ylabel_right = "weight", series = s }
+  fig[#fig + 1] = file
+end
+tg.plot { file = tg.output("plots/distances.png"), title = "Human-robot distance and avoidance weights",
+          xlabel = "time (s)", ylabel = "distance (m)", ylabel_right = "weight",
+          series = { series("true (simulated humans)", main.t, main.d_true), series("perceived (what the controller sees)", main.t, main.d_perc),
+                     series("weight left", main.t, main.w_left, { right = true }),
+                     series("weight right", main.t, main.w_right, { right = true }) } }
+tg.plot { file = tg.output("plots/timings.png"), title = "Perception time per frame set", xlabel = "time (s)",
+          ylabel = "ms", series = { series("frame set -> volumes", main.perc_t, main.perc_ms, { markers = true, line = false }) } }
+
+-- report.md: the figures in words.
+local lines = {}
+local function w(fmt, ...) lines[#lines + 1] = string.format(fmt, ...) end
+w("# Coexistence run (paper section 4.5)")
+w("")
+w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d human(s), worker from the %s at %.2f m/s.",
+  tg.seed(), mode, setup == "three" and "three 320 x 240" or "one 640 x 480", noise and " with sensor noise" or "",
+  humans, path, worker_plan.speed)
+w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
+  main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
+  main_set.kp_a, main_set.d0_a, main_set.ybar_a)
+w("")
+w("## What happened")
+w("")
+if humans == 0 then
+  w("Nobody came: the arms ran their trajectory alone.")
+else
+  w("The worker set off at %.1f s, held a hand in the left arm's path for %.1f s and was gone at %.1f s.",
+    worker_plan.set_off, math.max(0, worker_plan.hold), f.worker_left_at_s)
+end
+w("The nearest any link came to a person was **%.1f cm** (true geometry, %s); the controller, which sees only the",
+  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no contact")
+w("perceived volumes, saw at least **%.1f cm**. %s", 100 * f.min_perceived_distance_m,
+  f.min_true_distance_m > 0 and "No link touched a person." or "**A link touched a person.**")
+w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence).", f.avoidance_time_s, f.recurrence)
+w("The left flange tracked its rectangle with an RMS error of %.1f mm outside the avoidance phase and %.1f mm during it;",
+  1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m)
+w("the right arm kept parallel with %.1f mm and %.1f mm.", 1000 * f.tracking_rms_right_outside_m, 1000 * f.tracking_rms_right_avoiding_m)
+if f.return_time_s == f.return_time_s then
+  w("After the avoidance ended (%.1f s) the left flange was back within its free-running band (%.1f mm) after %.1f s.",
+    f.avoidance_off_at_s, 1000 * f.tracking_band_m, f.return_time_s)
+else
+  w("The avoidance was still active at the end of the run.")
+end
+w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the limit).", f.limits_ok and "kept" or "EXCEEDED",
+  100 * f.max_joint_speed_ratio)
+w("The run took %.1f s of wall time for %.1f s simulated: **%.2f x real time** with every camera rendered%s.",
+  f.wall_time_s, f.sim_time_s, f.real_time_factor, video and ", and the video written" or "")
+if other then
+  local o = other.figures
+  w("")
+  w("With the %s set instead: nearest true distance %.1f cm, perceived %.1f cm, left tracking RMS %.1f mm outside and",
+    other_label, 100 * o.min_true_distance_m, 100 * o.min_perceived_distance_m, 1000 * o.tracking_rms_left_outside_m)
+  w("%.1f mm during avoidance, %.1f s avoiding in %d activation(s).", 1000 * o.tracking_rms_left_avoiding_m,
+    o.avoidance_time_s, o.recurrence)
+end
+w("")
+w("## Timings (ms: mean, standard deviation, worst)")
+w("")
+w("| stage | mean | std | worst | count |")
+w("|---|---|---|---|---|")
+for _, row in ipairs(rows) do
+  w("| %s | %.3f | %.3f | %.3f | %d |", row[1], row[2].mean_ms, row[2].std_ms, row[2].max_ms, row[2].count)
+end
+w("")
+w("## Files")
+w("")
+for _, file in ipairs(fig) do w("- ![%s](%s)", file, file) end
+w("- ![distances](plots/distances.png)")
+w("- ![timings](plots/timings.png)")
+if screens > 0 then w("- screens/screen_01.png ... : the cell every %.1f s", math.max(1.0, (duration - 2.0) / screens)) end
+if video then w("- coexistence.mp4: the whole run in real time") end
+w("- metrics.json (every figure above), trace.csv (per %d steps), params.json", log_every)
+local out = assert(io.open(tg.output("report.md"), "w"))
+out:write(table.concat(lines, "\n"), "\n")
+out:close()
+print("coexistence: report in " .. tg.output("report.md") .. (verdict and "" or " (acceptance NOT met)"))
