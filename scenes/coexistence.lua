@@ -44,6 +44,7 @@ local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, int
 
 -- The parameter sets.
 local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
+local KEYS = { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" }
 local function load_set(name)
   if name == "manual" then return MANUAL, "manual (paper)" end
   local file = params_file ~= "" and params_file or tg.root() .. "/docs/figures/ga_best_xi.json"
@@ -52,7 +53,7 @@ local function load_set(name)
     error(file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
   end
   local set = {}
-  for k, v in pairs(MANUAL) do
+  for _, k in ipairs(KEYS) do
     set[k] = doc.parameters[k]
     if type(set[k]) ~= "number" then error(file .. ": parameters." .. k .. " is missing or not a number") end
   end
@@ -62,7 +63,7 @@ local main_set, main_label = load_set(set_name)
 -- Single gains from the command line override the chosen set (declared with its values as defaults).
 local bounds = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
                  ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 } }
-for _, k in ipairs { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" } do
+for _, k in ipairs(KEYS) do
   main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2],
                               doc = "controller parameter (default: from the chosen set)" })
 end
@@ -265,7 +266,7 @@ local f = main.figures
 
 for k, v in pairs(f) do tg.metric(k, v) end
 tg.metric("parameter_set", main_label)
-for k, v in pairs(main_set) do tg.metric("param_" .. k, v) end
+for _, k in ipairs(KEYS) do tg.metric("param_" .. k, main_set[k]) end
 if other then
   for _, k in ipairs { "min_true_distance_m", "min_perceived_distance_m", "tracking_rms_left_outside_m",
                        "tracking_rms_left_avoiding_m", "avoidance_time_s", "recurrence", "return_time_s" } do
