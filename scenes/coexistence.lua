@@ -188,13 +188,14 @@ local function episode(p, opts)
       if q[i] < limits.lower[i] - 1e-9 or q[i] > limits.upper[i] + 1e-9 then limits_ok = false end
       max_speed = math.max(max_speed, math.abs(qd[i]) / limits.velocity[i])
     end
+    local nearest = nil  -- the true distance, sampled every 5 ms
     if s:steps() % 5 == 0 then
-      local d = s:human_distance()
-      if d.distance < min_true then min_true, min_true_link = d.distance, d.link or "" end
+      nearest = s:human_distance()
+      if nearest.distance < min_true then min_true, min_true_link = nearest.distance, nearest.link or "" end
     end
     if s:steps() % log_every == 0 then
       local pos = s:link_pose("left_tool").pos
-      local d = s:human_distance().distance
+      local d = (nearest or s:human_distance()).distance
       local dp = math.min(al.distance, ar.distance)
       local row = #r.t + 1
       r.t[row], r.act_x[row], r.act_y[row] = s:time(), pos[1], pos[2]
