@@ -28,6 +28,8 @@ local latency = tg.param("latency", { default = 0.0, min = 0, max = 1,
 local eq5 = tg.param("eq5", { default = "weighted", choices = { "printed", "weighted" },
   doc = "Eq. 5 as printed in the paper (W J u = y) or as weighted least squares (W (J u - y))" })
 local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
+local perceive = tg.param("perceive", { default = false,
+  doc = "see the obstacle through the three noisy cameras and the perception chain instead of knowing it" })
 local plots = tg.param("plots", { default = true, doc = "write plots/trajectory.png into the output folder" })
 
 dual_arm.build { mode = mode }
@@ -38,6 +40,11 @@ local model = tg.compile()
 local sim = model:new_state()
 sim:set_q(dual_arm.home, "left")
 sim:set_q(dual_arm.home, "right")
+
+local perc = nil
+if perceive then
+  perc = tg.perception(sim, require("cameras").three { seed = tg.seed() }, { hide = { "obstacle" } })
+end
 
 local start = sim:link_pose("left_tool")
 local ctl = tg.controller(model, { weight_outputs = eq5 == "weighted" })
@@ -76,7 +83,8 @@ sim:run(duration, function(s)
     obstacle:set_pose { xyz = { 5, 5, 0.5 } }
     present = false
   end
-  local obstacles = present and { obstacle:volume() } or {}
+  local obstacles
+  if perc then obstacles = perc:obstacles() else obstacles = present and { obstacle:volume() } or {} end
   local tick = math.floor(t * distance_rate + 1e-9) ~= math.floor((t - s:dt()) * distance_rate + 1e-9)
   ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present,
                             delay = math.floor(latency / s:dt() + 0.5) })

@@ -153,6 +153,20 @@ TEST(Command, CircleAvoidWithThePaperParameters) {
   EXPECT_EQ(trace.rfind("time,desired_x,desired_y,desired_z,actual_x,actual_y,actual_z,avoid_weight,distance", 0), 0u);
 }
 
+// The same with the obstacle seen only through the three noisy cameras and the perception chain.
+TEST(Command, CircleAvoidWithAPerceivedObstacle) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  test::TempDir d;
+  const Result r = twinguard("run " + test::root_path("scenes/circle_avoid.lua") +
+                                 " --set perceive=true --set duration=12 --set plots=false --out " + d.path("res"),
+                             "ASAN_OPTIONS=detect_leaks=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string m = read(d.path("res/metrics.json"));
+  EXPECT_GT(metric(m, "avoidance_time_s"), 1.0) << m;  // the perceived obstacle drew the avoidance
+  EXPECT_LT(metric(m, "min_distance_m"), 0.5) << m;
+  EXPECT_NE(m.find("\"limits_ok\": true"), std::string::npos) << m;
+}
+
 TEST(Command, OptimizeWritesItsFilesAndResumes) {
   test::TempDir d;
   const std::string scene = test::root_path("scenes/step_pole.lua");
