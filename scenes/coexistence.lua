@@ -97,6 +97,11 @@ local worker_plan = {
 local model = tg.compile()
 local limits = model:limits()
 
+-- The step's stages (DESIGN.md) as plotted: the sensing ones once per frame set, the control
+-- cycle's every step.
+local STAGES = { "sense", "perceive", "volumes", "distance", "control", "act" }
+local PER_STEP = { distance = true, control = true, act = true }
+
 -- One episode with one parameter set; returns its signals and figures.
 local function episode(p, opts)
   local sim = model:new_state()
@@ -147,12 +152,14 @@ local function episode(p, opts)
   end
 
   local r = { t = {}, ref_x = {}, ref_y = {}, act_x = {}, act_y = {}, d_true = {}, d_perc = {}, w_left = {}, w_right = {},
-              perc_ms = {}, perc_t = {} }
+              perc_t = {} }
   local min_true, min_true_link, min_perc = math.huge, "", math.huge
   local sum_out, n_out, sum_in, n_in = { 0, 0 }, 0, { 0, 0 }, 0
   local recurrences, avoid_time, was_active, last_off = 0, 0.0, false, 0.0
   local limits_ok, max_speed = true, 0.0
-  local obstacles, frames_seen, last_perc_total = {}, 0, 0.0
+  local obstacles, frames_seen, last_stage = {}, 0, {}
+  r.stage = {}
+  for _, name in ipairs(STAGES) do r.stage[name] = {} end
   local errs, calm = {}, {}  -- left error per trace row; rows free of avoidance with nobody within 1 m
   local shots, next_shot = 0, 2.0
   local w0 = tg.wall_time()
@@ -162,10 +169,19 @@ local function episode(p, opts)
     if n ~= frames_seen then
       frames_seen = n
       obstacles = perc:obstacles()
-      local pt = perc:timings().total
-      local total = pt.mean_ms * pt.count
-      r.perc_t[#r.perc_t + 1], r.perc_ms[#r.perc_ms + 1] = s:time(), total - last_perc_total
-      last_perc_total = total
+      -- Each stage's time since the last frame set, from the running totals: per frame set
+      -- for the sensing stages, per step (mean over the interval) for the control cycle.
+      local st = s:timings()
+      local row = #r.perc_t + 1
+      r.perc_t[row] = s:time()
+      for _, name in ipairs(STAGES) do
+        local x = st[name] or { mean_ms = 0, count = 0 }
+        local total, count = x.mean_ms * x.count, x.count
+        local last = last_stage[name] or { 0, 0 }
+        local dt, dn = total - last[1], count - last[2]
+        r.stage[name][row] = PER_STEP[name] and (dn > 0 and dt / dn or 0) or dt
+        last_stage[name] = { total, count }
+      end
     end
     ctl:update(s, obstacles)
     local traj, keep = ctl:report("traj"), ctl:report("keep")
@@ -322,8 +338,13 @@ tg.plot { file = tg.output("plots/distances.png"), title = "Human-robot distance
           series = { series("true (simulated humans)", main.t, main.d_true), series("perceived (what the controller sees)", main.t, main.d_perc),
                      series("weight left", main.t, main.w_left, { right = true }),
                      series("weight right", main.t, main.w_right, { right = true }) } }
-tg.plot { file = tg.output("plots/timings.png"), title = "Perception time per frame set", xlabel = "time (s)",
-          ylabel = "ms", series = { series("frame set -> volumes", main.perc_t, main.perc_ms, { markers = true, line = false }) } }
+local timing_series = {}
+for _, name in ipairs(STAGES) do
+  timing_series[#timing_series + 1] = series(name .. (PER_STEP[name] and " (per step)" or " (per frame set)"), main.perc_t,
+                                             main.stage[name], { right = PER_STEP[name] or false })
+end
+tg.plot { file = tg.output("plots/timings.png"), title = "Time of each stage of the step", xlabel = "time (s)",
+          ylabel = "ms per frame set", ylabel_right = "ms per step", series = timing_series }
 
 -- report.md: the figures in words.
 local lines = {}
