@@ -250,9 +250,24 @@ local function episode(p, opts)
     if calm[i] then before[#before + 1] = errs[i] end
   end
   table.sort(before)
+  -- Perceived against true: how much farther the perceived nearest obstacle ever was than the
+  -- true nearest person, while someone was within 1 m (positive: perception missed something).
+  -- Blind: someone within 0.5 m of a link and nothing perceived within 0.3 m of that.
+  local excess, blind = -math.huge, 0.0
+  local row_dt = log_every * sim:dt()  -- time between trace rows
+  for i = 1, #r.t do
+    if r.d_true[i] == r.d_true[i] and r.d_true[i] < 1.0 then
+      local dp = r.d_perc[i]
+      if dp == dp then excess = math.max(excess, dp - r.d_true[i]) end
+      if r.d_true[i] < 0.5 and not (dp == dp and dp < r.d_true[i] + 0.3) then blind = blind + row_dt end
+    end
+  end
+  if excess == -math.huge then excess = 0 / 0 end
   local band = (#before > 0 and before[math.max(1, math.floor(0.99 * #before))] or 0.02) + 0.005
   local back_at = nil
-  if not was_active then
+  if recurrences == 0 then
+    back_at = 0.0  -- never deflected: nothing to return from
+  elseif not was_active then
     for i = #r.t, 1, -1 do
       if errs[i] > band then back_at = r.t[i]; break end
     end
@@ -269,7 +284,8 @@ local function episode(p, opts)
     return_time_s = back_at and math.max(0, back_at - last_off) or 0 / 0, tracking_band_m = band,
     limits_ok = limits_ok and max_speed <= 1 + 1e-9, max_joint_speed_ratio = max_speed,
     real_time_factor = sim:time() / wall, wall_time_s = wall, sim_time_s = sim:time(),
-    camera_frames = cams[1]:frame_count(),
+    camera_frames = cams[1]:frame_count(), perception_excess_max_m = excess, perception_blind_s = blind,
+    perception_conservative = (excess ~= excess or excess <= 0.03) and blind == 0,
   }
   r.perc_timings, r.stage_timings = perc:timings(), sim:timings()
   sim:close()
@@ -307,12 +323,17 @@ for _, name in ipairs { "sense", "perceive", "volumes", "distance", "control", "
 end
 
 local verdict = f.min_true_distance_m > 0 and f.limits_ok
-print(string.format("coexistence (%s): nearest true distance %.1f cm (%s), nearest perceived %.1f cm; " ..
+local function cm(d) return d < math.huge and string.format("%.1f cm", 100 * d) or "nobody near" end
+print(string.format("coexistence (%s): nearest true distance %s%s, nearest perceived %s; " ..
                     "left tracking RMS %.1f mm outside avoidance, %.1f mm while avoiding (%.1f s, %d activations); " ..
-                    "back on the trajectory %.1f s after the avoidance ended; limits %s; %.2fx real time",
-                    main_label, 100 * f.min_true_distance_m, f.min_true_distance_link, 100 * f.min_perceived_distance_m,
-                    1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m, f.avoidance_time_s,
-                    f.recurrence, f.return_time_s, f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor))
+                    "%s; limits %s; %.2fx real time%s",
+                    main_label, cm(f.min_true_distance_m), f.min_true_distance_link ~= "" and " (" .. f.min_true_distance_link .. ")" or "",
+                    cm(f.min_perceived_distance_m), 1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m,
+                    f.avoidance_time_s, f.recurrence,
+                    f.return_time_s == f.return_time_s and string.format("back on the trajectory %.1f s after the avoidance ended", f.return_time_s)
+                      or "still avoiding at the end", f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor,
+                    f.perception_conservative and "" or string.format("; PERCEPTION NOT CONSERVATIVE (perceived up to %.0f cm " ..
+                      "farther than true; %.1f s blind to a person within 0.5 m)", 100 * f.perception_excess_max_m, f.perception_blind_s)))
 
 if not tg.out_dir() then return end
 
@@ -370,6 +391,17 @@ w("The nearest any link came to a person was **%.1f cm** (true geometry, %s); th
   100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no contact")
 w("perceived volumes, saw at least **%.1f cm**. %s", 100 * f.min_perceived_distance_m,
   f.min_true_distance_m > 0 and "No link touched a person." or "**A link touched a person.**")
+if f.perception_excess_max_m == f.perception_excess_max_m then
+  if f.perception_conservative then
+    w("Perception was conservative: while someone was within 1 m, the perceived distance never exceeded the true one by more")
+    w("than 3 cm (at most %.1f cm).", 100 * f.perception_excess_max_m)
+  else
+    w("**Perception was not conservative**: while someone was within 1 m, the perceived distance exceeded the true one by up")
+    w("to %.0f cm, and for %.1f s a person within 0.5 m of a link had nothing perceived within 0.3 m of that (a person, or",
+      100 * f.perception_excess_max_m, f.perception_blind_s)
+    w("part of one, that the cameras did not see: occlusion).")
+  end
+end
 w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence).", f.avoidance_time_s, f.recurrence)
 w("The left flange tracked its rectangle with an RMS error of %.1f mm outside the avoidance phase and %.1f mm during it;",
   1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m)

@@ -13,8 +13,8 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 paths=(front left diagonal)
 fail=0
-printf '| seed | path | speed | min true (cm) | min perceived (cm) | avoiding (s) | activations | return (s) | limits | RTF |\n'
-printf '|---|---|---|---|---|---|---|---|---|---|\n'
+printf '| seed | path | speed | min true (cm) | min perceived (cm) | perceived - true, max (cm) | avoiding (s) | activations | return (s) | limits | RTF |\n'
+printf '|---|---|---|---|---|---|---|---|---|---|---|\n'
 for ((seed = 1; seed <= n; ++seed)); do
   path=${paths[$(( seed % 3 ))]}
   speed=$(awk -v s="$seed" 'BEGIN { printf "%.2f", 0.8 + 0.05 * s }')
@@ -26,9 +26,10 @@ import json, math, sys
 m = json.load(open(sys.argv[1]))["metrics"]
 ok = m["min_true_distance_m"] > 0 and m["limits_ok"] and isinstance(m["return_time_s"], (int, float)) \
      and m["return_time_s"] is not None and m["return_time_s"] < 5.0
-print("| %s | %s | %s | %.1f | %.1f | %.1f | %d | %s | %s | %.2f |%s" % (
+ex = m.get("perception_excess_max_m")
+print("| %s | %s | %s | %.1f | %.1f | %s | %.1f | %d | %s | %s | %.2f |%s" % (
     sys.argv[2], sys.argv[3], sys.argv[4], 100 * m["min_true_distance_m"], 100 * m["min_perceived_distance_m"],
-    m["avoidance_time_s"], m["recurrence"],
+    "%.1f" % (100 * ex) if ex is not None else "-", m["avoidance_time_s"], m["recurrence"],
     "%.1f" % m["return_time_s"] if m["return_time_s"] is not None else "never",
     "kept" if m["limits_ok"] else "EXCEEDED", m["real_time_factor"], "" if ok else " FAIL"))
 sys.exit(0 if ok else 1)

@@ -495,6 +495,9 @@ TEST(Command, CoexistenceShortRunMeetsTheAcceptance) {
   EXPECT_GT(d_true, 0.0) << "a link touched the worker";
   EXPECT_LT(d_true, 0.5) << "the worker should come close to the arm";
   EXPECT_LT(d_perc, 0.5) << "the perceived worker should come within the avoidance zone";
+  EXPECT_TRUE(m.find("perception_conservative")->boolean()) << "perceived farther than true by "
+                                                            << m.find("perception_excess_max_m")->number();
+  EXPECT_EQ(m.find("perception_blind_s")->number(), 0.0);
   EXPECT_TRUE(m.find("limits_ok")->boolean());
   EXPECT_LE(m.find("max_joint_speed_ratio")->number(), 1.0);
   EXPECT_GT(m.find("avoidance_time_s")->number(), 0.2);
