@@ -263,6 +263,17 @@ local function episode(p, opts)
     end
   end
   if excess == -math.huge then excess = 0 / 0 end
+  -- Smoothness of the reaction (the paper's "smoother transient"): RMS acceleration of the
+  -- left flange in the horizontal plane over the trace rows while an avoidance task was active.
+  local acc2, n_acc = 0.0, 0
+  for i = 2, #r.t - 1 do
+    if r.w_left[i] > 0 or r.w_right[i] > 0 then
+      local h = r.t[i + 1] - r.t[i]
+      local ax = (r.act_x[i + 1] - 2 * r.act_x[i] + r.act_x[i - 1]) / (h * h)
+      local ay = (r.act_y[i + 1] - 2 * r.act_y[i] + r.act_y[i - 1]) / (h * h)
+      acc2, n_acc = acc2 + ax * ax + ay * ay, n_acc + 1
+    end
+  end
   local band = (#before > 0 and before[math.max(1, math.floor(0.99 * #before))] or 0.02) + 0.005
   local back_at = nil
   if recurrences == 0 then
@@ -286,6 +297,7 @@ local function episode(p, opts)
     real_time_factor = sim:time() / wall, wall_time_s = wall, sim_time_s = sim:time(),
     camera_frames = cams[1]:frame_count(), perception_excess_max_m = excess, perception_blind_s = blind,
     perception_conservative = (excess ~= excess or excess <= 0.03) and blind == 0,
+    left_acceleration_rms_avoiding = n_acc > 0 and math.sqrt(acc2 / n_acc) or 0,
   }
   r.perc_timings, r.stage_timings = perc:timings(), sim:timings()
   sim:close()
@@ -302,7 +314,8 @@ tg.metric("parameter_set", main_label)
 for _, k in ipairs(KEYS) do tg.metric("param_" .. k, main_set[k]) end
 if other then
   for _, k in ipairs { "min_true_distance_m", "min_perceived_distance_m", "tracking_rms_left_outside_m",
-                       "tracking_rms_left_avoiding_m", "avoidance_time_s", "recurrence", "return_time_s" } do
+                       "tracking_rms_left_avoiding_m", "avoidance_time_s", "recurrence", "return_time_s",
+                       "left_acceleration_rms_avoiding" } do
     tg.metric("other_" .. k, other.figures[k])
   end
   tg.metric("other_parameter_set", other_label)
@@ -393,8 +406,14 @@ w("perceived volumes, saw at least **%.1f cm**. %s", 100 * f.min_perceived_dista
   f.min_true_distance_m > 0 and "No link touched a person." or "**A link touched a person.**")
 if f.perception_excess_max_m == f.perception_excess_max_m then
   if f.perception_conservative then
-    w("Perception was conservative: while someone was within 1 m, the perceived distance never exceeded the true one by more")
-    w("than 3 cm (at most %.1f cm).", 100 * f.perception_excess_max_m)
+    if f.perception_excess_max_m <= 0 then
+      w("Perception was conservative: while someone was within 1 m, the perceived distance was always at least %.1f cm",
+        -100 * f.perception_excess_max_m)
+      w("smaller than the true one.")
+    else
+      w("Perception was conservative within the sensor tolerance: while someone was within 1 m, the perceived distance")
+      w("exceeded the true one by at most %.1f cm (3 cm allowed).", 100 * f.perception_excess_max_m)
+    end
   else
     w("**Perception was not conservative**: while someone was within 1 m, the perceived distance exceeded the true one by up")
     w("to %.0f cm, and for %.1f s a person within 0.5 m of a link had nothing perceived within 0.3 m of that (a person, or",
@@ -402,7 +421,9 @@ if f.perception_excess_max_m == f.perception_excess_max_m then
     w("part of one, that the cameras did not see: occlusion).")
   end
 end
-w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence).", f.avoidance_time_s, f.recurrence)
+w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence); the left flange's RMS acceleration",
+  f.avoidance_time_s, f.recurrence)
+w("while avoiding was %.3f m/s² (the smoothness of the reaction).", f.left_acceleration_rms_avoiding)
 w("The left flange tracked its rectangle with an RMS error of %.1f mm outside the avoidance phase and %.1f mm during it;",
   1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m)
 w("the right arm kept parallel with %.1f mm and %.1f mm.", 1000 * f.tracking_rms_right_outside_m, 1000 * f.tracking_rms_right_avoiding_m)
@@ -421,8 +442,8 @@ if other then
   w("")
   w("With the %s set instead: nearest true distance %.1f cm, perceived %.1f cm, left tracking RMS %.1f mm outside and",
     other_label, 100 * o.min_true_distance_m, 100 * o.min_perceived_distance_m, 1000 * o.tracking_rms_left_outside_m)
-  w("%.1f mm during avoidance, %.1f s avoiding in %d activation(s).", 1000 * o.tracking_rms_left_avoiding_m,
-    o.avoidance_time_s, o.recurrence)
+  w("%.1f mm during avoidance, %.1f s avoiding in %d activation(s), RMS acceleration while avoiding %.3f m/s².",
+    1000 * o.tracking_rms_left_avoiding_m, o.avoidance_time_s, o.recurrence, o.left_acceleration_rms_avoiding)
 end
 w("")
 w("## Timings (ms: mean, standard deviation, worst)")
