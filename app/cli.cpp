@@ -21,7 +21,7 @@ Usage:
                  [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T] [--markers]
   twinguard perceive FRAME.png|CLOUD.pcd ... --out DIR [--intrinsics FILE.json]
                  [--depth-scale S] [--trajectory FILE.log] [--background FILE.png ...]
-                 [--independent] [--set NAME=VALUE ...]
+                 [--cameras N] [--independent] [--set NAME=VALUE ...]
   twinguard --help
   twinguard --version
 
@@ -36,6 +36,7 @@ Commands:
                beside X.png or --intrinsics, as frame:save_info and Open3D write them;
                depth in 1/S m, S = 1000 by default) and PCD clouds. Writes per frame
                X_clusters.pcd|ply, X_volumes.json and X_overlay.png, and perceive.json.
+               --cameras N takes the PNGs N at a time as frame sets of N cameras.
                --set takes the tg.perception options (voxel, tolerance, ...).
   plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
 
@@ -123,6 +124,14 @@ Command parse_perceive(const std::vector<std::string>& args) {
     else if (a == "--trajectory") cmd.trajectory = value("--trajectory");
     else if (a == "--background") cmd.background.push_back(value("--background"));
     else if (a == "--independent") cmd.independent = true;
+    else if (a == "--cameras") {
+      const std::string& v = value("--cameras");
+      int k = 0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), k);
+      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || k < 1 || k > 16)
+        throw UsageError{"--cameras expects an integer from 1 to 16, got '" + v + "'"};
+      cmd.cameras = k;
+    }
     else if (a == "--quiet" || a == "-q") cmd.quiet = true;
     else if (a == "--depth-scale") {
       const std::string& v = value("--depth-scale");

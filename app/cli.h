@@ -38,6 +38,7 @@ struct Command {
   std::string intrinsics, trajectory;
   double depth_scale = 0.0;
   bool independent = false;
+  int cameras = 1;
 };
 
 // Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.

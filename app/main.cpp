@@ -171,6 +171,7 @@ int perceive(const tg::app::Command& cmd) {
   o.trajectory = cmd.trajectory;
   o.depth_scale = cmd.depth_scale;
   o.independent = cmd.independent;
+  o.cameras = cmd.cameras;
   o.out_dir = cmd.out_dir;
   if (fs::exists(o.out_dir) && !fs::is_directory(o.out_dir)) {
     std::cerr << "twinguard: --out " << o.out_dir << " exists and is not a folder\n";

@@ -66,14 +66,7 @@ sim:run(duration, function(s)
       f:save_depth(tg.output("depth_" .. i .. ".png"))
       f:save_color(tg.output("color_" .. i .. ".png"))
       f:save_info(tg.output("camera_" .. i .. ".json"))
-      local w, h = f:size()
-      local n = 0
-      for v = 0, h - 1, 2 do
-        for u = 0, w - 1, 2 do
-          if f:id(u, v) >= 2000 then n = n + 1 end
-        end
-      end
-      human_pixels[i] = 4 * n
+      human_pixels[i] = cameras.human_pixels(f)
     end
     tg.screenshot(s, tg.output("screenshot.png"), { overlay = true })
   end

@@ -224,20 +224,58 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     if (e != ".png" && e != ".pcd") throw Error(in + ": unknown input type '" + e + "' (give depth .png or .pcd files)");
     if (!fs::exists(in)) throw Error(in + ": cannot open (missing file?)");
   }
-  for (const std::string& b : o.background)
-    if (lower_extension(b) != ".png") throw Error(b + ": a background frame must be a depth .png");
+  // Background frames: files, or folders of them (every .png inside, by name).
+  std::vector<std::string> background;
+  for (const std::string& b : o.background) {
+    if (fs::is_directory(b)) {
+      std::vector<std::string> found;
+      for (const auto& e : fs::directory_iterator(b))
+        if (e.is_regular_file() && lower_extension(e.path().string()) == ".png") found.push_back(e.path().string());
+      if (found.empty()) throw Error(b + ": a background folder without .png frames");
+      std::sort(found.begin(), found.end());
+      background.insert(background.end(), found.begin(), found.end());
+      continue;
+    }
+    if (lower_extension(b) != ".png") throw Error(b + ": a background frame must be a depth .png (or a folder of them)");
+    background.push_back(b);
+  }
+  const int N = o.cameras;
+  if (N < 1 || N > 16) throw Error("perceive: cameras must be 1..16, got " + std::to_string(N));
+  const std::size_t n = static_cast<std::size_t>(N);
+  if (N > 1) {
+    for (const std::string& in : o.inputs)
+      if (lower_extension(in) == ".pcd") throw Error(in + ": a frame set of " + std::to_string(N) + " cameras takes depth .png files only");
+    if (o.inputs.size() % n != 0)
+      throw Error("perceive: " + std::to_string(o.inputs.size()) + " depth frames do not make whole sets of " + std::to_string(N) +
+                  " cameras (give them set by set, camera 1 first)");
+    if (background.size() % n != 0)
+      throw Error("perceive: " + std::to_string(background.size()) + " background frames do not make whole sets of " +
+                  std::to_string(N) + " cameras");
+    if (!o.trajectory.empty())
+      throw Error("perceive: a trajectory gives one camera's poses; with several cameras each frame's pose comes from its JSON");
+  }
   std::vector<Pose> trajectory;
   if (!o.trajectory.empty()) trajectory = read_trajectory_log(o.trajectory);
 
   InfoCache infos(o);
   perception::Perception perc(o.params);
-  perc.begin_background(1);
-  int bg_w = 0, bg_h = 0;
-  for (const std::string& b : o.background) {
-    const DepthFrame f = read_depth_frame(b, infos.for_png(b));
-    perc.learn_background(0, f.view());
-    bg_w = f.camera.width;
-    bg_h = f.camera.height;
+  perc.begin_background(N);
+  std::vector<int> cam_w(n, 0), cam_h(n, 0);  // each camera's image size, from its first frame
+  auto check_size = [&](std::size_t c, const DepthFrame& f) {
+    if (cam_w[c] == 0) {
+      cam_w[c] = f.camera.width;
+      cam_h[c] = f.camera.height;
+      return;
+    }
+    if (f.camera.width != cam_w[c] || f.camera.height != cam_h[c])
+      throw Error(f.path + ": is " + std::to_string(f.camera.width) + " x " + std::to_string(f.camera.height) +
+                  " but the frames before it (and the background) " + (N > 1 ? "of camera " + std::to_string(c + 1) + " " : "") +
+                  "are " + std::to_string(cam_w[c]) + " x " + std::to_string(cam_h[c]));
+  };
+  for (std::size_t k = 0; k < background.size(); ++k) {
+    const DepthFrame f = read_depth_frame(background[k], infos.for_png(background[k]));
+    check_size(k % n, f);
+    perc.learn_background(static_cast<int>(k % n), f.view());
   }
 
   std::error_code ec;
@@ -247,41 +285,45 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
   PerceiveResult result;
   std::set<std::string> stems;
   int depth_index = 0;
-  for (const std::string& in : o.inputs) {
+  std::vector<DepthFrame> frames(n);
+  std::vector<perception::DepthView> views(n);
+  bool background_set = !background.empty();
+  for (std::size_t first = 0; first < o.inputs.size();) {
+    const bool cloud_file = lower_extension(o.inputs[first]) == ".pcd";
+    const std::size_t count = cloud_file ? 1 : n;
+    const std::string& in = o.inputs[first];
     FrameResult r;
     r.input = in;
+    r.inputs.assign(o.inputs.begin() + static_cast<long>(first), o.inputs.begin() + static_cast<long>(first + count));
+    first += count;
     r.stem = fs::path(in).stem().string();
     for (int k = 2; stems.count(r.stem); ++k) r.stem = fs::path(in).stem().string() + "_" + std::to_string(k);
     stems.insert(r.stem);
-    r.cloud_file = lower_extension(in) == ".pcd";
+    r.cloud_file = cloud_file;
     if (o.independent) perc.reset_tracks();
     const double before = perc.timings().total.total_s;
-    DepthFrame frame;
     if (r.cloud_file) {
       const Cloud c = read_pcd(in);
       r.dropped = c.dropped;
       perc.update_points(c.points, {});
     } else {
-      frame = read_depth_frame(in, infos.for_png(in));
-      if (!trajectory.empty()) {
-        if (depth_index >= static_cast<int>(trajectory.size()))
-          throw Error(o.trajectory + ": has " + std::to_string(trajectory.size()) + " poses, too few for depth frame " +
-                      std::to_string(depth_index + 1) + " (" + in + ")");
-        frame.camera.X_WC = trajectory[static_cast<std::size_t>(depth_index)];
+      for (std::size_t c = 0; c < n; ++c) {
+        const std::string& file = r.inputs[c];
+        frames[c] = read_depth_frame(file, infos.for_png(file));
+        if (!trajectory.empty()) {
+          if (depth_index >= static_cast<int>(trajectory.size()))
+            throw Error(o.trajectory + ": has " + std::to_string(trajectory.size()) + " poses, too few for depth frame " +
+                        std::to_string(depth_index + 1) + " (" + file + ")");
+          frames[c].camera.X_WC = trajectory[static_cast<std::size_t>(depth_index)];
+        }
+        ++depth_index;
+        check_size(c, frames[c]);
+        if (!background_set) perc.no_background(static_cast<int>(c), cam_w[c], cam_h[c]);
+        views[c] = frames[c].view();
+        r.valid_pixels += frames[c].valid;
       }
-      ++depth_index;
-      if (bg_w == 0) {
-        bg_w = frame.camera.width;
-        bg_h = frame.camera.height;
-        if (o.background.empty()) perc.no_background(0, bg_w, bg_h);
-      }
-      if (frame.camera.width != bg_w || frame.camera.height != bg_h)
-        throw Error(in + ": is " + std::to_string(frame.camera.width) + " x " + std::to_string(frame.camera.height) +
-                    " but the frames before it (and the background) are " + std::to_string(bg_w) + " x " +
-                    std::to_string(bg_h));
-      const perception::DepthView view = frame.view();
-      perc.update(std::span<const perception::DepthView>(&view, 1), {});
-      r.valid_pixels = frame.valid;
+      background_set = true;
+      perc.update(views, {});
       r.foreground = perc.foreground_pixels();
     }
     r.total_ms = (perc.timings().total.total_s - before) * 1e3;
@@ -307,6 +349,9 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     JsonWriter j;
     j.begin_object();
     j.key("input").value(in);
+    j.key("inputs").begin_array();
+    for (const std::string& f : r.inputs) j.value(f);
+    j.end_array();
     j.key("points").value(r.points);
     j.key("clusters").begin_array();
     for (int k = 0; k < cl.cluster_count(); ++k) {
@@ -335,11 +380,20 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     j.end_object();
     write_text_file(base.string() + "_volumes.json", j.str());
     if (r.cloud_file) top_view(fs::path(in).filename().string(), perc, base.string() + "_overlay.png");
-    else depth_overlay(frame, perc, base.string() + "_overlay.png");
+    else
+      for (std::size_t c = 0; c < n; ++c) {
+        // One image per camera of the set: X_overlay.png, or X_cam1_overlay.png ... for a set.
+        depth_overlay(frames[c], perc,
+                      base.string() + (N > 1 ? "_cam" + std::to_string(c + 1) : std::string()) + "_overlay.png");
+      }
     if (log) {
-      *log << in << ": ";
+      *log << in;
+      for (std::size_t c = 1; c < r.inputs.size(); ++c) *log << " + " << fs::path(r.inputs[c]).filename().string();
+      *log << ": ";
       if (r.cloud_file) *log << r.points << " points" << (r.dropped ? " (" + std::to_string(r.dropped) + " non-finite left out)" : "");
-      else *log << frame.camera.width << " x " << frame.camera.height << ", " << r.foreground << " foreground pixels, " << r.points << " points";
+      else
+        *log << frames[0].camera.width << " x " << frames[0].camera.height << (N > 1 ? " x " + std::to_string(N) + " cameras" : "")
+             << ", " << r.foreground << " foreground pixels, " << r.points << " points";
       char ms[32];
       std::snprintf(ms, sizeof ms, "%.2f", r.total_ms);
       *log << ", " << cl.cluster_count() << " clusters, " << r.volumes.size() << " volumes, " << ms << " ms\n";

@@ -16,14 +16,16 @@ struct PerceiveOptions {
   std::string intrinsics;               // JSON for every PNG without an X.json beside it
   double depth_scale = 0.0;             // > 0: units per metre, overriding the JSON's
   std::string trajectory;               // Redwood .log: the pose of the k-th depth frame
-  std::vector<std::string> background;  // depth PNGs of the scene without the obstacles
+  std::vector<std::string> background;  // depth PNGs of the scene without the obstacles (or folders of them)
   bool independent = false;             // frames are unrelated: no tracking from one to the next
+  int cameras = 1;                      // > 1: depth PNGs come in frame sets of this many cameras
   perception::PerceptionParams params;
   std::string out_dir;                  // required; created when missing
 };
 
 struct FrameResult {
-  std::string input, stem;
+  std::string input, stem;          // the (first) file of the frame, and the name of its outputs
+  std::vector<std::string> inputs;   // every file of the frame set (camera order)
   bool cloud_file = false;           // a PCD, not a depth image
   long long valid_pixels = 0;        // depth frames: pixels with a measurement
   long long foreground = 0;          // depth frames: pixels in front of the background

@@ -3,6 +3,7 @@
 // depth images reach it; the robot's own link volumes (from its joint state) are what the
 // self-filter removes. Its obstacles are plain volumes for the distance queries and controller.
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "perception/pipeline.h"
@@ -271,10 +272,12 @@ std::vector<std::string> string_list(lua_State* L, int table, const char* key, c
 // tg.perceive{inputs = {files}, out = DIR, intrinsics, depth_scale, trajectory, background =
 // {files}, independent, <tg.perception options>} -> {frames = {{input, points, clusters =
 // {sizes}, volumes = {{points, radius, id}}, total_ms}}, timings = {...}}: `twinguard perceive`
+// (cameras = N: the depth PNGs are frame sets of N cameras)
 int l_perceive(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   const char* fn = "tg.perceive";
-  std::vector<std::string> known = {"inputs", "out", "intrinsics", "depth_scale", "trajectory", "background", "independent"};
+  std::vector<std::string> known = {"inputs",     "out",        "intrinsics", "depth_scale",
+                                    "trajectory", "background", "independent", "cameras"};
   for (const std::string& n : perception::param_names()) known.push_back(n);
   lua_pushnil(L);
   while (lua_next(L, 1) != 0) {
@@ -296,6 +299,9 @@ int l_perceive(lua_State* L) {
   o.depth_scale = get_number(L, 1, "depth_scale", 0.0, fn);
   if (has_field(L, 1, "depth_scale") && !(o.depth_scale > 0)) throw Error(std::string(fn) + ": depth_scale must be > 0");
   o.independent = get_bool(L, 1, "independent", false, fn);
+  const double cams = get_number(L, 1, "cameras", 1, fn);
+  if (!(cams >= 1 && cams <= 16 && cams == std::floor(cams))) throw Error(std::string(fn) + ": cameras must be a whole number 1..16");
+  o.cameras = static_cast<int>(cams);
   for (const std::string& name : perception::param_names())
     if (has_field(L, 1, name.c_str())) perception::set_param(o.params, name, get_number(L, 1, name.c_str(), 0.0, fn));
   perception::validate(o.params);

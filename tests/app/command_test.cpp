@@ -365,6 +365,38 @@ assert(w6 == 640 and h6 == 480)
   EXPECT_LE(nearest, 0.0) << "the box's centre should be inside a perceived volume";
 }
 
+// Record in the twin, perceive offline: scenes/record_frames.lua writes background frame sets of
+// the empty cell and the frame set of a worker reaching over the table; `twinguard perceive
+// --cameras 3 --background FOLDER` finds the worker, one cluster, whose volume holds the true hand.
+TEST(Command, RecordThenPerceiveTheWorker) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";
+  Result r = twinguard("run " + test::root_path("scenes/record_frames.lua") + " --set background_sets=3 --out " + d.path("r"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string rec = d.path("r/rec/");
+  r = twinguard("perceive " + rec + "frame_1.png " + rec + "frame_2.png " + rec + "frame_3.png --cameras 3 --background " + rec +
+                "background --out " + d.path("p"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("320 x 240 x 3 cameras"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", 1 clusters, 1 volumes"), std::string::npos) << r.out;
+  const JsonValue hand_json = *read_json_file(d.path("r/metrics.json")).find("metrics")->find("hand_position");
+  const Vec3 hand(hand_json.array()[0].number(), hand_json.array()[1].number(), hand_json.array()[2].number());
+  const JsonValue vol = *read_json_file(d.path("p/frame_1_volumes.json")).find("volumes");
+  ASSERT_EQ(vol.array().size(), 1u);
+  geometry::Volume g;
+  for (const JsonValue& q : vol.array()[0].find("points")->array())
+    g.points.emplace_back(q.array()[0].number(), q.array()[1].number(), q.array()[2].number());
+  g.radius = vol.array()[0].find("radius")->number();
+  geometry::DistanceInput in;
+  in.a = std::span<const Vec3>(&hand, 1);
+  in.b = g.points;
+  in.radius_b = g.radius;
+  EXPECT_LE(geometry::distance(in).distance, 0.0) << "the worker's hand should be inside the perceived volume";
+  for (const char* f : {"p/frame_1_cam1_overlay.png", "p/frame_1_cam3_overlay.png", "p/frame_1_clusters.pcd"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
+}
+
 // Recorded frames through `twinguard perceive` and tg.perceive: a board in front of a wall,
 // the empty wall as background; then the bad inputs, each one line and a non-zero exit.
 TEST(Command, PerceiveRecordedFrames) {
@@ -418,6 +450,9 @@ TEST(Command, PerceiveRecordedFrames) {
   EXPECT_NE(r.out.find("--set tolerance=abc: the value must be a number"), std::string::npos) << r.out;
   r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --depth-scale 0");
   EXPECT_EQ(r.code, 2);
+  r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --cameras 0");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--cameras expects an integer from 1 to 16"), std::string::npos) << r.out;
 }
 
 TEST(Command, TourInDynamicModeReturnsHome) {

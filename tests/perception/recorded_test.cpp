@@ -247,6 +247,53 @@ TEST(Recorded, PerceiveFindsTheBoardOverTheBackground) {
   EXPECT_EQ(recorded::perceive(o, nullptr).frames[0].cluster_sizes.size(), 2u);
 }
 
+// Two cameras as one frame set: the same board seen by a camera at the origin and by one 5 m to
+// the side (its pose from its JSON): the merged cloud holds two boards 5 m apart.
+TEST(Recorded, PerceiveFrameSetsOfSeveralCameras) {
+  test::TempDir dir;
+  const auto bg = synthetic_depth(false), fg = synthetic_depth(true);
+  const std::string side = R"({"width": 320, "height": 240, "fx": 300, "fy": 300, "cx": 159.5, "cy": 119.5,
+    "camera_to_world": [[1,0,0,5],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
+  for (const char* name : {"a_bg", "a1", "a2"}) dir.file(std::string(name) + ".json", kInfo320);
+  for (const char* name : {"b_bg", "b1", "b2"}) dir.file(std::string(name) + ".json", side);
+  for (const char* name : {"a_bg", "b_bg"}) report::write_png_gray16(dir.path(std::string(name) + ".png"), 320, 240, bg.data());
+  for (const char* name : {"a1", "a2", "b1", "b2"}) report::write_png_gray16(dir.path(std::string(name) + ".png"), 320, 240, fg.data());
+  recorded::PerceiveOptions o;
+  o.cameras = 2;
+  o.inputs = {dir.path("a1.png"), dir.path("b1.png"), dir.path("a2.png"), dir.path("b2.png")};
+  o.background = {dir.path("a_bg.png"), dir.path("b_bg.png")};
+  o.out_dir = dir.path("out");
+  const auto r = recorded::perceive(o, nullptr);
+  ASSERT_EQ(r.frames.size(), 2u);
+  ASSERT_EQ(r.frames[1].cluster_sizes.size(), 2u);
+  ASSERT_EQ(r.frames[1].inputs.size(), 2u);
+  double xmin = 1e9, xmax = -1e9;
+  for (const auto& v : r.frames[1].volumes)
+    for (const Vec3& p : v.points) {
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+    }
+  EXPECT_NEAR(xmin, -0.2, 0.03);
+  EXPECT_NEAR(xmax, 5.2, 0.03);
+  for (const char* f : {"a1_cam1_overlay.png", "a1_cam2_overlay.png", "a2_cam2_overlay.png", "a1_volumes.json"})
+    EXPECT_TRUE(fs::exists(dir.path("out/") + f)) << f;
+  // Sets must be whole, clouds cannot join them, a trajectory is for one camera.
+  o.inputs.pop_back();
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("3 depth frames do not make whole sets of 2 cameras"),
+            std::string::npos);
+  o.inputs = {dir.file("c.pcd", "x"), dir.path("b1.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("takes depth .png files only"), std::string::npos);
+  o.inputs = {dir.path("a1.png"), dir.path("b1.png")};
+  o.background = {dir.path("a_bg.png")};
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("1 background frames do not make whole sets"), std::string::npos);
+  o.background.clear();
+  o.trajectory = dir.file("t.log", "0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("a trajectory gives one camera's poses"), std::string::npos);
+  o.trajectory.clear();
+  o.cameras = 0;
+  EXPECT_NE(error_of([&] { recorded::perceive(o, nullptr); }).find("cameras must be 1..16"), std::string::npos);
+}
+
 TEST(Recorded, PerceiveBadInput) {
   test::TempDir dir;
   const auto fg = synthetic_depth(true);
