@@ -32,6 +32,11 @@ int size_field(const JsonValue& doc, const char* key, const std::string& path) {
   return static_cast<int>(v);
 }
 
+// A proper rotation: orthonormal and right-handed, to the precision files are written in.
+bool is_rotation(const Mat3& R) {
+  return (R.transpose() * R - Mat3::Identity()).norm() < 1e-4 && std::fabs(R.determinant() - 1.0) < 1e-4;
+}
+
 }  // namespace
 
 CameraInfo read_camera_info(const std::string& path) {
@@ -81,7 +86,7 @@ CameraInfo read_camera_info(const std::string& path) {
     }
     if (!ok) throw Error(path + ": \"camera_to_world\" must be 4 rows of 4 numbers");
     const Mat3 R = M.topLeftCorner<3, 3>();
-    if (!((R.transpose() * R - Mat3::Identity()).norm() < 1e-4 && std::fabs(R.determinant() - 1.0) < 1e-4))
+    if (!is_rotation(R))
       throw Error(path + ": \"camera_to_world\" is not a rigid transform (its rotation is not orthonormal)");
     K.X_WC.linear() = R;
     K.X_WC.translation() = M.topRightCorner<3, 1>();
@@ -143,8 +148,7 @@ std::vector<Pose> read_trajectory_log(const std::string& path) {
     Pose X = Pose::Identity();
     X.linear() = M.topLeftCorner<3, 3>();
     X.translation() = M.topRightCorner<3, 1>();
-    const Mat3 R = X.linear();
-    if (!((R.transpose() * R - Mat3::Identity()).norm() < 1e-4))
+    if (!is_rotation(X.linear()))
       throw Error(path + ":" + std::to_string(line_no) + ": the pose's rotation is not orthonormal");
     poses.push_back(X);
   }
