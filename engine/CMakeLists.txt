@@ -71,12 +71,17 @@ set_target_properties(tg_pcl_io PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINA
 target_compile_definitions(tg_recorded PRIVATE TG_PCL_MODULE="${CMAKE_BINARY_DIR}/libtg_pcl_io.so")
 add_dependencies(tg_recorded tg_pcl_io)
 
+# The twin's step: the chain from the cameras to the joints, one function of timed stages.
+twinguard_layer(twin
+  SOURCES twin/object_id.cpp twin/snapshot.cpp twin/twin.cpp twin/view.cpp
+  DEPS tg_core tg_world tg_render tg_sensors tg_perception tg_control tg_report)
+
 twinguard_layer(tuning
-  SOURCES tuning/criteria.cpp
-  DEPS tg_core)
+  SOURCES tuning/criteria.cpp tuning/metrics.cpp tuning/episode.cpp
+  DEPS tg_core tg_twin Threads::Threads)
 
 twinguard_layer(script
   SOURCES script/params.cpp script/record.cpp script/lua_support.cpp script/bind_scene.cpp
           script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/bind_perception.cpp script/interrupt.cpp script/runtime.cpp
-  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_tuning tg_report tg_render tg_sensors tg_perception tg_recorded PkgConfig::LUA Threads::Threads)
+  DEPS tg_core tg_model tg_geometry tg_world tg_control tg_twin tg_tuning tg_report tg_render tg_sensors tg_perception tg_recorded PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

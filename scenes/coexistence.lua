@@ -97,14 +97,15 @@ local worker_plan = {
 }
 
 local model = tg.compile()
-local limits = model:limits()
 
--- The step's stages (DESIGN.md) as plotted: the sensing ones once per frame set, the control
--- cycle's every step.
-local STAGES = { "sense", "perceive", "volumes", "distance", "control", "act" }
-local PER_STEP = { distance = true, control = true, act = true }
+-- The step's stages (DESIGN.md) as plotted: the sensing ones once per frame set, the others
+-- per step (engine/twin/twin.h).
+local STAGES = { "sense", "perceive", "volumes", "distance", "control", "record", "script", "act", "view" }
+local PER_STEP = { distance = true, control = true, record = true, script = true, act = true, view = true }
 
--- One episode with one parameter set; returns its signals and figures.
+-- One episode with one parameter set; returns its signals and figures. The chain runs in the
+-- engine's step (cameras, perception, distances, control, physics) and its metrics are the
+-- engine's (tg.metrics); this function sets the episode up and takes screenshots.
 local function episode(p, opts)
   local sim = model:new_state()
   sim:set_q(dual_arm.home, "left")
@@ -134,6 +135,12 @@ local function episode(p, opts)
   ctl:keep_parallel { name = "keep", link = "right_tool", other = "left_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
   ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
   ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
+  -- The controller sees only the perceived volumes, refreshed at every frame set.
+  sim:attach_controller(ctl, { obstacles = perc })
+  -- Tracking outside avoidance counts after the first approach to the rectangle (3 s); the true
+  -- distance to the people is sampled every 5 ms.
+  local metrics = tg.metrics(sim, ctl, { track = "traj", follow = "keep", avoid = { "avoid_left", "avoid_right" },
+                                         link = "left_tool", warmup = 3.0, human_every = 5, trace_every = log_every })
 
   -- The people's day.
   local leave_at = 0
@@ -153,153 +160,43 @@ local function episode(p, opts)
     end
   end
 
-  local r = { t = {}, ref_x = {}, ref_y = {}, act_x = {}, act_y = {}, d_true = {}, d_perc = {}, w_left = {}, w_right = {},
-              perc_t = {} }
-  local min_true, min_true_link, min_perc = math.huge, "", math.huge
-  local sum_out, n_out, sum_in, n_in = { 0, 0 }, 0, { 0, 0 }, 0
-  local recurrences, avoid_time, was_active, last_off = 0, 0.0, false, 0.0
-  local limits_ok, max_speed = true, 0.0
-  local obstacles, frames_seen, last_stage = {}, 0, {}
-  r.stage = {}
-  for _, name in ipairs(STAGES) do r.stage[name] = {} end
-  local errs, calm = {}, {}  -- left error per trace row; rows free of avoidance with nobody within 1 m
   local shots, next_shot = 0, 2.0
-  local w0 = tg.wall_time()
-  sim:run(duration, function(s)
-    -- New frame set perceived: its volumes are what the controller avoids until the next.
-    local n = cams[1]:frame_count()
-    if n ~= frames_seen then
-      frames_seen = n
-      obstacles = perc:obstacles()
-      -- Each stage's time since the last frame set, from the running totals: per frame set
-      -- for the sensing stages, per step (mean over the interval) for the control cycle.
-      local st = s:timings()
-      local row = #r.perc_t + 1
-      r.perc_t[row] = s:time()
-      for _, name in ipairs(STAGES) do
-        local x = st[name] or { mean_ms = 0, count = 0 }
-        local total, count = x.mean_ms * x.count, x.count
-        local last = last_stage[name] or { 0, 0 }
-        local dt, dn = total - last[1], count - last[2]
-        r.stage[name][row] = PER_STEP[name] and (dn > 0 and dt / dn or 0) or dt
-        last_stage[name] = { total, count }
-      end
-    end
-    ctl:update(s, obstacles)
-    local traj, keep = ctl:report("traj"), ctl:report("keep")
-    local al, ar = ctl:report("avoid_left"), ctl:report("avoid_right")
-    local active = al.weight > 0 or ar.weight > 0
-    if active and not was_active then recurrences = recurrences + 1 end
-    if was_active and not active then last_off = s:time() end
-    was_active = active
-    local e_l = math.sqrt(traj.error[1] ^ 2 + traj.error[2] ^ 2 + traj.error[3] ^ 2)
-    local e_r = math.sqrt(keep.error[1] ^ 2 + keep.error[2] ^ 2 + keep.error[3] ^ 2)
-    if active then
-      avoid_time = avoid_time + s:dt()
-      sum_in[1], sum_in[2], n_in = sum_in[1] + e_l ^ 2, sum_in[2] + e_r ^ 2, n_in + 1
-    elseif s:time() > 3.0 then  -- after the first approach to the rectangle
-      sum_out[1], sum_out[2], n_out = sum_out[1] + e_l ^ 2, sum_out[2] + e_r ^ 2, n_out + 1
-    end
-    min_perc = math.min(min_perc, al.distance, ar.distance)
-    local q, qd = s:q(), s:qd()
-    for i = 1, #q do
-      if q[i] < limits.lower[i] - 1e-9 or q[i] > limits.upper[i] + 1e-9 then limits_ok = false end
-      max_speed = math.max(max_speed, math.abs(qd[i]) / limits.velocity[i])
-    end
-    local nearest = nil  -- the true distance, sampled every 5 ms
-    if s:steps() % 5 == 0 then
-      nearest = s:human_distance()
-      if nearest.distance < min_true then min_true, min_true_link = nearest.distance, nearest.link or "" end
-    end
-    if s:steps() % log_every == 0 then
-      local pos = s:link_pose("left_tool").pos
-      local d = (nearest or s:human_distance()).distance
-      local dp = math.min(al.distance, ar.distance)
-      local row = #r.t + 1
-      r.t[row], r.act_x[row], r.act_y[row] = s:time(), pos[1], pos[2]
-      r.ref_x[row], r.ref_y[row] = pos[1] + traj.error[1], pos[2] + traj.error[2]
-      r.d_true[row], r.d_perc[row] = d < math.huge and d or 0 / 0, dp < math.huge and dp or 0 / 0
-      r.w_left[row], r.w_right[row] = al.weight, ar.weight
-      errs[row] = e_l
-      calm[row] = not active and not (d < 1.0) and s:time() > 3.0
-      if opts.trace then
-        s:log("left_ref", { r.ref_x[row], r.ref_y[row], pos[3] + traj.error[3] })
-        s:log("left_actual", pos)
-        s:log("left_error", e_l)
-        s:log("right_keep_error", e_r)
-        s:log("true_distance", r.d_true[row])
-        s:log("perceived_distance", r.d_perc[row])
-        s:log("avoid_weight_left", al.weight)
-        s:log("avoid_weight_right", ar.weight)
-        s:log("avoiding", active)
-        s:log("obstacles", #obstacles)
-      end
-    end
-    if opts.screens and screens > 0 and s:time() >= next_shot and tg.out_dir() then
+  local run = sim:run(duration, opts.screens and screens > 0 and tg.out_dir() and function(s)
+    if s:time() >= next_shot then
       shots = shots + 1
       tg.screenshot(s, tg.output(string.format("screens/screen_%02d.png", shots)), { overlay = true })
       next_shot = next_shot + math.max(1.0, (duration - 2.0) / screens)
       if shots >= screens then next_shot = math.huge end
     end
-  end)
-  local wall = tg.wall_time() - w0
+  end or nil)
 
-  -- Back on the trajectory: the first time after the avoidance last switched off from which
-  -- the left error stays within its free-running band (the 99th percentile of the error while
-  -- no avoidance was active and nobody was within 1 m of a link), plus 5 mm.
-  local before = {}
-  for i = 1, #r.t do
-    if calm[i] then before[#before + 1] = errs[i] end
+  local f = metrics:figures(run)
+  local tr = metrics:trace()
+  local r = { t = tr.t, ref_x = tr.ref_x, ref_y = tr.ref_y, act_x = tr.act_x, act_y = tr.act_y, d_true = tr.true_distance,
+              d_perc = tr.perceived_distance, w_left = tr.weight_avoid_left, w_right = tr.weight_avoid_right }
+  if opts.trace then
+    metrics:log { { "left_ref", "ref_x", "ref_y", "ref_z" }, { "left_actual", "act_x", "act_y", "act_z" },
+                  { "left_error", "track_error" }, { "right_keep_error", "follow_error" },
+                  { "true_distance", "true_distance" }, { "perceived_distance", "perceived_distance" },
+                  { "avoid_weight_left", "weight_avoid_left" }, { "avoid_weight_right", "weight_avoid_right" },
+                  { "avoiding", "avoiding" }, { "obstacles", "obstacles" } }
   end
-  table.sort(before)
-  -- Perceived against true: how much farther the perceived nearest obstacle ever was than the
-  -- true nearest person, while someone was within 1 m (positive: perception missed something).
-  -- Blind: someone within 0.5 m of a link and nothing perceived within 0.3 m of that.
-  local excess, blind = -math.huge, 0.0
-  local row_dt = log_every * sim:dt()  -- time between trace rows
-  for i = 1, #r.t do
-    if r.d_true[i] == r.d_true[i] and r.d_true[i] < 1.0 then
-      local dp = r.d_perc[i]
-      if dp == dp then excess = math.max(excess, dp - r.d_true[i]) end
-      if r.d_true[i] < 0.5 and not (dp == dp and dp < r.d_true[i] + 0.3) then blind = blind + row_dt end
-    end
-  end
-  if excess == -math.huge then excess = 0 / 0 end
-  -- Smoothness of the reaction (the paper's "smoother transient"): RMS acceleration of the
-  -- left flange in the horizontal plane over the trace rows while an avoidance task was active.
-  local acc2, n_acc = 0.0, 0
-  for i = 2, #r.t - 1 do
-    if r.w_left[i] > 0 or r.w_right[i] > 0 then
-      local h = r.t[i + 1] - r.t[i]
-      local ax = (r.act_x[i + 1] - 2 * r.act_x[i] + r.act_x[i - 1]) / (h * h)
-      local ay = (r.act_y[i + 1] - 2 * r.act_y[i] + r.act_y[i - 1]) / (h * h)
-      acc2, n_acc = acc2 + ax * ax + ay * ay, n_acc + 1
-    end
-  end
-  local band = (#before > 0 and before[math.max(1, math.floor(0.99 * #before))] or 0.02) + 0.005
-  local back_at = nil
-  if recurrences == 0 then
-    back_at = 0.0  -- never deflected: nothing to return from
-  elseif not was_active then
-    for i = #r.t, 1, -1 do
-      if errs[i] > band then back_at = r.t[i]; break end
-    end
-    back_at = math.max(back_at or last_off, last_off)
-  end
+  local st = metrics:stage_trace()
+  r.perc_t, r.stage = st.t, {}
+  for _, name in ipairs(STAGES) do r.stage[name] = st[name] end
+  -- The engine's figures under this scene's names (the left arm leads, the right one follows).
   r.figures = {
-    min_true_distance_m = min_true, min_true_distance_link = min_true_link, min_perceived_distance_m = min_perc,
-    tracking_rms_left_outside_m = n_out > 0 and math.sqrt(sum_out[1] / n_out) or 0,
-    tracking_rms_right_outside_m = n_out > 0 and math.sqrt(sum_out[2] / n_out) or 0,
-    tracking_rms_left_avoiding_m = n_in > 0 and math.sqrt(sum_in[1] / n_in) or 0,
-    tracking_rms_right_avoiding_m = n_in > 0 and math.sqrt(sum_in[2] / n_in) or 0,
-    avoidance_time_s = avoid_time, recurrence = recurrences, avoidance_off_at_s = last_off,
-    worker_left_at_s = leave_at, back_on_trajectory_at_s = back_at or 0 / 0,
-    return_time_s = back_at and math.max(0, back_at - last_off) or 0 / 0, tracking_band_m = band,
-    limits_ok = limits_ok and max_speed <= 1 + 1e-9, max_joint_speed_ratio = max_speed,
-    real_time_factor = sim:time() / wall, wall_time_s = wall, sim_time_s = sim:time(),
-    camera_frames = cams[1]:frame_count(), perception_excess_max_m = excess, perception_blind_s = blind,
-    perception_conservative = (excess ~= excess or excess <= 0.03) and blind == 0,
-    left_acceleration_rms_avoiding = n_acc > 0 and math.sqrt(acc2 / n_acc) or 0,
+    min_true_distance_m = f.min_true_distance_m, min_true_distance_link = f.min_true_distance_link,
+    min_perceived_distance_m = f.min_perceived_distance_m,
+    tracking_rms_left_outside_m = f.tracking_rms_outside_m, tracking_rms_right_outside_m = f.follow_rms_outside_m,
+    tracking_rms_left_avoiding_m = f.tracking_rms_avoiding_m, tracking_rms_right_avoiding_m = f.follow_rms_avoiding_m,
+    avoidance_time_s = f.avoidance_time_s, recurrence = f.recurrence, avoidance_off_at_s = f.avoidance_off_at_s,
+    worker_left_at_s = leave_at, back_on_trajectory_at_s = f.back_on_trajectory_at_s, return_time_s = f.return_time_s,
+    tracking_band_m = f.tracking_band_m, limits_ok = f.limits_ok, max_joint_speed_ratio = f.max_joint_speed_ratio,
+    real_time_factor = f.real_time_factor, wall_time_s = f.wall_time_s, sim_time_s = f.sim_time_s,
+    camera_frames = cams[1]:frame_count(), perception_excess_max_m = f.perception_excess_max_m,
+    perception_blind_s = f.perception_blind_s, perception_conservative = f.perception_conservative,
+    left_acceleration_rms_avoiding = f.acceleration_rms_avoiding_mps2,
   }
   r.perc_timings, r.stage_timings = perc:timings(), sim:timings()
   sim:close()
@@ -329,7 +226,7 @@ for _, name in ipairs { "background", "self_filter", "cloud", "clustering", "vol
   tg.metric("perception_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })
   rows[#rows + 1] = { "perception: " .. name, st }
 end
-for _, name in ipairs { "sense", "perceive", "volumes", "distance", "control", "act" } do
+for _, name in ipairs(STAGES) do
   local st = main.stage_timings[name]
   if st then
     tg.metric("stage_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })

@@ -33,14 +33,14 @@ end
 
 function M.single(opts) return make(M.poses[1], 640, 480, opts) end
 
--- Pixels of a frame that show a human (object ids from 2000 on), counted on every second row
+-- Pixels of a frame that show a human (frame:object), counted on every second row
 -- and column (times 4): a quick check of what a camera sees of the people.
 function M.human_pixels(frame)
   local w, h = frame:size()
   local n = 0
   for v = 0, h - 1, 2 do
     for u = 0, w - 1, 2 do
-      if frame:id(u, v) >= 2000 then n = n + 1 end
+      if frame:object(u, v) == "human" then n = n + 1 end
     end
   end
   return 4 * n

@@ -22,9 +22,11 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"control", {"core", "model"}},
     {"report", {"core"}},  // plots and tables of results
     {"recorded", {"core", "geometry", "perception", "report"}},  // recorded sensor data in
-    {"tuning", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "report"}},
-    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "tuning", "report",
-                "recorded"}},
+    // The step: everything the chain runs through; the report layer for the run's video and images.
+    {"twin", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "report"}},
+    {"tuning", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "report", "twin"}},
+    {"script", {"core", "model", "geometry", "world", "render", "sensors", "perception", "control", "twin", "tuning",
+                "report", "recorded"}},
 };
 
 // The path of an #include line, or "" for any other line.

@@ -2,6 +2,10 @@
 // Shared helpers of the test suite: the dual-arm model, temporary files, the ../shared data.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -67,9 +71,9 @@ inline model::RobotModel iiwa(const std::string& prefix = "") {
   return model::load_urdf_file(root_path("robots/iiwa14.urdf"), o);
 }
 
-// The cell of scripts/dual_arm.lua: two arms on the stand at y = +-0.3 m, z = 0.9 m.
-inline std::shared_ptr<const world::Model> dual_arm_model(world::SimMode mode = world::SimMode::Dynamic,
-                                                          bool with_table = true) {
+// The cell of scripts/dual_arm.lua: two arms on the stand at y = +-0.3 m, z = 0.9 m (a builder,
+// for more to be added before compiling).
+inline world::ModelBuilder dual_arm_builder(world::SimMode mode = world::SimMode::Dynamic, bool with_table = true) {
   world::ModelBuilder b;
   world::PhysicsSettings s;
   s.mode = mode;
@@ -88,8 +92,34 @@ inline std::shared_ptr<const world::Model> dual_arm_model(world::SimMode mode = 
   }
   b.add_robot("left", iiwa("left_"), make_pose(Vec3(0, 0.3, 0.9), Mat3::Identity()));
   b.add_robot("right", iiwa("right_"), make_pose(Vec3(0, -0.3, 0.9), Mat3::Identity()));
-  return b.compile();
+  return b;
 }
+
+inline std::shared_ptr<const world::Model> dual_arm_model(world::SimMode mode = world::SimMode::Dynamic,
+                                                          bool with_table = true) {
+  return dual_arm_builder(mode, with_table).compile();
+}
+
+#ifdef TWINGUARD_BINARY
+// The twinguard binary as a user runs it: exit code and stdout and stderr together.
+struct CliResult {
+  int code = -1;
+  std::string out;
+};
+
+inline CliResult run_twinguard(const std::string& args, const std::string& env = "") {
+  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
+  CliResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+#endif
 
 inline VecX home_q() {
   VecX q(14);

@@ -89,6 +89,7 @@ class Controller {
   int find_task(const std::string& name) const;  // -1 when absent
   int task_count() const { return static_cast<int>(kinds_.size()); }
   const std::string& task_name(int task) const { return names_[static_cast<std::size_t>(task)]; }
+  bool is_avoidance(int task) const { return kinds_[static_cast<std::size_t>(task)] == Kind::Avoid; }
 
   // Parameters by name ("kp", "ybar", "w" for pose/keep tasks; "kp", "ybar", "d0", "alpha" for
   // avoidance); a scalar sets every axis. tg::Error for unknown names or bad values.

@@ -1,5 +1,6 @@
 #pragma once
 // Named, timed step stages (DESIGN.md): each stage of a step accumulates its wall time here.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdint>
@@ -7,10 +8,11 @@
 
 namespace tg {
 
-enum class Stage : int { Sense, Perceive, Volumes, Distance, Control, Act, Record, Count };
+// In the order of a step (engine/twin/twin.h).
+enum class Stage : int { Sense, Perceive, Volumes, Distance, Control, Record, Script, Act, View, Count };
 
 constexpr std::array<std::string_view, static_cast<int>(Stage::Count)> kStageNames = {
-    "sense", "perceive", "volumes", "distance", "control", "act", "record"};
+    "sense", "perceive", "volumes", "distance", "control", "record", "script", "act", "view"};
 
 struct StageStats {
   std::int64_t count = 0;
@@ -49,6 +51,31 @@ class ScopedStage {
  private:
   StageStats& stats_;
   double start_;
+};
+
+// Adds the time from construction to destruction to one stage, less the time that other
+// stages recorded in between (a scene callback that runs a control cycle itself, say).
+class ExclusiveStage {
+ public:
+  ExclusiveStage(StageTimings& timings, Stage stage)
+      : timings_(timings), stage_(stage), nested_(others()), start_(now_seconds()) {}
+  ~ExclusiveStage() {
+    const double elapsed = now_seconds() - start_;
+    timings_[static_cast<int>(stage_)].add(std::max(0.0, elapsed - (others() - nested_)));
+  }
+  ExclusiveStage(const ExclusiveStage&) = delete;
+  ExclusiveStage& operator=(const ExclusiveStage&) = delete;
+
+ private:
+  double others() const {
+    double t = 0.0;
+    for (int k = 0; k < static_cast<int>(Stage::Count); ++k)
+      if (k != static_cast<int>(stage_)) t += timings_[static_cast<std::size_t>(k)].total_s;
+    return t;
+  }
+  StageTimings& timings_;
+  Stage stage_;
+  double nested_, start_;
 };
 
 }  // namespace tg

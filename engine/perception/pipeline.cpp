@@ -212,6 +212,11 @@ void Perception::end_cloud() {
 }
 
 void Perception::update(std::span<const DepthView> views, std::span<const geometry::Volume> robot) {
+  update_clusters(views, robot);
+  update_volumes();
+}
+
+void Perception::update_clusters(std::span<const DepthView> views, std::span<const geometry::Volume> robot) {
   const double t_start = now_seconds();
   if (!has_background()) throw Error("perception: no background model (learn one before the first update)");
   if (views.size() != background_.size())
@@ -266,7 +271,7 @@ void Perception::update(std::span<const DepthView> views, std::span<const geomet
     }
     end_cloud();
   }
-  finish(robot, t_start);
+  filter_and_cluster(robot, t_start);
 }
 
 void Perception::update_points(std::span<const Vec3> points, std::span<const geometry::Volume> robot, double depth) {
@@ -286,10 +291,12 @@ void Perception::update_points(std::span<const Vec3> points, std::span<const geo
     }
     end_cloud();
   }
-  finish(robot, t_start);
+  filter_and_cluster(robot, t_start);
+  update_volumes();
 }
 
-void Perception::finish(std::span<const geometry::Volume> robot, double t_start) {
+void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, double t_start) {
+  clusters_start_ = t_start;
   const PerceptionParams& P = params_;
   points_before_ = static_cast<long long>(raw_.size());
   // 3. Robot self-filter: drop points within a depth-dependent margin of a link volume.
@@ -322,6 +329,11 @@ void Perception::finish(std::span<const geometry::Volume> robot, double t_start)
     Timer t(timings_.clustering);
     clustering_.run(cloud_, P.cluster);
   }
+}
+
+void Perception::update_volumes() {
+  TG_ASSERT(clusters_start_ >= 0.0, "perception: update_volumes without update_clusters");
+  const PerceptionParams& P = params_;
   // 5. Cluster -> tracked volume (Algorithm 1), inflated.
   {
     Timer t(timings_.volumes);
@@ -341,7 +353,8 @@ void Perception::finish(std::span<const geometry::Volume> robot, double t_start)
       obstacles_[k].radius = tracker_.tracks()[k].volume.radius + P.inflate;
     }
   }
-  timings_.total.add(now_seconds() - t_start);
+  timings_.total.add(now_seconds() - clusters_start_);
+  clusters_start_ = -1.0;
 }
 
 }  // namespace tg::perception

@@ -73,6 +73,10 @@ class Perception {
   // One frame set: the views in camera order, the robot's link volumes in the world frame.
   // tg::Error when a view does not match its background (size) or the model is missing.
   void update(std::span<const DepthView> views, std::span<const geometry::Volume> robot);
+  // The same in two halves, so that a step can time them as its own stages: background
+  // subtraction, cloud, self-filter and clustering; then the tracked volumes of those clusters.
+  void update_clusters(std::span<const DepthView> views, std::span<const geometry::Volume> robot);
+  void update_volumes();
 
   // A point cloud that is already in the world frame (a PCD file, say): voxel downsampling,
   // self-filter, clustering and volumes, the background stage skipped. `depth` stands for the
@@ -97,7 +101,8 @@ class Perception {
   void add_point(const Vec3& p);
   void begin_cloud();  // empties the cloud and the voxel grid
   void end_cloud();    // voxel centroids into the cloud
-  void finish(std::span<const geometry::Volume> robot, double t_start);  // self-filter onwards
+  void filter_and_cluster(std::span<const geometry::Volume> robot, double t_start);  // self-filter, clustering
+  double clusters_start_ = -1.0;  // when the clusters of the pending update_volumes began
   PerceptionParams params_;
   std::vector<std::vector<float>> background_;
   std::vector<int> bg_size_;  // width, height per camera (pairs)

@@ -3,7 +3,9 @@
 // tasks, solver, limits) and commands the simulation's joints.
 #include "control/controller.h"
 #include "script/lua_support.h"
-#include "world/proximity.h"
+#include "tuning/episode.h"
+#include "tuning/metrics.h"
+#include "twin/twin.h"
 #include "world/state.h"
 
 namespace tg::script {
@@ -13,14 +15,9 @@ constexpr const char* kController = "tg.Controller";
 
 struct ControllerBox {
   std::shared_ptr<const world::Model> model;  // keeps the tree alive
-  std::unique_ptr<control::Controller> ctl;
+  std::shared_ptr<twin::ControlChannel> channel;  // the controller with its distance stage
+  control::Controller* ctl = nullptr;
   std::vector<geometry::Volume> obstacles;
-  std::vector<world::ObstacleDistance> distances;
-  std::vector<control::AvoidInput> inputs;
-  // Distance information delayed by `delay` cycles (a sensor pipeline's latency): a ring.
-  std::vector<std::vector<control::AvoidInput>> ring;
-  std::size_t ring_head = 0;
-  VecX u;
 };
 
 ControllerBox& check_box(lua_State* L, int i) { return *static_cast<ControllerBox*>(luaL_checkudata(L, i, kController)); }
@@ -132,8 +129,8 @@ int l_controller(lua_State* L) {
   ControllerBox* box = new (mem) ControllerBox();
   luaL_setmetatable(L, kController);
   box->model = model;
-  box->ctl = std::make_unique<control::Controller>(model->tree, model->q_lower, model->q_upper, model->qd_max, p);
-  box->u = VecX::Zero(model->dof());
+  box->channel = std::make_shared<twin::ControlChannel>(model, p);
+  box->ctl = &box->channel->controller();
   return 1;
 }
 
@@ -191,10 +188,8 @@ int ctl_avoidance(lua_State* L) {
   if (!robot.empty()) {
     const int r = m.find_robot(robot);
     if (r < 0) throw Error(fn + ": unknown robot '" + robot + "'");
-    for (const auto& lv : m.link_volumes)
-      if (lv.robot == r && m.tree.link(lv.link).parent >= 0 &&
-          std::find(s.links.begin(), s.links.end(), lv.link) == s.links.end())
-        s.links.push_back(lv.link);  // every moving link with collision geometry
+    for (int link : world::moving_links(m, r))
+      if (std::find(s.links.begin(), s.links.end(), link) == s.links.end()) s.links.push_back(link);
   }
   if (s.links.empty()) throw Error(fn + ": needs robot = NAME or links = {...}");
   s.kp = get_gain<3>(L, 2, "kp", s.kp, fn);
@@ -211,159 +206,148 @@ int ctl_set(lua_State* L) {
   return 0;
 }
 
-// This cycle's distance information: the nearest obstacle of every link volume of the
-// simulation at argument 2, as the avoidance tasks take it (timed as the distance stage).
-void sense_obstacles(lua_State* L, ControllerBox& b, world::State& s) {
-  b.inputs.clear();
-  if (b.obstacles.empty()) return;
-  ScopedStage stage(s.timings(), Stage::Distance);
-  lua_proximity(L, 2).nearest_obstacles(b.obstacles, std::numeric_limits<double>::infinity(), b.distances);
-  for (const auto& d : b.distances)
-    if (d.obstacle >= 0) b.inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
+std::vector<geometry::Volume> volume_list(lua_State* L, int index, const char* what) {
+  std::vector<geometry::Volume> out;
+  luaL_checktype(L, index, LUA_TTABLE);
+  const int n = static_cast<int>(luaL_len(L, index));
+  for (int i = 1; i <= n; ++i) {
+    lua_geti(L, index, i);
+    out.push_back(lua_check_volume(L, -1, what));
+    lua_pop(L, 1);
+  }
+  return out;
 }
 
-// ctl:update(sim, [obstacles], [{refresh = true}]) -> u: one cycle; also commands the simulation.
+// ctl:update(sim, [obstacles], [{refresh = true, delay = 0}]) -> u: one cycle (the distance and
+// control stages of the step, by hand); also commands the simulation.
 int ctl_update(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   world::State& s = lua_check_state(L, 2);
   if (s.model_ptr() != b.model) throw Error("ctl:update: the simulation belongs to another model");
   b.obstacles.clear();
-  if (!lua_isnoneornil(L, 3)) {
-    luaL_checktype(L, 3, LUA_TTABLE);
-    const int n = static_cast<int>(luaL_len(L, 3));
-    for (int i = 1; i <= n; ++i) {
-      lua_geti(L, 3, i);
-      b.obstacles.push_back(lua_check_volume(L, -1, "ctl:update obstacle"));
-      lua_pop(L, 1);
-    }
-  }
+  if (!lua_isnoneornil(L, 3)) b.obstacles = volume_list(L, 3, "ctl:update obstacle");
   // refresh = false reuses the last cycle's distance information (a sensor-rate hold).
   bool refresh = true;
-  if (!lua_isnoneornil(L, 4)) {
-    luaL_checktype(L, 4, LUA_TTABLE);
-    refresh = get_bool(L, 4, "refresh", true, "ctl:update");
-  }
-  if (refresh) sense_obstacles(L, b, s);
   int delay = 0;
   if (!lua_isnoneornil(L, 4)) {
+    luaL_checktype(L, 4, LUA_TTABLE);
+    check_keys(L, 4, {"refresh", "delay"}, "ctl:update");
+    refresh = get_bool(L, 4, "refresh", true, "ctl:update");
     delay = static_cast<int>(get_number(L, 4, "delay", 0, "ctl:update"));
     if (delay < 0 || delay > 10000) throw Error("ctl:update: delay must be between 0 and 10000 cycles");
   }
-  const std::vector<control::AvoidInput>* used = &b.inputs;
-  if (delay > 0) {
-    if (b.ring.size() != static_cast<std::size_t>(delay) + 1) {
-      b.ring.assign(static_cast<std::size_t>(delay) + 1, {});
-      for (auto& r : b.ring) r.reserve(64);
-      b.ring_head = 0;
-    }
-    b.ring[b.ring_head] = b.inputs;  // capacity reused
-    b.ring_head = (b.ring_head + 1) % b.ring.size();
-    used = &b.ring[b.ring_head];  // the oldest entry: `delay` cycles ago
+  if (refresh) {
+    ScopedStage stage(s.timings(), Stage::Distance);
+    b.channel->measure(s, b.obstacles);
   }
-  {
-    ScopedStage stage(s.timings(), Stage::Control);
-    b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), *used);
-  }
-  s.command(b.u);
-  push_vector(L, b.u.data(), static_cast<int>(b.u.size()));
+  const VecX& u = b.channel->control(s, delay);
+  push_vector(L, u.data(), static_cast<int>(u.size()));
   return 1;
 }
 
-// ctl:run(sim, duration, {obstacles = {...}, record = {link names}, every = 1}) -> recording
-// The whole loop in C++ (distance queries, one control cycle and one physics step per step):
-// what tuning episodes use. The obstacles are fixed for the run. Returns
-// {t = {...}, links = {name = {x, y, z}}, tasks = {name = {error, weight, distance,
-// min_distance, max_error, activations}}, steps}; activations counts a weight rising from 0
-// after the first step (an avoidance task switching on again: "recurrence").
+// Per step of ctl:run: the recorded links and the tasks' errors, weights and distances.
+struct RunRecorder : twin::Recorder {
+  const control::Controller* ctl = nullptr;
+  std::vector<int> links;
+  long every = 1;
+  std::vector<double> t;
+  std::vector<std::vector<double>> pos, err, weight, dist;
+  std::vector<double> min_d, max_e;
+  std::vector<tuning::Activations> activations;
+  void record(const twin::Twin& d) override {
+    const world::State& s = d.state();
+    const int ntask = ctl->task_count();
+    for (int i = 0; i < ntask; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      const control::TaskReport& r = ctl->report(i);
+      min_d[k] = std::min(min_d[k], r.distance);
+      max_e[k] = std::max(max_e[k], tuning::position_error(r.error));
+      activations[k].add(r.weight > 0.0, s.time(), s.model().settings.dt());
+    }
+    if (s.steps() % every != 0) return;
+    t.push_back(s.time());
+    for (std::size_t l = 0; l < links.size(); ++l)
+      for (int a = 0; a < 3; ++a) pos[3 * l + static_cast<std::size_t>(a)].push_back(s.link_pose(links[l]).translation()[a]);
+    for (int i = 0; i < ntask; ++i) {
+      const control::TaskReport& r = ctl->report(i);
+      err[static_cast<std::size_t>(i)].push_back(tuning::position_error(r.error));
+      weight[static_cast<std::size_t>(i)].push_back(r.weight);
+      dist[static_cast<std::size_t>(i)].push_back(r.distance);
+    }
+  }
+};
+
+// ctl:run(sim, duration, {obstacles = {...}, record = {link names}, every = 1}) -> recording:
+// the twin's step for `duration` with this controller attached to the simulation and the given
+// obstacles known (fixed for the run); what tuning episodes use. Returns {t = {...}, links = {name
+// = {x, y, z}}, tasks = {name = {error, weight, distance, min_distance, max_error, activations}},
+// steps}; activations counts the task switching on (recurrence), as every metric does.
 int ctl_run(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
-  world::State& s = lua_check_state(L, 2);
-  if (s.model_ptr() != b.model) throw Error("ctl:run: the simulation belongs to another model");
+  const std::shared_ptr<twin::Twin> keep = lua_check_twin_ptr(L, 2);
+  twin::Twin& tw = *keep;
+  if (tw.model_ptr() != b.model) throw Error("ctl:run: the simulation belongs to another model");
   const double duration = luaL_checknumber(L, 3);
   if (!(std::isfinite(duration) && duration >= 0.0)) throw Error("ctl:run: duration must be >= 0");
   const char* fn = "ctl:run";
-  b.obstacles.clear();
-  std::vector<int> links;
+  auto rec = std::make_shared<RunRecorder>();
+  rec->ctl = b.ctl;
   std::vector<std::string> link_names;
-  long every = 1;
+  b.obstacles.clear();
   if (!lua_isnoneornil(L, 4)) {
     luaL_checktype(L, 4, LUA_TTABLE);
-    if (lua_getfield(L, 4, "obstacles") == LUA_TTABLE) {
-      const int n = static_cast<int>(luaL_len(L, -1));
-      for (int i = 1; i <= n; ++i) {
-        lua_geti(L, -1, i);
-        b.obstacles.push_back(lua_check_volume(L, -1, "ctl:run obstacle"));
-        lua_pop(L, 1);
-      }
-    }
+    check_keys(L, 4, {"obstacles", "record", "every"}, fn);
+    if (lua_getfield(L, 4, "obstacles") == LUA_TTABLE) b.obstacles = volume_list(L, lua_gettop(L), "ctl:run obstacle");
     lua_pop(L, 1);
     if (lua_getfield(L, 4, "record") == LUA_TTABLE) {
       const int n = static_cast<int>(luaL_len(L, -1));
       for (int i = 1; i <= n; ++i) {
         lua_geti(L, -1, i);
         const std::string name = luaL_checkstring(L, -1);
-        links.push_back(s.model().link_index(name));
+        rec->links.push_back(tw.model().link_index(name));
         link_names.push_back(name);
         lua_pop(L, 1);
       }
     }
     lua_pop(L, 1);
-    every = static_cast<long>(get_number(L, 4, "every", 1, fn));
-    if (every < 1) throw Error("ctl:run: every must be >= 1");
+    rec->every = static_cast<long>(get_number(L, 4, "every", 1, fn));
+    if (rec->every < 1) throw Error("ctl:run: every must be >= 1");
   }
-  const long long steps = std::llround(duration / s.model().settings.dt());
-  const std::size_t rows = static_cast<std::size_t>(steps / every + 1);
   const int ntask = b.ctl->task_count();
-  std::vector<double> t;
-  std::vector<std::vector<double>> pos(links.size() * 3), err(static_cast<std::size_t>(ntask)),
-      weight(static_cast<std::size_t>(ntask)), dist(static_cast<std::size_t>(ntask));
-  t.reserve(rows);
-  for (auto* group : {&pos, &err, &weight, &dist})
+  const long long steps = std::llround(duration / tw.model().settings.dt());
+  const std::size_t rows = static_cast<std::size_t>(steps / rec->every + 1);
+  rec->pos.resize(rec->links.size() * 3);
+  for (auto* group : {&rec->err, &rec->weight, &rec->dist}) group->resize(static_cast<std::size_t>(ntask));
+  rec->t.reserve(rows);
+  for (auto* group : {&rec->pos, &rec->err, &rec->weight, &rec->dist})
     for (auto& v : *group) v.reserve(rows);
-  std::vector<double> min_d(static_cast<std::size_t>(ntask), std::numeric_limits<double>::infinity());
-  std::vector<double> max_e(static_cast<std::size_t>(ntask), 0.0);
-  // Activations: a task's weight rising from 0 (an avoidance task switching on; "recurrence").
-  std::vector<int> activations(static_cast<std::size_t>(ntask), 0);
-  std::vector<bool> was_active(static_cast<std::size_t>(ntask), false);
-  for (long long k = 0; k < steps; ++k) {
-    if ((k & 255) == 0) check_deadline(L);
-    sense_obstacles(L, b, s);
-    {
-      ScopedStage stage(s.timings(), Stage::Control);
-      b.u = b.ctl->update(s.time(), s.q(), s.kinematics(), b.inputs);
-    }
-    for (int i = 0; i < ntask; ++i) {
-      const control::TaskReport& r = b.ctl->report(i);
-      min_d[static_cast<std::size_t>(i)] = std::min(min_d[static_cast<std::size_t>(i)], r.distance);
-      max_e[static_cast<std::size_t>(i)] = std::max(max_e[static_cast<std::size_t>(i)], r.error.head<3>().norm());
-      const bool active = r.weight > 0.0;
-      if (active && !was_active[static_cast<std::size_t>(i)] && k > 0) ++activations[static_cast<std::size_t>(i)];
-      was_active[static_cast<std::size_t>(i)] = active;
-    }
-    if (k % every == 0) {
-      t.push_back(s.time());
-      for (std::size_t l = 0; l < links.size(); ++l)
-        for (int d = 0; d < 3; ++d) pos[3 * l + static_cast<std::size_t>(d)].push_back(s.link_pose(links[l]).translation()[d]);
-      for (int i = 0; i < ntask; ++i) {
-        const control::TaskReport& r = b.ctl->report(i);
-        err[static_cast<std::size_t>(i)].push_back(r.error.head<3>().norm());
-        weight[static_cast<std::size_t>(i)].push_back(r.weight);
-        dist[static_cast<std::size_t>(i)].push_back(r.distance);
-      }
-    }
-    s.command(b.u);
-    s.step();
-    if (!s.q().allFinite()) throw Error("ctl:run: the simulation state became non-finite");
+  rec->min_d.assign(static_cast<std::size_t>(ntask), std::numeric_limits<double>::infinity());
+  rec->max_e.assign(static_cast<std::size_t>(ntask), 0.0);
+  rec->activations.assign(static_cast<std::size_t>(ntask), {});
+  // The controller drives the simulation for this run only.
+  twin::ControlSetup setup;
+  setup.source = twin::ControlSetup::Source::Known;
+  tw.attach_controller(b.channel, setup);
+  tw.set_obstacles(b.obstacles);
+  tw.attach_recorder(rec);
+  try {
+    tuning::run_episode(tw, duration, nullptr, [L] { check_deadline(L); });
+  } catch (...) {
+    tw.detach_recorder(rec.get());
+    tw.attach_controller(nullptr, {});
+    throw;
   }
+  tw.detach_recorder(rec.get());
+  tw.attach_controller(nullptr, {});
   lua_createtable(L, 0, 4);
-  push_vector(L, t.data(), static_cast<int>(t.size()));
+  push_vector(L, rec->t.data(), static_cast<int>(rec->t.size()));
   lua_setfield(L, -2, "t");
-  lua_createtable(L, 0, static_cast<int>(links.size()));
-  for (std::size_t l = 0; l < links.size(); ++l) {
+  lua_createtable(L, 0, static_cast<int>(rec->links.size()));
+  for (std::size_t l = 0; l < rec->links.size(); ++l) {
     lua_createtable(L, 0, 3);
     const char* axes[] = {"x", "y", "z"};
     for (int d = 0; d < 3; ++d) {
-      const auto& v = pos[3 * l + static_cast<std::size_t>(d)];
+      const auto& v = rec->pos[3 * l + static_cast<std::size_t>(d)];
       push_vector(L, v.data(), static_cast<int>(v.size()));
       lua_setfield(L, -2, axes[d]);
     }
@@ -373,18 +357,18 @@ int ctl_run(lua_State* L) {
   lua_createtable(L, 0, ntask);
   for (int i = 0; i < ntask; ++i) {
     const std::size_t k = static_cast<std::size_t>(i);
-    lua_createtable(L, 0, 5);
-    push_vector(L, err[k].data(), static_cast<int>(err[k].size()));
+    lua_createtable(L, 0, 6);
+    push_vector(L, rec->err[k].data(), static_cast<int>(rec->err[k].size()));
     lua_setfield(L, -2, "error");
-    push_vector(L, weight[k].data(), static_cast<int>(weight[k].size()));
+    push_vector(L, rec->weight[k].data(), static_cast<int>(rec->weight[k].size()));
     lua_setfield(L, -2, "weight");
-    push_vector(L, dist[k].data(), static_cast<int>(dist[k].size()));
+    push_vector(L, rec->dist[k].data(), static_cast<int>(rec->dist[k].size()));
     lua_setfield(L, -2, "distance");
-    lua_pushnumber(L, min_d[k]);
+    lua_pushnumber(L, rec->min_d[k]);
     lua_setfield(L, -2, "min_distance");
-    lua_pushnumber(L, max_e[k]);
+    lua_pushnumber(L, rec->max_e[k]);
     lua_setfield(L, -2, "max_error");
-    lua_pushinteger(L, activations[k]);
+    lua_pushinteger(L, rec->activations[k].count());
     lua_setfield(L, -2, "activations");
     lua_setfield(L, -2, b.ctl->task_name(i).c_str());
   }
@@ -434,6 +418,199 @@ int ctl_solver(lua_State* L) {
   return 1;
 }
 
+// sim:attach_controller(ctl, {obstacles = perc | "known", delay = 0}): the simulation's step runs
+// the controller's distance and control stages every cycle, on the perception's volumes or on the
+// known obstacles of sim:set_obstacles; sim:attach_controller(nil) detaches it.
+int sim_attach_controller(lua_State* L) {
+  twin::Twin& t = lua_check_twin(L, 1);
+  if (lua_isnoneornil(L, 2)) {
+    t.attach_controller(nullptr, {});
+    return 0;
+  }
+  ControllerBox& b = check_box(L, 2);
+  opt_table(L, 3);
+  const char* fn = "sim:attach_controller";
+  check_keys(L, 3, {"obstacles", "delay"}, fn);
+  twin::ControlSetup setup;
+  setup.source = twin::ControlSetup::Source::Known;
+  lua_getfield(L, 3, "obstacles");
+  if (lua_isuserdata(L, -1)) {
+    setup.source = twin::ControlSetup::Source::Perceived;
+    setup.perception = lua_check_perception(L, lua_gettop(L));
+  } else if (!lua_isnil(L, -1) && !(lua_type(L, -1) == LUA_TSTRING && std::string(lua_tostring(L, -1)) == "known")) {
+    throw Error(std::string(fn) + ": obstacles must be a tg.perception of this simulation or \"known\" (sim:set_obstacles)");
+  }
+  lua_pop(L, 1);
+  const double delay = get_number(L, 3, "delay", 0, fn);
+  if (!(delay >= 0 && delay <= 10000 && delay == std::floor(delay)))
+    throw Error(std::string(fn) + ": delay must be a whole number of cycles between 0 and 10000");
+  setup.delay = static_cast<int>(delay);
+  t.attach_controller(b.channel, setup);
+  return 0;
+}
+
+// sim:set_obstacles({volumes}): the known obstacles of an attached controller from now on
+int sim_set_obstacles(lua_State* L) {
+  twin::Twin& t = lua_check_twin(L, 1);
+  const std::vector<geometry::Volume> v = volume_list(L, 2, "sim:set_obstacles obstacle");
+  t.set_obstacles(v);
+  return 0;
+}
+
+constexpr const char* kMetrics = "tg.Metrics";
+
+struct MetricsBox {
+  std::shared_ptr<tuning::AvoidanceMetrics> rec;
+  std::weak_ptr<twin::Twin> twin;
+};
+
+MetricsBox& check_metrics(lua_State* L, int i) { return *static_cast<MetricsBox*>(luaL_checkudata(L, i, kMetrics)); }
+
+// tg.metrics(sim, ctl, {track = task, follow = task, avoid = {tasks}, link = name, warmup = 0,
+// human_every = 0, trace_every = 10, calm_radius = 1, window = 20, attach = true}) -> Metrics:
+// the episode metrics of engine/tuning, sampled in every step's record stage (attach = false:
+// only when m:sample(sim) is called, after a scene's own ctl:update).
+int l_metrics(lua_State* L) {
+  const auto t = lua_check_twin_ptr(L, 1);
+  ControllerBox& b = check_box(L, 2);
+  luaL_checktype(L, 3, LUA_TTABLE);
+  const char* fn = "tg.metrics";
+  check_keys(L, 3, {"track", "follow", "avoid", "link", "warmup", "human_every", "trace_every", "calm_radius", "window", "attach"}, fn);
+  tuning::AvoidanceMetricsSpec spec;
+  spec.track_task = get_string(L, 3, "track", "", fn);
+  spec.follow_task = get_string(L, 3, "follow", "", fn);
+  if (lua_getfield(L, 3, "avoid") == LUA_TTABLE) {
+    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
+      lua_geti(L, -1, i);
+      spec.avoid_tasks.emplace_back(luaL_checkstring(L, -1));
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+  spec.link = get_string(L, 3, "link", "", fn);
+  spec.warmup_s = get_number(L, 3, "warmup", 0.0, fn);
+  spec.human_every = static_cast<int>(get_number(L, 3, "human_every", 0, fn));
+  spec.trace_every = static_cast<int>(get_number(L, 3, "trace_every", 10, fn));
+  spec.calm_radius = get_number(L, 3, "calm_radius", 1.0, fn);
+  spec.window_steps = static_cast<int>(get_number(L, 3, "window", 20, fn));
+  const bool attach = get_bool(L, 3, "attach", true, fn);
+  auto rec = std::make_shared<tuning::AvoidanceMetrics>(t->model_ptr(), b.channel, spec);
+  if (attach) t->attach_recorder(rec);
+  void* mem = lua_newuserdatauv(L, sizeof(MetricsBox), 0);
+  auto* box = new (mem) MetricsBox();
+  luaL_setmetatable(L, kMetrics);
+  box->rec = std::move(rec);
+  box->twin = t;
+  return 1;
+}
+
+// m:sample(sim): one sample now (a scene that runs its own control cycle calls it after that)
+int metrics_sample(lua_State* L) {
+  check_metrics(L, 1).rec->sample(lua_check_twin(L, 2));
+  return 0;
+}
+
+// m:figures(run) -> {name = value}: the figures over everything sampled; run = what sim:run
+// returned (its wall and simulated time give the real-time factor)
+int metrics_figures(lua_State* L) {
+  MetricsBox& m = check_metrics(L, 1);
+  double wall = 0, sim = 0;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    wall = get_number(L, 2, "wall_s", 0, "m:figures");
+    sim = get_number(L, 2, "sim_s", 0, "m:figures");
+  }
+  const auto figs = m.rec->figures(wall, sim);
+  lua_createtable(L, 0, static_cast<int>(figs.size()));
+  for (const auto& f : figs) {
+    if (f.kind == tuning::Figure::Kind::Text) lua_pushstring(L, f.text.c_str());
+    else if (f.kind == tuning::Figure::Kind::Flag) lua_pushboolean(L, f.number != 0.0);
+    else if (f.name == "recurrence") lua_pushinteger(L, static_cast<lua_Integer>(f.number));
+    else lua_pushnumber(L, f.number);
+    lua_setfield(L, -2, f.name.c_str());
+  }
+  return 1;
+}
+
+void push_trace(lua_State* L, const tuning::EpisodeTrace& tr) {
+  lua_createtable(L, 0, static_cast<int>(tr.names.size()));
+  for (std::size_t i = 0; i < tr.names.size(); ++i) {
+    push_vector(L, tr.columns[i].data(), static_cast<int>(tr.columns[i].size()));
+    lua_setfield(L, -2, tr.names[i].c_str());
+  }
+}
+
+// m:trace() -> {t = {...}, ref_x, ref_y, ref_z, act_x, act_y, act_z, track_error, follow_error,
+// true_distance, perceived_distance, weight_<task>..., avoiding, obstacles}: a row every
+// trace_every steps (NaN where undefined)
+int metrics_trace(lua_State* L) {
+  push_trace(L, check_metrics(L, 1).rec->trace());
+  return 1;
+}
+
+// m:stage_trace() -> {t, sense, perceive, volumes (ms per frame set), distance, control, record,
+// script, act, view (ms per step, mean over the frame set's interval)}: a row per frame set
+int metrics_stage_trace(lua_State* L) {
+  push_trace(L, check_metrics(L, 1).rec->stage_trace());
+  return 1;
+}
+
+// m:log{{trace_name, column [, column, column]}, ...}: the trace rows into the run's trace.csv,
+// in this order; three columns become trace_name_x, _y, _z (as sim:log writes a vector)
+int metrics_log(lua_State* L) {
+  const tuning::EpisodeTrace& tr = check_metrics(L, 1).rec->trace();
+  luaL_checktype(L, 2, LUA_TTABLE);
+  struct Entry {
+    std::vector<std::string> names;
+    std::vector<const std::vector<double>*> columns;
+  };
+  std::vector<Entry> entries;
+  for (int i = 1; i <= static_cast<int>(luaL_len(L, 2)); ++i) {
+    lua_geti(L, 2, i);
+    luaL_checktype(L, -1, LUA_TTABLE);
+    const int n = static_cast<int>(luaL_len(L, -1));
+    if (n != 2 && n != 4) throw Error("m:log: entry " + std::to_string(i) + " must be {trace_name, column} or {trace_name, x, y, z}");
+    Entry e;
+    lua_geti(L, -1, 1);
+    const std::string name = luaL_checkstring(L, -1);
+    lua_pop(L, 1);
+    static const char* xyz[] = {"_x", "_y", "_z"};
+    for (int k = 2; k <= n; ++k) {
+      lua_geti(L, -1, k);
+      const std::string col = luaL_checkstring(L, -1);
+      lua_pop(L, 1);
+      const auto* c = tr.find(col);
+      if (!c) {
+        std::string known;
+        for (const auto& nm : tr.names) known += (known.empty() ? "" : ", ") + nm;
+        throw Error("m:log: no trace column '" + col + "'; the columns are: " + known);
+      }
+      e.names.push_back(n == 4 ? name + xyz[k - 2] : name);
+      e.columns.push_back(c);
+    }
+    entries.push_back(std::move(e));
+    lua_pop(L, 1);
+  }
+  const auto* t = tr.find("t");
+  Trace& trace = runtime_of(L).trace_mut();
+  for (std::size_t r = 0; t && r < t->size(); ++r)
+    for (const auto& e : entries)
+      for (std::size_t k = 0; k < e.names.size(); ++k) trace.log((*t)[r], e.names[k], (*e.columns[k])[r]);
+  return 0;
+}
+
+// m:detach(): no more samples from the simulation's steps
+int metrics_detach(lua_State* L) {
+  MetricsBox& m = check_metrics(L, 1);
+  if (auto t = m.twin.lock()) t->detach_recorder(m.rec.get());
+  return 0;
+}
+
+int metrics_gc(lua_State* L) {
+  static_cast<MetricsBox*>(lua_touserdata(L, 1))->~MetricsBox();
+  return 0;
+}
+
 int ctl_gc(lua_State* L) {
   static_cast<ControllerBox*>(lua_touserdata(L, 1))->~ControllerBox();
   return 0;
@@ -444,12 +621,26 @@ int ctl_gc(lua_State* L) {
 void open_control_bindings(lua_State* L) {
   lua_pushcfunction(L, guarded<l_controller>);
   lua_setfield(L, -2, "controller");
+  lua_pushcfunction(L, guarded<l_metrics>);
+  lua_setfield(L, -2, "metrics");
   const luaL_Reg methods[] = {{"pose_task", guarded<ctl_pose_task>}, {"keep_parallel", guarded<ctl_keep_parallel>},
                               {"avoidance", guarded<ctl_avoidance>}, {"set", guarded<ctl_set>},
                               {"update", guarded<ctl_update>},       {"report", guarded<ctl_report>},
                               {"solver", guarded<ctl_solver>},       {"run", guarded<ctl_run>},
                               {nullptr, nullptr}};
   define_type(L, kController, methods, ctl_gc);
+  const luaL_Reg metrics[] = {{"sample", guarded<metrics_sample>},   {"figures", guarded<metrics_figures>},
+                              {"trace", guarded<metrics_trace>},     {"stage_trace", guarded<metrics_stage_trace>},
+                              {"detach", guarded<metrics_detach>},   {"log", guarded<metrics_log>},
+                              {nullptr, nullptr}};
+  define_type(L, kMetrics, metrics, metrics_gc);
+}
+
+void open_control_sim_bindings(lua_State* L) {
+  const luaL_Reg sim[] = {{"attach_controller", guarded<sim_attach_controller>},
+                          {"set_obstacles", guarded<sim_set_obstacles>},
+                          {nullptr, nullptr}};
+  add_methods(L, "tg.Sim", sim);
 }
 
 }  // namespace tg::script

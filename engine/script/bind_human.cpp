@@ -24,7 +24,7 @@ struct HumanBox {
 std::pair<world::State&, int> check_human(lua_State* L, int i) {
   HumanBox& b = *static_cast<HumanBox*>(luaL_checkudata(L, i, kHuman));
   auto s = b.state.lock();
-  if (!s) throw Error("human '" + b.name + "': its simulation was closed");
+  if (!s || !sim_is_open(L, s.get())) throw Error("human '" + b.name + "': its simulation was closed");
   return {*s, b.human};
 }
 

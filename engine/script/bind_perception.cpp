@@ -4,167 +4,101 @@
 // self-filter removes. Its obstacles are plain volumes for the distance queries and controller.
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "perception/pipeline.h"
 #include "recorded/perceive.h"
 #include "recorded/recorded.h"
 #include "script/render_state.h"
+#include "twin/twin.h"
 
 namespace tg::script {
 namespace {
 
 constexpr const char* kPerception = "tg.Perception";
 
-struct PerceptionBox : FrameSetListener {
-  PerceptionBox(const perception::PerceptionParams& p) : perc(p) {}
-  std::weak_ptr<world::State> state;
-  std::vector<std::shared_ptr<CameraBoxShared>> cameras;
-  perception::Perception perc;
-  std::unique_ptr<world::Proximity> proximity;
-  std::vector<long long> seen;  // each camera's frame count at the last update
-  std::vector<perception::DepthView> views;
-  long long updates = 0;
-
-  void run(const world::State& s) {
-    views.resize(cameras.size());
-    for (std::size_t i = 0; i < cameras.size(); ++i) {
-      const sensors::Camera& c = cameras[i]->camera;
-      if (c.frame_count() == 0) throw Error("perception: camera " + std::to_string(i + 1) + " has no frame yet");
-      const render::Intrinsics& K = c.spec().K;
-      views[i].camera = {K.width, K.height, K.fx, K.fy, K.cx, K.cy, c.last_pose()};
-      views[i].depth = c.frame().depth.data();
-      seen[i] = c.frame_count();
-    }
-    proximity->update_links(s.kinematics());
-    const double before = perc.timings().volumes.total_s;
-    {
-      ScopedStage stage(const_cast<world::State&>(s).timings(), Stage::Perceive);
-      perc.update(views, proximity->world_volumes());
-    }
-    // The volume fitting is its own stage of the step (DESIGN.md): move its share there.
-    auto& t = const_cast<world::State&>(s).timings();
-    const double vol = perc.timings().volumes.total_s - before;
-    t[static_cast<int>(Stage::Perceive)].total_s -= vol;
-    t[static_cast<int>(Stage::Volumes)].add(vol);
-    ++updates;
-  }
-
-  void on_frame_set(RenderCache&, const world::State& s) override {
-    if (state.lock().get() != &s) return;
-    for (std::size_t i = 0; i < cameras.size(); ++i)
-      if (cameras[i]->camera.frame_count() <= seen[i]) return;  // wait for a complete set
-    run(s);
-  }
-};
-
 struct PerceptionUd {
-  std::shared_ptr<PerceptionBox> box;
+  std::shared_ptr<twin::PerceptionUnit> unit;
+  std::weak_ptr<twin::Twin> twin;
 };
 
-PerceptionBox& check(lua_State* L, int i) {
-  PerceptionBox& b = *static_cast<PerceptionUd*>(luaL_checkudata(L, i, kPerception))->box;
-  if (!b.state.lock()) throw Error("perception: its simulation was closed");
-  return b;
-}
+struct Checked {
+  twin::PerceptionUnit& unit;
+  twin::Twin& twin;
+};
 
-// Background frames: the cell with the robot and the humans hidden, through each camera with
-// its noise model (a separate random stream, so the camera's own frames are unchanged).
-// Props named in `hide` are left out too (objects that are to be perceived, not background).
-void learn_background(RenderCache& rc, PerceptionBox& b, const world::State& s, int frames, const std::vector<int>& hide) {
-  render::Snapshot& snap = const_cast<render::Snapshot&>(snapshot_of(rc, s));
-  std::vector<Pose> saved(snap.instances.size());
-  for (std::size_t k = 0; k < snap.instances.size(); ++k) {
-    saved[k] = snap.instances[k].X_WM;
-    const int id = snap.instances[k].object_id;
-    const bool hidden_prop = id >= 1000 && id < 2000 && std::find(hide.begin(), hide.end(), id - 1000) != hide.end();
-    if ((id >= 1 && id < 999) || id >= 2000 || hidden_prop) snap.instances[k].X_WM.translation() = Vec3(1e6, 1e6, 1e6);
-  }
-  snap.revision = 0;
-  b.perc.begin_background(static_cast<int>(b.cameras.size()));
-  render::Frame f;
-  std::vector<float> scratch;
-  for (std::size_t i = 0; i < b.cameras.size(); ++i) {
-    const sensors::CameraSpec& spec = b.cameras[i]->camera.spec();
-    std::mt19937_64 rng(spec.seed ^ 0x6b67726f756e64ull);
-    const Pose X_WC = camera_pose(*b.cameras[i], s);
-    for (int k = 0; k < frames; ++k) {
-      rc.renderer->render(snap, spec.K, X_WC, f);
-      sensors::apply_depth_noise(f, spec.K, spec.noise, rng, scratch);
-      perception::DepthView v{{spec.K.width, spec.K.height, spec.K.fx, spec.K.fy, spec.K.cx, spec.K.cy, X_WC}, f.depth.data()};
-      b.perc.learn_background(static_cast<int>(i), v);
-    }
-  }
-  for (std::size_t k = 0; k < snap.instances.size(); ++k) snap.instances[k].X_WM = saved[k];
-  rc.posed_revision = 0;  // re-pose (and re-upload) on the next render
+Checked check(lua_State* L, int i) {
+  PerceptionUd& u = *static_cast<PerceptionUd*>(luaL_checkudata(L, i, kPerception));
+  auto t = u.twin.lock();
+  if (!t || !sim_is_open(L, &t->state())) throw Error("perception: its simulation was closed");
+  return {*u.unit, *t};
 }
 
 // tg.perception(sim, {cameras}, {background_frames = 10, bg_threshold = 0.03, bg_threshold_z2 =
 // 0.012, min_depth = 0.3, max_depth = 6, voxel = 0.02, self_margin = 0.03, self_margin_z2 =
 // 0.008, tolerance = 0.05, min_points = 20, max_points = 1e6, r_init, r_step, n_max,
-// match_distance, drop_distance, max_missed, inflate = 0.02, hide = {prop names}}) -> Perception
+// match_distance, drop_distance, max_missed, inflate = 0.02, hide = {prop names}}) -> Perception:
+// the chain runs in the simulation's step on every frame set of those cameras.
 int l_perception(lua_State* L) {
-  const auto s = lua_check_state_ptr(L, 1);
+  const auto t = lua_check_twin_ptr(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   opt_table(L, 3);
   const char* fn = "tg.perception";
-  perception::PerceptionParams p;
+  std::vector<std::string> known = {"background_frames", "hide"};
+  for (const std::string& n : perception::param_names()) known.push_back(n);
+  check_keys(L, 3, known, fn);
+  twin::PerceptionSetup setup;
   for (const std::string& name : perception::param_names())
-    if (has_field(L, 3, name.c_str())) perception::set_param(p, name, get_number(L, 3, name.c_str(), 0.0, fn));
+    if (has_field(L, 3, name.c_str())) perception::set_param(setup.params, name, get_number(L, 3, name.c_str(), 0.0, fn));
   const double frames = get_number(L, 3, "background_frames", 10, fn);
-  std::vector<int> hide;
+  if (!(frames >= 1 && frames <= 1000)) throw Error("tg.perception: background_frames must be 1..1000");
+  setup.background_frames = static_cast<int>(frames);
   if (has_field(L, 3, "hide")) {
     lua_getfield(L, 3, "hide");
     luaL_checktype(L, -1, LUA_TTABLE);
     for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
       lua_geti(L, -1, i);
       const std::string name = luaL_checkstring(L, -1);
-      const int prop = s->model().find_prop(name);
+      const int prop = t->model().find_prop(name);
       if (prop < 0) throw Error("tg.perception: hide: unknown prop '" + name + "'");
-      hide.push_back(prop);
+      setup.hidden_props.push_back(prop);
       lua_pop(L, 1);
     }
     lua_pop(L, 1);
   }
-  if (!(frames >= 1 && frames <= 1000)) throw Error("tg.perception: background_frames must be 1..1000");
-  auto box = std::make_shared<PerceptionBox>(p);  // validates the parameters
-  box->state = s;
+  twin::validate(setup);
+  std::vector<std::shared_ptr<sensors::Camera>> cams;
   const int n = static_cast<int>(luaL_len(L, 2));
   if (n < 1) throw Error("tg.perception: needs a list of at least one camera");
   for (int i = 1; i <= n; ++i) {
     lua_geti(L, 2, i);
-    box->cameras.push_back(check_camera_ptr(L, -1));
+    cams.push_back(check_camera(L, -1));
     lua_pop(L, 1);
   }
-  box->seen.assign(box->cameras.size(), 0);
-  box->proximity = std::make_unique<world::Proximity>(s->model_ptr());
-  RenderCache& rc = cache_of(L);
-  learn_background(rc, *box, *s, static_cast<int>(frames), hide);
-  for (auto& c : box->cameras) attach_camera(rc, s, c);
-  for (std::size_t i = 0; i < box->cameras.size(); ++i) box->seen[i] = 0;
-  rc.listeners.push_back(box);
+  rendering_twin(L, 1);
+  auto unit = t->attach_perception(std::move(cams), setup);
   void* mem = lua_newuserdatauv(L, sizeof(PerceptionUd), 0);
   auto* ud = new (mem) PerceptionUd();
   luaL_setmetatable(L, kPerception);
-  ud->box = std::move(box);
+  ud->unit = std::move(unit);
+  ud->twin = t;
   return 1;
 }
 
 // perc:update(): the chain now on the cameras' latest frames
 int perc_update(lua_State* L) {
-  PerceptionBox& b = check(L, 1);
-  b.run(*b.state.lock());
+  Checked c = check(L, 1);
+  c.twin.perceive(c.unit);
   return 0;
 }
 
 // perc:obstacles() -> {{points, radius, id}, ...}: this frame's tracked volumes (inflated)
 int perc_obstacles(lua_State* L) {
-  PerceptionBox& b = check(L, 1);
-  const auto& obs = b.perc.obstacles();
+  twin::PerceptionUnit& b = check(L, 1).unit;
+  const auto& obs = b.chain().obstacles();
   lua_createtable(L, static_cast<int>(obs.size()), 0);
   for (std::size_t k = 0; k < obs.size(); ++k) {
     lua_push_volume(L, obs[k]);
-    lua_pushinteger(L, b.perc.tracks()[k].id);
+    lua_pushinteger(L, b.chain().tracks()[k].id);
     lua_setfield(L, -2, "id");
     lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
   }
@@ -181,14 +115,14 @@ void push_points(lua_State* L, std::span<const Vec3> pts) {
 
 // perc:clusters() -> {{points}, ...}; perc:cloud() -> {points} (after the self-filter)
 int perc_clusters(lua_State* L) {
-  PerceptionBox& b = check(L, 1);
-  const auto& cl = b.perc.clusters();
+  twin::PerceptionUnit& b = check(L, 1).unit;
+  const auto& cl = b.chain().clusters();
   lua_createtable(L, cl.cluster_count(), 0);
   for (int k = 0; k < cl.cluster_count(); ++k) {
     lua_createtable(L, static_cast<int>(cl.cluster(k).size()), 0);
     int j = 1;
     for (int i : cl.cluster(k)) {
-      push_vec3(L, b.perc.cloud()[static_cast<std::size_t>(i)]);
+      push_vec3(L, b.chain().cloud()[static_cast<std::size_t>(i)]);
       lua_rawseti(L, -2, j++);
     }
     lua_rawseti(L, -2, k + 1);
@@ -197,7 +131,7 @@ int perc_clusters(lua_State* L) {
 }
 
 int perc_cloud(lua_State* L) {
-  push_points(L, check(L, 1).perc.cloud());
+  push_points(L, check(L, 1).unit.chain().cloud());
   return 1;
 }
 
@@ -221,25 +155,25 @@ void push_timings(lua_State* L, const perception::PerceptionTimings& t) {
 }
 
 int perc_timings(lua_State* L) {
-  push_timings(L, check(L, 1).perc.timings());
+  push_timings(L, check(L, 1).unit.chain().timings());
   return 1;
 }
 
 // perc:stats() -> {updates, foreground_pixels, points, filtered_points, clusters, tracks}
 int perc_stats(lua_State* L) {
-  PerceptionBox& b = check(L, 1);
+  twin::PerceptionUnit& b = check(L, 1).unit;
   lua_createtable(L, 0, 6);
-  lua_pushinteger(L, b.updates);
+  lua_pushinteger(L, b.updates());
   lua_setfield(L, -2, "updates");
-  lua_pushinteger(L, b.perc.foreground_pixels());
+  lua_pushinteger(L, b.chain().foreground_pixels());
   lua_setfield(L, -2, "foreground_pixels");
-  lua_pushinteger(L, b.perc.points_before_filter());
+  lua_pushinteger(L, b.chain().points_before_filter());
   lua_setfield(L, -2, "points");
-  lua_pushinteger(L, static_cast<lua_Integer>(b.perc.cloud().size()));
+  lua_pushinteger(L, static_cast<lua_Integer>(b.chain().cloud().size()));
   lua_setfield(L, -2, "filtered_points");
-  lua_pushinteger(L, b.perc.clusters().cluster_count());
+  lua_pushinteger(L, b.chain().clusters().cluster_count());
   lua_setfield(L, -2, "clusters");
-  lua_pushinteger(L, static_cast<lua_Integer>(b.perc.tracks().size()));
+  lua_pushinteger(L, static_cast<lua_Integer>(b.chain().tracks().size()));
   lua_setfield(L, -2, "tracks");
   return 1;
 }
@@ -339,6 +273,11 @@ int l_read_pcd(lua_State* L) {
 }
 
 }  // namespace
+
+std::shared_ptr<twin::PerceptionUnit> lua_check_perception(lua_State* L, int index) {
+  check(L, index);
+  return static_cast<PerceptionUd*>(luaL_checkudata(L, index, kPerception))->unit;
+}
 
 void open_perception_bindings(lua_State* L) {
   lua_getglobal(L, "tg");

@@ -5,6 +5,9 @@
 #include <limits>
 
 #include "script/lua_support.h"
+#include "script/render_state.h"
+#include "tuning/episode.h"
+#include "twin/twin.h"
 #include "world/proximity.h"
 #include "world/state.h"
 
@@ -19,7 +22,7 @@ struct ModelBox {
   std::shared_ptr<const world::Model> model;
 };
 struct SimBox {
-  std::shared_ptr<world::State> state;
+  std::shared_ptr<twin::Twin> twin;  // null once closed
   std::size_t record = 0;  // index into Runtime::Impl::sims
   std::unique_ptr<world::Proximity> proximity;  // made on first use
 };
@@ -57,11 +60,13 @@ const world::Model& check_model(lua_State* L, int i) {
 
 SimBox& check_sim_box(lua_State* L, int i) { return *static_cast<SimBox*>(luaL_checkudata(L, i, kSim)); }
 
-world::State& check_sim(lua_State* L, int i) {
+twin::Twin& check_twin(lua_State* L, int i) {
   SimBox& b = check_sim_box(L, i);
-  if (!b.state) throw Error("this simulation was closed");
-  return *b.state;
+  if (!b.twin) throw Error("this simulation was closed");
+  return *b.twin;
 }
+
+world::State& check_sim(lua_State* L, int i) { return check_twin(L, i).state(); }
 
 // Range of q for an optional robot name argument: all q when absent.
 std::pair<int, int> q_range(lua_State* L, const world::Model& m, int arg) {
@@ -141,54 +146,65 @@ int model_limits(lua_State* L) {
 int model_new_state(lua_State* L) {
   auto model = static_cast<ModelBox*>(luaL_checkudata(L, 1, kModel))->model;
   Runtime::Impl& impl = runtime_of(L).impl();
-  auto state = std::make_shared<world::State>(model);
+  auto twin = std::make_shared<twin::Twin>(model);
+  twin->set_view_recorder(render_state(L).view);
   SimBox* box = new_box<SimBox>(L, kSim);
-  box->state = state;
+  box->twin = twin;
   box->record = impl.sims.size();
-  impl.sims.push_back({state, {}});
+  impl.sims.push_back({twin, {}});
   return 1;
 }
 
 // ---- Sim ----
 
 int sim_step(lua_State* L) {
-  world::State& s = check_sim(L, 1);
+  twin::Twin& t = check_twin(L, 1);
   const lua_Integer n = luaL_optinteger(L, 2, 1);
   if (n < 0) throw Error("sim:step(n): n must be >= 0");
-  for (lua_Integer i = 0; i < n; ++i) {
-    s.step();
-    after_step(L, s);
-  }
+  provide_view_device(L, t);
+  for (lua_Integer i = 0; i < n; ++i) twin::step(t.model(), t);
   return 0;
 }
 
-// sim:run(duration, fn): per step, fn(sim) then one physics step; fn returning false stops.
+// The scene's callback of sim:run as the step's script stage.
+struct LuaScript : twin::StepHooks {
+  lua_State* L;
+  explicit LuaScript(lua_State* l) : L(l) {}
+  bool script(twin::Twin&) override {
+    lua_pushvalue(L, 3);
+    lua_pushvalue(L, 1);
+    lua_call(L, 1, 1);
+    const bool stop = lua_isboolean(L, -1) && !lua_toboolean(L, -1);
+    lua_pop(L, 1);
+    if (stop) return false;
+    if (!check_sim_box(L, 1).twin) throw Error("sim:run: the simulation was closed inside its own callback");
+    return true;
+  }
+};
+
+// sim:run(duration, [fn]) -> {steps, wall_s, sim_s, stopped}: the twin's step for `duration`;
+// fn(sim) is each step's script stage (after control, before act), returning false stops.
 int sim_run(lua_State* L) {
-  // Hold the state: the callback may close the handle, which must not free it under us.
-  const std::shared_ptr<world::State> keep = check_sim_box(L, 1).state;
-  world::State& s = check_sim(L, 1);
+  // Hold the simulation: the callback may close the handle, which must not free it under us.
+  const std::shared_ptr<twin::Twin> keep = check_sim_box(L, 1).twin;
+  twin::Twin& t = check_twin(L, 1);
   const double duration = luaL_checknumber(L, 2);
   if (!(std::isfinite(duration) && duration >= 0.0)) throw Error("sim:run(duration): duration must be >= 0");
   const bool has_fn = !lua_isnoneornil(L, 3);
   if (has_fn) luaL_checktype(L, 3, LUA_TFUNCTION);
-  const double dt = s.model().settings.dt();
-  const long long steps = std::llround(duration / dt);
-  for (long long i = 0; i < steps; ++i) {
-    if ((i & 255) == 0) check_deadline(L);
-    if (has_fn) {
-      ScopedStage record(s.timings(), Stage::Record);
-      lua_pushvalue(L, 3);
-      lua_pushvalue(L, 1);
-      lua_call(L, 1, 1);
-      const bool stop = lua_isboolean(L, -1) && !lua_toboolean(L, -1);
-      lua_pop(L, 1);
-      if (stop) break;
-      if (!check_sim_box(L, 1).state) throw Error("sim:run: the simulation was closed inside its own callback");
-    }
-    s.step();
-    after_step(L, s);
-  }
-  return 0;
+  provide_view_device(L, t);
+  LuaScript script(L);
+  const tuning::EpisodeRun r = tuning::run_episode(t, duration, has_fn ? &script : nullptr, [L] { check_deadline(L); });
+  lua_createtable(L, 0, 4);
+  lua_pushinteger(L, r.steps);
+  lua_setfield(L, -2, "steps");
+  lua_pushnumber(L, r.wall_s);
+  lua_setfield(L, -2, "wall_s");
+  lua_pushnumber(L, r.sim_s);
+  lua_setfield(L, -2, "sim_s");
+  lua_pushboolean(L, r.stopped);
+  lua_setfield(L, -2, "stopped");
+  return 1;
 }
 
 int sim_time(lua_State* L) {
@@ -297,7 +313,7 @@ int sim_prop(lua_State* L) {
   const int p = s.model().find_prop(name);
   if (p < 0) throw Error("unknown prop '" + name + "'");
   PropBox* box = new_box<PropBox>(L, kProp);
-  box->state = check_sim_box(L, 1).state;
+  box->state = check_twin(L, 1).state_ptr();
   box->prop = p;
   box->name = name;
   return 1;
@@ -362,11 +378,16 @@ int sim_log(lua_State* L) {
 
 int sim_close(lua_State* L) {
   SimBox& b = check_sim_box(L, 1);
-  if (b.state) {
+  if (b.twin) {
     Runtime::Impl& impl = runtime_of(L).impl();
-    impl.sims[b.record].summary = summarize(*b.state);
-    impl.sims[b.record].state.reset();
-    b.state.reset();
+    // An episode's simulations leave the run's list when the episode ends.
+    if (b.record < impl.sims.size() && impl.sims[b.record].twin == b.twin) {
+      impl.sims[b.record].summary = summarize(b.twin->state());
+      impl.sims[b.record].twin.reset();
+    }
+    // The last simulation closed stays drawable for --screenshot.
+    impl.last_closed = std::move(b.twin);
+    impl.last_closed->attach_controller(nullptr, {});
   }
   return 0;
 }
@@ -468,7 +489,7 @@ int sim_link_pair_distances(lua_State* L) {
 std::pair<world::State&, int> check_prop(lua_State* L, int i) {
   PropBox& b = *static_cast<PropBox*>(luaL_checkudata(L, i, kProp));
   auto s = b.state.lock();
-  if (!s) throw Error("prop '" + b.name + "': its simulation was closed");
+  if (!s || !sim_is_open(L, s.get())) throw Error("prop '" + b.name + "': its simulation was closed");
   if (s->prop_removed(b.prop)) throw Error("prop '" + b.name + "' was removed");
   return {*s, b.prop};
 }
@@ -507,16 +528,24 @@ int prop_name(lua_State* L) {
 int prop_removed(lua_State* L) {
   PropBox& b = *static_cast<PropBox*>(luaL_checkudata(L, 1, kProp));
   auto s = b.state.lock();
-  lua_pushboolean(L, !s || s->prop_removed(b.prop));
+  lua_pushboolean(L, !s || !sim_is_open(L, s.get()) || s->prop_removed(b.prop));
   return 1;
 }
 
 }  // namespace
 
+bool sim_is_open(lua_State* L, const world::State* s) {
+  for (const auto& sim : runtime_of(L).impl().sims)
+    if (sim.twin && &sim.twin->state() == s) return true;
+  return false;
+}
+
 world::State& lua_check_state(lua_State* L, int index) { return check_sim(L, index); }
-std::shared_ptr<world::State> lua_check_state_ptr(lua_State* L, int index) {
-  check_sim(L, index);
-  return check_sim_box(L, index).state;
+std::shared_ptr<world::State> lua_check_state_ptr(lua_State* L, int index) { return check_twin(L, index).state_ptr(); }
+twin::Twin& lua_check_twin(lua_State* L, int index) { return check_twin(L, index); }
+std::shared_ptr<twin::Twin> lua_check_twin_ptr(lua_State* L, int index) {
+  check_twin(L, index);
+  return check_sim_box(L, index).twin;
 }
 world::Proximity& lua_proximity(lua_State* L, int index) { return proximity_of(L, index); }
 

@@ -17,6 +17,10 @@ namespace tg::world {
 class State;
 class Proximity;
 }
+namespace tg::twin {
+class Twin;
+class PerceptionUnit;
+}
 
 namespace tg::script {
 
@@ -32,16 +36,16 @@ struct Runtime::Impl {
   world::ModelBuilder builder;
   std::string scene_dir;
   struct Sim {
-    std::shared_ptr<world::State> state;  // null once closed
+    std::shared_ptr<twin::Twin> twin;  // null once closed
     SimSummary summary;
   };
   std::vector<Sim> sims;
+  std::shared_ptr<twin::Twin> last_closed;  // the simulation closed last, kept for --screenshot
   double deadline = 0.0;  // now_seconds() after which long loops fail (0 = none): tuning timeouts
   std::shared_ptr<const world::Model> model;  // the model tg.compile() returned last
   int episode_ref = -2;  // LUA_NOREF: the function given to tg.episode
   std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
-  std::shared_ptr<struct RenderCache> render;     // GL context, renderer, snapshot (made on first use)
-  long long frames_written = 0;
+  std::shared_ptr<struct RenderCache> render;     // render device and the run's view (made on first use)
 };
 
 // Pushes one parameter value, or a table of every resolved parameter (name = value): what an
@@ -111,22 +115,28 @@ void push_model(lua_State* L, std::shared_ptr<const world::Model> model);
 void open_geometry_bindings(lua_State* L);
 // Registers tg.camera, tg.screenshot and the Camera and Frame types into the table on top.
 void open_render_bindings(lua_State* L);
-// The last open simulation from the default three-quarter view (for --screenshot).
+// The last open simulation, else the one closed last, at its final state from the run's view
+// (--screenshot); tg::Error when the scene ran none.
 void screenshot_last_sim(lua_State* L, const std::string& path);
-// After every step of a simulation: its attached cameras on their frame ticks, --frames PNGs
-// and --video / tg.video frames when their step counts are due.
-void after_step(lua_State* L, const world::State& state);
-// Closes the video being written: "PATH (N frames)", or "" when there is none.
+// Gives the simulation the run's render device when the run writes frames or a video.
+void provide_view_device(lua_State* L, twin::Twin& t);
+// Finishes the video of the run: "PATH (N frames)", or "" when there is none.
 std::string close_video_file(lua_State* L);
 // Registers tg.perception and the tg.Perception type.
 void open_perception_bindings(lua_State* L);
 // Registers sim:attach_camera (after the world's types).
 void open_render_sim_bindings(lua_State* L);
-// Registers tg.controller and its methods into the table on top.
+// Registers tg.controller, tg.metrics and their methods into the table on top.
 void open_control_bindings(lua_State* L);
+// Registers sim:attach_controller and sim:set_obstacles (after the world's types).
+void open_control_sim_bindings(lua_State* L);
 // The State of a tg.Sim argument and its distance queries (updated to the current pose).
 world::State& lua_check_state(lua_State* L, int index);
 std::shared_ptr<world::State> lua_check_state_ptr(lua_State* L, int index);
+twin::Twin& lua_check_twin(lua_State* L, int index);
+std::shared_ptr<twin::Twin> lua_check_twin_ptr(lua_State* L, int index);
+// Whether that state is one of an open tg.Sim (handles of a closed one must not reach it).
+bool sim_is_open(lua_State* L, const world::State* s);
 // Registers tg.add_human, the tg.Human type and the Sim's human methods (after the world's).
 void open_human_bindings(lua_State* L);
 // Adds methods to an already defined userdata type.
@@ -134,6 +144,8 @@ void add_methods(lua_State* L, const char* type, const luaL_Reg* methods);
 std::shared_ptr<const world::Model> lua_check_model(lua_State* L, int index);
 world::Proximity& lua_proximity(lua_State* L, int index);
 geometry::Volume lua_check_volume(lua_State* L, int index, const char* fn);
+// The perception chain of a tg.Perception argument.
+std::shared_ptr<twin::PerceptionUnit> lua_check_perception(lua_State* L, int index);
 void lua_push_volume(lua_State* L, const geometry::Volume& v);
 
 }  // namespace tg::script

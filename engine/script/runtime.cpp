@@ -7,6 +7,7 @@
 #include "core/clock.h"
 #include "core/json.h"
 #include "script/lua_support.h"
+#include "twin/twin.h"
 #include "world/model.h"
 #include "world/state.h"
 
@@ -78,6 +79,7 @@ Runtime::Runtime(RunOptions options)
   open_world_bindings(L_);
   open_human_bindings(L_);
   open_render_sim_bindings(L_);
+  open_control_sim_bindings(L_);
   open_perception_bindings(L_);
 
   // require "twinguard" gives the same table; scripts/ and the scene's folder are on the path.
@@ -154,7 +156,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   impl_->deadline = 0.0;
   long long non_finite = 0;
   for (std::size_t k = sims_before; k < impl_->sims.size(); ++k)
-    if (impl_->sims[k].state) non_finite += impl_->sims[k].state->warnings().total();
+    if (impl_->sims[k].twin) non_finite += impl_->sims[k].twin->state().warnings().total();
   impl_->sims.resize(sims_before);  // the episode's states are not part of the run's report
   if (rc != LUA_OK) {
     std::string msg = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "error";
@@ -287,7 +289,7 @@ void Runtime::write_outputs(const std::string& dir, const std::string& error_mes
   m.key("wall_time_s").value(wall);
   m.key("simulations").begin_array();
   for (const auto& sim : impl_->sims) {
-    const SimSummary s = sim.state ? summarize(*sim.state) : sim.summary;
+    const SimSummary s = sim.twin ? summarize(sim.twin->state()) : sim.summary;
     m.begin_object();
     m.key("mode").value(s.mode);
     m.key("sim_time_s").value(s.sim_time);

@@ -1,5 +1,7 @@
 #include "world/model.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <limits>
 #include <set>
@@ -7,6 +9,25 @@
 #include "core/error.h"
 
 namespace tg::world {
+
+std::vector<int> moving_links(const Model& m, int robot) {
+  std::vector<int> out;
+  for (const auto& lv : m.link_volumes)
+    if (lv.robot == robot && m.tree.link(lv.link).parent >= 0 && std::find(out.begin(), out.end(), lv.link) == out.end())
+      out.push_back(lv.link);
+  return out;
+}
+
+model::Shape prop_shape(const PropSpec& p) {
+  model::Shape s;
+  s.kind = p.shape;
+  s.box_size = p.size;
+  s.radius = p.radius;
+  s.length = p.length;
+  s.rgba = p.rgba;
+  return s;
+}
+
 
 const char* sim_mode_name(SimMode mode) { return mode == SimMode::Dynamic ? "dynamic" : "kinematic"; }
 

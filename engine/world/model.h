@@ -32,6 +32,9 @@ struct PropSpec {
   Eigen::Vector4d rgba{0.6, 0.6, 0.6, 1.0};
 };
 
+// A prop's geometry as a shape in its own frame (what physics, rendering and volumes are made of).
+model::Shape prop_shape(const PropSpec& prop);
+
 struct PhysicsSettings {
   double rate_hz = 1000.0;
   SimMode mode = SimMode::Dynamic;
@@ -71,6 +74,10 @@ struct Model {
   // Tree link index of a link by its full name, or a tg::Error listing close names.
   int link_index(const std::string& name) const;
 };
+
+// The links of robot `robot` that move (a joint above them) and have collision geometry: what
+// an avoidance task of that arm watches, in link-volume order.
+std::vector<int> moving_links(const Model& model, int robot);
 
 // The mutable spec a scene assembles. compile() validates it and freezes it.
 class ModelBuilder {

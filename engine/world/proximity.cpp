@@ -38,14 +38,10 @@ int joint_hops(const model::KinematicTree& tree, int a, int b) {
 }  // namespace
 
 geometry::Volume prop_volume(const PropSpec& p, const Pose& X) {
-  switch (p.shape) {
-    case model::ShapeKind::Sphere: return geometry::Volume::sphere(X.translation(), p.radius);
-    case model::ShapeKind::Cylinder:
-      return geometry::Volume::capsule(X * Vec3(0, 0, -0.5 * p.length), X * Vec3(0, 0, 0.5 * p.length), p.radius);
-    case model::ShapeKind::Box: return geometry::Volume::box(X, p.size);
-    case model::ShapeKind::Mesh: break;
-  }
-  throw Error("prop '" + p.name + "': no volume for this shape");
+  if (p.shape == model::ShapeKind::Mesh) throw Error("prop '" + p.name + "': no volume for this shape");
+  model::Shape s = prop_shape(p);
+  s.X_LS = X;
+  return shape_volume(s, {});
 }
 
 Proximity::Proximity(std::shared_ptr<const Model> model) : model_(std::move(model)) {

@@ -245,12 +245,7 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
 
   for (std::size_t i = 0; i < m.props.size(); ++i) {
     const PropSpec& p = m.props[i];
-    model::Shape s;
-    s.kind = p.shape;
-    s.box_size = p.size;
-    s.radius = p.radius;
-    s.length = p.length;
-    btCollisionShape* shape = P.own(make_shape(s));
+    btCollisionShape* shape = P.own(make_shape(prop_shape(p)));
     auto ms = std::make_unique<btDefaultMotionState>(bt(p.X_WP));
     const bool dynamic = p.kind == PropKind::Dynamic;
     btVector3 inertia(0, 0, 0);

@@ -17,23 +17,9 @@
 namespace tg::app {
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
+using Result = test::CliResult;
 
-Result twinguard(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+Result twinguard(const std::string& args, const std::string& env = "") { return test::run_twinguard(args, env); }
 
 std::string tour() { return test::root_path("scenes/dual_arm_tour.lua"); }
 
@@ -393,7 +379,8 @@ local f = cam:capture(sim)
 f:save_color(tg.output("c.png")); f:save_depth(tg.output("d.png")); f:save_info(tg.output("k.json"))
 local w, h = f:size()
 assert(w == 320 and h == 240)
-assert(f:id(160, 155) == 1002, f:id(160, 155))   -- props are 1000 + index: stand 0, table 1, box 2
+local kind, prop = f:object(160, 155)
+assert(kind == "prop" and prop == 3, kind .. " " .. tostring(prop))   -- props in order: stand 1, table 2, box 3
 assert(math.abs(f:depth(160, 155) - 1.31) < 0.01, f:depth(160, 155))
 local ok, err = pcall(f.depth, f, 320, 0)
 assert(not ok and err:find("outside 320 x 240"), err)

@@ -32,10 +32,11 @@ local f = CAM:capture(SIM)
 -- The torso's axis passes through the image centre; its surface is r in front of the axis.
 local torso
 for _, c in ipairs(W:capsules()) do if c.name == "torso" then torso = c end end
-assert(f:id(160, 120) == 2001, "torso id " .. f:id(160, 120))
+local kind, human, segment = f:object(160, 120)
+assert(kind == "human" and human == 1 and segment == "torso", "torso pixel shows " .. kind .. " " .. tostring(segment))
 local expect = 4.5 - 2.5 - torso.radius
 assert(math.abs(f:depth(160, 120) - expect) < 0.007, "torso depth " .. f:depth(160, 120) .. " vs " .. expect)
--- Every keypoint of the body projects onto that human (ids 2000 + segment), here or after a reach.
+-- Every keypoint of the body projects onto that human, here or after a reach.
 W:reach("right", { 2.45, 0.75, 1.35 }, 0.5)
 SIM:run(0.6)
 f = CAM:capture(SIM)
@@ -44,17 +45,18 @@ local function mid(a, b) return { (a[1] + b[1]) / 2, (a[2] + b[2]) / 2, (a[3] + 
 for name, q in pairs({ head = mid(p.head_base, p.head_top), forearm_r = mid(p.elbow_r, p.wrist_r),
                        hand_r = mid(p.wrist_r, p.hand_r), thigh_l = mid(p.hip_l, p.knee_l) }) do
   local u, v = PIXEL(q)
-  local id = f:id(u, v)
-  assert(id >= 2000 and id < 2100, name .. ": pixel " .. u .. "," .. v .. " shows id " .. id)
+  local k, h = f:object(u, v)
+  assert(k == "human" and h == 1, name .. ": pixel " .. u .. "," .. v .. " shows " .. k)
 end
 local u, v = PIXEL(mid(p.wrist_r, p.hand_r))
-assert(f:id(u, v) == 2007, "hand_r pixel shows " .. f:id(u, v))
+local k, h, seg = f:object(u, v)
+assert(k == "human" and seg == "hand_r", "hand_r pixel shows " .. k .. " " .. tostring(seg))
 -- Gone after leaving: the same pixel shows what is behind.
 W:leave({ 2.5, 3.5 }, 1.6)
 SIM:run(W:done_at() - SIM:time() + 0.01)
 assert(not W:present())
 f = CAM:capture(SIM)
-assert(f:id(160, 120) < 2000, "still seen after leaving: " .. f:id(160, 120))
+assert(f:object(160, 120) ~= "human", "still seen after leaving")
 )");
   EXPECT_EQ(err, "");
 }
@@ -67,17 +69,18 @@ assert(CAM:frame_count() == 1 and CAM:last_time() == 0)
 local wrist = tg.camera{ width = 64, height = 48, link = "left_link_7", xyz = { 0, 0.1, 0.05 }, rate_hz = 10, noise = false }
 SIM:attach_camera(wrist)
 SIM:run(1.0)
--- 30 Hz over 1 s: t = 0, 1/30, ..., 1 -> 31 frames; 10 Hz -> 11.
-assert(CAM:frame_count() == 31, "frames " .. CAM:frame_count())
-assert(wrist:frame_count() == 11, "wrist frames " .. wrist:frame_count())
-assert(math.abs(CAM:last_time() - 1.0) < 1e-6)
+-- A step senses at its start: the steps of 1 s start at t = 0 ... 0.999, so a 30 Hz camera
+-- renders t = 0, 1/30, ..., 29/30 -> 30 frames; 10 Hz -> 10.
+assert(CAM:frame_count() == 30, "frames " .. CAM:frame_count())
+assert(wrist:frame_count() == 10, "wrist frames " .. wrist:frame_count())
+assert(CAM:last_time() >= 29 / 30 and CAM:last_time() < 29 / 30 + 0.001, CAM:last_time())  -- the first step at the tick
 -- The mounted camera moves with its link.
 local link = SIM:link_pose("left_link_7").pos
 local cam = wrist:pose(SIM).pos
 local d = math.sqrt((link[1] - cam[1]) ^ 2 + (link[2] - cam[2]) ^ 2 + (link[3] - cam[3]) ^ 2)
 assert(math.abs(d - math.sqrt(0.1 ^ 2 + 0.05 ^ 2)) < 1e-9, "mount offset " .. d)
 SIM:sense()
-assert(CAM:frame_count() == 32)
+assert(CAM:frame_count() == 31)
 local ok, e = pcall(SIM.attach_camera, SIM, tg.camera{ link = "left_link_9" })
 assert(not ok and e:find("unknown link 'left_link_9'"), e)
 ok, e = pcall(tg.camera, { rate_hz = 0 })

@@ -1,0 +1,283 @@
+#include "tuning/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace tg::tuning {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+double finite_or_nan(double d) { return d < kInf ? d : kNaN; }
+}  // namespace
+
+double position_error(const control::Vec6& e) { return std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]); }
+
+double Rms::value() const { return n_ > 0 ? std::sqrt(sum_ / static_cast<double>(n_)) : 0.0; }
+
+void Activations::add(bool active, double t, double dt) {
+  if (active && !active_) ++count_;
+  if (active_ && !active) last_off_s_ = t;
+  active_ = active;
+  if (active) active_s_ += dt;
+}
+
+void JointLimits::add(const world::Model& m, const VecX& q, const VecX& qd) {
+  for (int i = 0; i < q.size(); ++i) {
+    if (q[i] < m.q_lower[i] - 1e-9 || q[i] > m.q_upper[i] + 1e-9) ok_ = false;
+    max_speed_ratio_ = std::max(max_speed_ratio_, std::abs(qd[i]) / m.qd_max[i]);
+  }
+}
+
+double rms_acceleration_xy(std::span<const double> t, std::span<const double> x, std::span<const double> y,
+                           const std::vector<bool>& mask) {
+  TG_ASSERT(t.size() == x.size() && t.size() == y.size() && t.size() == mask.size(), "rms_acceleration_xy: sizes differ");
+  double acc2 = 0.0;
+  long long n = 0;
+  for (std::size_t i = 1; i + 1 < t.size(); ++i) {
+    if (!mask[i]) continue;
+    const double h = t[i + 1] - t[i];
+    const double ax = (x[i + 1] - 2 * x[i] + x[i - 1]) / (h * h);
+    const double ay = (y[i + 1] - 2 * y[i] + y[i - 1]) / (h * h);
+    acc2 = acc2 + ax * ax + ay * ay;
+    ++n;
+  }
+  return n > 0 ? std::sqrt(acc2 / static_cast<double>(n)) : 0.0;
+}
+
+ReturnTime return_time(std::span<const double> t, std::span<const double> error, const std::vector<bool>& calm,
+                       const Activations& avoidance, double percentile, double margin, double fallback_band) {
+  TG_ASSERT(t.size() == error.size() && t.size() == calm.size(), "return_time: sizes differ");
+  std::vector<double> before;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (calm[i]) before.push_back(error[i]);
+  std::sort(before.begin(), before.end());
+  ReturnTime r;
+  // The sample at that percentile, counting from 1 (the first sample at least).
+  const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::floor(percentile * static_cast<double>(before.size()))));
+  r.band_m = (before.empty() ? fallback_band : before[k - 1]) + margin;
+  if (avoidance.count() == 0) {
+    r.back_at_s = 0.0;  // never deflected: nothing to return from
+    r.return_time_s = 0.0;
+    return r;
+  }
+  if (avoidance.active()) return r;
+  double back = kNaN;
+  for (std::size_t i = t.size(); i-- > 0;)
+    if (error[i] > r.band_m) {
+      back = t[i];
+      break;
+    }
+  r.back_at_s = std::max(std::isnan(back) ? avoidance.last_off_s() : back, avoidance.last_off_s());
+  r.return_time_s = std::max(0.0, r.back_at_s - avoidance.last_off_s());
+  return r;
+}
+
+PerceptionMargin perception_margin(std::span<const double> d_true, std::span<const double> d_perceived, double sample_dt,
+                                   double near, double blind_radius, double blind_margin, double tolerance) {
+  TG_ASSERT(d_true.size() == d_perceived.size(), "perception_margin: sizes differ");
+  PerceptionMargin m;
+  double excess = -kInf;
+  for (std::size_t i = 0; i < d_true.size(); ++i) {
+    const double dt = d_true[i], dp = d_perceived[i];
+    if (!(dt < near)) continue;  // nobody near, or nobody at all (NaN)
+    if (!std::isnan(dp)) excess = std::max(excess, dp - dt);
+    if (dt < blind_radius && !(!std::isnan(dp) && dp < dt + blind_margin)) m.blind_s += sample_dt;
+  }
+  m.excess_max_m = excess == -kInf ? kNaN : excess;
+  m.conservative = (std::isnan(m.excess_max_m) || m.excess_max_m <= tolerance) && m.blind_s == 0.0;
+  return m;
+}
+
+std::vector<double>& EpisodeTrace::column(const std::string& name) {
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return columns[i];
+  names.push_back(name);
+  columns.emplace_back();
+  return columns.back();
+}
+
+const std::vector<double>* EpisodeTrace::find(const std::string& name) const {
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return &columns[i];
+  return nullptr;
+}
+
+namespace {
+
+int task_index(const control::Controller& c, const std::string& name, const char* what) {
+  const int t = c.find_task(name);
+  if (t >= 0) return t;
+  std::string known;
+  for (int i = 0; i < c.task_count(); ++i) known += (known.empty() ? "" : ", ") + c.task_name(i);
+  throw Error(std::string("metrics: ") + what + " '" + name + "' is not a task of the controller; its tasks are: " + known);
+}
+
+// The step's stages as the timing plot shows them: the sensing ones per frame set, the others
+// as their mean per step over the frame set's interval.
+constexpr Stage kPerFrameSet[] = {Stage::Sense, Stage::Perceive, Stage::Volumes};
+bool per_frame_set(int k) {
+  for (Stage s : kPerFrameSet)
+    if (static_cast<int>(s) == k) return true;
+  return false;
+}
+
+}  // namespace
+
+AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, std::shared_ptr<twin::ControlChannel> channel,
+                                   AvoidanceMetricsSpec spec)
+    : model_(std::move(model)), channel_(std::move(channel)), spec_(std::move(spec)), proximity_(model_) {
+  if (!channel_) throw Error("metrics: needs a controller");
+  const control::Controller& c = channel_->controller();
+  if (spec_.track_task.empty()) throw Error("metrics: needs track = the name of the leading pose task");
+  track_ = task_index(c, spec_.track_task, "track task");
+  if (!spec_.follow_task.empty()) follow_ = task_index(c, spec_.follow_task, "follow task");
+  if (spec_.avoid_tasks.empty()) {
+    for (int i = 0; i < c.task_count(); ++i)
+      if (c.is_avoidance(i)) avoid_tasks_.push_back(i);
+  } else {
+    for (const auto& n : spec_.avoid_tasks) avoid_tasks_.push_back(task_index(c, n, "avoidance task"));
+  }
+  if (!spec_.link.empty()) link_ = model_->link_index(spec_.link);
+  if (spec_.trace_every < 1) throw Error("metrics: trace_every must be >= 1");
+  if (spec_.human_every < 0) throw Error("metrics: human_every must be >= 0");
+  if (spec_.window_steps < 0) throw Error("metrics: window_steps must be >= 0");
+  if (!(spec_.warmup_s >= 0.0)) throw Error("metrics: warmup must be >= 0");
+  stage_last_total_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
+  stage_last_count_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
+}
+
+double AvoidanceMetrics::perceived_distance() const {
+  double d = kInf;
+  for (int t : avoid_tasks_) d = std::min(d, channel_->controller().report(t).distance);
+  return d;
+}
+
+void AvoidanceMetrics::sample(const twin::Twin& data) {
+  const world::State& s = data.state();
+  TG_ASSERT(&s.model() == model_.get(), "metrics: the simulation belongs to another model");
+  const control::Controller& c = channel_->controller();
+  const double t = s.time(), dt = s.model().settings.dt();
+
+  // Stage times since the last frame set, when a new one arrived.
+  const twin::PerceptionUnit* unit = data.controller() == channel_.get() ? data.perception_source() : nullptr;
+  if (unit && unit->cameras()[0]->frame_count() != frames_seen_) {
+    frames_seen_ = unit->cameras()[0]->frame_count();
+    stages_.column("t").push_back(t);
+    for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
+      const StageStats& st = s.timings()[static_cast<std::size_t>(k)];
+      const double total = st.total_s * 1e3, count = static_cast<double>(st.count);
+      const double dtot = total - stage_last_total_[static_cast<std::size_t>(k)];
+      const double dn = count - stage_last_count_[static_cast<std::size_t>(k)];
+      stages_.column(std::string(kStageNames[static_cast<std::size_t>(k)])).push_back(per_frame_set(k) ? dtot : (dn > 0 ? dtot / dn : 0.0));
+      stage_last_total_[static_cast<std::size_t>(k)] = total;
+      stage_last_count_[static_cast<std::size_t>(k)] = count;
+    }
+  }
+
+  bool active = false;
+  for (int k : avoid_tasks_) active = active || c.report(k).weight > 0.0;
+  if (active && !avoid_.active()) entry_until_ = s.steps() + spec_.window_steps;
+  if (!active && avoid_.active()) exit_until_ = s.steps() + spec_.window_steps;
+  avoid_.add(active, t, dt);
+  const double e_track = position_error(c.report(track_).error);
+  const double e_follow = follow_ >= 0 ? position_error(c.report(follow_).error) : 0.0;
+  if (active) {
+    track_in_.add(e_track);
+    if (follow_ >= 0) follow_in_.add(e_follow);
+  } else if (spec_.warmup_s <= 0.0 || t > spec_.warmup_s) {
+    track_out_.add(e_track);
+    if (follow_ >= 0) follow_out_.add(e_follow);
+  }
+  const double d_perc = perceived_distance();
+  min_perceived_ = std::min(min_perceived_, d_perc);
+  limits_.add(*model_, s.q(), s.qd());
+
+  // The flange's acceleration from its last three positions, every step.
+  const Vec3 pos = link_ >= 0 ? Vec3(s.link_pose(link_).translation()) : Vec3(Vec3::Zero());
+  if (samples_ >= 2) {
+    const double a = (pos - 2 * p1_ + p2_).norm() / (dt * dt);
+    acc_max_ = std::max(acc_max_, a);
+    if (s.steps() <= entry_until_) entry_acc_max_ = std::max(entry_acc_max_, a);
+    if (s.steps() <= exit_until_) exit_acc_max_ = std::max(exit_acc_max_, a);
+  }
+  p2_ = p1_;
+  p1_ = pos;
+  ++samples_;
+
+  // The true distance to the humans, sampled.
+  double d_true = kNaN;
+  const bool human_due = spec_.human_every > 0 && s.steps() % spec_.human_every == 0;
+  const bool row_due = s.steps() % spec_.trace_every == 0;
+  if (spec_.human_every > 0 && (human_due || row_due)) {
+    const world::HumanDistance near = world::nearest_human(proximity_, s);
+    if (human_due && near.distance < min_true_) {
+      min_true_ = near.distance;
+      min_true_link_ = near.link >= 0 ? model_->tree.link(near.link).name : "";
+    }
+    d_true = finite_or_nan(near.distance);
+  }
+  if (!row_due) return;
+  const control::Vec6& err = c.report(track_).error;
+  trace_.column("t").push_back(t);
+  trace_.column("ref_x").push_back(pos[0] + err[0]);
+  trace_.column("ref_y").push_back(pos[1] + err[1]);
+  trace_.column("ref_z").push_back(pos[2] + err[2]);
+  trace_.column("act_x").push_back(pos[0]);
+  trace_.column("act_y").push_back(pos[1]);
+  trace_.column("act_z").push_back(pos[2]);
+  trace_.column("track_error").push_back(e_track);
+  trace_.column("follow_error").push_back(e_follow);
+  trace_.column("true_distance").push_back(d_true);
+  trace_.column("perceived_distance").push_back(finite_or_nan(d_perc));
+  for (std::size_t k = 0; k < avoid_tasks_.size(); ++k)
+    trace_.column("weight_" + c.task_name(avoid_tasks_[k])).push_back(c.report(avoid_tasks_[k]).weight);
+  trace_.column("avoiding").push_back(active ? 1.0 : 0.0);
+  trace_.column("obstacles").push_back(static_cast<double>(data.controller() == channel_.get() ? data.obstacles().size() : 0));
+  avoiding_.push_back(active);
+  calm_.push_back(!active && !(d_true < spec_.calm_radius) && (spec_.warmup_s <= 0.0 || t > spec_.warmup_s));
+}
+
+std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const {
+  std::vector<Figure> f;
+  auto num = [&](const char* name, double v) { f.push_back({name, v, {}, Figure::Kind::Number}); };
+  auto flag = [&](const char* name, bool v) { f.push_back({name, v ? 1.0 : 0.0, {}, Figure::Kind::Flag}); };
+  static const std::vector<double> none;
+  const auto col = [&](const char* name) -> const std::vector<double>& {
+    const auto* c = trace_.find(name);
+    return c ? *c : none;
+  };
+  const ReturnTime back = return_time(col("t"), col("track_error"), calm_, avoid_);
+  const PerceptionMargin margin =
+      perception_margin(col("true_distance"), col("perceived_distance"), spec_.trace_every * model_->settings.dt());
+  num("min_true_distance_m", min_true_);
+  f.push_back({"min_true_distance_link", 0.0, min_true_link_, Figure::Kind::Text});
+  num("min_perceived_distance_m", min_perceived_);
+  num("tracking_rms_outside_m", track_out_.value());
+  num("tracking_rms_avoiding_m", track_in_.value());
+  num("follow_rms_outside_m", follow_out_.value());
+  num("follow_rms_avoiding_m", follow_in_.value());
+  num("avoidance_time_s", avoid_.active_s());
+  num("recurrence", avoid_.count());
+  num("avoidance_off_at_s", avoid_.last_off_s());
+  num("back_on_trajectory_at_s", back.back_at_s);
+  num("return_time_s", back.return_time_s);
+  num("tracking_band_m", back.band_m);
+  flag("limits_ok", limits_.ok());
+  num("max_joint_speed_ratio", limits_.max_speed_ratio());
+  num("real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0);
+  num("wall_time_s", wall_s);
+  num("sim_time_s", sim_s);
+  num("perception_excess_max_m", margin.excess_max_m);
+  num("perception_blind_s", margin.blind_s);
+  flag("perception_conservative", margin.conservative);
+  num("acceleration_rms_avoiding_mps2", rms_acceleration_xy(col("t"), col("act_x"), col("act_y"), avoiding_));
+  num("acceleration_max_mps2", acc_max_);
+  num("entry_acceleration_max_mps2", entry_acc_max_);
+  num("exit_acceleration_max_mps2", exit_acc_max_);
+  return f;
+}
+
+}  // namespace tg::tuning

@@ -1,0 +1,162 @@
+#pragma once
+// The paper's episode metrics, one definition each, and the recorder that samples them from the
+// twin's step (its record stage: the state at t and the controller's cycle for it). Scenes,
+// ctl:run, tg.evaluate episodes and the GA all take their figures from here.
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "twin/twin.h"
+
+namespace tg::tuning {
+
+// The position part of a task error (reference - actual): its length, summed x, y, z in order.
+double position_error(const control::Vec6& error);
+
+// Root mean square of the values added (0 for none).
+class Rms {
+ public:
+  void add(double e) { sum_ += e * e, ++n_; }
+  double value() const;
+  long long count() const { return n_; }
+
+ private:
+  double sum_ = 0.0;
+  long long n_ = 0;
+};
+
+// Recurrence: how often a task (or a group of tasks) switched on — an activation is a sample
+// that is active after one that was not, the first sample included — how long it was on, and
+// when it last switched off.
+class Activations {
+ public:
+  void add(bool active, double t, double dt);
+  int count() const { return count_; }
+  double active_s() const { return active_s_; }
+  double last_off_s() const { return last_off_s_; }
+  bool active() const { return active_; }
+
+ private:
+  int count_ = 0;
+  double active_s_ = 0.0, last_off_s_ = 0.0;
+  bool active_ = false;
+};
+
+// Joint position limits (1e-9 rad of rounding allowed) and the largest joint speed as a
+// fraction of its limit.
+class JointLimits {
+ public:
+  void add(const world::Model& m, const VecX& q, const VecX& qd);
+  bool ok() const { return ok_ && max_speed_ratio_ <= 1.0 + 1e-9; }
+  bool positions_ok() const { return ok_; }
+  double max_speed_ratio() const { return max_speed_ratio_; }
+
+ private:
+  bool ok_ = true;
+  double max_speed_ratio_ = 0.0;
+};
+
+// RMS of the horizontal (x, y) acceleration of a sampled path, by second differences over the
+// samples whose `mask` is set (the first and last sample have no second difference).
+double rms_acceleration_xy(std::span<const double> t, std::span<const double> x, std::span<const double> y,
+                           const std::vector<bool>& mask);
+
+// The time back on the trajectory after the avoidance last switched off: the first sample from
+// which the tracking error stays within the free-running band — the `percentile` of the error
+// over the `calm` samples (no avoidance, nobody near), plus `margin` — for good.
+struct ReturnTime {
+  double band_m = 0.0;
+  double back_at_s = std::numeric_limits<double>::quiet_NaN();  // NaN: still avoiding at the end
+  double return_time_s = std::numeric_limits<double>::quiet_NaN();
+};
+ReturnTime return_time(std::span<const double> t, std::span<const double> error, const std::vector<bool>& calm,
+                       const Activations& avoidance, double percentile = 0.99, double margin = 0.005,
+                       double fallback_band = 0.02);
+
+// Perceived against true distance over samples (NaN where nobody / nothing): the most the
+// perceived distance ever exceeded the true one while someone was within `near` (positive:
+// perception missed something), and the time someone was within `blind_radius` of a link with
+// nothing perceived within `blind_margin` of that. Conservative: excess <= tolerance, never blind.
+struct PerceptionMargin {
+  double excess_max_m = std::numeric_limits<double>::quiet_NaN();  // NaN: nobody was near
+  double blind_s = 0.0;
+  bool conservative = true;
+};
+PerceptionMargin perception_margin(std::span<const double> d_true, std::span<const double> d_perceived, double sample_dt,
+                                   double near = 1.0, double blind_radius = 0.5, double blind_margin = 0.3,
+                                   double tolerance = 0.03);
+
+// What the avoidance recorder samples, and how often.
+struct AvoidanceMetricsSpec {
+  std::string track_task;               // the leading pose task (tracking error)
+  std::string follow_task;              // optional second pose / keep-parallel task
+  std::vector<std::string> avoid_tasks; // empty: every avoidance task of the controller
+  std::string link;                     // the flange whose path is traced (acceleration)
+  double warmup_s = 0.0;                // tracking RMS outside avoidance only after this time
+  int human_every = 0;                  // steps between true human distance samples (0: none)
+  int trace_every = 10;                 // steps between trace rows
+  double calm_radius = 1.0;             // return band: samples with nobody nearer than this
+  int window_steps = 20;                // acceleration peaks in this many steps after switching
+};
+
+// The trace rows of an episode, columns by name (NaN where undefined).
+struct EpisodeTrace {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  std::vector<double>& column(const std::string& name);
+  const std::vector<double>* find(const std::string& name) const;
+  std::size_t rows() const { return columns.empty() ? 0 : columns[0].size(); }
+};
+
+// The named figures of an episode: numbers, flags and strings in a fixed order.
+struct Figure {
+  std::string name;
+  double number = 0.0;
+  std::string text;
+  enum class Kind { Number, Flag, Text } kind = Kind::Number;
+};
+
+// Samples an avoidance episode every record stage (or by hand with sample(), after a scene's
+// own control cycle): tracking RMS of the leading and following task outside and during
+// avoidance, recurrence, time avoiding, minimum true (humans) and perceived distance, joint
+// limits and speed ratio, the flange's acceleration (peak per step, on entering and leaving the
+// zone, RMS over the trace while avoiding), and per-frame-set stage timings.
+class AvoidanceMetrics : public twin::Recorder {
+ public:
+  AvoidanceMetrics(std::shared_ptr<const world::Model> model, std::shared_ptr<twin::ControlChannel> channel,
+                   AvoidanceMetricsSpec spec);
+  void record(const twin::Twin& data) override { sample(data); }
+  void sample(const twin::Twin& data);
+  // Ends the episode: the figures over everything sampled (call once, after the last step).
+  std::vector<Figure> figures(double wall_s, double sim_s) const;
+  const EpisodeTrace& trace() const { return trace_; }
+  const EpisodeTrace& stage_trace() const { return stages_; }
+  const AvoidanceMetricsSpec& spec() const { return spec_; }
+  const Activations& activations() const { return avoid_; }
+
+ private:
+  double perceived_distance() const;
+  std::shared_ptr<const world::Model> model_;
+  std::shared_ptr<twin::ControlChannel> channel_;
+  AvoidanceMetricsSpec spec_;
+  int track_ = -1, follow_ = -1, link_ = -1;
+  std::vector<int> avoid_tasks_;
+  world::Proximity proximity_;
+  Activations avoid_;
+  Rms track_out_, track_in_, follow_out_, follow_in_;
+  JointLimits limits_;
+  double min_true_ = std::numeric_limits<double>::infinity(), min_perceived_ = std::numeric_limits<double>::infinity();
+  std::string min_true_link_;
+  // Per step: the flange's last positions and its acceleration peaks.
+  Vec3 p1_ = Vec3::Zero(), p2_ = Vec3::Zero();
+  long long samples_ = 0, entry_until_ = -1, exit_until_ = -1;
+  double acc_max_ = 0.0, entry_acc_max_ = 0.0, exit_acc_max_ = 0.0;
+  EpisodeTrace trace_, stages_;
+  std::vector<bool> calm_, avoiding_;
+  long long frames_seen_ = 0;
+  std::vector<double> stage_last_total_, stage_last_count_;
+};
+
+}  // namespace tg::tuning

@@ -1,0 +1,248 @@
+// The twin's step: typed object ids, the render snapshot, the stages and their timings, and the
+// coexistence episode run in C++ alone, against the Lua scene with the same seed.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <thread>
+
+#include "coexistence_cell.h"
+#include "core/hash.h"
+#include "scene_support.h"
+#include "tuning/episode.h"
+#include "twin/object_id.h"
+#include "twin/snapshot.h"
+
+namespace tg {
+namespace {
+
+std::shared_ptr<twin::RenderDevice> device_or_skip(std::string* why) { return twin::RenderDevice::create(why); }
+
+TEST(ObjectId, EncodesAndDecodesEveryKind) {
+  for (const twin::ObjectId id : {twin::ObjectId{twin::ObjectKind::Link, 0, -1}, twin::ObjectId{twin::ObjectKind::Link, 37, -1},
+                                  twin::ObjectId{twin::ObjectKind::Floor, -1, -1}, twin::ObjectId{twin::ObjectKind::Prop, 5, -1},
+                                  twin::ObjectId{twin::ObjectKind::Human, 2, 11}}) {
+    const std::int32_t code = twin::encode_object(id);
+    EXPECT_GT(code, 0);
+    EXPECT_EQ(twin::decode_object(code), id) << twin::object_kind_name(id.kind);
+  }
+  EXPECT_EQ(twin::encode_object({}), 0);
+  EXPECT_EQ(twin::decode_object(0).kind, twin::ObjectKind::Background);
+  EXPECT_EQ(twin::decode_object(-5).kind, twin::ObjectKind::Background);
+  EXPECT_STREQ(twin::object_kind_name(twin::ObjectKind::Human), "human");
+}
+
+TEST(SceneSnapshot, EveryInstanceCarriesItsTypedId) {
+  const auto model = test::coexistence_model();
+  twin::SceneSnapshot snap(model);
+  world::State s(model);
+  const render::Snapshot& r = snap.posed(s);
+  ASSERT_EQ(r.instances.size(), snap.ids().size());
+  int links = 0, props = 0, humans = 0, floors = 0;
+  for (std::size_t k = 0; k < r.instances.size(); ++k) {
+    EXPECT_EQ(twin::decode_object(r.instances[k].object_id), snap.ids()[k]);
+    switch (snap.ids()[k].kind) {
+      case twin::ObjectKind::Link: ++links; break;
+      case twin::ObjectKind::Prop: ++props; break;
+      case twin::ObjectKind::Human: ++humans; break;
+      case twin::ObjectKind::Floor: ++floors; break;
+      case twin::ObjectKind::Background: ADD_FAILURE() << "an instance without an id"; break;
+    }
+  }
+  EXPECT_GT(links, 14);
+  EXPECT_EQ(props, 2);
+  EXPECT_EQ(humans, 3 * world::kHumanSegments);  // a core and two end spheres per capsule
+  EXPECT_EQ(floors, 1);
+  // Background frames hide the movers; the next posed() brings them back.
+  const render::Snapshot& bg = snap.posed_without_movers(s, {});
+  for (std::size_t k = 0; k < bg.instances.size(); ++k) {
+    const bool mover = snap.ids()[k].kind == twin::ObjectKind::Link || snap.ids()[k].kind == twin::ObjectKind::Human;
+    EXPECT_EQ(bg.instances[k].X_WM.translation().x() > 1e5, mover) << k;
+  }
+  const render::Snapshot& again = snap.posed(s);
+  for (const auto& inst : again.instances) EXPECT_LT(inst.X_WM.translation().norm(), 1e5);
+}
+
+TEST(CapsuleCore, SpansItsAxis) {
+  Pose X;
+  Eigen::Vector3f scale;
+  twin::capsule_core_pose(Vec3(1, 0, 0), Vec3(1, 0, 2), X, scale);
+  EXPECT_NEAR((X.translation() - Vec3(1, 0, 1)).norm(), 0, 1e-12);
+  EXPECT_FLOAT_EQ(scale.z(), 2.0f);
+  EXPECT_NEAR((X.linear() * Vec3::UnitZ() - Vec3::UnitZ()).norm(), 0, 1e-12);
+}
+
+// Every stage of the chain runs in the step and is timed by it, once per step (the sensing
+// ones once per frame set); the script stage excludes what the callback ran itself.
+TEST(TwinStep, StagesRunInOrderAndTimeThemselves) {
+  std::string why;
+  auto device = device_or_skip(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 1.0);
+  struct Script : twin::StepHooks {
+    int calls = 0;
+    bool script(twin::Twin& d) override {
+      ++calls;
+      // A stage run inside the callback is counted as that stage, not as script time.
+      ScopedStage inner(d.state().timings(), Stage::Distance);
+      return true;
+    }
+  } script;
+  const tuning::EpisodeRun run = tuning::run_episode(*e.twin, 0.5, &script);
+  EXPECT_EQ(run.steps, 500);
+  EXPECT_EQ(script.calls, 500);
+  const StageTimings& t = e.twin->state().timings();
+  auto count = [&](Stage s) { return t[static_cast<std::size_t>(s)].count; };
+  // 30 Hz over 0.5 s: ticks at 1/30 ... 14/30 (t = 0 was rendered when the cameras were attached).
+  EXPECT_EQ(count(Stage::Sense), 15);  // 1 on attaching + 14 frame sets
+  EXPECT_EQ(count(Stage::Perceive), 14);
+  EXPECT_EQ(count(Stage::Volumes), 14);
+  EXPECT_EQ(count(Stage::Distance), 1000);  // the step's and the callback's own
+  EXPECT_EQ(count(Stage::Control), 500);
+  EXPECT_EQ(count(Stage::Record), 500);
+  EXPECT_EQ(count(Stage::Script), 500);
+  EXPECT_EQ(count(Stage::Act), 500);
+  EXPECT_EQ(count(Stage::View), 0);  // no frames or video asked for
+  EXPECT_EQ(e.perception->updates(), 14);
+  // The perception chain's own sub-stages add up to the perceive and volumes stages.
+  const auto& pt = e.perception->chain().timings();
+  EXPECT_EQ(pt.volumes.count, 14);
+  EXPECT_LE(pt.volumes.total_s, t[static_cast<std::size_t>(Stage::Volumes)].total_s + 1e-9);
+  EXPECT_LE(pt.clustering.total_s + pt.background.total_s + pt.cloud.total_s + pt.self_filter.total_s,
+            t[static_cast<std::size_t>(Stage::Perceive)].total_s + 1e-9);
+}
+
+// A step whose script hook says stop does not act.
+TEST(TwinStep, ScriptCanEndTheRunBeforeActing) {
+  const auto model = test::dual_arm_model(world::SimMode::Kinematic);
+  twin::Twin t(model);
+  struct Stop : twin::StepHooks {
+    bool script(twin::Twin& d) override { return d.state().steps() < 3; }
+  } stop;
+  const tuning::EpisodeRun r = tuning::run_episode(t, 1.0, &stop);
+  EXPECT_TRUE(r.stopped);
+  EXPECT_EQ(r.steps, 3);
+  EXPECT_EQ(t.state().steps(), 3);
+}
+
+TEST(TwinStep, ErrorsSayWhat) {
+  const auto model = test::dual_arm_model(world::SimMode::Kinematic);
+  twin::Twin t(model);
+  sensors::CameraSpec spec;
+  spec.link = "left_link_9";
+  auto cam = std::make_shared<sensors::Camera>(spec);
+  EXPECT_NE(test::error_of([&] { t.attach_camera(cam); }).find("unknown link 'left_link_9'"), std::string::npos);
+  spec.link.clear();
+  auto cam2 = std::make_shared<sensors::Camera>(spec);
+  EXPECT_EQ(test::error_of([&] { t.attach_camera(cam2); }), "rendering is not available for this simulation");
+  twin::ControlSetup cs;
+  cs.source = twin::ControlSetup::Source::Perceived;
+  EXPECT_NE(test::error_of([&] { t.attach_controller(nullptr, cs); }).find("need a tg.perception"), std::string::npos);
+  cs.source = twin::ControlSetup::Source::Known;
+  cs.delay = -1;
+  EXPECT_NE(test::error_of([&] { t.attach_controller(nullptr, cs); }).find("delay must be between 0 and 10000"), std::string::npos);
+  twin::PerceptionSetup ps;
+  ps.background_frames = 0;
+  EXPECT_NE(test::error_of([&] { twin::validate(ps); }).find("background_frames must be 1..1000"), std::string::npos);
+  auto other = test::dual_arm_model(world::SimMode::Kinematic);
+  auto channel = std::make_shared<twin::ControlChannel>(other, control::ControllerParams{});
+  EXPECT_NE(test::error_of([&] { t.attach_controller(channel, {}); }).find("belongs to another model"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { tuning::run_episode(t, -1.0); }).find("duration must be"), std::string::npos);
+}
+
+// The acceptance of the twin's step: the default scene's episode, assembled in C++ with no Lua
+// state, gives the same figures as `twinguard run` of scenes/coexistence.lua with the same seed.
+TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
+  std::string why;
+  auto device = device_or_skip(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  const double duration = 8.0;
+  test::CoexistenceEpisode e = test::coexistence_episode(device, duration);
+  const tuning::EpisodeRun run = tuning::run_episode(*e.twin, duration);
+  ASSERT_EQ(run.steps, 8000);
+  const std::vector<tuning::Figure> figures = e.metrics->figures(run.wall_s, run.sim_s);
+
+  test::TempDir d;
+  const test::CliResult r = test::run_twinguard("run --set duration=8 --set compare=false --set video=false --set screens=0 --seed 1 --out " +
+                                                    d.path("co"), "ASAN_OPTIONS=detect_leaks=0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const JsonValue lua = *read_json_file(d.path("co/metrics.json")).find("metrics");
+  // The scene's names for the engine's figures.
+  const std::vector<std::pair<const char*, const char*>> names = {
+      {"min_true_distance_m", "min_true_distance_m"},
+      {"min_perceived_distance_m", "min_perceived_distance_m"},
+      {"tracking_rms_outside_m", "tracking_rms_left_outside_m"},
+      {"tracking_rms_avoiding_m", "tracking_rms_left_avoiding_m"},
+      {"follow_rms_outside_m", "tracking_rms_right_outside_m"},
+      {"follow_rms_avoiding_m", "tracking_rms_right_avoiding_m"},
+      {"avoidance_time_s", "avoidance_time_s"},
+      {"recurrence", "recurrence"},
+      {"avoidance_off_at_s", "avoidance_off_at_s"},
+      {"tracking_band_m", "tracking_band_m"},
+      {"max_joint_speed_ratio", "max_joint_speed_ratio"},
+      {"perception_blind_s", "perception_blind_s"},
+      {"acceleration_rms_avoiding_mps2", "left_acceleration_rms_avoiding"},
+  };
+  int compared = 0;
+  for (const auto& f : figures)
+    for (const auto& [ours, theirs] : names)
+      if (f.name == ours) {
+        const JsonValue* v = lua.find(theirs);
+        ASSERT_TRUE(v && v->is_number()) << theirs << " missing from the scene's metrics";
+        EXPECT_EQ(f.number, v->number()) << ours << " (C++) against " << theirs << " (Lua)";
+        ++compared;
+      }
+  EXPECT_EQ(compared, static_cast<int>(names.size()));
+  EXPECT_EQ(lua.find("min_true_distance_link")->string(), figures[1].text);
+  EXPECT_EQ(lua.find("camera_frames")->number(), static_cast<double>(e.cameras[0]->frame_count()));
+  // Something happened: the worker was perceived and came near within 8 s.
+  EXPECT_LT(figures[0].number, 3.0);
+}
+
+// Box2D's test_determinism: the final state of a fixed episode hashes to a pinned value, on one
+// thread and on two at once. When a change alters the simulation on purpose, run
+// `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
+// intended, and write the hash it prints here.
+constexpr std::uint64_t kCoexistenceHash = 0x4deb68ac0a546185ull;
+
+std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
+  tuning::run_episode(*e.twin, 3.5);
+  Hasher h;
+  const std::uint64_t state = e.twin->state().hash();
+  h.add_bytes(&state, sizeof state);
+  for (const auto& v : e.perception->chain().obstacles()) {
+    for (const Vec3& p : v.points) h.add(std::span<const double>(p.data(), 3));
+    h.add(v.radius);
+  }
+  for (const auto& f : e.metrics->figures(1.0, 1.0))
+    if (f.name != "wall_time_s" && f.name != "real_time_factor") h.add(f.number);
+  return h.value();
+}
+
+TEST(Determinism, CoexistenceEpisodeHashIsPinnedOnOneAndTwoThreads) {
+  std::string why;
+  auto device = device_or_skip(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  const std::uint64_t one = episode_hash(device);
+  std::uint64_t two[2] = {0, 0};
+  std::string errors[2];
+  std::vector<std::thread> pool;
+  for (int k = 0; k < 2; ++k)
+    pool.emplace_back([&, k] {
+      std::string w;
+      auto dev = twin::RenderDevice::create(&w);  // a GL context per thread
+      if (!dev) errors[k] = w;
+      else two[k] = episode_hash(dev);
+    });
+  for (auto& t : pool) t.join();
+  ASSERT_EQ(errors[0] + errors[1], "");
+  EXPECT_EQ(two[0], one) << "thread 1 of 2 differs from the single-threaded run";
+  EXPECT_EQ(two[1], one) << "thread 2 of 2 differs from the single-threaded run";
+  char hex[24];
+  std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(one));
+  EXPECT_EQ(one, kCoexistenceHash) << "the coexistence episode changed: its hash is now " << hex
+                                   << "; if the change is intended, write it into kCoexistenceHash";
+}
+
+}  // namespace
+}  // namespace tg
