@@ -28,6 +28,9 @@ pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4-c++)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
+# The command line (app/cli.cpp) and JSON in and out (engine/core/json.cpp).
+find_package(CLI11 2.1 REQUIRED CONFIG)
+find_package(nlohmann_json 3.10 REQUIRED CONFIG)
 
 # Warnings as errors on our code only (targets below), never on third-party headers.
 add_library(twinguard_warnings INTERFACE)

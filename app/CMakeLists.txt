@@ -1,6 +1,6 @@
 pkg_check_modules(EDIT REQUIRED IMPORTED_TARGET libedit)
 add_executable(twinguard main.cpp cli.cpp repl.cpp)
-target_link_libraries(twinguard PRIVATE tg_script tg_render PkgConfig::EDIT twinguard_warnings twinguard_sanitize)
+target_link_libraries(twinguard PRIVATE tg_script tg_render PkgConfig::EDIT CLI11::CLI11 twinguard_warnings twinguard_sanitize)
 target_compile_definitions(twinguard PRIVATE
   TWINGUARD_VERSION="${PROJECT_VERSION}"
   TWINGUARD_DEFAULT_ROOT="${TWINGUARD_ROOT}"

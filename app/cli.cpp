@@ -1,71 +1,41 @@
 #include "cli.h"
 
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <memory>
+#include <type_traits>
 
 namespace tg::app {
 
-std::string usage_text() {
-  return R"(twinguard - digital twin for human-robot collision avoidance
-
-Usage:
-  twinguard run [SCENE.lua] [--set NAME=VALUE ...] [--seed N] [--out DIR] [--quiet]
-                [--screenshot FILE.png] [--frames DIR [--every N]] [--video FILE.mp4]
-  twinguard optimize SCENE.lua [--generations N] [--population N] [--threads N]
-                 [--seed N] [--out DIR] [--resume] [--set NAME=VALUE ...]
-  twinguard sweep SCENE.lua --grid NAME=LOW:HIGH:N [--grid ...] [--log NAME]
-                 [--random N] [--threads N] [--seed N] [--set NAME=VALUE ...] --out DIR
-  twinguard repl [SCENE.lua]
-  twinguard plot TABLE.csv --x COLUMN --y COLUMN[,COLUMN...] --out FILE.png
-                 [--right COLUMN[,...]] [--title T] [--xlabel T] [--ylabel T]
-                 [--ylabel-right T] [--markers]
-  twinguard perceive FRAME.png|CLOUD.pcd ... --out DIR [--intrinsics FILE.json]
-                 [--depth-scale S] [--trajectory FILE.log] [--background FILE.png ...]
-                 [--cameras N] [--independent] [--set NAME=VALUE ...]
-  twinguard --help
-  twinguard --version
-
-Commands:
-  run          Run a scene script (default: scenes/coexistence.lua, paper 4.5).
-  optimize     Tune the scene's tunable parameters with the genetic algorithm
-               (scripts/ga.lua); defaults: 50 generations of 100, 2 threads.
-  sweep        Run the scene's episode over a grid (or a random sample) of parameters;
-               writes sweep.csv, summary.json and plots. Ctrl-C keeps what is done.
-  repl         A Lua prompt with the engine and the scene loaded: help() lists what it does.
-  perceive     Run the perception chain on recorded data: 16-bit depth PNGs (with X.json
-               beside X.png or --intrinsics, as frame:save_info and Open3D write them;
-               depth in 1/S m, S = 1000 by default) and PCD clouds. Writes per frame
-               X_clusters.pcd|ply, X_volumes.json and X_overlay.png, and perceive.json.
-               --cameras N takes the PNGs N at a time as frame sets of N cameras.
-               --set takes the tg.perception options (voxel, tolerance, ...).
-  plot         Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.
-
-Options:
-  --set NAME=VALUE  Override a parameter that the scene declares with tg.param
-                    (type and range checked; repeatable).
-  --seed N          Seed for the scene's random numbers (default 1).
-  --out DIR         Write metrics.json, trace.csv and params.json into DIR
-                    (created if missing; existing files are replaced).
-                    Default: a new folder out/<scene>-<date>-<time>.
-  --screenshot F    run: write a PNG of the last frame from the scene's view (tg.view;
-                    a three-quarter view of the cell by default).
-  --frames DIR      run: write frame_000000.png ... every N steps (--every N, default 100).
-  --video F         run: write a video (.mp4 or .avi) of the run in real time (30 fps)
-                    from the same view, with the time and the nearest human overlaid.
-  --quiet           Print only errors and the output folder.
-  -h, --help        Show this help.
-  --version         Show the version and the libraries in use.
-
-Environment:
-  TWINGUARD_ROOT    Folder holding robots/, scenes/ and scripts/ (default: the
-                    source tree the binary was built from).
-
-Exit status: 0 success, 1 the scene failed, 2 bad command line or missing file.
-)";
+template <typename T>
+std::optional<T> parse_number(std::string_view text) {
+  T v{};
+  const char* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, v);
+  if (text.empty() || r.ec != std::errc() || r.ptr != end) return std::nullopt;
+  if constexpr (std::is_floating_point_v<T>)
+    if (!std::isfinite(v)) return std::nullopt;
+  return v;
 }
 
+template std::optional<int> parse_number<int>(std::string_view);
+template std::optional<std::uint64_t> parse_number<std::uint64_t>(std::string_view);
+template std::optional<double> parse_number<double>(std::string_view);
+
 namespace {
+
+[[noreturn]] void usage_error(std::string message) { throw UsageError{std::move(message)}; }
+
+int integer_in(const std::string& opt, const std::string& v, int lo, int hi) {
+  const std::optional<int> n = parse_number<int>(v);
+  if (!n || *n < lo || *n > hi)
+    usage_error(opt + " expects an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'");
+  return *n;
+}
 
 std::vector<std::string> split_list(const std::string& s) {
   std::vector<std::string> out;
@@ -80,216 +50,417 @@ std::vector<std::string> split_list(const std::string& s) {
   return out;
 }
 
-Command parse_plot(const std::vector<std::string>& args) {
-  Command cmd;
-  cmd.kind = Command::Kind::Plot;
-  for (std::size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](const char* opt) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
-      return args[++i];
-    };
-    if (a == "--x") cmd.x_column = value("--x");
-    else if (a == "--y") cmd.y_columns = split_list(value("--y"));
-    else if (a == "--right") cmd.right_columns = split_list(value("--right"));
-    else if (a == "--out") cmd.png = value("--out");
-    else if (a == "--title") cmd.title = value("--title");
-    else if (a == "--xlabel") cmd.xlabel = value("--xlabel");
-    else if (a == "--ylabel") cmd.ylabel = value("--ylabel");
-    else if (a == "--ylabel-right") cmd.ylabel_right = value("--ylabel-right");
-    else if (a == "--markers") cmd.markers = true;
-    else if (a == "-h" || a == "--help") {
-      cmd.kind = Command::Kind::Help;
-      return cmd;
-    } else if (!a.empty() && a[0] == '-') throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
-    else if (cmd.csv.empty()) cmd.csv = a;
-    else throw UsageError{"unexpected argument '" + a + "' (one table per plot)"};
+// NAME=LOW:HIGH:N, N points from LOW to HIGH.
+Command::Grid parse_grid(const std::string& g) {
+  const std::size_t eq = g.find('=');
+  const std::size_t c1 = g.find(':', eq == std::string::npos ? 0 : eq);
+  const std::size_t c2 = c1 == std::string::npos ? std::string::npos : g.find(':', c1 + 1);
+  Command::Grid grid;
+  bool ok = eq != std::string::npos && eq > 0 && c2 != std::string::npos;
+  if (ok) {
+    grid.name = g.substr(0, eq);
+    const auto lo = parse_number<double>(std::string_view(g).substr(eq + 1, c1 - eq - 1));
+    const auto hi = parse_number<double>(std::string_view(g).substr(c1 + 1, c2 - c1 - 1));
+    const auto n = parse_number<double>(std::string_view(g).substr(c2 + 1));
+    ok = lo && hi && n && *n >= 1 && *n <= 10000 && *n == std::floor(*n);
+    if (ok) {
+      grid.lo = *lo;
+      grid.hi = *hi;
+      grid.n = static_cast<int>(*n);
+    }
   }
-  if (cmd.csv.empty()) throw UsageError{"plot needs a CSV file"};
-  if (cmd.x_column.empty()) throw UsageError{"plot needs --x COLUMN"};
-  if (cmd.y_columns.empty() && cmd.right_columns.empty()) throw UsageError{"plot needs --y COLUMN[,COLUMN...]"};
-  if (cmd.png.empty()) throw UsageError{"plot needs --out FILE.png"};
-  return cmd;
+  for (char ch : grid.name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
+  if (!ok) usage_error("--grid " + g + ": expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
+  return grid;
 }
 
-Command parse_perceive(const std::vector<std::string>& args) {
-  Command cmd;
-  cmd.kind = Command::Kind::Perceive;
-  for (std::size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](const char* opt) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
-      return args[++i];
-    };
-    if (a == "--out") cmd.out_dir = value("--out");
-    else if (a == "--intrinsics") cmd.intrinsics = value("--intrinsics");
-    else if (a == "--trajectory") cmd.trajectory = value("--trajectory");
-    else if (a == "--background") cmd.background.push_back(value("--background"));
-    else if (a == "--independent") cmd.independent = true;
-    else if (a == "--cameras") {
-      const std::string& v = value("--cameras");
-      int k = 0;
-      const auto r = std::from_chars(v.data(), v.data() + v.size(), k);
-      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || k < 1 || k > 16)
-        throw UsageError{"--cameras expects an integer from 1 to 16, got '" + v + "'"};
-      cmd.cameras = k;
-    }
-    else if (a == "--quiet" || a == "-q") cmd.quiet = true;
-    else if (a == "--depth-scale") {
-      const std::string& v = value("--depth-scale");
-      double s = 0;
-      const auto r = std::from_chars(v.data(), v.data() + v.size(), s);
-      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || !(s > 0) || !std::isfinite(s))
-        throw UsageError{"--depth-scale expects a number > 0 (units per metre, 1000 for millimetres), got '" + v + "'"};
-      cmd.depth_scale = s;
-    } else if (a == "--set") {
-      cmd.sets.push_back(value("--set"));
-      if (cmd.sets.back().find('=') == std::string::npos || cmd.sets.back()[0] == '=')
-        throw UsageError{"--set " + cmd.sets.back() + ": expected NAME=VALUE"};
-    } else if (a == "-h" || a == "--help") {
-      cmd.kind = Command::Kind::Help;
-      return cmd;
-    } else if (!a.empty() && a[0] == '-') throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
-    else cmd.inputs.push_back(a);
-  }
-  if (cmd.inputs.empty()) throw UsageError{"perceive needs recorded frames (depth .png or .pcd files)"};
-  if (cmd.out_dir.empty()) throw UsageError{"perceive needs --out DIR"};
-  return cmd;
+// An option (or one of several) that a command cannot do without, and the message saying so.
+struct Need {
+  std::vector<std::string> any_of;  // option names as CLI11 gives them: "--out", "scene"
+  std::string message;
+};
+
+// One command's option table: the CLI11 subcommand, what it needs, and what an extra
+// positional argument is told ("one scene per run").
+struct Table {
+  Command::Kind kind = Command::Kind::Help;
+  CLI::App* app = nullptr;
+  std::vector<Need> needs;
+  std::string one_positional;
+};
+
+constexpr const char* kTitle = "twinguard - digital twin for human-robot collision avoidance";
+constexpr std::size_t kWidth = 100, kColumn = 26;
+
+const char* kFooter = R"(Environment:
+  TWINGUARD_ROOT    Folder holding robots/, scenes/ and scripts/ (default: the
+                    source tree the binary was built from).
+
+Exit status: 0 success, 1 the scene failed, 2 bad command line or missing file.
+)";
+
+bool needed(const Table& t, const CLI::Option* o) {
+  return std::any_of(t.needs.begin(), t.needs.end(),
+                     [&](const Need& n) { return !n.any_of.empty() && n.any_of.front() == o->get_name(); });
 }
+
+bool repeatable(const CLI::Option* o) {
+  return o->get_multi_option_policy() == CLI::MultiOptionPolicy::TakeAll || o->get_expected_max() > 1;
+}
+
+// "twinguard run [SCENE.lua] [--set NAME=VALUE ...] ...", wrapped under the command's name.
+std::string usage_line(const Table& t) {
+  const std::string head = "  twinguard " + t.app->get_name();
+  std::vector<std::string> words;
+  for (const CLI::Option* o : t.app->get_options()) {
+    if (o == t.app->get_help_ptr()) continue;
+    // A positional shows its value's name (SCENE.lua), an option its name and value (--seed N).
+    std::string w = o->get_positional() ? o->get_type_name() : o->get_name();
+    if (!o->get_positional() && !o->get_type_name().empty()) w += " " + o->get_type_name();
+    if (repeatable(o)) w += " ...";
+    words.push_back(needed(t, o) ? w : "[" + w + "]");
+  }
+  std::string out = head, line = head;
+  for (const std::string& w : words) {
+    if (line.size() + 1 + w.size() > kWidth) {
+      out += "\n" + std::string(head.size(), ' ');
+      line = std::string(head.size(), ' ');
+    }
+    out += " " + w;
+    line += " " + w;
+  }
+  return out + "\n";
+}
+
+// The help of `twinguard --help` and `twinguard COMMAND --help`, from the option tables.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  explicit HelpFormatter(const std::vector<Table>* tables) : tables_(tables) { column_width(kColumn); }
+
+  // The description wrapped at kWidth; CLI11 indents the lines after a newline to the column.
+  std::string make_option_desc(const CLI::Option* o) const override {
+    std::string out, line;
+    std::size_t start = 0;
+    const std::string& d = o->get_description();
+    while (start < d.size()) {
+      std::size_t end = d.find(' ', start);
+      if (end == std::string::npos) end = d.size();
+      const std::string word = d.substr(start, end - start);
+      if (!line.empty() && kColumn + line.size() + 1 + word.size() > kWidth) {
+        out += line + "\n";
+        line.clear();
+      }
+      line += (line.empty() ? "" : " ") + word;
+      start = end + 1;
+    }
+    return out + line;
+  }
+
+  std::string make_help(const CLI::App* app, std::string, CLI::AppFormatMode mode) const override {
+    for (const Table& t : *tables_)
+      if (t.app == app) {
+        std::string out = "twinguard " + app->get_name() + " - " + app->get_description() + "\n\nUsage:\n" + usage_line(t);
+        out += make_positionals(app) + make_groups(app, mode);
+        if (!app->get_footer().empty()) out += "\n" + app->get_footer() + "\n";
+        return out;
+      }
+    std::string out = std::string(kTitle) + "\n\nUsage:\n";
+    for (const Table& t : *tables_) out += usage_line(t);
+    out += "  twinguard COMMAND --help\n  twinguard --help\n  twinguard --version\n\nCommands:\n";
+    for (const Table& t : *tables_) {
+      std::string name = "  " + t.app->get_name();
+      name.resize(15, ' ');
+      out += name + t.app->get_description() + "\n";
+    }
+    return out + "\n'twinguard COMMAND --help' lists the options of a command.\n\n" + kFooter;
+  }
+
+ private:
+  const std::vector<Table>* tables_;
+};
+
+// The whole command line: the global options and one option table per command, writing into
+// `cmd` as CLI11 parses.
+class Cli {
+ public:
+  explicit Cli(Command& cmd) : cmd_(cmd) {
+    app_.formatter(std::make_shared<HelpFormatter>(&tables_));
+    app_.set_help_flag("-h,--help", "Show this help.");
+    app_.add_flag("--version", version_, "Show the version and the libraries in use.");
+    app_.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    app_.allow_extras();
+    app_.require_subcommand(0, 1);
+    add_run();
+    add_optimize();
+    add_sweep();
+    add_repl();
+    add_plot();
+    add_perceive();
+  }
+
+  Command parse(const std::vector<std::string>& args) {
+    std::vector<std::string> reversed(args.rbegin(), args.rend());
+    try {
+      app_.parse(reversed);
+    } catch (const CLI::CallForHelp&) {
+      Command help;
+      if (const Table* t = parsed()) help.help_topic = t->app->get_name();
+      return help;
+    } catch (const CLI::ArgumentMismatch& e) {
+      // CLI11: "--seed: 1 required N missing"; ours: "--seed needs a value".
+      const std::string what = e.what();
+      const std::size_t colon = what.find(": ");
+      if (colon != std::string::npos && what.find(" missing", colon) != std::string::npos)
+        usage_error(what.substr(0, colon) + " needs a value");
+      usage_error(what);
+    } catch (const CLI::ParseError& e) {
+      usage_error(e.what());
+    }
+    const Table* t = parsed();
+    if (!t) {
+      for (const std::string& a : app_.remaining()) {
+        if (a.size() > 1 && a[0] == '-') usage_error("unknown option '" + a + "' (see twinguard --help)");
+        usage_error("unknown command '" + a + "' (see twinguard --help)");
+      }
+      cmd_.kind = version_ ? Command::Kind::Version : Command::Kind::Help;
+      return cmd_;
+    }
+    for (const std::string& a : t->app->remaining()) {
+      if (a == "--") continue;
+      if (a.size() > 1 && a[0] == '-') usage_error("unknown option '" + a + "' (see twinguard --help)");
+      usage_error("unexpected argument '" + a + "' " + t->one_positional);
+    }
+    for (const Need& n : t->needs)
+      if (std::none_of(n.any_of.begin(), n.any_of.end(), [&](const std::string& o) { return t->app->count(o) > 0; }))
+        usage_error(n.message);
+    cmd_.kind = t->kind;
+    check(*t);
+    return cmd_;
+  }
+
+  std::string help(const std::string& topic) const {
+    for (const Table& t : tables_)
+      if (t.app->get_name() == topic) return t.app->help();
+    return app_.help();
+  }
+
+ private:
+  const Table* parsed() const {
+    for (const Table& t : tables_)
+      if (t.app->parsed()) return &t;
+    return nullptr;
+  }
+
+  Table& table(Command::Kind kind, const std::string& name, const std::string& description, const std::string& one_positional) {
+    Table& t = tables_.emplace_back();
+    t.kind = kind;
+    t.app = app_.add_subcommand(name, description);
+    t.app->allow_extras();
+    t.one_positional = one_positional;
+    return t;
+  }
+
+  // Options several commands share, spelt and checked the same way in each.
+  static CLI::Option* repeated(CLI::Option* o) {
+    return o->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)->allow_extra_args(false);
+  }
+  void add_scene(CLI::App& a, const std::string& help) { a.add_option("scene", cmd_.scene, help)->type_name("SCENE.lua"); }
+  void add_sets(CLI::App& a, const std::string& help) {
+    repeated(a.add_option("--set", cmd_.sets, help)->type_name("NAME=VALUE"));
+  }
+  void add_seed(CLI::App& a) {
+    a.add_option_function<std::string>(
+         "--seed",
+         [this](const std::string& v) {
+           const std::optional<std::uint64_t> seed = parse_number<std::uint64_t>(v);
+           if (!seed) usage_error("--seed expects a non-negative integer, got '" + v + "'");
+           cmd_.seed = *seed;
+         },
+         "Seed for the scene's random numbers (default 1).")
+        ->type_name("N");
+  }
+  void add_out(CLI::App& a, const std::string& help) { a.add_option("--out", cmd_.out_dir, help)->type_name("DIR"); }
+  void add_quiet(CLI::App& a) { a.add_flag("-q,--quiet", cmd_.quiet, "Print only errors and the output folder."); }
+  void add_integer(CLI::App& a, const std::string& name, int& target, int lo, int hi, const std::string& help) {
+    a.add_option_function<std::string>(
+         name, [&target, name, lo, hi](const std::string& v) { target = integer_in(name, v, lo, hi); }, help)
+        ->type_name("N");
+  }
+
+  static constexpr const char* kSetHelp =
+      "Override a parameter that the scene declares with tg.param (type and range checked; repeatable).";
+
+  void add_run() {
+    CLI::App& a = *table(Command::Kind::Run, "run", "Run a scene script (default: scenes/coexistence.lua, paper 4.5).",
+                         "(one scene per run)")
+                       .app;
+    add_scene(a, "The scene script (default: scenes/coexistence.lua).");
+    add_sets(a, kSetHelp);
+    add_seed(a);
+    add_out(a, "Write metrics.json, trace.csv and params.json into DIR (created if missing; existing files are "
+               "replaced). Default: a new folder out/<scene>-<date>-<time>.");
+    add_quiet(a);
+    a.add_option("--screenshot", cmd_.screenshot,
+                 "Write a PNG of the last frame from the scene's view (tg.view; a three-quarter view of the cell by default).")
+        ->type_name("FILE.png");
+    a.add_option("--frames", cmd_.frames_dir, "Write frame_000000.png ... into DIR every N steps (--every N, default 100).")
+        ->type_name("DIR");
+    add_integer(a, "--every", cmd_.every, 1, 100000000, "With --frames: a frame every N steps.");
+    a.add_option("--video", cmd_.video,
+                 "Write a video (.mp4 or .avi) of the run in real time (30 fps) from the same view, with the time and the "
+                 "nearest human overlaid.")
+        ->type_name("FILE.mp4");
+  }
+
+  void add_threads(CLI::App& a) { add_integer(a, "--threads", cmd_.threads, 1, 256, "Worker threads (default 2)."); }
+
+  void add_optimize() {
+    Table& t = table(Command::Kind::Optimize, "optimize",
+                     "Tune the scene's tunable parameters with the genetic algorithm (scripts/ga.lua).", "(one scene per run)");
+    t.needs.push_back({{"scene"}, "optimize needs a scene (e.g. scenes/step_pole.lua)"});
+    CLI::App& a = *t.app;
+    add_scene(a, "The scene, with tunable parameters and a tg.episode.");
+    add_integer(a, "--generations", cmd_.generations, 0, 100000, "Generations to run (default 50).");
+    add_integer(a, "--population", cmd_.population, 2, 100000, "Individuals per generation (default 100).");
+    add_threads(a);
+    add_seed(a);
+    add_out(a, "Write ga.csv, best.json, checkpoint.lua, table2.md and plots into DIR. Default: a new folder under out/.");
+    a.add_flag("--resume", cmd_.resume, "Continue from the checkpoint in the --out folder.");
+    add_sets(a, kSetHelp);
+    add_quiet(a);
+  }
+
+  void add_sweep() {
+    Table& t = table(Command::Kind::Sweep, "sweep", "Run the scene's episode over a grid (or a random sample) of parameters.",
+                     "(one scene per run)");
+    t.needs = {{{"scene"}, "sweep needs a scene (e.g. scenes/step_pole.lua)"},
+               {{"--grid"}, "sweep needs at least one --grid NAME=LOW:HIGH:N"},
+               {{"--out"}, "sweep needs --out DIR"}};
+    CLI::App& a = *t.app;
+    a.footer("Writes sweep.csv, summary.json and plots. Ctrl-C keeps what is done.");
+    add_scene(a, "The scene, with a tg.episode.");
+    repeated(a.add_option_function<std::vector<std::string>>(
+                  "--grid",
+                  [this](const std::vector<std::string>& gs) {
+                    for (const std::string& g : gs) cmd_.grids.push_back(parse_grid(g));
+                  },
+                  "N points of a parameter from LOW to HIGH (repeatable: the grid is their product).")
+                 ->type_name("NAME=LOW:HIGH:N"));
+    repeated(a.add_option("--log", log_names_, "Space that --grid's points evenly in log scale (repeatable).")
+                 ->type_name("NAME"));
+    add_integer(a, "--random", cmd_.random, 1, 1000000, "A random sample of N points of the grid's box instead of the grid.");
+    add_threads(a);
+    add_seed(a);
+    add_sets(a, kSetHelp);
+    add_out(a, "Write sweep.csv, summary.json and plots/ into DIR.");
+    add_quiet(a);
+  }
+
+  void add_repl() {
+    CLI::App& a = *table(Command::Kind::Repl, "repl", "A Lua prompt with the engine and the scene loaded: help() lists what it does.",
+                         "(one scene)")
+                       .app;
+    add_scene(a, "The scene to load (none: the engine only).");
+  }
+
+  void add_plot() {
+    Table& t = table(Command::Kind::Plot, "plot", "Draw columns of a CSV file (trace.csv, benchmark tables) as a PNG line plot.",
+                     "(one table per plot)");
+    t.needs = {{{"table"}, "plot needs a CSV file"},
+               {{"--x"}, "plot needs --x COLUMN"},
+               {{"--y", "--right"}, "plot needs --y COLUMN[,COLUMN...]"},
+               {{"--out"}, "plot needs --out FILE.png"}};
+    CLI::App& a = *t.app;
+    a.add_option("table", cmd_.csv, "The table, a CSV file with a header line.")->type_name("TABLE.csv");
+    a.add_option("--x", cmd_.x_column, "The column along the x axis.")->type_name("COLUMN");
+    a.add_option_function<std::string>(
+         "--y", [this](const std::string& v) { cmd_.y_columns = split_list(v); }, "Columns drawn against the left axis.")
+        ->type_name("COLUMN[,COLUMN...]");
+    a.add_option("--out", cmd_.png, "The PNG to write.")->type_name("FILE.png");
+    a.add_option_function<std::string>(
+         "--right", [this](const std::string& v) { cmd_.right_columns = split_list(v); },
+         "Columns drawn against a right axis of their own.")
+        ->type_name("COLUMN[,...]");
+    a.add_option("--title", cmd_.title, "Title (default: the file name).")->type_name("T");
+    a.add_option("--xlabel", cmd_.xlabel, "Label of the x axis (default: the column).")->type_name("T");
+    a.add_option("--ylabel", cmd_.ylabel, "Label of the left axis.")->type_name("T");
+    a.add_option("--ylabel-right", cmd_.ylabel_right, "Label of the right axis.")->type_name("T");
+    a.add_flag("--markers", cmd_.markers, "Mark each point.");
+  }
+
+  void add_perceive() {
+    Table& t = table(Command::Kind::Perceive, "perceive", "Run the perception chain on recorded data (depth PNGs, PCD clouds).", "");
+    t.needs = {{{"frames"}, "perceive needs recorded frames (depth .png or .pcd files)"},
+               {{"--out"}, "perceive needs --out DIR"}};
+    CLI::App& a = *t.app;
+    a.footer(
+        "Depth PNGs are 16-bit, with X.json beside X.png or --intrinsics, as frame:save_info and Open3D write them;\n"
+        "depth in 1/S m, S = 1000 by default. Writes per frame X_clusters.pcd|ply, X_volumes.json and X_overlay.png,\n"
+        "and perceive.json.");
+    a.add_option("frames", cmd_.inputs, "Recorded frames: 16-bit depth PNGs or PCD clouds.")->type_name("FRAME.png|CLOUD.pcd");
+    add_out(a, "Write the clusters, volumes, overlays and perceive.json into DIR.");
+    a.add_option("--intrinsics", cmd_.intrinsics, "Camera intrinsics for every PNG (instead of X.json beside X.png).")
+        ->type_name("FILE.json");
+    a.add_option_function<std::string>(
+         "--depth-scale",
+         [this](const std::string& v) {
+           const std::optional<double> s = parse_number<double>(v);
+           if (!s || !(*s > 0))
+             usage_error("--depth-scale expects a number > 0 (units per metre, 1000 for millimetres), got '" + v + "'");
+           cmd_.depth_scale = *s;
+         },
+         "Depth units per metre (default: the intrinsics' depth_scale, else 1000).")
+        ->type_name("S");
+    a.add_option("--trajectory", cmd_.trajectory, "Camera poses per frame (a .log trajectory).")->type_name("FILE.log");
+    repeated(a.add_option("--background", cmd_.background, "Background frames (files or a folder; repeatable).")
+                 ->type_name("FILE.png"));
+    add_integer(a, "--cameras", cmd_.cameras, 1, 16, "Take the PNGs N at a time as frame sets of N cameras (default 1).");
+    a.add_flag("--independent", cmd_.independent, "Perceive each frame on its own (no tracking between frames).");
+    add_sets(a, "A tg.perception option (voxel, tolerance, ...) as NAME=NUMBER (repeatable).");
+    add_quiet(a);
+  }
+
+  // The checks that tie options together, after the options' own.
+  void check(const Table& t) {
+    for (const std::string& set : cmd_.sets)
+      if (set.find('=') == std::string::npos || set[0] == '=') usage_error("--set " + set + ": expected NAME=VALUE");
+    if (t.kind == Command::Kind::Run) {
+      if (!cmd_.frames_dir.empty() && cmd_.every == 0) cmd_.every = 100;  // 10 frames per simulated second at 1 kHz
+      if (cmd_.frames_dir.empty() && cmd_.every > 0) usage_error("--every needs --frames DIR");
+    }
+    if (t.kind == Command::Kind::Optimize && cmd_.resume && cmd_.out_dir.empty())
+      usage_error("--resume needs the --out folder of the run to continue");
+    for (const std::string& name : log_names_) {
+      bool found = false;
+      for (Command::Grid& g : cmd_.grids)
+        if (g.name == name) g.log = found = true;
+      if (!found) usage_error("--log " + name + ": no --grid for that parameter");
+    }
+  }
+
+  Command& cmd_;
+  bool version_ = false;
+  std::vector<std::string> log_names_;
+  std::vector<Table> tables_;
+  CLI::App app_{kTitle, "twinguard"};
+};
 
 }  // namespace
 
+std::string usage_text(const std::string& topic) {
+  Command unused;
+  return Cli(unused).help(topic);
+}
+
 Command parse_command_line(const std::vector<std::string>& args) {
+  if (args.empty()) return {};
+  if (args[0] == "help") {
+    Command help;
+    if (args.size() > 1) help.help_topic = args[1];
+    return help;
+  }
   Command cmd;
-  if (args.empty()) return cmd;
-  std::size_t i = 0;
-  const std::string& first = args[0];
-  if (first == "-h" || first == "--help" || first == "help") return cmd;
-  if (first == "--version") {
-    cmd.kind = Command::Kind::Version;
-    return cmd;
-  }
-  if (first == "plot") return parse_plot(args);
-  if (first == "perceive") return parse_perceive(args);
-  if (first == "repl") {
-    cmd.kind = Command::Kind::Repl;
-    for (std::size_t k = 1; k < args.size(); ++k) {
-      if (args[k] == "-h" || args[k] == "--help") {
-        cmd.kind = Command::Kind::Help;
-        return cmd;
-      }
-      if (!args[k].empty() && args[k][0] == '-') throw UsageError{"unknown option '" + args[k] + "' (see twinguard --help)"};
-      if (!cmd.scene.empty()) throw UsageError{"unexpected argument '" + args[k] + "' (one scene)"};
-      cmd.scene = args[k];
-    }
-    return cmd;
-  }
-  const bool optimize = first == "optimize";
-  const bool sweep = first == "sweep";
-  if (first != "run" && !optimize && !sweep) {
-    if (!first.empty() && first[0] == '-') throw UsageError{"unknown option '" + first + "' (see twinguard --help)"};
-    throw UsageError{"unknown command '" + first + "' (see twinguard --help)"};
-  }
-  cmd.kind = optimize ? Command::Kind::Optimize : sweep ? Command::Kind::Sweep : Command::Kind::Run;
-  std::vector<std::string> log_names;
-  auto positive = [](const std::string& opt, const std::string& v, int lo, int hi) {
-    int n = 0;
-    const auto r = std::from_chars(v.data(), v.data() + v.size(), n);
-    if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || n < lo || n > hi)
-      throw UsageError{opt + " expects an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'"};
-    return n;
-  };
-  for (i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](const char* opt) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError{std::string(opt) + " needs a value"};
-      return args[++i];
-    };
-    if (a == "--set") {
-      cmd.sets.push_back(value("--set"));
-      if (cmd.sets.back().find('=') == std::string::npos || cmd.sets.back()[0] == '=')
-        throw UsageError{"--set " + cmd.sets.back() + ": expected NAME=VALUE"};
-    } else if (a.rfind("--set=", 0) == 0) {
-      cmd.sets.push_back(a.substr(6));
-    } else if (a == "--seed") {
-      const std::string& v = value("--seed");
-      std::uint64_t seed = 0;
-      const auto r = std::from_chars(v.data(), v.data() + v.size(), seed);
-      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
-        throw UsageError{"--seed expects a non-negative integer, got '" + v + "'"};
-      cmd.seed = seed;
-    } else if (a == "--out") {
-      cmd.out_dir = value("--out");
-    } else if (optimize && a == "--generations") {
-      cmd.generations = positive(a, value("--generations"), 0, 100000);
-    } else if (optimize && a == "--population") {
-      cmd.population = positive(a, value("--population"), 2, 100000);
-    } else if (sweep && a == "--grid") {
-      const std::string& g = value("--grid");
-      const std::size_t eq = g.find('=');
-      const std::size_t c1 = g.find(':', eq == std::string::npos ? 0 : eq);
-      const std::size_t c2 = c1 == std::string::npos ? std::string::npos : g.find(':', c1 + 1);
-      Command::Grid grid;
-      auto num = [&](const std::string& t, double& out) {
-        const auto r = std::from_chars(t.data(), t.data() + t.size(), out);
-        return !t.empty() && r.ec == std::errc() && r.ptr == t.data() + t.size();
-      };
-      bool ok = eq != std::string::npos && eq > 0 && c2 != std::string::npos;
-      if (ok) {
-        grid.name = g.substr(0, eq);
-        ok = num(g.substr(eq + 1, c1 - eq - 1), grid.lo) && num(g.substr(c1 + 1, c2 - c1 - 1), grid.hi);
-        double n = 0;
-        ok = ok && num(g.substr(c2 + 1), n) && n >= 1 && n <= 10000 && n == std::floor(n);
-        grid.n = static_cast<int>(n);
-      }
-      for (char ch : grid.name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
-      if (!ok) throw UsageError{"--grid " + g + ": expected NAME=LOW:HIGH:N (N points from LOW to HIGH)"};
-      cmd.grids.push_back(grid);
-    } else if (sweep && a == "--log") {
-      log_names.push_back(value("--log"));
-    } else if (sweep && a == "--random") {
-      cmd.random = positive(a, value("--random"), 1, 1000000);
-    } else if ((optimize || sweep) && a == "--threads") {
-      cmd.threads = positive(a, value("--threads"), 1, 256);
-    } else if (optimize && a == "--resume") {
-      cmd.resume = true;
-    } else if (!optimize && !sweep && a == "--screenshot") {
-      cmd.screenshot = value("--screenshot");
-    } else if (!optimize && !sweep && a == "--video") {
-      cmd.video = value("--video");
-    } else if (!optimize && !sweep && a == "--frames") {
-      cmd.frames_dir = value("--frames");
-    } else if (!optimize && !sweep && a == "--every") {
-      cmd.every = positive(a, value("--every"), 1, 100000000);
-    } else if (a == "--quiet" || a == "-q") {
-      cmd.quiet = true;
-    } else if (a == "-h" || a == "--help") {
-      cmd.kind = Command::Kind::Help;
-      return cmd;
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError{"unknown option '" + a + "' (see twinguard --help)"};
-    } else if (cmd.scene.empty()) {
-      cmd.scene = a;
-    } else {
-      throw UsageError{"unexpected argument '" + a + "' (one scene per run)"};
-    }
-  }
-  if (optimize && cmd.scene.empty()) throw UsageError{"optimize needs a scene (e.g. scenes/step_pole.lua)"};
-  if (!cmd.frames_dir.empty() && cmd.every == 0) cmd.every = 100;  // 10 frames per simulated second at 1 kHz
-  if (cmd.frames_dir.empty() && cmd.every > 0) throw UsageError{"--every needs --frames DIR"};
-  if (sweep) {
-    if (cmd.scene.empty()) throw UsageError{"sweep needs a scene (e.g. scenes/step_pole.lua)"};
-    if (cmd.grids.empty()) throw UsageError{"sweep needs at least one --grid NAME=LOW:HIGH:N"};
-    if (cmd.out_dir.empty()) throw UsageError{"sweep needs --out DIR"};
-    for (const auto& name : log_names) {
-      bool found = false;
-      for (auto& g : cmd.grids)
-        if (g.name == name) g.log = found = true;
-      if (!found) throw UsageError{"--log " + name + ": no --grid for that parameter"};
-    }
-  }
-  if (optimize && cmd.resume && cmd.out_dir.empty()) throw UsageError{"--resume needs the --out folder of the run to continue"};
-  return cmd;
+  return Cli(cmd).parse(args);
 }
 
 }  // namespace tg::app

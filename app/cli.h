@@ -1,13 +1,16 @@
 #pragma once
 // Command-line parsing for `twinguard`, kept apart from main() so that tests can call it.
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace tg::app {
 
 struct Command {
   enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Repl, Perceive } kind = Kind::Help;
+  std::string help_topic;  // Help: the command whose options to show ("" for the overview)
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
@@ -47,6 +50,13 @@ struct UsageError {
 };
 
 Command parse_command_line(const std::vector<std::string>& args);
-std::string usage_text();
+// The help, generated from the option tables: the overview of all commands, or one command's
+// options (`topic` = "run", "optimize", ...).
+std::string usage_text(const std::string& topic = "");
+
+// The command line's one number parser: all of `text` as a T (int, std::uint64_t or a finite
+// double), or nullopt.
+template <typename T>
+std::optional<T> parse_number(std::string_view text);
 
 }  // namespace tg::app

@@ -3,7 +3,6 @@
 
 #include <unistd.h>
 
-#include <charconv>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -88,28 +87,31 @@ int run(const tg::app::Command& cmd) {
   try {
     rt->run();
     if (cmd.kind == tg::app::Command::Kind::Optimize) {
-      char code[256];
-      std::snprintf(code, sizeof code,
-                    "require('optimize').main{generations = %d, population = %d, threads = %d, seed = %llu, resume = %s}",
-                    cmd.generations, cmd.population, cmd.threads, static_cast<unsigned long long>(cmd.seed),
-                    cmd.resume ? "true" : "false");
-      rt->run_string(code, "=optimize");
+      tg::script::LuaTable o;
+      o.set("generations", static_cast<long long>(cmd.generations))
+          .set("population", static_cast<long long>(cmd.population))
+          .set("threads", static_cast<long long>(cmd.threads))
+          .set("seed", static_cast<long long>(cmd.seed))
+          .set("resume", cmd.resume);
+      rt->call_module("optimize", "main", o);
     }
     if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
     const std::string video = rt->close_video();
     if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
     if (cmd.kind == tg::app::Command::Kind::Sweep) {
-      std::string code = "require('sweep').main{threads = " + std::to_string(cmd.threads) + ", seed = " +
-                         std::to_string(cmd.seed) + (cmd.random > 0 ? ", random = " + std::to_string(cmd.random) : "") +
-                         ", grids = {";
-      for (const auto& g : cmd.grids) {
-        char buf[256];
-        std::snprintf(buf, sizeof buf, "{name = '%s', lo = %.17g, hi = %.17g, n = %d, log = %s},", g.name.c_str(), g.lo, g.hi,
-                      g.n, g.log ? "true" : "false");
-        code += buf;
-      }
-      code += "}}";
-      rt->run_string(code, "=sweep");
+      std::vector<tg::script::LuaTable> grids;
+      for (const auto& g : cmd.grids)
+        grids.push_back(tg::script::LuaTable{}
+                            .set("name", g.name)
+                            .set("lo", g.lo)
+                            .set("hi", g.hi)
+                            .set("n", static_cast<long long>(g.n))
+                            .set("log", g.log));
+      tg::script::LuaTable o;
+      o.set("threads", static_cast<long long>(cmd.threads)).set("seed", static_cast<long long>(cmd.seed));
+      if (cmd.random > 0) o.set("random", static_cast<long long>(cmd.random));
+      o.set("grids", std::move(grids));
+      rt->call_module("sweep", "main", o);
     }
   } catch (const tg::Error& e) {
     failure = e.what();
@@ -195,12 +197,9 @@ int perceive(const tg::app::Command& cmd) {
   try {
     for (const std::string& set : cmd.sets) {
       const std::size_t eq = set.find('=');
-      const std::string name = set.substr(0, eq), v = set.substr(eq + 1);
-      double x = 0;
-      const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
-      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
-        throw tg::Error("--set " + set + ": the value must be a number");
-      tg::perception::set_param(o.params, name, x);
+      const std::optional<double> x = tg::app::parse_number<double>(std::string_view(set).substr(eq + 1));
+      if (!x) throw tg::Error("--set " + set + ": the value must be a number");
+      tg::perception::set_param(o.params, set.substr(0, eq), *x);
     }
     tg::perception::validate(o.params);
     const auto result = tg::recorded::perceive(o, cmd.quiet ? nullptr : &std::cout);
@@ -239,7 +238,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   switch (cmd.kind) {
-    case tg::app::Command::Kind::Help: std::cout << tg::app::usage_text(); return 0;
+    case tg::app::Command::Kind::Help: std::cout << tg::app::usage_text(cmd.help_topic); return 0;
     case tg::app::Command::Kind::Version:
       std::cout << "twinguard " << TWINGUARD_VERSION << "\n"
                 << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION

@@ -9,6 +9,7 @@ endfunction()
 twinguard_layer(core
   SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp core/module.cpp
   DEPS Eigen3::Eigen ${CMAKE_DL_LIBS})
+target_link_libraries(tg_core PRIVATE nlohmann_json::nlohmann_json)
 
 twinguard_layer(model
   SOURCES model/robot_model.cpp model/urdf_loader.cpp model/mesh_loader.cpp model/kinematic_tree.cpp model/bvh.cpp

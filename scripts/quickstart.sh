@@ -19,6 +19,7 @@ packages=(
   libbullet-dev libeigen3-dev liburdfdom-dev libtinyxml-dev libassimp-dev liblua5.4-dev libedit-dev
   libpcl-dev libqhull-dev libopencv-dev libpng-dev
   libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri
+  libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev
 )
 

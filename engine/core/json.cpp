@@ -1,131 +1,132 @@
 #include "core/json.h"
 
-#include <charconv>
+#include <nlohmann/json.hpp>
+
 #include <cmath>
-#include <cstdio>
+#include <cstdint>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <utility>
 
 #include "core/error.h"
 
 namespace tg {
+namespace {
 
-std::string json_escape(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  out += '"';
-  for (const char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-          out += buf;
-        } else {
-          out += c;
-        }
+using Json = nlohmann::ordered_json;  // objects keep their keys in the order written or read
+
+// Invalid UTF-8 (a Lua string, a file name) becomes U+FFFD rather than an exception.
+std::string dump(const Json& j, int indent) { return j.dump(indent, ' ', false, Json::error_handler_t::replace); }
+
+}  // namespace
+
+std::string json_escape(std::string_view s) { return dump(Json(std::string(s)), -1); }
+
+struct JsonWriter::Document {
+  Json root;
+  std::vector<Json*> open;  // the containers not closed yet, outermost first
+  std::optional<std::string> key;  // the key waiting for its value
+  bool done = false;
+
+  Json* add(Json v) {
+    TG_ASSERT(!done, "JsonWriter: a value after the end of the document");
+    if (open.empty()) {
+      root = std::move(v);
+      return &root;
     }
+    Json& parent = *open.back();
+    if (parent.is_object()) {
+      TG_ASSERT(key.has_value(), "JsonWriter: a value in an object needs a key first");
+      // Appended as written, as the streaming writer did: operator[] would search the keys
+      // first, quadratic in an object's size (ordered_map is a vector of pairs).
+      auto& members = parent.get_ref<Json::object_t&>();
+      members.emplace_back(std::move(*key), std::move(v));
+      key.reset();
+      return &members.back().second;
+    }
+    parent.push_back(std::move(v));
+    return &parent.back();
   }
-  out += '"';
-  return out;
-}
 
-void JsonWriter::indent() {
-  out_ += '\n';
-  out_.append(2 * first_.size(), ' ');
-}
+  // A value that is not a container; the text is made once the document is complete.
+  void scalar(Json v, std::string& out) {
+    add(std::move(v));
+    if (open.empty()) finish(out);
+  }
 
-void JsonWriter::separate() {
-  if (after_key_) {
-    after_key_ = false;
-    return;
+  void close(bool object, std::string& out) {
+    TG_ASSERT(!open.empty() && open.back()->is_object() == object && !key, "JsonWriter: end without a matching begin");
+    open.pop_back();
+    if (open.empty()) finish(out);
   }
-  if (!first_.empty()) {
-    if (!first_.back()) out_ += ',';
-    first_.back() = false;
-    indent();
+
+  // Two-space indents, a newline after an outermost object.
+  void finish(std::string& out) {
+    done = true;
+    out = dump(root, 2);
+    if (root.is_object()) out += '\n';
   }
-}
+};
+
+JsonWriter::JsonWriter() : doc_(std::make_unique<Document>()) {}
+JsonWriter::~JsonWriter() = default;
+JsonWriter::JsonWriter(JsonWriter&&) noexcept = default;
+JsonWriter& JsonWriter::operator=(JsonWriter&&) noexcept = default;
 
 JsonWriter& JsonWriter::begin_object() {
-  separate();
-  out_ += '{';
-  first_.push_back(true);
+  doc_->open.push_back(doc_->add(Json::object()));
   return *this;
 }
 
 JsonWriter& JsonWriter::end_object() {
-  const bool empty = first_.back();
-  first_.pop_back();
-  if (!empty) indent();
-  out_ += '}';
-  if (first_.empty()) out_ += '\n';
+  doc_->close(true, out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::begin_array() {
-  separate();
-  out_ += '[';
-  first_.push_back(true);
+  doc_->open.push_back(doc_->add(Json::array()));
   return *this;
 }
 
 JsonWriter& JsonWriter::end_array() {
-  const bool empty = first_.back();
-  first_.pop_back();
-  if (!empty) indent();
-  out_ += ']';
+  doc_->close(false, out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::key(std::string_view k) {
-  separate();
-  out_ += json_escape(k);
-  out_ += ": ";
-  after_key_ = true;
+  TG_ASSERT(!doc_->open.empty() && doc_->open.back()->is_object() && !doc_->key, "JsonWriter: a key outside an object");
+  doc_->key.emplace(k);
   return *this;
 }
 
 JsonWriter& JsonWriter::value(double v) {
-  separate();
-  if (!std::isfinite(v)) {
-    out_ += "null";
-    return *this;
-  }
-  // Shortest text that reads back as the same double.
-  char buf[32];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  out_.append(buf, res.ptr);
+  if (!std::isfinite(v)) return null();
+  // Whole numbers as integers ("3", not "3.0"); the rest in the shortest text that reads back
+  // as the same double.
+  if (v == std::trunc(v) && std::fabs(v) < 1e15 && !(v == 0.0 && std::signbit(v)))
+    return value(static_cast<long long>(v));
+  doc_->scalar(Json(v), out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::value(long long v) {
-  separate();
-  out_ += std::to_string(v);
+  doc_->scalar(Json(static_cast<std::int64_t>(v)), out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::value(bool v) {
-  separate();
-  out_ += v ? "true" : "false";
+  doc_->scalar(Json(v), out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::value(std::string_view v) {
-  separate();
-  out_ += json_escape(v);
+  doc_->scalar(Json(std::string(v)), out_);
   return *this;
 }
 
 JsonWriter& JsonWriter::null() {
-  separate();
-  out_ += "null";
+  doc_->scalar(Json(nullptr), out_);
   return *this;
 }
 
@@ -136,31 +137,90 @@ void write_text_file(const std::string& path, const std::string& text) {
   if (!out) throw Error(path + ": write failed");
 }
 
-}  // namespace tg
-
-namespace tg {
-
 const JsonValue* JsonValue::find(std::string_view key) const {
   for (const auto& [k, v] : members_)
     if (k == key) return &v;
   return nullptr;
 }
 
-class JsonParser {
+namespace {
+
+constexpr std::size_t kMaxDepth = 200;
+
+// Byte offset of the bracket that opens nesting level `level` (1 = the outermost), outside
+// strings; the text before it is known to be valid JSON.
+std::size_t opening_of_level(std::string_view s, std::size_t level) {
+  std::size_t depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const char c = s[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth == level) return i;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return s.size();
+}
+
+bool starts_with(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
+
+}  // namespace
+
+// Builds a JsonValue from nlohmann's SAX events, and turns its parse errors into ours:
+// "<source>:<line>:<column>: what".
+class JsonParser final : public nlohmann::json_sax<Json> {
  public:
   JsonParser(std::string_view text, const std::string& source) : s_(text), source_(source) {}
 
   JsonValue document() {
-    JsonValue v = value(0);
-    skip_space();
-    if (i_ != s_.size()) fail("unexpected text after the document");
-    return v;
+    if (Json::sax_parse(s_.data(), s_.data() + s_.size(), this)) return std::move(root_);
+    if (too_deep_) fail(opening_of_level(s_, kMaxDepth + 1), "nested too deeply (more than 200 levels)");
+    fail(error_at_, error_);
+  }
+
+  bool null() override { return add(JsonValue{}); }
+  bool boolean(bool b) override {
+    JsonValue v;
+    v.type_ = JsonValue::Type::Bool;
+    v.bool_ = b;
+    return add(std::move(v));
+  }
+  bool number_integer(number_integer_t n) override { return number(static_cast<double>(n)); }
+  bool number_unsigned(number_unsigned_t n) override { return number(static_cast<double>(n)); }
+  bool number_float(number_float_t x, const string_t&) override { return number(x); }
+  bool string(string_t& s) override {
+    JsonValue v;
+    v.type_ = JsonValue::Type::String;
+    v.string_ = std::move(s);
+    return add(std::move(v));
+  }
+  bool binary(binary_t&) override { return false; }  // not in JSON text
+  bool start_object(std::size_t) override { return open(JsonValue::Type::Object); }
+  bool key(string_t& k) override {
+    key_ = std::move(k);
+    return true;
+  }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(JsonValue::Type::Array); }
+  bool end_array() override { return close(); }
+
+  bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception& ex) override {
+    // nlohmann's position counts the bytes read, the offending one included.
+    error_at_ = position > 0 ? position - 1 : 0;
+    error_ = describe(ex);
+    return false;
   }
 
  private:
-  [[noreturn]] void fail(const std::string& what) const {
+  [[noreturn]] void fail(std::size_t at, const std::string& what) const {
     int line = 1, column = 1;
-    for (std::size_t k = 0; k < i_ && k < s_.size(); ++k) {
+    for (std::size_t k = 0; k < at && k < s_.size(); ++k) {
       if (s_[k] == '\n') {
         ++line;
         column = 1;
@@ -171,149 +231,87 @@ class JsonParser {
     throw Error(source_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + what);
   }
 
-  void skip_space() {
-    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\n' || s_[i_] == '\r')) ++i_;
+  // nlohmann's message ("syntax error while parsing object separator - unexpected number
+  // literal; expected ':'") in the words of this project's reader.
+  std::string describe(const nlohmann::detail::exception& ex) const {
+    if (ex.id == 406) return "bad number (out of range for a double)";
+    if (root_done_) return "unexpected text after the document";
+    const std::string_view m = ex.what();
+    const std::size_t ctx = m.find("while parsing ");
+    const std::string_view context = ctx == std::string_view::npos ? m : m.substr(ctx + 14);
+    const std::size_t lexer = m.find("; last read: ");
+    if (lexer != std::string_view::npos) {
+      const std::size_t dash = m.find(" - ");
+      const std::string_view what = dash == std::string_view::npos || dash > lexer ? m : m.substr(dash + 3, lexer - dash - 3);
+      if (starts_with(what, "invalid string: missing closing quote")) return "unterminated string";
+      if (starts_with(what, "invalid string: control character")) return "control character in a string";
+      if (starts_with(what, "invalid string: '\\u'")) return "bad \\u escape";
+      if (starts_with(what, "invalid string: surrogate")) return "bad \\u escape (unpaired surrogate)";
+      if (starts_with(what, "invalid string: forbidden character after backslash"))
+        return std::string("unknown escape \\") + (error_at_ < s_.size() ? s_[error_at_] : '?');
+      if (starts_with(what, "invalid string: ill-formed UTF-8")) return "ill-formed UTF-8 in a string";
+      if (starts_with(what, "invalid number")) return "bad number";
+      if (starts_with(what, "invalid literal")) return "unexpected text (not true, false, null, a number, a string, an array or an object)";
+      return std::string(what);
+    }
+    if (starts_with(context, "object separator")) return "expected ':' after the key \"" + key_ + "\"";
+    if (starts_with(context, "object key")) return "expected a key in quotes";
+    if (starts_with(context, "object -")) return "expected ',' or '}' in an object";
+    if (starts_with(context, "array -")) return "expected ',' or ']' in an array";
+    if (error_at_ >= s_.size()) return "unexpected end of the document";
+    return std::string("unexpected character '") + s_[error_at_] + "'";
   }
 
-  bool literal(std::string_view word) {
-    if (s_.substr(i_, word.size()) != word) return false;
-    i_ += word.size();
+  bool number(double x) {
+    JsonValue v;
+    v.type_ = JsonValue::Type::Number;
+    v.number_ = x;
+    return add(std::move(v));
+  }
+
+  // Places a value in the open container (or as the document) and returns where it went.
+  JsonValue* place(JsonValue v) {
+    if (open_.empty()) {
+      root_ = std::move(v);
+      if (root_.type_ != JsonValue::Type::Object && root_.type_ != JsonValue::Type::Array) root_done_ = true;
+      return &root_;
+    }
+    JsonValue& parent = *open_.back();
+    if (parent.type_ == JsonValue::Type::Object) {
+      parent.members_.emplace_back(std::move(key_), std::move(v));
+      return &parent.members_.back().second;
+    }
+    parent.items_.push_back(std::move(v));
+    return &parent.items_.back();
+  }
+  bool add(JsonValue v) {
+    place(std::move(v));
     return true;
   }
-
-  std::string string_body() {
-    ++i_;  // opening quote
-    std::string out;
-    while (true) {
-      if (i_ >= s_.size()) fail("unterminated string");
-      const char c = s_[i_++];
-      if (c == '"') return out;
-      if (static_cast<unsigned char>(c) < 0x20) fail("control character in a string");
-      if (c != '\\') {
-        out += c;
-        continue;
-      }
-      if (i_ >= s_.size()) fail("unterminated string");
-      const char e = s_[i_++];
-      switch (e) {
-        case '"': out += '"'; break;
-        case '\\': out += '\\'; break;
-        case '/': out += '/'; break;
-        case 'b': out += '\b'; break;
-        case 'f': out += '\f'; break;
-        case 'n': out += '\n'; break;
-        case 'r': out += '\r'; break;
-        case 't': out += '\t'; break;
-        case 'u': {
-          if (i_ + 4 > s_.size()) fail("short \\u escape");
-          unsigned code = 0;
-          const auto r = std::from_chars(s_.data() + i_, s_.data() + i_ + 4, code, 16);
-          if (r.ptr != s_.data() + i_ + 4) fail("bad \\u escape");
-          i_ += 4;
-          // UTF-8 of the code unit (surrogate pairs are kept as two units: names only need ASCII).
-          if (code < 0x80) {
-            out += static_cast<char>(code);
-          } else if (code < 0x800) {
-            out += static_cast<char>(0xC0 | (code >> 6));
-            out += static_cast<char>(0x80 | (code & 0x3F));
-          } else {
-            out += static_cast<char>(0xE0 | (code >> 12));
-            out += static_cast<char>(0x80 | ((code >> 6) & 0x3F));
-            out += static_cast<char>(0x80 | (code & 0x3F));
-          }
-          break;
-        }
-        default: --i_; fail(std::string("unknown escape \\") + e);
-      }
+  bool open(JsonValue::Type type) {
+    if (open_.size() == kMaxDepth) {
+      too_deep_ = true;
+      return false;
     }
-  }
-
-  JsonValue value(int depth) {
-    if (depth > 200) fail("nested too deeply");
-    skip_space();
-    if (i_ >= s_.size()) fail("unexpected end of the document");
     JsonValue v;
-    const char c = s_[i_];
-    if (c == '{') {
-      v.type_ = JsonValue::Type::Object;
-      ++i_;
-      skip_space();
-      if (i_ < s_.size() && s_[i_] == '}') {
-        ++i_;
-        return v;
-      }
-      while (true) {
-        skip_space();
-        if (i_ >= s_.size() || s_[i_] != '"') fail("expected a key in quotes");
-        std::string key = string_body();
-        skip_space();
-        if (i_ >= s_.size() || s_[i_] != ':') fail("expected ':' after the key \"" + key + "\"");
-        ++i_;
-        JsonValue member = value(depth + 1);
-        v.members_.emplace_back(std::move(key), std::move(member));
-        skip_space();
-        if (i_ < s_.size() && s_[i_] == ',') {
-          ++i_;
-          continue;
-        }
-        if (i_ < s_.size() && s_[i_] == '}') {
-          ++i_;
-          return v;
-        }
-        fail("expected ',' or '}' in an object");
-      }
-    }
-    if (c == '[') {
-      v.type_ = JsonValue::Type::Array;
-      ++i_;
-      skip_space();
-      if (i_ < s_.size() && s_[i_] == ']') {
-        ++i_;
-        return v;
-      }
-      while (true) {
-        v.items_.push_back(value(depth + 1));
-        skip_space();
-        if (i_ < s_.size() && s_[i_] == ',') {
-          ++i_;
-          continue;
-        }
-        if (i_ < s_.size() && s_[i_] == ']') {
-          ++i_;
-          return v;
-        }
-        fail("expected ',' or ']' in an array");
-      }
-    }
-    if (c == '"') {
-      v.type_ = JsonValue::Type::String;
-      v.string_ = string_body();
-      return v;
-    }
-    if (literal("true")) {
-      v.type_ = JsonValue::Type::Bool;
-      v.bool_ = true;
-      return v;
-    }
-    if (literal("false")) {
-      v.type_ = JsonValue::Type::Bool;
-      return v;
-    }
-    if (literal("null")) return v;
-    if (c == '-' || (c >= '0' && c <= '9')) {
-      const char* begin = s_.data() + i_;
-      const auto r = std::from_chars(begin, s_.data() + s_.size(), v.number_);
-      if (r.ec != std::errc() || !std::isfinite(v.number_)) fail("bad number");
-      v.type_ = JsonValue::Type::Number;
-      i_ += static_cast<std::size_t>(r.ptr - begin);
-      return v;
-    }
-    fail(std::string("unexpected character '") + c + "'");
+    v.type_ = type;
+    open_.push_back(place(std::move(v)));
+    return true;
+  }
+  bool close() {
+    open_.pop_back();
+    if (open_.empty()) root_done_ = true;
+    return true;
   }
 
   std::string_view s_;
   const std::string& source_;
-  std::size_t i_ = 0;
+  JsonValue root_;
+  std::vector<JsonValue*> open_;  // the containers being filled, outermost first
+  std::string key_;
+  bool root_done_ = false, too_deep_ = false;
+  std::size_t error_at_ = 0;
+  std::string error_;
 };
 
 JsonValue parse_json(std::string_view text, const std::string& source) { return JsonParser(text, source).document(); }

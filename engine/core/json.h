@@ -1,6 +1,8 @@
 #pragma once
-// A small JSON writer for run outputs (metrics.json, params.json; non-finite numbers are
-// written as null, since JSON has no NaN), and a reader for inputs such as camera intrinsics.
+// A JSON writer for run outputs (metrics.json, params.json; non-finite numbers are written as
+// null, since JSON has no NaN), and a reader for inputs such as camera intrinsics. Both are
+// nlohmann-json underneath (json.cpp); its headers stay out of the callers.
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -10,6 +12,10 @@ namespace tg {
 
 class JsonWriter {
  public:
+  JsonWriter();
+  ~JsonWriter();
+  JsonWriter(JsonWriter&&) noexcept;
+  JsonWriter& operator=(JsonWriter&&) noexcept;
   JsonWriter& begin_object();
   JsonWriter& end_object();
   JsonWriter& begin_array();
@@ -21,14 +27,13 @@ class JsonWriter {
   JsonWriter& value(std::string_view v);
   JsonWriter& value(const char* v) { return value(std::string_view(v)); }
   JsonWriter& null();
+  // The document, indented by two spaces, once its outermost value is complete ("" before).
   const std::string& str() const { return out_; }
 
  private:
-  void separate();
-  void indent();
+  struct Document;  // the tree being built
+  std::unique_ptr<Document> doc_;
   std::string out_;
-  std::vector<bool> first_;  // per open container: no element yet
-  bool after_key_ = false;
 };
 
 std::string json_escape(std::string_view s);

@@ -38,6 +38,39 @@ int open_twinguard(lua_State* L) {
   return 1;
 }
 
+void push_table(lua_State* L, const LuaTable& t) {
+  lua_createtable(L, 0, static_cast<int>(t.fields.size()));
+  for (const auto& [name, v] : t.fields) {
+    if (const bool* b = std::get_if<bool>(&v)) lua_pushboolean(L, *b);
+    else if (const long long* i = std::get_if<long long>(&v)) lua_pushinteger(L, static_cast<lua_Integer>(*i));
+    else if (const double* d = std::get_if<double>(&v)) lua_pushnumber(L, *d);
+    else if (const std::string* s = std::get_if<std::string>(&v)) lua_pushlstring(L, s->data(), s->size());
+    else {
+      const auto& items = std::get<std::vector<LuaTable>>(v);
+      lua_createtable(L, static_cast<int>(items.size()), 0);
+      for (std::size_t k = 0; k < items.size(); ++k) {
+        push_table(L, items[k]);
+        lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+      }
+    }
+    lua_setfield(L, -2, name.c_str());
+  }
+}
+
+// In protected mode: (module, function, LuaTable*) -> require(module)[function](options).
+int call_module_function(lua_State* L) {
+  const char* module = luaL_checkstring(L, 1);
+  const char* function = luaL_checkstring(L, 2);
+  const auto* options = static_cast<const LuaTable*>(lua_touserdata(L, 3));
+  lua_getglobal(L, "require");
+  lua_pushvalue(L, 1);
+  lua_call(L, 1, 1);
+  if (lua_getfield(L, -1, function) != LUA_TFUNCTION) return luaL_error(L, "module '%s' has no function '%s'", module, function);
+  push_table(L, *options);
+  lua_call(L, 1, 0);
+  return 0;
+}
+
 }  // namespace
 
 std::string resolve_data_path(const std::string& path, const std::string& scene_dir, const std::string& root) {
@@ -238,6 +271,14 @@ void Runtime::run_string(const std::string& code, const std::string& chunk_name)
     throw ScriptError("error in " + msg);
   }
   protected_call(0, "error");
+}
+
+void Runtime::call_module(const std::string& module, const std::string& function, const LuaTable& options) {
+  lua_pushcfunction(L_, call_module_function);
+  lua_pushstring(L_, module.c_str());
+  lua_pushstring(L_, function.c_str());
+  lua_pushlightuserdata(L_, const_cast<LuaTable*>(&options));  // read only, built into a table in protected mode
+  protected_call(3, "error");
 }
 
 void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }

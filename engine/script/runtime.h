@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
+#include <variant>
 #include <vector>
 
 #include "core/error.h"
@@ -50,6 +52,17 @@ struct EpisodeResult {
   double wall_s = 0.0;
 };
 
+// A Lua table built in C++, the options of a script module's function (optimize, sweep):
+// named fields holding numbers, integers, booleans, strings or arrays of such tables.
+struct LuaTable {
+  using Value = std::variant<bool, long long, double, std::string, std::vector<LuaTable>>;
+  std::vector<std::pair<std::string, Value>> fields;
+  LuaTable& set(std::string name, Value v) {
+    fields.emplace_back(std::move(name), std::move(v));
+    return *this;
+  }
+};
+
 class Runtime {
  public:
   explicit Runtime(RunOptions options);
@@ -61,6 +74,9 @@ class Runtime {
   void run();
   // Runs a chunk of Lua in the same environment (tests, the REPL).
   void run_string(const std::string& code, const std::string& chunk_name);
+  // require(module)[function](options), options pushed through the C API (no Lua source is
+  // generated). Throws ScriptError with Lua's message and traceback.
+  void call_module(const std::string& module, const std::string& function, const LuaTable& options);
   // Whether `code` compiles; the syntax error otherwise (the REPL tells unfinished input apart).
   bool compiles(const std::string& code, std::string* message = nullptr);
   // Runs `code` and returns tostring() of its first result ("" for none).

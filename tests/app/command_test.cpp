@@ -48,6 +48,15 @@ TEST(Command, HelpAndVersion) {
   const Result h = twinguard("--help");
   EXPECT_EQ(h.code, 0);
   EXPECT_NE(h.out.find("twinguard run [SCENE.lua]"), std::string::npos);
+  // One command's help, generated from its option table.
+  const Result rh = twinguard("run --help");
+  EXPECT_EQ(rh.code, 0);
+  EXPECT_NE(rh.out.find("Usage:\n  twinguard run [SCENE.lua]"), std::string::npos) << rh.out;
+  EXPECT_NE(rh.out.find("--video FILE.mp4"), std::string::npos) << rh.out;
+  EXPECT_EQ(rh.out.find("twinguard plot"), std::string::npos) << rh.out;
+  const Result ph = twinguard("perceive -h");
+  EXPECT_EQ(ph.code, 0);
+  EXPECT_NE(ph.out.find("--depth-scale S"), std::string::npos) << ph.out;
   const Result v = twinguard("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.out.find("Bullet 3.24 (double precision)"), std::string::npos) << v.out;
@@ -58,6 +67,11 @@ TEST(Command, UnknownOptionIsOneLineAndExitTwo) {
   const Result r = twinguard("run --frobnicate");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "twinguard: unknown option '--frobnicate' (see twinguard --help)\n");
+  for (const char* command : {"optimize x.lua", "sweep x.lua", "repl", "plot t.csv", "perceive f.png"}) {
+    const Result c = twinguard(std::string(command) + " --frobnicate=1");
+    EXPECT_EQ(c.code, 2) << command;
+    EXPECT_EQ(c.out, "twinguard: unknown option '--frobnicate=1' (see twinguard --help)\n") << command;
+  }
 }
 
 TEST(Command, MissingSceneIsOneLineAndExitTwo) {

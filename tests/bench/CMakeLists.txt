@@ -29,3 +29,6 @@ target_compile_definitions(render_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOUR
 add_executable(perception_bench perception_bench.cpp)
 target_link_libraries(perception_bench PRIVATE tg_script tg_perception PkgConfig::PCL_REF benchmark::benchmark twinguard_warnings twinguard_sanitize)
 target_compile_definitions(perception_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(json_bench json_bench.cpp)
+target_link_libraries(json_bench PRIVATE tg_core benchmark::benchmark twinguard_warnings twinguard_sanitize)

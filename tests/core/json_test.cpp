@@ -28,5 +28,31 @@ TEST(Json, NonFiniteNumbersBecomeNull) {
 
 TEST(Json, ControlCharactersAreEscaped) { EXPECT_EQ(json_escape(std::string("\x01", 1)), "\"\\u0001\""); }
 
+TEST(Json, WholeNumbersAreWrittenWithoutAFraction) {
+  JsonWriter w;
+  w.begin_array().value(1000.0).value(-3.0).value(100000.0).value(1e15).value(2.5e-7).value(-0.0).end_array();
+  EXPECT_EQ(w.str(), "[\n  1000,\n  -3,\n  100000,\n  1e+15,\n  2.5e-07,\n  -0.0\n]");
+}
+
+TEST(Json, WrittenTextReadsBack) {
+  JsonWriter w;
+  w.begin_object().key("z").value(0.1).key("a").begin_array().begin_object().key("k").value("v\u00e9").end_object().end_array();
+  w.key("e").begin_array().end_array().end_object();
+  const JsonValue v = parse_json(w.str(), "w");
+  ASSERT_EQ(v.members().size(), 3u);
+  EXPECT_EQ(v.members()[0].first, "z");  // file order, not sorted
+  EXPECT_EQ(v.members()[0].second.number(), 0.1);
+  EXPECT_EQ(v.find("a")->array()[0].find("k")->string(), "v\u00e9");
+  EXPECT_TRUE(v.find("e")->is_array());
+}
+
+TEST(Json, ReaderDecodesEscapesAndSurrogatePairs) {
+  const JsonValue v = parse_json(R"(["\u00e9\ud83d\ude00", "a\/b\tc", 18446744073709551615, -0.5])", "t");
+  EXPECT_EQ(v.array()[0].string(), "\u00e9\U0001F600");
+  EXPECT_EQ(v.array()[1].string(), "a/b\tc");
+  EXPECT_EQ(v.array()[2].number(), 18446744073709551615.0);
+  EXPECT_EQ(v.array()[3].number(), -0.5);
+}
+
 }  // namespace
 }  // namespace tg

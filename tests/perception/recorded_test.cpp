@@ -56,6 +56,15 @@ TEST(Json, MalformedTextNamesLineAndColumn) {
   EXPECT_NE(error_of([] { parse_json("1e999", "x"); }).find("bad number"), std::string::npos);
   EXPECT_NE(error_of([] { parse_json(std::string(500, '['), "x"); }).find("nested too deeply"), std::string::npos);
   EXPECT_NE(error_of([] { read_json_file("/nonexistent/cam.json"); }).find("cannot open"), std::string::npos);
+  EXPECT_EQ(error_of([] { parse_json("{\"a\": 1 2}", "x"); }), "x:1:9: expected ',' or '}' in an object");
+  EXPECT_EQ(error_of([] { parse_json("{1: 2}", "x"); }), "x:1:2: expected a key in quotes");
+  EXPECT_EQ(error_of([] { parse_json("{\"a\": }", "x"); }), "x:1:7: unexpected character '}'");
+  EXPECT_EQ(error_of([] { parse_json("\n\n", "x"); }), "x:3:1: unexpected end of the document");
+  EXPECT_EQ(error_of([] { parse_json("\"a\\qb\"", "x"); }), "x:1:4: unknown escape \\q");
+  EXPECT_EQ(error_of([] { parse_json("[\"a\tb\"]", "x"); }), "x:1:4: control character in a string");
+  EXPECT_EQ(error_of([] { parse_json("[\"\\ud800\"]", "x"); }), "x:1:9: bad \\u escape (unpaired surrogate)");
+  EXPECT_EQ(error_of([] { parse_json("[-]", "x"); }), "x:1:3: bad number");
+  EXPECT_EQ(error_of([] { parse_json(std::string(300, '['), "x"); }), "x:1:201: nested too deeply (more than 200 levels)");
 }
 
 TEST(Recorded, CameraInfoInBothFormats) {

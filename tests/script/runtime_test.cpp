@@ -82,6 +82,44 @@ TEST(Runtime, ScriptErrorHasFileLineAndTraceback) {
   EXPECT_NE(r.error.find("stack traceback"), std::string::npos) << r.error;
 }
 
+// optimize and sweep start this way: a typed options table, no Lua source generated.
+TEST(Runtime, CallModuleHandsATypedOptionsTable) {
+  SceneRun r("");
+  ASSERT_EQ(r.error, "");
+  r.dir.file("opts.lua", R"(
+local M = {}
+function M.main(o)
+  assert(math.type(o.threads) == "integer" and o.threads == 2)
+  assert(o.resume == true and o.name == "it's \"quoted\"" and o.lo == 0.1)
+  assert(#o.grids == 2 and o.grids[2].name == "b" and o.grids[2].n == 9 and o.grids[1].log == false)
+  seen = #o.grids
+  if o.fail then error("asked to fail") end
+end
+return M
+)");
+  LuaTable o;
+  std::vector<LuaTable> grids;
+  grids.push_back(LuaTable{}.set("name", std::string("a")).set("log", false));
+  grids.push_back(LuaTable{}.set("name", std::string("b")).set("n", 9ll));
+  o.set("threads", 2ll).set("resume", true).set("name", std::string("it's \"quoted\"")).set("lo", 0.1).set("grids", grids);
+  r.rt->call_module("opts", "main", o);
+  EXPECT_EQ(r.rt->eval_string("return seen"), "2");
+  o.set("fail", true);
+  try {
+    r.rt->call_module("opts", "main", o);
+    ADD_FAILURE() << "no error";
+  } catch (const ScriptError& e) {
+    EXPECT_NE(std::string(e.what()).find("opts.lua:8: asked to fail"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("stack traceback"), std::string::npos) << e.what();
+  }
+  try {
+    r.rt->call_module("opts", "nothing", o);
+    ADD_FAILURE() << "no error";
+  } catch (const ScriptError& e) {
+    EXPECT_NE(std::string(e.what()).find("module 'opts' has no function 'nothing'"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Runtime, SyntaxErrorNamesTheLine) {
   SceneRun r("local x = = 1\n");
   EXPECT_NE(r.error.find("scene.lua:1:"), std::string::npos) << r.error;
