@@ -301,7 +301,8 @@ class Cli {
                "replaced). Default: a new folder out/<scene>-<date>-<time>.");
     add_quiet(a);
     a.add_option("--screenshot", cmd_.screenshot,
-                 "Write a PNG of the last frame from the scene's view (tg.view; a three-quarter view of the cell by default).")
+                 "Write a PNG of the scene's last simulation at its final state (the last one still open, else the one "
+                 "closed last) from the scene's view (tg.view; a three-quarter view of the cell by default).")
         ->type_name("FILE.png");
     a.add_option("--frames", cmd_.frames_dir, "Write frame_000000.png ... into DIR every N steps (--every N, default 100).")
         ->type_name("DIR");

@@ -1,12 +1,10 @@
 // Tuning from Lua: criteria (tg.step_response, tg.rms), fitness (tg.fitness, Eq. 9-13),
 // episodes (tg.episode) and their parallel batch evaluation (tg.evaluate): one Model, one
 // worker runtime (Lua state) per thread, each episode on a fresh State of that Model.
-#include <atomic>
-#include <thread>
-
 #include "script/interrupt.h"
 #include "script/lua_support.h"
 #include "tuning/criteria.h"
+#include "tuning/episode.h"
 #include "world/state.h"
 
 namespace tg::script {
@@ -232,24 +230,14 @@ int l_evaluate(lua_State* L) {
     workers.push_back(std::move(w));
   }
   std::vector<EpisodeResult> results(jobs.size());
-  std::atomic<std::size_t> next{0};
-  auto work = [&](Runtime* w) {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) {
-      if (interrupted()) {
-        results[i].failure = "interrupted";
-        results[i].values.emplace_back("interrupted", 1.0);
-        continue;
-      }
-      results[i] = w->run_episode(jobs[i], timeout);
+  tuning::parallel_for(jobs.size(), threads, [&](int worker, std::size_t i) {
+    if (interrupted()) {
+      results[i].failure = "interrupted";
+      results[i].values.emplace_back("interrupted", 1.0);
+      return;
     }
-  };
-  if (threads == 1) {
-    work(workers[0].get());
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(work, workers[static_cast<std::size_t>(t)].get());
-    for (auto& th : pool) th.join();
-  }
+    results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(jobs[i], timeout);
+  });
   lua_createtable(L, static_cast<int>(results.size()), 0);
   for (std::size_t i = 0; i < results.size(); ++i) {
     push_result(L, results[i]);

@@ -615,6 +615,33 @@ TEST(Command, CoexistenceShortRunMeetsTheAcceptance) {
   EXPECT_NE(report.find("No link touched a person."), std::string::npos) << report;
 }
 
+// `--screenshot` draws every shipped scene, including the default one, whose episodes close
+// their simulations: the last one closed is drawn at its final state.
+TEST(Command, ScreenshotOfEveryShippedScene) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  test::TempDir d;
+  const std::vector<std::pair<std::string, std::string>> scenes = {
+      {"coexistence", "--set duration=2 --set compare=false --set video=false --set screens=0"},
+      {"dual_arm_tour", "--set timeout=1"},
+      {"circle_avoid", "--set duration=1"},
+      {"step_pole", "--set duration=1"},
+      {"human_demo", "--set duration=1 --set video=false"},
+      {"human_perf", "--set duration=1"},
+      {"fig8_volumes", ""},
+      {"record_frames", ""}};
+  for (const auto& [scene, sets] : scenes) {
+    const std::string png = d.path(scene + ".png");
+    const Result r = twinguard("run " + test::root_path("scenes/" + scene + ".lua") + " " + sets + " --screenshot " + png +
+                                   " --out " + d.path(scene),
+                               "ASAN_OPTIONS=detect_leaks=0");
+    EXPECT_EQ(r.code, 0) << scene << ": " << r.out;
+    report::RgbImage img;
+    EXPECT_NO_THROW(img = report::read_png_rgb(png)) << scene;
+    EXPECT_EQ(img.width, 960) << scene;
+    EXPECT_EQ(img.height, 720) << scene;
+  }
+}
+
 TEST(Command, CoexistenceBadParameters) {
   test::TempDir d;
   Result r = twinguard("run --set humans=5 --out " + d.path("x"));
