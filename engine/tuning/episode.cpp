@@ -15,6 +15,7 @@ EpisodeRun run_episode(twin::Twin& data, double duration_s, twin::StepHooks* hoo
   world::State& s = data.state();
   const long long steps = std::llround(duration_s / s.model().settings.dt());
   EpisodeRun r;
+  data.begin_episode(steps);
   const double w0 = now_seconds();
   for (long long k = 0; k < steps; ++k) {
     if (check && (k & 255) == 0) check();

@@ -147,6 +147,29 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
   if (!(spec_.warmup_s >= 0.0)) throw Error("metrics: warmup must be >= 0");
   stage_last_total_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
   stage_last_count_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
+  // Every column now, in row order: sampling then only appends.
+  for (const char* name : {"t", "ref_x", "ref_y", "ref_z", "act_x", "act_y", "act_z", "track_error", "follow_error",
+                           "true_distance", "perceived_distance"})
+    trace_.column(name);
+  for (int k : avoid_tasks_) trace_.column("weight_" + c.task_name(k));
+  trace_.column("avoiding");
+  trace_.column("obstacles");
+  stages_.column("t");
+  for (const auto& name : kStageNames) stages_.column(std::string(name));
+}
+
+void AvoidanceMetrics::reserve(long long steps, long long frame_sets) {
+  const std::size_t rows = static_cast<std::size_t>(std::max(0LL, steps) / spec_.trace_every + 2);
+  for (auto& c : trace_.columns) c.reserve(rows);
+  calm_.reserve(rows);
+  avoiding_.reserve(rows);
+  for (auto& c : stages_.columns) c.reserve(static_cast<std::size_t>(std::max(0LL, frame_sets)) + 1);
+}
+
+void AvoidanceMetrics::begin(const twin::Twin& data, long long steps) {
+  const twin::PerceptionUnit* unit = data.perception_source();
+  const double rate = unit ? unit->cameras()[0]->spec().rate_hz : 0.0;
+  reserve(steps, static_cast<long long>(std::ceil(static_cast<double>(steps) * data.model().settings.dt() * rate)) + 2);
 }
 
 double AvoidanceMetrics::perceived_distance() const {
@@ -165,13 +188,13 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   const twin::PerceptionUnit* unit = data.controller() == channel_.get() ? data.perception_source() : nullptr;
   if (unit && unit->cameras()[0]->frame_count() != frames_seen_) {
     frames_seen_ = unit->cameras()[0]->frame_count();
-    stages_.column("t").push_back(t);
+    stages_.columns[0].push_back(t);
     for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
       const StageStats& st = s.timings()[static_cast<std::size_t>(k)];
       const double total = st.total_s * 1e3, count = static_cast<double>(st.count);
       const double dtot = total - stage_last_total_[static_cast<std::size_t>(k)];
       const double dn = count - stage_last_count_[static_cast<std::size_t>(k)];
-      stages_.column(std::string(kStageNames[static_cast<std::size_t>(k)])).push_back(per_frame_set(k) ? dtot : (dn > 0 ? dtot / dn : 0.0));
+      stages_.columns[static_cast<std::size_t>(k) + 1].push_back(per_frame_set(k) ? dtot : (dn > 0 ? dtot / dn : 0.0));
       stage_last_total_[static_cast<std::size_t>(k)] = total;
       stage_last_count_[static_cast<std::size_t>(k)] = count;
     }
@@ -221,21 +244,13 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   }
   if (!row_due) return;
   const control::Vec6& err = c.report(track_).error;
-  trace_.column("t").push_back(t);
-  trace_.column("ref_x").push_back(pos[0] + err[0]);
-  trace_.column("ref_y").push_back(pos[1] + err[1]);
-  trace_.column("ref_z").push_back(pos[2] + err[2]);
-  trace_.column("act_x").push_back(pos[0]);
-  trace_.column("act_y").push_back(pos[1]);
-  trace_.column("act_z").push_back(pos[2]);
-  trace_.column("track_error").push_back(e_track);
-  trace_.column("follow_error").push_back(e_follow);
-  trace_.column("true_distance").push_back(d_true);
-  trace_.column("perceived_distance").push_back(finite_or_nan(d_perc));
-  for (std::size_t k = 0; k < avoid_tasks_.size(); ++k)
-    trace_.column("weight_" + c.task_name(avoid_tasks_[k])).push_back(c.report(avoid_tasks_[k]).weight);
-  trace_.column("avoiding").push_back(active ? 1.0 : 0.0);
-  trace_.column("obstacles").push_back(static_cast<double>(data.controller() == channel_.get() ? data.obstacles().size() : 0));
+  const double row[] = {t, pos[0] + err[0], pos[1] + err[1], pos[2] + err[2], pos[0], pos[1], pos[2], e_track, e_follow,
+                        d_true, finite_or_nan(d_perc)};
+  std::size_t k = 0;
+  for (double v : row) trace_.columns[k++].push_back(v);
+  for (int task : avoid_tasks_) trace_.columns[k++].push_back(c.report(task).weight);
+  trace_.columns[k++].push_back(active ? 1.0 : 0.0);
+  trace_.columns[k++].push_back(static_cast<double>(data.controller() == channel_.get() ? data.obstacles().size() : 0));
   avoiding_.push_back(active);
   calm_.push_back(!active && !(d_true < spec_.calm_radius) && (spec_.warmup_s <= 0.0 || t > spec_.warmup_s));
 }

@@ -128,7 +128,11 @@ class AvoidanceMetrics : public twin::Recorder {
   AvoidanceMetrics(std::shared_ptr<const world::Model> model, std::shared_ptr<twin::ControlChannel> channel,
                    AvoidanceMetricsSpec spec);
   void record(const twin::Twin& data) override { sample(data); }
+  void begin(const twin::Twin& data, long long steps) override;
   void sample(const twin::Twin& data);
+  // Room for an episode of `steps` steps (and `frame_sets` frame sets): sampling then allocates
+  // nothing (DESIGN.md: no allocation in the step loop).
+  void reserve(long long steps, long long frame_sets = 0);
   // Ends the episode: the figures over everything sampled (call once, after the last step).
   std::vector<Figure> figures(double wall_s, double sim_s) const;
   const EpisodeTrace& trace() const { return trace_; }

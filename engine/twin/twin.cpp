@@ -244,6 +244,10 @@ void Twin::attach_recorder(std::shared_ptr<Recorder> recorder) {
   if (std::find(recorders_.begin(), recorders_.end(), recorder) == recorders_.end()) recorders_.push_back(std::move(recorder));
 }
 
+void Twin::begin_episode(long long steps) {
+  for (const auto& r : recorders_) r->begin(*this, steps);
+}
+
 void Twin::detach_recorder(const Recorder* recorder) {
   std::erase_if(recorders_, [&](const auto& r) { return r.get() == recorder; });
 }

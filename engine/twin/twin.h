@@ -175,6 +175,8 @@ class Twin;
 struct Recorder {
   virtual ~Recorder() = default;
   virtual void record(const Twin& data) = 0;
+  // An episode of `steps` steps begins: room for what it will record.
+  virtual void begin(const Twin&, long long /*steps*/) {}
 };
 
 // The script stage: the scene's own reaction to each step; false ends the run before the
@@ -226,6 +228,8 @@ class Twin {
   // --- record
   void attach_recorder(std::shared_ptr<Recorder> recorder);
   void detach_recorder(const Recorder* recorder);
+  // Tells the recorders that an episode of `steps` steps begins.
+  void begin_episode(long long steps);
 
   // --- view
   void set_view_recorder(std::shared_ptr<ViewRecorder> view) { view_ = std::move(view); }

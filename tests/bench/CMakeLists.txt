@@ -13,7 +13,7 @@ target_compile_definitions(geometry_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SO
   TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")
 
 add_executable(control_bench control_bench.cpp)
-target_link_libraries(control_bench PRIVATE tg_world tg_control benchmark::benchmark twinguard_warnings twinguard_sanitize)
+target_link_libraries(control_bench PRIVATE tg_twin benchmark::benchmark twinguard_warnings twinguard_sanitize)
 target_include_directories(control_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 target_compile_definitions(control_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
   TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")

@@ -1,11 +1,12 @@
 // One control cycle of the dual-arm set-up: circle tracking (left), keep-parallel (right),
-// avoidance on every moving link of both arms against 5 obstacles, distance queries included.
+// avoidance on every moving link of both arms against 5 obstacles, distance queries included,
+// through the engine's control channel; and the twin's whole step with those stages.
 // Run: build/tests/bench/control_bench --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include "control/controller.h"
 #include "test_support.h"
-#include "world/proximity.h"
+#include "twin/twin.h"
 #include "world/state.h"
 
 namespace {
@@ -14,14 +15,13 @@ using namespace tg;
 
 struct Setup {
   std::shared_ptr<const world::Model> model = test::dual_arm_model(world::SimMode::Kinematic);
-  world::State state{model};
-  world::Proximity prox{model};
-  control::Controller ctl{model->tree, model->q_lower, model->q_upper, model->qd_max};
+  twin::Twin twin{model};
+  std::shared_ptr<twin::ControlChannel> channel = std::make_shared<twin::ControlChannel>(model, control::ControllerParams{});
+  control::Controller& ctl = channel->controller();
   std::vector<geometry::Volume> obstacles;
-  std::vector<world::ObstacleDistance> distances;
-  std::vector<control::AvoidInput> inputs;
 
   Setup() {
+    world::State& state = twin.state();
     state.set_q(test::home_q());
     const auto& tree = model->tree;
     control::PoseTaskSpec c;
@@ -44,28 +44,24 @@ struct Setup {
     const Vec3 centres[5] = {{0.8, 0.3, 1.1}, {0.9, -0.3, 1.0}, {0.7, 0.0, 1.5}, {1.1, 0.5, 0.9}, {0.6, -0.6, 1.2}};
     for (const Vec3& p : centres)
       obstacles.push_back(geometry::Volume::box(make_pose(p, rpy_to_matrix(0.3, 0.2, 0.1)), Vec3(0.15, 0.2, 0.4), 0.02));
-    inputs.reserve(64);
+    twin::ControlSetup setup;
+    setup.source = twin::ControlSetup::Source::Known;
+    twin.attach_controller(channel, setup);
+    twin.set_obstacles(obstacles);
   }
 
-  const VecX& cycle(double t) {
-    prox.update_links(state.kinematics());
-    prox.nearest_obstacles(obstacles, 0.5, distances);
-    inputs.clear();
-    for (const auto& d : distances) {
-      if (d.obstacle < 0) continue;
-      inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
-    }
-    return ctl.update(t, state.q(), state.kinematics(), inputs);
+  // The step's distance and control stages (the engine's, as twin::step runs them), no physics.
+  const VecX& cycle() {
+    channel->measure(twin.state(), obstacles);
+    return channel->control(twin.state());
   }
 };
 
 void BM_ControlCycle_DualArm_AllTasks(benchmark::State& bs) {
   Setup s;
-  double t = 0.0;
   for (auto _ : bs) {
-    const double u0 = s.cycle(t)[0];
+    const double u0 = s.cycle()[0];
     benchmark::DoNotOptimize(u0);
-    t += 1e-3;
   }
   bs.counters["rows"] = s.ctl.solver_report().rows;
   bs.counters["active_links"] = s.ctl.report(2).active;
@@ -76,30 +72,24 @@ BENCHMARK(BM_ControlCycle_DualArm_AllTasks);
 void BM_ControlCycle_DualArm_AllTasks_EachDamping(benchmark::State& bs) {
   Setup s;
   s.ctl.params().solver.damping = control::SolverParams::Damping::Each;
-  double t = 0.0;
   for (auto _ : bs) {
-    const double u0 = s.cycle(t)[0];
+    const double u0 = s.cycle()[0];
     benchmark::DoNotOptimize(u0);
-    t += 1e-3;
   }
 }
 BENCHMARK(BM_ControlCycle_DualArm_AllTasks_EachDamping);
 
-// The same cycle while the arms move (new poses each cycle: distances and SVD from scratch).
-void BM_ControlCycle_DualArm_Moving(benchmark::State& bs) {
+// The whole step of the twin while the arms move: distance, control and the kinematic act
+// (new poses each cycle: distances and SVD from scratch), timed stages included.
+void BM_TwinStep_DualArm_KnownObstacles(benchmark::State& bs) {
   Setup s;
-  double t = 0.0;
-  for (auto _ : bs) {
-    bs.PauseTiming();
-    s.state.command(s.ctl.update(t, s.state.q(), s.state.kinematics(), s.inputs));
-    s.state.step();
-    bs.ResumeTiming();
-    const double u0 = s.cycle(t)[0];
-    benchmark::DoNotOptimize(u0);
-    t += 1e-3;
-  }
+  for (auto _ : bs) twin::step(*s.model, s.twin);
+  const StageTimings& t = s.twin.state().timings();
+  bs.counters["distance_us"] = 1e6 * t[static_cast<std::size_t>(Stage::Distance)].mean_s();
+  bs.counters["control_us"] = 1e6 * t[static_cast<std::size_t>(Stage::Control)].mean_s();
+  bs.counters["act_us"] = 1e6 * t[static_cast<std::size_t>(Stage::Act)].mean_s();
 }
-BENCHMARK(BM_ControlCycle_DualArm_Moving);
+BENCHMARK(BM_TwinStep_DualArm_KnownObstacles);
 
 void BM_SolverOnly_12x14(benchmark::State& bs) {
   Setup s;
@@ -111,7 +101,7 @@ void BM_SolverOnly_12x14(benchmark::State& bs) {
     solver.clear();
     for (const char* l : {"left_tool", "right_tool"}) {
       const int li = tree.find_link(l);
-      model::point_jacobian(tree, s.state.kinematics(), li, s.state.link_pose(li).translation(), J);
+      model::point_jacobian(tree, s.twin.state().kinematics(), li, s.twin.state().link_pose(li).translation(), J);
       solver.add_rows(J, y, w);
     }
     const double u0 = solver.solve({})[0];

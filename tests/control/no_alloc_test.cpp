@@ -1,5 +1,6 @@
 // DESIGN.md: no allocation inside the step loop. Counts malloc calls (this binary replaces
-// malloc; built only without sanitizers) during control cycles, distance queries and steps.
+// malloc; built only without sanitizers) during the twin's steps: distance queries, control
+// cycles, the metrics recorder and the physics. Sense and perceive: tests/twin (they need EGL).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -7,7 +8,10 @@
 
 #include "control/controller.h"
 #include "test_support.h"
-#include "world/proximity.h"
+#include "tuning/episode.h"
+#include "tuning/metrics.h"
+#include "twin/coexistence_cell.h"
+#include "twin/twin.h"
 #include "world/state.h"
 
 extern "C" void* __libc_malloc(std::size_t);
@@ -29,49 +33,86 @@ long count(const std::function<void()>& f) {
   return g_mallocs.load();
 }
 
-TEST(NoAlloc, ControlCycleWithDistancesAndKinematicStep) {
-  const auto model = test::dual_arm_model(world::SimMode::Kinematic);
-  world::State state(model);
-  state.set_q(test::home_q());
-  world::Proximity prox(model);
-  control::Controller ctl(model->tree, model->q_lower, model->q_upper, model->qd_max);
-  control::PoseTaskSpec c;
-  c.name = "circle";
-  c.link = model->tree.find_link("left_tool");
-  c.reference = control::circle_from(state.link_pose(c.link), Vec3::UnitZ(), 0.15, 10.0);
-  ctl.add_pose_task(c);
-  control::KeepParallelSpec k;
-  k.name = "keep";
-  k.link = model->tree.find_link("right_tool");
-  k.other = c.link;
-  ctl.add_keep_parallel(k);
-  control::AvoidSpec a;
-  a.name = "avoid";
-  for (const auto& lv : model->link_volumes) a.links.push_back(lv.link);
-  ctl.add_avoidance(a);
-  std::vector<geometry::Volume> obstacles = {geometry::Volume::box(make_pose(Vec3(0.8, 0.3, 1.1), Mat3::Identity()),
-                                                                   Vec3(0.2, 0.2, 0.4), 0.02)};
-  std::vector<world::ObstacleDistance> distances;
-  std::vector<control::AvoidInput> inputs;
-  inputs.reserve(64);
-  auto cycle = [&] {
-    prox.update_links(state.kinematics());
-    prox.nearest_obstacles(obstacles, 0.5, distances);
-    inputs.clear();
-    for (const auto& d : distances)
-      if (d.obstacle >= 0) inputs.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
-    state.command(ctl.update(state.time(), state.q(), state.kinematics(), inputs));
-    state.step();
-  };
-  for (int i = 0; i < 10; ++i) cycle();  // buffers reach their size
+// The dual-arm controller of the benchmarks on the twin's step: distances to a known obstacle,
+// the control cycle, the metrics recorder and the physics, as an episode runs them.
+struct ControlledTwin {
+  std::shared_ptr<const world::Model> model = test::dual_arm_model(world::SimMode::Kinematic);
+  twin::Twin twin{model};
+  std::shared_ptr<twin::ControlChannel> channel = std::make_shared<twin::ControlChannel>(model, control::ControllerParams{});
+  std::shared_ptr<tuning::AvoidanceMetrics> metrics;
+  ControlledTwin() {
+    twin.state().set_q(test::home_q());
+    control::Controller& ctl = channel->controller();
+    control::PoseTaskSpec c;
+    c.name = "circle";
+    c.link = model->tree.find_link("left_tool");
+    c.reference = control::circle_from(twin.state().link_pose(c.link), Vec3::UnitZ(), 0.15, 10.0);
+    ctl.add_pose_task(c);
+    control::KeepParallelSpec k;
+    k.name = "keep";
+    k.link = model->tree.find_link("right_tool");
+    k.other = c.link;
+    ctl.add_keep_parallel(k);
+    control::AvoidSpec a;
+    a.name = "avoid";
+    for (const auto& lv : model->link_volumes) a.links.push_back(lv.link);
+    ctl.add_avoidance(a);
+    twin::ControlSetup setup;
+    setup.source = twin::ControlSetup::Source::Known;
+    setup.delay = 30;  // a sensor pipeline's latency through the delay ring
+    twin.attach_controller(channel, setup);
+    const geometry::Volume box = geometry::Volume::box(make_pose(Vec3(0.8, 0.3, 1.1), Mat3::Identity()), Vec3(0.2, 0.2, 0.4), 0.02);
+    twin.set_obstacles(std::span<const geometry::Volume>(&box, 1));
+    tuning::AvoidanceMetricsSpec spec;
+    spec.track_task = "circle";
+    spec.follow_task = "keep";
+    spec.link = "left_tool";
+    metrics = std::make_shared<tuning::AvoidanceMetrics>(model, channel, spec);
+    twin.attach_recorder(metrics);
+  }
+};
+
+TEST(NoAlloc, TwinStepWithDistancesControlRecordAndKinematicAct) {
+  ControlledTwin t;
+  t.twin.begin_episode(1000);  // the recorder's room for the episode
+  for (int i = 0; i < 10; ++i) twin::step(*t.model, t.twin);  // buffers reach their size
   const long n = count([&] {
-    for (int i = 0; i < 500; ++i) cycle();
+    for (int i = 0; i < 500; ++i) twin::step(*t.model, t.twin);
   });
-  EXPECT_EQ(n, 0) << "allocations in 500 control cycles";
-  EXPECT_EQ(count([&] { prox.update_links(state.kinematics()); prox.nearest_obstacles(obstacles, 0.5, distances); }), 0) << "distances";
-  EXPECT_EQ(count([&] { ctl.update(state.time(), state.q(), state.kinematics(), inputs); }), 0) << "controller";
-  EXPECT_EQ(count([&] { state.step(); }), 0) << "step";
-  EXPECT_GT(ctl.report(2).active, 0);  // the avoidance rows were really stacked
+  EXPECT_EQ(n, 0) << "allocations in 500 steps of the twin";
+  EXPECT_GT(t.channel->controller().report(2).active, 0);  // the avoidance rows were really stacked
+  EXPECT_EQ(t.twin.state().timings()[static_cast<std::size_t>(Stage::Record)].count, 510);
+}
+
+// The perceive stage (background, cloud, self-filter, clustering) on the coexistence cell's three
+// cameras once the worker is in view: the chain reuses its buffers frame after frame. (The volumes
+// stage, Algorithm 1 and the tracker, still allocates its hulls and candidate lists.)
+TEST(NoAlloc, PerceiveStageOnAFrameSet) {
+  std::string why;
+  auto device = twin::RenderDevice::create(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 8.0, 1, 10, 0.0);
+  tuning::run_episode(*e.twin, 3.0);
+  std::vector<perception::DepthView> views(e.cameras.size());
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const render::Intrinsics& K = e.cameras[i]->spec().K;
+    views[i] = {{K.width, K.height, K.fx, K.fy, K.cx, K.cy, e.cameras[i]->last_pose()}, e.cameras[i]->frame().depth.data()};
+  }
+  world::Proximity robot(e.model);
+  robot.update_links(e.twin->state().kinematics());
+  perception::Perception& chain = e.perception->chain();
+  for (int i = 0; i < 5; ++i) chain.update(views, robot.world_volumes());
+  const long n = count([&] {
+    for (int i = 0; i < 20; ++i) {
+      chain.update_clusters(views, robot.world_volumes());
+      g_counting = false;
+      chain.update_volumes();
+      g_counting = true;
+    }
+  });
+  EXPECT_EQ(n, 0) << "allocations in 20 perceive stages";
+  EXPECT_GT(chain.clusters().cluster_count(), 0);
+  EXPECT_GT(e.perception->chain().obstacles().size(), 0u);
 }
 
 TEST(NoAlloc, DynamicStepWithoutContacts) {

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <thread>
 
 #include "coexistence_cell.h"
@@ -242,6 +244,32 @@ TEST(Determinism, CoexistenceEpisodeHashIsPinnedOnOneAndTwoThreads) {
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(one));
   EXPECT_EQ(one, kCoexistenceHash) << "the coexistence episode changed: its hash is now " << hex
                                    << "; if the change is intended, write it into kCoexistenceHash";
+}
+
+// A GA generation (scenes/step_pole.lua, 6 individuals evaluated, selected and bred once, seed
+// 5): its ga.csv, on one worker thread and on two, hashes to a pinned value. Update it as above.
+constexpr std::uint64_t kGaGenerationHash = 0x10052c8e55b4e313ull;
+
+TEST(Determinism, GaGenerationHashIsPinnedOnOneAndTwoThreads) {
+  test::TempDir d;
+  std::string csv[2];
+  for (int threads : {1, 2}) {
+    const std::string out = d.path("ga" + std::to_string(threads));
+    const test::CliResult r = test::run_twinguard("optimize " + test::root_path("scenes/step_pole.lua") +
+                                                  " --generations 1 --population 6 --seed 5 --quiet --threads " +
+                                                  std::to_string(threads) + " --out " + out);
+    ASSERT_EQ(r.code, 0) << r.out;
+    std::ifstream in(out + "/ga.csv");
+    csv[threads - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  ASSERT_FALSE(csv[0].empty());
+  EXPECT_EQ(csv[1], csv[0]) << "two worker threads gave another generation than one";
+  Hasher h;
+  h.add_bytes(csv[0].data(), csv[0].size());
+  char hex[24];
+  std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(h.value()));
+  EXPECT_EQ(h.value(), kGaGenerationHash) << "the GA generation changed: its hash is now " << hex
+                                          << "; if the change is intended, write it into kGaGenerationHash\n" << csv[0];
 }
 
 }  // namespace
