@@ -71,18 +71,16 @@ local place = { c[1] + radius * math.cos(ahead), c[2] + radius * math.sin(ahead)
 local t_out = t_in + hold
 local obstacle = sim:prop("obstacle")
 
-local sum2, n_free, min_d, recurrences, active_time = 0.0, 0, math.huge, 0, 0.0
-local was_active = false
--- Smoothness: the flange's acceleration from its last three positions (m/s^2), over the run
--- and in the 20 ms after each activation and each deactivation (entering and leaving d0).
-local p1, p2 = nil, nil
-local acc_max, entry_acc_max, entry_until, exit_acc_max, exit_until = 0.0, 0.0, -1, 0.0, -1
-local limits = model:limits()
-local max_speed_ratio, limits_ok = 0.0, true
-local times, xd, xa, wts, dists = {}, {}, {}, {}, {}
+-- The engine's episode metrics (engine/tuning), sampled after each of this scene's own control
+-- cycles: tracking RMS outside avoidance, recurrence, time avoiding, joint limits, and the
+-- flange's acceleration from its last three positions over the run and in the 20 ms after each
+-- activation and deactivation (entering and leaving d0).
+local metrics = tg.metrics(sim, ctl, { track = "circle", avoid = { "avoid" }, link = "left_tool", trace_every = log_every,
+                                       window = 20, attach = false })
+local min_d = math.huge
 local present = false
 
-sim:run(duration, function(s)
+local run = sim:run(duration, function(s)
   local t = s:time()
   -- The obstacle comes in from `approach` metres in front of its place, at `speed`, holds, and
   -- goes back the same way (like a hand reaching into the path).
@@ -101,66 +99,31 @@ sim:run(duration, function(s)
   local tick = math.floor(t * distance_rate + 1e-9) ~= math.floor((t - s:dt()) * distance_rate + 1e-9)
   ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present,
                             delay = math.floor(latency / s:dt() + 0.5) })
-  local track = ctl:report("circle")
-  local avoid = ctl:report("avoid")
-  local pos = s:link_pose("left_tool").pos
-  local desired = { pos[1] + track.error[1], pos[2] + track.error[2], pos[3] + track.error[3] }
-  local active = avoid.weight > 0
-  if active and not was_active then
-    recurrences = recurrences + 1
-    entry_until = s:steps() + 20
-  elseif was_active and not active then
-    exit_until = s:steps() + 20
-  end
-  was_active = active
-  local a = 0.0
-  if p2 then
-    local dt2 = s:dt() * s:dt()
-    a = math.sqrt((pos[1] - 2 * p1[1] + p2[1]) ^ 2 + (pos[2] - 2 * p1[2] + p2[2]) ^ 2 +
-                  (pos[3] - 2 * p1[3] + p2[3]) ^ 2) / dt2
-    acc_max = math.max(acc_max, a)
-    if s:steps() <= entry_until then entry_acc_max = math.max(entry_acc_max, a) end
-    if s:steps() <= exit_until then exit_acc_max = math.max(exit_acc_max, a) end
-  end
-  p2, p1 = p1, pos
-  if active then
-    active_time = active_time + s:dt()
-  else
-    local e2 = track.error[1] ^ 2 + track.error[2] ^ 2 + track.error[3] ^ 2
-    sum2, n_free = sum2 + e2, n_free + 1
-  end
-  if present then min_d = math.min(min_d, avoid.distance) end
-  local q, qd = s:q(), s:qd()
-  for i = 1, #q do
-    if q[i] < limits.lower[i] or q[i] > limits.upper[i] then limits_ok = false end
-    max_speed_ratio = math.max(max_speed_ratio, math.abs(qd[i]) / limits.velocity[i])
-  end
-  if s:steps() % log_every == 0 then
-    s:log("desired", desired)
-    s:log("actual", pos)
-    s:log("avoid_weight", avoid.weight)
-    s:log("distance", present and avoid.distance or 0 / 0)
-    s:log("acceleration", a)
-    times[#times + 1], xd[#xd + 1], xa[#xa + 1] = t, desired[1], pos[1]
-    wts[#wts + 1], dists[#dists + 1] = avoid.weight, present and avoid.distance or 0 / 0
-  end
+  metrics:sample(s)
+  if present then min_d = math.min(min_d, ctl:report("avoid").distance) end
 end)
 
-local rms = n_free > 0 and math.sqrt(sum2 / n_free) or 0
+local f = metrics:figures(run)
+local rms = f.tracking_rms_outside_m
 tg.metric("tracking_rms_m", rms)
 tg.metric("min_distance_m", min_d)
-tg.metric("recurrence", recurrences)
-tg.metric("acceleration_max_mps2", acc_max)
-tg.metric("entry_acceleration_max_mps2", entry_acc_max)
-tg.metric("exit_acceleration_max_mps2", exit_acc_max)
-tg.metric("avoidance_time_s", active_time)
-tg.metric("limits_ok", limits_ok and max_speed_ratio <= 1 + 1e-9)
-tg.metric("max_joint_speed_ratio", max_speed_ratio)
+tg.metric("recurrence", f.recurrence)
+tg.metric("acceleration_max_mps2", f.acceleration_max_mps2)
+tg.metric("entry_acceleration_max_mps2", f.entry_acceleration_max_mps2)
+tg.metric("exit_acceleration_max_mps2", f.exit_acceleration_max_mps2)
+tg.metric("avoidance_time_s", f.avoidance_time_s)
+tg.metric("limits_ok", f.limits_ok)
+tg.metric("max_joint_speed_ratio", f.max_joint_speed_ratio)
 tg.metric("obstacle_in_s", t_in)
 tg.metric("obstacle_out_s", t_out)
 tg.metric("obstacle_position", place)
 tg.metric("final_tracking_error_m", math.sqrt(ctl:report("circle").error[1] ^ 2 + ctl:report("circle").error[2] ^ 2 +
                                               ctl:report("circle").error[3] ^ 2))
+metrics:log { { "desired", "ref_x", "ref_y", "ref_z" }, { "actual", "act_x", "act_y", "act_z" },
+              { "avoid_weight", "weight_avoid" }, { "distance", "perceived_distance" }, { "acceleration", "acceleration" } }
+local tr = metrics:trace()
+local times, xd, xa, wts = tr.t, tr.ref_x, tr.act_x, tr.weight_avoid
+local recurrences, active_time, entry_acc_max = f.recurrence, f.avoidance_time_s, f.entry_acceleration_max_mps2
 print(string.format("circle_avoid: tracking RMS %.1f mm outside avoidance, min distance %.1f mm, %d activations, " ..
                     "%.1f s avoiding, peak flange acceleration %.2f m/s^2 on entering d0", 1000 * rms, 1000 * min_d,
                     recurrences, active_time, entry_acc_max))

@@ -541,7 +541,8 @@ void push_trace(lua_State* L, const tuning::EpisodeTrace& tr) {
 }
 
 // m:trace() -> {t = {...}, ref_x, ref_y, ref_z, act_x, act_y, act_z, track_error, follow_error,
-// true_distance, perceived_distance, weight_<task>..., avoiding, obstacles}: a row every
+// true_distance, perceived_distance, acceleration (of the flange, m/s^2), weight_<task>...,
+// avoiding, obstacles}: a row every
 // trace_every steps (NaN where undefined)
 int metrics_trace(lua_State* L) {
   push_trace(L, check_metrics(L, 1).rec->trace());

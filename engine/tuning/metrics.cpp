@@ -149,7 +149,7 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
   stage_last_count_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
   // Every column now, in row order: sampling then only appends.
   for (const char* name : {"t", "ref_x", "ref_y", "ref_z", "act_x", "act_y", "act_z", "track_error", "follow_error",
-                           "true_distance", "perceived_distance"})
+                           "true_distance", "perceived_distance", "acceleration"})
     trace_.column(name);
   for (int k : avoid_tasks_) trace_.column("weight_" + c.task_name(k));
   trace_.column("avoiding");
@@ -220,8 +220,9 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
 
   // The flange's acceleration from its last three positions, every step.
   const Vec3 pos = link_ >= 0 ? Vec3(s.link_pose(link_).translation()) : Vec3(Vec3::Zero());
+  double a = 0.0;
   if (samples_ >= 2) {
-    const double a = (pos - 2 * p1_ + p2_).norm() / (dt * dt);
+    a = (pos - 2 * p1_ + p2_).norm() / (dt * dt);
     acc_max_ = std::max(acc_max_, a);
     if (s.steps() <= entry_until_) entry_acc_max_ = std::max(entry_acc_max_, a);
     if (s.steps() <= exit_until_) exit_acc_max_ = std::max(exit_acc_max_, a);
@@ -245,7 +246,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   if (!row_due) return;
   const control::Vec6& err = c.report(track_).error;
   const double row[] = {t, pos[0] + err[0], pos[1] + err[1], pos[2] + err[2], pos[0], pos[1], pos[2], e_track, e_follow,
-                        d_true, finite_or_nan(d_perc)};
+                        d_true, finite_or_nan(d_perc), a};
   std::size_t k = 0;
   for (double v : row) trace_.columns[k++].push_back(v);
   for (int task : avoid_tasks_) trace_.columns[k++].push_back(c.report(task).weight);
