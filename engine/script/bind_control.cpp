@@ -245,38 +245,6 @@ int ctl_update(lua_State* L) {
   return 1;
 }
 
-// Per step of ctl:run: the recorded links and the tasks' errors, weights and distances.
-struct RunRecorder : twin::Recorder {
-  const control::Controller* ctl = nullptr;
-  std::vector<int> links;
-  long every = 1;
-  std::vector<double> t;
-  std::vector<std::vector<double>> pos, err, weight, dist;
-  std::vector<double> min_d, max_e;
-  std::vector<tuning::Activations> activations;
-  void record(const twin::Twin& d) override {
-    const world::State& s = d.state();
-    const int ntask = ctl->task_count();
-    for (int i = 0; i < ntask; ++i) {
-      const std::size_t k = static_cast<std::size_t>(i);
-      const control::TaskReport& r = ctl->report(i);
-      min_d[k] = std::min(min_d[k], r.distance);
-      max_e[k] = std::max(max_e[k], tuning::position_error(r.error));
-      activations[k].add(r.weight > 0.0, s.time(), s.model().settings.dt());
-    }
-    if (s.steps() % every != 0) return;
-    t.push_back(s.time());
-    for (std::size_t l = 0; l < links.size(); ++l)
-      for (int a = 0; a < 3; ++a) pos[3 * l + static_cast<std::size_t>(a)].push_back(s.link_pose(links[l]).translation()[a]);
-    for (int i = 0; i < ntask; ++i) {
-      const control::TaskReport& r = ctl->report(i);
-      err[static_cast<std::size_t>(i)].push_back(tuning::position_error(r.error));
-      weight[static_cast<std::size_t>(i)].push_back(r.weight);
-      dist[static_cast<std::size_t>(i)].push_back(r.distance);
-    }
-  }
-};
-
 // ctl:run(sim, duration, {obstacles = {...}, record = {link names}, every = 1}) -> recording:
 // the twin's step for `duration` with this controller attached to the simulation and the given
 // obstacles known (fixed for the run); what tuning episodes use. Returns {t = {...}, links = {name
@@ -290,9 +258,9 @@ int ctl_run(lua_State* L) {
   const double duration = luaL_checknumber(L, 3);
   if (!(std::isfinite(duration) && duration >= 0.0)) throw Error("ctl:run: duration must be >= 0");
   const char* fn = "ctl:run";
-  auto rec = std::make_shared<RunRecorder>();
-  rec->ctl = b.ctl;
+  std::vector<int> links;
   std::vector<std::string> link_names;
+  long every = 1;
   b.obstacles.clear();
   if (!lua_isnoneornil(L, 4)) {
     luaL_checktype(L, 4, LUA_TTABLE);
@@ -304,26 +272,18 @@ int ctl_run(lua_State* L) {
       for (int i = 1; i <= n; ++i) {
         lua_geti(L, -1, i);
         const std::string name = luaL_checkstring(L, -1);
-        rec->links.push_back(tw.model().link_index(name));
+        links.push_back(tw.model().link_index(name));
         link_names.push_back(name);
         lua_pop(L, 1);
       }
     }
     lua_pop(L, 1);
-    rec->every = static_cast<long>(get_number(L, 4, "every", 1, fn));
-    if (rec->every < 1) throw Error("ctl:run: every must be >= 1");
+    every = static_cast<long>(get_number(L, 4, "every", 1, fn));
+    if (every < 1) throw Error("ctl:run: every must be >= 1");
   }
   const int ntask = b.ctl->task_count();
   const long long steps = std::llround(duration / tw.model().settings.dt());
-  const std::size_t rows = static_cast<std::size_t>(steps / rec->every + 1);
-  rec->pos.resize(rec->links.size() * 3);
-  for (auto* group : {&rec->err, &rec->weight, &rec->dist}) group->resize(static_cast<std::size_t>(ntask));
-  rec->t.reserve(rows);
-  for (auto* group : {&rec->pos, &rec->err, &rec->weight, &rec->dist})
-    for (auto& v : *group) v.reserve(rows);
-  rec->min_d.assign(static_cast<std::size_t>(ntask), std::numeric_limits<double>::infinity());
-  rec->max_e.assign(static_cast<std::size_t>(ntask), 0.0);
-  rec->activations.assign(static_cast<std::size_t>(ntask), {});
+  auto rec = std::make_shared<tuning::TaskRecorder>(b.channel, links, every);
   // The controller drives the simulation for this run only.
   twin::ControlSetup setup;
   setup.source = twin::ControlSetup::Source::Known;
@@ -339,16 +299,16 @@ int ctl_run(lua_State* L) {
   }
   tw.detach_recorder(rec.get());
   tw.attach_controller(nullptr, {});
+  auto push = [L](const std::vector<double>& v) { push_vector(L, v.data(), static_cast<int>(v.size())); };
   lua_createtable(L, 0, 4);
-  push_vector(L, rec->t.data(), static_cast<int>(rec->t.size()));
+  push(rec->t());
   lua_setfield(L, -2, "t");
-  lua_createtable(L, 0, static_cast<int>(rec->links.size()));
-  for (std::size_t l = 0; l < rec->links.size(); ++l) {
+  lua_createtable(L, 0, static_cast<int>(links.size()));
+  for (std::size_t l = 0; l < links.size(); ++l) {
     lua_createtable(L, 0, 3);
     const char* axes[] = {"x", "y", "z"};
     for (int d = 0; d < 3; ++d) {
-      const auto& v = rec->pos[3 * l + static_cast<std::size_t>(d)];
-      push_vector(L, v.data(), static_cast<int>(v.size()));
+      push(rec->position(l, d));
       lua_setfield(L, -2, axes[d]);
     }
     lua_setfield(L, -2, link_names[l].c_str());
@@ -356,19 +316,18 @@ int ctl_run(lua_State* L) {
   lua_setfield(L, -2, "links");
   lua_createtable(L, 0, ntask);
   for (int i = 0; i < ntask; ++i) {
-    const std::size_t k = static_cast<std::size_t>(i);
     lua_createtable(L, 0, 6);
-    push_vector(L, rec->err[k].data(), static_cast<int>(rec->err[k].size()));
+    push(rec->error(i));
     lua_setfield(L, -2, "error");
-    push_vector(L, rec->weight[k].data(), static_cast<int>(rec->weight[k].size()));
+    push(rec->weight(i));
     lua_setfield(L, -2, "weight");
-    push_vector(L, rec->dist[k].data(), static_cast<int>(rec->dist[k].size()));
+    push(rec->distance(i));
     lua_setfield(L, -2, "distance");
-    lua_pushnumber(L, rec->min_d[k]);
+    lua_pushnumber(L, rec->min_distance(i));
     lua_setfield(L, -2, "min_distance");
-    lua_pushnumber(L, rec->max_e[k]);
+    lua_pushnumber(L, rec->max_error(i));
     lua_setfield(L, -2, "max_error");
-    lua_pushinteger(L, rec->activations[k].count());
+    lua_pushinteger(L, rec->activations(i).count());
     lua_setfield(L, -2, "activations");
     lua_setfield(L, -2, b.ctl->task_name(i).c_str());
   }

@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "script/params.h"
-#include "script/record.h"
+#include "report/record.h"
 
 struct lua_State;
 
@@ -20,6 +20,10 @@ struct Model;
 }
 
 namespace tg::script {
+
+using report::Metrics;
+using report::MetricValue;
+using report::Trace;
 
 // A script error: Lua's message ("file:line: what") and its traceback, ready to print.
 class ScriptError : public Error {

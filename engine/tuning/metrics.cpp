@@ -296,4 +296,48 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   return f;
 }
 
+TaskRecorder::TaskRecorder(std::shared_ptr<twin::ControlChannel> channel, std::vector<int> links, long every)
+    : channel_(std::move(channel)), links_(std::move(links)), every_(every) {
+  if (!channel_) throw Error("task recorder: needs a controller");
+  if (every_ < 1) throw Error("task recorder: every must be >= 1");
+  const std::size_t n = static_cast<std::size_t>(channel_->controller().task_count());
+  pos_.resize(links_.size() * 3);
+  err_.resize(n);
+  weight_.resize(n);
+  dist_.resize(n);
+  min_d_.assign(n, kInf);
+  max_e_.assign(n, 0.0);
+  activations_.assign(n, {});
+}
+
+void TaskRecorder::begin(const twin::Twin&, long long steps) {
+  const std::size_t rows = static_cast<std::size_t>(std::max(0LL, steps) / every_ + 1);
+  t_.reserve(rows);
+  for (auto* group : {&pos_, &err_, &weight_, &dist_})
+    for (auto& v : *group) v.reserve(rows);
+}
+
+void TaskRecorder::record(const twin::Twin& d) {
+  const world::State& s = d.state();
+  const control::Controller& c = channel_->controller();
+  const int ntask = c.task_count();
+  for (int i = 0; i < ntask; ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    const control::TaskReport& r = c.report(i);
+    min_d_[k] = std::min(min_d_[k], r.distance);
+    max_e_[k] = std::max(max_e_[k], position_error(r.error));
+    activations_[k].add(r.weight > 0.0, s.time(), s.model().settings.dt());
+  }
+  if (s.steps() % every_ != 0) return;
+  t_.push_back(s.time());
+  for (std::size_t l = 0; l < links_.size(); ++l)
+    for (int a = 0; a < 3; ++a) pos_[3 * l + static_cast<std::size_t>(a)].push_back(s.link_pose(links_[l]).translation()[a]);
+  for (int i = 0; i < ntask; ++i) {
+    const control::TaskReport& r = c.report(i);
+    err_[static_cast<std::size_t>(i)].push_back(position_error(r.error));
+    weight_[static_cast<std::size_t>(i)].push_back(r.weight);
+    dist_[static_cast<std::size_t>(i)].push_back(r.distance);
+  }
+}
+
 }  // namespace tg::tuning

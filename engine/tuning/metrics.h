@@ -163,4 +163,33 @@ class AvoidanceMetrics : public twin::Recorder {
   std::vector<double> stage_last_total_, stage_last_count_;
 };
 
+// Every task of a controller per step: its smallest distance, largest position error and
+// activations, and every `every` steps a row of the listed links' positions and each task's
+// position error, weight and distance (what ctl:run returns and tuning episodes score).
+class TaskRecorder : public twin::Recorder {
+ public:
+  TaskRecorder(std::shared_ptr<twin::ControlChannel> channel, std::vector<int> links, long every);
+  void record(const twin::Twin& data) override;
+  void begin(const twin::Twin& data, long long steps) override;
+  long every() const { return every_; }
+  const std::vector<int>& links() const { return links_; }
+  const std::vector<double>& t() const { return t_; }
+  const std::vector<double>& position(std::size_t link, int axis) const { return pos_[3 * link + static_cast<std::size_t>(axis)]; }
+  const std::vector<double>& error(int task) const { return err_[static_cast<std::size_t>(task)]; }
+  const std::vector<double>& weight(int task) const { return weight_[static_cast<std::size_t>(task)]; }
+  const std::vector<double>& distance(int task) const { return dist_[static_cast<std::size_t>(task)]; }
+  double min_distance(int task) const { return min_d_[static_cast<std::size_t>(task)]; }
+  double max_error(int task) const { return max_e_[static_cast<std::size_t>(task)]; }
+  const Activations& activations(int task) const { return activations_[static_cast<std::size_t>(task)]; }
+
+ private:
+  std::shared_ptr<twin::ControlChannel> channel_;
+  std::vector<int> links_;
+  long every_ = 1;
+  std::vector<double> t_;
+  std::vector<std::vector<double>> pos_, err_, weight_, dist_;
+  std::vector<double> min_d_, max_e_;
+  std::vector<Activations> activations_;
+};
+
 }  // namespace tg::tuning

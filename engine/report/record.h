@@ -5,7 +5,7 @@
 #include <variant>
 #include <vector>
 
-namespace tg::script {
+namespace tg::report {
 
 class Trace {
  public:
@@ -42,4 +42,4 @@ class Metrics {
   std::vector<std::pair<std::string, MetricValue>> items_;
 };
 
-}  // namespace tg::script
+}  // namespace tg::report

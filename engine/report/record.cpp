@@ -1,9 +1,9 @@
-#include "script/record.h"
+#include "report/record.h"
 
 #include <charconv>
 #include <cmath>
 
-namespace tg::script {
+namespace tg::report {
 namespace {
 
 void append_number(std::string& out, double v) {
@@ -72,4 +72,4 @@ void Metrics::set(const std::string& name, MetricValue value) {
   items_.emplace_back(name, std::move(value));
 }
 
-}  // namespace tg::script
+}  // namespace tg::report

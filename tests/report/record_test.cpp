@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
-#include "script/record.h"
+#include "report/record.h"
 
-namespace tg::script {
+namespace tg::report {
 namespace {
 
 TEST(Trace, RowsPerTimeWithHeaderAndEmptyCells) {
@@ -32,4 +32,4 @@ TEST(Metrics, LaterValueReplacesEarlierOne) {
 }
 
 }  // namespace
-}  // namespace tg::script
+}  // namespace tg::report
