@@ -46,7 +46,7 @@ twinguard_layer(control
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 twinguard_layer(report
-  SOURCES report/plot.cpp report/csv.cpp report/png.cpp report/video.cpp report/record.cpp
+  SOURCES report/plot.cpp report/csv.cpp report/png.cpp report/video.cpp report/record.cpp report/markdown.cpp
   DEPS tg_core opencv_core opencv_imgproc PkgConfig::PNG ${CMAKE_DL_LIBS})
 target_include_directories(tg_report SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
@@ -83,6 +83,6 @@ twinguard_layer(tuning
 
 twinguard_layer(script
   SOURCES script/params.cpp script/lua_support.cpp script/bind_scene.cpp
-          script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/bind_perception.cpp script/interrupt.cpp script/runtime.cpp
+          script/bind_world.cpp script/bind_human.cpp script/bind_geometry.cpp script/bind_control.cpp script/bind_tuning.cpp script/bind_render.cpp script/bind_perception.cpp script/bind_report.cpp script/interrupt.cpp script/runtime.cpp
   DEPS tg_core tg_model tg_geometry tg_world tg_control tg_twin tg_tuning tg_report tg_render tg_sensors tg_perception tg_recorded PkgConfig::LUA Threads::Threads)
 target_compile_definitions(tg_script PRIVATE TWINGUARD_VERSION="${PROJECT_VERSION}")

@@ -236,14 +236,19 @@ end
 
 local verdict = f.min_true_distance_m > 0 and f.limits_ok
 local function cm(d) return d < math.huge and string.format("%.1f cm", 100 * d) or "nobody near" end
+-- An RMS over no samples (no avoidance phase) is NaN: said in words instead.
+local function mm(x) return x == x and string.format("%.1f mm", 1000 * x) or "none" end
+local avoiding = f.recurrence == 0 and "never avoiding" or
+                   string.format("%s while avoiding (%.1f s, %d activations); %s", mm(f.tracking_rms_left_avoiding_m),
+                                 f.avoidance_time_s, f.recurrence,
+                                 f.return_time_s == f.return_time_s and
+                                   string.format("back on the trajectory %.1f s after the avoidance ended", f.return_time_s)
+                                   or "still avoiding at the end")
 print(string.format("coexistence (%s): nearest true distance %s%s, nearest perceived %s; " ..
-                    "left tracking RMS %.1f mm outside avoidance, %.1f mm while avoiding (%.1f s, %d activations); " ..
-                    "%s; limits %s; %.2fx real time%s",
+                    "left tracking RMS %s outside avoidance, %s; limits %s; %.2fx real time%s",
                     main_label, cm(f.min_true_distance_m), f.min_true_distance_link ~= "" and " (" .. f.min_true_distance_link .. ")" or "",
-                    cm(f.min_perceived_distance_m), 1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m,
-                    f.avoidance_time_s, f.recurrence,
-                    f.return_time_s == f.return_time_s and string.format("back on the trajectory %.1f s after the avoidance ended", f.return_time_s)
-                      or "still avoiding at the end", f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor,
+                    cm(f.min_perceived_distance_m), mm(f.tracking_rms_left_outside_m), avoiding,
+                    f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor,
                     f.perception_conservative and "" or string.format("; PERCEPTION NOT CONSERVATIVE (perceived up to %.0f cm " ..
                       "farther than true; %.1f s blind to a person within 0.5 m)", 100 * f.perception_excess_max_m, f.perception_blind_s)))
 
@@ -279,25 +284,34 @@ end
 tg.plot { file = tg.output("plots/timings.png"), title = "Time of each stage of the step", xlabel = "time (s)",
           ylabel = "ms per frame set", ylabel_right = "ms per step", series = timing_series }
 
--- report.md: the figures in words.
+-- report.md: the figures in words, through the report layer (tg.markdown).
+local md = tg.markdown()
 local lines = {}
 local function w(fmt, ...) lines[#lines + 1] = string.format(fmt, ...) end
-w("# Coexistence run (paper section 4.5)")
-w("")
+-- The lines written since the last block, as one paragraph.
+local function para()
+  md:paragraph(lines)
+  lines = {}
+end
+md:heading(1, "Coexistence run (paper section 4.5)")
 w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d human(s), worker from the %s at %.2f m/s.",
   tg.seed(), mode, setup == "three" and "three 320 x 240" or "one 640 x 480", noise and " with sensor noise" or "",
   humans, path, worker_plan.speed)
 w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
   main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
   main_set.kp_a, main_set.d0_a, main_set.ybar_a)
-w("")
-w("## What happened")
-w("")
+para()
+md:heading(2, "What happened")
 if humans == 0 then
   w("Nobody came: the arms ran their trajectory alone.")
 else
-  w("The worker set off at %.1f s, held a hand in the left arm's path for %.1f s and was gone at %.1f s.",
-    worker_plan.set_off, math.max(0, worker_plan.hold), f.worker_left_at_s)
+  if f.worker_left_at_s <= f.sim_time_s then
+    w("The worker set off at %.1f s, held a hand in the left arm's path for %.1f s and was gone at %.1f s.",
+      worker_plan.set_off, math.max(0, worker_plan.hold), f.worker_left_at_s)
+  else
+    w("The worker set off at %.1f s and was still in the cell when the run ended at %.1f s (leaving was planned for %.1f s).",
+      worker_plan.set_off, f.sim_time_s, f.worker_left_at_s)
+  end
 end
 w("The nearest any link came to a person was **%.1f cm** (true geometry, %s); the controller, which sees only the",
   100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no contact")
@@ -320,13 +334,21 @@ if f.perception_excess_max_m == f.perception_excess_max_m then
     w("part of one, that the cameras did not see: occlusion).")
   end
 end
-w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence); the left flange's RMS acceleration",
-  f.avoidance_time_s, f.recurrence)
-w("while avoiding was %.3f m/s² (the smoothness of the reaction).", f.left_acceleration_rms_avoiding)
-w("The left flange tracked its rectangle with an RMS error of %.1f mm outside the avoidance phase and %.1f mm during it;",
-  1000 * f.tracking_rms_left_outside_m, 1000 * f.tracking_rms_left_avoiding_m)
-w("the right arm kept parallel with %.1f mm and %.1f mm.", 1000 * f.tracking_rms_right_outside_m, 1000 * f.tracking_rms_right_avoiding_m)
-if f.return_time_s == f.return_time_s then
+if f.recurrence == 0 then
+  w("The avoidance tasks never switched on. The left flange tracked its rectangle with an RMS error of %s;",
+    mm(f.tracking_rms_left_outside_m))
+  w("the right arm kept parallel with %s.", mm(f.tracking_rms_right_outside_m))
+else
+  w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence); the left flange's RMS acceleration",
+    f.avoidance_time_s, f.recurrence)
+  w("while avoiding was %.3f m/s² (the smoothness of the reaction).", f.left_acceleration_rms_avoiding)
+  w("The left flange tracked its rectangle with an RMS error of %s outside the avoidance phase and %s during it;",
+    mm(f.tracking_rms_left_outside_m), mm(f.tracking_rms_left_avoiding_m))
+  w("the right arm kept parallel with %s and %s.", mm(f.tracking_rms_right_outside_m), mm(f.tracking_rms_right_avoiding_m))
+end
+if f.recurrence == 0 then
+  w("The avoidance never switched on: there was nothing to return from.")
+elseif f.return_time_s == f.return_time_s then
   w("After the avoidance ended (%.1f s) the left flange was back within its free-running band (%.1f mm) after %.1f s.",
     f.avoidance_off_at_s, 1000 * f.tracking_band_m, f.return_time_s)
 else
@@ -336,32 +358,45 @@ w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the lim
   100 * f.max_joint_speed_ratio)
 w("The run took %.1f s of wall time for %.1f s simulated: **%.2f x real time** with every camera rendered%s.",
   f.wall_time_s, f.sim_time_s, f.real_time_factor, video and ", and the video written" or "")
+para()
 if other then
   local o = other.figures
-  w("")
-  w("With the %s set instead: nearest true distance %.1f cm, perceived %.1f cm, left tracking RMS %.1f mm outside and",
-    other_label, 100 * o.min_true_distance_m, 100 * o.min_perceived_distance_m, 1000 * o.tracking_rms_left_outside_m)
-  w("%.1f mm during avoidance, %.1f s avoiding in %d activation(s), RMS acceleration while avoiding %.3f m/s².",
-    1000 * o.tracking_rms_left_avoiding_m, o.avoidance_time_s, o.recurrence, o.left_acceleration_rms_avoiding)
+  w("With the %s set instead: nearest true distance %.1f cm, perceived %.1f cm, left tracking RMS %s outside and",
+    other_label, 100 * o.min_true_distance_m, 100 * o.min_perceived_distance_m, mm(o.tracking_rms_left_outside_m))
+  w("%s during avoidance, %.1f s avoiding in %d activation(s), RMS acceleration while avoiding %.3f m/s².",
+    mm(o.tracking_rms_left_avoiding_m), o.avoidance_time_s, o.recurrence, o.left_acceleration_rms_avoiding)
+  para()
 end
-w("")
-w("## Timings (ms: mean, standard deviation, worst)")
-w("")
-w("| stage | mean | std | worst | count |")
-w("|---|---|---|---|---|")
+md:heading(2, "Timings (ms: mean, standard deviation, worst)")
+local table_rows = {}
 for _, row in ipairs(rows) do
-  w("| %s | %.3f | %.3f | %.3f | %d |", row[1], row[2].mean_ms, row[2].std_ms, row[2].max_ms, row[2].count)
+  table_rows[#table_rows + 1] = { row[1], row[2].mean_ms, row[2].std_ms, row[2].max_ms, math.tointeger(row[2].count) }
 end
-w("")
-w("## Files")
-w("")
-for _, file in ipairs(fig) do w("- ![%s](%s)", file, file) end
-w("- ![distances](plots/distances.png)")
-w("- ![timings](plots/timings.png)")
-if screens > 0 then w("- screens/screen_01.png ... : the cell every %.1f s", math.max(1.0, (duration - 2.0) / screens)) end
-if video then w("- coexistence.mp4: the whole run in real time") end
-w("- metrics.json (every figure above), trace.csv (per %d steps), params.json", log_every)
-local out = assert(io.open(tg.output("report.md"), "w"))
-out:write(table.concat(lines, "\n"), "\n")
-out:close()
+md:table({ "stage", "mean", "std", "worst", "count" }, table_rows)
+md:paragraph { "Sensing stages (sense, perceive, volumes, perception: ...) per frame set; the others per 1 ms step. " ..
+               "Each stage is timed by the engine's step itself; script is this scene's callback (screenshots), " ..
+               "view the video frames." }
+md:heading(2, "Not modelled")
+md:bullets {
+  "Speed and separation monitoring (ISO/TS 15066): no protective stop or speed scaling; the figures above are the " ..
+    "avoidance controller's alone, not a safety rating.",
+  "People are kinematic capsules that follow a script: they do not react to the robot, and contact forces on them " ..
+    "are not computed.",
+  "Sensors: the depth noise is a Kinect-class model (axial noise, disparity steps, shadows at edges); interference " ..
+    "between the cameras, multipath, motion blur and exposure are not modelled.",
+  "Latency: a frame set is perceived in the step it is rendered and its volumes reach the controller at once, so " ..
+    "the obstacles are at most one frame (33 ms) old; a real sensor PC's processing time is not added.",
+  "The arms are velocity-servoed Bullet multibodies: the KUKA controller's dynamics, its own safety functions and " ..
+    "the FRI link's latency are not modelled.",
+}
+md:heading(2, "Files")
+local files = {}
+for _, file in ipairs(fig) do files[#files + 1] = string.format("![%s](%s)", file, file) end
+files[#files + 1] = "![distances](plots/distances.png)"
+files[#files + 1] = "![timings](plots/timings.png)"
+if screens > 0 then files[#files + 1] = string.format("screens/screen_01.png ... : the cell every %.1f s", math.max(1.0, (duration - 2.0) / screens)) end
+if video then files[#files + 1] = "coexistence.mp4: the whole run in real time" end
+files[#files + 1] = string.format("metrics.json (every figure above), trace.csv (per %d steps), params.json", log_every)
+md:bullets(files)
+md:write(tg.output("report.md"))
 print("coexistence: report in " .. tg.output("report.md") .. (verdict and "" or " (acceptance NOT met)"))

@@ -126,6 +126,8 @@ std::string close_video_file(lua_State* L);
 void open_perception_bindings(lua_State* L);
 // Registers sim:attach_camera (after the world's types).
 void open_render_sim_bindings(lua_State* L);
+// Registers tg.markdown and the tg.Markdown type into the table on top.
+void open_report_bindings(lua_State* L);
 // Registers tg.controller, tg.metrics and their methods into the table on top.
 void open_control_bindings(lua_State* L);
 // Registers sim:attach_controller and sim:set_obstacles (after the world's types).

@@ -105,6 +105,7 @@ Runtime::Runtime(RunOptions options)
   open_geometry_bindings(L_);
   open_control_bindings(L_);
   open_tuning_bindings(L_);
+  open_report_bindings(L_);
   open_render_bindings(L_);
   lua_pushstring(L_, TWINGUARD_VERSION);
   lua_setfield(L_, -2, "version");

@@ -15,7 +15,7 @@ double finite_or_nan(double d) { return d < kInf ? d : kNaN; }
 
 double position_error(const control::Vec6& e) { return std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]); }
 
-double Rms::value() const { return n_ > 0 ? std::sqrt(sum_ / static_cast<double>(n_)) : 0.0; }
+double Rms::value() const { return n_ > 0 ? std::sqrt(sum_ / static_cast<double>(n_)) : kNaN; }
 
 void Activations::add(bool active, double t, double dt) {
   if (active && !active_) ++count_;
@@ -44,7 +44,7 @@ double rms_acceleration_xy(std::span<const double> t, std::span<const double> x,
     acc2 = acc2 + ax * ax + ay * ay;
     ++n;
   }
-  return n > 0 ? std::sqrt(acc2 / static_cast<double>(n)) : 0.0;
+  return n > 0 ? std::sqrt(acc2 / static_cast<double>(n)) : kNaN;
 }
 
 ReturnTime return_time(std::span<const double> t, std::span<const double> error, const std::vector<bool>& calm,

@@ -15,7 +15,7 @@ namespace tg::tuning {
 // The position part of a task error (reference - actual): its length, summed x, y, z in order.
 double position_error(const control::Vec6& error);
 
-// Root mean square of the values added (0 for none).
+// Root mean square of the values added (NaN for none: no samples, no figure).
 class Rms {
  public:
   void add(double e) { sum_ += e * e, ++n_; }
@@ -59,7 +59,7 @@ class JointLimits {
 };
 
 // RMS of the horizontal (x, y) acceleration of a sampled path, by second differences over the
-// samples whose `mask` is set (the first and last sample have no second difference).
+// samples whose `mask` is set (the first and last sample have no second difference); NaN for none.
 double rms_acceleration_xy(std::span<const double> t, std::span<const double> x, std::span<const double> y,
                            const std::vector<bool>& mask);
 

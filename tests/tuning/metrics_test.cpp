@@ -18,7 +18,7 @@ TEST(Metrics, PositionErrorAndRms) {
   e << 3, 4, 12, 100, 100, 100;  // the angular part does not count
   EXPECT_DOUBLE_EQ(position_error(e), 13.0);
   Rms r;
-  EXPECT_EQ(r.value(), 0.0);
+  EXPECT_TRUE(std::isnan(r.value()));  // no samples, no figure
   r.add(3);
   r.add(4);
   EXPECT_DOUBLE_EQ(r.value(), std::sqrt(12.5));
@@ -66,7 +66,7 @@ TEST(Metrics, RmsAccelerationOfAParabola) {
   }
   std::vector<bool> mask(11, true);
   EXPECT_NEAR(rms_acceleration_xy(t, x, y, mask), 1.0, 1e-9);
-  EXPECT_EQ(rms_acceleration_xy(t, x, y, std::vector<bool>(11, false)), 0.0);
+  EXPECT_TRUE(std::isnan(rms_acceleration_xy(t, x, y, std::vector<bool>(11, false))));
 }
 
 TEST(Metrics, ReturnTimeAfterTheLastSwitchOff) {

@@ -204,7 +204,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // thread and on two at once. When a change alters the simulation on purpose, run
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
-constexpr std::uint64_t kCoexistenceHash = 0x4deb68ac0a546185ull;
+constexpr std::uint64_t kCoexistenceHash = 0xd01ed8c98f4f0fc0ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
