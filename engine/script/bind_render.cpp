@@ -175,9 +175,10 @@ int camera_pose_l(lua_State* L) {
   return 1;
 }
 
-// sim:sense(): renders every attached camera now, whether or not a frame is due
+// sim:sense(): renders every attached camera now, whether or not a frame is due, and runs the
+// perception of those cameras on them
 int sim_sense(lua_State* L) {
-  rendering_twin(L, 1).sense(true);
+  rendering_twin(L, 1).sense_and_perceive(true);
   return 0;
 }
 

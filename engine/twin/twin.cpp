@@ -152,6 +152,13 @@ bool Twin::sense(bool all) {
   return true;
 }
 
+void Twin::sense_and_perceive(bool all) {
+  if (!cameras_.empty()) sense(all);
+  // A perception unit runs on the frame set that completes its cameras.
+  for (auto& u : perception_)
+    if (u->fresh()) perceive(*u);
+}
+
 std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_ptr<sensors::Camera>> cameras,
                                                        const PerceptionSetup& setup) {
   auto unit = std::make_shared<PerceptionUnit>(std::move(cameras), setup);  // validates
@@ -178,15 +185,15 @@ std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_
       chain.learn_background(static_cast<int>(i), v);
     }
   }
-  // Attached together, the cameras that are due render now as one frame set; those frames are
-  // older than the chain, which starts with the next frame set.
+  // Attached together, the cameras that are due render now as one frame set.
   for (const auto& c : unit->cameras_)
     if (!has_camera(*c)) {
       cameras_.push_back(c);
       camera_links_.push_back(mount_link(*model_, c->spec()));
     }
   sense(false);
-  std::fill(unit->seen_.begin(), unit->seen_.end(), 0);
+  // Those frames are older than the chain: it starts with the next frame set.
+  for (std::size_t i = 0; i < unit->cameras_.size(); ++i) unit->seen_[i] = unit->cameras_[i]->frame_count();
   perception_.push_back(unit);
   return unit;
 }
@@ -255,12 +262,8 @@ void Twin::detach_recorder(const Recorder* recorder) {
 bool step(const world::Model& model, Twin& d, StepHooks* hooks) {
   TG_ASSERT(&model == d.model_.get(), "twin::step: the data belongs to another model");
   world::State& s = *d.state_;
-  // sense
-  const bool sensed = !d.cameras_.empty() && d.sense(false);
-  // perceive, volumes: a perception unit runs on the frame set that completes its cameras.
-  if (sensed)
-    for (auto& u : d.perception_)
-      if (u->fresh()) d.perceive(*u);
+  // sense, perceive, volumes
+  d.sense_and_perceive(false);
   // distance, control
   if (d.channel_) {
     {

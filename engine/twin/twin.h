@@ -205,6 +205,9 @@ class Twin {
   bool has_camera(const sensors::Camera& camera) const;
   // The sense stage by hand: the due cameras (every attached one when `all`) as one frame set.
   bool sense(bool all);
+  // The sense stage, then the perceive and volumes stages of every perception whose cameras all
+  // have a frame newer than the last it perceived (what a step does first).
+  void sense_and_perceive(bool all);
   // One camera now, attached or not.
   void capture(sensors::Camera& camera);
   Pose camera_pose(const sensors::Camera& camera) const;

@@ -50,6 +50,11 @@ end)
 -- At least 99 % of the robot's points are removed by the self-filter, in every frame.
 assert(worst <= 0.01, "robot points kept: " .. worst)
 assert(frames >= 100 and PERC:stats().updates >= 100, "frames " .. PERC:stats().updates)
+-- The frame set of t = 0 (rendered on attaching) is older than the chain; 4 s of steps perceive
+-- the sets of 1/30 ... 119/30 s. sim:sense() renders a set now and perceives it at once.
+assert(PERC:stats().updates == 119, "updates " .. PERC:stats().updates)
+SIM:sense()
+assert(PERC:stats().updates == 120, "sim:sense() did not perceive: " .. PERC:stats().updates)
 )lua"),
             "");
 }
