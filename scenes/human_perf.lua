@@ -82,19 +82,19 @@ local worst_over, worst_under = -math.huge, -math.huge
 for _, e in ipairs(errors) do worst_over = math.max(worst_over, e); worst_under = math.max(worst_under, -e) end
 
 local label = setup == "three" and "three 320 x 240 cameras" or "one 640 x 480 camera"
-local md = { "# Table 1: perception timings (" .. label .. ")", "",
-             string.format("%d frame sets at 30 Hz, %.1f s simulated; mean ± standard deviation in ms.", t.total.count, sim:time()),
-             "", "| stage | time (ms) |", "|---|---|" }
-for _, r in ipairs(rows) do md[#md + 1] = string.format("| %s | %.3f ± %.3f |", r[1], r[2], r[3]) end
-md[#md + 1] = ""
-md[#md + 1] = string.format("Perceived minus true human-robot distance over %d frame sets with the human in view: " ..
-                            "mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
-                            "(negative = conservative).", seen_frames, em, es, worst_over, worst_under)
-print(table.concat(md, "\n"))
+local md = tg.markdown()
+md:heading(1, "Table 1: perception timings (" .. label .. ")")
+md:paragraph(string.format("%d frame sets at 30 Hz, %.1f s simulated; mean ± standard deviation in ms.", t.total.count, sim:time()))
+local cells = {}
+for _, r in ipairs(rows) do cells[#cells + 1] = { r[1], string.format("%.3f ± %.3f", r[2], r[3]) } end
+md:table({ "stage", "time (ms)" }, cells)
+md:paragraph(string.format("Perceived minus true human-robot distance over %d frame sets with the human in view: " ..
+                           "mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
+                           "(negative = conservative).", seen_frames, em, es, worst_over, worst_under))
+io.write(md:text())
 if tg.out_dir() then
-  local f = assert(io.open(tg.output("table1.md"), "w"))
-  f:write(table.concat(md, "\n"), "\n")
-  f:close()
+  md:write(tg.output("table1.md"))
+  local f
   local js = { '{\n  "setup": "' .. setup .. '",\n  "frame_sets": ' .. t.total.count .. ',\n  "rows": [' }
   for i, r in ipairs(rows) do
     js[#js + 1] = string.format('    {"stage": "%s", "mean_ms": %.6f, "std_ms": %.6f}%s', r[1], r[2], r[3], i < #rows and "," or "")

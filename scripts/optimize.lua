@@ -106,25 +106,25 @@ function M.main(opts)
   local pops = {}
   for i, s in ipairs(sets) do pops[i] = s.params end
   local results = tg.evaluate(pops, { threads = opts.threads })
-  local md = { "| set | " .. table.concat(subtask_names, " | ") .. " | f | " .. (function()
-    local n = {}
-    for _, g in ipairs(genes) do n[#n + 1] = g.name end
-    return table.concat(n, " | ")
-  end)() .. " |" }
-  md[2] = string.rep("|---", #subtask_names + 2 + #genes) .. "|"
-  local json = {}
+  local header = { "set" }
+  for _, n in ipairs(subtask_names) do header[#header + 1] = n end
+  header[#header + 1] = "f"
+  for _, g in ipairs(genes) do header[#header + 1] = g.name end
+  local rows, json = {}, {}
   for i, s in ipairs(sets) do
     local r = results[i]
     local cells = { s.name }
     for _, n in ipairs(subtask_names) do cells[#cells + 1] = string.format("%.4f", r.subtasks and r.subtasks[n] or 0) end
     cells[#cells + 1] = string.format("%.4f", r.f)
     for _, g in ipairs(genes) do cells[#cells + 1] = string.format("%.3f", s.params[g.name]) end
-    md[#md + 1] = "| " .. table.concat(cells, " | ") .. " |"
+    rows[i] = cells
     json[i] = { name = s.name, parameters = s.params, result = r }
   end
-  ser.write(out .. "/table2.md", table.concat(md, "\n") .. "\n")
+  local md = tg.markdown()
+  md:table(header, rows)
+  md:write(out .. "/table2.md")
   ser.write(out .. "/table2.json", ser.json(json) .. "\n")
-  print(table.concat(md, "\n"))
+  io.write(md:text())
 
   -- Plots: fitness per generation, the task weights of the best, the best's trace.
   local gx, fmax, fmean, ws, wk = {}, {}, {}, {}, {}
