@@ -6,8 +6,11 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <type_traits>
+
+#include "core/error.h"
 
 namespace tg::app {
 
@@ -22,6 +25,19 @@ std::optional<T> parse_number(std::string_view text) {
   return v;
 }
 
+recorded::PerceiveOptions perceive_options(const Command& cmd) {
+  recorded::PerceiveOptions o;
+  o.inputs = cmd.inputs;
+  o.background = cmd.background;
+  o.intrinsics = cmd.intrinsics;
+  o.trajectory = cmd.trajectory;
+  o.depth_scale = cmd.depth_scale;
+  o.independent = cmd.independent;
+  o.cameras = cmd.cameras;
+  o.out_dir = cmd.out_dir;
+  return o;
+}
+
 template std::optional<int> parse_number<int>(std::string_view);
 template std::optional<std::uint64_t> parse_number<std::uint64_t>(std::string_view);
 template std::optional<double> parse_number<double>(std::string_view);
@@ -32,8 +48,10 @@ namespace {
 
 int integer_in(const std::string& opt, const std::string& v, int lo, int hi) {
   const std::optional<int> n = parse_number<int>(v);
+  const bool any = lo == std::numeric_limits<int>::min() && hi == std::numeric_limits<int>::max();
   if (!n || *n < lo || *n > hi)
-    usage_error(opt + " expects an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'");
+    usage_error(opt + " expects an integer" + (any ? "" : " from " + std::to_string(lo) + " to " + std::to_string(hi)) + ", got '" + v +
+                "'");
   return *n;
 }
 
@@ -405,17 +423,17 @@ class Cli {
     a.add_option_function<std::string>(
          "--depth-scale",
          [this](const std::string& v) {
-           const std::optional<double> s = parse_number<double>(v);
-           if (!s || !(*s > 0))
-             usage_error("--depth-scale expects a number > 0 (units per metre, 1000 for millimetres), got '" + v + "'");
-           cmd_.depth_scale = *s;
+           cmd_.depth_scale = parse_number<double>(v);
+           if (!cmd_.depth_scale) usage_error("--depth-scale expects a number, got '" + v + "'");
          },
          "Depth units per metre (default: the intrinsics' depth_scale, else 1000).")
         ->type_name("S");
     a.add_option("--trajectory", cmd_.trajectory, "Camera poses per frame (a .log trajectory).")->type_name("FILE.log");
     repeated(a.add_option("--background", cmd_.background, "Background frames (files or a folder; repeatable).")
                  ->type_name("FILE.png"));
-    add_integer(a, "--cameras", cmd_.cameras, 1, 16, "Take the PNGs N at a time as frame sets of N cameras (default 1).");
+    // Its range is recorded::validate's, reported in tg.perceive's words (check()).
+    add_integer(a, "--cameras", cmd_.cameras, std::numeric_limits<int>::min(), std::numeric_limits<int>::max(),
+                "Take the PNGs N at a time as frame sets of N cameras (1..16, default 1).");
     a.add_flag("--independent", cmd_.independent, "Perceive each frame on its own (no tracking between frames).");
     add_sets(a, "A tg.perception option (voxel, tolerance, ...) as NAME=NUMBER (repeatable).");
     add_quiet(a);
@@ -423,6 +441,13 @@ class Cli {
 
   // The checks that tie options together, after the options' own.
   void check(const Table& t) {
+    if (t.kind == Command::Kind::Perceive) {
+      try {
+        recorded::validate(perceive_options(cmd_));
+      } catch (const Error& e) {
+        usage_error(e.what());
+      }
+    }
     for (const std::string& set : cmd_.sets)
       if (set.find('=') == std::string::npos || set[0] == '=') usage_error("--set " + set + ": expected NAME=VALUE");
     if (t.kind == Command::Kind::Run) {

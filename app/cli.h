@@ -6,6 +6,8 @@
 #include <string_view>
 #include <vector>
 
+#include "recorded/perceive.h"
+
 namespace tg::app {
 
 struct Command {
@@ -39,7 +41,7 @@ struct Command {
   // perceive: recorded frames (depth .png / .pcd) in, clusters and volumes out (--out)
   std::vector<std::string> inputs, background;
   std::string intrinsics, trajectory;
-  double depth_scale = 0.0;
+  std::optional<double> depth_scale;  // none: the intrinsics' own
   bool independent = false;
   int cameras = 1;
 };
@@ -50,6 +52,8 @@ struct UsageError {
 };
 
 Command parse_command_line(const std::vector<std::string>& args);
+// The options of `twinguard perceive` (without its --set parameters), as tg.perceive takes them.
+recorded::PerceiveOptions perceive_options(const Command& cmd);
 // The help, generated from the option tables: the overview of all commands, or one command's
 // options (`topic` = "run", "optimize", ...).
 std::string usage_text(const std::string& topic = "");

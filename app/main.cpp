@@ -176,15 +176,7 @@ int plot(const tg::app::Command& cmd) {
 }
 
 int perceive(const tg::app::Command& cmd) {
-  tg::recorded::PerceiveOptions o;
-  o.inputs = cmd.inputs;
-  o.background = cmd.background;
-  o.intrinsics = cmd.intrinsics;
-  o.trajectory = cmd.trajectory;
-  o.depth_scale = cmd.depth_scale;
-  o.independent = cmd.independent;
-  o.cameras = cmd.cameras;
-  o.out_dir = cmd.out_dir;
+  tg::recorded::PerceiveOptions o = tg::app::perceive_options(cmd);
   if (fs::exists(o.out_dir) && !fs::is_directory(o.out_dir)) {
     std::cerr << "twinguard: --out " << o.out_dir << " exists and is not a folder\n";
     return 2;

@@ -25,7 +25,7 @@ local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc 
 local setup = tg.param("setup", { default = "three", choices = { "three", "single" },
                                   doc = "cameras: three 320 x 240 or one 640 x 480 (paper 4.2.2)" })
 local noise = tg.param("noise", { default = true, doc = "sensor noise model on the cameras" })
-local humans = tg.param("humans", { default = 1, min = 0, max = 3, integer = true,
+local humans = tg.param("humans", { default = 1, min = 0, max = 3,
                                     doc = "people: the first blocks the left arm, the others walk past" })
 local path = tg.param("path", { default = "front", choices = { "front", "left", "diagonal" },
                                 doc = "where the worker comes from" })
@@ -39,10 +39,10 @@ local params_file = tg.param("params_file", { default = "", doc = "JSON with a '
 local compare = tg.param("compare", { default = true,
   doc = "also run the other parameter set (no video) for the Fig. 14b comparison" })
 local video = tg.param("video", { default = true, doc = "write coexistence.mp4 (with --out)" })
-local screens = tg.param("screens", { default = 6, min = 0, max = 100, integer = true, doc = "screenshots in screens/" })
+local screens = tg.param("screens", { default = 6, min = 0, max = 100, doc = "screenshots in screens/" })
 local inflate = tg.param("inflate", { default = 0.05, min = 0, max = 0.5,
   doc = "margin (m) added to every perceived volume: sensor noise plus a hand's travel over a frame and the tracking lag" })
-local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, integer = true, doc = "trace row every N steps" })
+local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
 
 -- The parameter sets.
 local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }

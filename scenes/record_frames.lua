@@ -11,7 +11,7 @@
 local dual_arm = require("dual_arm")
 local cameras = require("cameras")
 
-local sets = tg.param("background_sets", { default = 5, min = 1, max = 50, integer = true,
+local sets = tg.param("background_sets", { default = 5, min = 1, max = 50,
                                            doc = "frame sets of the empty cell" })
 local noise = tg.param("noise", { default = true, doc = "sensor noise model on the cameras" })
 

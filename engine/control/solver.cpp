@@ -14,6 +14,13 @@ void validate(const SolverParams& p) {
     throw Error("solver: zero_tol must be in (0, 1e-3)");
 }
 
+SolverParams::Damping parse_damping(const std::string& name) {
+  if (name == "smallest") return SolverParams::Damping::Smallest;
+  if (name == "each") return SolverParams::Damping::Each;
+  throw Error("damping must be \"smallest\" (Eq. 7: one delta from the smallest singular value) "
+              "or \"each\" (every singular value below eps damped on its own), not \"" + name + "\"");
+}
+
 DampedSolver::DampedSolver(int dof) : dof_(dof) {
   if (dof < 1 || dof > kMaxDof) throw Error("solver: " + std::to_string(dof) + " joints, at most " + std::to_string(kMaxDof));
   A_.resize(kMaxRows, dof_);

@@ -6,6 +6,8 @@
 // interact (the two arms, when no task couples them) form separate blocks, each solved and
 // damped on its own: one arm near a singularity does not slow the other. All storage is
 // fixed-capacity: solving allocates nothing.
+#include <string>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
@@ -39,6 +41,8 @@ struct SolverParams {
   enum class Damping { Smallest, Each } damping = Damping::Smallest;
 };
 void validate(const SolverParams& p);
+// "smallest" or "each"; tg::Error explaining both for anything else.
+SolverParams::Damping parse_damping(const std::string& name);
 
 struct SolverReport {
   int rows = 0;               // stacked rows with non-zero weight

@@ -202,7 +202,7 @@ class InfoCache {
     auto it = cache_.find(path);
     if (it == cache_.end()) {
       CameraInfo info = read_camera_info(path);
-      if (o_.depth_scale > 0) info.depth_scale = o_.depth_scale;
+      if (o_.depth_scale) info.depth_scale = *o_.depth_scale;
       it = cache_.emplace(path, std::move(info)).first;
     }
     return it->second;
@@ -215,10 +215,20 @@ class InfoCache {
 
 }  // namespace
 
-PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
+void validate(const PerceiveOptions& o) {
   if (o.inputs.empty()) throw Error("perceive: no input files (depth .png or .pcd)");
   if (o.out_dir.empty()) throw Error("perceive: needs an output folder");
-  if (!(std::isfinite(o.depth_scale) && o.depth_scale >= 0)) throw Error("perceive: depth scale must be a number > 0");
+  if (o.cameras < 1 || o.cameras > 16) throw Error("perceive: cameras must be 1..16, got " + std::to_string(o.cameras));
+  if (o.depth_scale && !(std::isfinite(*o.depth_scale) && *o.depth_scale > 0)) {
+    char got[32];
+    std::snprintf(got, sizeof got, "%g", *o.depth_scale);
+    throw Error(std::string("perceive: depth_scale must be a number > 0 (units per metre, 1000 for millimetres), got ") + got);
+  }
+  perception::validate(o.params);
+}
+
+PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
+  validate(o);
   for (const std::string& in : o.inputs) {
     const std::string e = lower_extension(in);
     if (e != ".png" && e != ".pcd") throw Error(in + ": unknown input type '" + e + "' (give depth .png or .pcd files)");
@@ -240,7 +250,6 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     background.push_back(b);
   }
   const int N = o.cameras;
-  if (N < 1 || N > 16) throw Error("perceive: cameras must be 1..16, got " + std::to_string(N));
   const std::size_t n = static_cast<std::size_t>(N);
   if (N > 1) {
     for (const std::string& in : o.inputs)

@@ -2,6 +2,7 @@
 // The perception chain on recorded data (`twinguard perceive`, tg.perceive): depth PNGs and
 // PCD clouds in, per frame the clusters (PCD and PLY, coloured and labelled), the volumes
 // (JSON) and an image of both over the depth frame (or a top view of a cloud) out.
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -14,7 +15,7 @@ namespace tg::recorded {
 struct PerceiveOptions {
   std::vector<std::string> inputs;      // depth PNGs and PCD files, one frame each, in order
   std::string intrinsics;               // JSON for every PNG without an X.json beside it
-  double depth_scale = 0.0;             // > 0: units per metre, overriding the JSON's
+  std::optional<double> depth_scale;    // units per metre, overriding the JSON's
   std::string trajectory;               // Redwood .log: the pose of the k-th depth frame
   std::vector<std::string> background;  // depth PNGs of the scene without the obstacles (or folders of them)
   bool independent = false;             // frames are unrelated: no tracking from one to the next
@@ -42,7 +43,12 @@ struct PerceiveResult {
   perception::PerceptionTimings timings;
 };
 
-// Runs the chain over the inputs and writes the files. tg::Error for bad input (a missing
+// The rules of the options themselves, as the command line and tg.perceive report them: inputs
+// and an output folder given, cameras 1..16, a depth scale > 0 when given, the perception
+// parameters (perception::validate). tg::Error naming the first that fails.
+void validate(const PerceiveOptions& options);
+
+// Runs the chain over the inputs (after validate) and writes the files. tg::Error for bad input (a missing
 // file, wrong bit depth, sizes that do not match, missing intrinsics, a corrupt PCD).
 PerceiveResult perceive(const PerceiveOptions& options, std::ostream* log);
 

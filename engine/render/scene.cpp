@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/error.h"
+
 namespace tg::render {
 namespace {
 
@@ -16,6 +18,13 @@ void add_quad(MeshData& m, const Eigen::Vector3f& a, const Eigen::Vector3f& b, c
 }
 
 }  // namespace
+
+void validate(const Intrinsics& K) {
+  if (K.width < 1 || K.height < 1 || K.width > 8192 || K.height > 8192)
+    throw Error("camera: width and height must be 1..8192, got " + std::to_string(K.width) + " x " + std::to_string(K.height));
+  if (!(K.fx > 0 && K.fy > 0 && K.near_m > 0 && K.far_m > K.near_m))
+    throw Error("camera: needs fx, fy > 0 and 0 < near < far");
+}
 
 MeshData box_mesh(const Vec3& size) {
   MeshData m;

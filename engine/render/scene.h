@@ -48,6 +48,8 @@ struct Intrinsics {
   double fx = 290.0, fy = 290.0, cx = 159.5, cy = 119.5;
   double near_m = 0.1, far_m = 10.0;
 };
+// tg::Error unless 1 <= width, height <= 8192, fx, fy > 0 and 0 < near < far.
+void validate(const Intrinsics& K);
 
 // Images of one view: row-major, row 0 at the top. Depth is metric (m) along the optical axis,
 // 0 where nothing was hit.

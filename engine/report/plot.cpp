@@ -60,9 +60,16 @@ void vertical_label(cv::Mat& img, const std::string& label, const cv::Rect& area
   rot.copyTo(img(cv::Rect(x0, area.y, 30, area.height)));
 }
 
+void check_size(const char* what, int width, int height) {
+  if (width < 200 || height < 200 || width > 8192 || height > 8192)
+    throw Error(std::string(what) + ": width and height must be 200..8192 px, got " + std::to_string(width) + " x " +
+                std::to_string(height));
+}
+
 }  // namespace
 
 void write_png(const Plot& plot, const std::string& path) {
+  check_size("plot", plot.width, plot.height);
   Range xr, yl, yr;
   bool any_right = false;
   for (const Series& s : plot.series) {
@@ -170,6 +177,7 @@ cv::Scalar ramp(double t) {
 }  // namespace
 
 void write_png(const Heatmap& map, const std::string& path) {
+  check_size("heatmap", map.width, map.height);
   const std::size_t nx = map.x.size(), ny = map.y.size();
   if (nx == 0 || ny == 0 || map.values.size() != ny)
     throw Error("heatmap '" + map.title + "': needs " + std::to_string(ny) + " rows of " + std::to_string(nx) + " values");

@@ -20,8 +20,8 @@ struct Plot {
   int width = 900, height = 540;
 };
 
-// tg::Error when the file cannot be written, a series has x and y of different lengths, or
-// there is nothing finite to draw.
+// tg::Error when the file cannot be written, the size is outside 200..8192 px, a series has x
+// and y of different lengths, or there is nothing finite to draw.
 void write_png(const Plot& plot, const std::string& path);
 
 // A heatmap of values[iy][ix] over the grid x[ix], y[iy], with a colour bar and labelled

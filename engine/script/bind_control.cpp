@@ -22,108 +22,143 @@ struct ControllerBox {
 
 ControllerBox& check_box(lua_State* L, int i) { return *static_cast<ControllerBox*>(luaL_checkudata(L, i, kController)); }
 
-// A gain: a number for every axis, or a list of n values.
-template <int N>
-Eigen::Matrix<double, N, 1> get_gain(lua_State* L, int table, const char* key, const Eigen::Matrix<double, N, 1>& fallback,
-                                     const std::string& fn) {
-  const int t = lua_getfield(L, table, key);
-  Eigen::Matrix<double, N, 1> v = fallback;
-  if (t == LUA_TNUMBER) {
-    v.setConstant(lua_tonumber(L, -1));
-  } else if (t == LUA_TTABLE) {
-    const std::string what = fn + " " + key;
-    v = check_vector(L, -1, N, what.c_str());
-  } else if (t != LUA_TNIL) {
+// The name of a task table, read before its options (the function's name in messages carries it).
+std::string task_name(lua_State* L, int table) {
+  if (lua_getfield(L, table, "name") == LUA_TSTRING) {
+    std::string name = lua_tostring(L, -1);
     lua_pop(L, 1);
-    throw Error(fn + ": " + key + " must be a number or a list of " + std::to_string(N) + " numbers");
+    return name;
   }
   lua_pop(L, 1);
-  return v;
+  return "";
 }
 
-int link_arg(lua_State* L, const world::Model& m, int table, const char* key, const std::string& fn) {
-  const std::string name = get_string(L, table, key, "", fn.c_str());
-  if (name.empty()) throw Error(fn + ": needs " + key + " (a link name)");
+int link_arg(const Options& o, const world::Model& m, const char* key) {
+  const std::string name = o.string(key);
+  if (name.empty()) throw Error(std::string(o.fn()) + ": needs " + key + " (a link name)");
   return m.link_index(name);
 }
 
-Pose pose_field(lua_State* L, int table, const char* key, const std::string& fn) {
-  if (lua_getfield(L, table, key) != LUA_TTABLE) {
-    lua_pop(L, 1);
-    throw Error(fn + ": needs " + key + " (a pose {xyz =, rpy = | quat =})");
-  }
-  const Pose X = get_pose(L, lua_gettop(L), fn.c_str());
-  lua_pop(L, 1);
-  return X;
-}
+// The reference of a pose task: a kind and the keys of that kind.
+constexpr Option kReferenceKind[] = {
+    {"kind", Opt::String, "fixed, step, waypoints or circle", 0, "fixed"},
+};
+constexpr Option kStepReference[] = {
+    {"before", Opt::Pose, "the pose before t (required)"},
+    {"after", Opt::Pose, "the pose from t on (required)"},
+    {"t", Opt::Number, "time of the step (s)"},
+};
+constexpr Option kWaypointsReference[] = {
+    {"poses", Opt::Table, "the poses, in order (required)"},
+    {"times", Opt::Numbers, "the time of each pose (s), as many as poses"},
+};
+constexpr Option kCircleReference[] = {
+    {"start", Opt::Pose, "the pose the circle starts at (required)"},
+    {"normal", Opt::Vec3, "normal of the circle's plane (default {1, 0, 0})"},
+    {"radius", Opt::Number, "m", 0.1},
+    {"period", Opt::Number, "s per turn", 10.0},
+    {"phase", Opt::Number, "rad at t = 0"},
+};
 
 // reference = {kind = "fixed" | "step" | "waypoints" | "circle", ...}
-control::MotionGenerator get_reference(lua_State* L, int table, const std::string& fn) {
-  if (lua_getfield(L, table, "reference") != LUA_TTABLE) {
-    lua_pop(L, 1);
-    throw Error(fn + ": needs reference = {kind = \"fixed\" | \"step\" | \"waypoints\" | \"circle\", ...}");
+control::MotionGenerator get_reference(const Options& task) {
+  const std::string fn = std::string(task.fn()) + " reference";
+  if (task.push("reference") != LUA_TTABLE) {
+    lua_pop(task.state(), 1);
+    throw Error(std::string(task.fn()) + ": needs reference = {kind = \"fixed\" | \"step\" | \"waypoints\" | \"circle\", ...}");
   }
+  lua_State* L = task.state();
   const int r = lua_gettop(L);
-  const std::string kind = get_string(L, r, "kind", "fixed", fn.c_str());
+  const std::string kind = get_string(L, r, "kind", kReferenceKind[0].text, fn.c_str());  // picks the keys below
   control::MotionGenerator g;
   if (kind == "fixed") {
-    g = control::FixedPose{get_pose(L, r, fn.c_str())};
+    g = control::FixedPose{Options(L, r, fn, {kReferenceKind, kPoseOptions}).pose()};
   } else if (kind == "step") {
+    const Options o(L, r, fn, {kReferenceKind, kStepReference});
     control::StepInput s;
-    s.before = pose_field(L, r, "before", fn);
-    s.after = pose_field(L, r, "after", fn);
-    s.t_step = get_number(L, r, "t", 0.0, fn.c_str());
+    s.before = o.pose("before");
+    s.after = o.pose("after");
+    s.t_step = o.number("t");
     g = s;
   } else if (kind == "waypoints") {
+    const Options o(L, r, fn, {kReferenceKind, kWaypointsReference});
     control::Waypoints w;
-    if (lua_getfield(L, r, "poses") != LUA_TTABLE) throw Error(fn + ": waypoints need poses = {...}");
+    if (o.push("poses") != LUA_TTABLE) throw Error(std::string(task.fn()) + ": waypoints need poses = {...}");
     const int n = static_cast<int>(luaL_len(L, -1));
     for (int i = 1; i <= n; ++i) {
       lua_geti(L, -1, i);
-      w.poses.push_back(get_pose(L, lua_gettop(L), fn.c_str()));
+      w.poses.push_back(Options(L, -1, fn + " poses[" + std::to_string(i) + "]", kPoseOptions).pose());
       lua_pop(L, 1);
     }
     lua_pop(L, 1);
-    lua_getfield(L, r, "times");
-    const VecX times = check_vector(L, -1, static_cast<int>(w.poses.size()), (fn + " times").c_str());
-    lua_pop(L, 1);
-    w.times.assign(times.data(), times.data() + times.size());
+    if (!o.has("times")) throw Error(fn + ": waypoints need times = {...}, one per pose");
+    w.times = o.numbers("times");
+    if (w.times.size() != w.poses.size())
+      throw Error(fn + " times: expected " + std::to_string(w.poses.size()) + " numbers, got " + std::to_string(w.times.size()));
     g = w;
   } else if (kind == "circle") {
-    const Pose start = pose_field(L, r, "start", fn);
-    const Vec3 normal = get_vec3(L, r, "normal", Vec3::UnitX(), fn.c_str());
+    const Options o(L, r, fn, {kReferenceKind, kCircleReference});
+    const Pose start = o.pose("start");
+    const Vec3 normal = o.vec3("normal", Vec3::UnitX());
     if (normal.norm() < 1e-9) throw Error(fn + ": circle normal must be non-zero");
-    control::Circle c = control::circle_from(start, normal, get_number(L, r, "radius", 0.1, fn.c_str()),
-                                             get_number(L, r, "period", 10.0, fn.c_str()));
-    c.phase = get_number(L, r, "phase", 0.0, fn.c_str());
+    control::Circle c = control::circle_from(start, normal, o.number("radius"), o.number("period"));
+    c.phase = o.number("phase");
     g = c;
   } else {
-    throw Error(fn + ": reference kind '" + kind + "' is not one of fixed, step, waypoints, circle");
+    throw Error(std::string(task.fn()) + ": reference kind '" + kind + "' is not one of fixed, step, waypoints, circle");
   }
   lua_pop(L, 1);
   return g;
 }
 
+constexpr Option kControllerOptions[] = {
+    {"eps", Opt::Number, "singular value below which damping starts (Eq. 7)"},
+    {"lambda_max", Opt::Number, "damping as the singular value reaches zero (Eq. 7)"},
+    {"damping", Opt::String, "smallest (the paper's) or each", 0, "smallest"},
+    {"weight_outputs", Opt::Bool, "weighted least squares W (J u - y) (false: W J u = y as printed)"},
+    {"position_margin", Opt::Number, "rad kept from the joint limits"},
+    {"velocity_scale", Opt::Number, "fraction of the joint speed limits"},
+};
+
+// Keys of the pose and keep-parallel tasks (gains: a number for every axis or a list of 6).
+constexpr Option kPoseTaskOptions[] = {
+    {"name", Opt::String, "the task's name (ctl:set, ctl:report)"},
+    {"link", Opt::String, "the controlled link (required)"},
+    {"reference", Opt::Table, "the motion {kind = fixed | step | waypoints | circle, ...} (required)"},
+    {"kp", Opt::Gain, "proportional gain per axis (Eq. 1)"},
+    {"ybar", Opt::Gain, "saturation of the output per axis"},
+    {"w", Opt::Gain, "task weight per axis"},
+};
+constexpr Option kKeepParallelOptions[] = {
+    {"name", Opt::String, "the task's name"},
+    {"link", Opt::String, "the controlled link (required)"},
+    {"other", Opt::String, "the link it keeps parallel to (required)"},
+    {"kp", Opt::Gain, "proportional gain per axis"},
+    {"ybar", Opt::Gain, "saturation of the output per axis"},
+    {"w", Opt::Gain, "task weight per axis"},
+};
+constexpr Option kAvoidanceOptions[] = {
+    {"name", Opt::String, "the task's name"},
+    {"robot", Opt::String, "every moving link of this robot"},
+    {"links", Opt::Strings, "these links (with or instead of robot)"},
+    {"kp", Opt::Gain, "gain per axis (Eq. 2-4)"},
+    {"ybar", Opt::Gain, "saturation per axis"},
+    {"d0", Opt::Number, "activation distance (m)"},
+    {"alpha", Opt::Number, "steepness of S(d) (Eq. 3)"},
+};
+
 // tg.controller(model, {eps, lambda_max, damping = "smallest"|"each", weight_outputs,
 // position_margin, velocity_scale}) -> Controller
 int l_controller(lua_State* L) {
   auto model = lua_check_model(L, 1);
+  const Options o(L, 2, "tg.controller", kControllerOptions);
   control::ControllerParams p;
-  if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TTABLE);
-    const char* fn = "tg.controller";
-    check_keys(L, 2, {"eps", "lambda_max", "damping", "weight_outputs", "position_margin", "velocity_scale"}, fn);
-    const std::string damping = get_string(L, 2, "damping", "smallest", fn);
-    if (damping == "each") p.solver.damping = control::SolverParams::Damping::Each;
-    else if (damping != "smallest")
-      throw Error(std::string(fn) + ": damping must be \"smallest\" (Eq. 7: one delta from the smallest singular value) "
-                  "or \"each\" (every singular value below eps damped on its own), not \"" + damping + "\"");
-    p.solver.eps = get_number(L, 2, "eps", p.solver.eps, fn);
-    p.solver.lambda_max = get_number(L, 2, "lambda_max", p.solver.lambda_max, fn);
-    p.solver.weight_outputs = get_bool(L, 2, "weight_outputs", p.solver.weight_outputs, fn);
-    p.limits.position_margin = get_number(L, 2, "position_margin", p.limits.position_margin, fn);
-    p.limits.velocity_scale = get_number(L, 2, "velocity_scale", p.limits.velocity_scale, fn);
-  }
+  p.solver.damping = o.parse("damping", control::parse_damping);
+  p.solver.eps = o.number("eps", p.solver.eps);
+  p.solver.lambda_max = o.number("lambda_max", p.solver.lambda_max);
+  p.solver.weight_outputs = o.boolean("weight_outputs", p.solver.weight_outputs);
+  p.limits.position_margin = o.number("position_margin", p.limits.position_margin);
+  p.limits.velocity_scale = o.number("velocity_scale", p.limits.velocity_scale);
   control::validate(p);
   void* mem = lua_newuserdatauv(L, sizeof(ControllerBox), 0);
   ControllerBox* box = new (mem) ControllerBox();
@@ -139,13 +174,13 @@ int ctl_pose_task(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   control::PoseTaskSpec s;
-  s.name = get_string(L, 2, "name", "", "ctl:pose_task");
-  const std::string fn = "ctl:pose_task('" + s.name + "')";
-  s.link = link_arg(L, *b.model, 2, "link", fn);
-  s.reference = get_reference(L, 2, fn);
-  s.kp = get_gain<6>(L, 2, "kp", s.kp, fn);
-  s.ybar = get_gain<6>(L, 2, "ybar", s.ybar, fn);
-  s.w = get_gain<6>(L, 2, "w", s.w, fn);
+  s.name = task_name(L, 2);
+  const Options o(L, 2, "ctl:pose_task('" + s.name + "')", kPoseTaskOptions);
+  s.link = link_arg(o, *b.model, "link");
+  s.reference = get_reference(o);
+  s.kp = o.gain<6>("kp", s.kp);
+  s.ybar = o.gain<6>("ybar", s.ybar);
+  s.w = o.gain<6>("w", s.w);
   lua_pushinteger(L, b.ctl->add_pose_task(s) + 1);
   return 1;
 }
@@ -155,13 +190,13 @@ int ctl_keep_parallel(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   control::KeepParallelSpec s;
-  s.name = get_string(L, 2, "name", "", "ctl:keep_parallel");
-  const std::string fn = "ctl:keep_parallel('" + s.name + "')";
-  s.link = link_arg(L, *b.model, 2, "link", fn);
-  s.other = link_arg(L, *b.model, 2, "other", fn);
-  s.kp = get_gain<6>(L, 2, "kp", s.kp, fn);
-  s.ybar = get_gain<6>(L, 2, "ybar", s.ybar, fn);
-  s.w = get_gain<6>(L, 2, "w", s.w, fn);
+  s.name = task_name(L, 2);
+  const Options o(L, 2, "ctl:keep_parallel('" + s.name + "')", kKeepParallelOptions);
+  s.link = link_arg(o, *b.model, "link");
+  s.other = link_arg(o, *b.model, "other");
+  s.kp = o.gain<6>("kp", s.kp);
+  s.ybar = o.gain<6>("ybar", s.ybar);
+  s.w = o.gain<6>("w", s.w);
   lua_pushinteger(L, b.ctl->add_keep_parallel(s) + 1);
   return 1;
 }
@@ -171,20 +206,12 @@ int ctl_avoidance(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   control::AvoidSpec s;
-  s.name = get_string(L, 2, "name", "", "ctl:avoidance");
+  s.name = task_name(L, 2);
   const std::string fn = "ctl:avoidance('" + s.name + "')";
+  const Options o(L, 2, fn, kAvoidanceOptions);
   const world::Model& m = *b.model;
-  if (lua_getfield(L, 2, "links") == LUA_TTABLE) {
-    const int n = static_cast<int>(luaL_len(L, -1));
-    for (int i = 1; i <= n; ++i) {
-      lua_geti(L, -1, i);
-      if (!lua_isstring(L, -1)) throw Error(fn + ": links must be link names");
-      s.links.push_back(m.link_index(lua_tostring(L, -1)));
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
-  const std::string robot = get_string(L, 2, "robot", "", fn.c_str());
+  for (const std::string& link : o.strings("links")) s.links.push_back(m.link_index(link));
+  const std::string robot = o.string("robot");
   if (!robot.empty()) {
     const int r = m.find_robot(robot);
     if (r < 0) throw Error(fn + ": unknown robot '" + robot + "'");
@@ -192,10 +219,10 @@ int ctl_avoidance(lua_State* L) {
       if (std::find(s.links.begin(), s.links.end(), link) == s.links.end()) s.links.push_back(link);
   }
   if (s.links.empty()) throw Error(fn + ": needs robot = NAME or links = {...}");
-  s.kp = get_gain<3>(L, 2, "kp", s.kp, fn);
-  s.ybar = get_gain<3>(L, 2, "ybar", s.ybar, fn);
-  s.d0 = get_number(L, 2, "d0", s.d0, fn.c_str());
-  s.alpha = get_number(L, 2, "alpha", s.alpha, fn.c_str());
+  s.kp = o.gain<3>("kp", s.kp);
+  s.ybar = o.gain<3>("ybar", s.ybar);
+  s.d0 = o.number("d0", s.d0);
+  s.alpha = o.number("alpha", s.alpha);
   lua_pushinteger(L, b.ctl->add_avoidance(s) + 1);
   return 1;
 }
@@ -218,6 +245,11 @@ std::vector<geometry::Volume> volume_list(lua_State* L, int index, const char* w
   return out;
 }
 
+constexpr Option kUpdateOptions[] = {
+    {"refresh", Opt::Bool, "new distances this cycle (false: the last cycle's, a sensor-rate hold)", 1},
+    {"delay", Opt::Integer, "cycles of sensor latency"},
+};
+
 // ctl:update(sim, [obstacles], [{refresh = true, delay = 0}]) -> u: one cycle (the distance and
 // control stages of the step, by hand); also commands the simulation.
 int ctl_update(lua_State* L) {
@@ -226,21 +258,15 @@ int ctl_update(lua_State* L) {
   if (s.model_ptr() != b.model) throw Error("ctl:update: the simulation belongs to another model");
   b.obstacles.clear();
   if (!lua_isnoneornil(L, 3)) b.obstacles = volume_list(L, 3, "ctl:update obstacle");
-  // refresh = false reuses the last cycle's distance information (a sensor-rate hold).
-  bool refresh = true;
-  int delay = 0;
-  if (!lua_isnoneornil(L, 4)) {
-    luaL_checktype(L, 4, LUA_TTABLE);
-    check_keys(L, 4, {"refresh", "delay"}, "ctl:update");
-    refresh = get_bool(L, 4, "refresh", true, "ctl:update");
-    delay = static_cast<int>(get_number(L, 4, "delay", 0, "ctl:update"));
-    if (delay < 0 || delay > 10000) throw Error("ctl:update: delay must be between 0 and 10000 cycles");
-  }
-  if (refresh) {
+  const Options o(L, 4, "ctl:update", kUpdateOptions);
+  twin::ControlSetup setup;  // the delay rule of an attached controller
+  setup.delay = o.integer("delay");
+  twin::validate(setup);
+  if (o.boolean("refresh")) {
     ScopedStage stage(s.timings(), Stage::Distance);
     b.channel->measure(s, b.obstacles);
   }
-  const VecX& u = b.channel->control(s, delay);
+  const VecX& u = b.channel->control(s, setup.delay);
   push_vector(L, u.data(), static_cast<int>(u.size()));
   return 1;
 }
@@ -277,6 +303,12 @@ struct RunRecorder : twin::Recorder {
   }
 };
 
+constexpr Option kRunOptions[] = {
+    {"obstacles", Opt::Table, "known obstacle volumes, fixed for the run"},
+    {"record", Opt::Strings, "links whose positions are recorded"},
+    {"every", Opt::Integer, "steps between recorded rows", 1, "", 1},
+};
+
 // ctl:run(sim, duration, {obstacles = {...}, record = {link names}, every = 1}) -> recording:
 // the twin's step for `duration` with this controller attached to the simulation and the given
 // obstacles known (fixed for the run); what tuning episodes use. Returns {t = {...}, links = {name
@@ -294,25 +326,12 @@ int ctl_run(lua_State* L) {
   rec->ctl = b.ctl;
   std::vector<std::string> link_names;
   b.obstacles.clear();
-  if (!lua_isnoneornil(L, 4)) {
-    luaL_checktype(L, 4, LUA_TTABLE);
-    check_keys(L, 4, {"obstacles", "record", "every"}, fn);
-    if (lua_getfield(L, 4, "obstacles") == LUA_TTABLE) b.obstacles = volume_list(L, lua_gettop(L), "ctl:run obstacle");
-    lua_pop(L, 1);
-    if (lua_getfield(L, 4, "record") == LUA_TTABLE) {
-      const int n = static_cast<int>(luaL_len(L, -1));
-      for (int i = 1; i <= n; ++i) {
-        lua_geti(L, -1, i);
-        const std::string name = luaL_checkstring(L, -1);
-        rec->links.push_back(tw.model().link_index(name));
-        link_names.push_back(name);
-        lua_pop(L, 1);
-      }
-    }
-    lua_pop(L, 1);
-    rec->every = static_cast<long>(get_number(L, 4, "every", 1, fn));
-    if (rec->every < 1) throw Error("ctl:run: every must be >= 1");
-  }
+  const Options o(L, 4, fn, kRunOptions);
+  if (o.push("obstacles") == LUA_TTABLE) b.obstacles = volume_list(L, lua_gettop(L), "ctl:run obstacle");
+  lua_pop(L, 1);
+  link_names = o.strings("record");
+  for (const std::string& name : link_names) rec->links.push_back(tw.model().link_index(name));
+  rec->every = o.integer("every");
   const int ntask = b.ctl->task_count();
   const long long steps = std::llround(duration / tw.model().settings.dt());
   const std::size_t rows = static_cast<std::size_t>(steps / rec->every + 1);
@@ -418,6 +437,11 @@ int ctl_solver(lua_State* L) {
   return 1;
 }
 
+constexpr Option kAttachOptions[] = {
+    {"obstacles", Opt::Any, "a tg.perception of this simulation, or \"known\" (sim:set_obstacles; the default)"},
+    {"delay", Opt::Integer, "cycles of sensor latency"},
+};
+
 // sim:attach_controller(ctl, {obstacles = perc | "known", delay = 0}): the simulation's step runs
 // the controller's distance and control stages every cycle, on the perception's volumes or on the
 // known obstacles of sim:set_obstacles; sim:attach_controller(nil) detaches it.
@@ -428,12 +452,11 @@ int sim_attach_controller(lua_State* L) {
     return 0;
   }
   ControllerBox& b = check_box(L, 2);
-  opt_table(L, 3);
   const char* fn = "sim:attach_controller";
-  check_keys(L, 3, {"obstacles", "delay"}, fn);
+  const Options o(L, 3, fn, kAttachOptions);
   twin::ControlSetup setup;
   setup.source = twin::ControlSetup::Source::Known;
-  lua_getfield(L, 3, "obstacles");
+  o.push("obstacles");
   if (lua_isuserdata(L, -1)) {
     setup.source = twin::ControlSetup::Source::Perceived;
     setup.perception = lua_check_perception(L, lua_gettop(L));
@@ -441,11 +464,8 @@ int sim_attach_controller(lua_State* L) {
     throw Error(std::string(fn) + ": obstacles must be a tg.perception of this simulation or \"known\" (sim:set_obstacles)");
   }
   lua_pop(L, 1);
-  const double delay = get_number(L, 3, "delay", 0, fn);
-  if (!(delay >= 0 && delay <= 10000 && delay == std::floor(delay)))
-    throw Error(std::string(fn) + ": delay must be a whole number of cycles between 0 and 10000");
-  setup.delay = static_cast<int>(delay);
-  t.attach_controller(b.channel, setup);
+  setup.delay = o.integer("delay");
+  t.attach_controller(b.channel, setup);  // twin::validate(setup)
   return 0;
 }
 
@@ -466,6 +486,19 @@ struct MetricsBox {
 
 MetricsBox& check_metrics(lua_State* L, int i) { return *static_cast<MetricsBox*>(luaL_checkudata(L, i, kMetrics)); }
 
+constexpr Option kMetricsOptions[] = {
+    {"track", Opt::String, "the leading pose task (tracking error)"},
+    {"follow", Opt::String, "a second pose or keep-parallel task"},
+    {"avoid", Opt::Strings, "avoidance tasks (default: all of the controller's)"},
+    {"link", Opt::String, "the flange whose path is traced"},
+    {"warmup", Opt::Number, "s before tracking errors count"},
+    {"human_every", Opt::Integer, "steps between true human distance samples (0: none)"},
+    {"trace_every", Opt::Integer, "steps between trace rows (default 10)"},
+    {"calm_radius", Opt::Number, "m: nobody nearer counts as calm (default 1)"},
+    {"window", Opt::Integer, "steps after switching in which acceleration peaks count (default 20)"},
+    {"attach", Opt::Bool, "sample in every step's record stage (false: m:sample by hand)", 1},
+};
+
 // tg.metrics(sim, ctl, {track = task, follow = task, avoid = {tasks}, link = name, warmup = 0,
 // human_every = 0, trace_every = 10, calm_radius = 1, window = 20, attach = true}) -> Metrics:
 // the episode metrics of engine/tuning, sampled in every step's record stage (attach = false:
@@ -474,26 +507,18 @@ int l_metrics(lua_State* L) {
   const auto t = lua_check_twin_ptr(L, 1);
   ControllerBox& b = check_box(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);
-  const char* fn = "tg.metrics";
-  check_keys(L, 3, {"track", "follow", "avoid", "link", "warmup", "human_every", "trace_every", "calm_radius", "window", "attach"}, fn);
-  tuning::AvoidanceMetricsSpec spec;
-  spec.track_task = get_string(L, 3, "track", "", fn);
-  spec.follow_task = get_string(L, 3, "follow", "", fn);
-  if (lua_getfield(L, 3, "avoid") == LUA_TTABLE) {
-    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
-      lua_geti(L, -1, i);
-      spec.avoid_tasks.emplace_back(luaL_checkstring(L, -1));
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
-  spec.link = get_string(L, 3, "link", "", fn);
-  spec.warmup_s = get_number(L, 3, "warmup", 0.0, fn);
-  spec.human_every = static_cast<int>(get_number(L, 3, "human_every", 0, fn));
-  spec.trace_every = static_cast<int>(get_number(L, 3, "trace_every", 10, fn));
-  spec.calm_radius = get_number(L, 3, "calm_radius", 1.0, fn);
-  spec.window_steps = static_cast<int>(get_number(L, 3, "window", 20, fn));
-  const bool attach = get_bool(L, 3, "attach", true, fn);
+  const Options o(L, 3, "tg.metrics", kMetricsOptions);
+  tuning::AvoidanceMetricsSpec spec;  // its rules: tuning::AvoidanceMetrics
+  spec.track_task = o.string("track");
+  spec.follow_task = o.string("follow");
+  spec.avoid_tasks = o.strings("avoid");
+  spec.link = o.string("link");
+  spec.warmup_s = o.number("warmup", spec.warmup_s);
+  spec.human_every = o.integer("human_every", spec.human_every);
+  spec.trace_every = o.integer("trace_every", spec.trace_every);
+  spec.calm_radius = o.number("calm_radius", spec.calm_radius);
+  spec.window_steps = o.integer("window", spec.window_steps);
+  const bool attach = o.boolean("attach");
   auto rec = std::make_shared<tuning::AvoidanceMetrics>(t->model_ptr(), b.channel, spec);
   if (attach) t->attach_recorder(rec);
   void* mem = lua_newuserdatauv(L, sizeof(MetricsBox), 0);

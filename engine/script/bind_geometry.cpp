@@ -57,13 +57,24 @@ void push_volume(lua_State* L, const geometry::Volume& v) {
   lua_setfield(L, -2, "radius");
 }
 
-geometry::FitParams check_fit(lua_State* L, int index, const char* fn) {
+// Algorithm 1's parameters (defaults: geometry::FitParams).
+constexpr Option kFitOptions[] = {
+    {"r_init", Opt::Number, "initial radius (m)"},
+    {"r_step", Opt::Number, "radius step per pass (m)"},
+    {"n_max", Opt::Integer, "most points in the volume"},
+};
+
+constexpr Option kTrackOptions[] = {
+    {"match_distance", Opt::Number, "a cluster within this of a track's centroid continues it (m)"},
+    {"drop_distance", Opt::Number, "a track farther than this from every cluster is not matched (m)"},
+    {"max_missed", Opt::Integer, "frames a track survives without a cluster"},
+};
+
+geometry::FitParams read_fit(const Options& o) {
   geometry::FitParams p;
-  if (lua_isnoneornil(L, index)) return p;
-  luaL_checktype(L, index, LUA_TTABLE);
-  p.r_init = get_number(L, index, "r_init", p.r_init, fn);
-  p.r_step = get_number(L, index, "r_step", p.r_step, fn);
-  p.n_max = static_cast<int>(get_number(L, index, "n_max", p.n_max, fn));
+  p.r_init = o.number("r_init", p.r_init);
+  p.r_step = o.number("r_step", p.r_step);
+  p.n_max = o.integer("n_max", p.n_max);
   geometry::validate(p);
   return p;
 }
@@ -114,7 +125,7 @@ int l_hull(lua_State* L) {
 // tg.fit_volume(points, {r_init, r_step, n_max}) -> volume with passes, hull_vertices, hull_facets, hull_kind
 int l_fit_volume(lua_State* L) {
   const auto pts = check_points(L, 1, "tg.fit_volume");
-  const geometry::FitResult r = geometry::fit_volume(pts, check_fit(L, 2, "tg.fit_volume"));
+  const geometry::FitResult r = geometry::fit_volume(pts, read_fit(Options(L, 2, "tg.fit_volume", kFitOptions)));
   push_volume(L, r.volume);
   lua_pushinteger(L, r.passes);
   lua_setfield(L, -2, "passes");
@@ -154,14 +165,12 @@ void push_tracks(lua_State* L, const geometry::VolumeTracker& t) {
 
 // tg.tracker{r_init, r_step, n_max, match_distance, drop_distance, max_missed} -> Tracker
 int l_tracker(lua_State* L) {
+  const Options o(L, 1, "tg.tracker", {kFitOptions, kTrackOptions});
   geometry::TrackParams p;
-  if (!lua_isnoneornil(L, 1)) {
-    const char* fn = "tg.tracker";
-    p.fit = check_fit(L, 1, fn);
-    p.match_distance = get_number(L, 1, "match_distance", p.match_distance, fn);
-    p.drop_distance = get_number(L, 1, "drop_distance", p.drop_distance, fn);
-    p.max_missed = static_cast<int>(get_number(L, 1, "max_missed", p.max_missed, fn));
-  }
+  p.fit = read_fit(o);
+  p.match_distance = o.number("match_distance", p.match_distance);
+  p.drop_distance = o.number("drop_distance", p.drop_distance);
+  p.max_missed = o.integer("max_missed", p.max_missed);
   geometry::validate(p);
   void* mem = lua_newuserdatauv(L, sizeof(geometry::VolumeTracker), 0);
   new (mem) geometry::VolumeTracker(p);
@@ -197,38 +206,56 @@ int tracker_gc(lua_State* L) {
   return 0;
 }
 
-std::vector<double> number_list(lua_State* L, int table, const char* key, const char* fn) {
-  lua_getfield(L, table, key);
-  const std::string what = std::string(fn) + " " + key;
-  VecX v = check_vector(L, -1, -1, what.c_str());
-  lua_pop(L, 1);
-  return std::vector<double>(v.data(), v.data() + v.size());
-}
+// Keys both figures share.
+constexpr Option kFigureOptions[] = {
+    {"file", Opt::String, "the PNG to write (required)"},
+    {"title", Opt::String, "title above the plot"},
+    {"xlabel", Opt::String, "label of the x axis"},
+    {"ylabel", Opt::String, "label of the (left) y axis"},
+    {"width", Opt::Integer, "image width (px; default 900)"},
+    {"height", Opt::Integer, "image height (px; default 540 for a plot, 640 for a heatmap)"},
+};
+
+constexpr Option kPlotOptions[] = {
+    {"ylabel_right", Opt::String, "label of the right axis"},
+    {"series", Opt::Table, "the curves {{name, x, y, markers, line, right}, ...} (required)"},
+};
+
+constexpr Option kSeriesOptions[] = {
+    {"name", Opt::String, "legend entry (default: series N)"},
+    {"x", Opt::Numbers, "x values"},
+    {"y", Opt::Numbers, "y values, as many as x"},
+    {"markers", Opt::Bool, "mark each point"},
+    {"line", Opt::Bool, "join the points", 1},
+    {"right", Opt::Bool, "against the right axis"},
+};
 
 // tg.plot{file, title, xlabel, ylabel, ylabel_right, series = {{name, x, y, markers, line, right}, ...}}
 int l_plot(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  const char* fn = "tg.plot";
+  const Options o(L, 1, "tg.plot", {kFigureOptions, kPlotOptions});
   report::Plot p;
-  const std::string file = get_string(L, 1, "file", "", fn);
+  const std::string file = o.string("file");
   if (file.empty()) throw Error("tg.plot: needs a file name (file = \"plot.png\")");
-  p.title = get_string(L, 1, "title", "", fn);
-  p.xlabel = get_string(L, 1, "xlabel", "", fn);
-  p.ylabel = get_string(L, 1, "ylabel", "", fn);
-  p.ylabel_right = get_string(L, 1, "ylabel_right", "", fn);
-  if (lua_getfield(L, 1, "series") != LUA_TTABLE) throw Error("tg.plot: needs series = {{name =, x =, y =}, ...}");
+  p.title = o.string("title");
+  p.xlabel = o.string("xlabel");
+  p.ylabel = o.string("ylabel");
+  p.ylabel_right = o.string("ylabel_right");
+  p.width = o.integer("width", p.width);
+  p.height = o.integer("height", p.height);
+  if (o.push("series") != LUA_TTABLE) throw Error("tg.plot: needs series = {{name =, x =, y =}, ...}");
   const int n = static_cast<int>(luaL_len(L, -1));
   for (int i = 1; i <= n; ++i) {
     lua_geti(L, -1, i);
-    const int t = lua_gettop(L);
-    if (!lua_istable(L, t)) throw Error("tg.plot: series " + std::to_string(i) + " must be a table");
+    if (!lua_istable(L, -1)) throw Error("tg.plot: series " + std::to_string(i) + " must be a table");
+    const Options so(L, -1, "tg.plot series " + std::to_string(i), kSeriesOptions);
     report::Series s;
-    s.name = get_string(L, t, "name", "series " + std::to_string(i), fn);
-    s.x = number_list(L, t, "x", fn);
-    s.y = number_list(L, t, "y", fn);
-    s.markers = get_bool(L, t, "markers", false, fn);
-    s.line = get_bool(L, t, "line", true, fn);
-    s.right_axis = get_bool(L, t, "right", false, fn);
+    s.name = so.string("name", "series " + std::to_string(i));
+    s.x = so.numbers("x");
+    s.y = so.numbers("y");
+    s.markers = so.boolean("markers");
+    s.line = so.boolean("line");
+    s.right_axis = so.boolean("right");
     p.series.push_back(std::move(s));
     lua_pop(L, 1);
   }
@@ -239,19 +266,35 @@ int l_plot(lua_State* L) {
 
 // tg.heatmap{file, title, xlabel, ylabel, value_label, x = {...}, y = {...},
 //            values = {{row for y[1]}, ...}, markers = {{x, y, label}, ...}}
+constexpr Option kHeatmapOptions[] = {
+    {"value_label", Opt::String, "label of the colour scale"},
+    {"x", Opt::Numbers, "column positions"},
+    {"y", Opt::Numbers, "row positions"},
+    {"values", Opt::Table, "{{row for y[1]}, ...} (required; NaN: no value)"},
+    {"markers", Opt::Table, "labelled points {{x =, y =, label =}, ...}"},
+};
+
+constexpr Option kMarkerOptions[] = {
+    {"x", Opt::Number, "x of the point"},
+    {"y", Opt::Number, "y of the point"},
+    {"label", Opt::String, "text beside it"},
+};
+
 int l_heatmap(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  const char* fn = "tg.heatmap";
+  const Options o(L, 1, "tg.heatmap", {kFigureOptions, kHeatmapOptions});
   report::Heatmap h;
-  const std::string file = get_string(L, 1, "file", "", fn);
+  const std::string file = o.string("file");
   if (file.empty()) throw Error("tg.heatmap: needs a file name");
-  h.title = get_string(L, 1, "title", "", fn);
-  h.xlabel = get_string(L, 1, "xlabel", "", fn);
-  h.ylabel = get_string(L, 1, "ylabel", "", fn);
-  h.value_label = get_string(L, 1, "value_label", "", fn);
-  h.x = number_list(L, 1, "x", fn);
-  h.y = number_list(L, 1, "y", fn);
-  if (lua_getfield(L, 1, "values") != LUA_TTABLE) throw Error("tg.heatmap: needs values = {{...}, ...}");
+  h.title = o.string("title");
+  h.xlabel = o.string("xlabel");
+  h.ylabel = o.string("ylabel");
+  h.value_label = o.string("value_label");
+  h.width = o.integer("width", h.width);
+  h.height = o.integer("height", h.height);
+  h.x = o.numbers("x");
+  h.y = o.numbers("y");
+  if (o.push("values") != LUA_TTABLE) throw Error("tg.heatmap: needs values = {{...}, ...}");
   for (int r = 1; r <= static_cast<int>(luaL_len(L, -1)); ++r) {
     lua_geti(L, -1, r);
     // NaN cells arrive as 0/0 numbers; nil is not allowed inside a Lua list.
@@ -260,11 +303,11 @@ int l_heatmap(lua_State* L) {
     lua_pop(L, 1);
   }
   lua_pop(L, 1);
-  if (lua_getfield(L, 1, "markers") == LUA_TTABLE)
+  if (o.push("markers") == LUA_TTABLE)
     for (int m = 1; m <= static_cast<int>(luaL_len(L, -1)); ++m) {
       lua_geti(L, -1, m);
-      const int t = lua_gettop(L);
-      h.markers.push_back({get_number(L, t, "x", 0, fn), get_number(L, t, "y", 0, fn), get_string(L, t, "label", "", fn)});
+      const Options mo(L, -1, "tg.heatmap marker " + std::to_string(m), kMarkerOptions);
+      h.markers.push_back({mo.number("x"), mo.number("y"), mo.string("label")});
       lua_pop(L, 1);
     }
   lua_pop(L, 1);

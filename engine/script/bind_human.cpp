@@ -39,10 +39,11 @@ Vec3 check_point(lua_State* L, int i, const char* fn) {
 }
 
 int check_arm(lua_State* L, int i, const char* fn) {
-  const std::string arm = luaL_checkstring(L, i);
-  if (arm == "left") return 0;
-  if (arm == "right") return 1;
-  throw Error(std::string(fn) + ": arm must be 'left' or 'right', got '" + arm + "'");
+  try {
+    return world::parse_arm(luaL_checkstring(L, i));
+  } catch (const Error& e) {
+    throw Error(std::string(fn) + ": " + e.what());
+  }
 }
 
 double opt_duration(lua_State* L, int i, double fallback, const char* fn) {
@@ -51,21 +52,30 @@ double opt_duration(lua_State* L, int i, double fallback, const char* fn) {
   return d;
 }
 
+constexpr Option kHumanOptions[] = {
+    {"name", Opt::String, "the human's name (required, unique)"},
+    {"height", Opt::Number, "m; every length and radius scales with it", 1.75},
+    {"xyz", Opt::Vec3, "start on the floor (z is ignored)"},
+    {"heading_deg", Opt::Number, "yaw of the body's forward axis (degrees)"},
+    {"color", Opt::Rgba, "skin colour {r, g, b[, a]}"},
+    {"present", Opt::Bool, "in the cell from the start (false: arrives with a motion)", 1},
+};
+
 // tg.add_human{name =, height = 1.75, xyz = {x, y, 0}, heading_deg = 0, color =, present = true}
 int l_add_human(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  const Options o(L, 1, "tg.add_human", kHumanOptions);
   if (runtime_of(L).options().worker_model) {
     lua_getfield(L, 1, "name");
     return 1;
   }
-  const char* fn = "tg.add_human";
   world::HumanSpec h;
-  h.name = get_string(L, 1, "name", "", fn);
-  h.height = get_number(L, 1, "height", h.height, fn);
-  h.start = get_vec3(L, 1, "xyz", Vec3::Zero(), fn);
-  h.heading = get_number(L, 1, "heading_deg", 0.0, fn) * M_PI / 180.0;
-  h.rgba = get_rgba(L, 1, "color", h.rgba, fn);
-  h.present = get_bool(L, 1, "present", true, fn);
+  h.name = o.string("name");
+  h.height = o.number("height");
+  h.start = o.vec3("xyz", Vec3::Zero());
+  h.heading = o.number("heading_deg") * M_PI / 180.0;
+  h.rgba = o.rgba("color", h.rgba);
+  h.present = o.boolean("present");
   runtime_of(L).impl().builder.add_human(h);
   lua_pushstring(L, h.name.c_str());
   return 1;
@@ -203,25 +213,35 @@ int human_stop(lua_State* L) {
   return finish(L, s, s.time());
 }
 
+constexpr Option kBvhOptions[] = {
+    {"xyz", Opt::Vec3, "where the clip is put on the floor"},
+    {"yaw_deg", Opt::Number, "rotation of the clip about z (degrees)"},
+    {"scale", Opt::Number, "clip units to metres (default 1)"},
+    {"time_scale", Opt::Number, "playback speed (2: twice as fast)"},
+    {"start", Opt::Number, "clip time to start at (s)"},
+    {"stop", Opt::Number, "clip time to stop at (s; default: the end)"},
+    {"y_up", Opt::Bool, "the clip's up axis is y (default true)"},
+    {"anchor", Opt::Bool, "the clip's first root position is put at xyz (default true)"},
+    {"joints", Opt::Table, "keypoint = BVH joint name, for clips with other joint names"},
+};
+
 // human:play_bvh(file, {xyz, yaw_deg, scale, time_scale, start, stop, y_up, anchor, joints})
 int human_play_bvh(lua_State* L) {
   auto [s, h] = check_human(L, 1);
   const char* fn = "human:play_bvh";
   Runtime& rt = runtime_of(L);
   const std::string path = resolve_data_path(luaL_checkstring(L, 2), rt.impl().scene_dir, rt.options().root);
-  opt_table(L, 3);
+  const Options o(L, 3, fn, kBvhOptions);
   world::BvhPlacement pl;
-  pl.xyz = get_vec3(L, 3, "xyz", pl.xyz, fn);
-  pl.yaw = get_number(L, 3, "yaw_deg", 0.0, fn) * M_PI / 180.0;
-  pl.scale = get_number(L, 3, "scale", pl.scale, fn);
-  pl.time_scale = get_number(L, 3, "time_scale", pl.time_scale, fn);
-  pl.start = get_number(L, 3, "start", pl.start, fn);
-  pl.stop = get_number(L, 3, "stop", pl.stop, fn);
-  pl.y_up = get_bool(L, 3, "y_up", pl.y_up, fn);
-  pl.anchor_start = get_bool(L, 3, "anchor", pl.anchor_start, fn);
-  if (has_field(L, 3, "joints")) {
-    lua_getfield(L, 3, "joints");
-    luaL_checktype(L, -1, LUA_TTABLE);
+  pl.xyz = o.vec3("xyz", pl.xyz);
+  pl.yaw = o.number("yaw_deg") * M_PI / 180.0;
+  pl.scale = o.number("scale", pl.scale);
+  pl.time_scale = o.number("time_scale", pl.time_scale);
+  pl.start = o.number("start", pl.start);
+  pl.stop = o.number("stop", pl.stop);
+  pl.y_up = o.boolean("y_up", pl.y_up);
+  pl.anchor_start = o.boolean("anchor", pl.anchor_start);
+  if (o.push("joints") == LUA_TTABLE) {
     lua_pushnil(L);
     while (lua_next(L, -2)) {
       const std::string key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
@@ -235,8 +255,8 @@ int human_play_bvh(lua_State* L) {
       pl.joints[static_cast<std::size_t>(k)] = lua_tostring(L, -1);
       lua_pop(L, 1);
     }
-    lua_pop(L, 1);
   }
+  lua_pop(L, 1);
   auto clip = std::make_shared<const model::BvhClip>(model::load_bvh(path));
   return finish(L, s, s.human_motion(h).play(s.time(), clip, pl));
 }

@@ -8,6 +8,7 @@
 #include "perception/pipeline.h"
 #include "recorded/perceive.h"
 #include "recorded/recorded.h"
+#include "script/lua_support.h"
 #include "script/render_state.h"
 #include "twin/twin.h"
 
@@ -33,6 +34,38 @@ Checked check(lua_State* L, int i) {
   return {*u.unit, *t};
 }
 
+// The perception parameters by their names (perception::set_param and validate hold their rules).
+OptionList param_options() {
+  static const std::vector<Option> options = [] {
+    std::vector<Option> o;
+    for (const std::string& name : perception::param_names())
+      o.push_back({name.c_str(), Opt::Number, "a perception parameter (docs/perception.md)"});
+    return o;
+  }();
+  return options;
+}
+
+constexpr Option kPerceptionOptions[] = {
+    {"background_frames", Opt::Integer, "noisy frames of the empty cell per camera", 10},
+    {"hide", Opt::Strings, "props left out of the background (objects to perceive)"},
+};
+
+constexpr Option kPerceiveOptions[] = {
+    {"inputs", Opt::Strings, "depth PNGs and PCD clouds, one frame each (required)"},
+    {"out", Opt::String, "folder for the clusters, volumes and overlays (required)"},
+    {"intrinsics", Opt::String, "JSON for every PNG without an X.json beside it"},
+    {"depth_scale", Opt::Number, "depth units per metre, overriding the JSON's"},
+    {"trajectory", Opt::String, "Redwood .log: the pose of each depth frame"},
+    {"background", Opt::Strings, "depth PNGs (or folders of them) of the scene without the obstacles"},
+    {"independent", Opt::Bool, "unrelated frames: no tracking from one to the next"},
+    {"cameras", Opt::Integer, "the PNGs come in frame sets of this many cameras", 1},
+};
+
+void read_params(const Options& o, perception::PerceptionParams& p) {
+  for (const Option& k : param_options())
+    if (o.has(k.key)) perception::set_param(p, k.key, o.number(k.key));
+}
+
 // tg.perception(sim, {cameras}, {background_frames = 10, bg_threshold = 0.03, bg_threshold_z2 =
 // 0.012, min_depth = 0.3, max_depth = 6, voxel = 0.02, self_margin = 0.03, self_margin_z2 =
 // 0.008, tolerance = 0.05, min_points = 20, max_points = 1e6, r_init, r_step, n_max,
@@ -41,29 +74,14 @@ Checked check(lua_State* L, int i) {
 int l_perception(lua_State* L) {
   const auto t = lua_check_twin_ptr(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
-  opt_table(L, 3);
-  const char* fn = "tg.perception";
-  std::vector<std::string> known = {"background_frames", "hide"};
-  for (const std::string& n : perception::param_names()) known.push_back(n);
-  check_keys(L, 3, known, fn);
+  const Options o(L, 3, "tg.perception", {kPerceptionOptions, param_options()});
   twin::PerceptionSetup setup;
-  for (const std::string& name : perception::param_names())
-    if (has_field(L, 3, name.c_str())) perception::set_param(setup.params, name, get_number(L, 3, name.c_str(), 0.0, fn));
-  const double frames = get_number(L, 3, "background_frames", 10, fn);
-  if (!(frames >= 1 && frames <= 1000)) throw Error("tg.perception: background_frames must be 1..1000");
-  setup.background_frames = static_cast<int>(frames);
-  if (has_field(L, 3, "hide")) {
-    lua_getfield(L, 3, "hide");
-    luaL_checktype(L, -1, LUA_TTABLE);
-    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
-      lua_geti(L, -1, i);
-      const std::string name = luaL_checkstring(L, -1);
-      const int prop = t->model().find_prop(name);
-      if (prop < 0) throw Error("tg.perception: hide: unknown prop '" + name + "'");
-      setup.hidden_props.push_back(prop);
-      lua_pop(L, 1);
-    }
-    lua_pop(L, 1);
+  read_params(o, setup.params);
+  setup.background_frames = o.integer("background_frames");
+  for (const std::string& name : o.strings("hide")) {
+    const int prop = t->model().find_prop(name);
+    if (prop < 0) throw Error("tg.perception: hide: unknown prop '" + name + "'");
+    setup.hidden_props.push_back(prop);
   }
   twin::validate(setup);
   std::vector<std::shared_ptr<sensors::Camera>> cams;
@@ -183,54 +201,24 @@ int gc_perc(lua_State* L) {
   return 0;
 }
 
-std::vector<std::string> string_list(lua_State* L, int table, const char* key, const char* fn) {
-  std::vector<std::string> out;
-  if (!has_field(L, table, key)) return out;
-  lua_getfield(L, table, key);
-  if (lua_type(L, -1) == LUA_TSTRING) {
-    out.emplace_back(lua_tostring(L, -1));
-  } else {
-    if (!lua_istable(L, -1)) throw Error(std::string(fn) + ": field '" + key + "' must be a file name or a list of them");
-    for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
-      lua_geti(L, -1, i);
-      if (lua_type(L, -1) != LUA_TSTRING)
-        throw Error(std::string(fn) + ": " + key + "[" + std::to_string(i) + "] must be a file name");
-      out.emplace_back(lua_tostring(L, -1));
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
-  return out;
-}
-
 // tg.perceive{inputs = {files}, out = DIR, intrinsics, depth_scale, trajectory, background =
 // {files}, independent, <tg.perception options>} -> {frames = {{input, points, clusters =
 // {sizes}, volumes = {{points, radius, id}}, total_ms}}, timings = {...}}: `twinguard perceive`
 // (cameras = N: the depth PNGs are frame sets of N cameras)
 int l_perceive(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  const char* fn = "tg.perceive";
-  std::vector<std::string> known = {"inputs",     "out",        "intrinsics", "depth_scale",
-                                    "trajectory", "background", "independent", "cameras"};
-  for (const std::string& n : perception::param_names()) known.push_back(n);
-  check_keys(L, 1, known, fn);
+  const Options opt(L, 1, "tg.perceive", {kPerceiveOptions, param_options()});
   recorded::PerceiveOptions o;
-  o.inputs = string_list(L, 1, "inputs", fn);
-  o.background = string_list(L, 1, "background", fn);
-  o.out_dir = get_string(L, 1, "out", "", fn);
-  if (o.out_dir.empty()) throw Error(std::string(fn) + ": needs out = folder for the clusters and volumes");
-  o.intrinsics = get_string(L, 1, "intrinsics", "", fn);
-  o.trajectory = get_string(L, 1, "trajectory", "", fn);
-  o.depth_scale = get_number(L, 1, "depth_scale", 0.0, fn);
-  if (has_field(L, 1, "depth_scale") && !(o.depth_scale > 0)) throw Error(std::string(fn) + ": depth_scale must be > 0");
-  o.independent = get_bool(L, 1, "independent", false, fn);
-  const double cams = get_number(L, 1, "cameras", 1, fn);
-  if (!(cams >= 1 && cams <= 16 && cams == std::floor(cams))) throw Error(std::string(fn) + ": cameras must be a whole number 1..16");
-  o.cameras = static_cast<int>(cams);
-  for (const std::string& name : perception::param_names())
-    if (has_field(L, 1, name.c_str())) perception::set_param(o.params, name, get_number(L, 1, name.c_str(), 0.0, fn));
-  perception::validate(o.params);
-  const recorded::PerceiveResult r = recorded::perceive(o, nullptr);
+  o.inputs = opt.strings("inputs");
+  o.background = opt.strings("background");
+  o.out_dir = opt.string("out");
+  o.intrinsics = opt.string("intrinsics");
+  o.trajectory = opt.string("trajectory");
+  if (opt.has("depth_scale")) o.depth_scale = opt.number("depth_scale");
+  o.independent = opt.boolean("independent");
+  o.cameras = opt.integer("cameras");
+  read_params(opt, o.params);
+  const recorded::PerceiveResult r = recorded::perceive(o, nullptr);  // recorded::validate(o) first
   lua_createtable(L, 0, 2);
   lua_createtable(L, static_cast<int>(r.frames.size()), 0);
   for (std::size_t f = 0; f < r.frames.size(); ++f) {

@@ -75,29 +75,58 @@ void provide_view_device(lua_State* L, twin::Twin& t) {
 
 namespace {
 
-// Intrinsics and pose from a camera table: width, height, fx/fy/cx/cy or fov_deg, near, far,
-// and eye + target or xyz + rpy | quat (the camera frame: x right, y down, z forward).
-void read_camera(lua_State* L, int t, const char* fn, render::Intrinsics& K, Pose& X_WC) {
-  K.width = static_cast<int>(get_number(L, t, "width", K.width, fn));
-  K.height = static_cast<int>(get_number(L, t, "height", K.height, fn));
-  if (K.width < 1 || K.height < 1 || K.width > 8192 || K.height > 8192) throw Error(std::string(fn) + ": width and height must be 1..8192");
-  const double fov = get_number(L, t, "fov_deg", 58.0, fn);  // the Xtion's horizontal field of view
-  if (!(fov > 1 && fov < 179)) throw Error(std::string(fn) + ": fov_deg must be between 1 and 179");
+// The keys of a camera or a view: intrinsics (fx/fy/cx/cy or fov_deg), and a pose from
+// eye + target or the pose keys (the camera frame: x right, y down, z forward).
+constexpr Option kViewOptions[] = {
+    {"width", Opt::Integer, "image width (px)"},
+    {"height", Opt::Integer, "image height (px)"},
+    {"fov_deg", Opt::Number, "horizontal field of view (degrees), when fx is not given", 0, "", 1, 179},
+    {"fx", Opt::Number, "focal length in x (px)"},
+    {"fy", Opt::Number, "focal length in y (px; default fx)"},
+    {"cx", Opt::Number, "principal point x (px; default the centre)"},
+    {"cy", Opt::Number, "principal point y (px; default the centre)"},
+    {"near", Opt::Number, "near clipping distance (m)", 0.1},
+    {"far", Opt::Number, "far clipping distance (m)", 20.0},
+    {"eye", Opt::Vec3, "camera position, looking at target"},
+    {"target", Opt::Vec3, "the point looked at (with eye)"},
+};
+
+constexpr Option kCameraOptions[] = {
+    {"name", Opt::String, "the camera's name (in messages and frame files)"},
+    {"link", Opt::String, "mount link: the pose is in that link's frame (default: fixed in the world)"},
+    {"rate_hz", Opt::Number, "frame rate (Hz)", 30.0},
+    {"noise", Opt::Bool, "the structured-light depth noise model", 1},
+    {"seed", Opt::Number, "noise seed, a whole number (default: the run's --seed)", 0, "", 0},
+};
+
+constexpr Option kScreenshotOptions[] = {
+    {"overlay", Opt::Bool, "draw the time and the nearest human's distance"},
+};
+
+constexpr Option kVideoOptions[] = {
+    {"every", Opt::Integer, "steps per frame (0: a real-time 30 fps video)", 0, "", 0, 1e7},
+};
+
+// Intrinsics and pose of a camera or view table; `K` holds the defaults of width and height,
+// `fov_deg` that of the field of view.
+void read_camera(const Options& o, double fov_deg, render::Intrinsics& K, Pose& X_WC) {
+  K.width = o.integer("width", K.width);
+  K.height = o.integer("height", K.height);
+  const double fov = o.number("fov_deg", fov_deg);
   const double f = 0.5 * K.width / std::tan(0.5 * fov * M_PI / 180.0);
-  K.fx = get_number(L, t, "fx", f, fn);
-  K.fy = get_number(L, t, "fy", K.fx, fn);
-  K.cx = get_number(L, t, "cx", 0.5 * (K.width - 1), fn);
-  K.cy = get_number(L, t, "cy", 0.5 * (K.height - 1), fn);
-  K.near_m = get_number(L, t, "near", 0.1, fn);
-  K.far_m = get_number(L, t, "far", 20.0, fn);
-  if (!(K.fx > 0 && K.fy > 0 && K.near_m > 0 && K.far_m > K.near_m))
-    throw Error(std::string(fn) + ": needs fx, fy > 0 and 0 < near < far");
-  if (has_field(L, t, "eye")) {
-    const Vec3 eye = get_vec3(L, t, "eye", Vec3::Zero(), fn), target = get_vec3(L, t, "target", Vec3(1, 0, 0), fn);
-    if ((target - eye).norm() < 1e-9) throw Error(std::string(fn) + ": eye and target must differ");
+  K.fx = o.number("fx", f);
+  K.fy = o.number("fy", K.fx);
+  K.cx = o.number("cx", 0.5 * (K.width - 1));
+  K.cy = o.number("cy", 0.5 * (K.height - 1));
+  K.near_m = o.number("near");
+  K.far_m = o.number("far");
+  render::validate(K);
+  if (o.has("eye")) {
+    const Vec3 eye = o.vec3("eye", Vec3::Zero()), target = o.vec3("target", Vec3(1, 0, 0));
+    if ((target - eye).norm() < 1e-9) throw Error(std::string(o.fn()) + ": eye and target must differ");
     X_WC = twin::look_at(eye, target);
   } else {
-    X_WC = get_pose(L, t, fn);
+    X_WC = o.pose();
   }
 }
 
@@ -114,14 +143,14 @@ void push_frame(lua_State* L, render::Frame&& f, const render::Intrinsics& K, co
 // -> Camera. With a link, the pose (eye/target or xyz/rpy) is in that link's frame.
 int l_camera(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  const char* fn = "tg.camera";
+  const Options o(L, 1, "tg.camera", {kViewOptions, kPoseOptions, kCameraOptions});
   sensors::CameraSpec spec;
-  read_camera(L, 1, fn, spec.K, spec.X_MC);
-  spec.name = get_string(L, 1, "name", "", fn);
-  spec.link = get_string(L, 1, "link", "", fn);
-  spec.rate_hz = get_number(L, 1, "rate_hz", 30.0, fn);
-  spec.noise.enabled = get_bool(L, 1, "noise", true, fn);
-  spec.seed = static_cast<std::uint64_t>(get_number(L, 1, "seed", static_cast<double>(runtime_of(L).options().seed), fn));
+  read_camera(o, 58.0, spec.K, spec.X_MC);  // the Xtion's horizontal field of view
+  spec.name = o.string("name");
+  spec.link = o.string("link");
+  spec.rate_hz = o.number("rate_hz");
+  spec.noise.enabled = o.boolean("noise");
+  spec.seed = o.has("seed") ? static_cast<std::uint64_t>(o.number("seed")) : runtime_of(L).options().seed;
   void* mem = lua_newuserdatauv(L, sizeof(CameraBox), 0);
   CameraBox* c = new (mem) CameraBox();
   luaL_setmetatable(L, kCamera);
@@ -271,29 +300,26 @@ int frame_size(lua_State* L) {
 }
 
 // A view for screenshots, frame sequences and videos: width = 960, height = 720, fov_deg = 50 and
-// eye/target (or xyz + rpy|quat) from the table at t; without eye or xyz, `fallback_X`.
-void read_view(lua_State* L, int t, const char* fn, render::Intrinsics& K, Pose& X_WC, const Pose fallback_X) {
-  for (const auto& [key, value] : {std::pair{"width", 960.0}, std::pair{"height", 720.0}, std::pair{"fov_deg", 50.0}})
-    if (!has_field(L, t, key)) {
-      lua_pushnumber(L, value);
-      lua_setfield(L, t, key);
-    }
-  const bool own_pose = has_field(L, t, "eye") || has_field(L, t, "xyz");
-  read_camera(L, t, fn, K, X_WC);
+// eye/target (or xyz + rpy|quat); without eye or xyz, `fallback_X`.
+void read_view(const Options& o, render::Intrinsics& K, Pose& X_WC, const Pose fallback_X) {
+  K.width = 960;
+  K.height = 720;
+  const bool own_pose = o.has("eye") || o.has("xyz") || o.has("pos");
+  read_camera(o, 50.0, K, X_WC);
   if (!own_pose) X_WC = fallback_X;
 }
 
 // tg.screenshot(sim, file, [{eye, target, width, height, fov_deg, overlay = false}]): without a
 // pose, the tg.view pose (the default three-quarter view of the cell unless a scene set one).
 int l_screenshot(lua_State* L) {
-  twin::Twin& t = rendering_twin(L, 1);
   const std::string file = luaL_checkstring(L, 2);
-  opt_table(L, 3);
+  const Options o(L, 3, "tg.screenshot", {kViewOptions, kPoseOptions, kScreenshotOptions});
+  twin::Twin& t = rendering_twin(L, 1);
   twin::ViewRecorder& view = *render_state(L).view;
   render::Intrinsics K;
   Pose X_WC;
-  read_view(L, 3, "tg.screenshot", K, X_WC, view.view_pose());
-  const bool overlay = get_bool(L, 3, "overlay", false, "tg.screenshot");
+  read_view(o, K, X_WC, view.view_pose());
+  const bool overlay = o.boolean("overlay");
   render::Frame f;
   view.draw(*t.device(), t.model_ptr(), t.state(), K, X_WC, overlay, f);
   report::write_png_rgb(file, f.width, f.height, f.rgb.data());
@@ -304,9 +330,10 @@ int l_screenshot(lua_State* L) {
 // --frames and --video
 int l_view(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  const Options o(L, 1, "tg.view", {kViewOptions, kPoseOptions});
   render::Intrinsics K;
   Pose X_WC;
-  read_view(L, 1, "tg.view", K, X_WC, twin::default_view_pose());
+  read_view(o, K, X_WC, twin::default_view_pose());
   render_state(L).view->set_view(K, X_WC);
   return 0;
 }
@@ -315,15 +342,13 @@ int l_view(lua_State* L) {
 // eye, target, fov_deg}): a video of the simulation as it steps; `--video FILE` overrides the file.
 int l_video(lua_State* L) {
   const std::string file = luaL_checkstring(L, 1);
-  opt_table(L, 2);
+  const Options o(L, 2, "tg.video", {kViewOptions, kPoseOptions, kVideoOptions});
   twin::ViewRecorder& view = *render_state(L).view;
-  const bool has_view = has_field(L, 2, "eye") || has_field(L, 2, "xyz") || has_field(L, 2, "width");
+  const bool has_view = o.has("eye") || o.has("xyz") || o.has("width");
   render::Intrinsics K = view.view_K();
   Pose X_WC = view.view_pose();
-  if (has_view) read_view(L, 2, "tg.video", K, X_WC, X_WC);
-  const double every = get_number(L, 2, "every", 0, "tg.video");
-  if (!(every >= 0 && every < 1e7)) throw Error("tg.video: every must be a number of steps >= 1");
-  view.video(file, static_cast<int>(every));
+  if (has_view) read_view(o, K, X_WC, X_WC);
+  view.video(file, o.integer("every"));
   if (has_view) view.set_view(K, X_WC);
   return 0;
 }

@@ -16,6 +16,15 @@ std::string where(lua_State* L) {
   return w.empty() ? "?" : w;
 }
 
+constexpr Option kParamOptions[] = {
+    {"default", Opt::Any, "the value without --set: a number, an integer, a boolean or a string (its type is the parameter's)"},
+    {"min", Opt::Number, "smallest value (numbers)"},
+    {"max", Opt::Number, "largest value (numbers)"},
+    {"choices", Opt::Strings, "the accepted strings"},
+    {"doc", Opt::String, "one line for --help and params.json"},
+    {"tune", Opt::Bool, "a parameter the genetic tuner varies (a number with min and max)"},
+};
+
 // tg.param(name, {default = v, min = a, max = b, choices = {...}, doc = "..."}) -> value
 int l_param(lua_State* L) {
   const char* name = luaL_checkstring(L, 1);
@@ -24,7 +33,8 @@ int l_param(lua_State* L) {
   d.name = name;
   d.where = where(L);
   const std::string fn = std::string("tg.param('") + name + "')";
-  lua_getfield(L, 2, "default");
+  const Options o(L, 2, fn, kParamOptions);
+  o.push("default");
   switch (lua_type(L, -1)) {
     case LUA_TNUMBER:
       if (lua_isinteger(L, -1)) {
@@ -46,24 +56,15 @@ int l_param(lua_State* L) {
     default: throw Error(fn + ": needs a default that is a number, an integer, a boolean or a string");
   }
   lua_pop(L, 1);
-  if (has_field(L, 2, "min")) d.min = get_number(L, 2, "min", 0.0, fn.c_str());
-  if (has_field(L, 2, "max")) d.max = get_number(L, 2, "max", 0.0, fn.c_str());
+  if (o.has("min")) d.min = o.number("min");
+  if (o.has("max")) d.max = o.number("max");
   if ((d.min || d.max) && d.type != ParamType::Number && d.type != ParamType::Integer)
     throw Error(fn + ": min and max apply to numbers only");
-  d.doc = get_string(L, 2, "doc", "", fn.c_str());
-  d.tune = get_bool(L, 2, "tune", false, fn.c_str());
+  d.doc = o.string("doc");
+  d.tune = o.boolean("tune");
   if (d.tune && (!d.min || !d.max || d.type != ParamType::Number))
     throw Error(fn + ": a tunable parameter must be a number with min and max");
-  if (lua_getfield(L, 2, "choices") == LUA_TTABLE) {
-    const int n = static_cast<int>(luaL_len(L, -1));
-    for (int i = 1; i <= n; ++i) {
-      lua_geti(L, -1, i);
-      if (!lua_isstring(L, -1)) throw Error(fn + ": choices must be strings");
-      d.choices.emplace_back(lua_tostring(L, -1));
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
+  d.choices = o.strings("choices");
   push_param_value(L, runtime_of(L).params_mut().declare(d));
   return 1;
 }
@@ -149,25 +150,32 @@ int l_path(lua_State* L) {
   return 1;
 }
 
+constexpr Option kRobotOptions[] = {
+    {"name", Opt::String, "the robot's name (required)"},
+    {"urdf", Opt::String, "the URDF file, relative to the scene or the data root (required)"},
+    {"prefix", Opt::String, "prepended to its link and joint names (default: name .. \"_\")"},
+    {"visual_meshes", Opt::Bool, "load the visual meshes for rendering", 1},
+};
+
 // tg.add_robot{name = "left", urdf = "robots/iiwa14.urdf", prefix = "left_", xyz = {..}, rpy = {..}}
 int l_add_robot(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.add_robot";
+  const Options o(L, 1, fn, {kRobotOptions, kPoseOptions});
   Runtime& rt = runtime_of(L);
   if (rt.options().worker_model) {  // a tuning worker reuses the model: nothing to build
     lua_getfield(L, 1, "name");
     return 1;
   }
-  const char* fn = "tg.add_robot";
-  const std::string name = get_string(L, 1, "name", "", fn);
+  const std::string name = o.string("name");
   if (name.empty()) throw Error(std::string(fn) + ": needs a name");
-  const std::string urdf = get_string(L, 1, "urdf", "", fn);
+  const std::string urdf = o.string("urdf");
   if (urdf.empty()) throw Error(std::string(fn) + ": needs a urdf file");
   model::UrdfOptions opt;
-  opt.prefix = get_string(L, 1, "prefix", name + "_", fn);
-  opt.load_visual_meshes = get_bool(L, 1, "visual_meshes", true, fn);
-  const Pose X_WB = get_pose(L, 1, fn);
-  if (rt.impl().builder.frozen())
-    throw Error("cannot add a robot: the model is already compiled (build the scene before tg.compile())");
+  opt.prefix = o.string("prefix", name + "_");
+  opt.load_visual_meshes = o.boolean("visual_meshes");
+  const Pose X_WB = o.pose();
+  rt.impl().builder.require_open("add a robot");  // before the URDF is read
   const std::string path = resolve_data_path(urdf, rt.impl().scene_dir, rt.options().root);
   rt.impl().builder.add_robot(name, model::load_urdf_file(path, opt), X_WB);
   lua_pushstring(L, name.c_str());
@@ -176,51 +184,60 @@ int l_add_robot(lua_State* L) {
 
 // tg.add_prop{name =, shape = "box"|"cylinder"|"sphere", size =, radius =, length =, xyz =, rpy =,
 //             kind = "static"|"kinematic"|"dynamic", mass = 1 (dynamic), color = {r, g, b[, a]}}
+constexpr Option kPropOptions[] = {
+    {"name", Opt::String, "the prop's name (required, unique)"},
+    {"shape", Opt::String, "box, cylinder or sphere", 0, "box"},
+    {"size", Opt::Vec3, "box: full edge lengths (m)"},
+    {"radius", Opt::Number, "cylinder, sphere (m)"},
+    {"length", Opt::Number, "cylinder, along its z axis (m)"},
+    {"kind", Opt::String, "static, kinematic (moved by the script) or dynamic (has mass)", 0, "static"},
+    {"mass", Opt::Number, "kg, dynamic props (default 1 for them)"},
+    {"color", Opt::Rgba, "{r, g, b[, a]} in [0, 1]"},
+};
+
 int l_add_prop(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  const char* fn = "tg.add_prop";
+  const Options o(L, 1, fn, {kPropOptions, kPoseOptions});
   if (runtime_of(L).options().worker_model) {
     lua_getfield(L, 1, "name");
     return 1;
   }
-  const char* fn = "tg.add_prop";
   world::PropSpec p;
-  p.name = get_string(L, 1, "name", "", fn);
-  const std::string shape = get_string(L, 1, "shape", "box", fn);
-  if (shape == "box") p.shape = model::ShapeKind::Box;
-  else if (shape == "cylinder") p.shape = model::ShapeKind::Cylinder;
-  else if (shape == "sphere") p.shape = model::ShapeKind::Sphere;
-  else throw Error(std::string(fn) + ": shape '" + shape + "' is not one of box, cylinder, sphere");
-  p.size = get_vec3(L, 1, "size", Vec3::Zero(), fn);
-  p.radius = get_number(L, 1, "radius", 0.0, fn);
-  p.length = get_number(L, 1, "length", 0.0, fn);
-  p.X_WP = get_pose(L, 1, fn);
-  const std::string kind = get_string(L, 1, "kind", "static", fn);
-  if (kind == "static") p.kind = world::PropKind::Static;
-  else if (kind == "kinematic") p.kind = world::PropKind::Kinematic;
-  else if (kind == "dynamic") p.kind = world::PropKind::Dynamic;
-  else throw Error(std::string(fn) + ": kind '" + kind + "' is not one of static, kinematic, dynamic");
-  p.mass = get_number(L, 1, "mass", p.kind == world::PropKind::Dynamic ? 1.0 : 0.0, fn);
-  p.rgba = get_rgba(L, 1, "color", p.rgba, fn);
+  p.name = o.string("name");
+  p.shape = o.parse("shape", world::parse_prop_shape);
+  p.size = o.vec3("size", Vec3::Zero());
+  p.radius = o.number("radius");
+  p.length = o.number("length");
+  p.X_WP = o.pose();
+  p.kind = o.parse("kind", world::parse_prop_kind);
+  p.mass = o.number("mass", p.kind == world::PropKind::Dynamic ? 1.0 : 0.0);
+  p.rgba = o.rgba("color", p.rgba);
   runtime_of(L).impl().builder.add_prop(p);
   lua_pushstring(L, p.name.c_str());
   return 1;
 }
 
 // tg.physics{rate = 1000, mode = "dynamic"|"kinematic", gravity = {..}, floor = true, self_collision = true}
+constexpr Option kPhysicsOptions[] = {
+    {"rate", Opt::Number, "physics and control rate (Hz; default 1000)"},
+    {"mode", Opt::String, "dynamic (Bullet steps the arms) or kinematic (joints follow the command)"},
+    {"gravity", Opt::Vec3, "m/s^2 (default {0, 0, -9.81})"},
+    {"floor", Opt::Bool, "a static plane at z = 0 (default true)"},
+    {"self_collision", Opt::Bool, "between non-adjacent links and between arms (default true)"},
+};
+
 int l_physics(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
+  const Options o(L, 1, "tg.physics", kPhysicsOptions);
   if (runtime_of(L).options().worker_model) return 0;
-  const char* fn = "tg.physics";
   auto& builder = runtime_of(L).impl().builder;
   world::PhysicsSettings s = builder.settings();
-  s.rate_hz = get_number(L, 1, "rate", s.rate_hz, fn);
-  const std::string mode = get_string(L, 1, "mode", world::sim_mode_name(s.mode), fn);
-  if (mode == "dynamic") s.mode = world::SimMode::Dynamic;
-  else if (mode == "kinematic") s.mode = world::SimMode::Kinematic;
-  else throw Error(std::string(fn) + ": mode '" + mode + "' is not one of dynamic, kinematic");
-  s.gravity = get_vec3(L, 1, "gravity", s.gravity, fn);
-  s.floor = get_bool(L, 1, "floor", s.floor, fn);
-  s.self_collision = get_bool(L, 1, "self_collision", s.self_collision, fn);
+  s.rate_hz = o.number("rate", s.rate_hz);
+  s.mode = o.parse("mode", world::sim_mode_name(s.mode), world::parse_sim_mode);
+  s.gravity = o.vec3("gravity", s.gravity);
+  s.floor = o.boolean("floor", s.floor);
+  s.self_collision = o.boolean("self_collision", s.self_collision);
   builder.set_settings(s);
   return 0;
 }
@@ -231,7 +248,9 @@ int l_compile(lua_State* L) {
   // Catch a mistyped --set before a long run starts: parameters come before tg.compile().
   rt.params().check_all_overrides_used(" before tg.compile()");
   if (rt.options().worker_model) {
-    if (rt.impl().model) throw Error("tg.compile: the model is already compiled");
+    // A worker's builder stays empty; compiling it freezes it, so that a second tg.compile
+    // fails as it does in the scene's own run.
+    rt.impl().builder.compile();
     rt.impl().model = rt.options().worker_model;
   } else {
     rt.impl().model = rt.impl().builder.compile();

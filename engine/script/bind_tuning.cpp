@@ -15,16 +15,23 @@ std::vector<double> number_list(lua_State* L, int index, const char* what) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+constexpr Option kStepResponseOptions[] = {
+    {"start", Opt::Number, "the value before the step (required)"},
+    {"target", Opt::Number, "the value after it (required)"},
+    {"t_step", Opt::Number, "time of the step (s)"},
+    {"band", Opt::Number, "settling band, a fraction of the step", 0.02},
+    {"band_min", Opt::Number, "settling band at least this wide (absolute)"},
+};
+
 // tg.step_response(t, y, {start, target, t_step = 0, band = 0.02, band_min = 0})
 int l_step_response(lua_State* L) {
   const auto t = number_list(L, 1, "tg.step_response t");
   const auto y = number_list(L, 2, "tg.step_response y");
   luaL_checktype(L, 3, LUA_TTABLE);
-  const char* fn = "tg.step_response";
-  if (!has_field(L, 3, "start") || !has_field(L, 3, "target")) throw Error("tg.step_response: needs start and target");
-  const auto r = tuning::step_response(t, y, get_number(L, 3, "start", 0, fn), get_number(L, 3, "target", 0, fn),
-                                       get_number(L, 3, "t_step", 0, fn), get_number(L, 3, "band", 0.02, fn),
-                                       get_number(L, 3, "band_min", 0, fn));
+  const Options o(L, 3, "tg.step_response", kStepResponseOptions);
+  if (!o.has("start") || !o.has("target")) throw Error("tg.step_response: needs start and target");
+  const auto r = tuning::step_response(t, y, o.number("start"), o.number("target"), o.number("t_step"), o.number("band"),
+                                       o.number("band_min"));
   lua_createtable(L, 0, 4);
   lua_pushnumber(L, r.steady_state_error);
   lua_setfield(L, -2, "steady_state_error");
@@ -42,39 +49,46 @@ int l_rms(lua_State* L) {
   return 1;
 }
 
+constexpr Option kFitnessOptions[] = {
+    {"criteria", Opt::Table, "{{name, centre, slope, higher}, ...}: how each raw criterion maps to [0, 1] (Eq. 9)"},
+    {"subtasks", Opt::Table, "{{name, weight, criteria}, ...}: the weighted groups (Eq. 11-13)"},
+    {"regularize", Opt::Bool, "the xi factor of Eq. 10", 1},
+};
+
+constexpr Option kCriterionOptions[] = {
+    {"name", Opt::String, "the raw value's name"},
+    {"centre", Opt::Number, "where S is 0.5"},
+    {"slope", Opt::Number, "steepness of S", 1.0},
+    {"higher", Opt::Bool, "higher raw values are better (distances)"},
+};
+
+constexpr Option kSubtaskOptions[] = {
+    {"name", Opt::String, "the subtask's name"},
+    {"weight", Opt::Number, "its weight in f"},
+    {"criteria", Opt::Strings, "the names of its criteria"},
+};
+
 tuning::FitnessSpec check_spec(lua_State* L, int index) {
-  index = lua_absindex(L, index);
   luaL_checktype(L, index, LUA_TTABLE);
-  const char* fn = "tg.fitness spec";
+  const Options o(L, index, "tg.fitness spec", kFitnessOptions);
   tuning::FitnessSpec spec;
-  spec.regularize = get_bool(L, index, "regularize", true, fn);
-  if (lua_getfield(L, index, "criteria") != LUA_TTABLE) throw Error("tg.fitness: spec needs criteria = {{name, centre, slope, higher}, ...}");
+  spec.regularize = o.boolean("regularize");
+  if (o.push("criteria") != LUA_TTABLE) throw Error("tg.fitness: spec needs criteria = {{name, centre, slope, higher}, ...}");
   for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
     lua_geti(L, -1, i);
-    const int c = lua_gettop(L);
-    tuning::CriterionMap m;
-    m.name = get_string(L, c, "name", "", fn);
-    m.centre = get_number(L, c, "centre", 0.0, fn);
-    m.slope = get_number(L, c, "slope", 1.0, fn);
-    m.higher_is_better = get_bool(L, c, "higher", false, fn);
-    spec.criteria.push_back(m);
+    const Options c(L, -1, "tg.fitness spec criteria[" + std::to_string(i) + "]", kCriterionOptions);
+    spec.criteria.push_back({c.string("name"), c.number("centre"), c.number("slope"), c.boolean("higher")});
     lua_pop(L, 1);
   }
   lua_pop(L, 1);
-  if (lua_getfield(L, index, "subtasks") != LUA_TTABLE) throw Error("tg.fitness: spec needs subtasks = {{name, weight, criteria}, ...}");
+  if (o.push("subtasks") != LUA_TTABLE) throw Error("tg.fitness: spec needs subtasks = {{name, weight, criteria}, ...}");
   for (int i = 1; i <= static_cast<int>(luaL_len(L, -1)); ++i) {
     lua_geti(L, -1, i);
-    const int c = lua_gettop(L);
+    const Options c(L, -1, "tg.fitness spec subtasks[" + std::to_string(i) + "]", kSubtaskOptions);
     tuning::Subtask s;
-    s.name = get_string(L, c, "name", "", fn);
-    s.weight = get_number(L, c, "weight", 0.0, fn);
-    if (lua_getfield(L, c, "criteria") == LUA_TTABLE)
-      for (int k = 1; k <= static_cast<int>(luaL_len(L, -1)); ++k) {
-        lua_geti(L, -1, k);
-        s.criteria.emplace_back(luaL_checkstring(L, -1));
-        lua_pop(L, 1);
-      }
-    lua_pop(L, 1);
+    s.name = c.string("name");
+    s.weight = c.number("weight");
+    s.criteria = c.strings("criteria");
     spec.subtasks.push_back(s);
     lua_pop(L, 1);
   }
@@ -184,20 +198,19 @@ void push_result(lua_State* L, const EpisodeResult& r) {
   lua_setfield(L, -2, "wall_s");
 }
 
+constexpr Option kEvaluateOptions[] = {
+    {"threads", Opt::Integer, "worker threads, each with its own Lua state", 1, "", 1, 256},
+    {"timeout", Opt::Number, "wall-clock seconds an episode may take (then it scores 0)", 60, "", 1e-3},
+};
+
 // tg.evaluate(individuals, {threads = 1, timeout = 60}) -> results, in order. Each individual
 // is a table {parameter = value, ...}; a failed episode has f = 0 and a `failure` reason.
 int l_evaluate(lua_State* L) {
   Runtime& rt = runtime_of(L);
   luaL_checktype(L, 1, LUA_TTABLE);
-  int threads = 1;
-  double timeout = 60.0;
-  if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TTABLE);
-    threads = static_cast<int>(get_number(L, 2, "threads", 1, "tg.evaluate"));
-    timeout = get_number(L, 2, "timeout", timeout, "tg.evaluate");
-  }
-  if (threads < 1 || threads > 256) throw Error("tg.evaluate: threads must be between 1 and 256");
-  if (!(timeout > 0.0)) throw Error("tg.evaluate: timeout must be > 0");
+  const Options o(L, 2, "tg.evaluate", kEvaluateOptions);
+  const int threads = o.integer("threads");
+  const double timeout = o.number("timeout");
   if (!rt.compiled_model()) throw Error("tg.evaluate: the scene has not compiled its model (tg.compile) yet");
   if (!rt.has_episode()) throw Error("tg.evaluate: the scene registered no episode (tg.episode)");
   std::vector<std::vector<std::pair<std::string, double>>> jobs;

@@ -503,7 +503,7 @@ int prop_pose(lua_State* L) {
 int prop_set_pose(lua_State* L) {
   auto [s, p] = check_prop(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
-  s.set_prop_pose(p, get_pose(L, 2, "prop:set_pose"));
+  s.set_prop_pose(p, Options(L, 2, "prop:set_pose", kPoseOptions).pose());
   return 0;
 }
 

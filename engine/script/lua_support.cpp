@@ -1,6 +1,8 @@
 #include "script/lua_support.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 
 #include "world/state.h"
 
@@ -35,21 +37,229 @@ bool has_field(lua_State* L, int table, const char* key) {
   return present;
 }
 
-void check_keys(lua_State* L, int table, const std::vector<std::string>& known, const char* fn) {
-  table = lua_absindex(L, table);
+const Option kPoseOptions[4] = {
+    {"xyz", Opt::Vec3, "position {x, y, z} (m)"},
+    {"pos", Opt::Vec3, "the same as xyz (the name sim:link_pose returns)"},
+    {"rpy", Opt::Vec3, "roll, pitch, yaw (rad), or"},
+    {"quat", Opt::Numbers, "a quaternion {w, x, y, z}"},
+};
+
+namespace {
+
+const char* expected(Opt type) {
+  switch (type) {
+    case Opt::Number: return "a number";
+    case Opt::Integer: return "a whole number";
+    case Opt::Bool: return "a boolean";
+    case Opt::String: return "a string";
+    case Opt::Vec3: return "a list of 3 numbers";
+    case Opt::Rgba: return "a list of 3 or 4 numbers in [0, 1]";
+    case Opt::Pose: return "a pose {xyz =, rpy = | quat =}";
+    case Opt::Numbers: return "a list of numbers";
+    case Opt::Strings: return "a string or a list of strings";
+    case Opt::Gain: return "a number or a list of numbers";
+    case Opt::Table: return "a table";
+    case Opt::Function: return "a function";
+    case Opt::Any: return "a value";
+  }
+  return "a value";
+}
+
+bool type_fits(Opt type, int t) {
+  switch (type) {
+    case Opt::Number:
+    case Opt::Integer: return t == LUA_TNUMBER;
+    case Opt::Bool: return t == LUA_TBOOLEAN;
+    case Opt::String: return t == LUA_TSTRING;
+    case Opt::Strings: return t == LUA_TSTRING || t == LUA_TTABLE;
+    case Opt::Gain: return t == LUA_TNUMBER || t == LUA_TTABLE;
+    case Opt::Function: return t == LUA_TFUNCTION;
+    case Opt::Any: return true;
+    default: return t == LUA_TTABLE;
+  }
+}
+
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// "fn: field 'key' must be between lo and hi, got v" for a number outside [lo, hi].
+void check_range(const std::string& fn, const Option& o, double v) {
+  if (o.type == Opt::Integer && v != std::floor(v))
+    throw Error(fn + ": field '" + o.key + "' must be a whole number, got " + number_text(v));
+  const double lo = o.lo, hi = o.hi;
+  if (!(v >= lo && v <= hi)) {
+    const std::string range = std::isinf(lo) ? "<= " + number_text(hi)
+                              : std::isinf(hi) ? ">= " + number_text(lo)
+                                               : "between " + number_text(lo) + " and " + number_text(hi);
+    throw Error(fn + ": field '" + o.key + "' must be " + range + ", got " + number_text(v));
+  }
+  if (o.type == Opt::Integer && std::abs(v) > 2147483647.0)
+    throw Error(fn + ": field '" + o.key + "' is too large, got " + number_text(v));
+}
+
+[[noreturn]] void unknown_option(const std::string& fn, const std::string& key, std::span<const OptionList> lists) {
+  std::string list;
+  for (const OptionList& l : lists)
+    for (const Option& o : l) list += (list.empty() ? "" : ", ") + std::string(o.key);
+  throw Error(fn + ": unknown option '" + (key.empty() ? "(not a name)" : key) + "' (known: " + list + ")");
+}
+
+}  // namespace
+
+Options::Options(lua_State* L, int index, std::string fn, std::initializer_list<OptionList> lists)
+    : L_(L), index_(lua_isnoneornil(L, index) ? 0 : lua_absindex(L, index)), fn_(std::move(fn)) {
+  TG_ASSERT(lists.size() <= lists_.size(), "Options: too many option lists");
+  for (const OptionList& l : lists) lists_[nlists_++] = l;
+  if (index_ == 0) return;
+  if (!lua_istable(L, index_)) throw Error(fn_ + ": expected a table of options, got " + luaL_typename(L, index_));
+  const std::span<const OptionList> all(lists_.data(), nlists_);
   lua_pushnil(L);
-  while (lua_next(L, table) != 0) {
-    const std::string key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "";
-    bool found = false;
-    for (const auto& k : known) found = found || k == key;
-    if (!found) {
+  while (lua_next(L, index_) != 0) {
+    const char* key = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : nullptr;
+    const Option* opt = nullptr;
+    for (const OptionList& l : all)
+      for (const Option& o : l)
+        if (key && std::strcmp(o.key, key) == 0) opt = &o;
+    if (!opt) {
+      const std::string k = key ? key : "";
       lua_pop(L, 2);
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      throw Error(std::string(fn) + ": unknown option '" + (key.empty() ? "(not a name)" : key) + "' (known: " + list + ")");
+      unknown_option(fn_, k, all);
+    }
+    const int t = lua_type(L, -1);
+    if (!type_fits(opt->type, t)) {
+      const std::string got = luaL_typename(L, -1);
+      lua_pop(L, 2);
+      throw Error(fn_ + ": field '" + opt->key + "' must be " + expected(opt->type) + ", got " + got);
+    }
+    if (opt->type == Opt::Number || opt->type == Opt::Integer) {
+      const double v = lua_tonumber(L, -1);
+      if (!std::isfinite(v)) throw Error(fn_ + ": field '" + opt->key + "' must be finite");
+      check_range(fn_, *opt, v);
     }
     lua_pop(L, 1);
   }
+}
+
+const Option& Options::find(const char* key, Opt type) const {
+  for (std::size_t i = 0; i < nlists_; ++i)
+    for (const Option& o : lists_[i])
+      if (std::strcmp(o.key, key) == 0) {
+        TG_ASSERT(o.type == type || type == Opt::Any, "Options: an option read as another type than declared");
+        return o;
+      }
+  TG_ASSERT(false, "Options: a key read that the table does not declare");
+  return lists_[0][0];
+}
+
+bool Options::has(const char* key) const {
+  find(key, Opt::Any);
+  return index_ != 0 && has_field(L_, index_, key);
+}
+
+int Options::push(const char* key) const {
+  find(key, Opt::Any);
+  if (index_ == 0) {
+    lua_pushnil(L_);
+    return LUA_TNIL;
+  }
+  return lua_getfield(L_, index_, key);
+}
+
+double Options::number(const char* key) const { return number(key, find(key, Opt::Number).def); }
+double Options::number(const char* key, double fallback) const {
+  find(key, Opt::Number);
+  return index_ ? get_number(L_, index_, key, fallback, fn()) : fallback;
+}
+
+int Options::integer(const char* key) const { return integer(key, static_cast<int>(find(key, Opt::Integer).def)); }
+int Options::integer(const char* key, int fallback) const {
+  find(key, Opt::Integer);
+  return index_ ? static_cast<int>(get_number(L_, index_, key, fallback, fn())) : fallback;
+}
+
+bool Options::boolean(const char* key) const { return boolean(key, find(key, Opt::Bool).def != 0.0); }
+bool Options::boolean(const char* key, bool fallback) const {
+  find(key, Opt::Bool);
+  return index_ ? get_bool(L_, index_, key, fallback, fn()) : fallback;
+}
+
+std::string Options::string(const char* key) const { return string(key, find(key, Opt::String).text); }
+std::string Options::string(const char* key, const std::string& fallback) const {
+  find(key, Opt::String);
+  return index_ ? get_string(L_, index_, key, fallback, fn()) : fallback;
+}
+
+Vec3 Options::vec3(const char* key, const Vec3& fallback) const {
+  find(key, Opt::Vec3);
+  return index_ ? get_vec3(L_, index_, key, fallback, fn()) : fallback;
+}
+
+Eigen::Vector4d Options::rgba(const char* key, const Eigen::Vector4d& fallback) const {
+  find(key, Opt::Rgba);
+  return index_ ? get_rgba(L_, index_, key, fallback, fn()) : fallback;
+}
+
+std::vector<double> Options::numbers(const char* key) const {
+  find(key, Opt::Numbers);
+  std::vector<double> out;
+  if (push(key) == LUA_TTABLE) {
+    const std::string what = fn_ + " " + key;
+    const VecX v = check_vector(L_, -1, -1, what.c_str());
+    out.assign(v.data(), v.data() + v.size());
+  }
+  lua_pop(L_, 1);
+  return out;
+}
+
+std::vector<std::string> Options::strings(const char* key) const {
+  find(key, Opt::Strings);
+  std::vector<std::string> out;
+  const int t = push(key);
+  if (t == LUA_TSTRING) out.emplace_back(lua_tostring(L_, -1));
+  if (t == LUA_TTABLE)
+    for (int i = 1; i <= static_cast<int>(luaL_len(L_, -1)); ++i) {
+      if (lua_geti(L_, -1, i) != LUA_TSTRING) {
+        lua_pop(L_, 2);
+        throw Error(fn_ + ": " + key + "[" + std::to_string(i) + "] must be a string");
+      }
+      out.emplace_back(lua_tostring(L_, -1));
+      lua_pop(L_, 1);
+    }
+  lua_pop(L_, 1);
+  return out;
+}
+
+VecX Options::gain_values(const char* key, int n, const VecX& fallback) const {
+  find(key, Opt::Gain);
+  VecX v = fallback;
+  const int t = push(key);
+  if (t == LUA_TNUMBER) v.setConstant(lua_tonumber(L_, -1));
+  if (t == LUA_TTABLE) {
+    const std::string what = fn_ + " " + key;
+    v = check_vector(L_, -1, n, what.c_str());
+  }
+  lua_pop(L_, 1);
+  return v;
+}
+
+Pose Options::pose() const {
+  for (const Option& o : kPoseOptions) find(o.key, o.type);
+  return index_ ? get_pose(L_, index_, fn()) : Pose::Identity();
+}
+
+Pose Options::pose(const char* key) const {
+  find(key, Opt::Pose);
+  if (push(key) != LUA_TTABLE) {
+    lua_pop(L_, 1);
+    throw Error(fn_ + ": needs " + key + " (a pose {xyz =, rpy = | quat =})");
+  }
+  const Options p(L_, -1, fn_ + " " + key, kPoseOptions);
+  const Pose X = p.pose();
+  lua_pop(L_, 1);
+  return X;
 }
 
 double get_number(lua_State* L, int table, const char* key, double fallback, const char* fn) {
@@ -160,15 +370,6 @@ void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CF
   lua_pushstring(L, name);
   lua_setfield(L, -2, "__name");
   lua_pop(L, 1);
-}
-
-void opt_table(lua_State* L, int i) {
-  lua_settop(L, i);
-  if (lua_isnil(L, i)) {
-    lua_newtable(L);
-    lua_replace(L, i);
-  }
-  luaL_checktype(L, i, LUA_TTABLE);
 }
 
 void add_methods(lua_State* L, const char* type, const luaL_Reg* methods) {

@@ -3,7 +3,10 @@
 #include <lua.hpp>
 
 #include <array>
+#include <cmath>
+#include <initializer_list>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -81,21 +84,109 @@ int guarded(lua_State* L) {
   return raise_error(L, message);
 }
 
+// ---- Options tables, declared once per call ----
+// A binding lists the options of its table as a constexpr array of Option (key, type, default,
+// range, doc); Options then reads the table against it: any other key is an error naming it and
+// listing the known ones, a value of the wrong type names the function and the field, and a
+// number outside the declared range names the range. Rules that belong to the engine's data
+// (a camera's size, perception parameters, ...) stay in the engine's validate(), not here.
+enum class Opt {
+  Number,    // a finite number
+  Integer,   // a whole number
+  Bool,
+  String,
+  Vec3,      // {x, y, z}
+  Rgba,      // {r, g, b[, a]} in [0, 1]
+  Pose,      // {xyz | pos = {..}, rpy = {..} | quat = {w, x, y, z}}
+  Numbers,   // a list of numbers
+  Strings,   // a list of strings (or one string)
+  Gain,      // a number for every axis or a list of them
+  Table,     // a table the binding reads itself (a nested options table, a list of tables)
+  Function,
+  Any,       // checked by the binding (e.g. a userdata or a keyword)
+};
+
+struct Option {
+  const char* key;
+  Opt type;
+  const char* doc;
+  double def = 0.0;              // Number, Integer, Bool (non-zero: true)
+  const char* text = "";         // String: the default
+  double lo = -HUGE_VAL, hi = HUGE_VAL;  // Number, Integer: the accepted range (inclusive)
+};
+using OptionList = std::span<const Option>;
+
+// The keys of a pose given inline in an options table (get_pose reads them).
+extern const Option kPoseOptions[4];
+
+class Options {
+ public:
+  // Checks every key and value of the table at `index` (nil: an empty table) against `lists`.
+  Options(lua_State* L, int index, std::string fn, std::initializer_list<OptionList> lists);
+  Options(lua_State* L, int index, std::string fn, OptionList list) : Options(L, index, std::move(fn), {list}) {}
+
+  const char* fn() const { return fn_.c_str(); }
+  lua_State* state() const { return L_; }
+  int index() const { return index_; }
+  bool has(const char* key) const;
+  // The value of a declared key, or the table's default for it (or `fallback`) when absent.
+  double number(const char* key) const;
+  double number(const char* key, double fallback) const;
+  int integer(const char* key) const;
+  int integer(const char* key, int fallback) const;
+  bool boolean(const char* key) const;
+  bool boolean(const char* key, bool fallback) const;
+  std::string string(const char* key) const;
+  std::string string(const char* key, const std::string& fallback) const;
+  Vec3 vec3(const char* key, const Vec3& fallback) const;
+  Eigen::Vector4d rgba(const char* key, const Eigen::Vector4d& fallback) const;
+  std::vector<double> numbers(const char* key) const;
+  std::vector<std::string> strings(const char* key) const;
+  template <int N>
+  Eigen::Matrix<double, N, 1> gain(const char* key, const Eigen::Matrix<double, N, 1>& fallback) const {
+    VecX v = gain_values(key, N, fallback);
+    return v;
+  }
+  // The pose of this table's own xyz/pos, rpy, quat keys; or the pose table under `key`
+  // (a tg::Error saying what is needed when it is absent).
+  Pose pose() const;
+  Pose pose(const char* key) const;
+  // Pushes the field (nil when absent) and returns its Lua type.
+  int push(const char* key) const;
+  // A string through an engine parse function (its message prefixed by the function name).
+  template <class F>
+  auto parse(const char* key, F&& parser) const {
+    return parse(key, find(key, Opt::String).text, parser);
+  }
+  template <class F>
+  auto parse(const char* key, const std::string& fallback, F&& parser) const {
+    const std::string v = string(key, fallback);
+    try {
+      return parser(v);
+    } catch (const Error& e) {
+      throw Error(fn_ + ": " + e.what());
+    }
+  }
+
+ private:
+  const Option& find(const char* key, Opt type) const;
+  VecX gain_values(const char* key, int n, const VecX& fallback) const;
+  lua_State* L_;
+  int index_;
+  std::string fn_;
+  std::array<OptionList, 4> lists_{};
+  std::size_t nlists_ = 0;
+};
+
 // Argument readers: a bad argument is a tg::Error naming the function and the field.
 double get_number(lua_State* L, int table, const char* key, double fallback, const char* fn);
 bool get_bool(lua_State* L, int table, const char* key, bool fallback, const char* fn);
 std::string get_string(lua_State* L, int table, const char* key, const std::string& fallback, const char* fn);
 bool has_field(lua_State* L, int table, const char* key);
-// An options table may hold only the `known` keys: another is a tg::Error naming it and
-// listing the known ones.
-void check_keys(lua_State* L, int table, const std::vector<std::string>& known, const char* fn);
 Vec3 get_vec3(lua_State* L, int table, const char* key, const Vec3& fallback, const char* fn);
 Eigen::Vector4d get_rgba(lua_State* L, int table, const char* key, const Eigen::Vector4d& fallback, const char* fn);
 // {xyz = {x,y,z}, rpy = {r,p,y}} or {xyz = .., quat = {w,x,y,z}}, both optional.
 Pose get_pose(lua_State* L, int table, const char* fn);
-// Makes argument i an options table: an empty one when absent (the stack is cut to i), an
-// error when it is something else.
-void opt_table(lua_State* L, int i);
 // A Lua array of numbers at `index`, of exactly `n` values (n < 0: any length).
 VecX check_vector(lua_State* L, int index, int n, const char* fn);
 

@@ -6,10 +6,13 @@
 
 namespace tg::sensors {
 
-Camera::Camera(CameraSpec spec) : spec_(std::move(spec)), rng_(spec_.seed) {
-  if (!(std::isfinite(spec_.rate_hz) && spec_.rate_hz > 0.0 && spec_.rate_hz <= 1000.0))
-    throw Error("camera '" + spec_.name + "': rate_hz must be in (0, 1000], got " + std::to_string(spec_.rate_hz));
+void validate(const CameraSpec& spec) {
+  render::validate(spec.K);
+  if (!(std::isfinite(spec.rate_hz) && spec.rate_hz > 0.0 && spec.rate_hz <= 1000.0))
+    throw Error("camera '" + spec.name + "': rate_hz must be in (0, 1000], got " + std::to_string(spec.rate_hz));
 }
+
+Camera::Camera(CameraSpec spec) : spec_(std::move(spec)), rng_(spec_.seed) { validate(spec_); }
 
 bool Camera::due(double t) const {
   // Tick k is at k / rate; 1e-9 absorbs the rounding of t accumulated step by step.

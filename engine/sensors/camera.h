@@ -23,9 +23,12 @@ struct CameraSpec {
   std::uint64_t seed = 1;
 };
 
+// tg::Error for intrinsics render::validate rejects or a rate outside (0, 1000] Hz.
+void validate(const CameraSpec& spec);
+
 class Camera {
  public:
-  // tg::Error when the rate is not in (0, 1000] Hz.
+  // tg::Error for a spec that validate() rejects.
   explicit Camera(CameraSpec spec);
 
   const CameraSpec& spec() const { return spec_; }

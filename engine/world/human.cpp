@@ -60,6 +60,12 @@ int find_human_point(const std::string& name) {
   return -1;
 }
 
+int parse_arm(const std::string& name) {
+  if (name == "left") return 0;
+  if (name == "right") return 1;
+  throw Error("arm must be 'left' or 'right', got '" + name + "'");
+}
+
 double HumanSpec::radius(int segment) const {
   return human_segments()[static_cast<std::size_t>(segment)].radius * height / 1.75;
 }

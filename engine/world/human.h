@@ -31,6 +31,8 @@ struct HumanSegmentDef {
 const std::array<HumanSegmentDef, kHumanSegments>& human_segments();
 const char* human_point_name(int point);
 int find_human_point(const std::string& name);  // -1 when unknown
+// An arm by name: 0 for "left", 1 for "right"; tg::Error for anything else.
+int parse_arm(const std::string& name);
 
 struct HumanSpec {
   std::string name;

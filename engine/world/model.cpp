@@ -31,6 +31,26 @@ model::Shape prop_shape(const PropSpec& p) {
 
 const char* sim_mode_name(SimMode mode) { return mode == SimMode::Dynamic ? "dynamic" : "kinematic"; }
 
+SimMode parse_sim_mode(const std::string& name) {
+  if (name == "dynamic") return SimMode::Dynamic;
+  if (name == "kinematic") return SimMode::Kinematic;
+  throw Error("mode '" + name + "' is not one of dynamic, kinematic");
+}
+
+PropKind parse_prop_kind(const std::string& name) {
+  if (name == "static") return PropKind::Static;
+  if (name == "kinematic") return PropKind::Kinematic;
+  if (name == "dynamic") return PropKind::Dynamic;
+  throw Error("kind '" + name + "' is not one of static, kinematic, dynamic");
+}
+
+model::ShapeKind parse_prop_shape(const std::string& name) {
+  if (name == "box") return model::ShapeKind::Box;
+  if (name == "cylinder") return model::ShapeKind::Cylinder;
+  if (name == "sphere") return model::ShapeKind::Sphere;
+  throw Error("shape '" + name + "' is not one of box, cylinder, sphere");
+}
+
 int Model::find_robot(const std::string& name) const {
   for (std::size_t i = 0; i < robots.size(); ++i)
     if (robots[i].name == name) return static_cast<int>(i);

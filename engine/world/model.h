@@ -19,6 +19,10 @@ enum class SimMode { Dynamic, Kinematic };
 enum class PropKind { Static, Kinematic, Dynamic };
 
 const char* sim_mode_name(SimMode mode);
+// The names scenes and the command line use ("dynamic", "box", ...); tg::Error naming the valid ones.
+SimMode parse_sim_mode(const std::string& name);
+PropKind parse_prop_kind(const std::string& name);
+model::ShapeKind parse_prop_shape(const std::string& name);
 
 struct PropSpec {
   std::string name;
@@ -88,10 +92,11 @@ class ModelBuilder {
   void set_settings(const PhysicsSettings& settings);
   const PhysicsSettings& settings() const { return settings_; }
   bool frozen() const { return frozen_; }
+  // tg::Error "cannot WHAT: the model is already compiled ..." once compile() has run.
+  void require_open(const char* what) const;
   std::shared_ptr<const Model> compile();
 
  private:
-  void require_open(const char* what) const;
   std::vector<RobotInstance> robots_;
   std::vector<PropSpec> props_;
   std::vector<HumanSpec> humans_;

@@ -122,9 +122,12 @@ TEST(Cli, NumbersGoThroughOneParserWithTheOldMessages) {
             "--grid a=0:1:2.5: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
   EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=0:inf:2", "--out", "o"}),
             "--grid a=0:inf:2: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
-  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--cameras", "17"}), "--cameras expects an integer from 1 to 16, got '17'");
+  // perceive's ranges are recorded::validate's, in the words tg.perceive uses too.
+  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--cameras", "17"}), "perceive: cameras must be 1..16, got 17");
+  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--cameras", "two"}), "--cameras expects an integer, got 'two'");
   EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--depth-scale", "-1"}),
-            "--depth-scale expects a number > 0 (units per metre, 1000 for millimetres), got '-1'");
+            "perceive: depth_scale must be a number > 0 (units per metre, 1000 for millimetres), got -1");
+  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--depth-scale", "mm"}), "--depth-scale expects a number, got 'mm'");
   EXPECT_EQ(parse_number<double>("2.5e-3"), 2.5e-3);
   EXPECT_EQ(parse_number<int>("-7"), -7);
   EXPECT_EQ(parse_number<std::uint64_t>("18446744073709551615"), 18446744073709551615ull);

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "core/json.h"
 #include "geometry/distance.h"
@@ -516,7 +517,27 @@ TEST(Command, PerceiveRecordedFrames) {
   EXPECT_EQ(r.code, 2);
   r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --cameras 0");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("--cameras expects an integer from 1 to 16"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("perceive: cameras must be 1..16, got 0"), std::string::npos) << r.out;
+}
+
+// The command line and tg.perceive check perceive's camera count and depth scale in one place
+// (recorded::validate) and say the same words.
+TEST(Command, PerceiveRulesReadTheSameFromTheCommandLineAndLua) {
+  test::TempDir d;
+  const std::string f = d.file("f.png", "");
+  for (const auto& [flag, key, value] : {std::tuple{"--cameras", "cameras", "17"}, std::tuple{"--cameras", "cameras", "0"},
+                                          std::tuple{"--depth-scale", "depth_scale", "0"}, std::tuple{"--depth-scale", "depth_scale", "-2"}}) {
+    const Result cli = twinguard("perceive " + f + " --out " + d.path("x") + " " + flag + " " + value);
+    EXPECT_EQ(cli.code, 2) << cli.out;
+    const std::string lua =
+        d.file("p.lua", std::string("tg.perceive{ inputs = { '") + f + "' }, out = '" + d.path("y") + "', " + key + " = " + value + " }\n");
+    const Result run = twinguard("run " + lua + " --quiet");
+    EXPECT_EQ(run.code, 1) << run.out;
+    const std::string cli_message = cli.out.substr(0, cli.out.find('\n'));
+    ASSERT_EQ(cli_message.rfind("twinguard: perceive: ", 0), 0u) << cli.out;
+    const std::string message = cli_message.substr(std::string("twinguard: ").size());
+    EXPECT_NE(run.out.find("p.lua:1: " + message + "\n"), std::string::npos) << message << "\n" << run.out;
+  }
 }
 
 TEST(Command, TourInDynamicModeReturnsHome) {
