@@ -59,7 +59,6 @@ const char* expected(Opt type) {
     case Opt::Strings: return "a string or a list of strings";
     case Opt::Gain: return "a number or a list of numbers";
     case Opt::Table: return "a table";
-    case Opt::Function: return "a function";
     case Opt::Any: return "a value";
   }
   return "a value";
@@ -73,7 +72,6 @@ bool type_fits(Opt type, int t) {
     case Opt::String: return t == LUA_TSTRING;
     case Opt::Strings: return t == LUA_TSTRING || t == LUA_TTABLE;
     case Opt::Gain: return t == LUA_TNUMBER || t == LUA_TTABLE;
-    case Opt::Function: return t == LUA_TFUNCTION;
     case Opt::Any: return true;
     default: return t == LUA_TTABLE;
   }

@@ -102,7 +102,6 @@ enum class Opt {
   Strings,   // a list of strings (or one string)
   Gain,      // a number for every axis or a list of them
   Table,     // a table the binding reads itself (a nested options table, a list of tables)
-  Function,
   Any,       // checked by the binding (e.g. a userdata or a keyword)
 };
 
@@ -127,7 +126,6 @@ class Options {
 
   const char* fn() const { return fn_.c_str(); }
   lua_State* state() const { return L_; }
-  int index() const { return index_; }
   bool has(const char* key) const;
   // The value of a declared key, or the table's default for it (or `fallback`) when absent.
   double number(const char* key) const;
