@@ -40,7 +40,7 @@ bool has_field(lua_State* L, int table, const char* key) {
 const Option kPoseOptions[4] = {
     {"xyz", Opt::Vec3, "position {x, y, z} (m)"},
     {"pos", Opt::Vec3, "the same as xyz (the name sim:link_pose returns)"},
-    {"rpy", Opt::Vec3, "roll, pitch, yaw (rad), or"},
+    {"rpy", Opt::Vec3, "roll, pitch, yaw (rad), instead of quat"},
     {"quat", Opt::Numbers, "a quaternion {w, x, y, z}"},
 };
 
