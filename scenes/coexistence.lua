@@ -243,7 +243,7 @@ local avoiding = f.recurrence == 0 and "never avoiding" or
                                  f.avoidance_time_s, f.recurrence,
                                  f.return_time_s == f.return_time_s and
                                    string.format("back on the trajectory %.1f s after the avoidance ended", f.return_time_s)
-                                   or "still avoiding at the end")
+                                   or "not back on the trajectory by the end (still avoiding, or still outside its band)")
 print(string.format("coexistence (%s): nearest true distance %s%s, nearest perceived %s; " ..
                     "left tracking RMS %s outside avoidance, %s; limits %s; %.2fx real time%s",
                     main_label, cm(f.min_true_distance_m), f.min_true_distance_link ~= "" and " (" .. f.min_true_distance_link .. ")" or "",
@@ -352,7 +352,8 @@ elseif f.return_time_s == f.return_time_s then
   w("After the avoidance ended (%.1f s) the left flange was back within its free-running band (%.1f mm) after %.1f s.",
     f.avoidance_off_at_s, 1000 * f.tracking_band_m, f.return_time_s)
 else
-  w("The avoidance was still active at the end of the run.")
+  w("The left flange was not back within its free-running band (%.1f mm) by the end of the run: the avoidance was", 1000 * f.tracking_band_m)
+  w("still on, or its error still outside the band.")
 end
 w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the limit).", f.limits_ok and "kept" or "EXCEEDED",
   100 * f.max_joint_speed_ratio)

@@ -303,21 +303,28 @@ int ctl_run(lua_State* L) {
   const int ntask = b.ctl->task_count();
   const long long steps = std::llround(duration / tw.model().settings.dt());
   auto rec = std::make_shared<tuning::TaskRecorder>(b.channel, links, every);
-  // The controller drives the simulation for this run only.
+  // The controller drives the simulation for this run only: what was attached before comes back.
+  const std::shared_ptr<twin::ControlChannel> before = tw.controller_ptr();
+  const twin::ControlSetup before_setup = tw.control_setup();
+  const std::vector<geometry::Volume> before_known = tw.known_obstacles();
+  auto restore = [&] {
+    tw.detach_recorder(rec.get());
+    tw.attach_controller(before, before_setup);
+    tw.set_obstacles(before_known);
+  };
   twin::ControlSetup setup;
   setup.source = twin::ControlSetup::Source::Known;
   tw.attach_controller(b.channel, setup);
   tw.set_obstacles(b.obstacles);
   tw.attach_recorder(rec);
+  provide_view_device(L, tw);
   try {
     tuning::run_episode(tw, duration, nullptr, [L] { check_deadline(L); });
   } catch (...) {
-    tw.detach_recorder(rec.get());
-    tw.attach_controller(nullptr, {});
+    restore();
     throw;
   }
-  tw.detach_recorder(rec.get());
-  tw.attach_controller(nullptr, {});
+  restore();
   auto push = [L](const std::vector<double>& v) { push_vector(L, v.data(), static_cast<int>(v.size())); };
   lua_createtable(L, 0, 4);
   push(rec->t());
@@ -478,6 +485,7 @@ int l_metrics(lua_State* L) {
   spec.calm_radius = o.number("calm_radius", spec.calm_radius);
   spec.window_steps = o.integer("window", spec.window_steps);
   const bool attach = o.boolean("attach");
+  if (t->model_ptr() != b.model) throw Error("tg.metrics: the controller belongs to another model than the simulation");
   auto rec = std::make_shared<tuning::AvoidanceMetrics>(t->model_ptr(), b.channel, spec);
   if (attach) t->attach_recorder(rec);
   void* mem = lua_newuserdatauv(L, sizeof(MetricsBox), 0);

@@ -52,7 +52,7 @@ ReturnTime return_time(std::span<const double> t, std::span<const double> error,
   TG_ASSERT(t.size() == error.size() && t.size() == calm.size(), "return_time: sizes differ");
   std::vector<double> before;
   for (std::size_t i = 0; i < t.size(); ++i)
-    if (calm[i]) before.push_back(error[i]);
+    if (calm[i] && !std::isnan(error[i])) before.push_back(error[i]);
   std::sort(before.begin(), before.end());
   ReturnTime r;
   // The sample at that percentile, counting from 1 (the first sample at least).
@@ -64,6 +64,8 @@ ReturnTime return_time(std::span<const double> t, std::span<const double> error,
     return r;
   }
   if (avoidance.active()) return r;
+  // Still outside the band at the last sample: not back by the end (NaN).
+  if (!error.empty() && error.back() > r.band_m) return r;
   double back = kNaN;
   for (std::size_t i = t.size(); i-- > 0;)
     if (error[i] > r.band_m) {
@@ -138,12 +140,17 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
     for (int i = 0; i < c.task_count(); ++i)
       if (c.is_avoidance(i)) avoid_tasks_.push_back(i);
   } else {
-    for (const auto& n : spec_.avoid_tasks) avoid_tasks_.push_back(task_index(c, n, "avoidance task"));
+    for (const auto& n : spec_.avoid_tasks) {
+      const int t = task_index(c, n, "avoidance task");
+      if (std::find(avoid_tasks_.begin(), avoid_tasks_.end(), t) != avoid_tasks_.end())
+        throw Error("metrics: avoidance task '" + n + "' is listed twice");
+      avoid_tasks_.push_back(t);
+    }
   }
   if (!spec_.link.empty()) link_ = model_->link_index(spec_.link);
   if (spec_.trace_every < 1) throw Error("metrics: trace_every must be >= 1");
   if (spec_.human_every < 0) throw Error("metrics: human_every must be >= 0");
-  if (spec_.window_steps < 0) throw Error("metrics: window_steps must be >= 0");
+  if (spec_.window_steps < 0) throw Error("metrics: window must be >= 0 steps");
   if (!(spec_.warmup_s >= 0.0)) throw Error("metrics: warmup must be >= 0");
   stage_last_total_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
   stage_last_count_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
@@ -159,11 +166,12 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
 }
 
 void AvoidanceMetrics::reserve(long long steps, long long frame_sets) {
+  // On top of what earlier episodes recorded.
   const std::size_t rows = static_cast<std::size_t>(std::max(0LL, steps) / spec_.trace_every + 2);
-  for (auto& c : trace_.columns) c.reserve(rows);
-  calm_.reserve(rows);
-  avoiding_.reserve(rows);
-  for (auto& c : stages_.columns) c.reserve(static_cast<std::size_t>(std::max(0LL, frame_sets)) + 1);
+  for (auto& c : trace_.columns) c.reserve(c.size() + rows);
+  calm_.reserve(calm_.size() + rows);
+  avoiding_.reserve(avoiding_.size() + rows);
+  for (auto& c : stages_.columns) c.reserve(c.size() + static_cast<std::size_t>(std::max(0LL, frame_sets)) + 1);
 }
 
 void AvoidanceMetrics::begin(const twin::Twin& data, long long steps) {
@@ -180,7 +188,7 @@ double AvoidanceMetrics::perceived_distance() const {
 
 void AvoidanceMetrics::sample(const twin::Twin& data) {
   const world::State& s = data.state();
-  TG_ASSERT(&s.model() == model_.get(), "metrics: the simulation belongs to another model");
+  if (&s.model() != model_.get()) throw Error("metrics: the simulation belongs to another model");
   const control::Controller& c = channel_->controller();
   const double t = s.time(), dt = s.model().settings.dt();
 

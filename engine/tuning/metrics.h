@@ -63,12 +63,14 @@ class JointLimits {
 double rms_acceleration_xy(std::span<const double> t, std::span<const double> x, std::span<const double> y,
                            const std::vector<bool>& mask);
 
-// The time back on the trajectory after the avoidance last switched off: the first sample from
-// which the tracking error stays within the free-running band — the `percentile` of the error
-// over the `calm` samples (no avoidance, nobody near), plus `margin` — for good.
+// The time back on the trajectory after the avoidance last switched off: the time of the last
+// sample whose tracking error is outside the free-running band — the `percentile` of the error
+// over the `calm` samples (no avoidance, nobody near), plus `margin` — (and at least the switch
+// off); the error stays within the band after it.
 struct ReturnTime {
   double band_m = 0.0;
-  double back_at_s = std::numeric_limits<double>::quiet_NaN();  // NaN: still avoiding at the end
+  // NaN: still avoiding at the end, or still outside the band at the last sample.
+  double back_at_s = std::numeric_limits<double>::quiet_NaN();
   double return_time_s = std::numeric_limits<double>::quiet_NaN();
 };
 ReturnTime return_time(std::span<const double> t, std::span<const double> error, const std::vector<bool>& calm,

@@ -232,6 +232,7 @@ void Twin::attach_controller(std::shared_ptr<ControlChannel> channel, const Cont
   if (channel && &channel->model() != model_.get()) throw Error("controller: the simulation belongs to another model");
   if (setup.perception && std::find(perception_.begin(), perception_.end(), setup.perception) == perception_.end())
     throw Error("controller: that perception belongs to another simulation");
+  if (channel && channel != channel_) channel->reset_delay();
   channel_ = std::move(channel);
   control_ = setup;
 }

@@ -84,7 +84,8 @@ class PerceptionUnit {
 
 // The distance stage of one controller and its inputs: the nearest obstacle of every link
 // volume as the avoidance tasks take it, optionally `delay` cycles late (a sensor pipeline's
-// latency). Buffers and the delay ring are reused cycle after cycle.
+// latency). Buffers and the delay ring are reused cycle after cycle; it drives one simulation at
+// a time (attaching it to one resets the ring).
 class ControlChannel {
  public:
   ControlChannel(std::shared_ptr<const world::Model> model, const control::ControllerParams& params);
@@ -97,6 +98,8 @@ class ControlChannel {
   // One control cycle on the inputs of `delay` cycles ago (0: this cycle's); commands the state.
   const VecX& control(world::State& s, int delay = 0);
   const std::vector<control::AvoidInput>& inputs() const { return inputs_; }
+  // Forgets the delayed inputs (a new simulation starts without a past).
+  void reset_delay() { ring_.clear(); }
   const VecX& u() const { return u_; }
 
  private:
@@ -222,6 +225,9 @@ class Twin {
   // --- distance, control
   void attach_controller(std::shared_ptr<ControlChannel> channel, const ControlSetup& setup);
   ControlChannel* controller() const { return channel_.get(); }
+  const std::shared_ptr<ControlChannel>& controller_ptr() const { return channel_; }
+  const ControlSetup& control_setup() const { return control_; }
+  const std::vector<geometry::Volume>& known_obstacles() const { return known_; }
   // Source::Known: the obstacles of every following cycle (copied; reusing capacity).
   void set_obstacles(std::span<const geometry::Volume> obstacles);
   // The obstacles the controller sees this cycle, and the perception they come from (or null).

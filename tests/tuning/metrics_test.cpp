@@ -93,6 +93,11 @@ TEST(Metrics, ReturnTimeAfterTheLastSwitchOff) {
   Activations still;
   still.add(true, 0, 0.1);
   EXPECT_TRUE(std::isnan(return_time(t, e, calm, still).return_time_s));
+  // Off, but the error still outside the band at the last sample: not back by the end.
+  e.back() = 0.04;
+  const ReturnTime late = return_time(t, e, calm, a);
+  EXPECT_TRUE(std::isnan(late.return_time_s));
+  EXPECT_TRUE(std::isnan(late.back_at_s));
 }
 
 TEST(Metrics, PerceptionMarginFlagsWhatWasMissed) {
@@ -130,6 +135,13 @@ TEST(Metrics, RecorderNamesUnknownTasks) {
   EXPECT_EQ(test::error_of([&] { AvoidanceMetrics(model, channel, spec); }),
             "metrics: track task 'trajectory' is not a task of the controller; its tasks are: traj");
   spec.track_task = "traj";
+  control::AvoidSpec av;
+  av.name = "avoid";
+  av.links = world::moving_links(*model, 0);
+  channel->controller().add_avoidance(av);
+  spec.avoid_tasks = {"avoid", "avoid"};
+  EXPECT_EQ(test::error_of([&] { AvoidanceMetrics(model, channel, spec); }), "metrics: avoidance task 'avoid' is listed twice");
+  spec.avoid_tasks.clear();
   spec.trace_every = 0;
   EXPECT_EQ(test::error_of([&] { AvoidanceMetrics(model, channel, spec); }), "metrics: trace_every must be >= 1");
 }

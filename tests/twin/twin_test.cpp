@@ -151,6 +151,32 @@ TEST(TwinStep, ErrorsSayWhat) {
   EXPECT_NE(test::error_of([&] { tuning::run_episode(t, -1.0); }).find("duration must be"), std::string::npos);
 }
 
+// ctl:run drives the simulation with its controller for its run only; the controller attached
+// before (and its obstacles) drive it again afterwards.
+TEST(TwinStep, CtlRunRestoresTheAttachedController) {
+  EXPECT_EQ(test::run_scene(R"(
+require("dual_arm").build{ mode = "kinematic" }
+local model = tg.compile()
+local sim = model:new_state()
+local function controller(name)
+  local c = tg.controller(model)
+  c:pose_task{ name = name, link = "left_tool", reference = sim:link_pose("left_tool") }
+  return c
+end
+local attached, runner = controller("hold"), controller("run")
+sim:attach_controller(attached)
+sim:set_obstacles({ { points = { { 0.8, 0.3, 1.1 } }, radius = 0.05 } })
+local rec = runner:run(sim, 0.01)
+assert(rec.steps == 10 and runner:solver().rows > 0)
+assert(attached:solver().rows == 0, "the attached controller ran during ctl:run")
+sim:step()
+assert(attached:solver().rows > 0, "the attached controller was not attached again")
+local ok, e = pcall(tg.metrics, sim, runner, { track = "nope" })
+assert(not ok and e:find("track task 'nope' is not a task"), e)
+)"),
+            "");
+}
+
 // The acceptance of the twin's step: the default scene's episode, assembled in C++ with no Lua
 // state, gives the same figures as `twinguard run` of scenes/coexistence.lua with the same seed.
 TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
