@@ -262,10 +262,7 @@ int ctl_update(lua_State* L) {
   twin::ControlSetup setup;  // the delay rule of an attached controller
   setup.delay = o.integer("delay");
   twin::validate(setup);
-  if (o.boolean("refresh")) {
-    ScopedStage stage(s.timings(), Stage::Distance);
-    b.channel->measure(s, b.obstacles);
-  }
+  if (o.boolean("refresh")) b.channel->measure(s, b.obstacles);
   const VecX& u = b.channel->control(s, setup.delay);
   push_vector(L, u.data(), static_cast<int>(u.size()));
   return 1;
@@ -488,9 +485,7 @@ int l_metrics(lua_State* L) {
   if (t->model_ptr() != b.model) throw Error("tg.metrics: the controller belongs to another model than the simulation");
   auto rec = std::make_shared<tuning::AvoidanceMetrics>(t->model_ptr(), b.channel, spec);
   if (attach) t->attach_recorder(rec);
-  void* mem = lua_newuserdatauv(L, sizeof(MetricsBox), 0);
-  auto* box = new (mem) MetricsBox();
-  luaL_setmetatable(L, kMetrics);
+  MetricsBox* box = new_box<MetricsBox>(L, kMetrics);
   box->rec = std::move(rec);
   box->twin = t;
   return 1;
@@ -599,11 +594,6 @@ int metrics_detach(lua_State* L) {
   return 0;
 }
 
-int metrics_gc(lua_State* L) {
-  static_cast<MetricsBox*>(lua_touserdata(L, 1))->~MetricsBox();
-  return 0;
-}
-
 int ctl_gc(lua_State* L) {
   static_cast<ControllerBox*>(lua_touserdata(L, 1))->~ControllerBox();
   return 0;
@@ -626,7 +616,7 @@ void open_control_bindings(lua_State* L) {
                               {"trace", guarded<metrics_trace>},     {"stage_trace", guarded<metrics_stage_trace>},
                               {"detach", guarded<metrics_detach>},   {"log", guarded<metrics_log>},
                               {nullptr, nullptr}};
-  define_type(L, kMetrics, metrics, metrics_gc);
+  define_type(L, kMetrics, metrics, gc_box<MetricsBox>);
 }
 
 void open_control_sim_bindings(lua_State* L) {

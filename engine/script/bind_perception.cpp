@@ -94,9 +94,7 @@ int l_perception(lua_State* L) {
   }
   rendering_twin(L, 1);
   auto unit = t->attach_perception(std::move(cams), setup);
-  void* mem = lua_newuserdatauv(L, sizeof(PerceptionUd), 0);
-  auto* ud = new (mem) PerceptionUd();
-  luaL_setmetatable(L, kPerception);
+  PerceptionUd* ud = new_box<PerceptionUd>(L, kPerception);
   ud->unit = std::move(unit);
   ud->twin = t;
   return 1;
@@ -196,11 +194,6 @@ int perc_stats(lua_State* L) {
   return 1;
 }
 
-int gc_perc(lua_State* L) {
-  static_cast<PerceptionUd*>(lua_touserdata(L, 1))->~PerceptionUd();
-  return 0;
-}
-
 // tg.perceive{inputs = {files}, out = DIR, intrinsics, depth_scale, trajectory, background =
 // {files}, independent, <tg.perception options>} -> {frames = {{input, points, clusters =
 // {sizes}, volumes = {{points, radius, id}}, total_ms}}, timings = {...}}: `twinguard perceive`
@@ -279,7 +272,7 @@ void open_perception_bindings(lua_State* L) {
                               {"clusters", guarded<perc_clusters>}, {"cloud", guarded<perc_cloud>},
                               {"timings", guarded<perc_timings>},   {"stats", guarded<perc_stats>},
                               {nullptr, nullptr}};
-  define_type(L, kPerception, methods, gc_perc);
+  define_type(L, kPerception, methods, gc_box<PerceptionUd>);
 }
 
 }  // namespace tg::script

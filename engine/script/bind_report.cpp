@@ -39,9 +39,7 @@ std::vector<std::string> strings(lua_State* L, int index, const char* what) {
 }
 
 int l_markdown(lua_State* L) {
-  void* mem = lua_newuserdatauv(L, sizeof(report::Markdown), 0);
-  new (mem) report::Markdown();
-  luaL_setmetatable(L, kMarkdown);
+  new_box<report::Markdown>(L, kMarkdown);
   return 1;
 }
 
@@ -87,11 +85,6 @@ int md_write(lua_State* L) {
   return 0;
 }
 
-int md_gc(lua_State* L) {
-  static_cast<report::Markdown*>(lua_touserdata(L, 1))->~Markdown();
-  return 0;
-}
-
 }  // namespace
 
 void open_report_bindings(lua_State* L) {
@@ -101,7 +94,7 @@ void open_report_bindings(lua_State* L) {
                               {"bullets", guarded<md_bullets>}, {"table", guarded<md_table>},
                               {"text", guarded<md_text>},       {"write", guarded<md_write>},
                               {nullptr, nullptr}};
-  define_type(L, kMarkdown, methods, md_gc);
+  define_type(L, kMarkdown, methods, gc_box<report::Markdown>);
 }
 
 }  // namespace tg::script

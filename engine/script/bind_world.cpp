@@ -32,20 +32,6 @@ struct PropBox {
   std::string name;
 };
 
-template <class T>
-T* new_box(lua_State* L, const char* type) {
-  void* mem = lua_newuserdatauv(L, sizeof(T), 0);
-  T* box = new (mem) T();
-  luaL_setmetatable(L, type);
-  return box;
-}
-
-template <class T>
-int gc_box(lua_State* L) {
-  static_cast<T*>(lua_touserdata(L, 1))->~T();
-  return 0;
-}
-
 }  // namespace
 
 std::shared_ptr<const world::Model> lua_check_model(lua_State* L, int i) {

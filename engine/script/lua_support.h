@@ -188,6 +188,21 @@ Pose get_pose(lua_State* L, int table, const char* fn);
 // A Lua array of numbers at `index`, of exactly `n` values (n < 0: any length).
 VecX check_vector(lua_State* L, int index, int n, const char* fn);
 
+// A new userdata of type `type` holding a default-constructed T (on top of the stack), and the
+// __gc that destroys it.
+template <class T>
+T* new_box(lua_State* L, const char* type) {
+  void* mem = lua_newuserdatauv(L, sizeof(T), 0);
+  T* box = new (mem) T();
+  luaL_setmetatable(L, type);
+  return box;
+}
+template <class T>
+int gc_box(lua_State* L) {
+  static_cast<T*>(lua_touserdata(L, 1))->~T();
+  return 0;
+}
+
 // A userdata type: a metatable `name` whose __index holds `methods` and whose __gc is `gc`.
 void define_type(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFunction gc);
 

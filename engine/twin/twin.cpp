@@ -67,7 +67,8 @@ ControlChannel::ControlChannel(std::shared_ptr<const world::Model> model, const 
   inputs_.reserve(64);
 }
 
-void ControlChannel::measure(const world::State& s, std::span<const geometry::Volume> obstacles) {
+void ControlChannel::measure(world::State& s, std::span<const geometry::Volume> obstacles) {
+  ScopedStage stage(s.timings(), Stage::Distance);
   inputs_.clear();
   if (obstacles.empty()) return;
   proximity_.update_links(s.kinematics());
@@ -267,10 +268,7 @@ bool step(const world::Model& model, Twin& d, StepHooks* hooks) {
   d.sense_and_perceive(false);
   // distance, control
   if (d.channel_) {
-    {
-      ScopedStage stage(s.timings(), Stage::Distance);
-      d.channel_->measure(s, d.obstacles());
-    }
+    d.channel_->measure(s, d.obstacles());
     d.channel_->control(s, d.control_.delay);
   }
   // record

@@ -93,8 +93,9 @@ class ControlChannel {
   const control::Controller& controller() const { return controller_; }
   const world::Model& model() const { return *model_; }
 
-  // Distances from the state's links to the obstacles (an empty set clears the inputs).
-  void measure(const world::State& s, std::span<const geometry::Volume> obstacles);
+  // Distances from the state's links to the obstacles (an empty set clears the inputs), timed
+  // as the distance stage.
+  void measure(world::State& s, std::span<const geometry::Volume> obstacles);
   // One control cycle on the inputs of `delay` cycles ago (0: this cycle's); commands the state.
   const VecX& control(world::State& s, int delay = 0);
   const std::vector<control::AvoidInput>& inputs() const { return inputs_; }
