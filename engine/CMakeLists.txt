@@ -27,7 +27,7 @@ twinguard_layer(world
 # Headless rendering: EGL + desktop OpenGL (GLVND), no X.
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 twinguard_layer(render
-  SOURCES render/gl_context.cpp render/scene.cpp render/renderer.cpp
+  SOURCES render/gl_context.cpp render/scene.cpp render/renderer.cpp render/depth_raster.cpp
   DEPS tg_core OpenGL::OpenGL OpenGL::EGL)
 
 twinguard_layer(sensors

@@ -25,7 +25,7 @@ local sim = model:new_state()
 sim:set_q(cell.home, "left")
 sim:set_q(cell.home, "right")
 
-local cams = cameras.three { noise = noise, seed = tg.seed() }
+local cams = cameras.three { noise = noise, seed = tg.seed(), images = "all" }
 for _, c in ipairs(cams) do sim:attach_camera(c) end
 if video and tg.out_dir() then tg.video(tg.output("human_demo.mp4"), { width = 640, height = 480 }) end
 

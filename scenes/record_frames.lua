@@ -22,7 +22,7 @@ local model = tg.compile()
 local sim = model:new_state()
 sim:set_q(cell.home, "left")
 sim:set_q(cell.home, "right")
-local cams = cameras.three { noise = noise, seed = tg.seed() }
+local cams = cameras.three { noise = noise, seed = tg.seed(), images = "all" }
 
 local human_pixels = cameras.human_pixels
 

@@ -16,10 +16,12 @@ M.poses = {
 local function make(pose, width, height, opts)
   opts = opts or {}
   return tg.camera { width = width, height = height, fov_deg = 58, eye = pose.eye, target = opts.target or M.target,
-                     near = 0.3, far = 8.0, noise = opts.noise ~= false, seed = opts.seed }
+                     near = 0.3, far = 8.0, noise = opts.noise ~= false, seed = opts.seed,
+                     images = opts.images or "depth" }
 end
 
--- opts: noise (default true), seed, target
+-- opts: noise (default true), seed, target, images ("depth", the default: what perception
+-- reads; "all" adds colour and object ids, for frame:save_color and frame:object)
 function M.three(opts)
   local cams = {}
   for i, p in ipairs(M.poses) do

@@ -5,10 +5,14 @@
 #include <GL/glext.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "core/error.h"
+#include "render/depth_raster.h"
 
 namespace tg::render {
 namespace {
@@ -55,6 +59,13 @@ void main() {
 }
 )";
 
+// Depth only: one output per pixel (perception cameras).
+const char* kFragmentDepth = R"(#version 330 core
+in float z_c;
+layout(location = 1) out float out_depth;
+void main() { out_depth = z_c; }
+)";
+
 GLuint compile(GLenum type, const char* src) {
   const GLuint s = glCreateShader(type);
   glShaderSource(s, 1, &src, nullptr);
@@ -73,11 +84,24 @@ GLuint compile(GLenum type, const char* src) {
 
 struct Renderer::Impl {
   GlContext& ctx;
-  GLuint program = 0;
-  GLint u_view = -1, u_proj = -1;
+  struct Program {
+    GLuint id = 0;
+    GLint u_view = -1, u_proj = -1;
+  } full, depth_only;
   // The batch: static per-vertex colour and id, per-revision world positions and normals.
   GLuint vao = 0, vbo_static = 0, vbo_dynamic = 0, ibo = 0;
-  GLsizei index_count = 0;
+  GLsizei index_count = 0, closed_count = 0;  // indices in all, and of the closed meshes (drawn first, back faces culled)
+  std::vector<std::size_t> order;             // instances in batch order: closed meshes first
+  std::vector<std::uint32_t> indices;         // the batch's triangles (also in the GL buffer)
+  std::vector<RasterBatch::Part> parts;       // per instance in batch order: its indices and vertices
+  DepthRasterizer raster;
+  DepthBackend backend = DepthBackend::Gl;
+  std::uint64_t posed_revision = 0;           // of the world vertices in `dynamic`
+  std::uint64_t fixed_revision = 0;           // bumped whenever a fixed instance's vertices change
+  std::vector<Eigen::Matrix4f> fixed_pose;    // per part: the fixed instance's pose, scale and stretch last posed
+  bool cpu_pending = false;                   // draw() left a depth image to the CPU rasterizer
+  Intrinsics cpu_K;
+  Pose cpu_X_WC = Pose::Identity();
   const Snapshot* layout_of = nullptr;  // the snapshot whose layout (meshes, instances) is loaded
   std::size_t layout_meshes = 0, layout_instances = 0;
   std::uint64_t uploaded_revision = 0;
@@ -85,6 +109,7 @@ struct Renderer::Impl {
   GLuint fbo = 0, tex_color = 0, tex_depth = 0, tex_id = 0, rb_depth = 0;
   int fb_w = 0, fb_h = 0;
   int drawn_w = 0, drawn_h = 0;  // the frame draw() left in the framebuffer
+  Images drawn_images = Images::All;
 
   explicit Impl(GlContext& c) : ctx(c) {}
 
@@ -101,20 +126,41 @@ struct Renderer::Impl {
     free_batch();
     std::vector<float> colors;
     std::vector<std::int32_t> ids;
-    std::vector<std::uint32_t> indices;
+    indices.clear();
+    parts.clear();
     std::uint32_t base = 0;
-    for (const Instance& inst : s.instances) {
-      if (inst.mesh < 0 || inst.mesh >= static_cast<int>(s.meshes.size())) throw Error("renderer: instance names no mesh");
+    order.clear();
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::size_t k = 0; k < s.instances.size(); ++k) {
+        const int mesh = s.instances[k].mesh;
+        if (mesh < 0 || mesh >= static_cast<int>(s.meshes.size())) throw Error("renderer: instance names no mesh");
+        if (s.meshes[static_cast<std::size_t>(mesh)].closed == (pass == 0)) order.push_back(k);
+      }
+    closed_count = 0;
+    for (std::size_t k : order) {
+      const Instance& inst = s.instances[k];
       const MeshData& m = s.meshes[static_cast<std::size_t>(inst.mesh)];
+      if (!m.stretch_side.empty() && m.stretch_side.size() != m.vertices.size())
+        throw Error("renderer: a mesh's stretch_side does not have one entry per vertex");
       for (std::size_t v = 0; v < m.vertices.size(); ++v) {
         colors.insert(colors.end(), {inst.color.x(), inst.color.y(), inst.color.z()});
         ids.push_back(inst.object_id);
       }
+      RasterBatch::Part part;
+      part.first_index = static_cast<std::uint32_t>(indices.size());
+      part.first_vertex = base;
+      part.vertex_count = static_cast<std::uint32_t>(m.vertices.size());
+      part.closed = m.closed;
+      part.fixed = inst.fixed;
+      if (m.indices.size() % 3) throw Error("renderer: a mesh's index count is not a multiple of 3");
       for (std::uint32_t k : m.indices) {
         if (k >= m.vertices.size()) throw Error("renderer: a mesh index is out of range");
         indices.push_back(base + k);
       }
+      part.index_count = static_cast<std::uint32_t>(indices.size()) - part.first_index;
+      parts.push_back(part);
       base += static_cast<std::uint32_t>(m.vertices.size());
+      if (m.closed) closed_count = static_cast<GLsizei>(indices.size());
     }
     dynamic.assign(static_cast<std::size_t>(base) * 6, 0.0f);
     glGenVertexArrays(1, &vao);
@@ -146,27 +192,63 @@ struct Renderer::Impl {
     layout_meshes = s.meshes.size();
     layout_instances = s.instances.size();
     uploaded_revision = 0;
+    posed_revision = 0;
   }
 
-  // World-frame vertices of every instance at its current pose (and scale).
+  // World-frame vertices of every instance at its current pose (and scale), then in the GL
+  // buffer.
   void upload_poses(const Snapshot& s) {
+    pose_vertices(s);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_dynamic);
+    glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(dynamic.size() * sizeof(float)), dynamic.data());
+    uploaded_revision = s.revision;
+  }
+
+  void pose_vertices(const Snapshot& s) {
+    if (s.revision != 0 && s.revision == posed_revision) return;
+    if (fixed_pose.size() != order.size()) {
+      fixed_pose.assign(order.size(), Eigen::Matrix4f::Constant(std::numeric_limits<float>::quiet_NaN()));
+      ++fixed_revision;
+    }
+    for (std::size_t p = 0; p < order.size(); ++p) {
+      const Instance& inst = s.instances[order[p]];
+      if (!inst.fixed) continue;
+      Eigen::Matrix4f key = inst.X_WM.matrix().cast<float>();
+      key.row(3) << inst.scale.x(), inst.scale.y(), inst.scale.z(), inst.stretch;
+      if (!(key == fixed_pose[p])) {
+        fixed_pose[p] = key;
+        ++fixed_revision;
+      }
+    }
     std::size_t o = 0;
-    for (const Instance& inst : s.instances) {
+    for (std::size_t k : order) {
+      const Instance& inst = s.instances[k];
       const MeshData& m = s.meshes[static_cast<std::size_t>(inst.mesh)];
       const Eigen::Matrix3f R = inst.X_WM.linear().cast<float>();
       const Eigen::Matrix3f RS = R * inst.scale.asDiagonal();
       const Eigen::Vector3f t = inst.X_WM.translation().cast<float>();
+      const Eigen::Vector3f half = RS.col(2) * (0.5f * inst.stretch);
+      const bool stretched = !m.stretch_side.empty();
       for (std::size_t v = 0; v < m.vertices.size(); ++v) {
-        const Eigen::Vector3f p = RS * m.vertices[v] + t;
+        Eigen::Vector3f p = RS * m.vertices[v] + t;
+        if (stretched) p += m.stretch_side[v] * half;
         const Eigen::Vector3f n = R * (v < m.normals.size() ? m.normals[v] : Eigen::Vector3f::UnitZ());
         float* d = dynamic.data() + o;
         d[0] = p.x(), d[1] = p.y(), d[2] = p.z(), d[3] = n.x(), d[4] = n.y(), d[5] = n.z();
         o += 6;
       }
     }
-    glBindBuffer(GL_ARRAY_BUFFER, vbo_dynamic);
-    glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(dynamic.size() * sizeof(float)), dynamic.data());
-    uploaded_revision = s.revision;
+    posed_revision = s.revision;
+  }
+
+  RasterBatch batch() const {
+    RasterBatch b;
+    b.positions = dynamic.data();
+    b.stride = 6;
+    b.indices = indices;
+    b.parts = parts;
+    b.fixed_revision = fixed_revision;
+    return b;
   }
 
   void free_framebuffer() {
@@ -209,25 +291,49 @@ struct Renderer::Impl {
 Renderer::Renderer(GlContext& context) : impl_(std::make_unique<Impl>(context)) {
   context.make_current();
   Impl& I = *impl_;
-  const GLuint vs = compile(GL_VERTEX_SHADER, kVertex), fs = compile(GL_FRAGMENT_SHADER, kFragment);
-  I.program = glCreateProgram();
-  glAttachShader(I.program, vs);
-  glAttachShader(I.program, fs);
-  glLinkProgram(I.program);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = 0;
-  glGetProgramiv(I.program, GL_LINK_STATUS, &ok);
-  if (!ok) throw Error("renderer: shader program does not link on " + context.renderer());
-  I.u_view = glGetUniformLocation(I.program, "view");
-  I.u_proj = glGetUniformLocation(I.program, "projection");
+  auto link = [&](Impl::Program& p, const char* fragment) {
+    const GLuint vs = compile(GL_VERTEX_SHADER, kVertex), fs = compile(GL_FRAGMENT_SHADER, fragment);
+    p.id = glCreateProgram();
+    glAttachShader(p.id, vs);
+    glAttachShader(p.id, fs);
+    glLinkProgram(p.id);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(p.id, GL_LINK_STATUS, &ok);
+    if (!ok) throw Error("renderer: shader program does not link on " + context.renderer());
+    p.u_view = glGetUniformLocation(p.id, "view");
+    p.u_proj = glGetUniformLocation(p.id, "projection");
+  };
+  link(I.full, kFragment);
+  link(I.depth_only, kFragmentDepth);
+  I.backend = default_depth_backend(context.renderer());
 }
+
+DepthBackend default_depth_backend(const std::string& gl_renderer) {
+  if (const char* env = std::getenv("TWINGUARD_DEPTH_RENDERER"); env && *env) {
+    const std::string v = env;
+    if (v == "gl") return DepthBackend::Gl;
+    if (v == "cpu") return DepthBackend::Cpu;
+    if (v != "auto")
+      throw Error("TWINGUARD_DEPTH_RENDERER must be auto, gl or cpu, got '" + v + "'");
+  }
+  for (const char* software : {"llvmpipe", "softpipe", "swrast", "SwiftShader"})
+    if (gl_renderer.find(software) != std::string::npos) return DepthBackend::Cpu;
+  return DepthBackend::Gl;
+}
+
+const char* depth_backend_name(DepthBackend b) { return b == DepthBackend::Cpu ? "cpu" : "gl"; }
+
+DepthBackend Renderer::depth_backend() const { return impl_->backend; }
+void Renderer::set_depth_backend(DepthBackend b) { impl_->backend = b; }
 
 Renderer::~Renderer() {
   impl_->ctx.make_current();
   impl_->free_batch();
   impl_->free_framebuffer();
-  if (impl_->program) glDeleteProgram(impl_->program);
+  if (impl_->full.id) glDeleteProgram(impl_->full.id);
+  if (impl_->depth_only.id) glDeleteProgram(impl_->depth_only.id);
 }
 
 void Renderer::upload_meshes(const Snapshot& snapshot) {
@@ -235,29 +341,44 @@ void Renderer::upload_meshes(const Snapshot& snapshot) {
   impl_->load_layout(snapshot);
 }
 
-void Renderer::render(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC, Frame& out) {
-  draw(snapshot, K, X_WC);
+void Renderer::render(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC, Frame& out, Images images) {
+  draw(snapshot, K, X_WC, images);
   read(out);
 }
 
-void Renderer::draw(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC) {
+void Renderer::draw(const Snapshot& snapshot, const Intrinsics& K, const Pose& X_WC, Images images) {
   Impl& I = *impl_;
   if (K.width <= 0 || K.height <= 0 || !(K.fx > 0 && K.fy > 0) || !(K.near_m > 0 && K.far_m > K.near_m))
     throw Error("renderer: bad intrinsics (positive size and focal lengths, 0 < near < far)");
   I.ctx.make_current();
   if (I.layout_of != &snapshot || I.layout_meshes != snapshot.meshes.size() || I.layout_instances != snapshot.instances.size())
     I.load_layout(snapshot);
+  if (images == Images::Depth && I.backend == DepthBackend::Cpu) {
+    // Rasterized on the CPU when read.
+    I.pose_vertices(snapshot);
+    I.cpu_pending = true;
+    I.cpu_K = K;
+    I.cpu_X_WC = X_WC;
+    I.drawn_w = K.width;
+    I.drawn_h = K.height;
+    I.drawn_images = images;
+    return;
+  }
+  I.cpu_pending = false;
   if (snapshot.revision == 0 || snapshot.revision != I.uploaded_revision) I.upload_poses(snapshot);
   I.ensure_framebuffer(K.width, K.height);
   glBindFramebuffer(GL_FRAMEBUFFER, I.fbo);
   glViewport(0, 0, K.width, K.height);
   glEnable(GL_DEPTH_TEST);
-  glDisable(GL_CULL_FACE);
+  const bool all = images == Images::All;
+  const GLenum buffers_all[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  const GLenum buffers_depth[] = {GL_NONE, GL_COLOR_ATTACHMENT1, GL_NONE};
+  glDrawBuffers(3, all ? buffers_all : buffers_depth);
   const float clear_color[] = {0.0f, 0.0f, 0.0f, 1.0f}, clear_depth[] = {0.0f, 0.0f, 0.0f, 0.0f};
   const GLint clear_id[] = {0, 0, 0, 0};
-  glClearBufferfv(GL_COLOR, 0, clear_color);
+  if (all) glClearBufferfv(GL_COLOR, 0, clear_color);
   glClearBufferfv(GL_COLOR, 1, clear_depth);
-  glClearBufferiv(GL_COLOR, 2, clear_id);
+  if (all) glClearBufferiv(GL_COLOR, 2, clear_id);
   glClear(GL_DEPTH_BUFFER_BIT);
   // Pinhole projection, pixel centres at integer (u, v) as in OpenCV: NDC x = 2(u + 0.5)/w - 1
   // with u = fx x/z + cx, and NDC y = 1 - 2(v + 0.5)/h (GL rows run bottom-up).
@@ -270,21 +391,45 @@ void Renderer::draw(const Snapshot& snapshot, const Intrinsics& K, const Pose& X
   P(2, 2) = static_cast<float>(-(f + n) / (f - n));
   P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
   P(3, 2) = -1.0f;
-  glUseProgram(I.program);
-  glUniformMatrix4fv(I.u_proj, 1, GL_FALSE, P.data());
+  const Impl::Program& prog = all ? I.full : I.depth_only;
+  glUseProgram(prog.id);
+  glUniformMatrix4fv(prog.u_proj, 1, GL_FALSE, P.data());
   const Eigen::Matrix4f V = X_WC.inverse().matrix().cast<float>();
-  glUniformMatrix4fv(I.u_view, 1, GL_FALSE, V.data());
+  glUniformMatrix4fv(prog.u_view, 1, GL_FALSE, V.data());
   glBindVertexArray(I.vao);
-  glDrawElements(GL_TRIANGLES, I.index_count, GL_UNSIGNED_INT, nullptr);
+  // Closed meshes without their back faces. The projection keeps the camera's y down, which
+  // mirrors the image in GL's window coordinates: a face counter-clockwise seen from outside
+  // arrives clockwise.
+  if (I.closed_count > 0) {
+    glEnable(GL_CULL_FACE);
+    glFrontFace(GL_CW);
+    glCullFace(GL_BACK);
+    glDrawElements(GL_TRIANGLES, I.closed_count, GL_UNSIGNED_INT, nullptr);
+    glDisable(GL_CULL_FACE);
+  }
+  if (I.index_count > I.closed_count)
+    glDrawElements(GL_TRIANGLES, I.index_count - I.closed_count, GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(static_cast<std::uintptr_t>(I.closed_count) * sizeof(std::uint32_t)));
   glBindVertexArray(0);
   glFlush();
   I.drawn_w = K.width;
   I.drawn_h = K.height;
+  I.drawn_images = images;
 }
 
 void Renderer::read(Frame& out) {
   Impl& I = *impl_;
   TG_ASSERT(I.drawn_w > 0, "Renderer::read without draw");
+  if (I.cpu_pending) {
+    const std::size_t npx = static_cast<std::size_t>(I.cpu_K.width) * static_cast<std::size_t>(I.cpu_K.height);
+    out.width = I.cpu_K.width;
+    out.height = I.cpu_K.height;
+    out.rgb.clear();
+    out.ids.clear();
+    out.depth.resize(npx);
+    I.raster.render(I.batch(), I.cpu_K, I.cpu_X_WC, out.depth.data());
+    return;
+  }
   I.ctx.make_current();
   glBindFramebuffer(GL_FRAMEBUFFER, I.fbo);
   const Intrinsics K = [&] {
@@ -297,16 +442,21 @@ void Renderer::read(Frame& out) {
   const std::size_t npx = static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height);
   out.width = K.width;
   out.height = K.height;
-  out.rgb.resize(npx * 3);
+  const bool all = I.drawn_images == Images::All;
+  out.rgb.resize(all ? npx * 3 : 0);
   out.depth.resize(npx);
-  out.ids.resize(npx);
+  out.ids.resize(all ? npx : 0);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, K.width, K.height, GL_RGB, GL_UNSIGNED_BYTE, out.rgb.data());
+  if (all) {
+    glReadBuffer(GL_COLOR_ATTACHMENT0);
+    glReadPixels(0, 0, K.width, K.height, GL_RGB, GL_UNSIGNED_BYTE, out.rgb.data());
+  }
   glReadBuffer(GL_COLOR_ATTACHMENT1);
   glReadPixels(0, 0, K.width, K.height, GL_RED, GL_FLOAT, out.depth.data());
-  glReadBuffer(GL_COLOR_ATTACHMENT2);
-  glReadPixels(0, 0, K.width, K.height, GL_RED_INTEGER, GL_INT, out.ids.data());
+  if (all) {
+    glReadBuffer(GL_COLOR_ATTACHMENT2);
+    glReadPixels(0, 0, K.width, K.height, GL_RED_INTEGER, GL_INT, out.ids.data());
+  }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 

@@ -45,6 +45,7 @@ MeshData box_mesh(const Vec3& size) {
       if (s > 0) add_quad(m, corner(-1, -1), corner(1, -1), corner(1, 1), corner(-1, 1), n);
       else add_quad(m, corner(-1, -1), corner(-1, 1), corner(1, 1), corner(1, -1), n);
     }
+  m.closed = true;
   return m;
 }
 
@@ -68,6 +69,7 @@ MeshData sphere_mesh(double radius, int segments, bool enclose) {
       const auto a = static_cast<std::uint32_t>(i) * row + static_cast<std::uint32_t>(j);
       m.indices.insert(m.indices.end(), {a, a + row, a + 1, a + 1, a + row, a + row + 1});
     }
+  m.closed = true;
   return m;
 }
 
@@ -102,6 +104,35 @@ MeshData cylinder_mesh(double radius, double length, int segments, bool enclose)
       else m.indices.insert(m.indices.end(), {centre, a + 1, a});
     }
   }
+  m.closed = true;
+  return m;
+}
+
+MeshData stretch_capsule_mesh(double radius, int segments, int rings) {
+  if (segments < 3 || rings < 2 || rings % 2) throw Error("stretch_capsule_mesh: needs segments >= 3 and an even rings >= 2");
+  MeshData m;
+  const double r = radius / (std::cos(M_PI / segments) * std::cos(M_PI / (2 * rings)));
+  const auto row = static_cast<std::uint32_t>(segments + 1);
+  // Rows 0..rings/2 are the upper half (the equator last), then the equator again and the
+  // lower half: rings + 2 rows of segments + 1 vertices.
+  for (int i = 0; i <= rings + 1; ++i) {
+    const int ring = i <= rings / 2 ? i : i - 1;
+    const double th = M_PI * ring / rings;
+    for (int j = 0; j <= segments; ++j) {
+      const double ph = 2 * M_PI * j / segments;
+      const Eigen::Vector3f n(static_cast<float>(std::sin(th) * std::cos(ph)), static_cast<float>(std::sin(th) * std::sin(ph)),
+                              static_cast<float>(std::cos(th)));
+      m.vertices.push_back(static_cast<float>(r) * n);
+      m.normals.push_back(n);
+      m.stretch_side.push_back(i <= rings / 2 ? 1.0f : -1.0f);
+    }
+  }
+  for (int i = 0; i <= rings; ++i)  // row rings/2 to rings/2 + 1 is the wall
+    for (int j = 0; j < segments; ++j) {
+      const auto a = static_cast<std::uint32_t>(i) * row + static_cast<std::uint32_t>(j);
+      m.indices.insert(m.indices.end(), {a, a + row, a + 1, a + 1, a + row, a + row + 1});
+    }
+  m.closed = true;
   return m;
 }
 

@@ -97,6 +97,7 @@ constexpr Option kCameraOptions[] = {
     {"rate_hz", Opt::Number, "frame rate (Hz)", 30.0},
     {"noise", Opt::Bool, "the structured-light depth noise model", 1},
     {"seed", Opt::Number, "noise seed, a whole number (default: the run's --seed)", 0, "", 0},
+    {"images", Opt::String, "\"all\" (colour, depth and object ids) or \"depth\" (depth alone, faster)", 0, "all"},
 };
 
 constexpr Option kScreenshotOptions[] = {
@@ -150,6 +151,10 @@ int l_camera(lua_State* L) {
   spec.link = o.string("link");
   spec.rate_hz = o.number("rate_hz");
   spec.noise.enabled = o.boolean("noise");
+  const std::string images = o.string("images");
+  if (images != "all" && images != "depth")
+    throw Error("tg.camera: images must be \"all\" or \"depth\", got \"" + images + "\"");
+  spec.images = images == "all" ? render::Images::All : render::Images::Depth;
   spec.seed = o.has("seed") ? static_cast<std::uint64_t>(o.number("seed")) : runtime_of(L).options().seed;
   void* mem = lua_newuserdatauv(L, sizeof(CameraBox), 0);
   CameraBox* c = new (mem) CameraBox();
@@ -222,8 +227,15 @@ int sim_attach_camera(lua_State* L) {
 
 FrameBox& check_frame(lua_State* L, int i) { return *static_cast<FrameBox*>(luaL_checkudata(L, i, kFrame)); }
 
+// A frame's colour and object ids, which a depth-only camera does not render.
+void require_all_images(const FrameBox& b, const char* fn) {
+  if (b.frame.rgb.empty() || b.frame.ids.empty())
+    throw Error(std::string(fn) + ": this frame has depth only; its camera renders colour and object ids with images = \"all\" (tg.camera)");
+}
+
 int frame_save_color(lua_State* L) {
   FrameBox& b = check_frame(L, 1);
+  require_all_images(b, "frame:save_color");
   report::write_png_rgb(luaL_checkstring(L, 2), b.frame.width, b.frame.height, b.frame.rgb.data());
   return 0;
 }
@@ -283,6 +295,7 @@ int frame_depth(lua_State* L) {
 // by name, "torso", "hand_r", ...)
 int frame_object(lua_State* L) {
   FrameBox& b = check_frame(L, 1);
+  require_all_images(b, "frame:object");
   const twin::ObjectId id = twin::decode_object(b.frame.ids[pixel(L, b)]);
   lua_pushstring(L, twin::object_kind_name(id.kind));
   if (id.index >= 0) lua_pushinteger(L, id.index + 1);

@@ -30,10 +30,10 @@ void capture_set(render::Renderer& renderer, const render::Snapshot& snapshot, s
   const std::size_t n = cameras.size();
   for (std::size_t i = 0; i < n; ++i) {
     Camera& c = *cameras[i];
-    renderer.draw(snapshot, c.spec_.K, X_WC[i]);
+    renderer.draw(snapshot, c.spec_.K, X_WC[i], c.spec_.images);
     if (i > 0) {
       Camera& p = *cameras[i - 1];
-      apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_);
+      apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_, p.noise_cache_);
     }
     renderer.read(c.frame_);
     c.X_WC_ = X_WC[i];
@@ -43,7 +43,7 @@ void capture_set(render::Renderer& renderer, const render::Snapshot& snapshot, s
   }
   if (n > 0) {
     Camera& p = *cameras[n - 1];
-    apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_);
+    apply_depth_noise(p.frame_, p.spec_.K, p.spec_.noise, p.rng_, p.scratch_, p.noise_cache_);
   }
 }
 

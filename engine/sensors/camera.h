@@ -21,6 +21,8 @@ struct CameraSpec {
   double rate_hz = 30.0;
   DepthNoise noise;
   std::uint64_t seed = 1;
+  // Depth alone (what perception reads), or colour and object ids as well.
+  render::Images images = render::Images::All;
 };
 
 // tg::Error for intrinsics render::validate rejects or a rate outside (0, 1000] Hz.
@@ -43,12 +45,17 @@ class Camera {
   const Pose& last_pose() const { return X_WC_; }
   double last_time() const { return last_time_; }
   long long frame_count() const { return frames_; }
+  // Pixels of this camera's frames so far through the noise model's cache and through the
+  // full model (see DepthNoiseCache).
+  long long noise_cached_pixels() const { return noise_cache_.fast; }
+  long long noise_full_pixels() const { return noise_cache_.full; }
 
  private:
   CameraSpec spec_;
   std::mt19937_64 rng_;
   render::Frame frame_;
   std::vector<float> scratch_;
+  DepthNoiseCache noise_cache_;
   Pose X_WC_ = Pose::Identity();
   double last_time_ = -1.0;
   long long last_tick_ = -1;

@@ -1,8 +1,11 @@
 #include "sensors/depth_noise.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 namespace tg::sensors {
@@ -33,6 +36,17 @@ class FastGauss {
     const double f = static_cast<double>((r >> 32) & 0xFFFFF) / 1048576.0;  // 20 bits: between
     return table_[k] + f * (table_[k + 1] - table_[k]);
   }
+  // P(g < b) for the deviates operator() gives: their quantile function is the table,
+  // interpolated linearly, so the distribution function is piecewise linear between its nodes.
+  double cdf(double b) const {
+    if (b <= table_[0]) return 0.0;
+    if (b >= table_[kN]) return 1.0;
+    const auto it = std::upper_bound(table_.begin(), table_.end(), b);
+    const std::size_t k = static_cast<std::size_t>(it - table_.begin()) - 1;
+    return (static_cast<double>(k) + (b - table_[k]) / (table_[k + 1] - table_[k])) / kN;
+  }
+  double lowest() const { return table_[0]; }
+  double highest() const { return table_[kN]; }
 
  private:
   static constexpr int kN = 4096;
@@ -63,57 +77,262 @@ class FastGauss {
   std::array<double, kN + 1> table_{};
 };
 
+// The model's constants for one camera, and its two per-pixel parts: whether a pixel has no
+// measurement (range, shadow, incidence), and the noisy depth of one that has.
+struct PixelModel {
+  const DepthNoise& n;
+  int W, H;
+  double cos2_max, fb, inv_step, jump, ifx, ify, cx, cy;
+  PixelModel(const render::Intrinsics& K, const DepthNoise& noise, int w, int h)
+      : n(noise),
+        W(w),
+        H(h),
+        cos2_max(std::pow(std::cos(noise.max_incidence_deg * M_PI / 180.0), 2)),
+        fb(noise.focal_640 * w / 640.0 * noise.baseline),
+        inv_step(1.0 / noise.disparity_step),
+        jump(1.0 - noise.edge_jump),  // z - zn > edge_jump z  <=>  zn < (1 - edge_jump) z
+        ifx(1.0 / K.fx),
+        ify(1.0 / K.fy),
+        cx(K.cx),
+        cy(K.cy) {}
+
+  bool dropped(const float* truth, int u, int v, std::size_t i) const {
+    const double z = truth[i];
+    if (!(z >= n.min_range && z <= n.max_range)) return true;
+    if (!(u > 0 && u + 1 < W && v > 0 && v + 1 < H)) return false;
+    const double zl = truth[i - 1], zr = truth[i + 1], zu = truth[i - static_cast<std::size_t>(W)],
+                 zd = truth[i + static_cast<std::size_t>(W)];
+    const double zmin = jump * z;
+    // Shadows: a pixel behind a nearer neighbour (a depth jump) has no measurement.
+    if ((zl > 0 && zl < zmin) || (zr > 0 && zr < zmin) || (zu > 0 && zu < zmin) || (zd > 0 && zd < zmin)) return true;
+    if (!(zl > 0 && zr > 0 && zu > 0 && zd > 0)) return false;
+    // Incidence from the neighbours' 3-D points: the surface normal against the viewing ray,
+    // compared squared (no square roots).
+    const double y = (v - cy) * ify;
+    const double xl = (u - 1 - cx) * ifx, xr = (u + 1 - cx) * ifx, x = (u - cx) * ifx;
+    const Vec3 du(xr * zr - xl * zl, y * (zr - zl), zr - zl);
+    const Vec3 dv(x * (zd - zu), (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, zd - zu);
+    const Vec3 nrm = du.cross(dv);
+    const Vec3 ray(x, y, 1.0);
+    const double dot = nrm.dot(ray);
+    return dot * dot < cos2_max * nrm.squaredNorm() * ray.squaredNorm();
+  }
+  double sigma(double z) const { return n.sigma_a + n.sigma_b * (z - 0.4) * (z - 0.4); }
+  // Axial noise (g a standard normal deviate), then quantization of the disparity.
+  long long level(double z, double g) const { return static_cast<long long>(std::nearbyint(fb / (z + sigma(z) * g) * inv_step)); }
+  float depth_of_level(long long k) const {
+    const double q = static_cast<double>(k) * n.disparity_step;
+    return static_cast<float>(q > 0.0 ? fb / q : 0.0);
+  }
+};
+
+const FastGauss& fast_gauss() {
+  static const FastGauss gauss;
+  return gauss;
+}
+
+// Vigna's SplitMix64: 64 random bits in a few instructions, from any seed.
+struct SplitMix64 {
+  std::uint64_t state;
+  std::uint64_t operator()() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+};
+
+// Calls f(i) for every non-zero byte of flags[0, n), skipping zero bytes eight at a time.
+template <class F>
+void for_each_set(const std::uint8_t* flags, std::size_t n, F&& f) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, flags + i, 8);
+    if (!word) continue;
+    for (std::size_t k = i; k < i + 8; ++k)
+      if (flags[k]) f(k);
+  }
+  for (; i < n; ++i)
+    if (flags[i]) f(i);
+}
+
+constexpr std::uint16_t kNotCached = 0xFFFF;
+constexpr std::uint16_t kNever = 0x8000;  // a cut no 15-bit number reaches
+constexpr int kMaxLevels = 8;
+constexpr int kCuts = kMaxLevels - 1;
+
+// The entry of pixel (u, v) from the cached true depths: its highest level and the cuts
+// between it and the levels below (stored cut by cut, each over all pixels, so that the
+// sampling runs along a row in vector registers).
+void make_entry(const PixelModel& M, DepthNoiseCache& c, int u, int v) {
+  const std::size_t N = c.level.size();
+  const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(M.W) + static_cast<std::size_t>(u);
+  std::uint16_t cut[kCuts];
+  std::fill(cut, cut + kCuts, kNever);
+  auto store = [&](std::uint16_t top) {
+    c.level[i] = top;
+    for (int k = 0; k < kCuts; ++k) c.cut[static_cast<std::size_t>(k) * N + i] = cut[k];
+  };
+  if (M.dropped(c.truth.data(), u, v, i)) return store(0);
+  const FastGauss& gauss = fast_gauss();
+  const double z = c.truth[i], s = M.sigma(z);
+  if (!(z + s * gauss.lowest() > 0.0)) return store(kNotCached);
+  long long top = M.level(z, gauss.lowest());
+  const long long bottom = M.level(z, gauss.highest());
+  if (top - bottom + 1 > kMaxLevels || top >= kNotCached || bottom < 0) return store(kNotCached);
+  int n = 0;
+  for (long long j = 0; j < top - bottom; ++j) {
+    // Between levels top - j and top - j - 1: the disparity top - j - 1/2.
+    const double d = (static_cast<double>(top - j) - 0.5) * M.n.disparity_step;
+    const double g = (M.fb / d - z) / s;
+    cut[n++] = static_cast<std::uint16_t>(std::lround(gauss.cdf(g) * 32768.0));
+  }
+  // Levels whose probability rounds to 0: a cut at 0 always passes (the top level never
+  // occurs), a cut at 2^15 never does.
+  int lead = 0;
+  while (lead < n && cut[lead] == 0) ++lead;
+  top -= lead;
+  std::copy(cut + lead, cut + n, cut);
+  std::fill(cut + n - lead, cut + kCuts, kNever);
+  n -= lead;
+  while (n > 0 && cut[n - 1] == kNever) --n;
+  c.cuts_used = std::max(c.cuts_used, n);
+  store(static_cast<std::uint16_t>(top));
+}
+
 }  // namespace
 
 void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n, std::mt19937_64& rng,
                        std::vector<float>& scratch) {
   if (!n.enabled) return;
-  static const FastGauss gauss;
+  const FastGauss& gauss = fast_gauss();
   const int W = frame.width, H = frame.height;
   scratch.assign(frame.depth.begin(), frame.depth.end());
   const float* truth = scratch.data();
-  const double cos2_max = std::pow(std::cos(n.max_incidence_deg * M_PI / 180.0), 2);
-  const double fb = n.focal_640 * W / 640.0 * n.baseline;
-  const double inv_step = 1.0 / n.disparity_step;
-  const double jump = 1.0 - n.edge_jump;  // z - zn > edge_jump z  <=>  zn < (1 - edge_jump) z
-  const double ifx = 1.0 / K.fx, ify = 1.0 / K.fy;
-  for (int v = 0; v < H; ++v) {
-    const double y = (v - K.cy) * ify;
+  const PixelModel M(K, n, W, H);
+  for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u);
-      const double z = truth[i];
-      bool drop = !(z >= n.min_range && z <= n.max_range);
-      if (!drop && u > 0 && u + 1 < W && v > 0 && v + 1 < H) {
-        const double zl = truth[i - 1], zr = truth[i + 1], zu = truth[i - static_cast<std::size_t>(W)],
-                     zd = truth[i + static_cast<std::size_t>(W)];
-        const double zmin = jump * z;
-        // Shadows: a pixel behind a nearer neighbour (a depth jump) has no measurement.
-        if ((zl > 0 && zl < zmin) || (zr > 0 && zr < zmin) || (zu > 0 && zu < zmin) || (zd > 0 && zd < zmin)) {
-          drop = true;
-        } else if (zl > 0 && zr > 0 && zu > 0 && zd > 0) {
-          // Incidence from the neighbours' 3-D points: the surface normal against the viewing
-          // ray, compared squared (no square roots).
-          const double xl = (u - 1 - K.cx) * ifx, xr = (u + 1 - K.cx) * ifx, x = (u - K.cx) * ifx;
-          const Vec3 du(xr * zr - xl * zl, y * (zr - zl), zr - zl);
-          const Vec3 dv(x * (zd - zu), (v + 1 - K.cy) * ify * zd - (v - 1 - K.cy) * ify * zu, zd - zu);
-          const Vec3 nrm = du.cross(dv);
-          const Vec3 ray(x, y, 1.0);
-          const double dot = nrm.dot(ray);
-          if (dot * dot < cos2_max * nrm.squaredNorm() * ray.squaredNorm()) drop = true;
-        }
-      }
-      if (drop) {
+      if (M.dropped(truth, u, v, i)) {
         frame.depth[i] = 0.0f;
         if (!frame.ids.empty()) frame.ids[i] = 0;
         continue;
       }
-      // Axial noise, then quantization of the disparity.
-      const double sigma = n.sigma_a + n.sigma_b * (z - 0.4) * (z - 0.4);
-      const double noisy = z + sigma * gauss(rng);
-      const double q = std::nearbyint(fb / noisy * inv_step) * n.disparity_step;
-      frame.depth[i] = static_cast<float>(q > 0.0 ? fb / q : 0.0);
+      frame.depth[i] = M.depth_of_level(M.level(truth[i], gauss(rng)));
     }
+}
+
+void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n, std::mt19937_64& rng,
+                       std::vector<float>& scratch, DepthNoiseCache& c) {
+  if (!n.enabled) return;
+  const FastGauss& gauss = fast_gauss();
+  const int W = frame.width, H = frame.height;
+  const std::size_t N = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  const PixelModel M(K, n, W, H);
+  const double key[4] = {K.fx + 1e3 * K.cx, K.fy + 1e3 * K.cy, M.fb + 1e3 * n.min_range + 1e6 * n.max_range,
+                         n.sigma_a + 1e3 * n.sigma_b + 1e6 * n.edge_jump + 1e9 * n.max_incidence_deg + 1e12 * n.disparity_step};
+  if (c.width != W || c.height != H || !std::equal(key, key + 4, c.key)) {
+    c.width = W;
+    c.height = H;
+    std::copy(key, key + 4, c.key);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    c.truth.assign(N, nan);
+    c.previous.assign(N, nan);
+    c.level.assign(N, kNotCached);
+    c.cut.assign(kCuts * N, kNever);
+    c.cuts_used = 0;
+    c.frames = c.fast = c.full = 0;
+    c.changed.assign(N, 1);
+    c.held.assign(N, 0);
+    c.updated.clear();
+    c.updated.reserve(N);
+    c.depth_of_level.resize(kNotCached);
+    for (long long k = 0; k < kNotCached; ++k) c.depth_of_level[static_cast<std::size_t>(k)] = M.depth_of_level(k);
   }
+  scratch.assign(frame.depth.begin(), frame.depth.end());
+  const float* truth = scratch.data();
+  // Pixels whose true depth differs from the cached one; those that held it over two frames
+  // are cached anew, with the entries of their neighbours (whose model reads them).
+  std::uint8_t* ch = c.changed.data();
+  std::uint8_t* held = c.held.data();
+  const float* cached = c.truth.data();
+  const float* previous = c.previous.data();
+  for (std::size_t i = 0; i < N; ++i) {
+    ch[i] = truth[i] != cached[i];  // NaN (no entry yet) compares unequal
+    held[i] = ch[i] & (truth[i] == previous[i]);
+  }
+  c.updated.clear();
+  for_each_set(held, N, [&](std::size_t i) {
+    c.truth[i] = truth[i];
+    c.updated.push_back(static_cast<int>(i));
+    ch[i] = 0;
+  });
+  for (int i : c.updated) {
+    const int u = i % W, v = i / W;
+    make_entry(M, c, u, v);
+    if (u > 0) make_entry(M, c, u - 1, v);
+    if (u + 1 < W) make_entry(M, c, u + 1, v);
+    if (v > 0) make_entry(M, c, u, v - 1);
+    if (v + 1 < H) make_entry(M, c, u, v + 1);
+  }
+  // The cached pixels' random numbers: a SplitMix64 stream seeded from the camera's generator
+  // once per frame (the Mersenne Twister cost more than the sampling itself).
+  SplitMix64 bits{rng()};
+  // Row by row: every pixel sampled from its entry, then the pixels whose neighbourhood
+  // changed (or that have no entry) through the full model.
+  const std::size_t Ws = static_cast<std::size_t>(W);
+  c.row_random.resize(Ws + 4);
+  c.row_level.resize(Ws);
+  c.row_full.resize(Ws);
+  std::uint16_t* r = c.row_random.data();
+  std::uint16_t* j = c.row_level.data();
+  std::uint8_t* full = c.row_full.data();
+  const float* dol = c.depth_of_level.data();
+  const bool ids = !frame.ids.empty();
+  for (int v = 0; v < H; ++v) {
+    const std::size_t row = static_cast<std::size_t>(v) * Ws;
+    const std::uint8_t* up = v > 0 ? ch + row - Ws : ch + row;
+    const std::uint8_t* down = v + 1 < H ? ch + row + Ws : ch + row;
+    const std::uint8_t* mid = ch + row;
+    const std::uint16_t* top = c.level.data() + row;
+    for (std::size_t u = 0; u < Ws; ++u)
+      full[u] = static_cast<std::uint8_t>(mid[u] | up[u] | down[u] | (top[u] == kNotCached));
+    for (std::size_t u = 1; u < Ws; ++u) full[u] |= mid[u - 1];
+    for (std::size_t u = 0; u + 1 < Ws; ++u) full[u] |= mid[u + 1];
+    for (std::size_t u = 0; u < Ws; u += 4) {
+      const std::uint64_t w = bits();
+      r[u] = static_cast<std::uint16_t>(w & 0x7FFF);
+      r[u + 1] = static_cast<std::uint16_t>((w >> 16) & 0x7FFF);
+      r[u + 2] = static_cast<std::uint16_t>((w >> 32) & 0x7FFF);
+      r[u + 3] = static_cast<std::uint16_t>((w >> 48) & 0x7FFF);
+    }
+    std::fill(j, j + Ws, std::uint16_t{0});
+    for (int k = 0; k < c.cuts_used; ++k) {
+      const std::uint16_t* cut = c.cut.data() + static_cast<std::size_t>(k) * N + row;
+      for (std::size_t u = 0; u < Ws; ++u) j[u] = static_cast<std::uint16_t>(j[u] + (r[u] >= cut[u]));
+    }
+    float* out = frame.depth.data() + row;
+    for (std::size_t u = 0; u < Ws; ++u) out[u] = dol[top[u] == kNotCached ? 0 : top[u] - j[u]];
+    if (ids) {
+      std::int32_t* id = frame.ids.data() + row;
+      for (std::size_t u = 0; u < Ws; ++u)
+        if (top[u] == 0 && !full[u]) id[u] = 0;
+    }
+    for_each_set(full, Ws, [&](std::size_t u) {
+      ++c.full;
+      const std::size_t i = row + u;
+      if (M.dropped(truth, static_cast<int>(u), v, i)) {
+        out[u] = 0.0f;
+        if (ids) frame.ids[i] = 0;
+      } else {
+        out[u] = M.depth_of_level(M.level(truth[i], gauss(rng)));
+      }
+    });
+  }
+  c.frames += 1;
+  c.fast = c.frames * static_cast<long long>(N) - c.full;
+  std::swap(c.previous, scratch);
 }
 
 }  // namespace tg::sensors

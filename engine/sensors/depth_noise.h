@@ -28,6 +28,37 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
 void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& noise, std::mt19937_64& rng,
                        std::vector<float>& scratch);
 
+// What the model needs per pixel of a camera whose true depth does not change from frame to
+// frame (the static cell seen by a fixed camera): given the true depths of a pixel and of its
+// four neighbours, the model's output is one of a few disparity levels (at most eight are
+// cached), with probabilities fixed by z. The cache keeps them per pixel, so that such a pixel
+// costs one 15-bit random number (from a SplitMix64 stream seeded once per frame by the
+// camera's generator) instead of a Gaussian deviate, two divisions and the neighbourhood tests.
+// Pixels whose neighbourhood differs from the cached one (whatever moves) take the full model;
+// a pixel whose true depth stays the same over two frames is cached anew. The output
+// distribution is the model's to within 2^-15 in each level's probability.
+struct DepthNoiseCache {
+  int width = 0, height = 0;
+  double key[4] = {0, 0, 0, 0};     // intrinsics and noise the entries were made for
+  std::vector<float> truth;         // the true depth each pixel's entry was made from
+  std::vector<float> previous;      // the true depth of the last frame
+  std::vector<std::uint16_t> level;  // per pixel: the highest disparity level (0: no measurement; 0xFFFF: not cached)
+  std::vector<std::uint16_t> cut;    // 7 thresholds (15 bits) between the levels, each over all pixels
+  int cuts_used = 0;                  // the most thresholds any entry uses
+  std::vector<float> depth_of_level;  // metric depth of each disparity level
+  std::vector<std::uint8_t> changed;  // per pixel, this frame: truth differs from the cached one
+  std::vector<std::uint8_t> held;     // per pixel, this frame: it differs and held over two frames
+  std::vector<int> updated;           // pixels cached anew this frame
+  std::vector<std::uint16_t> row_random, row_level;  // per row: random numbers, levels below the top
+  std::vector<std::uint8_t> row_full;                // per row: pixels through the full model
+  long long frames = 0, fast = 0, full = 0;          // frames, and pixels through each path, since the cache began
+};
+
+// The same model through a cache (see DepthNoiseCache); `scratch` as above. Gives the same
+// distribution of images as the uncached call, from a different use of the random stream.
+void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& noise, std::mt19937_64& rng,
+                       std::vector<float>& scratch, DepthNoiseCache& cache);
+
 // Depth quantization step at distance z for a camera of the given width: z^2 dd / (f b).
 double quantization_step(double z, int width, const DepthNoise& noise);
 

@@ -68,21 +68,21 @@ SceneSnapshot::SceneSnapshot(std::shared_ptr<const world::Model> model) : model_
     }
   }
   links_ = snapshot_.instances.size();
-  for (std::size_t p = 0; p < m.props.size(); ++p)
+  for (std::size_t p = 0; p < m.props.size(); ++p) {
     add(shape_mesh(world::prop_shape(m.props[p])), m.props[p].rgba, {ObjectKind::Prop, static_cast<int>(p), -1});
+    snapshot_.instances.back().fixed = m.props[p].kind == world::PropKind::Static;  // a hint; the renderer checks
+  }
   props_ = snapshot_.instances.size() - links_;
-  // Humans: per segment a unit-length cylinder stretched to the capsule's axis, and a sphere
-  // drawn at either end.
+  // Humans: per segment one capsule mesh, stretched to the segment's length when posed.
   for (std::size_t h = 0; h < m.humans.size(); ++h)
     for (int seg = 0; seg < world::kHumanSegments; ++seg) {
       const double r = m.humans[h].radius(seg);
-      const ObjectId id{ObjectKind::Human, static_cast<int>(h), seg};
-      add(render::cylinder_mesh(r, 1.0, 12, true), m.humans[h].rgba, id);
-      add(render::sphere_mesh(r, 10, true), m.humans[h].rgba, id, 2);
+      add(render::stretch_capsule_mesh(r, 10, 6), m.humans[h].rgba, {ObjectKind::Human, static_cast<int>(h), seg});
     }
   if (m.settings.floor) {
     add(render::box_mesh(Vec3(8.0, 8.0, 0.01)), Eigen::Vector4d(0.78, 0.78, 0.76, 1.0), {ObjectKind::Floor, -1, -1});
     snapshot_.instances.back().X_WM.translation() = Vec3(0, 0, -0.005);
+    snapshot_.instances.back().fixed = true;
   }
 }
 
@@ -102,15 +102,14 @@ const render::Snapshot& SceneSnapshot::posed(const world::State& s) {
   std::size_t k = links_ + props_;
   for (int h = 0; h < s.human_count(); ++h) {
     const bool present = s.human_pose(h).present;
-    for (int seg = 0; seg < world::kHumanSegments; ++seg, k += 3) {
+    for (int seg = 0; seg < world::kHumanSegments; ++seg, ++k) {
       Vec3 a, b;
       double r;
       s.human_capsule(h, seg, a, b, r);
-      capsule_core_pose(a, b, inst[k].X_WM, inst[k].scale);
-      inst[k + 1].X_WM = make_pose(a, Mat3::Identity());
-      inst[k + 2].X_WM = make_pose(b, Mat3::Identity());
-      if (!present)
-        for (int j = 0; j < 3; ++j) inst[k + static_cast<std::size_t>(j)].X_WM.translation() = kAway;
+      Eigen::Vector3f scale;
+      capsule_core_pose(a, b, inst[k].X_WM, scale);
+      inst[k].stretch = scale.z();
+      if (!present) inst[k].X_WM.translation() = kAway;
     }
   }
   return snapshot_;

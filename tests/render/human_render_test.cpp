@@ -34,8 +34,12 @@ local torso
 for _, c in ipairs(W:capsules()) do if c.name == "torso" then torso = c end end
 local kind, human, segment = f:object(160, 120)
 assert(kind == "human" and human == 1 and segment == "torso", "torso pixel shows " .. kind .. " " .. tostring(segment))
+-- The capsule mesh encloses the true surface (10 segments around, 6 bands pole to pole: its
+-- vertices lie up to 1 / (cos 18 deg cos 15 deg) = 1.088 radii out), so the rendered surface is
+-- at most 8.8 % of the radius nearer than the true one, never farther.
 local expect = 4.5 - 2.5 - torso.radius
-assert(math.abs(f:depth(160, 120) - expect) < 0.007, "torso depth " .. f:depth(160, 120) .. " vs " .. expect)
+local d = f:depth(160, 120)
+assert(d > expect - 0.088 * torso.radius - 0.002 and d < expect + 0.002, "torso depth " .. d .. " vs " .. expect)
 -- Every keypoint of the body projects onto that human, here or after a reach.
 W:reach("right", { 2.45, 0.75, 1.35 }, 0.5)
 SIM:run(0.6)

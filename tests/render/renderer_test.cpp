@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "render/depth_raster.h"
 #include "render/renderer.h"
 
 namespace tg::render {
@@ -104,6 +105,109 @@ TEST(Renderer, BadIntrinsicsAreAnError) {
   K.near_m = 0;
   Frame f;
   EXPECT_THROW(r.render(s, K, Pose::Identity(), f), Error);
+}
+
+// ---- the CPU depth rasterizer against the GL, on the same snapshot ----
+
+// A cell-like snapshot: a floor that extends behind the camera (clipped at the near plane), a
+// table, spheres, cylinders and a stretched capsule (closed, back faces culled), an open mesh
+// seen from its back, something beyond the far plane and something behind the camera.
+Snapshot mixed_scene() {
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(12.0, 12.0, 0.02)));                    // 0 floor
+  s.meshes.push_back(box_mesh(Vec3(0.8, 1.2, 0.05)));                      // 1 table top
+  s.meshes.push_back(sphere_mesh(0.12, 10, true));                         // 2
+  s.meshes.push_back(cylinder_mesh(0.07, 0.4, 16, true));                  // 3
+  s.meshes.push_back(stretch_capsule_mesh(0.09));                          // 4
+  MeshData open;                                                           // 5 a lone quad
+  open.vertices = {{0, -0.3f, -0.3f}, {0, 0.3f, -0.3f}, {0, 0.3f, 0.3f}, {0, -0.3f, 0.3f}};
+  open.normals.assign(4, Eigen::Vector3f::UnitX());
+  open.indices = {0, 2, 1, 0, 3, 2};  // clockwise seen from the camera: a back face
+  s.meshes.push_back(open);
+  auto add = [&](int mesh, const Vec3& p, const Mat3& R = Mat3::Identity()) {
+    Instance i;
+    i.mesh = mesh;
+    i.X_WM = make_pose(p, R);
+    i.object_id = static_cast<std::int32_t>(s.instances.size() + 1);
+    s.instances.push_back(i);
+    return s.instances.size() - 1;
+  };
+  add(0, Vec3(2.0, 0, -0.9));
+  add(1, Vec3(2.2, 0.1, -0.1));
+  add(2, Vec3(1.6, -0.35, 0.2));
+  add(3, Vec3(1.9, 0.4, 0.1), rpy_to_matrix(0.4, 0.3, 0));
+  const std::size_t c = add(4, Vec3(2.4, -0.1, 0.3), rpy_to_matrix(0.2, 1.1, 0.3));
+  s.instances[c].stretch = 0.5f;
+  add(5, Vec3(2.8, 0.5, 0.4));
+  add(2, Vec3(14.0, 0, 0));   // beyond the far plane
+  add(2, Vec3(-1.0, 0, 0));   // behind the camera
+  return s;
+}
+
+TEST(DepthRasterizer, AgreesWithTheGlPixelForPixel) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  const Snapshot s = mixed_scene();
+  Intrinsics K;
+  K.near_m = 0.3;
+  K.far_m = 8.0;
+  // Looking down at the table from above and behind, so the floor crosses the near plane.
+  const Pose X_WC = camera_along_x() * make_pose(Vec3(0, -0.6, 0), rpy_to_matrix(-0.35, 0, 0));
+  Frame gl, cpu;
+  r.set_depth_backend(DepthBackend::Gl);
+  r.render(s, K, X_WC, gl, Images::Depth);
+  r.set_depth_backend(DepthBackend::Cpu);
+  r.render(s, K, X_WC, cpu, Images::Depth);
+  EXPECT_TRUE(cpu.rgb.empty() && cpu.ids.empty());
+  ASSERT_EQ(gl.depth.size(), cpu.depth.size());
+  int both = 0, only_one = 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < gl.depth.size(); ++i) {
+    const bool g = gl.depth[i] > 0, c = cpu.depth[i] > 0;
+    if (g && c) {
+      ++both;
+      worst = std::max(worst, std::abs(static_cast<double>(gl.depth[i]) - cpu.depth[i]) / gl.depth[i]);
+    } else if (g != c) {
+      ++only_one;
+    }
+  }
+  EXPECT_GT(both, static_cast<int>(gl.depth.size() / 2));  // the floor fills most of the view
+  // Where both see a surface, the same one (a pixel on a silhouette may see the front object in
+  // one and the one behind in the other); coverage differs at most on a few edge pixels.
+  int differ = 0;
+  for (std::size_t i = 0; i < gl.depth.size(); ++i)
+    if (gl.depth[i] > 0 && cpu.depth[i] > 0 && std::abs(gl.depth[i] - cpu.depth[i]) > 1e-3f * gl.depth[i]) ++differ;
+  EXPECT_LT(differ, static_cast<int>(gl.depth.size() / 500)) << "worst relative difference " << worst;
+  EXPECT_LT(only_one, static_cast<int>(gl.depth.size() / 1000));
+}
+
+TEST(DepthRasterizer, AnalyticBoxAndSphere) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  r.set_depth_backend(DepthBackend::Cpu);
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
+  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {1, 1, 1}, 7});
+  Intrinsics K;
+  Frame f;
+  r.render(s, K, camera_along_x(), f, Images::Depth);
+  for (float z : f.depth) ASSERT_NEAR(z, 1.5f, 1e-4f);  // the face at x = 1.5 fills the view
+  s.meshes[0] = sphere_mesh(0.2, 96);
+  s.instances[0].X_WM = make_pose(Vec3(2.0, -0.3, 0.0), Mat3::Identity());
+  r.upload_meshes(s);
+  r.render(s, K, camera_along_x(), f, Images::Depth);
+  const int u = static_cast<int>(std::lround(K.cx + K.fx * 0.3 / 2.0)), v = static_cast<int>(std::lround(K.cy));
+  const double dx = (u - K.cx) / K.fx;
+  const Vec3 d(dx, 0, 1), c(0.3, 0, 2.0);
+  const double a = d.squaredNorm(), b = -2 * d.dot(c), cc = c.squaredNorm() - 0.04;
+  const double t = (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+  EXPECT_NEAR(f.depth[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)], t, 1.5e-3);
+  EXPECT_EQ(f.depth[0], 0.0f);
+}
+
+TEST(DepthRasterizer, SoftwareGlChoosesTheCpu) {
+  EXPECT_EQ(default_depth_backend("llvmpipe (LLVM 15.0.6, 256 bits)"), DepthBackend::Cpu);
+  EXPECT_EQ(default_depth_backend("NVIDIA H100 80GB HBM3/PCIe/SSE2"), DepthBackend::Gl);
 }
 
 }  // namespace

@@ -60,7 +60,7 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
                "ctl:avoidance('avoid'): unknown option 'd_0' (known: name, robot, links, kp, ybar, d0, alpha)");
   expect_error("tg.camera{ widht = 320 }\n", 1,
                "tg.camera: unknown option 'widht' (known: width, height, fov_deg, fx, fy, cx, cy, near, far, eye, target, xyz, "
-               "pos, rpy, quat, name, link, rate_hz, noise, seed)");
+               "pos, rpy, quat, name, link, rate_hz, noise, seed, images)");
   expect_error(kCell + "tg.metrics(sim, ctl, { trak = 'track' })\n", 7,
                "tg.metrics: unknown option 'trak' (known: track, follow, avoid, link, warmup, human_every, trace_every, "
                "calm_radius, window, attach)");

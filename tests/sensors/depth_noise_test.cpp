@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "render/renderer.h"
 #include "sensors/depth_noise.h"
@@ -92,6 +93,115 @@ TEST(DepthNoise, QuantizationStepMatchesThePublishedFigures) {
   // About 3 mm at 1 m and 11 mm at 2 m for a 640 x 480 sensor (DESIGN.md).
   EXPECT_NEAR(quantization_step(1.0, 640, n), 0.0029, 0.0003);
   EXPECT_NEAR(quantization_step(2.0, 640, n), 0.0115, 0.001);
+}
+
+// The cache, on synthetic true depth (no rendering needed): a near and a far plane, a slanted
+// strip (grazing incidence), a step (shadows) and a region out of range.
+render::Frame synthetic(int w, int h, double shift = 0.0) {
+  render::Frame f;
+  f.width = w;
+  f.height = h;
+  f.depth.resize(static_cast<std::size_t>(w * h));
+  f.ids.assign(static_cast<std::size_t>(w * h), 5);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      double z = u < w / 2 ? 1.2 : 2.6;
+      if (v < h / 4) z = 0.5;                           // too near
+      if (v > 3 * h / 4) z = 1.0 + 0.25 * (u % 16);     // steps: shadows at each
+      if (u > w / 3 && u < w / 3 + 6) z = 1.5 + 0.3 * v;  // slanted: steep incidence
+      if (u >= 10 && u < 20 && v >= h / 4 + 4 && v < h / 4 + 14) z = 0.9 + shift;  // a block
+      f.depth[static_cast<std::size_t>(v * w + u)] = static_cast<float>(z);
+    }
+  return f;
+}
+
+render::Intrinsics small_intrinsics(int w, int h) {
+  render::Intrinsics K;
+  K.width = w;
+  K.height = h;
+  K.fx = K.fy = 290.0 * w / 320.0;
+  K.cx = (w - 1) / 2.0;
+  K.cy = (h - 1) / 2.0;
+  return K;
+}
+
+TEST(DepthNoiseCache, GivesTheModelsDistribution) {
+  const int w = 64, h = 48, frames = 300;
+  const render::Intrinsics K = small_intrinsics(w, h);
+  const DepthNoise n;
+  std::mt19937_64 rng_a(3), rng_b(4);
+  std::vector<float> scratch;
+  DepthNoiseCache cache;
+  std::map<float, double> plain, cached;
+  long long plain_zero = 0, cached_zero = 0;
+  for (int k = 0; k < frames; ++k) {
+    render::Frame a = synthetic(w, h), b = synthetic(w, h);
+    apply_depth_noise(a, K, n, rng_a, scratch);
+    apply_depth_noise(b, K, n, rng_b, scratch, cache);
+    for (std::size_t i = 0; i < a.depth.size(); ++i) {
+      // What has no measurement is decided by the true depths alone: the same pixels, and their ids cleared.
+      ASSERT_EQ(a.depth[i] == 0.0f, b.depth[i] == 0.0f) << "pixel " << i << " frame " << k;
+      ASSERT_EQ(a.ids[i], b.ids[i]);
+      plain_zero += a.depth[i] == 0.0f;
+      cached_zero += b.depth[i] == 0.0f;
+      plain[a.depth[i]] += 1;
+      cached[b.depth[i]] += 1;
+    }
+  }
+  EXPECT_EQ(plain_zero, cached_zero);
+  EXPECT_GT(plain_zero, 0);
+  // Every output level, counted over all pixels and frames, agrees within its sampling error.
+  std::map<float, double> all = plain;
+  for (const auto& [z, c] : cached) all[z] += 0;
+  for (const auto& [z, c] : all) {
+    const double e = plain[z], o = cached[z];
+    EXPECT_LE(std::abs(o - e), 5.0 * std::sqrt(e + o) + 5.0) << "level " << z << ": " << e << " against " << o;
+  }
+  EXPECT_GT(cache.fast, cache.full);  // after the second frame, the static image is cached
+}
+
+TEST(DepthNoiseCache, WhatChangesTakesTheFullModel) {
+  const int w = 64, h = 48;
+  const render::Intrinsics K = small_intrinsics(w, h);
+  const DepthNoise n;
+  std::mt19937_64 rng(9);
+  std::vector<float> scratch;
+  DepthNoiseCache cache;
+  for (int k = 0; k < 4; ++k) {
+    render::Frame f = synthetic(w, h);
+    apply_depth_noise(f, K, n, rng, scratch, cache);
+  }
+  // The block moves back by 0.6 m: in the very next frame its pixels measure the new depth and
+  // the shadows are those of the new image.
+  render::Frame moved = synthetic(w, h, 0.6), reference = synthetic(w, h, 0.6);
+  std::mt19937_64 rng_ref(10);
+  apply_depth_noise(moved, K, n, rng, scratch, cache);
+  apply_depth_noise(reference, K, n, rng_ref, scratch);
+  for (std::size_t i = 0; i < moved.depth.size(); ++i) ASSERT_EQ(moved.depth[i] == 0.0f, reference.depth[i] == 0.0f) << i;
+  const std::size_t centre = static_cast<std::size_t>((h / 4 + 9) * w + 15);
+  EXPECT_NEAR(moved.depth[centre], 1.5, 0.05);
+  // Content that changes every frame never uses the cache.
+  const long long fast = cache.fast;
+  for (int k = 0; k < 6; ++k) {
+    render::Frame f = synthetic(w, h, 0.1 * (k % 2));
+    apply_depth_noise(f, K, n, rng, scratch, cache);
+    EXPECT_NEAR(f.depth[centre], 0.9 + 0.1 * (k % 2), 0.03);
+  }
+  EXPECT_GT(cache.fast, fast);  // the rest of the image still does
+}
+
+TEST(DepthNoiseCache, SameSeedSameImages) {
+  const int w = 32, h = 24;
+  const render::Intrinsics K = small_intrinsics(w, h);
+  std::vector<float> scratch;
+  DepthNoiseCache c1, c2;
+  std::mt19937_64 r1(5), r2(5);
+  for (int k = 0; k < 5; ++k) {
+    render::Frame a = synthetic(w, h), b = synthetic(w, h);
+    apply_depth_noise(a, K, DepthNoise{}, r1, scratch, c1);
+    apply_depth_noise(b, K, DepthNoise{}, r2, scratch, c2);
+    ASSERT_EQ(a.depth, b.depth);
+  }
 }
 
 }  // namespace

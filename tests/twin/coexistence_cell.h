@@ -31,7 +31,8 @@ inline std::shared_ptr<const world::Model> coexistence_model() {
   return b.compile();
 }
 
-// scripts/cameras.lua's three(): 320 x 240, 58 degrees, near 0.3, far 8, looking at the table.
+// scripts/cameras.lua's three(): 320 x 240, 58 degrees, near 0.3, far 8, looking at the table,
+// depth only.
 inline std::shared_ptr<sensors::Camera> cell_camera(const Vec3& eye, std::uint64_t seed) {
   sensors::CameraSpec spec;
   spec.K.width = 320;
@@ -43,6 +44,7 @@ inline std::shared_ptr<sensors::Camera> cell_camera(const Vec3& eye, std::uint64
   spec.K.far_m = 8.0;
   spec.X_MC = twin::look_at(eye, Vec3(0.7, 0.0, 1.05));
   spec.seed = seed;
+  spec.images = render::Images::Depth;  // what perception reads, as cameras.three() renders it
   return std::make_shared<sensors::Camera>(spec);
 }
 

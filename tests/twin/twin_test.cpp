@@ -52,7 +52,7 @@ TEST(SceneSnapshot, EveryInstanceCarriesItsTypedId) {
   }
   EXPECT_GT(links, 14);
   EXPECT_EQ(props, 2);
-  EXPECT_EQ(humans, 3 * world::kHumanSegments);  // a core and two end spheres per capsule
+  EXPECT_EQ(humans, world::kHumanSegments);  // one stretched capsule mesh per segment
   EXPECT_EQ(floors, 1);
   // Background frames hide the movers; the next posed() brings them back.
   const render::Snapshot& bg = snap.posed_without_movers(s, {});
@@ -230,7 +230,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // thread and on two at once. When a change alters the simulation on purpose, run
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
-constexpr std::uint64_t kCoexistenceHash = 0xd01ed8c98f4f0fc0ull;
+constexpr std::uint64_t kCoexistenceHash = 0x4db438d2d7fd500full;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);

@@ -1,0 +1,217 @@
+#include "render/depth_raster.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace tg::render {
+namespace {
+
+// Which side of the view frustum's planes a camera-frame point lies outside of: the four side
+// planes pass through the camera centre (so the tests hold for points behind it too), then
+// the near and the far plane.
+enum : unsigned { kLeft = 1, kRight = 2, kTop = 4, kBottom = 8, kNear = 16, kFar = 32 };
+
+struct Frustum {
+  double fx, fy, l, r, t, b, near, far;
+  explicit Frustum(const Intrinsics& K)
+      : fx(K.fx), fy(K.fy), l(K.cx + 0.5), r(K.cx - (K.width - 0.5)), t(K.cy + 0.5), b(K.cy - (K.height - 0.5)),
+        near(K.near_m), far(K.far_m) {}
+  unsigned outcode(double x, double y, double z) const {
+    unsigned c = 0;
+    if (fx * x + l * z < 0) c |= kLeft;
+    if (fx * x + r * z > 0) c |= kRight;
+    if (fy * y + t * z < 0) c |= kTop;
+    if (fy * y + b * z > 0) c |= kBottom;
+    if (z <= near) c |= kNear;
+    if (z > far) c |= kFar;
+    return c;
+  }
+};
+
+// floor and ceil for image coordinates without a libm call (x86-64's baseline has no SSE4.1
+// rounding instruction); clamped far outside any image first.
+int floor_int(double x) {
+  x = std::clamp(x, -1e8, 1e8);
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+int ceil_int(double x) {
+  x = std::clamp(x, -1e8, 1e8);
+  const int i = static_cast<int>(x);
+  return i + (x > i);
+}
+
+}  // namespace
+
+void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex& c0, const Intrinsics& K, float* inv_depth) {
+  const Vertex* a = &a0;
+  const Vertex* b = &b0;
+  const Vertex* c = &c0;
+  double area = (static_cast<double>(b->sx) - a->sx) * (static_cast<double>(c->sy) - a->sy) -
+                (static_cast<double>(b->sy) - a->sy) * (static_cast<double>(c->sx) - a->sx);
+  if (!(std::fabs(area) > 0.0) || !std::isfinite(area)) return;
+  if (area < 0) {
+    std::swap(b, c);
+    area = -area;
+  }
+  const double miny = std::min({a->sy, b->sy, c->sy}), maxy = std::max({a->sy, b->sy, c->sy});
+  const double minx = std::min({a->sx, b->sx, c->sx}), maxx = std::max({a->sx, b->sx, c->sx});
+  const int v0 = std::max(0, ceil_int(miny)), v1 = std::min(K.height - 1, floor_int(maxy));
+  const int ub0 = std::max(0, ceil_int(minx)), ub1 = std::min(K.width - 1, floor_int(maxx));
+  if (v0 > v1 || ub0 > ub1) return;
+  ++triangles_;
+  // Edge functions: w_a(p) = (c - b) x (p - b), w_b = (a - c) x (p - c), w_c = (b - a) x (p - a),
+  // all >= 0 inside; w / area are the barycentric weights, and 1/z = sum of w_k / (area z_k)
+  // is affine in (u, v).
+  struct Edge {
+    double A, B, C;  // w = A u + B v + C
+    double invA;     // 1 / A (0 when A is)
+  };
+  auto edge = [](const Vertex& p, const Vertex& q) {  // (q - p) x (x - p)
+    const double dx = static_cast<double>(q.sx) - p.sx, dy = static_cast<double>(q.sy) - p.sy;
+    return Edge{-dy, dx, dy * p.sx - dx * p.sy, dy != 0.0 ? -1.0 / dy : 0.0};
+  };
+  const Edge e[3] = {edge(*b, *c), edge(*c, *a), edge(*a, *b)};
+  const double ia = 1.0 / (area * a->z), ib = 1.0 / (area * b->z), ic = 1.0 / (area * c->z);
+  const double Pu = e[0].A * ia + e[1].A * ib + e[2].A * ic, Pv = e[0].B * ia + e[1].B * ib + e[2].B * ic,
+               P0 = e[0].C * ia + e[1].C * ib + e[2].C * ic;
+  const float inv_far = static_cast<float>(1.0 / K.far_m);
+  for (int v = v0; v <= v1; ++v) {
+    // The row's covered span: each edge bounds u from one side.
+    int u0 = ub0, u1 = ub1;
+    bool empty = false;
+    for (const Edge& g : e) {
+      const double r = g.B * v + g.C;  // w = A u + r >= 0, i.e. u >= -r / A (A > 0) or u <= -r / A (A < 0)
+      if (g.A > 0) u0 = std::max(u0, ceil_int(-r * g.invA));
+      else if (g.A < 0) u1 = std::min(u1, floor_int(-r * g.invA));
+      else if (r < 0) empty = true;
+    }
+    if (empty || u0 > u1) continue;
+    float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
+    const float base = static_cast<float>(Pv * v + P0 + Pu * u0), step = static_cast<float>(Pu);
+    for (int u = u0; u <= u1; ++u) {
+      const float iz = base + step * static_cast<float>(u - u0);
+      // Nearer is a larger 1/z; nothing beyond the far plane.
+      row[u] = iz > row[u] && iz >= inv_far ? iz : row[u];
+    }
+  }
+}
+
+void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* depth) {
+  validate(K);
+  const std::size_t npx = static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height);
+  triangles_ = skipped_ = 0;
+  bool any_fixed = false;
+  for (const RasterBatch::Part& p : batch.parts) any_fixed = any_fixed || p.fixed;
+  reused_ = false;
+  if (any_fixed) {
+    const Eigen::Matrix4d X = X_WC.matrix();
+    auto same = [&](const FixedImage& f) {
+      return f.revision == batch.fixed_revision && f.K.width == K.width && f.K.height == K.height && f.K.fx == K.fx &&
+             f.K.fy == K.fy && f.K.cx == K.cx && f.K.cy == K.cy && f.K.near_m == K.near_m && f.K.far_m == K.far_m && f.X_WC == X;
+    };
+    FixedImage* hit = nullptr;
+    for (FixedImage& f : fixed_)
+      if (same(f)) hit = &f;
+    if (!hit) {
+      constexpr std::size_t kViews = 8;
+      if (fixed_.size() < kViews) fixed_.emplace_back();
+      hit = &fixed_.front();
+      for (FixedImage& f : fixed_)
+        if (f.depth.empty() || f.used < hit->used) hit = &f;
+      hit->K = K;
+      hit->X_WC = X;
+      hit->revision = batch.fixed_revision;
+      hit->depth.assign(npx, 0.0f);
+      rasterize(batch, K, X_WC, hit->depth.data(), true);
+    } else {
+      reused_ = true;
+    }
+    hit->used = ++clock_;
+    std::copy(hit->depth.begin(), hit->depth.end(), depth);
+  } else {
+    std::fill(depth, depth + npx, 0.0f);
+  }
+  // The buffer holds 1/z (0: nothing) until here.
+  rasterize(batch, K, X_WC, depth, false);
+  for (std::size_t i = 0; i < npx; ++i) depth[i] = depth[i] > 0.0f ? 1.0f / depth[i] : 0.0f;
+}
+
+void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* depth, bool fixed) {
+  const Frustum F(K);
+  const Pose X_CW = X_WC.inverse();
+  const Eigen::Matrix3d R = X_CW.linear();
+  const Eigen::Vector3d t = X_CW.translation();
+  std::size_t vertices = 0;
+  for (const RasterBatch::Part& p : batch.parts) vertices = std::max<std::size_t>(vertices, p.first_vertex + p.vertex_count);
+  if (cam_.size() < vertices) cam_.resize(vertices);
+  if (codes_.size() < vertices) codes_.resize(vertices);
+  unsigned* codes = codes_.data();
+  const double near = K.near_m;
+  for (const RasterBatch::Part& part : batch.parts) {
+    if (part.fixed != fixed) continue;
+    // The part's vertices in the camera frame; the part is skipped when they all lie outside
+    // one plane of the frustum.
+    unsigned all = ~0u;
+    for (std::uint32_t k = part.first_vertex; k < part.first_vertex + part.vertex_count; ++k) {
+      const float* w = batch.positions + static_cast<std::size_t>(k) * batch.stride;
+      const Eigen::Vector3d p = R * Eigen::Vector3d(w[0], w[1], w[2]) + t;
+      Vertex& c = cam_[k];
+      c.x = static_cast<float>(p.x());
+      c.y = static_cast<float>(p.y());
+      c.z = static_cast<float>(p.z());
+      if (p.z() > near) {
+        c.sx = static_cast<float>(K.fx * p.x() / p.z() + K.cx);
+        c.sy = static_cast<float>(K.fy * p.y() / p.z() + K.cy);
+      }
+      codes[k] = F.outcode(p.x(), p.y(), p.z());
+      all &= codes[k];
+    }
+    if (all) {
+      ++skipped_;
+      continue;
+    }
+    const std::uint32_t end = part.first_index + part.index_count;
+    for (std::uint32_t i = part.first_index; i + 2 < end; i += 3) {
+      const std::uint32_t ka = batch.indices[i], kb = batch.indices[i + 1], kc = batch.indices[i + 2];
+      if (codes[ka] & codes[kb] & codes[kc]) continue;  // outside one plane
+      const Vertex &a = cam_[ka], &b = cam_[kb], &c = cam_[kc];
+      if (part.closed) {
+        // A back face: its normal (counter-clockwise seen from outside) points away from the camera.
+        const Eigen::Vector3f e1(b.x - a.x, b.y - a.y, b.z - a.z), e2(c.x - a.x, c.y - a.y, c.z - a.z);
+        if (e1.cross(e2).dot(Eigen::Vector3f(a.x, a.y, a.z)) >= 0.0f) continue;
+      }
+      const unsigned nearside = (codes[ka] | codes[kb] | codes[kc]) & kNear;
+      if (!nearside) {
+        triangle(a, b, c, K, depth);
+        continue;
+      }
+      // Clipped at the near plane: the part in front is a triangle or a quadrilateral.
+      Vertex poly[4];
+      int n = 0;
+      const Vertex* v[3] = {&a, &b, &c};
+      for (int e = 0; e < 3; ++e) {
+        const Vertex& p = *v[e];
+        const Vertex& q = *v[(e + 1) % 3];
+        const bool pin = p.z > near, qin = q.z > near;
+        if (pin) poly[n++] = p;
+        if (pin != qin) {
+          const double s = (near - p.z) / (static_cast<double>(q.z) - p.z);
+          Vertex x;
+          x.x = static_cast<float>(p.x + s * (q.x - p.x));
+          x.y = static_cast<float>(p.y + s * (q.y - p.y));
+          x.z = static_cast<float>(near);
+          x.sx = static_cast<float>(K.fx * x.x / near + K.cx);
+          x.sy = static_cast<float>(K.fy * x.y / near + K.cy);
+          poly[n++] = x;
+        }
+      }
+      for (int k = 1; k + 1 < n; ++k) triangle(poly[0], poly[k], poly[k + 1], K, depth);
+    }
+  }
+}
+
+}  // namespace tg::render
