@@ -66,7 +66,7 @@ local main_set, main_label = load_set(set_name)
 local bounds = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
                  ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 } }
 for _, k in ipairs(KEYS) do
-  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2],
+  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2], tune = true,
                               doc = "controller parameter (default: from the chosen set)" })
 end
 local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")
@@ -202,6 +202,44 @@ local function episode(p, opts)
   sim:close()
   return r
 end
+
+-- Tuning on the whole chain (`twinguard optimize scenes/coexistence.lua`): each individual is
+-- one perceived-obstacle episode, without video, screenshots or trace. The fitness follows
+-- Eq. 9-13 with this scenario's criteria: the leading arm's tracking RMS outside avoidance (the
+-- trajectory takes the place of the paper's step response), the follower's keep-parallel RMS,
+-- and the minimum true distance to a person, which the controller never sees (it has only the
+-- perceived volumes). Subtask weights as the paper's alpha (0.2, 0.3, 0.5).
+local TUNE_SPEC = {
+  regularize = true,
+  criteria = {
+    { name = "tracking_rms", centre = 0.04, slope = 0.01 },                        -- m
+    { name = "keep_rms", centre = 0.02, slope = 0.007 },                           -- m
+    { name = "min_true_distance", centre = 0.08, slope = 0.02, higher = true },    -- m
+  },
+  subtasks = {
+    { name = "traj", weight = 0.2, criteria = { "tracking_rms" } },
+    { name = "keep", weight = 0.3, criteria = { "keep_rms" } },
+    { name = "avoid", weight = 0.5, criteria = { "min_true_distance" } },
+  },
+}
+local function tune_result(p)
+  local f = episode(p, {}).figures
+  local raw = { tracking_rms = f.tracking_rms_left_outside_m, keep_rms = f.tracking_rms_right_outside_m,
+                min_true_distance = f.min_true_distance_m }
+  local fit = tg.fitness(raw, TUNE_SPEC)
+  raw.recurrence, raw.avoidance_time_s = f.recurrence, f.avoidance_time_s  -- reported, not in the fitness
+  return { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw }
+end
+-- The paper's two sets (Table 2) and the set the GA found on scenes/step_pole.lua, which
+-- `twinguard optimize` evaluates in this scenario beside its own best.
+REFERENCE_SETS = {
+  { name = "manual (paper)", params = MANUAL },
+  { name = "optimized (paper)", params = { kp_s = 2.651, w_s = 1.000, ybar_s = 0.361, kp_k = 1.578, w_k = 0.919,
+                                           ybar_k = 0.371, kp_a = 0.001, d0_a = 0.654, ybar_a = 0.768 } },
+  { name = "step_pole GA (docs/figures/ga_best_xi.json)", params = (load_set("ga")) },
+}
+tg.episode(tune_result)
+if tg.tuning() then return end
 
 local main = episode(main_set, { video = video and tg.out_dir() ~= nil, trace = true, screens = true })
 tg.video_stop()  -- the comparison episode is not filmed

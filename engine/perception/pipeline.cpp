@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/flags.h"
 #include "geometry/distance.h"
 
 namespace tg::perception {
@@ -16,9 +17,15 @@ std::size_t slot_of(std::int64_t key, std::size_t mask) {
 
 std::int64_t voxel_key(const Vec3& p, double inv) {
   constexpr std::int64_t bias = 1 << 20;
-  const auto c = [&](double v) { return static_cast<std::int64_t>(std::floor(v * inv)) + bias; };
+  // floor without a libm call (x86-64's baseline has no rounding instruction).
+  const auto c = [&](double v) {
+    const double x = v * inv;
+    const auto i = static_cast<std::int64_t>(x);
+    return i - (x < static_cast<double>(i)) + bias;
+  };
   return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
 }
+
 
 // Distance from p to a volume's surface (negative inside): closed forms for spheres and
 // capsules (every robot link here), GJK otherwise.
@@ -129,6 +136,7 @@ void Perception::begin_background(int cameras) {
   background_.assign(static_cast<std::size_t>(cameras), {});
   bg_size_.assign(static_cast<std::size_t>(cameras) * 2, 0);
   foreground_mask_.assign(static_cast<std::size_t>(cameras), {});
+  bg_limit_.assign(static_cast<std::size_t>(cameras), {});
 }
 
 void Perception::no_background(int camera, int width, int height) {
@@ -140,6 +148,7 @@ void Perception::no_background(int camera, int width, int height) {
   background_[c].assign(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), 0.0f);
   bg_size_[2 * c] = width;
   bg_size_[2 * c + 1] = height;
+  bg_limit_[c].clear();
 }
 
 void Perception::learn_background(int camera, const DepthView& view) {
@@ -163,46 +172,54 @@ void Perception::learn_background(int camera, const DepthView& view) {
     if (!(z > 0.0f) || !std::isfinite(z)) continue;
     if (bg[i] <= 0.0f || z < bg[i]) bg[i] = z;
   }
+  bg_limit_[c].clear();  // made again from the background at the next update
 }
 
 void Perception::add_point(const Vec3& p) {
   // Grow the table (rarely) so that it stays at most half full.
-  if (2 * (voxel_sum_.size() + 1) > voxel_keys_.size()) {
-    const std::size_t cap = std::max<std::size_t>(1024, voxel_keys_.size() * 2);
-    voxel_keys_.assign(cap, -1);
-    voxel_slot_.assign(cap, -1);
+  if (2 * (voxel_sum_.size() + 1) > voxel_table_.size()) {
+    const std::size_t cap = std::max<std::size_t>(1024, voxel_table_.size() * 2);
+    voxel_table_.assign(cap, VoxelSlot{});
     const std::size_t mask = cap - 1;
     const double inv = 1.0 / params_.voxel;
     for (std::size_t k = 0; k < voxel_sum_.size(); ++k) {
-      const Vec3 centre = voxel_sum_[k] / voxel_count_[k];
-      std::size_t s = slot_of(voxel_key(centre, inv), mask);
-      while (voxel_keys_[s] != -1) s = (s + 1) & mask;
-      voxel_keys_[s] = voxel_key(centre, inv);
-      voxel_slot_[s] = static_cast<int>(k);
+      const std::int64_t key = voxel_key(voxel_sum_[k] / voxel_count_[k], inv);
+      std::size_t s = slot_of(key, mask);
+      while (voxel_table_[s].key != -1) s = (s + 1) & mask;
+      voxel_table_[s] = {key, static_cast<std::int64_t>(k)};
     }
   }
-  const std::size_t mask = voxel_keys_.size() - 1;
   const std::int64_t key = voxel_key(p, 1.0 / params_.voxel);
+  // Neighbouring pixels mostly fall into the voxel of the one before: no table lookup then.
+  if (key == last_key_) {
+    voxel_sum_[last_voxel_] += p;
+    ++voxel_count_[last_voxel_];
+    return;
+  }
+  const std::size_t mask = voxel_table_.size() - 1;
   std::size_t s = slot_of(key, mask);
-  while (voxel_keys_[s] != -1 && voxel_keys_[s] != key) s = (s + 1) & mask;
-  if (voxel_keys_[s] == -1) {
-    voxel_keys_[s] = key;
-    voxel_slot_[s] = static_cast<int>(voxel_sum_.size());
+  while (voxel_table_[s].key != -1 && voxel_table_[s].key != key) s = (s + 1) & mask;
+  if (voxel_table_[s].key == -1) {
+    voxel_table_[s] = {key, static_cast<std::int64_t>(voxel_sum_.size())};
     voxel_sum_.push_back(p);
     voxel_count_.push_back(1);
   } else {
-    const std::size_t k = static_cast<std::size_t>(voxel_slot_[s]);
+    const std::size_t k = static_cast<std::size_t>(voxel_table_[s].index);
     voxel_sum_[k] += p;
     ++voxel_count_[k];
   }
+  last_key_ = key;
+  last_voxel_ = static_cast<std::size_t>(voxel_table_[s].index);
 }
 
 void Perception::begin_cloud() {
+  last_key_ = -1;
+  cloud_zmax_ = 0.0;
   raw_.clear();
   raw_depth_.clear();
   voxel_sum_.clear();
   voxel_count_.clear();
-  if (params_.voxel > 0 && !voxel_keys_.empty()) std::fill(voxel_keys_.begin(), voxel_keys_.end(), -1);
+  if (params_.voxel > 0 && !voxel_table_.empty()) std::fill(voxel_table_.begin(), voxel_table_.end(), VoxelSlot{});
 }
 
 void Perception::end_cloud() {
@@ -223,7 +240,8 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
     throw Error("perception: " + std::to_string(views.size()) + " views for a background of " +
                 std::to_string(background_.size()) + " cameras");
   const PerceptionParams& P = params_;
-  // 1. Background subtraction.
+  // 1. Background subtraction: per pixel a depth below which it is foreground (made once
+  // from the background: closer than it by the threshold, or any depth where there is none).
   foreground_ = 0;
   {
     Timer t(timings_.background);
@@ -234,16 +252,30 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
                     std::to_string(v.camera.height) + " frames, its background is " + std::to_string(bg_size_[2 * c]) + " x " +
                     std::to_string(bg_size_[2 * c + 1]));
       const auto& bg = background_[c];
+      auto& limit = bg_limit_[c];
+      if (limit.size() != bg.size()) {
+        limit.resize(bg.size());
+        for (std::size_t i = 0; i < bg.size(); ++i) {
+          const double b = bg[i];
+          limit[i] = b <= 0.0 ? std::numeric_limits<float>::infinity()
+                              : static_cast<float>(b - (P.bg_threshold + P.bg_threshold_z2 * b * b));
+        }
+      }
       auto& fg = foreground_mask_[c];
       fg.resize(bg.size());
+      const float lo = static_cast<float>(P.min_depth), hi = static_cast<float>(P.max_depth);
+      const float* depth = v.depth;
+      const float* lim = limit.data();
+      std::uint8_t* mask = fg.data();
+      long long count = 0;
       for (std::size_t i = 0; i < bg.size(); ++i) {
-        const float z = v.depth[i];
-        const bool valid = z > P.min_depth && z < P.max_depth;  // false for NaN too
-        const float b = bg[i];
-        const bool f = valid && (b <= 0.0f || z < b - (P.bg_threshold + P.bg_threshold_z2 * b * b));
-        fg[i] = f;
-        foreground_ += f;
+        const float z = depth[i];
+        // false for NaN too
+        const std::uint8_t f = static_cast<std::uint8_t>((z > lo) & (z < hi) & (z < lim[i]));
+        mask[i] = f;
+        count += f;
       }
+      foreground_ += count;
     }
   }
   // 2. Depth to world points, all cameras merged, downsampled to voxel centroids.
@@ -254,19 +286,25 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
       const DepthCamera& K = views[c].camera;
       const Mat3 R = K.X_WC.linear();
       const Vec3 o = K.X_WC.translation();
-      const auto& fg = foreground_mask_[c];
+      const double ifx = 1.0 / K.fx, ify = 1.0 / K.fy;
       const float* depth = views[c].depth;
+      const std::uint8_t* fg = foreground_mask_[c].data();
+      const std::size_t W = static_cast<std::size_t>(K.width);
       for (int v = 0; v < K.height; ++v) {
-        const double y = (v - K.cy) / K.fy;
-        const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
-        for (int u = 0; u < K.width; ++u) {
-          if (!fg[row + static_cast<std::size_t>(u)]) continue;
-          const double z = depth[row + static_cast<std::size_t>(u)];
-          const Vec3 p = o + R * Vec3((u - K.cx) / K.fx * z, y * z, z);
-          if (P.voxel > 0) add_point(p);
-          else raw_.push_back(p);
-          raw_depth_.push_back(z);
-        }
+        const std::size_t row = static_cast<std::size_t>(v) * W;
+        // The ray of depth 1 through (u, v) is R (x0 + u / fx, y, 1): a row's rays step by R.col(0) / fx.
+        const Vec3 ray0 = R * Vec3(-K.cx * ifx, (v - K.cy) * ify, 1.0), step = R.col(0) * ifx;
+        for_each_set(fg + row, W, [&](std::size_t u) {
+          const double z = depth[row + u];
+          const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
+          if (P.voxel > 0) {
+            add_point(p);
+            cloud_zmax_ = std::max(cloud_zmax_, z);
+          } else {
+            raw_.push_back(p);
+            raw_depth_.push_back(z);
+          }
+        });
       }
     }
     end_cloud();
@@ -302,7 +340,7 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
   // 3. Robot self-filter: drop points within a depth-dependent margin of a link volume.
   {
     Timer t(timings_.self_filter);
-    double zmax = 0.0;
+    double zmax = cloud_zmax_;  // voxels: tracked while the cloud was made
     for (double z : raw_depth_) zmax = std::max(zmax, z);
     const double mmax = P.self_margin + P.self_margin_z2 * zmax * zmax;
     robot_spheres_.resize(robot.size());

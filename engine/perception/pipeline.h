@@ -107,13 +107,20 @@ class Perception {
   std::vector<std::vector<float>> background_;
   std::vector<int> bg_size_;  // width, height per camera (pairs)
   std::vector<std::vector<std::uint8_t>> foreground_mask_;
+  std::vector<std::vector<float>> bg_limit_;  // per camera and pixel: foreground below this depth
   // Voxel grid of the merged cloud: open addressing key -> accumulated point.
-  std::vector<std::int64_t> voxel_keys_;
-  std::vector<int> voxel_slot_;
+  struct VoxelSlot {
+    std::int64_t key = -1;  // -1: empty
+    std::int64_t index = -1;  // into voxel_sum_ and voxel_count_
+  };
+  std::vector<VoxelSlot> voxel_table_;
   std::vector<Vec3> voxel_sum_;
   std::vector<int> voxel_count_;
+  std::int64_t last_key_ = -1;  // the voxel the last point went into (-1: none)
+  std::size_t last_voxel_ = 0;
   std::vector<Vec3> raw_, cloud_;
-  std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins)
+  std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins), without voxels
+  double cloud_zmax_ = 0.0;        // the largest depth of the frame's points, with voxels
   std::vector<geometry::BoundingSphere> robot_spheres_;
   EuclideanClustering clustering_;
   std::vector<std::vector<Vec3>> cluster_points_;

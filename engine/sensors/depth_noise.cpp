@@ -4,9 +4,10 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <limits>
 #include <vector>
+
+#include "core/flags.h"
 
 namespace tg::sensors {
 
@@ -30,7 +31,8 @@ class FastGauss {
   FastGauss() {
     for (int i = 0; i <= kN; ++i) table_[static_cast<std::size_t>(i)] = inverse_cdf((i + 0.5) / (kN + 1.0));
   }
-  double operator()(std::mt19937_64& rng) const {
+  template <class Generator>
+  double operator()(Generator& rng) const {
     const std::uint64_t r = rng();
     const std::size_t k = static_cast<std::size_t>(r >> 52);                 // 12 bits: the quantile
     const double f = static_cast<double>((r >> 32) & 0xFFFFF) / 1048576.0;  // 20 bits: between
@@ -142,20 +144,6 @@ struct SplitMix64 {
   }
 };
 
-// Calls f(i) for every non-zero byte of flags[0, n), skipping zero bytes eight at a time.
-template <class F>
-void for_each_set(const std::uint8_t* flags, std::size_t n, F&& f) {
-  std::size_t i = 0;
-  for (; i + 8 <= n; i += 8) {
-    std::uint64_t word;
-    std::memcpy(&word, flags + i, 8);
-    if (!word) continue;
-    for (std::size_t k = i; k < i + 8; ++k)
-      if (flags[k]) f(k);
-  }
-  for (; i < n; ++i)
-    if (flags[i]) f(i);
-}
 
 constexpr std::uint16_t kNotCached = 0xFFFF;
 constexpr std::uint16_t kNever = 0x8000;  // a cut no 15-bit number reaches
@@ -276,8 +264,8 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     if (v > 0) make_entry(M, c, u, v - 1);
     if (v + 1 < H) make_entry(M, c, u, v + 1);
   }
-  // The cached pixels' random numbers: a SplitMix64 stream seeded from the camera's generator
-  // once per frame (the Mersenne Twister cost more than the sampling itself).
+  // The frame's random numbers: a SplitMix64 stream seeded from the camera's generator once per
+  // frame (the Mersenne Twister cost more than the sampling itself).
   SplitMix64 bits{rng()};
   // Row by row: every pixel sampled from its entry, then the pixels whose neighbourhood
   // changed (or that have no entry) through the full model.
@@ -326,7 +314,7 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
         out[u] = 0.0f;
         if (ids) frame.ids[i] = 0;
       } else {
-        out[u] = M.depth_of_level(M.level(truth[i], gauss(rng)));
+        out[u] = M.depth_of_level(M.level(truth[i], gauss(bits)));
       }
     });
   }

@@ -230,7 +230,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // thread and on two at once. When a change alters the simulation on purpose, run
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
-constexpr std::uint64_t kCoexistenceHash = 0x4db438d2d7fd500full;
+constexpr std::uint64_t kCoexistenceHash = 0xa61ff0a6403e1400ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
@@ -276,18 +276,21 @@ TEST(Determinism, CoexistenceEpisodeHashIsPinnedOnOneAndTwoThreads) {
 // 5): its ga.csv, on one worker thread and on two, hashes to a pinned value. Update it as above.
 constexpr std::uint64_t kGaGenerationHash = 0x10052c8e55b4e313ull;
 
+// ga.csv of `twinguard optimize SCENE --generations 1 ... --threads T` (the test fails on a
+// non-zero exit).
+std::string one_generation(const test::TempDir& d, const std::string& scene, const std::string& args, int threads) {
+  const std::string out = d.path("ga" + std::to_string(threads));
+  const test::CliResult r = test::run_twinguard("optimize " + test::root_path(scene) + " --generations 1 --quiet " + args +
+                                                " --threads " + std::to_string(threads) + " --out " + out);
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::ifstream in(out + "/ga.csv");
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 TEST(Determinism, GaGenerationHashIsPinnedOnOneAndTwoThreads) {
   test::TempDir d;
   std::string csv[2];
-  for (int threads : {1, 2}) {
-    const std::string out = d.path("ga" + std::to_string(threads));
-    const test::CliResult r = test::run_twinguard("optimize " + test::root_path("scenes/step_pole.lua") +
-                                                  " --generations 1 --population 6 --seed 5 --quiet --threads " +
-                                                  std::to_string(threads) + " --out " + out);
-    ASSERT_EQ(r.code, 0) << r.out;
-    std::ifstream in(out + "/ga.csv");
-    csv[threads - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  for (int threads : {1, 2}) csv[threads - 1] = one_generation(d, "scenes/step_pole.lua", "--population 6 --seed 5", threads);
   ASSERT_FALSE(csv[0].empty());
   EXPECT_EQ(csv[1], csv[0]) << "two worker threads gave another generation than one";
   Hasher h;
@@ -296,6 +299,20 @@ TEST(Determinism, GaGenerationHashIsPinnedOnOneAndTwoThreads) {
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(h.value()));
   EXPECT_EQ(h.value(), kGaGenerationHash) << "the GA generation changed: its hash is now " << hex
                                           << "; if the change is intended, write it into kGaGenerationHash\n" << csv[0];
+}
+
+// The GA on the whole chain (scenes/coexistence.lua as a tuning scene): every individual a
+// perceived-obstacle episode rendered by its worker's own device. One worker thread and two
+// give the same generation, byte for byte.
+TEST(Determinism, FullChainGaIsTheSameOnOneAndTwoThreads) {
+  std::string why;
+  if (!device_or_skip(&why)) GTEST_SKIP() << "no EGL display: " << why;
+  test::TempDir d;
+  std::string csv[2];
+  for (int threads : {1, 2})
+    csv[threads - 1] = one_generation(d, "scenes/coexistence.lua", "--population 3 --seed 3 --set duration=2.5 --set arrive=0", threads);
+  ASSERT_FALSE(csv[0].empty());
+  EXPECT_EQ(csv[1], csv[0]) << "two worker threads gave another generation than one";
 }
 
 }  // namespace
