@@ -16,6 +16,7 @@
 #include "report/csv.h"
 #include "report/plot.h"
 #include "render/gl_context.h"
+#include "render/renderer.h"
 #include "repl.h"
 #include "script/interrupt.h"
 #include "script/runtime.h"
@@ -238,8 +239,19 @@ int main(int argc, char** argv) {
       {
         std::string why;
         const auto gl = tg::render::GlContext::create(&why);
-        if (gl) std::cout << "  renderer: " << gl->renderer() << " (EGL " << gl->platform() << " platform)\n";
-        else std::cout << "  renderer: none: " << why << "\n";
+        if (gl) {
+          std::cout << "  renderer: " << gl->renderer() << " (EGL " << gl->platform() << " platform)\n";
+          try {
+            const tg::render::DepthBackend b = tg::render::default_depth_backend(gl->renderer());
+            std::cout << "  depth-only camera images: "
+                      << (b == tg::render::DepthBackend::Cpu ? "CPU rasterizer" : "the GL renderer above")
+                      << " (TWINGUARD_DEPTH_RENDERER=auto|gl|cpu)\n";
+          } catch (const std::exception& e) {
+            std::cout << "  depth-only camera images: " << e.what() << "\n";
+          }
+        } else {
+          std::cout << "  renderer: none: " << why << "\n";
+        }
       }
       return 0;
     case tg::app::Command::Kind::Run:

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# The full chain's speed (docs/benchmarks.md, "Full chain"): the coexistence episode headless
+# (three noisy 320 x 240 cameras at 30 Hz, perception, 1 kHz control, physics; no video, no
+# comparison episode, no screenshots), its real-time factor and stage table as the run reports
+# them, median of 3, in dynamic and kinematic mode, on the whole machine and pinned to one core;
+# then a batch of 8 whole-chain episodes (a sweep of kp_a) on one worker thread and on two.
+#
+#   bash tests/bench/full_chain.sh [BINARY] [BASELINE_BINARY]
+#
+# BINARY defaults to build/twinguard. With BASELINE_BINARY (TREE/build/twinguard of an earlier
+# commit, e.g. a git worktree), the same episodes run with it too, from its own tree's scene.
+# Needs an idle machine.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+bin=${1:-$here/build/twinguard}
+base=${2:-}
+out=$(mktemp -d /tmp/twinguard-bench.XXXXXX)
+# Each binary runs its own tree's scene (BINARY is TREE/build/twinguard).
+scene_of() { echo "$(cd "$(dirname "$1")/.." && pwd)/scenes/coexistence.lua"; }
+common=(--set video=false --set compare=false --set screens=0)
+
+rtf() {  # binary, pin (""/"one"), mode -> prints "rtf sense perceive volumes act" of one run
+  local b=$1 pin=$2 mode=$3 dir
+  dir=$(mktemp -d "$out/run.XXXXXX")
+  local cmd=("$b" run "$(scene_of "$b")" "${common[@]}" --set mode="$mode" --out "$dir")
+  if [ "$pin" = one ]; then cmd=(taskset -c 0 "${cmd[@]}"); fi
+  "${cmd[@]}" > "$dir/log" 2>&1
+  python3 - "$dir/metrics.json" <<'EOF'
+import json, sys
+m = json.load(open(sys.argv[1]))["metrics"]
+g = lambda k: m.get(k, [float("nan")])[0]
+print("%.2f %.3f %.3f %.3f %.4f" % (m["real_time_factor"], g("stage_sense_ms"), g("stage_perceive_ms"),
+                                     g("stage_volumes_ms"), g("stage_act_ms")))
+EOF
+}
+
+report() {  # label, binary, pin, mode
+  local rows=()
+  for k in 1 2 3; do rows+=("$(rtf "$2" "$3" "$4")"); done
+  local med
+  med=$(printf '%s\n' "${rows[@]}" | sort -n -k1 | sed -n 2p)
+  printf '%-44s runs: %s | median run: %s\n' "$1" "$(printf '%s\n' "${rows[@]}" | cut -d' ' -f1 | tr '\n' ' ')" "$med"
+}
+
+echo "columns of the median run: real-time factor, sense, perceive, volumes (ms per frame set), act (ms per step)"
+for mode in dynamic kinematic; do
+  for pin in "" one; do
+    label="$mode${pin:+, one core (taskset -c 0)}"
+    report "new: $label" "$bin" "$pin" "$mode"
+    if [ -n "$base" ]; then report "baseline: $label" "$base" "$pin" "$mode"; fi
+  done
+done
+
+# A batch of whole-chain episodes: 8 values of kp_a, 12 s each.
+for threads in 1 2; do
+  t0=$(date +%s.%N)
+  "$bin" sweep "$(scene_of "$bin")" --grid kp_a=0.1:0.8:8 --threads "$threads" --set duration=12 --quiet --out "$out/sweep$threads" > /dev/null
+  t1=$(date +%s.%N)
+  printf 'batch of 8 episodes (12 s each), %d thread(s): %.1f s\n' "$threads" "$(echo "$t1 - $t0" | bc)"
+done
+rm -rf "$out"
