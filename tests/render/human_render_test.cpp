@@ -89,6 +89,14 @@ local ok, e = pcall(SIM.attach_camera, SIM, tg.camera{ link = "left_link_9" })
 assert(not ok and e:find("unknown link 'left_link_9'"), e)
 ok, e = pcall(tg.camera, { rate_hz = 0 })
 assert(not ok and e:find("rate_hz must be in"), e)
+-- A depth-only camera has no colour and no ids: asking for them is an error that says so.
+local depth_only = tg.camera{ width = 64, height = 48, eye = { 3, 0, 1.5 }, target = { 1, 0, 0 }, noise = false, images = "depth" }
+local f = depth_only:capture(SIM)
+assert(f:depth(32, 24) > 0, "depth " .. f:depth(32, 24))
+ok, e = pcall(f.object, f, 32, 24)
+assert(not ok and e:find('this frame has depth only; its camera renders colour and object ids with images = "all"', 1, true), e)
+ok, e = pcall(f.save_color, f, "x.png")
+assert(not ok and e:find("depth only", 1, true), e)
 )");
   EXPECT_EQ(err, "");
 }

@@ -124,6 +124,7 @@ TEST(Options, WrongTypesAndRangesNameTheFunctionAndTheField) {
   expect_error("tg.add_human{ name = 'w', present = 'yes' }\n", 1, "tg.add_human: field 'present' must be a boolean, got string");
   expect_error("tg.camera{ width = 320.5 }\n", 1, "tg.camera: field 'width' must be a whole number, got 320.5");
   expect_error("tg.camera{ fov_deg = 200 }\n", 1, "tg.camera: field 'fov_deg' must be between 1 and 179, got 200");
+  expect_error("tg.camera{ images = 'rgb' }\n", 1, "tg.camera: images must be \"all\" or \"depth\", got \"rgb\"");
   expect_error("tg.evaluate({}, { threads = 0 })\n", 1, "tg.evaluate: field 'threads' must be between 1 and 256, got 0");
   expect_error(kCell + "ctl:run(sim, 0.01, { every = 0 })\n", 7, "ctl:run: field 'every' must be >= 1, got 0");
   expect_error(kCell + "ctl:pose_task{ name = 't', link = 'left_tool', reference = fixed, kp = 'high' }\n", 7,
