@@ -193,6 +193,9 @@ struct Renderer::Impl {
     layout_instances = s.instances.size();
     uploaded_revision = 0;
     posed_revision = 0;
+    // Another layout (other meshes, maybe another model): no image of fixed parts carries over.
+    fixed_pose.clear();
+    ++fixed_revision;
   }
 
   // World-frame vertices of every instance at its current pose (and scale), then in the GL

@@ -205,6 +205,32 @@ TEST(DepthRasterizer, AnalyticBoxAndSphere) {
   EXPECT_EQ(f.depth[0], 0.0f);
 }
 
+TEST(DepthRasterizer, AFixedInstanceThatMovesIsDrawnWhereItIs) {
+  TG_REQUIRE_GL(ctx);
+  Renderer r(*ctx);
+  r.set_depth_backend(DepthBackend::Cpu);
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
+  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {1, 1, 1}, 7});
+  s.instances[0].fixed = true;  // a wrong hint: it moves below
+  Intrinsics K;
+  Frame f;
+  s.revision = 1;
+  r.render(s, K, camera_along_x(), f, Images::Depth);
+  EXPECT_NEAR(f.depth[120 * 320 + 160], 1.5f, 1e-4f);
+  r.render(s, K, camera_along_x(), f, Images::Depth);  // the fixed image, reused
+  EXPECT_NEAR(f.depth[120 * 320 + 160], 1.5f, 1e-4f);
+  s.instances[0].X_WM = make_pose(Vec3(2.7, 0.0, 0.0), Mat3::Identity());
+  s.revision = 2;
+  r.render(s, K, camera_along_x(), f, Images::Depth);
+  EXPECT_NEAR(f.depth[120 * 320 + 160], 2.5f, 1e-4f);
+  // Other meshes in the same snapshot object: the image of the old ones is not reused.
+  s.meshes[0] = box_mesh(Vec3(1.4, 2.0, 2.0));
+  r.upload_meshes(s);
+  r.render(s, K, camera_along_x(), f, Images::Depth);
+  EXPECT_NEAR(f.depth[120 * 320 + 160], 2.0f, 1e-4f);
+}
+
 TEST(DepthRasterizer, SoftwareGlChoosesTheCpu) {
   EXPECT_EQ(default_depth_backend("llvmpipe (LLVM 15.0.6, 256 bits)"), DepthBackend::Cpu);
   EXPECT_EQ(default_depth_backend("NVIDIA H100 80GB HBM3/PCIe/SSE2"), DepthBackend::Gl);
