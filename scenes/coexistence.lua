@@ -47,9 +47,16 @@ local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc
 -- The parameter sets.
 local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
 local KEYS = { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" }
-local function load_set(name)
-  if name == "manual" then return MANUAL, "manual (paper)" end
-  local file = params_file ~= "" and params_file or tg.root() .. "/docs/figures/ga_best_xi.json"
+local STEP_POLE_SET = tg.root() .. "/docs/figures/ga_best_xi.json"
+-- A parameter set (a new table: the caller may change it): the manual one, or the one in
+-- `file` (default: --set params_file, else the step_pole GA set).
+local function load_set(name, file)
+  if name == "manual" then
+    local copy = {}
+    for k, v in pairs(MANUAL) do copy[k] = v end
+    return copy, "manual (paper)"
+  end
+  file = file or (params_file ~= "" and params_file or STEP_POLE_SET)
   local doc = tg.read_json(file)
   if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
     error(file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
@@ -59,7 +66,7 @@ local function load_set(name)
     set[k] = doc.parameters[k]
     if type(set[k]) ~= "number" then error(file .. ": parameters." .. k .. " is missing or not a number") end
   end
-  return set, params_file ~= "" and ("from " .. params_file) or "GA optimized"
+  return set, file ~= STEP_POLE_SET and ("from " .. file) or "GA optimized"
 end
 local main_set, main_label = load_set(set_name)
 -- Single gains from the command line override the chosen set (declared with its values as defaults).
@@ -233,10 +240,10 @@ end
 -- The paper's two sets (Table 2) and the set the GA found on scenes/step_pole.lua, which
 -- `twinguard optimize` evaluates in this scenario beside its own best.
 REFERENCE_SETS = {
-  { name = "manual (paper)", params = MANUAL },
+  { name = "manual (paper)", params = (load_set("manual")) },
   { name = "optimized (paper)", params = { kp_s = 2.651, w_s = 1.000, ybar_s = 0.361, kp_k = 1.578, w_k = 0.919,
                                            ybar_k = 0.371, kp_a = 0.001, d0_a = 0.654, ybar_a = 0.768 } },
-  { name = "step_pole GA (docs/figures/ga_best_xi.json)", params = (load_set("ga")) },
+  { name = "step_pole GA (docs/figures/ga_best_xi.json)", params = (load_set("ga", STEP_POLE_SET)) },
 }
 tg.episode(tune_result)
 if tg.tuning() then return end

@@ -179,14 +179,14 @@ void Perception::add_point(const Vec3& p) {
   // Grow the table (rarely) so that it stays at most half full.
   if (2 * (voxel_sum_.size() + 1) > voxel_table_.size()) {
     const std::size_t cap = std::max<std::size_t>(1024, voxel_table_.size() * 2);
-    voxel_table_.assign(cap, VoxelSlot{});
+    std::vector<VoxelSlot> old(cap, VoxelSlot{});
+    old.swap(voxel_table_);
     const std::size_t mask = cap - 1;
-    const double inv = 1.0 / params_.voxel;
-    for (std::size_t k = 0; k < voxel_sum_.size(); ++k) {
-      const std::int64_t key = voxel_key(voxel_sum_[k] / voxel_count_[k], inv);
-      std::size_t s = slot_of(key, mask);
+    for (const VoxelSlot& v : old) {  // by their keys (a centroid may round across a voxel's face)
+      if (v.key == -1) continue;
+      std::size_t s = slot_of(v.key, mask);
       while (voxel_table_[s].key != -1) s = (s + 1) & mask;
-      voxel_table_[s] = {key, static_cast<std::int64_t>(k)};
+      voxel_table_[s] = v;
     }
   }
   const std::int64_t key = voxel_key(p, 1.0 / params_.voxel);

@@ -79,12 +79,18 @@ void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex&
   const double Pu = e[0].A * ia + e[1].A * ib + e[2].A * ic, Pv = e[0].B * ia + e[1].B * ib + e[2].B * ic,
                P0 = e[0].C * ia + e[1].C * ib + e[2].C * ic;
   const float inv_far = static_cast<float>(1.0 / K.far_m);
+  // 1/z between the vertices' values whatever the rounding (a sliver's weights are ill-conditioned).
+  const float iz_lo = static_cast<float>(std::min({1.0 / a->z, 1.0 / b->z, 1.0 / c->z})),
+              iz_hi = static_cast<float>(std::max({1.0 / a->z, 1.0 / b->z, 1.0 / c->z}));
   for (int v = v0; v <= v1; ++v) {
-    // The row's covered span: each edge bounds u from one side.
+    // The row's covered span: each edge bounds u from one side. A pixel centre within 1e-6 px of
+    // an edge counts as inside, so that the two triangles of a shared edge, which round it
+    // differently, never both leave a centre on it uncovered (covering it twice is harmless).
     int u0 = ub0, u1 = ub1;
     bool empty = false;
     for (const Edge& g : e) {
-      const double r = g.B * v + g.C;  // w = A u + r >= 0, i.e. u >= -r / A (A > 0) or u <= -r / A (A < 0)
+      const double tol = 1e-6 * std::sqrt(g.A * g.A + g.B * g.B);
+      const double r = g.B * v + g.C + tol;  // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0)
       if (g.A > 0) u0 = std::max(u0, ceil_int(-r * g.invA));
       else if (g.A < 0) u1 = std::min(u1, floor_int(-r * g.invA));
       else if (r < 0) empty = true;
@@ -93,7 +99,7 @@ void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex&
     float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
     const float base = static_cast<float>(Pv * v + P0 + Pu * u0), step = static_cast<float>(Pu);
     for (int u = u0; u <= u1; ++u) {
-      const float iz = base + step * static_cast<float>(u - u0);
+      const float iz = std::clamp(base + step * static_cast<float>(u - u0), iz_lo, iz_hi);
       // Nearer is a larger 1/z; nothing beyond the far plane.
       row[u] = iz > row[u] && iz >= inv_far ? iz : row[u];
     }
@@ -193,10 +199,12 @@ void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, c
       Vertex poly[4];
       int n = 0;
       const Vertex* v[3] = {&a, &b, &c};
+      // In front: as the outcodes say (the same test that gave the vertex its image position).
+      const bool front[3] = {!(codes[ka] & kNear), !(codes[kb] & kNear), !(codes[kc] & kNear)};
       for (int e = 0; e < 3; ++e) {
         const Vertex& p = *v[e];
         const Vertex& q = *v[(e + 1) % 3];
-        const bool pin = p.z > near, qin = q.z > near;
+        const bool pin = front[e], qin = front[(e + 1) % 3];
         if (pin) poly[n++] = p;
         if (pin != qin) {
           const double s = (near - p.z) / (static_cast<double>(q.z) - p.z);

@@ -4,7 +4,7 @@
 // coverage as the GL path (a pixel is covered when its centre is inside a triangle), depth
 // interpolated perspective-correctly (1/z is affine in the image), triangles clipped at the
 // near plane and depths beyond the far plane dropped, back faces of closed meshes culled. One
-// thread, no GL state: per-part bounding spheres skip what a camera cannot see, and a
+// thread, no GL state: per-vertex frustum outcodes skip parts and triangles a camera cannot see, and a
 // triangle costs its setup and the pixel centres of its bounding box. On llvmpipe it is several
 // times faster than the GL for the cameras' few thousand small triangles (render_bench
 // compares the two in the same run); with a GPU the GL path stays.

@@ -215,7 +215,7 @@ struct Renderer::Impl {
     }
     for (std::size_t p = 0; p < order.size(); ++p) {
       const Instance& inst = s.instances[order[p]];
-      if (!inst.fixed) continue;
+      if (!parts[p].fixed) continue;  // as the layout was loaded: what the rasterizer caches
       Eigen::Matrix4f key = inst.X_WM.matrix().cast<float>();
       key.row(3) << inst.scale.x(), inst.scale.y(), inst.scale.z(), inst.stretch;
       if (!(key == fixed_pose[p])) {
