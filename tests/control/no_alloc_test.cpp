@@ -1,6 +1,7 @@
 // DESIGN.md: no allocation inside the step loop. Counts malloc calls (this binary replaces
 // malloc; built only without sanitizers) during the twin's steps: distance queries, control
-// cycles, the metrics recorder and the physics. Sense and perceive: tests/twin (they need EGL).
+// cycles, the metrics recorder and the physics; the sense stage on the CPU depth path and the
+// perceive stage (they need EGL and skip without it).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -113,6 +114,24 @@ TEST(NoAlloc, PerceiveStageOnAFrameSet) {
   EXPECT_EQ(n, 0) << "allocations in 20 perceive stages";
   EXPECT_GT(chain.clusters().cluster_count(), 0);
   EXPECT_GT(e.perception->chain().obstacles().size(), 0u);
+}
+
+// The sense stage on the CPU depth path (what llvmpipe machines take): three noisy cameras of
+// the coexistence cell, the worker in view; the rasterizer, the fixed images and the noise
+// cache reuse their buffers. (The GL path's allocations are the driver's.)
+TEST(NoAlloc, SenseStageOnTheCpuDepthPath) {
+  std::string why;
+  auto device = twin::RenderDevice::create(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  device->renderer().set_depth_backend(render::DepthBackend::Cpu);
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 8.0, 1, 10, 0.0);
+  tuning::run_episode(*e.twin, 3.0);
+  for (int i = 0; i < 3; ++i) e.twin->sense(true);
+  const long n = count([&] {
+    for (int i = 0; i < 20; ++i) e.twin->sense(true);
+  });
+  EXPECT_EQ(n, 0) << "allocations in 20 frame sets";
+  EXPECT_GT(e.cameras[0]->frame_count(), 20);
 }
 
 TEST(NoAlloc, DynamicStepWithoutContacts) {
