@@ -48,6 +48,14 @@ TEST(Renderer, BoxFaceDepthIsAnalytic) {
   EXPECT_GT(f.rgb[(120 * 320 + 160) * 3], 150);  // lit red
 }
 
+// The depth along the optical axis of the ray through pixel (u, v = cy) to the sphere of radius
+// 0.2 centred at (0.3, 0, 2) in the camera frame: d = ((u - cx)/fx, 0, 1), z = t (d.z = 1).
+double sphere_depth_at(int u, const Intrinsics& K) {
+  const Vec3 d((u - K.cx) / K.fx, 0, 1), c(0.3, 0, 2.0);
+  const double a = d.squaredNorm(), b = -2 * d.dot(c), cc = c.squaredNorm() - 0.04;
+  return (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
+}
+
 TEST(Renderer, SphereCentreDepthAndProjectedPosition) {
   TG_REQUIRE_GL(ctx);
   Renderer r(*ctx);
@@ -63,12 +71,7 @@ TEST(Renderer, SphereCentreDepthAndProjectedPosition) {
   const int u = static_cast<int>(std::lround(K.cx + K.fx * 0.3 / 2.0)), v = static_cast<int>(std::lround(K.cy));
   const std::size_t i = static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u);
   ASSERT_EQ(f.ids[i], 3);
-  // Ray through pixel (u, v): direction d = ((u - cx)/fx, 0, 1) in camera frame; intersect the sphere.
-  const double dx = (u - K.cx) / K.fx;
-  const Vec3 d(dx, 0, 1), c(0.3, 0, 2.0);
-  const double a = d.squaredNorm(), b = -2 * d.dot(c), cc = c.squaredNorm() - 0.04;
-  const double t = (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
-  EXPECT_NEAR(f.depth[i], t, 1.5e-3);  // z along the optical axis = t (d.z = 1)
+  EXPECT_NEAR(f.depth[i], sphere_depth_at(u, K), 1.5e-3);
   EXPECT_EQ(f.ids[0], 0);
   EXPECT_EQ(f.depth[0], 0.0f);
 }
@@ -197,11 +200,7 @@ TEST(DepthRasterizer, AnalyticBoxAndSphere) {
   r.upload_meshes(s);
   r.render(s, K, camera_along_x(), f, Images::Depth);
   const int u = static_cast<int>(std::lround(K.cx + K.fx * 0.3 / 2.0)), v = static_cast<int>(std::lround(K.cy));
-  const double dx = (u - K.cx) / K.fx;
-  const Vec3 d(dx, 0, 1), c(0.3, 0, 2.0);
-  const double a = d.squaredNorm(), b = -2 * d.dot(c), cc = c.squaredNorm() - 0.04;
-  const double t = (-b - std::sqrt(b * b - 4 * a * cc)) / (2 * a);
-  EXPECT_NEAR(f.depth[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)], t, 1.5e-3);
+  EXPECT_NEAR(f.depth[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)], sphere_depth_at(u, K), 1.5e-3);
   EXPECT_EQ(f.depth[0], 0.0f);
 }
 
