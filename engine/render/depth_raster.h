@@ -1,13 +1,13 @@
 #pragma once
 // A depth-only triangle rasterizer on the CPU, for perception cameras where the GL is itself a
 // software rasterizer (Mesa's llvmpipe): the same pinhole projection, pixel centres and
-// coverage as the GL path (a pixel is covered when its centre is inside a triangle), depth
-// interpolated perspective-correctly (1/z is affine in the image), triangles clipped at the
-// near plane and depths beyond the far plane dropped, back faces of closed meshes culled. One
-// thread, no GL state: per-vertex frustum outcodes skip parts and triangles a camera cannot see, and a
-// triangle costs its setup and the pixel centres of its bounding box. On llvmpipe it is several
-// times faster than the GL for the cameras' few thousand small triangles (render_bench
-// compares the two in the same run); with a GPU the GL path stays.
+// coverage as the GL path (a pixel is covered when its centre is inside a triangle or within
+// 1e-6 px of an edge), depth interpolated perspective-correctly (1/z is affine in the image),
+// triangles clipped at the near plane and depths beyond the far plane dropped, back faces of
+// closed meshes culled. One thread, no GL state: per-vertex frustum outcodes skip parts and
+// triangles a camera cannot see, and a triangle costs its setup and its rows' covered spans.
+// On llvmpipe it is faster than the GL for the cameras' few thousand small triangles
+// (render_bench compares the two in the same run); with a GPU the GL path stays.
 #include <cstdint>
 #include <span>
 #include <vector>
