@@ -267,14 +267,14 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
       const float* depth = v.depth;
       const float* lim = limit.data();
       std::uint8_t* mask = fg.data();
-      long long count = 0;
-      for (std::size_t i = 0; i < bg.size(); ++i) {
+      const std::size_t n = bg.size();
+      for (std::size_t i = 0; i < n; ++i) {
         const float z = depth[i];
         // false for NaN too
-        const std::uint8_t f = static_cast<std::uint8_t>((z > lo) & (z < hi) & (z < lim[i]));
-        mask[i] = f;
-        count += f;
+        mask[i] = static_cast<std::uint8_t>((z > lo) & (z < hi) & (z < lim[i]));
       }
+      unsigned count = 0;
+      for (std::size_t i = 0; i < n; ++i) count += mask[i];
       foreground_ += count;
     }
   }

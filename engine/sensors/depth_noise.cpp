@@ -314,7 +314,8 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
         out[u] = 0.0f;
         if (ids) frame.ids[i] = 0;
       } else {
-        out[u] = M.depth_of_level(M.level(truth[i], gauss(bits)));
+        const long long k = M.level(truth[i], gauss(bits));
+        out[u] = k >= 0 && k < kNotCached ? dol[k] : M.depth_of_level(k);  // the same value, tabulated
       }
     });
   }
