@@ -6,10 +6,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <span>
 #include <sstream>
 
 #include "core/error.h"
@@ -55,6 +58,125 @@ struct Context {
   }
 };
 
+// ---- strict numbers: urdfdom drops a geometry whose numbers do not parse with a console
+// warning only (a link then has no collision volume, and the avoidance ignores it). Every
+// numeric attribute of the elements below must hold what it says, or the file is an error
+// naming the file, the line, the link or joint, the element and the attribute.
+struct NumberRule {
+  const char* element;    // path below <link> or <joint>, e.g. "collision/geometry/cylinder"
+  const char* attribute;
+  int count;              // numbers expected
+  enum Sign { Any, Positive, NonNegative, NonZero } sign;
+  bool required;
+};
+
+// What each attribute must hold. Origins and axes may be any finite numbers; sizes positive;
+// masses, efforts and speeds not negative.
+constexpr NumberRule kLinkRules[] = {
+    {"inertial/origin", "xyz", 3, NumberRule::Any, false},
+    {"inertial/origin", "rpy", 3, NumberRule::Any, false},
+    {"inertial/mass", "value", 1, NumberRule::NonNegative, true},
+    {"inertial/inertia", "ixx", 1, NumberRule::Any, true},
+    {"inertial/inertia", "ixy", 1, NumberRule::Any, true},
+    {"inertial/inertia", "ixz", 1, NumberRule::Any, true},
+    {"inertial/inertia", "iyy", 1, NumberRule::Any, true},
+    {"inertial/inertia", "iyz", 1, NumberRule::Any, true},
+    {"inertial/inertia", "izz", 1, NumberRule::Any, true},
+    {"*/origin", "xyz", 3, NumberRule::Any, false},
+    {"*/origin", "rpy", 3, NumberRule::Any, false},
+    {"*/geometry/box", "size", 3, NumberRule::Positive, true},
+    {"*/geometry/cylinder", "radius", 1, NumberRule::Positive, true},
+    {"*/geometry/cylinder", "length", 1, NumberRule::Positive, true},
+    {"*/geometry/sphere", "radius", 1, NumberRule::Positive, true},
+    {"*/geometry/mesh", "scale", 3, NumberRule::NonZero, false},
+};
+constexpr NumberRule kJointRules[] = {
+    {"origin", "xyz", 3, NumberRule::Any, false},
+    {"origin", "rpy", 3, NumberRule::Any, false},
+    {"axis", "xyz", 3, NumberRule::Any, false},
+    {"limit", "lower", 1, NumberRule::Any, false},
+    {"limit", "upper", 1, NumberRule::Any, false},
+    {"limit", "effort", 1, NumberRule::NonNegative, false},
+    {"limit", "velocity", 1, NumberRule::NonNegative, false},
+    {"dynamics", "damping", 1, NumberRule::NonNegative, false},
+    {"dynamics", "friction", 1, NumberRule::NonNegative, false},
+    {"safety_controller", "soft_lower_limit", 1, NumberRule::Any, false},
+    {"safety_controller", "soft_upper_limit", 1, NumberRule::Any, false},
+    {"safety_controller", "k_position", 1, NumberRule::Any, false},
+    {"safety_controller", "k_velocity", 1, NumberRule::Any, false},
+};
+
+// The numbers of `text`, exactly `count` finite ones separated by white space; false otherwise.
+bool parse_numbers(const char* text, int count, double* out) {
+  const char* p = text;
+  for (int k = 0; k < count; ++k) {
+    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') ++p;
+    if (!*p) return false;
+    char* end = nullptr;
+    const double v = std::strtod(p, &end);
+    if (end == p || !std::isfinite(v)) return false;
+    if (*end && *end != ' ' && *end != '\t' && *end != '\n' && *end != '\r') return false;
+    out[k] = v;
+    p = end;
+  }
+  while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') ++p;
+  return *p == '\0';
+}
+
+// Elements below `parent` along a path such as "*/geometry/box" ("*" matches any element).
+void find_path(const TiXmlElement* parent, const std::string& path, std::vector<const TiXmlElement*>& out) {
+  const std::size_t slash = path.find('/');
+  const std::string head = path.substr(0, slash);
+  for (const TiXmlElement* e = parent->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    if (head != "*" && e->ValueStr() != head) continue;
+    if (head == "*" && e->ValueStr() != "visual" && e->ValueStr() != "collision") continue;
+    if (slash == std::string::npos) out.push_back(e);
+    else find_path(e, path.substr(slash + 1), out);
+  }
+}
+
+void check_numbers(const TiXmlElement* owner, const std::function<std::string(int)>& at, std::span<const NumberRule> rules) {
+  std::vector<const TiXmlElement*> found;
+  for (const NumberRule& r : rules) {
+    found.clear();
+    find_path(owner, r.element, found);
+    for (const TiXmlElement* e : found) {
+      const char* text = e->Attribute(r.attribute);
+      const std::string where = at(e->Row()) + "<" + e->ValueStr() + "> attribute '" + r.attribute + "'";
+      if (!text) {
+        if (r.required) throw Error(where + " is missing");
+        continue;
+      }
+      double v[3] = {0, 0, 0};
+      if (!parse_numbers(text, r.count, v))
+        throw Error(where + " = \"" + text + "\": expected " + (r.count == 1 ? "a finite number" : "3 finite numbers"));
+      for (int k = 0; k < r.count; ++k) {
+        const bool bad = (r.sign == NumberRule::Positive && !(v[k] > 0)) || (r.sign == NumberRule::NonNegative && v[k] < 0) ||
+                         (r.sign == NumberRule::NonZero && v[k] == 0);
+        if (bad)
+          throw Error(where + " = \"" + text + "\": must be " +
+                      (r.sign == NumberRule::Positive ? "> 0" : r.sign == NumberRule::NonNegative ? ">= 0" : "non-zero"));
+      }
+    }
+  }
+}
+
+// An inertia that a body can have: symmetric positive definite (all leading minors > 0).
+void check_inertia(const TiXmlElement* link, const std::function<std::string(int)>& at) {
+  const TiXmlElement* inertial = link->FirstChildElement("inertial");
+  const TiXmlElement* I = inertial ? inertial->FirstChildElement("inertia") : nullptr;
+  if (!I) return;
+  double m[6];
+  const char* names[6] = {"ixx", "ixy", "ixz", "iyy", "iyz", "izz"};
+  for (int k = 0; k < 6; ++k) parse_numbers(I->Attribute(names[k]), 1, &m[k]);  // checked above
+  const double ixx = m[0], ixy = m[1], ixz = m[2], iyy = m[3], iyz = m[4], izz = m[5];
+  const double d2 = ixx * iyy - ixy * ixy;
+  const double d3 = ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz);
+  if (!(ixx > 0 && d2 > 0 && d3 > 0))
+    throw Error(at(I->Row()) + "<inertia> is not positive definite (ixx " + std::to_string(ixx) + ", iyy " + std::to_string(iyy) +
+                ", izz " + std::to_string(izz) + "): a body needs positive principal moments");
+}
+
 LineIndex index_lines(const std::string& xml, const std::string& source) {
   TiXmlDocument doc;
   doc.Parse(xml.c_str());
@@ -72,8 +194,16 @@ LineIndex index_lines(const std::string& xml, const std::string& source) {
   for (const TiXmlElement* e = robot->FirstChildElement(); e; e = e->NextSiblingElement()) {
     const char* name = e->Attribute("name");
     if (!name) continue;
-    if (e->ValueStr() == "link") out.links.emplace(name, e->Row());
+    const std::function<std::string(int)> at_row = [&](int row) {
+      return source + ":" + std::to_string(row) + ": " + e->ValueStr() + " '" + name + "': ";
+    };
+    if (e->ValueStr() == "link") {
+      out.links.emplace(name, e->Row());
+      check_numbers(e, at_row, kLinkRules);
+      check_inertia(e, at_row);
+    }
     if (e->ValueStr() != "joint") continue;
+    check_numbers(e, at_row, kJointRules);
     out.joints.emplace(name, e->Row());
     const TiXmlElement* parent = e->FirstChildElement("parent");
     const TiXmlElement* child = e->FirstChildElement("child");

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <regex>
+#include <sstream>
 
 #include "core/error.h"
 #include "model/urdf_loader.h"
@@ -120,7 +123,7 @@ TEST(UrdfLoader, FloatingJointIsRejected) {
 TEST(UrdfLoader, NanOriginNamesTheJoint) {
   TempDir dir;
   const std::string p = dir.file("bad.urdf", two_links("revolute", "0 nan 1"));
-  expect_error(p, {p + ":8:", "joint 'j'", "[nan]"});
+  expect_error(p, {p + ":8:", "joint 'j'", "<origin> attribute 'xyz' = \"0 nan 1\": expected 3 finite numbers"});
 }
 
 TEST(UrdfLoader, RevoluteWithoutLimit) {
@@ -262,6 +265,57 @@ TEST(UrdfLoader, LoadsDrakePolytopeModelWithMeshes) {
         EXPECT_GE(s.points.size(), 4u);
       }
   EXPECT_GT(mesh_collisions, 0);
+}
+
+
+// Every numeric attribute of the shipped iiwa URDF, set in turn to "abc", "nan", "" and "-1":
+// the file is either rejected with a message that names its line, or loads with every link's
+// collision volumes intact. Never a silently missing volume (urdfdom alone drops a geometry it
+// cannot parse with a console warning).
+TEST(UrdfLoader, NoCorruptedNumberDropsACollisionVolume) {
+  std::ifstream in(test::root_path("robots/iiwa14.urdf"));
+  std::stringstream buf;
+  buf << in.rdbuf();
+  const std::string xml = buf.str();
+  const RobotModel good = load_urdf_string(xml, "iiwa14.urdf", test::root_path("robots"));
+  const std::regex attr(R"re(\b(xyz|rpy|size|radius|length|scale|value|ixx|ixy|ixz|iyy|iyz|izz|lower|upper|effort|velocity|damping|friction)="([^"]*)")re");
+  int cases = 0, rejected = 0;
+  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), attr); it != std::sregex_iterator(); ++it) {
+    const std::smatch& m = *it;
+    const std::size_t value_at = static_cast<std::size_t>(m.position(2));
+    for (const char* bad : {"abc", "nan", "", "-1"}) {
+      std::string x = xml;
+      x.replace(value_at, static_cast<std::size_t>(m.length(2)), bad);
+      ++cases;
+      try {
+        const RobotModel r = load_urdf_string(x, "iiwa14.urdf", test::root_path("robots"));
+        ASSERT_EQ(r.links.size(), good.links.size());
+        for (std::size_t l = 0; l < r.links.size(); ++l)
+          ASSERT_EQ(r.links[l].collisions.size(), good.links[l].collisions.size())
+              << m.str(1) << "=\"" << bad << "\" at offset " << value_at << " lost a collision volume of " << r.links[l].name;
+      } catch (const Error& e) {
+        ++rejected;
+        EXPECT_NE(std::string(e.what()).find("iiwa14.urdf:"), std::string::npos) << e.what();
+      }
+    }
+  }
+  EXPECT_GT(cases, 400);
+  EXPECT_GT(rejected, cases / 2);
+}
+
+TEST(UrdfLoader, InertiaMustBePositiveDefinite) {
+  TempDir dir;
+  const std::string p = dir.file("bad.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a">
+    <inertial>
+      <mass value="1"/>
+      <inertia ixx="1" ixy="0" ixz="0" iyy="-1" iyz="0" izz="1"/>
+    </inertial>
+  </link>
+</robot>
+)");
+  expect_error(p, {p + ":6:", "link 'a'", "<inertia> is not positive definite"});
 }
 
 }  // namespace
