@@ -161,7 +161,9 @@ void check_numbers(const TiXmlElement* owner, const std::function<std::string(in
   }
 }
 
-// An inertia that a body can have: symmetric positive definite (all leading minors > 0).
+// An inertia that a body can have: symmetric positive definite (all leading minors > 0). A
+// massless link with an all-zero inertia is a frame (a tool flange, an end-effector frame on a
+// fixed joint, as Franka's and Kinova's URDFs have them) and passes.
 void check_inertia(const TiXmlElement* link, const std::function<std::string(int)>& at) {
   const TiXmlElement* inertial = link->FirstChildElement("inertial");
   const TiXmlElement* I = inertial ? inertial->FirstChildElement("inertia") : nullptr;
@@ -169,12 +171,16 @@ void check_inertia(const TiXmlElement* link, const std::function<std::string(int
   double m[6];
   const char* names[6] = {"ixx", "ixy", "ixz", "iyy", "iyz", "izz"};
   for (int k = 0; k < 6; ++k) parse_numbers(I->Attribute(names[k]), 1, &m[k]);  // checked above
+  const TiXmlElement* mass = inertial->FirstChildElement("mass");
+  double mass_value = 0.0;
+  if (mass) parse_numbers(mass->Attribute("value"), 1, &mass_value);  // checked above
+  if (mass_value == 0.0 && std::all_of(m, m + 6, [](double v) { return v == 0.0; })) return;
   const double ixx = m[0], ixy = m[1], ixz = m[2], iyy = m[3], iyz = m[4], izz = m[5];
   const double d2 = ixx * iyy - ixy * ixy;
   const double d3 = ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz);
   if (!(ixx > 0 && d2 > 0 && d3 > 0))
     throw Error(at(I->Row()) + "<inertia> is not positive definite (ixx " + std::to_string(ixx) + ", iyy " + std::to_string(iyy) +
-                ", izz " + std::to_string(izz) + "): a body needs positive principal moments");
+                ", izz " + std::to_string(izz) + "): a body needs positive principal moments (only a massless frame may have all zeros)");
 }
 
 LineIndex index_lines(const std::string& xml, const std::string& source) {

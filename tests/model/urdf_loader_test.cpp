@@ -316,6 +316,18 @@ TEST(UrdfLoader, InertiaMustBePositiveDefinite) {
 </robot>
 )");
   expect_error(p, {p + ":6:", "link 'a'", "<inertia> is not positive definite"});
+  // A massless frame with an all-zero inertia is a link too (Franka's panda_link8).
+  const std::string frame = dir.file("frame.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a">
+    <inertial>
+      <mass value="0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
+    </inertial>
+  </link>
+</robot>
+)");
+  EXPECT_NO_THROW(load_urdf_file(frame));
 }
 
 }  // namespace
