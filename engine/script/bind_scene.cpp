@@ -1,5 +1,7 @@
 // tg.* functions that declare parameters, assemble the scene spec and record metrics.
+#include <algorithm>
 #include <filesystem>
+#include <iostream>
 
 #include "core/json.h"
 #include "model/urdf_loader.h"
@@ -155,6 +157,8 @@ constexpr Option kRobotOptions[] = {
     {"urdf", Opt::String, "the URDF file, relative to the scene or the data root (required)"},
     {"prefix", Opt::String, "prepended to its link and joint names (default: name .. \"_\")"},
     {"visual_meshes", Opt::Bool, "load the visual meshes for rendering", 1},
+    {"links_without_collision", Opt::Strings,
+     "links (full names) accepted with visual but no collision geometry: the avoidance does not see them"},
 };
 
 // tg.add_robot{name = "left", urdf = "robots/iiwa14.urdf", prefix = "left_", xyz = {..}, rpy = {..}}
@@ -177,7 +181,32 @@ int l_add_robot(lua_State* L) {
   const Pose X_WB = o.pose();
   rt.impl().builder.require_open("add a robot");  // before the URDF is read
   const std::string path = resolve_data_path(urdf, rt.impl().scene_dir, rt.options().root);
-  rt.impl().builder.add_robot(name, model::load_urdf_file(path, opt), X_WB);
+  model::RobotModel robot = model::load_urdf_file(path, opt);
+  // A link that is drawn but has no collision geometry is invisible to the distances and the
+  // avoidance: an error, unless the scene accepts it by name (then a warning in every run).
+  std::vector<std::string> uncovered;
+  for (const model::Link& l : robot.links)
+    if (!l.visuals.empty() && l.collisions.empty()) uncovered.push_back(l.name);
+  const std::vector<std::string> accepted = o.strings("links_without_collision");
+  auto join = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const std::string& x : v) out += (out.empty() ? "" : ", ") + x;
+    return out;
+  };
+  for (const std::string& a : accepted)
+    if (std::find(uncovered.begin(), uncovered.end(), a) == uncovered.end())
+      throw Error(std::string(fn) + ": links_without_collision names '" + a + "', which is not a link of " + path +
+                  " with visual but no collision geometry (those are: " + (uncovered.empty() ? "none" : join(uncovered)) + ")");
+  std::vector<std::string> refused;
+  for (const std::string& u : uncovered)
+    if (std::find(accepted.begin(), accepted.end(), u) == accepted.end()) refused.push_back(u);
+  if (!refused.empty())
+    throw Error(std::string(fn) + ": " + path + ": link(s) with visual but no collision geometry: " + join(refused) +
+                " (the distances and the avoidance would not see them; accept them with links_without_collision = { ... })");
+  if (!uncovered.empty())
+    std::cerr << "twinguard: warning: robot '" << name << "': links without collision geometry, not seen by the distances "
+              << "and the avoidance: " << join(uncovered) << "\n";
+  rt.impl().builder.add_robot(name, std::move(robot), X_WB);
   lua_pushstring(L, name.c_str());
   return 1;
 }

@@ -143,6 +143,32 @@ TEST(Runtime, BadUrdfErrorReachesTheUser) {
   EXPECT_NE(r.error.find("malformed XML"), std::string::npos) << r.error;
 }
 
+// A link that is drawn but has no collision geometry would be invisible to the avoidance: an
+// error unless the scene accepts it by name, and then a warning.
+TEST(Runtime, LinkWithoutCollisionGeometryMustBeAccepted) {
+  TempDir d;
+  const std::string urdf = d.file("vis.urdf", R"(<?xml version="1.0"?>
+<robot name="v">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="arm"><visual><geometry><cylinder radius="0.05" length="0.3"/></geometry></visual></link>
+  <link name="flange"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="1" effort="1"/></joint>
+  <joint name="f" type="fixed"><parent link="arm"/><child link="flange"/></joint>
+</robot>
+)");
+  SceneRun refused("tg.add_robot{ name = 'a', urdf = '" + urdf + "' }\n");
+  EXPECT_NE(refused.error.find("link(s) with visual but no collision geometry: a_arm (the distances and the avoidance would not "
+                               "see them; accept them with links_without_collision = { ... })"),
+            std::string::npos)
+      << refused.error;
+  SceneRun wrong("tg.add_robot{ name = 'a', urdf = '" + urdf + "', links_without_collision = { 'a_flange' } }\n");
+  EXPECT_NE(wrong.error.find("names 'a_flange', which is not a link of"), std::string::npos) << wrong.error;
+  EXPECT_NE(wrong.error.find("(those are: a_arm)"), std::string::npos) << wrong.error;
+  SceneRun accepted("tg.add_robot{ name = 'a', urdf = '" + urdf + "', links_without_collision = { 'a_arm' } }\n");
+  EXPECT_EQ(accepted.error, "");
+}
+
 TEST(Runtime, RemovedPropHandleIsAnErrorNotACrash) {
   SceneRun r(std::string(kCell) + R"(
 local t = sim:prop("table")
