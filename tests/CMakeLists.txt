@@ -48,7 +48,7 @@ twinguard_test(tuning_test tuning/criteria_test.cpp tuning/episode_test.cpp tuni
 # The twin's step; rendering through llvmpipe (see render_test on leak checking).
 twinguard_test(twin_test twin/twin_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 add_dependencies(twin_test twinguard)
-twinguard_test(script_test script/params_test.cpp report/record_test.cpp script/runtime_test.cpp script/options_test.cpp)
+twinguard_test(script_test script/params_test.cpp report/record_test.cpp report/plot_test.cpp script/runtime_test.cpp script/options_test.cpp)
 twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)
 target_link_libraries(app_test PRIVATE CLI11::CLI11)
 add_dependencies(app_test twinguard)

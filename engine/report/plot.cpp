@@ -23,14 +23,26 @@ struct Range {
     hi = std::max(hi, v);
   }
   bool valid() const { return lo <= hi; }
+  // A range too narrow to tell its ends apart in ticks (empty, or within about a million ulps
+  // of its values, e.g. x = 1e6 and 1e6 + 2.3e-10) is widened around its middle.
   void pad() {
-    if (hi - lo < 1e-12) {
-      const double d = std::max(1e-3, std::abs(lo) * 0.1);
-      lo -= d;
-      hi += d;
+    const double mag = std::max(std::abs(lo), std::abs(hi));
+    if (hi - lo < std::max(1e-12, 1e-9 * mag)) {
+      const double mid = 0.5 * (lo + hi), d = std::max(1e-3, mag * 0.1);
+      lo = mid - d;
+      hi = mid + d;
     }
   }
 };
+
+// Calls f(v) at every multiple of step in [lo, hi] (by count, so that a step below the values'
+// resolution cannot loop for ever; at most 1000 ticks).
+template <class F>
+void for_ticks(double lo, double hi, double step, F&& f) {
+  const double k0 = std::ceil(lo / step), k1 = std::floor(hi / step + 1e-12);
+  if (!(std::isfinite(k0) && std::isfinite(k1))) return;
+  for (double k = k0, n = 0; k <= k1 && n < 1000; k += 1.0, n += 1.0) f(k * step);
+}
 
 // "Nice" tick step (1, 2 or 5 times a power of ten) for about n ticks.
 double tick_step(double span, int n) {
@@ -98,21 +110,20 @@ void write_png(const Plot& plot, const std::string& path) {
   };
   // Grid and ticks.
   const double xs = tick_step(xr.hi - xr.lo, 8), ys = tick_step(yl.hi - yl.lo, 6);
-  for (double x = std::ceil(xr.lo / xs) * xs; x <= xr.hi + 1e-12 * xs; x += xs) {
+  for_ticks(xr.lo, xr.hi, xs, [&](double x) {
     cv::line(img, {px(x), area.y}, {px(x), area.y + area.height}, cv::Scalar(232, 232, 232));
     text(img, label(x, xs), {px(x) - 14, area.y + area.height + 20}, 0.45);
-  }
-  for (double y = std::ceil(yl.lo / ys) * ys; y <= yl.hi + 1e-12 * ys; y += ys) {
+  });
+  for_ticks(yl.lo, yl.hi, ys, [&](double y) {
     cv::line(img, {area.x, py(y, yl)}, {area.x + area.width, py(y, yl)}, cv::Scalar(232, 232, 232));
     const std::string t = label(y, ys);
     int base = 0;
     const cv::Size sz = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
     text(img, t, {area.x - 8 - sz.width, py(y, yl) + 5}, 0.45);
-  }
+  });
   if (any_right) {
     const double rs = tick_step(yr.hi - yr.lo, 6);
-    for (double y = std::ceil(yr.lo / rs) * rs; y <= yr.hi + 1e-12 * rs; y += rs)
-      text(img, label(y, rs), {area.x + area.width + 8, py(y, yr) + 5}, 0.45);
+    for_ticks(yr.lo, yr.hi, rs, [&](double y) { text(img, label(y, rs), {area.x + area.width + 8, py(y, yr) + 5}, 0.45); });
   }
   cv::rectangle(img, area, cv::Scalar(90, 90, 90));
   // Data, then a faded box with the legend over it.
