@@ -211,6 +211,8 @@ int l_evaluate(lua_State* L) {
   const Options o(L, 2, "tg.evaluate", kEvaluateOptions);
   const int threads = o.integer("threads");
   const double timeout = o.number("timeout");
+  if (rt.options().worker_model)  // this state runs the episodes of a batch
+    throw Error("tg.evaluate: called inside an evaluated episode; batches do not nest (evaluate those episodes in the outer batch)");
   if (!rt.compiled_model()) throw Error("tg.evaluate: the scene has not compiled its model (tg.compile) yet");
   if (!rt.has_episode()) throw Error("tg.evaluate: the scene registered no episode (tg.episode)");
   std::vector<std::vector<std::pair<std::string, double>>> jobs;

@@ -169,6 +169,21 @@ TEST(Runtime, LinkWithoutCollisionGeometryMustBeAccepted) {
   EXPECT_EQ(accepted.error, "");
 }
 
+// An episode that starts a batch of its own fails with its reason (it crashed before).
+TEST(Runtime, NestedEvaluateIsAnErrorOfThatEpisode) {
+  SceneRun r(R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p) tg.evaluate({ {} }); return { f = 1 } end)
+if not tg.tuning() then  -- the workers run this file too
+  local r = tg.evaluate({ {} })
+  assert(r[1].f == 0, "f " .. tostring(r[1].f))
+  assert(r[1].failure:find("tg.evaluate: called inside an evaluated episode; batches do not nest", 1, true), r[1].failure)
+end
+)");
+  EXPECT_EQ(r.error, "");
+}
+
 TEST(Runtime, RemovedPropHandleIsAnErrorNotACrash) {
   SceneRun r(std::string(kCell) + R"(
 local t = sim:prop("table")
