@@ -2,7 +2,8 @@
 
 #include <cmath>
 #include <fstream>
-#include <regex>
+#include <algorithm>
+#include <cctype>
 #include <sstream>
 
 #include "core/error.h"
@@ -278,21 +279,36 @@ TEST(UrdfLoader, NoCorruptedNumberDropsACollisionVolume) {
   buf << in.rdbuf();
   const std::string xml = buf.str();
   const RobotModel good = load_urdf_string(xml, "iiwa14.urdf", test::root_path("robots"));
-  const std::regex attr(R"re(\b(xyz|rpy|size|radius|length|scale|value|ixx|ixy|ixz|iyy|iyz|izz|lower|upper|effort|velocity|damping|friction)="([^"]*)")re");
+  // Every numeric attribute: name="value" with one of these names.
+  const std::vector<std::string> names = {"xyz", "rpy", "size", "radius", "length", "scale", "value",
+                                          "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "lower", "upper",
+                                          "effort", "velocity", "damping", "friction"};
+  struct Attr {
+    std::string name;
+    std::size_t value_at, value_length;
+  };
+  std::vector<Attr> attrs;
+  for (std::size_t eq = xml.find("=\""); eq != std::string::npos; eq = xml.find("=\"", eq + 2)) {
+    std::size_t start = eq;
+    while (start > 0 && (std::isalnum(static_cast<unsigned char>(xml[start - 1])) || xml[start - 1] == '_')) --start;
+    const std::string name = xml.substr(start, eq - start);
+    const std::size_t end = xml.find('"', eq + 2);
+    if (std::find(names.begin(), names.end(), name) != names.end() && end != std::string::npos)
+      attrs.push_back({name, eq + 2, end - eq - 2});
+  }
   int cases = 0, rejected = 0;
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), attr); it != std::sregex_iterator(); ++it) {
-    const std::smatch& m = *it;
-    const std::size_t value_at = static_cast<std::size_t>(m.position(2));
+  for (const Attr& a : attrs) {
+    const std::size_t value_at = a.value_at;
     for (const char* bad : {"abc", "nan", "", "-1"}) {
       std::string x = xml;
-      x.replace(value_at, static_cast<std::size_t>(m.length(2)), bad);
+      x.replace(value_at, a.value_length, bad);
       ++cases;
       try {
         const RobotModel r = load_urdf_string(x, "iiwa14.urdf", test::root_path("robots"));
         ASSERT_EQ(r.links.size(), good.links.size());
         for (std::size_t l = 0; l < r.links.size(); ++l)
           ASSERT_EQ(r.links[l].collisions.size(), good.links[l].collisions.size())
-              << m.str(1) << "=\"" << bad << "\" at offset " << value_at << " lost a collision volume of " << r.links[l].name;
+              << a.name << "=\"" << bad << "\" at offset " << value_at << " lost a collision volume of " << r.links[l].name;
       } catch (const Error& e) {
         ++rejected;
         EXPECT_NE(std::string(e.what()).find("iiwa14.urdf:"), std::string::npos) << e.what();
