@@ -184,13 +184,19 @@ TEST(DepthRasterizer, AgreesWithTheGlPixelForPixel) {
   EXPECT_LT(only_one, static_cast<int>(gl.depth.size() / 1000));
 }
 
+// A 0.4 m thick wall whose near face, at x = 1.5, fills the view of camera_along_x().
+Snapshot wall_ahead() {
+  Snapshot s;
+  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
+  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {1, 1, 1}, 7});
+  return s;
+}
+
 TEST(DepthRasterizer, AnalyticBoxAndSphere) {
   TG_REQUIRE_GL(ctx);
   Renderer r(*ctx);
   r.set_depth_backend(DepthBackend::Cpu);
-  Snapshot s;
-  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
-  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {1, 1, 1}, 7});
+  Snapshot s = wall_ahead();
   Intrinsics K;
   Frame f;
   r.render(s, K, camera_along_x(), f, Images::Depth);
@@ -208,9 +214,7 @@ TEST(DepthRasterizer, AFixedInstanceThatMovesIsDrawnWhereItIs) {
   TG_REQUIRE_GL(ctx);
   Renderer r(*ctx);
   r.set_depth_backend(DepthBackend::Cpu);
-  Snapshot s;
-  s.meshes.push_back(box_mesh(Vec3(0.4, 2.0, 2.0)));
-  s.instances.push_back({0, make_pose(Vec3(1.7, 0.0, 0.0), Mat3::Identity()), {1, 1, 1}, 7});
+  Snapshot s = wall_ahead();
   s.instances[0].fixed = true;  // a wrong hint: it moves below
   Intrinsics K;
   Frame f;
