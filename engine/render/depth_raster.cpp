@@ -127,7 +127,7 @@ void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, cons
       if (fixed_.size() < kViews) fixed_.emplace_back();
       hit = &fixed_.front();
       for (FixedImage& f : fixed_)
-        if (f.depth.empty() || f.used < hit->used) hit = &f;
+        if (f.used < hit->used) hit = &f;  // least recently used; a new entry (used 0) first
       hit->K = K;
       hit->X_WC = X;
       hit->revision = batch.fixed_revision;

@@ -326,8 +326,6 @@ DepthBackend default_depth_backend(const std::string& gl_renderer) {
   return DepthBackend::Gl;
 }
 
-const char* depth_backend_name(DepthBackend b) { return b == DepthBackend::Cpu ? "cpu" : "gl"; }
-
 DepthBackend Renderer::depth_backend() const { return impl_->backend; }
 void Renderer::set_depth_backend(DepthBackend b) { impl_->backend = b; }
 

@@ -17,7 +17,6 @@ enum class DepthBackend { Gl, Cpu };
 // SwiftShader), gl otherwise; TWINGUARD_DEPTH_RENDERER=gl|cpu|auto overrides it (tg::Error for
 // any other value).
 DepthBackend default_depth_backend(const std::string& gl_renderer);
-const char* depth_backend_name(DepthBackend b);
 
 class Renderer {
  public:

@@ -218,12 +218,12 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
   const int W = frame.width, H = frame.height;
   const std::size_t N = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
   const PixelModel M(K, n, W, H);
-  const double key[4] = {K.fx + 1e3 * K.cx, K.fy + 1e3 * K.cy, M.fb + 1e3 * n.min_range + 1e6 * n.max_range,
-                         n.sigma_a + 1e3 * n.sigma_b + 1e6 * n.edge_jump + 1e9 * n.max_incidence_deg + 1e12 * n.disparity_step};
-  if (c.width != W || c.height != H || !std::equal(key, key + 4, c.key)) {
+  const std::array<double, 13> key = {K.fx, K.fy, K.cx, K.cy, n.min_range, n.max_range, n.sigma_a, n.sigma_b,
+                                      n.baseline, n.focal_640, n.disparity_step, n.edge_jump, n.max_incidence_deg};
+  if (c.width != W || c.height != H || key != c.key) {
     c.width = W;
     c.height = H;
-    std::copy(key, key + 4, c.key);
+    c.key = key;
     const float nan = std::numeric_limits<float>::quiet_NaN();
     c.truth.assign(N, nan);
     c.previous.assign(N, nan);

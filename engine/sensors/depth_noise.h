@@ -3,6 +3,7 @@
 // DESIGN.md): valid range, axial noise growing with z^2 (Nguyen, Izadi & Lovell 2012), disparity
 // quantization (1/8 px, 7.5 cm baseline), and missing depth at discontinuities and on grazing
 // surfaces. Seeded: the same seed gives the same images.
+#include <array>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -39,7 +40,7 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
 // distribution is the model's to within 2^-15 in each level's probability.
 struct DepthNoiseCache {
   int width = 0, height = 0;
-  double key[4] = {0, 0, 0, 0};     // intrinsics and noise the entries were made for
+  std::array<double, 13> key{};      // the intrinsics and noise parameters the entries were made for
   std::vector<float> truth;         // the true depth each pixel's entry was made from
   std::vector<float> previous;      // the true depth of the last frame
   std::vector<std::uint16_t> level;  // per pixel: the highest disparity level (0: no measurement; 0xFFFF: not cached)
