@@ -211,6 +211,7 @@ class Cli {
     add_run();
     add_optimize();
     add_sweep();
+    add_campaign();
     add_repl();
     add_plot();
     add_perceive();
@@ -372,6 +373,26 @@ class Cli {
     add_seed(a);
     add_sets(a, kSetHelp);
     add_out(a, "Write sweep.csv, summary.json and plots/ into DIR.");
+    add_quiet(a);
+  }
+
+  void add_campaign() {
+    Table& t = table(Command::Kind::Campaign, "campaign",
+                     "Run N seeded random intrusions of the scene, each with its blind twin (nothing perceived).",
+                     "(one scene per campaign)");
+    t.needs = {{{"scene"}, "campaign needs a scene (e.g. scenes/coexistence.lua)"},
+               {{"--runs"}, "campaign needs --runs N"},
+               {{"--out"}, "campaign needs --out DIR"}};
+    CLI::App& a = *t.app;
+    a.footer("Writes campaign.csv, summary.json, report.md, plots/ and worst/ (the ten worst runs, each with the\n"
+             "twinguard run command that repeats it). Ctrl-C keeps the runs finished so far; --resume goes on.");
+    add_scene(a, "The scene, with INTRUSIONS, a CAMPAIGN table and a tg.episode (see docs/safety.md).");
+    add_integer(a, "--runs", cmd_.runs, 1, 1000000, "Random intrusions to run (seeds S .. S + N - 1).");
+    add_seed(a);
+    add_threads(a);
+    add_out(a, "Write the campaign into DIR.");
+    a.add_flag("--resume", cmd_.resume, "Continue the campaign in --out DIR (same scene and --seed).");
+    add_sets(a, kSetHelp);
     add_quiet(a);
   }
 

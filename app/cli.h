@@ -11,7 +11,7 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Repl, Perceive } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Campaign, Repl, Perceive } kind = Kind::Help;
   std::string help_topic;  // Help: the command whose options to show ("" for the overview)
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
@@ -34,6 +34,8 @@ struct Command {
   };
   std::vector<Grid> grids;
   int random = 0;  // > 0: a random sample of that many points instead of the grid
+  // campaign: runs with seeds seed .. seed + runs - 1 (resume: continue the one in out_dir)
+  int runs = 0;
   // plot
   std::string csv, x_column, title, xlabel, ylabel, ylabel_right, png;
   std::vector<std::string> y_columns, right_columns;

@@ -59,6 +59,17 @@ int run(const tg::app::Command& cmd) {
     std::cerr << "twinguard: --out " << out << " exists and is not a folder\n";
     return 2;
   }
+  if (cmd.kind == tg::app::Command::Kind::Campaign) {
+    const bool held = fs::exists(fs::path(out) / "campaign_state.json");
+    if (cmd.resume && !held) {
+      std::cerr << "twinguard: --resume: " << out << " holds no campaign to continue (no campaign_state.json)\n";
+      return 2;
+    }
+    if (!cmd.resume && held) {
+      std::cerr << "twinguard: --out " << out << " already holds a campaign: add --resume to continue it, or choose another folder\n";
+      return 2;
+    }
+  }
   tg::script::RunOptions opt;
   opt.scene_path = scene;
   opt.sets = cmd.sets;
@@ -76,7 +87,9 @@ int run(const tg::app::Command& cmd) {
       return 2;
     }
   }
-  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep;
+  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep ||
+               cmd.kind == tg::app::Command::Kind::Campaign;
+  opt.campaign = cmd.kind == tg::app::Command::Kind::Campaign;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);
@@ -99,6 +112,18 @@ int run(const tg::app::Command& cmd) {
     if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
     const std::string video = rt->close_video();
     if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
+    if (cmd.kind == tg::app::Command::Kind::Campaign) {
+      std::string sets;
+      for (const std::string& set : cmd.sets) sets += (sets.empty() ? "" : "\n") + set;
+      tg::script::LuaTable o;
+      o.set("runs", static_cast<long long>(cmd.runs))
+          .set("seed", static_cast<long long>(cmd.seed))
+          .set("threads", static_cast<long long>(cmd.threads))
+          .set("resume", cmd.resume)
+          .set("scene", scene)
+          .set("sets", std::move(sets));
+      rt->call_module("campaign", "main", o);
+    }
     if (cmd.kind == tg::app::Command::Kind::Sweep) {
       std::vector<tg::script::LuaTable> grids;
       for (const auto& g : cmd.grids)
@@ -256,7 +281,8 @@ int main(int argc, char** argv) {
       return 0;
     case tg::app::Command::Kind::Run:
     case tg::app::Command::Kind::Optimize:
-    case tg::app::Command::Kind::Sweep: return run(cmd);
+    case tg::app::Command::Kind::Sweep:
+    case tg::app::Command::Kind::Campaign: return run(cmd);
     case tg::app::Command::Kind::Repl: {
       std::string scene = cmd.scene;
       if (!scene.empty() && !fs::exists(scene)) {

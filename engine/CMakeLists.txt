@@ -31,7 +31,7 @@ twinguard_layer(render
   DEPS tg_core OpenGL::OpenGL OpenGL::EGL)
 
 twinguard_layer(sensors
-  SOURCES sensors/depth_noise.cpp sensors/camera.cpp
+  SOURCES sensors/depth_noise.cpp sensors/faults.cpp sensors/camera.cpp
   DEPS tg_core tg_render)
 
 twinguard_layer(perception
@@ -39,7 +39,7 @@ twinguard_layer(perception
   DEPS tg_core tg_geometry)
 
 twinguard_layer(control
-  SOURCES control/motion.cpp control/solver.cpp control/controller.cpp
+  SOURCES control/motion.cpp control/solver.cpp control/controller.cpp control/ssm.cpp
   DEPS tg_core tg_model)
 
 # Only OpenCV's core and imgproc (drawing): imgcodecs drags in a hundred libraries at start-up.
@@ -74,7 +74,7 @@ add_dependencies(tg_recorded tg_pcl_io)
 
 # The twin's step: the chain from the cameras to the joints, one function of timed stages.
 twinguard_layer(twin
-  SOURCES twin/object_id.cpp twin/snapshot.cpp twin/twin.cpp twin/view.cpp
+  SOURCES twin/object_id.cpp twin/snapshot.cpp twin/twin.cpp twin/view.cpp twin/watchdog.cpp
   DEPS tg_core tg_world tg_render tg_sensors tg_perception tg_control tg_report)
 
 twinguard_layer(tuning

@@ -28,9 +28,18 @@ local noise = tg.param("noise", { default = true, doc = "sensor noise model on t
 local humans = tg.param("humans", { default = 1, min = 0, max = 3,
                                     doc = "people: the first blocks the left arm, the others walk past" })
 local path = tg.param("path", { default = "front", choices = { "front", "left", "diagonal" },
-                                doc = "where the worker comes from" })
-local speed = tg.param("human_speed", { default = 1.2, min = 0.2, max = 2.5, doc = "walking speed (m/s)" })
+                                doc = "where the worker comes from (diagonal: from the front right)" })
+local speed = tg.param("human_speed", { default = 1.2, min = 0.2, max = 2.5,
+                                        doc = "walking speed (m/s); the walk is made long enough to reach it" })
+local reach = { tg.param("reach_x", { default = 0.76, min = 0.3, max = 1.3, doc = "where the hand reaches: x (m), on the left arm's path" }),
+                tg.param("reach_y", { default = 0.45, min = -0.7, max = 0.7, doc = "where the hand reaches: y (m)" }),
+                tg.param("reach_z", { default = 1.18, min = 0.8, max = 1.6, doc = "where the hand reaches: height (m)" }) }
+local reach_time = tg.param("reach_time", { default = 1.0, min = 0.1, max = 5, doc = "time the hand takes to reach (s)" })
 local hold = tg.param("hold", { default = 4.0, min = 0, max = 60, doc = "time the hand stays in the path (s)" })
+local intrusion = tg.param("intrusion", { default = tg.campaign() and "random" or "scripted", choices = { "scripted", "random" },
+  doc = "scripted: the parameters above; random: drawn from the scene's INTRUSIONS with --seed (twinguard campaign)" })
+local blind = tg.param("blind", { default = false,
+  doc = "nothing perceived (no cameras): the avoidance and the safety layer see no one; a campaign run's blind twin" })
 local arrive = tg.param("arrive", { default = 3.0, min = 0, max = 60, doc = "time the worker sets off (s)" })
 local jitter = tg.param("jitter", { default = 0.0, min = 0, max = 1,
   doc = "seeded variation of start, stand and reach points (m), of the times (x 2 s) and of the speed (x 0.5)" })
@@ -38,6 +47,10 @@ local set_name = tg.param("params", { default = "ga", choices = { "ga", "manual"
 local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (twinguard optimize's best.json)" })
 local compare = tg.param("compare", { default = true,
   doc = "also run the other parameter set (no video) for the Fig. 14b comparison" })
+local ssm = tg.param("ssm", { default = true,
+  doc = "speed and separation monitoring (ISO/TS 15066 5.5.4) after the controller: scale the arms down, then stop them, when a person is nearer than S_p" })
+local blind_twin = tg.param("blind_twin", { default = true,
+  doc = "also run the blind twin (same seed, nothing perceived): how close the intrusion comes without avoidance" })
 local video = tg.param("video", { default = true, doc = "write coexistence.mp4 (with --out)" })
 local screens = tg.param("screens", { default = 6, min = 0, max = 100, doc = "screenshots in screens/" })
 local inflate = tg.param("inflate", { default = 0.05, min = 0, max = 0.5,
@@ -78,61 +91,150 @@ for _, k in ipairs(KEYS) do
 end
 local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")
 
--- The cell and the people.
+-- The cell and the people. A scripted intrusion (the default) takes its geometry from the
+-- parameters above; `--set intrusion=random` draws it from INTRUSIONS below with --seed (what
+-- `twinguard campaign` does, run after run), so that `twinguard run ... --seed N` repeats run N.
 dual_arm.build { mode = mode }
-local rng_state = tg.seed()
-local function rand()  -- a small LCG so that variants depend on --seed only
-  rng_state = (rng_state * 1103515245 + 12345) % 2147483648
-  return rng_state / 2147483648
+local campaign = require("campaign")
+local max_people = intrusion == "random" and 3 or humans
+for i = 1, max_people do
+  -- Declared where they stand at the start; each episode's plan moves them (sim:human):
+  -- a person without a plan in an episode is never there.
+  tg.add_human { name = i == 1 and "worker" or ("passer_" .. (i - 1)), height = i == 1 and 1.75 or 1.68,
+                 xyz = { 3.2, (i - 2) * 1.4, 0 }, heading_deg = 180, present = false,
+                 color = i == 1 and nil or { 0.3, 0.45, 0.7, 1 } }
 end
-local function j(scale) return (2 * rand() - 1) * jitter * scale end
-local starts = { front = { 3.2, 0.6 }, left = { 1.5, 2.8 }, diagonal = { 2.8, -1.9 } }
-local plan = {}
-for i = 1, humans do
-  local s = i == 1 and starts[path] or (i == 2 and { 2.4, -2.8 } or { 2.6, 2.8 })
-  plan[i] = { name = i == 1 and "worker" or ("passer_" .. (i - 1)), start = { s[1] + j(0.3), s[2] + j(0.3) } }
-  tg.add_human { name = plan[i].name, height = i == 1 and 1.75 or 1.68, xyz = { plan[i].start[1], plan[i].start[2], 0 },
-                 heading_deg = 180, color = i == 1 and nil or { 0.3, 0.45, 0.7, 1 } }
-end
-local worker_plan = {
-  stand = { 1.45 + j(0.08), 0.40 + j(0.1) },
-  reach = { 0.86 + j(0.05), 0.32 + j(0.06), 1.15 + j(0.05) },
-  away = { 3.0, -1.6 },
-  set_off = arrive + math.abs(j(2.0)),
-  speed = speed * (1 + j(0.5)),
-  hold = hold + j(2.0),
+
+-- The distributions of a random intrusion (twinguard campaign draws one per run; see
+-- docs/safety.md). Reach targets lie in and around the left arm's swept path: the rectangle
+-- x 0.55..0.80, y 0.15..0.45 at z 1.15 that its flange follows, and the links above it.
+INTRUSIONS = {
+  { name = "approach", choices = { "front", "front_left", "front_right", "left" },
+    doc = "where the worker comes from: straight at the table's far side, diagonally from either side, or to its left end" },
+  { name = "speed", uniform = { 0.5, 2.0 }, unit = "m/s", doc = "walking speed (the walk is long enough to reach it)" },
+  { name = "lead", uniform = { -0.5, 1.5 }, unit = "s",
+    doc = "the hand aims where the left flange's path will be this long after the hand gets there (< 0: where it was)" },
+  { name = "reach_dx", uniform = { -0.06, 0.06 }, unit = "m", doc = "reach target offset from that point: x" },
+  { name = "reach_dy", uniform = { -0.06, 0.06 }, unit = "m", doc = "reach target offset: y" },
+  { name = "reach_dz", uniform = { -0.05, 0.15 }, unit = "m", doc = "reach target offset: height (the wrist and forearm are above the flange)" },
+  { name = "reach_time", uniform = { 0.3, 2.0 }, unit = "s", doc = "time the hand takes to get there" },
+  { name = "hold", uniform = { 0.3, 3.0 }, unit = "s", doc = "time the hand stays" },
+  { name = "start", uniform = { 0.0, 3.0 }, unit = "s", doc = "when the worker sets off" },
+  { name = "phase", uniform = { 0.0, 10.0 }, unit = "s", doc = "the left arm's task phase: where on its 10 s lap it starts" },
+  { name = "people", integer = { 1, 3 }, doc = "the worker and up to two people walking past the table" },
+  { name = "passer_speed", uniform = { 0.5, 2.0 }, unit = "m/s", doc = "the others' walking speed" },
+  { name = "fault", choices = { "none", "dropout", "frozen", "latency", "nan_burst", "noise" },
+    weights = { 5, 1, 1, 1, 1, 1 }, doc = "a camera fault during the intrusion (none half of the time)" },
+  { name = "fault_camera", integer = { 1, 3 }, doc = "the camera it strikes (of the three)" },
+  { name = "fault_start", uniform = { -1.0, 1.0 }, unit = "s", doc = "its start against the start of the reach" },
+  { name = "fault_length", uniform = { 0.3, 3.0 }, unit = "s", doc = "how long it lasts" },
+  { name = "fault_level", uniform = { 0.0, 1.0 }, doc = "its severity: latency 50..300 ms, NaN fraction 0.1..0.9, noise x2..x6" },
 }
 
+-- The table's far side (x 1.30) and left end (y 0.70), and where a person stands to reach
+-- (x, y) with the right hand (shoulder 0.18 m to the right of the body's axis).
+local TABLE_FAR_X, TABLE_LEFT_Y, SHOULDER = 1.30, 0.70, 0.18
+local function stand_for(approach, target)
+  if approach == "left" then
+    -- Facing -y: the right hand is on the -x side.
+    return { target[1] + SHOULDER, TABLE_LEFT_Y + 0.14 }, -90
+  end
+  return { TABLE_FAR_X + 0.12, target[2] - SHOULDER }, 180
+end
+local APPROACH_DIR = { front = { 1, 0 }, front_left = { 0.7071, 0.7071 }, front_right = { 0.7071, -0.7071 }, left = { 0, 1 } }
+-- A walk long enough to reach `v` (trapezoidal profile at the humans' 1.2 m/s^2, plus 1 m at speed).
+local function walk_length(v) return math.max(1.8, v * v / 1.2 + 1.0) end
+
+local CORNERS = { { 0.55, 0.15, 1.15 }, { 0.80, 0.15, 1.15 }, { 0.80, 0.45, 1.15 }, { 0.55, 0.45, 1.15 } }
+local LAP = { 3.0, 2.0, 3.0, 2.0 }  -- s per edge, from corner k to corner k + 1
+-- The point of the rectangle `u` s into a lap, and the corner that follows it.
+local function rect_point(u)
+  u = u % 10.0
+  for k = 1, 4 do
+    if u < LAP[k] then
+      local a, b, f = CORNERS[k], CORNERS[k % 4 + 1], u / LAP[k]
+      return { a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]), a[3] + f * (b[3] - a[3]) }, k % 4 + 1, LAP[k] - u
+    end
+    u = u - LAP[k]
+  end
+  return CORNERS[1], 2, LAP[1]
+end
+
+-- The plan of one episode: the people's timelines, the task phase and the camera fault.
+local function plan_for(seed)
+  local d
+  if intrusion == "random" then
+    d = campaign.draw(INTRUSIONS, seed)
+  else
+    local g = campaign.generator(seed)
+    local function j(scale) return (2 * g() - 1) * jitter * scale end
+    d = { approach = path == "front" and "front" or (path == "left" and "left" or "front_right"),
+          speed = speed * (1 + j(0.5)), reach_x = reach[1] + j(0.05), reach_y = reach[2] + j(0.06), reach_z = reach[3] + j(0.05),
+          reach_time = reach_time, hold = hold + j(2.0), start = arrive + math.abs(j(2.0)), phase = 0.0, people = humans,
+          passer_speed = 1.0, fault = "none" }
+  end
+  local dir = APPROACH_DIR[d.approach]
+  local L = walk_length(d.speed)
+  local target, aim = nil, nil
+  if d.lead then
+    -- Aimed at the flange's path: estimated here from the walk (trapezoid at 1.2 m/s^2), made
+    -- exact in the episode once the walk is scheduled.
+    aim = function(t_hand)
+      local p = rect_point(d.phase + math.max(0, t_hand + d.lead - 2.0))
+      return { p[1] + d.reach_dx, p[2] + d.reach_dy, p[3] + d.reach_dz }
+    end
+    target = aim(d.start + L / d.speed + d.speed / 1.2 + 0.6 + d.reach_time)
+  else
+    target = { d.reach_x, d.reach_y, d.reach_z }
+  end
+  local stand, facing = stand_for(d.approach, target)
+  local plan = { draw = d, target = target, aim = aim, stand = stand, facing = facing, people = {} }
+  if d.people >= 1 then
+    plan.people[1] = { name = "worker", start = { stand[1] + dir[1] * L, stand[2] + dir[2] * L } }
+  end
+  for i = 2, d.people do
+    local side = i == 2 and 1 or -1
+    plan.people[i] = { name = "passer_" .. (i - 1), start = { 2.0 + 0.4 * i, 2.8 * side }, to = { 1.9 + 0.3 * i, -2.8 * side } }
+  end
+  return plan
+end
 local model = tg.compile()
 
 -- The step's stages (DESIGN.md) as plotted: the sensing ones once per frame set, the others
 -- per step (engine/twin/twin.h).
-local STAGES = { "sense", "perceive", "volumes", "distance", "control", "record", "script", "act", "view" }
-local PER_STEP = { distance = true, control = true, record = true, script = true, act = true, view = true }
+local STAGES = { "sense", "perceive", "volumes", "distance", "control", "safety", "record", "script", "act", "view" }
+local PER_STEP = { distance = true, control = true, safety = true, record = true, script = true, act = true, view = true }
+
 
 -- One episode with one parameter set; returns its signals and figures. The chain runs in the
 -- engine's step (cameras, perception, distances, control, physics) and its metrics are the
 -- engine's (tg.metrics); this function sets the episode up and takes screenshots.
+-- opts: seed (default --seed), video, trace, screens, shot = {t, file} (one screenshot at t).
 local function episode(p, opts)
+  local seed = opts.seed or tg.seed()
+  local plan = plan_for(seed)
+  local d = plan.draw
   local sim = model:new_state()
   sim:set_q(dual_arm.home, "left")
   sim:set_q(dual_arm.home, "right")
-  local cams = setup == "three" and cameras.three { noise = noise, seed = tg.seed() } or
-                 { cameras.single { noise = noise, seed = tg.seed() } }
-  local perc = tg.perception(sim, cams, { inflate = inflate })
+  local is_blind = blind
+  if opts.blind ~= nil then is_blind = opts.blind end
+  local cams, perc = {}, nil
+  if not is_blind then
+    cams = setup == "three" and cameras.three { noise = noise, seed = seed } or { cameras.single { noise = noise, seed = seed } }
+    perc = tg.perception(sim, cams, { inflate = inflate })
+  end
   if opts.video then tg.video(tg.output("coexistence.mp4"), { width = 640, height = 480 }) end
 
-  -- The leading arm's rectangle over the table (flange orientation held), 10 s a lap.
+  -- The leading arm's rectangle over the table (flange orientation held), 10 s a lap, entered
+  -- at the task phase (2 s to get there).
   local start = sim:link_pose("left_tool")
-  local corners = { { 0.55, 0.15, 1.15 }, { 0.80, 0.15, 1.15 }, { 0.80, 0.45, 1.15 }, { 0.55, 0.45, 1.15 } }
-  local poses, times = { start }, { 0.0 }
-  local t, lap = 2.0, { 3.0, 2.0, 3.0, 2.0 }
-  poses[2], times[2] = { xyz = corners[1], quat = start.quat }, t
-  while t < duration + 10 do
-    for k = 2, 5 do
-      t = t + lap[k - 1]
-      poses[#poses + 1], times[#times + 1] = { xyz = corners[(k - 1) % 4 + 1], quat = start.quat }, t
-    end
+  local entry, next_corner, to_corner = rect_point(d.phase)
+  local poses, times = { start, { xyz = entry, quat = start.quat } }, { 0.0, 2.0 }
+  local t, k = 2.0 + to_corner, next_corner
+  while t < duration + 12 do
+    poses[#poses + 1], times[#times + 1] = { xyz = CORNERS[k], quat = start.quat }, t
+    t, k = t + LAP[k], k % 4 + 1
   end
   -- 5 % below the iiwa's joint speed limits: in dynamic mode the joint servos overshoot a
   -- command at the limit by about 1 %.
@@ -142,34 +244,55 @@ local function episode(p, opts)
   ctl:keep_parallel { name = "keep", link = "right_tool", other = "left_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
   ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
   ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
-  -- The controller sees only the perceived volumes, refreshed at every frame set.
-  sim:attach_controller(ctl, { obstacles = perc })
+  -- The controller sees only the perceived volumes, refreshed at every frame set (blind: none).
+  sim:attach_controller(ctl, { obstacles = perc, ssm = opts.ssm == nil and ssm or opts.ssm })
   -- Tracking outside avoidance counts after the first approach to the rectangle (3 s); the true
   -- distance to the people is sampled every 5 ms.
   local metrics = tg.metrics(sim, ctl, { track = "traj", follow = "keep", avoid = { "avoid_left", "avoid_right" },
                                          link = "left_tool", warmup = 3.0, human_every = 5, trace_every = log_every })
 
-  -- The people's day.
-  local leave_at = 0
-  for i, h in ipairs(plan) do
+  -- The people's day: the worker walks up, turns to the table, puts the right hand into the
+  -- left arm's path, holds it there, lowers it and leaves; the others walk past.
+  local leave_at, reach_at, intrusion_end = 0, 0, 0
+  for i, h in ipairs(plan.people) do
     local human = sim:human(h.name)
+    human:place(h.start, 180)
     if i == 1 then
-      human:stand(worker_plan.set_off)
-      human:walk_to(worker_plan.stand, worker_plan.speed)
-      human:turn(180, 0.6)
-      human:reach("right", worker_plan.reach, 2.0)
-      human:stand(math.max(0, worker_plan.hold))
-      human:lower("right", 0.8)
-      leave_at = human:leave(worker_plan.away, worker_plan.speed)
+      human:stand(math.max(0, d.start))
+      human:walk_to(plan.stand, d.speed)
+      local turned = human:turn(plan.facing, 0.6)
+      if plan.aim then plan.target = plan.aim(turned + d.reach_time) end
+      reach_at = human:reach("right", plan.target, d.reach_time) - d.reach_time
+      human:stand(math.max(0, d.hold))
+      local lowered = human:lower("right", 0.8)
+      leave_at = human:leave({ plan.stand[1] + 1.6, plan.stand[2] - 2.0 }, d.speed)
+      intrusion_end = lowered + 1.5  -- the hand is back and the worker on the way out
     else
-      human:stand(2.0 + 3.0 * i)
-      human:leave(i == 2 and { 2.2, 2.8 } or { 2.4, -2.8 }, 1.0)
+      human:stand(1.0 + 1.5 * i)
+      human:leave(h.to, d.passer_speed)
     end
   end
+  -- The camera fault of the plan, around the reach.
+  local fault = nil
+  if d.fault ~= "none" and #cams > 0 then
+    local from = math.max(0.0, reach_at + d.fault_start)
+    local value = ({ latency = 0.05 + 0.25 * d.fault_level, nan_burst = 0.1 + 0.8 * d.fault_level,
+                     noise = 2.0 + 4.0 * d.fault_level })[d.fault]
+    fault = { kind = d.fault, from = from, to = from + d.fault_length, value = value }
+    cams[math.min(#cams, d.fault_camera)]:fault(fault)
+  end
+  -- A random intrusion's run ends 1.5 s after the worker's hand is back (or at `duration`).
+  local run_for = duration
+  if intrusion == "random" then run_for = math.min(duration, math.max(6.0, intrusion_end)) end
 
   local shots, next_shot = 0, 2.0
-  local run = sim:run(duration, opts.screens and screens > 0 and tg.out_dir() and function(s)
-    if s:time() >= next_shot then
+  local shoot = opts.screens and screens > 0 and tg.out_dir()
+  local run = sim:run(run_for, (shoot or opts.shot) and function(s)
+    if opts.shot and s:time() >= opts.shot.t then
+      tg.screenshot(s, opts.shot.file, { overlay = true })
+      opts.shot = nil
+    end
+    if shoot and s:time() >= next_shot then
       shots = shots + 1
       tg.screenshot(s, tg.output(string.format("screens/screen_%02d.png", shots)), { overlay = true })
       next_shot = next_shot + math.max(1.0, (duration - 2.0) / screens)
@@ -180,13 +303,21 @@ local function episode(p, opts)
   local f = metrics:figures(run)
   local tr = metrics:trace()
   local r = { t = tr.t, ref_x = tr.ref_x, ref_y = tr.ref_y, act_x = tr.act_x, act_y = tr.act_y, d_true = tr.true_distance,
-              d_perc = tr.perceived_distance, w_left = tr.weight_avoid_left, w_right = tr.weight_avoid_right }
+              d_perc = tr.perceived_distance, w_left = tr.weight_avoid_left, w_right = tr.weight_avoid_right,
+              sp_left = tr.ssm_protective_distance_left, sep_left = tr.ssm_separation_left, scale_left = tr.ssm_scale_left,
+              state_left = tr.ssm_state_left, scale_right = tr.ssm_scale_right, state_right = tr.ssm_state_right }
   if opts.trace then
     metrics:log { { "left_ref", "ref_x", "ref_y", "ref_z" }, { "left_actual", "act_x", "act_y", "act_z" },
                   { "left_error", "track_error" }, { "right_keep_error", "follow_error" },
                   { "true_distance", "true_distance" }, { "perceived_distance", "perceived_distance" },
                   { "avoid_weight_left", "weight_avoid_left" }, { "avoid_weight_right", "weight_avoid_right" },
                   { "avoiding", "avoiding" }, { "obstacles", "obstacles" } }
+    if tr.ssm_scale_left then
+      metrics:log { { "ssm_protective_distance_left", "ssm_protective_distance_left" }, { "ssm_separation_left", "ssm_separation_left" },
+                    { "ssm_scale_left", "ssm_scale_left" }, { "ssm_state_left", "ssm_state_left" },
+                    { "ssm_protective_distance_right", "ssm_protective_distance_right" }, { "ssm_separation_right", "ssm_separation_right" },
+                    { "ssm_scale_right", "ssm_scale_right" }, { "ssm_state_right", "ssm_state_right" } }
+    end
   end
   local st = metrics:stage_trace()
   r.perc_t, r.stage = st.t, {}
@@ -201,11 +332,22 @@ local function episode(p, opts)
     worker_left_at_s = leave_at, back_on_trajectory_at_s = f.back_on_trajectory_at_s, return_time_s = f.return_time_s,
     tracking_band_m = f.tracking_band_m, limits_ok = f.limits_ok, max_joint_speed_ratio = f.max_joint_speed_ratio,
     real_time_factor = f.real_time_factor, wall_time_s = f.wall_time_s, sim_time_s = f.sim_time_s,
-    camera_frames = cams[1]:frame_count(), perception_excess_max_m = f.perception_excess_max_m,
+    camera_frames = cams[1] and cams[1]:frame_count() or 0, perception_excess_max_m = f.perception_excess_max_m,
     perception_blind_s = f.perception_blind_s, perception_conservative = f.perception_conservative,
     left_acceleration_rms_avoiding = f.acceleration_rms_avoiding_mps2,
+    min_true_distance_at_s = f.min_true_distance_at_s, contacts = f.contacts, contacts_while_moving = f.contacts_while_moving,
+    contacts_while_stopped = f.contacts_while_stopped, contact_time_s = f.contact_time_s,
+    contact_speed_max_mps = f.contact_speed_max_mps, first_contact_at_s = f.first_contact_at_s,
+    worker_peak_speed_mps = f.first_human_peak_speed_mps, people_peak_speed_mps = f.human_peak_speed_mps,
+    worker_speed_asked_mps = d.speed, reach_at_s = reach_at, blind = is_blind,
+    reach_target_x = plan.target[1], reach_target_y = plan.target[2], reach_target_z = plan.target[3],
+    safety_monitor = f.safety_monitor, time_scaled_s = f.time_scaled_s, time_stopped_s = f.time_stopped_s,
+    protective_stops = f.protective_stops, safety_margin_min_m = f.safety_margin_min_m,
+    stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
+    filtered_near_person_points = f.filtered_near_person_points,
   }
-  r.perc_timings, r.stage_timings = perc:timings(), sim:timings()
+  r.plan = plan
+  r.perc_timings, r.stage_timings = perc and perc:timings() or nil, sim:timings()
   sim:close()
   return r
 end
@@ -229,13 +371,25 @@ local TUNE_SPEC = {
     { name = "avoid", weight = 0.5, criteria = { "min_true_distance" } },
   },
 }
+-- The safety figures of an episode, as numbers (twinguard campaign's columns).
+local SAFETY_FIGURES = { "min_true_distance_m", "min_true_distance_at_s", "min_perceived_distance_m", "contacts",
+                         "contacts_while_moving", "contacts_while_stopped", "contact_time_s", "contact_speed_max_mps",
+                         "first_contact_at_s", "worker_peak_speed_mps", "people_peak_speed_mps", "reach_at_s",
+                         "reach_target_x", "reach_target_y", "reach_target_z", "time_scaled_s", "time_stopped_s",
+                         "protective_stops", "safety_margin_min_m", "stale_s", "lost_s", "hidden_by_filter_s",
+                         "avoidance_time_s", "tracking_rms_left_outside_m", "perception_blind_s", "sim_time_s", "wall_time_s" }
 local function tune_result(p)
-  local f = episode(p, {}).figures
+  local f = episode(p, { blind = p.blind }).figures
   local raw = { tracking_rms = f.tracking_rms_left_outside_m, keep_rms = f.tracking_rms_right_outside_m,
                 min_true_distance = f.min_true_distance_m }
   local fit = tg.fitness(raw, TUNE_SPEC)
   raw.recurrence, raw.avoidance_time_s = f.recurrence, f.avoidance_time_s  -- reported, not in the fitness
-  return { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw }
+  local safety = {}
+  for _, k in ipairs(SAFETY_FIGURES) do
+    local v = f[k]
+    if type(v) == "number" then safety[k] = v end
+  end
+  return { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw, safety = safety }
 end
 -- The paper's two sets (Table 2) and the set the GA found on scenes/step_pole.lua, which
 -- `twinguard optimize` evaluates in this scenario beside its own best.
@@ -246,30 +400,51 @@ REFERENCE_SETS = {
   { name = "step_pole GA (docs/figures/ga_best_xi.json)", params = (load_set("ga", STEP_POLE_SET)) },
 }
 tg.episode(tune_result)
+-- For twinguard campaign: the settings that make a run a random intrusion, the parameter of
+-- the blind twin, and a screenshot of run `seed` at time t (the ten worst runs' closest moment).
+CAMPAIGN = {
+  sets = { "intrusion=random" },
+  blind = "blind",
+  shoot = function(seed, t, file) episode(main_set, { seed = seed, shot = { t = t, file = file } }) end,
+}
 if tg.tuning() then return end
 
 local main = episode(main_set, { video = video and tg.out_dir() ~= nil, trace = true, screens = true })
-tg.video_stop()  -- the comparison episode is not filmed
+tg.video_stop()  -- the comparison episodes are not filmed
 local other = compare and episode(other_set, {}) or nil
+-- The blind twin: the same people and seed with nothing perceived (no avoidance, no safety layer).
+local twin = blind_twin and not blind and episode(main_set, { blind = true }) or nil
 local f = main.figures
+local d = main.plan.draw
 
 for k, v in pairs(f) do tg.metric(k, v) end
 tg.metric("parameter_set", main_label)
 for _, k in ipairs(KEYS) do tg.metric("param_" .. k, main_set[k]) end
+for _, spec in ipairs(INTRUSIONS) do
+  if d[spec.name] ~= nil then tg.metric("intrusion_" .. spec.name, d[spec.name]) end
+end
 if other then
   for _, k in ipairs { "min_true_distance_m", "min_perceived_distance_m", "tracking_rms_left_outside_m",
                        "tracking_rms_left_avoiding_m", "avoidance_time_s", "recurrence", "return_time_s",
-                       "left_acceleration_rms_avoiding" } do
+                       "left_acceleration_rms_avoiding", "contacts", "contacts_while_moving" } do
     tg.metric("other_" .. k, other.figures[k])
   end
   tg.metric("other_parameter_set", other_label)
 end
+if twin then
+  for _, k in ipairs { "min_true_distance_m", "min_true_distance_link", "contacts", "contacts_while_moving",
+                       "contact_time_s", "contact_speed_max_mps", "first_contact_at_s" } do
+    tg.metric("blind_" .. k, twin.figures[k])
+  end
+end
 -- Table 1 rows (perception sub-stages) and the step's stages: mean, std, worst.
 local rows = {}
-for _, name in ipairs { "background", "self_filter", "cloud", "clustering", "volumes", "total" } do
-  local st = main.perc_timings[name]
-  tg.metric("perception_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })
-  rows[#rows + 1] = { "perception: " .. name, st }
+if main.perc_timings then
+  for _, name in ipairs { "background", "self_filter", "cloud", "clustering", "volumes", "total" } do
+    local st = main.perc_timings[name]
+    tg.metric("perception_" .. name .. "_ms", { st.mean_ms, st.std_ms, st.max_ms })
+    rows[#rows + 1] = { "perception: " .. name, st }
+  end
 end
 for _, name in ipairs(STAGES) do
   local st = main.stage_timings[name]
@@ -279,23 +454,40 @@ for _, name in ipairs(STAGES) do
   end
 end
 
-local verdict = f.min_true_distance_m > 0 and f.limits_ok
-local function cm(d) return d < math.huge and string.format("%.1f cm", 100 * d) or "nobody near" end
+-- Acceptance: no contact while the robot moves, and the limits kept.
+local verdict = f.contacts_while_moving == 0 and f.limits_ok
+local function cm(x) return x < math.huge and string.format("%.1f cm", 100 * x) or "nobody near" end
+-- The nearest perceived obstacle: nothing perceived is said in words.
+local function perceived_cm(x) return x < math.huge and string.format("%.1f cm", 100 * x) or "nothing perceived" end
 -- An RMS over no samples (no avoidance phase) is NaN: said in words instead.
 local function mm(x) return x == x and string.format("%.1f mm", 1000 * x) or "none" end
+local function contact_words(g)
+  if g.contacts == 0 then return "no contact" end
+  return string.format("%d contact(s), %d while the robot moved (link speed up to %.2f m/s)", g.contacts,
+                       g.contacts_while_moving, g.contact_speed_max_mps)
+end
 local avoiding = f.recurrence == 0 and "never avoiding" or
                    string.format("%s while avoiding (%.1f s, %d activations); %s", mm(f.tracking_rms_left_avoiding_m),
                                  f.avoidance_time_s, f.recurrence,
                                  f.return_time_s == f.return_time_s and
                                    string.format("back on the trajectory %.1f s after the avoidance ended", f.return_time_s)
                                    or "not back on the trajectory by the end (still avoiding, or still outside its band)")
-print(string.format("coexistence (%s): nearest true distance %s%s, nearest perceived %s; " ..
-                    "left tracking RMS %s outside avoidance, %s; limits %s; %.2fx real time%s",
+local perception_note = ""
+if blind then
+  perception_note = "; BLIND RUN (nothing perceived by design)"
+elseif not f.perception_conservative then
+  perception_note = f.perception_excess_max_m == f.perception_excess_max_m and
+    string.format("; PERCEPTION NOT CONSERVATIVE (perceived up to %.0f cm farther than true; %.1f s blind to a person within 0.5 m)",
+                  100 * f.perception_excess_max_m, f.perception_blind_s) or
+    string.format("; PERCEPTION NOT CONSERVATIVE (nothing perceived while a person was near; %.1f s blind to a person within 0.5 m)",
+                  f.perception_blind_s)
+end
+print(string.format("coexistence (%s): nearest true distance %s%s, %s; nearest perceived %s; " ..
+                    "left tracking RMS %s outside avoidance, %s; limits %s; %.2fx real time%s%s",
                     main_label, cm(f.min_true_distance_m), f.min_true_distance_link ~= "" and " (" .. f.min_true_distance_link .. ")" or "",
-                    cm(f.min_perceived_distance_m), mm(f.tracking_rms_left_outside_m), avoiding,
-                    f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor,
-                    f.perception_conservative and "" or string.format("; PERCEPTION NOT CONSERVATIVE (perceived up to %.0f cm " ..
-                      "farther than true; %.1f s blind to a person within 0.5 m)", 100 * f.perception_excess_max_m, f.perception_blind_s)))
+                    contact_words(f), perceived_cm(f.min_perceived_distance_m), mm(f.tracking_rms_left_outside_m), avoiding,
+                    f.limits_ok and "kept" or "EXCEEDED", f.real_time_factor, perception_note,
+                    twin and string.format("; blind twin: nearest %s, %s", cm(twin.figures.min_true_distance_m), contact_words(twin.figures)) or ""))
 
 if not tg.out_dir() then return end
 
@@ -321,6 +513,14 @@ tg.plot { file = tg.output("plots/distances.png"), title = "Human-robot distance
           series = { series("true (simulated humans)", main.t, main.d_true), series("perceived (what the controller sees)", main.t, main.d_perc),
                      series("weight left", main.t, main.w_left, { right = true }),
                      series("weight right", main.t, main.w_right, { right = true }) } }
+if main.scale_left then
+  tg.plot { file = tg.output("plots/safety.png"), title = "Speed and separation monitoring (left arm)", xlabel = "time (s)",
+            ylabel = "distance (m)", ylabel_right = "scale / state",
+            series = { series("protective separation S_p", main.t, main.sp_left), series("perceived separation", main.t, main.sep_left),
+                       series("true distance", main.t, main.d_true),
+                       series("speed scale", main.t, main.scale_left, { right = true }),
+                       series("state (0 free, 1 scaled, 2 stopping, 3 stopped)", main.t, main.state_left, { right = true }) } }
+end
 local timing_series = {}
 for _, name in ipairs(STAGES) do
   timing_series[#timing_series + 1] = series(name .. (PER_STEP[name] and " (per step)" or " (per frame set)"), main.perc_t,
@@ -339,30 +539,52 @@ local function para()
   lines = {}
 end
 md:heading(1, "Coexistence run (paper section 4.5)")
-w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d human(s), worker from the %s at %.2f m/s.",
-  tg.seed(), mode, setup == "three" and "three 320 x 240" or "one 640 x 480", noise and " with sensor noise" or "",
-  humans, path, worker_plan.speed)
+w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d person(s), %s intrusion: the worker from the %s,",
+  tg.seed(), mode, blind and "no cameras (blind run)" or (setup == "three" and "three 320 x 240" or "one 640 x 480"),
+  (noise and not blind) and " with sensor noise" or "", d.people, intrusion, d.approach)
+w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s.",
+  d.speed, f.worker_peak_speed_mps, main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time)
 w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
   main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
   main_set.kp_a, main_set.d0_a, main_set.ybar_a)
 para()
 md:heading(2, "What happened")
-if humans == 0 then
+if d.people == 0 then
   w("Nobody came: the arms ran their trajectory alone.")
 else
   if f.worker_left_at_s <= f.sim_time_s then
-    w("The worker set off at %.1f s, held a hand in the left arm's path for %.1f s and was gone at %.1f s.",
-      worker_plan.set_off, math.max(0, worker_plan.hold), f.worker_left_at_s)
+    w("The worker set off at %.1f s, reached into the left arm's path at %.1f s, held the hand there for %.1f s and was gone at %.1f s.",
+      d.start, f.reach_at_s, math.max(0, d.hold), f.worker_left_at_s)
   else
     w("The worker set off at %.1f s and was still in the cell when the run ended at %.1f s (leaving was planned for %.1f s).",
-      worker_plan.set_off, f.sim_time_s, f.worker_left_at_s)
+      d.start, f.sim_time_s, f.worker_left_at_s)
   end
+  w("The worker's measured peak walking speed was %.2f m/s (%.2f m/s asked).", f.worker_peak_speed_mps, d.speed)
 end
-w("The nearest any link came to a person was **%.1f cm** (true geometry, %s); the controller, which sees only the",
-  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no contact")
-w("perceived volumes, saw at least **%.1f cm**. %s", 100 * f.min_perceived_distance_m,
-  f.min_true_distance_m > 0 and "No link touched a person." or "**A link touched a person.**")
-if f.perception_excess_max_m == f.perception_excess_max_m then
+w("The nearest any link came to a person was **%.1f cm** (true geometry, %s, at %.1f s); the controller, which sees only the",
+  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no link", f.min_true_distance_at_s)
+if f.min_perceived_distance_m < math.huge then
+  w("perceived volumes, saw at least **%.1f cm**.", 100 * f.min_perceived_distance_m)
+else
+  w("perceived volumes, had **nothing perceived** near any link%s.", blind and " (a blind run: no cameras)" or "")
+end
+if f.contacts == 0 then
+  w("No link touched a person.")
+else
+  w("**A link touched a person**: %d contact(s), %d of them while the robot moved (a failure under ISO/TS 15066: the link",
+    f.contacts, f.contacts_while_moving)
+  w("point at the contact faster than 0.01 m/s; at most %.2f m/s), %d with the robot stopped; %.2f s in contact in all.",
+    f.contact_speed_max_mps, f.contacts_while_stopped, f.contact_time_s)
+end
+if twin then
+  local b = twin.figures
+  w("The blind twin (the same people and seed, nothing perceived: no avoidance and no safety layer) came to %s,",
+    cm(b.min_true_distance_m))
+  w("%s. The difference is what perception, avoidance and the safety layer did.", contact_words(b))
+end
+if blind then
+  w("Nothing was perceived in this run by design (blind): the perception figures do not apply.")
+elseif f.perception_excess_max_m == f.perception_excess_max_m then
   if f.perception_conservative then
     if f.perception_excess_max_m <= 0 then
       w("Perception was conservative: while someone was within 1 m, the perceived distance was always at least %.1f cm",
@@ -400,6 +622,18 @@ else
   w("The left flange was not back within its free-running band (%.1f mm) by the end of the run: the avoidance was", 1000 * f.tracking_band_m)
   w("still on, or its error still outside the band.")
 end
+if f.safety_monitor then
+  w("Speed and separation monitoring (ISO/TS 15066) scaled an arm down for %.1f s and held it in a protective stop for",
+    f.time_scaled_s)
+  w("%.1f s (%d stop(s)): that is its cost in productivity.", f.time_stopped_s, f.protective_stops)
+  if f.safety_margin_min_m < math.huge then
+    w("While an arm moved, the perceived separation was %s S_p by %.1f cm at the least%s.",
+      f.safety_margin_min_m >= 0 and "above" or "**below**", 100 * math.abs(f.safety_margin_min_m),
+      f.safety_margin_min_m >= 0 and "" or " (during a protective stop's deceleration, which S_p's stopping term allows for)")
+  end
+else
+  w("Speed and separation monitoring was off: nothing scaled or stopped the arms.")
+end
 w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the limit).", f.limits_ok and "kept" or "EXCEEDED",
   100 * f.max_joint_speed_ratio)
 w("The run took %.1f s of wall time for %.1f s simulated: **%.2f x real time** with every camera rendered%s.",
@@ -424,8 +658,13 @@ md:paragraph { "Sensing stages (sense, perceive, volumes, perception: ...) per f
                "view the video frames." }
 md:heading(2, "Not modelled")
 md:bullets {
-  "Speed and separation monitoring (ISO/TS 15066): no protective stop or speed scaling; the figures above are the " ..
+  ssm and "Speed and separation monitoring follows ISO/TS 15066 5.5.4 with the documented defaults (docs/safety.md): " ..
+    "the deceleration limits are assumed (KUKA does not publish them), the robot's speed is that of its point nearest " ..
+    "the perceived person, and S_p uses the perceived separation, so it is only as good as perception." or
+    "Speed and separation monitoring (ISO/TS 15066) was switched off (--set ssm=false): the figures above are the " ..
     "avoidance controller's alone, not a safety rating.",
+  "Power and force limiting (ISO/TS 15066 5.5.5): contact forces and pressures on the body are not computed; a contact " ..
+    "is counted, with the link's speed at it.",
   "People are kinematic capsules that follow a script: they do not react to the robot, and contact forces on them " ..
     "are not computed.",
   "Sensors: the depth noise is a Kinect-class model (axial noise, disparity steps, shadows at edges); interference " ..
@@ -439,6 +678,7 @@ md:heading(2, "Files")
 local files = {}
 for _, file in ipairs(fig) do files[#files + 1] = string.format("![%s](%s)", file, file) end
 files[#files + 1] = "![distances](plots/distances.png)"
+if main.scale_left then files[#files + 1] = "![safety](plots/safety.png)" end
 files[#files + 1] = "![timings](plots/timings.png)"
 if screens > 0 then files[#files + 1] = string.format("screens/screen_01.png ... : the cell every %.1f s", math.max(1.0, (duration - 2.0) / screens)) end
 if video then files[#files + 1] = "coexistence.mp4: the whole run in real time" end

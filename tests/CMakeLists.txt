@@ -30,16 +30,17 @@ twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proxim
 # without a module to suppress by: leak checking is off for this one binary.
 twinguard_test(render_test render/renderer_test.cpp render/human_render_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(render_test PRIVATE tg_render)
-twinguard_test(sensors_test sensors/depth_noise_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+twinguard_test(sensors_test sensors/depth_noise_test.cpp sensors/faults_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(sensors_test PRIVATE tg_sensors)
 # PCL is the clustering reference of the tests (and benchmarks) only.
 pkg_check_modules(PCL_REF REQUIRED IMPORTED_TARGET pcl_segmentation pcl_search pcl_kdtree pcl_common)
-twinguard_test(perception_test perception/clustering_test.cpp perception/perception_scene_test.cpp
+twinguard_test(perception_test perception/clustering_test.cpp perception/perception_scene_test.cpp perception/self_filter_test.cpp
                ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(perception_test PRIVATE tg_perception PkgConfig::PCL_REF)
 # Recorded data through the PCL IO module: no PCL linked into this binary itself.
 twinguard_test(recorded_test perception/recorded_test.cpp)
 twinguard_test(control_test control/controller_test.cpp)
+twinguard_test(ssm_test control/ssm_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE)
   twinguard_test(no_alloc_test control/no_alloc_test.cpp)
@@ -48,8 +49,10 @@ twinguard_test(tuning_test tuning/criteria_test.cpp tuning/episode_test.cpp tuni
 # The twin's step; rendering through llvmpipe (see render_test on leak checking).
 twinguard_test(twin_test twin/twin_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 add_dependencies(twin_test twinguard)
+# The perception watchdog under camera faults; rendering through llvmpipe (as twin_test).
+twinguard_test(watchdog_test twin/watchdog_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 twinguard_test(script_test script/params_test.cpp report/record_test.cpp report/plot_test.cpp script/runtime_test.cpp script/options_test.cpp)
-twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)
+twinguard_test(app_test app/cli_test.cpp app/command_test.cpp app/campaign_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)
 target_link_libraries(app_test PRIVATE CLI11::CLI11)
 add_dependencies(app_test twinguard)
 

@@ -51,6 +51,7 @@ struct AvoidInput {
   Vec3 link_point = Vec3::Zero();   // x_a: closest point on the link volume
   Vec3 obstacle_point = Vec3::Zero();  // x_0: closest point on the obstacle volume
   Vec3 away = Vec3::UnitX();        // unit, from the obstacle towards the link (valid for d <= 0)
+  int obstacle = -1;                // index of the obstacle in the distance stage's list (-1: unknown)
 };
 
 struct LimitParams {

@@ -9,10 +9,10 @@
 namespace tg {
 
 // In the order of a step (engine/twin/twin.h).
-enum class Stage : int { Sense, Perceive, Volumes, Distance, Control, Record, Script, Act, View, Count };
+enum class Stage : int { Sense, Perceive, Volumes, Distance, Control, Safety, Record, Script, Act, View, Count };
 
 constexpr std::array<std::string_view, static_cast<int>(Stage::Count)> kStageNames = {
-    "sense", "perceive", "volumes", "distance", "control", "record", "script", "act", "view"};
+    "sense", "perceive", "volumes", "distance", "control", "safety", "record", "script", "act", "view"};
 
 struct StageStats {
   std::int64_t count = 0;

@@ -40,6 +40,21 @@ Volume refit(const Volume& previous, std::span<const Vec3> cluster, const TrackP
   return simplify_volume(std::move(support), cover, p.fit).volume;
 }
 
+// Whether a track's volume is within `reach` of one of the hiding volumes.
+bool hidden(const Volume& v, const TrackFrame& f) {
+  if (v.points.empty()) return false;
+  for (const Volume& h : f.hiders) {
+    if (h.points.empty()) continue;
+    DistanceInput in;
+    in.a = v.points;
+    in.radius_a = v.radius;
+    in.b = h.points;
+    in.radius_b = h.radius;
+    if (distance(in).distance <= f.reach) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 void validate(const TrackParams& p) {
@@ -49,11 +64,16 @@ void validate(const TrackParams& p) {
   if (!(std::isfinite(p.drop_distance) && p.drop_distance >= 0.0))
     throw Error("tracker: drop_distance must be a finite number >= 0");
   if (p.max_missed < 0) throw Error("tracker: max_missed must be >= 0");
+  if (p.max_coast < 0) throw Error("tracker: max_coast must be >= 0");
+  if (!(std::isfinite(p.velocity_smoothing) && p.velocity_smoothing > 0.0 && p.velocity_smoothing <= 1.0))
+    throw Error("tracker: velocity_smoothing must be in (0, 1]");
 }
 
 VolumeTracker::VolumeTracker(const TrackParams& params) : params_(params) { validate(params_); }
 
-void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters) {
+void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters, const TrackFrame& frame) {
+  if (!(std::isfinite(frame.dt) && frame.dt >= 0.0)) throw Error("tracker: the frame's dt must be a finite number >= 0");
+  if (!(std::isfinite(frame.reach) && frame.reach >= 0.0)) throw Error("tracker: the frame's reach must be a finite number >= 0");
   std::vector<Vec3> centroids;
   for (std::size_t c = 0; c < clusters.size(); ++c) {
     if (clusters[c].empty()) throw Error("tracker: cluster " + std::to_string(c + 1) + " has no points");
@@ -89,12 +109,25 @@ void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters) {
     const int c = track_cluster[t];
     if (c >= 0) {
       tr.volume = refit(tr.volume, clusters[static_cast<std::size_t>(c)], params_);
-      tr.centroid = centroids[static_cast<std::size_t>(c)];
+      const Vec3& now = centroids[static_cast<std::size_t>(c)];
+      // The displacement since the frame it was last seen in, over the time between them.
+      const double dt = tr.since_seen_s + frame.dt;
+      if (dt > 0.0) {  // 0: the same data again (a frozen frame)
+        const Vec3 v = (now - tr.centroid) / dt;
+        const double a = params_.velocity_smoothing;
+        tr.velocity = tr.velocity.allFinite() ? Vec3(a * v + (1.0 - a) * tr.velocity) : v;
+      }
+      tr.since_seen_s = 0.0;
+      tr.centroid = now;
       tr.missed = 0;
       tr.cluster = c;
+      tr.coasting = false;
     } else {
       tr.cluster = -1;
-      if (++tr.missed > params_.max_missed) {
+      tr.since_seen_s += frame.dt;
+      tr.coasting = hidden(tr.volume, frame);
+      if (tr.coasting) tr.hidden_s += frame.dt;
+      if (++tr.missed > (tr.coasting ? std::max(params_.max_coast, params_.max_missed) : params_.max_missed)) {
         ++retired_;
         continue;
       }

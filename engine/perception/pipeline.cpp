@@ -65,6 +65,10 @@ void validate(const PerceptionParams& p) {
   nonneg(p.self_margin, "self_margin");
   nonneg(p.self_margin_z2, "self_margin_z2");
   nonneg(p.inflate, "inflate");
+  nonneg(p.near_person, "near_person");
+  nonneg(p.coast_reach, "coast_reach");
+  if (!(std::isfinite(p.frame_period) && p.frame_period > 0.0 && p.frame_period <= 10.0))
+    throw Error("perception: frame_period must be in (0, 10] s, got " + std::to_string(p.frame_period));
   nonneg(p.voxel, "voxel");
   if (p.voxel > 0 && p.voxel < 1e-3) throw Error("perception: voxel must be 0 (off) or >= 0.001 m");
   if (!(p.min_depth >= 0 && p.max_depth > p.min_depth)) throw Error("perception: needs 0 <= min_depth < max_depth");
@@ -97,7 +101,12 @@ std::vector<ParamRef> param_refs(PerceptionParams& p) {
           {"match_distance", &p.track.match_distance, nullptr},
           {"drop_distance", &p.track.drop_distance, nullptr},
           {"max_missed", nullptr, &p.track.max_missed},
-          {"inflate", &p.inflate, nullptr}};
+          {"max_coast", nullptr, &p.track.max_coast},
+          {"velocity_smoothing", &p.track.velocity_smoothing, nullptr},
+          {"inflate", &p.inflate, nullptr},
+          {"near_person", &p.near_person, nullptr},
+          {"coast_reach", &p.coast_reach, nullptr},
+          {"frame_period", &p.frame_period, nullptr}};
 }
 
 }  // namespace
@@ -137,6 +146,29 @@ void Perception::begin_background(int cameras) {
   bg_size_.assign(static_cast<std::size_t>(cameras) * 2, 0);
   foreground_mask_.assign(static_cast<std::size_t>(cameras), {});
   bg_limit_.assign(static_cast<std::size_t>(cameras), {});
+  bg_valid_.assign(static_cast<std::size_t>(cameras), 0);
+}
+
+long long Perception::background_pixels(int camera) const {
+  if (camera < 0 || camera >= static_cast<int>(bg_valid_.size()))
+    throw Error("perception: background camera " + std::to_string(camera) + " is not one of the " +
+                std::to_string(bg_valid_.size()) + " begun");
+  return bg_valid_[static_cast<std::size_t>(camera)];
+}
+
+void Perception::reset_tracks() {
+  tracker_ = geometry::VolumeTracker(params_.track);
+  last_stamp_ = std::numeric_limits<double>::quiet_NaN();
+}
+
+void Perception::frame_time(std::span<const DepthView> views) {
+  // The newest capture of the set: a set of frozen frames (the same stamps again) is 0 s after
+  // the one before, and moves no track's velocity.
+  double stamp = views.empty() ? std::numeric_limits<double>::quiet_NaN() : -std::numeric_limits<double>::infinity();
+  for (const DepthView& v : views) stamp = std::isfinite(v.stamp) ? std::max(stamp, v.stamp) : std::numeric_limits<double>::quiet_NaN();
+  if (std::isfinite(stamp) && std::isfinite(last_stamp_)) frame_dt_ = std::max(0.0, stamp - last_stamp_);
+  else frame_dt_ = params_.frame_period;
+  last_stamp_ = std::isfinite(stamp) ? stamp : std::numeric_limits<double>::quiet_NaN();
 }
 
 void Perception::no_background(int camera, int width, int height) {
@@ -149,6 +181,7 @@ void Perception::no_background(int camera, int width, int height) {
   bg_size_[2 * c] = width;
   bg_size_[2 * c + 1] = height;
   bg_limit_[c].clear();
+  bg_valid_[c] = 0;
 }
 
 void Perception::learn_background(int camera, const DepthView& view) {
@@ -172,6 +205,9 @@ void Perception::learn_background(int camera, const DepthView& view) {
     if (!(z > 0.0f) || !std::isfinite(z)) continue;
     if (bg[i] <= 0.0f || z < bg[i]) bg[i] = z;
   }
+  long long valid = 0;
+  for (const float b : bg) valid += b > 0.0f;
+  bg_valid_[c] = valid;
   bg_limit_[c].clear();  // made again from the background at the next update
 }
 
@@ -240,6 +276,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
     throw Error("perception: " + std::to_string(views.size()) + " views for a background of " +
                 std::to_string(background_.size()) + " cameras");
   const PerceptionParams& P = params_;
+  frame_time(views);
   // 1. Background subtraction: per pixel a depth below which it is foreground (made once
   // from the background: closer than it by the threshold, or any depth where there is none).
   foreground_ = 0;
@@ -315,6 +352,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
 void Perception::update_points(std::span<const Vec3> points, std::span<const geometry::Volume> robot, double depth) {
   const double t_start = now_seconds();
   if (!(std::isfinite(depth) && depth >= 0.0)) throw Error("perception: the points' depth must be a number >= 0");
+  frame_time({});
   foreground_ = 0;
   {
     Timer t(timings_.cloud);
@@ -348,6 +386,21 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       robot_spheres_[k] = geometry::bounding_sphere(robot[k].points, robot[k].radius);
       robot_spheres_[k].radius += mmax;
     }
+    // The link volumes and the largest margin, for the tracks the filter may hide (update_volumes).
+    robot_.resize(robot.size());
+    for (std::size_t k = 0; k < robot.size(); ++k) {
+      robot_[k].points.assign(robot[k].points.begin(), robot[k].points.end());
+      robot_[k].radius = robot[k].radius;
+    }
+    robot_margin_ = mmax;
+    // The last frame set's tracks, grown by near_person: what a removed point may be near.
+    const std::vector<geometry::Track>& tracks = tracker_.tracks();
+    track_spheres_.resize(tracks.size());
+    for (std::size_t j = 0; j < tracks.size(); ++j) {
+      track_spheres_[j] = geometry::bounding_sphere(tracks[j].volume.points, tracks[j].volume.radius);
+      track_spheres_[j].radius += P.near_person;
+    }
+    removed_near_ = 0;
     // Voxel centroids mix depths: use the largest depth of the frame for their margin.
     cloud_.clear();
     for (std::size_t i = 0; i < raw_.size(); ++i) {
@@ -359,8 +412,20 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
         if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) continue;
         on_robot = point_distance(p, robot[k]) <= m;
       }
-      if (!on_robot) cloud_.push_back(p);
+      if (!on_robot) {
+        cloud_.push_back(p);
+        continue;
+      }
+      for (std::size_t j = 0; j < tracks.size(); ++j) {
+        const geometry::BoundingSphere& b = track_spheres_[j];
+        if ((p - b.center).squaredNorm() > b.radius * b.radius) continue;
+        if (point_distance(p, tracks[j].volume) <= P.near_person) {
+          ++removed_near_;
+          break;
+        }
+      }
     }
+    removed_near_total_ += removed_near_;
   }
   // 4. Clustering.
   {
@@ -384,12 +449,22 @@ void Perception::update_volumes() {
       for (int i : clustering_.cluster(k)) pts.push_back(cloud_[static_cast<std::size_t>(i)]);
       cluster_spans_.emplace_back(pts);
     }
-    tracker_.update(cluster_spans_);
-    obstacles_.resize(tracker_.tracks().size());
-    for (std::size_t k = 0; k < tracker_.tracks().size(); ++k) {
-      obstacles_[k].points = tracker_.tracks()[k].volume.points;
-      obstacles_[k].radius = tracker_.tracks()[k].volume.radius + P.inflate;
+    geometry::TrackFrame frame;
+    frame.dt = frame_dt_;
+    frame.hiders = robot_;
+    frame.reach = robot_margin_ + P.coast_reach;
+    tracker_.update(cluster_spans_, frame);
+    const std::vector<geometry::Track>& tracks = tracker_.tracks();
+    obstacles_.resize(tracks.size());
+    speeds_.resize(tracks.size());
+    coasting_ = 0;
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+      obstacles_[k].points = tracks[k].volume.points;
+      obstacles_[k].radius = tracks[k].volume.radius + P.inflate;
+      speeds_[k] = tracks[k].speed();
+      coasting_ += tracks[k].coasting;
     }
+    if (coasting_ > 0) hidden_s_ += frame_dt_;
   }
   timings_.total.add(now_seconds() - clusters_start_);
   clusters_start_ = -1.0;

@@ -4,6 +4,7 @@
 // self-filter -> Euclidean clustering -> tracked KCCD volumes (Algorithm 1). Only what the
 // depth images show reaches the obstacles; every sub-stage is timed (the rows of Table 1).
 // Buffers live here and are reused frame after frame.
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -23,10 +24,12 @@ struct DepthCamera {
   Pose X_WC = Pose::Identity();
 };
 
-// One depth image (metres along the optical axis; 0 or NaN = no measurement).
+// One depth image (metres along the optical axis; 0 or NaN = no measurement) and the time it
+// was captured (NaN: unknown; the chain then takes params.frame_period between frame sets).
 struct DepthView {
   DepthCamera camera;
   const float* depth = nullptr;
+  double stamp = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct PerceptionParams {
@@ -40,13 +43,21 @@ struct PerceptionParams {
   ClusterParams cluster{0.15, 20, 1000000};  // wide: sensor shadows cut limbs off the body by a few cm
   geometry::TrackParams track;
   double inflate = 0.02;  // m added to every obstacle volume's radius (conservative margin)
+  // Self-filter accounting: a point the self-filter removes within near_person of a track's
+  // last volume (from the frame set before) is counted as removed near a person.
+  double near_person = 0.3;  // m
+  // A track whose cluster vanishes within the self-filter's margin plus coast_reach of a link
+  // volume is hidden by the filter: it coasts (track.max_coast frames) instead of retiring.
+  double coast_reach = 0.1;  // m
+  double frame_period = 1.0 / 30.0;  // s between frame sets whose views carry no stamps
 };
 
 void validate(const PerceptionParams& p);
 
 // The parameters by name, as Lua options and `--set` name them: bg_threshold, bg_threshold_z2,
 // min_depth, max_depth, voxel, self_margin, self_margin_z2, tolerance, min_points, max_points,
-// r_init, r_step, n_max, match_distance, drop_distance, max_missed, inflate. tg::Error for an
+// r_init, r_step, n_max, match_distance, drop_distance, max_missed, max_coast, velocity_smoothing,
+// inflate, near_person, coast_reach, frame_period. tg::Error for an
 // unknown name (listing the known ones) or a count that is not a whole number.
 void set_param(PerceptionParams& p, const std::string& name, double value);
 const std::vector<std::string>& param_names();
@@ -84,7 +95,7 @@ class Perception {
   void update_points(std::span<const Vec3> points, std::span<const geometry::Volume> robot, double depth = 0.0);
 
   // Forget the tracks (frames that follow are unrelated to those before).
-  void reset_tracks() { tracker_ = geometry::VolumeTracker(params_.track); }
+  void reset_tracks();
 
   const std::vector<Vec3>& cloud() const { return cloud_; }  // after the self-filter
   const EuclideanClustering& clusters() const { return clustering_; }
@@ -96,6 +107,23 @@ class Perception {
   // Counts of this frame: foreground pixels, cloud points before / after the self-filter.
   long long foreground_pixels() const { return foreground_; }
   long long points_before_filter() const { return points_before_; }
+  // Pixels with a depth (> 0, finite) in a camera's background model (0 without one).
+  long long background_pixels(int camera) const;
+
+  // Self-filter accounting. Points of this frame set that the self-filter removed within
+  // params.near_person of a track's last volume (a person beside or behind a link), and their
+  // sum over every frame set so far.
+  long long removed_near_person() const { return removed_near_; }
+  long long removed_near_person_total() const { return removed_near_total_; }
+  // Tracks coasting in this frame set: their clusters vanished beside a link's filter volume.
+  int coasting_tracks() const { return coasting_; }
+  bool coasting() const { return coasting_ > 0; }
+  // Time (s of frame sets) during which at least one track was coasting.
+  double hidden_s() const { return hidden_s_; }
+  // Speed (m/s) of each obstacle, in obstacles() order; NaN for a track born this frame set.
+  std::span<const double> obstacle_speeds() const { return speeds_; }
+  // Time between this frame set and the one before (stamps, or params.frame_period).
+  double frame_dt() const { return frame_dt_; }
 
  private:
   void add_point(const Vec3& p);
@@ -122,6 +150,17 @@ class Perception {
   std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins), without voxels
   double cloud_zmax_ = 0.0;        // the largest depth of the frame's points, with voxels
   std::vector<geometry::BoundingSphere> robot_spheres_;
+  void frame_time(std::span<const DepthView> views);  // frame_dt_ of a new frame set
+  std::vector<geometry::Volume> robot_;                 // the link volumes of the pending update_volumes
+  double robot_margin_ = 0.0;                           // the self-filter's largest margin of that frame set
+  std::vector<geometry::BoundingSphere> track_spheres_;  // last tracks, grown by near_person
+  std::vector<long long> bg_valid_;                      // per camera: background pixels with a depth
+  long long removed_near_ = 0, removed_near_total_ = 0;
+  int coasting_ = 0;
+  double hidden_s_ = 0.0;
+  std::vector<double> speeds_;
+  double frame_dt_ = 0.0;
+  double last_stamp_ = std::numeric_limits<double>::quiet_NaN();
   EuclideanClustering clustering_;
   std::vector<std::vector<Vec3>> cluster_points_;
   std::vector<std::span<const Vec3>> cluster_spans_;

@@ -1,7 +1,10 @@
 // tg.controller: the constraint-based controller from Lua. Tasks and their parameters are
 // created and changed by name; ctl:update(sim, obstacles) runs one cycle (distance queries,
 // tasks, solver, limits) and commands the simulation's joints.
+#include <optional>
+
 #include "control/controller.h"
+#include "control/ssm.h"
 #include "script/lua_support.h"
 #include "tuning/episode.h"
 #include "tuning/metrics.h"
@@ -403,11 +406,64 @@ int ctl_solver(lua_State* L) {
 constexpr Option kAttachOptions[] = {
     {"obstacles", Opt::Any, "a tg.perception of this simulation, or \"known\" (sim:set_obstacles; the default)"},
     {"delay", Opt::Integer, "cycles of sensor latency"},
+    {"ssm", Opt::Any, "speed and separation monitoring: true, false (the default) or a table of its options"},
 };
 
-// sim:attach_controller(ctl, {obstacles = perc | "known", delay = 0}): the simulation's step runs
-// the controller's distance and control stages every cycle, on the perception's volumes or on the
-// known obstacles of sim:set_obstacles; sim:attach_controller(nil) detaches it.
+// The ssm table of sim:attach_controller (control::SsmParams; its ranges are validate()'s).
+constexpr Option kSsmOptions[] = {
+    {"reaction_time", Opt::Number, "T_r (s)"},
+    {"intrusion", Opt::Number, "C (m)"},
+    {"perception_uncertainty", Opt::Number, "Z_d (m)"},
+    {"robot_uncertainty", Opt::Number, "Z_r (m)"},
+    {"human_speed", Opt::String, "v_h: max, iso or measured"},
+    {"joint_decel", Opt::Any, "rad/s^2: a number for every joint or a list of one per joint"},
+    {"scale_rate", Opt::Number, "fastest increase of the speed scale (1/s)"},
+    {"min_scale", Opt::Number, "a needed scale below this is a protective stop"},
+    {"resume_margin", Opt::Number, "m beyond S_p(min_scale) before resuming"},
+    {"resume_after", Opt::Number, "s the separation must stay clear before resuming"},
+    {"stale_scale", Opt::Number, "speed cap while perception is stale"},
+    {"stale_stop_after", Opt::Number, "s of stale perception before a protective stop"},
+};
+
+// The ssm option at `index`: nullopt for nil or false, the defaults for true, else the table.
+std::optional<control::SsmParams> ssm_params(lua_State* L, int index, const std::string& fn, int dof) {
+  if (lua_isnoneornil(L, index) || (lua_isboolean(L, index) && !lua_toboolean(L, index))) return std::nullopt;
+  control::SsmParams p;
+  if (lua_isboolean(L, index)) return p;
+  if (!lua_istable(L, index))
+    throw Error(fn + ": field 'ssm' must be true, false or a table of options, got " + luaL_typename(L, index));
+  const std::string sfn = fn + " ssm";  // "sim:attach_controller ssm: unknown option ..."
+  const Options o(L, index, sfn, kSsmOptions);
+  p.reaction_time_s = o.number("reaction_time", p.reaction_time_s);
+  p.intrusion_m = o.number("intrusion", p.intrusion_m);
+  p.perception_uncertainty_m = o.number("perception_uncertainty", p.perception_uncertainty_m);
+  p.robot_uncertainty_m = o.number("robot_uncertainty", p.robot_uncertainty_m);
+  p.human_speed = control::parse_human_speed(o.string("human_speed", control::human_speed_name(p.human_speed)));
+  p.scale_rate_per_s = o.number("scale_rate", p.scale_rate_per_s);
+  p.min_scale = o.number("min_scale", p.min_scale);
+  p.resume_margin_m = o.number("resume_margin", p.resume_margin_m);
+  p.resume_after_s = o.number("resume_after", p.resume_after_s);
+  p.stale_scale = o.number("stale_scale", p.stale_scale);
+  p.stale_stop_after_s = o.number("stale_stop_after", p.stale_stop_after_s);
+  const int t = o.push("joint_decel");
+  if (t == LUA_TNUMBER) {
+    p.joint_decel.assign(static_cast<std::size_t>(dof), lua_tonumber(L, -1));
+  } else if (t == LUA_TTABLE) {
+    const VecX v = check_vector(L, -1, -1, (sfn + " joint_decel").c_str());
+    p.joint_decel.assign(v.data(), v.data() + v.size());
+  } else if (t != LUA_TNIL) {
+    lua_pop(L, 1);
+    throw Error(sfn + ": field 'joint_decel' must be a number or a list of one number per joint (rad/s^2)");
+  }
+  lua_pop(L, 1);
+  control::validate(p);  // in the engine's words: "ssm: FIELD must be ..."
+  return p;
+}
+
+// sim:attach_controller(ctl, {obstacles = perc | "known", delay = 0, ssm = false}): the
+// simulation's step runs the controller's distance and control stages every cycle, on the
+// perception's volumes or on the known obstacles of sim:set_obstacles, then (ssm = true or a
+// table) the speed and separation monitor; sim:attach_controller(nil) detaches it.
 int sim_attach_controller(lua_State* L) {
   twin::Twin& t = lua_check_twin(L, 1);
   if (lua_isnoneornil(L, 2)) {
@@ -428,8 +484,58 @@ int sim_attach_controller(lua_State* L) {
   }
   lua_pop(L, 1);
   setup.delay = o.integer("delay");
-  t.attach_controller(b.channel, setup);  // twin::validate(setup)
+  o.push("ssm");
+  const std::optional<control::SsmParams> ssm = ssm_params(L, lua_gettop(L), fn, b.model->dof());
+  lua_pop(L, 1);
+  twin::validate(setup);
+  b.channel->set_safety(ssm);  // before attaching: a bad joint_decel list fails with nothing changed
+  t.attach_controller(b.channel, setup);
   return 0;
+}
+
+void push_terms(lua_State* L, const control::SsmTerms& terms) {
+  lua_createtable(L, 0, 6);
+  const std::pair<const char*, double> fields[] = {{"S_h", terms.S_h}, {"S_r", terms.S_r}, {"S_s", terms.S_s},
+                                                   {"C", terms.C},     {"Z_d", terms.Z_d}, {"Z_r", terms.Z_r}};
+  for (const auto& [name, v] : fields) {
+    lua_pushnumber(L, v);
+    lua_setfield(L, -2, name);
+  }
+}
+
+// sim:safety() -> {ROBOT = {protective_distance, separation, human_speed, robot_speed, scale,
+// state, stop_reason, terms = {S_h, S_r, S_s, C, Z_d, Z_r}, time_scaled_s, time_stopped_s,
+// stops}, ...} per robot name, or nil when the attached controller has no monitor
+int sim_safety(lua_State* L) {
+  twin::Twin& t = lua_check_twin(L, 1);
+  const control::SpeedSeparationMonitor* m = t.controller() ? t.controller()->safety() : nullptr;
+  if (!m) {
+    lua_pushnil(L);
+    return 1;
+  }
+  lua_createtable(L, 0, m->robot_count());
+  for (int r = 0; r < m->robot_count(); ++r) {
+    const control::SsmStatus& st = m->status(r);
+    lua_createtable(L, 0, 12);
+    const std::pair<const char*, double> numbers[] = {
+        {"protective_distance", st.terms.S_p}, {"separation", st.separation},   {"human_speed", st.human_speed},
+        {"robot_speed", st.robot_speed},       {"scale", st.scale},             {"target_scale", st.target_scale},
+        {"time_scaled_s", st.time_scaled_s},   {"time_stopped_s", st.time_stopped_s}};
+    for (const auto& [name, v] : numbers) {
+      lua_pushnumber(L, v);
+      lua_setfield(L, -2, name);
+    }
+    lua_pushstring(L, control::ssm_state_name(st.state));
+    lua_setfield(L, -2, "state");
+    lua_pushstring(L, control::stop_reason_name(st.stop_reason));
+    lua_setfield(L, -2, "stop_reason");
+    push_terms(L, st.terms);
+    lua_setfield(L, -2, "terms");
+    lua_pushinteger(L, st.stops);
+    lua_setfield(L, -2, "stops");
+    lua_setfield(L, -2, m->robot(r).name.c_str());
+  }
+  return 1;
 }
 
 // sim:set_obstacles({volumes}): the known obstacles of an attached controller from now on
@@ -536,8 +642,8 @@ int metrics_trace(lua_State* L) {
   return 1;
 }
 
-// m:stage_trace() -> {t, sense, perceive, volumes (ms per frame set), distance, control, record,
-// script, act, view (ms per step, mean over the frame set's interval)}: a row per frame set
+// m:stage_trace() -> {t, sense, perceive, volumes (ms per frame set), distance, control, safety,
+// record, script, act, view (ms per step, mean over the frame set's interval)}: a row per frame set
 int metrics_stage_trace(lua_State* L) {
   push_trace(L, check_metrics(L, 1).rec->stage_trace());
   return 1;
@@ -622,6 +728,7 @@ void open_control_bindings(lua_State* L) {
 void open_control_sim_bindings(lua_State* L) {
   const luaL_Reg sim[] = {{"attach_controller", guarded<sim_attach_controller>},
                           {"set_obstacles", guarded<sim_set_obstacles>},
+                          {"safety", guarded<sim_safety>},
                           {nullptr, nullptr}};
   add_methods(L, "tg.Sim", sim);
 }

@@ -206,6 +206,15 @@ int human_stand(lua_State* L) {
   return finish(L, s, s.human_motion(h).stand(s.time(), opt_duration(L, 2, 1.0, "human:stand")));
 }
 
+// human:place({x, y}, heading_deg = 0): where the human is before its first action
+int human_place(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const Vec3 p = check_point(L, 2, "human:place");
+  const double heading = luaL_optnumber(L, 3, 0.0);
+  s.human_motion(h).place(p, heading * M_PI / 180.0);
+  return finish(L, s, s.time());
+}
+
 // human:stop(): drop what is queued, hold the current pose
 int human_stop(lua_State* L) {
   auto [s, h] = check_human(L, 1);
@@ -348,6 +357,7 @@ void open_human_bindings(lua_State* L) {
                               {"turn", guarded<human_turn>},       {"reach", guarded<human_reach>},
                               {"lower", guarded<human_lower>},     {"stand", guarded<human_stand>},
                               {"stop", guarded<human_stop>},       {"play_bvh", guarded<human_play_bvh>},
+                              {"place", guarded<human_place>},
                               {"done_at", guarded<human_done_at>}, {"busy", guarded<human_busy>},
                               {"present", guarded<human_present>}, {"name", guarded<human_name>},
                               {"point", guarded<human_point>},     {"points", guarded<human_points>},

@@ -107,17 +107,44 @@ int perc_update(lua_State* L) {
   return 0;
 }
 
-// perc:obstacles() -> {{points, radius, id}, ...}: this frame's tracked volumes (inflated)
+// perc:obstacles() -> {{points, radius, id, speed, coasting}, ...}: this frame's tracked volumes
+// (inflated); speed in m/s (nil for a track born this frame set), coasting when the self-filter
+// hides the track's cluster
 int perc_obstacles(lua_State* L) {
   twin::PerceptionUnit& b = check(L, 1).unit;
   const auto& obs = b.chain().obstacles();
+  const auto speeds = b.chain().obstacle_speeds();
   lua_createtable(L, static_cast<int>(obs.size()), 0);
   for (std::size_t k = 0; k < obs.size(); ++k) {
     lua_push_volume(L, obs[k]);
     lua_pushinteger(L, b.chain().tracks()[k].id);
     lua_setfield(L, -2, "id");
+    if (std::isfinite(speeds[k])) {
+      lua_pushnumber(L, speeds[k]);
+      lua_setfield(L, -2, "speed");
+    }
+    lua_pushboolean(L, b.chain().tracks()[k].coasting);
+    lua_setfield(L, -2, "coasting");
     lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
   }
+  return 1;
+}
+
+// perc:filter_stats() -> {removed_near_person, removed_near_person_total, coasting,
+// coasting_tracks, hidden_s}: the self-filter's accounting (this frame set, and so far)
+int perc_filter_stats(lua_State* L) {
+  const perception::Perception& c = check(L, 1).unit.chain();
+  lua_createtable(L, 0, 5);
+  lua_pushinteger(L, c.removed_near_person());
+  lua_setfield(L, -2, "removed_near_person");
+  lua_pushinteger(L, c.removed_near_person_total());
+  lua_setfield(L, -2, "removed_near_person_total");
+  lua_pushboolean(L, c.coasting());
+  lua_setfield(L, -2, "coasting");
+  lua_pushinteger(L, c.coasting_tracks());
+  lua_setfield(L, -2, "coasting_tracks");
+  lua_pushnumber(L, c.hidden_s());
+  lua_setfield(L, -2, "hidden_s");
   return 1;
 }
 
@@ -271,6 +298,7 @@ void open_perception_bindings(lua_State* L) {
   const luaL_Reg methods[] = {{"update", guarded<perc_update>},     {"obstacles", guarded<perc_obstacles>},
                               {"clusters", guarded<perc_clusters>}, {"cloud", guarded<perc_cloud>},
                               {"timings", guarded<perc_timings>},   {"stats", guarded<perc_stats>},
+                              {"filter_stats", guarded<perc_filter_stats>},
                               {nullptr, nullptr}};
   define_type(L, kPerception, methods, gc_box<PerceptionUd>);
 }

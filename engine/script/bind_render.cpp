@@ -98,6 +98,14 @@ constexpr Option kCameraOptions[] = {
     {"noise", Opt::Bool, "the structured-light depth noise model", 1},
     {"seed", Opt::Number, "noise seed, a whole number (default: the run's --seed)", 0, "", 0},
     {"images", Opt::String, "\"all\" (colour, depth and object ids) or \"depth\" (depth alone, faster)", 0, "all"},
+    {"faults", Opt::Table, "sensor faults {{kind, from, to, value}, ...} (see cam:fault)"},
+};
+
+constexpr Option kFaultOptions[] = {
+    {"kind", Opt::String, "dropout, frozen, latency, nan_burst or noise (required)"},
+    {"from", Opt::Number, "start time (s)", 0.0},
+    {"to", Opt::Number, "end time (s, required): active for from <= t < to"},
+    {"value", Opt::Number, "latency: delay (s, 0..1); nan_burst: fraction of pixels (0..1); noise: factor on sigma (1..100)"},
 };
 
 constexpr Option kScreenshotOptions[] = {
@@ -131,6 +139,25 @@ void read_camera(const Options& o, double fov_deg, render::Intrinsics& K, Pose& 
   }
 }
 
+// One fault table {kind, from = 0, to, value} at `index`; `fn` names it in messages.
+sensors::Fault read_fault(lua_State* L, int index, const std::string& fn) {
+  if (!lua_istable(L, index)) throw Error(fn + ": expected a table {kind, from, to, value}, got " + luaL_typename(L, index));
+  const Options o(L, index, fn, kFaultOptions);
+  if (!o.has("kind")) throw Error(fn + ": needs kind (dropout, frozen, latency, nan_burst or noise)");
+  sensors::Fault f;
+  f.kind = o.parse("kind", [](const std::string& k) { return sensors::parse_fault_kind(k); });
+  if (!o.has("to")) throw Error(fn + ": needs to, the end time (s)");
+  f.from_s = o.number("from");
+  f.to_s = o.number("to");
+  if (sensors::fault_has_value(f.kind)) {
+    if (!o.has("value"))
+      throw Error(fn + ": a " + sensors::fault_kind_name(f.kind) + " fault needs a value (" +
+                  sensors::fault_value_doc(f.kind) + ")");
+    f.value = o.number("value");
+  }
+  return f;
+}
+
 void push_frame(lua_State* L, render::Frame&& f, const render::Intrinsics& K, const Pose& X_WC) {
   void* mem = lua_newuserdatauv(L, sizeof(FrameBox), 0);
   FrameBox* b = new (mem) FrameBox();
@@ -156,6 +183,16 @@ int l_camera(lua_State* L) {
     throw Error("tg.camera: images must be \"all\" or \"depth\", got \"" + images + "\"");
   spec.images = images == "all" ? render::Images::All : render::Images::Depth;
   spec.seed = o.has("seed") ? static_cast<std::uint64_t>(o.number("seed")) : runtime_of(L).options().seed;
+  if (o.push("faults") != LUA_TNIL) {
+    const int list = lua_gettop(L);
+    const lua_Integer n = luaL_len(L, list);
+    for (lua_Integer i = 1; i <= n; ++i) {
+      lua_geti(L, list, i);
+      spec.faults.push_back(read_fault(L, -1, "tg.camera: faults[" + std::to_string(i) + "]"));
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
   void* mem = lua_newuserdatauv(L, sizeof(CameraBox), 0);
   CameraBox* c = new (mem) CameraBox();
   luaL_setmetatable(L, kCamera);
@@ -165,10 +202,15 @@ int l_camera(lua_State* L) {
 
 sensors::Camera& camera_arg(lua_State* L, int i) { return *static_cast<CameraBox*>(luaL_checkudata(L, i, kCamera))->camera; }
 
-// cam:capture(sim) -> Frame now (colour, depth with the noise model, object ids)
+// cam:capture(sim) -> Frame now (colour, depth with the noise model, object ids), as the camera's
+// faults deliver it (nil while none was delivered yet)
 int camera_capture(lua_State* L) {
   sensors::Camera& c = camera_arg(L, 1);
   rendering_twin(L, 2).capture(c);
+  if (c.frame_count() == 0) {
+    lua_pushnil(L);
+    return 1;
+  }
   render::Frame copy = c.frame();
   push_frame(L, std::move(copy), c.spec().K, c.last_pose());
   return 1;
@@ -199,6 +241,59 @@ int camera_frame_count(lua_State* L) {
 
 int camera_last_time(lua_State* L) {
   lua_pushnumber(L, camera_arg(L, 1).last_time());
+  return 1;
+}
+
+// cam:stamp() -> render time of the latest frame (-1 before the first); cam:fresh() -> whether
+// it carries a new image (false while a frozen fault resends the last one)
+int camera_stamp(lua_State* L) {
+  lua_pushnumber(L, camera_arg(L, 1).stamp());
+  return 1;
+}
+
+int camera_fresh(lua_State* L) {
+  lua_pushboolean(L, camera_arg(L, 1).fresh());
+  return 1;
+}
+
+// cam:fault{kind, from = 0, to, value}: one more fault for the camera's schedule
+int camera_fault(lua_State* L) {
+  sensors::Camera& c = camera_arg(L, 1);
+  c.add_fault(read_fault(L, 2, "cam:fault"));
+  return 0;
+}
+
+// cam:faults() -> {{kind, from, to, value}, ...}: the schedule (value only for the kinds that take one)
+int camera_faults(lua_State* L) {
+  const auto faults = camera_arg(L, 1).faults();
+  lua_createtable(L, static_cast<int>(faults.size()), 0);
+  for (std::size_t i = 0; i < faults.size(); ++i) {
+    const sensors::Fault& f = faults[i];
+    lua_createtable(L, 0, 4);
+    lua_pushstring(L, sensors::fault_kind_name(f.kind));
+    lua_setfield(L, -2, "kind");
+    lua_pushnumber(L, f.from_s);
+    lua_setfield(L, -2, "from");
+    lua_pushnumber(L, f.to_s);
+    lua_setfield(L, -2, "to");
+    if (sensors::fault_has_value(f.kind)) {
+      lua_pushnumber(L, f.value);
+      lua_setfield(L, -2, "value");
+    }
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  return 1;
+}
+
+// cam:fault_counts() -> {dropped, frozen, late, nan_pixels, noisy}
+int camera_fault_counts(lua_State* L) {
+  const sensors::FaultCounts& n = camera_arg(L, 1).fault_counts();
+  lua_createtable(L, 0, 5);
+  for (const auto& [name, v] : {std::pair<const char*, long long>{"dropped", n.dropped}, {"frozen", n.frozen}, {"late", n.late},
+                                {"nan_pixels", n.nan_pixels}, {"noisy", n.noisy}}) {
+    lua_pushinteger(L, v);
+    lua_setfield(L, -2, name);
+  }
   return 1;
 }
 
@@ -412,6 +507,9 @@ void open_render_bindings(lua_State* L) {
   const luaL_Reg cam[] = {{"capture", guarded<camera_capture>},         {"render", guarded<camera_render>},
                           {"frame", guarded<camera_frame>},             {"frame_count", guarded<camera_frame_count>},
                           {"last_time", guarded<camera_last_time>},     {"pose", guarded<camera_pose_l>},
+                          {"stamp", guarded<camera_stamp>},             {"fresh", guarded<camera_fresh>},
+                          {"fault", guarded<camera_fault>},             {"faults", guarded<camera_faults>},
+                          {"fault_counts", guarded<camera_fault_counts>},
                           {nullptr, nullptr}};
   const luaL_Reg frame[] = {{"save_color", guarded<frame_save_color>}, {"save_depth", guarded<frame_save_depth>},
                             {"save_info", guarded<frame_save_info>},   {"depth", guarded<frame_depth>},

@@ -174,6 +174,12 @@ int l_tuning(lua_State* L) {
   return 1;
 }
 
+// tg.campaign() -> true under twinguard campaign (the scene then draws random intrusions)
+int l_campaign(lua_State* L) {
+  lua_pushboolean(L, runtime_of(L).options().campaign);
+  return 1;
+}
+
 void push_result(lua_State* L, const EpisodeResult& r) {
   lua_createtable(L, 0, static_cast<int>(r.values.size() + r.groups.size() + 2));
   for (const auto& [k, v] : r.values) {
@@ -201,6 +207,7 @@ void push_result(lua_State* L, const EpisodeResult& r) {
 constexpr Option kEvaluateOptions[] = {
     {"threads", Opt::Integer, "worker threads, each with its own Lua state", 1, "", 1, 256},
     {"timeout", Opt::Number, "wall-clock seconds an episode may take (then it scores 0)", 60, "", 1e-3},
+    {"seeds", Opt::Table, "one seed per individual: that episode runs as under --seed SEED", 0},
 };
 
 // tg.evaluate(individuals, {threads = 1, timeout = 60}) -> results, in order. Each individual
@@ -223,13 +230,29 @@ int l_evaluate(lua_State* L) {
     std::vector<std::pair<std::string, double>> p;
     lua_pushnil(L);
     while (lua_next(L, -2)) {
-      if (lua_type(L, -2) != LUA_TSTRING || lua_type(L, -1) != LUA_TNUMBER)
-        throw Error("tg.evaluate: individual " + std::to_string(i) + ": entries must be name = number");
-      p.emplace_back(lua_tostring(L, -2), lua_tonumber(L, -1));
+      if (lua_type(L, -2) != LUA_TSTRING || (lua_type(L, -1) != LUA_TNUMBER && lua_type(L, -1) != LUA_TBOOLEAN))
+        throw Error("tg.evaluate: individual " + std::to_string(i) + ": entries must be name = number (or boolean)");
+      p.emplace_back(lua_tostring(L, -2), lua_isboolean(L, -1) ? (lua_toboolean(L, -1) ? 1.0 : 0.0) : lua_tonumber(L, -1));
       lua_pop(L, 1);
     }
     std::sort(p.begin(), p.end());
     jobs.push_back(std::move(p));
+    lua_pop(L, 1);
+  }
+  std::vector<std::optional<std::uint64_t>> seeds(jobs.size());
+  if (o.has("seeds")) {
+    lua_getfield(L, 2, "seeds");
+    if (static_cast<std::size_t>(luaL_len(L, -1)) != jobs.size())
+      throw Error("tg.evaluate: seeds must have one entry per individual (" + std::to_string(jobs.size()) + "), got " +
+                  std::to_string(luaL_len(L, -1)));
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      lua_geti(L, -1, static_cast<lua_Integer>(i + 1));
+      int ok = 0;
+      const lua_Integer v = lua_tointegerx(L, -1, &ok);
+      if (!ok || v < 0) throw Error("tg.evaluate: seeds[" + std::to_string(i + 1) + "] must be a whole number >= 0");
+      seeds[i] = static_cast<std::uint64_t>(v);
+      lua_pop(L, 1);
+    }
     lua_pop(L, 1);
   }
   // Worker runtimes, made once per run and reused: each loads the scene against the shared Model.
@@ -251,7 +274,7 @@ int l_evaluate(lua_State* L) {
       results[i].values.emplace_back("interrupted", 1.0);
       return;
     }
-    results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(jobs[i], timeout);
+    results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(jobs[i], timeout, seeds[i]);
   });
   lua_createtable(L, static_cast<int>(results.size()), 0);
   for (std::size_t i = 0; i < results.size(); ++i) {
@@ -267,6 +290,7 @@ void open_tuning_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"step_response", guarded<l_step_response>}, {"rms", guarded<l_rms>},
                           {"fitness", guarded<l_fitness>},             {"episode", guarded<l_episode>},
                           {"tuning", guarded<l_tuning>},               {"evaluate", guarded<l_evaluate>},
+                          {"campaign", guarded<l_campaign>},
                           {"trace_episode", guarded<l_trace_episode>}, {"interrupted", guarded<l_interrupted>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);

@@ -149,8 +149,16 @@ std::shared_ptr<const world::Model> Runtime::compiled_model() const { return imp
 
 bool Runtime::has_episode() const { return impl_->episode_ref != LUA_NOREF; }
 
-EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s) {
+EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s,
+                                   std::optional<std::uint64_t> seed) {
   EpisodeResult out;
+  // The episode's seed, for its duration (this runtime runs one episode at a time).
+  struct SeedScope {
+    RunOptions& o;
+    std::uint64_t saved;
+    ~SeedScope() { o.seed = saved; }
+  } seed_scope{options_, options_.seed};
+  if (seed) options_.seed = *seed;
   const double start = now_seconds();
   auto fail = [&](const std::string& why) {
     out = {};
@@ -163,6 +171,10 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   for (const auto& [name, v] : params) {
     const ResolvedParam* r = params_.find(name);
     if (!r) return fail("unknown parameter '" + name + "'");
+    if (r->decl.type == ParamType::Boolean) {
+      if (v != 0.0 && v != 1.0) return fail("parameter '" + name + "' is a boolean: true or false");
+      continue;
+    }
     if (r->decl.type != ParamType::Number && r->decl.type != ParamType::Integer)
       return fail("parameter '" + name + "' is not numeric");
     if (!std::isfinite(v) || (r->decl.min && v < *r->decl.min) || (r->decl.max && v > *r->decl.max))
@@ -173,7 +185,10 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   lua_rawgeti(L_, LUA_REGISTRYINDEX, impl_->episode_ref);
   push_param_values(L_, params_);
   for (const auto& [name, v] : params) {
-    lua_pushnumber(L_, v);
+    if (params_.find(name)->decl.type == ParamType::Boolean)
+      lua_pushboolean(L_, v != 0.0);
+    else
+      lua_pushnumber(L_, v);
     lua_setfield(L_, -2, name.c_str());
   }
   // Every episode starts from the same random state: results do not depend on the worker.

@@ -3,6 +3,7 @@
 // and writes what it recorded. One Runtime per run; it owns its lua_State.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <variant>
@@ -42,6 +43,8 @@ struct RunOptions {
   std::string video_path;  // --video: a video of the simulations as they step
   // Tuning: tg.tuning() is true, and the scene only builds its model and registers tg.episode.
   bool tuning = false;
+  // twinguard campaign: tg.campaign() is true (with tuning), in the workers too.
+  bool campaign = false;
   // A tuning worker: scene-building calls are skipped and tg.compile() returns this model.
   std::shared_ptr<const world::Model> worker_model;
 };
@@ -95,7 +98,10 @@ class Runtime {
   // Tuning: the model the scene compiled, and one episode with these parameter values.
   std::shared_ptr<const world::Model> compiled_model() const;
   bool has_episode() const;
-  EpisodeResult run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s);
+  // Boolean parameters take 0 or 1. With `seed`, the episode runs as under --seed SEED (tg.seed(),
+  // math.random, the cameras' default noise seed); the run's own seed is restored after it.
+  EpisodeResult run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s,
+                            std::optional<std::uint64_t> seed = std::nullopt);
 
   const ParamSet& params() const { return params_; }
   const Trace& trace() const { return trace_; }

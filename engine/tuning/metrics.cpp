@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "twin/watchdog.h"
 
 namespace tg::tuning {
 
@@ -152,6 +153,11 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
   if (spec_.human_every < 0) throw Error("metrics: human_every must be >= 0");
   if (spec_.window_steps < 0) throw Error("metrics: window must be >= 0 steps");
   if (!(spec_.warmup_s >= 0.0)) throw Error("metrics: warmup must be >= 0");
+  J_.setZero(6, model_->dof());
+  speed_steps_ = std::max(1LL, std::llround(0.1 / model_->settings.dt()));
+  last_pelvis_.assign(model_->humans.size(), Vec3::Zero());
+  last_present_.assign(model_->humans.size(), false);
+  peak_speed_.assign(model_->humans.size(), 0.0);
   stage_last_total_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
   stage_last_count_.assign(static_cast<std::size_t>(Stage::Count), 0.0);
   // Every column now, in row order: sampling then only appends.
@@ -161,6 +167,15 @@ AvoidanceMetrics::AvoidanceMetrics(std::shared_ptr<const world::Model> model, st
   for (int k : avoid_tasks_) trace_.column("weight_" + c.task_name(k));
   trace_.column("avoiding");
   trace_.column("obstacles");
+  if (const control::SpeedSeparationMonitor* m = channel_->safety()) {
+    safety_col_ = static_cast<int>(trace_.names.size());
+    safety_robots_ = m->robot_count();
+    for (int r = 0; r < m->robot_count(); ++r) {
+      const std::string& n = m->robot(r).name;
+      for (const char* what : {"ssm_protective_distance_", "ssm_separation_", "ssm_scale_", "ssm_state_"})
+        trace_.column(what + n);
+    }
+  }
   stages_.column("t");
   for (const auto& name : kStageNames) stages_.column(std::string(name));
 }
@@ -208,6 +223,15 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     }
   }
 
+  if (unit) {
+    if (const twin::Watchdog* w = data.watchdog(*unit)) {
+      if (w->health() != control::PerceptionHealth::Fresh) stale_s_ += dt;
+      if (w->health() == control::PerceptionHealth::Lost) lost_s_ += dt;
+    }
+    hidden_s_ = unit->chain().hidden_s();
+    removed_near_person_ = unit->chain().removed_near_person_total();
+  }
+
   bool active = false;
   for (int k : avoid_tasks_) active = active || c.report(k).weight > 0.0;
   if (active && !avoid_.active()) entry_until_ = s.steps() + spec_.window_steps;
@@ -224,6 +248,14 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   }
   const double d_perc = perceived_distance();
   min_perceived_ = std::min(min_perceived_, d_perc);
+  if (safety_col_ >= 0) {
+    const control::SpeedSeparationMonitor* m = channel_->safety();
+    for (int r = 0; r < safety_robots_; ++r) {
+      const control::SsmStatus& st = m->status(r);
+      if (st.scale > 0.0 && st.robot_speed > 0.0 && st.separation < kInf)
+        safety_margin_min_ = std::min(safety_margin_min_, st.separation - st.terms.S_p);
+    }
+  }
   limits_.add(*model_, s.q(), s.qd());
 
   // The flange's acceleration from its last three positions, every step.
@@ -247,9 +279,47 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     const world::HumanDistance near = world::nearest_human(proximity_, s);
     if (human_due && near.distance < min_true_) {
       min_true_ = near.distance;
+      min_true_at_ = t;
       min_true_link_ = near.link >= 0 ? model_->tree.link(near.link).name : "";
     }
+    if (human_due) {
+      const bool touching = near.distance <= 0.0 && near.link >= 0;
+      if (touching) {
+        // The speed of the link's material point at the contact.
+        model::point_jacobian(model_->tree, s.kinematics(), near.link, near.link_point, J_);
+        const double v = (J_.topRows<3>() * s.qd()).norm();
+        contact_speed_max_ = std::max(contact_speed_max_, v);
+        const double every = static_cast<double>(spec_.human_every) * dt;
+        contact_s_ += every;
+        if (!in_contact_) {
+          ++contacts_;
+          contact_moving_ = false;
+          if (std::isnan(first_contact_at_)) first_contact_at_ = t;
+        }
+        if (v > kMovingContactSpeed && !contact_moving_) {
+          contact_moving_ = true;
+          ++moving_contacts_;
+          if (std::isnan(first_moving_contact_at_)) first_moving_contact_at_ = t;
+        }
+      } else if (in_contact_ && !contact_moving_) {
+        ++stopped_contacts_;
+      }
+      in_contact_ = touching;
+    }
     d_true = finite_or_nan(near.distance);
+  }
+  // Walking speed of each person.
+  if (spec_.human_every > 0 && s.steps() % speed_steps_ == 0) {
+    for (int h = 0; h < s.human_count() && h < static_cast<int>(peak_speed_.size()); ++h) {
+      const world::HumanPose& hp = s.human_pose(h);
+      const std::size_t k = static_cast<std::size_t>(h);
+      Vec3 p = hp.p_W[world::Pelvis];
+      p.z() = 0.0;
+      if (hp.present && last_present_[k])
+        peak_speed_[k] = std::max(peak_speed_[k], (p - last_pelvis_[k]).norm() / (static_cast<double>(speed_steps_) * dt));
+      last_pelvis_[k] = p;
+      last_present_[k] = hp.present;
+    }
   }
   if (!row_due) return;
   const control::Vec6& err = c.report(track_).error;
@@ -260,6 +330,16 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   for (int task : avoid_tasks_) trace_.columns[k++].push_back(c.report(task).weight);
   trace_.columns[k++].push_back(active ? 1.0 : 0.0);
   trace_.columns[k++].push_back(static_cast<double>(data.controller() == channel_.get() ? data.obstacles().size() : 0));
+  if (safety_col_ >= 0) {
+    const control::SpeedSeparationMonitor* m = channel_->safety();
+    for (int r = 0; r < safety_robots_; ++r) {
+      const control::SsmStatus& st = m->status(r);
+      trace_.columns[k++].push_back(finite_or_nan(st.terms.S_p));
+      trace_.columns[k++].push_back(finite_or_nan(st.separation));
+      trace_.columns[k++].push_back(st.scale);
+      trace_.columns[k++].push_back(static_cast<double>(static_cast<int>(st.state)));
+    }
+  }
   avoiding_.push_back(active);
   calm_.push_back(!active && !(d_true < spec_.calm_radius) && (spec_.warmup_s <= 0.0 || t > spec_.warmup_s));
 }
@@ -278,7 +358,39 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
       perception_margin(col("true_distance"), col("perceived_distance"), spec_.trace_every * model_->settings.dt());
   num("min_true_distance_m", min_true_);
   f.push_back({"min_true_distance_link", 0.0, min_true_link_, Figure::Kind::Text});
+  num("min_true_distance_at_s", min_true_at_);
   num("min_perceived_distance_m", min_perceived_);
+  // Contacts: an episode still in contact at the end counts as it was when the run ended.
+  const int stopped = stopped_contacts_ + (in_contact_ && !contact_moving_ ? 1 : 0);
+  num("contacts", contacts_);
+  num("contacts_while_moving", moving_contacts_);
+  num("contacts_while_stopped", stopped);
+  num("contact_time_s", contact_s_);
+  num("contact_speed_max_mps", contact_speed_max_);
+  num("first_contact_at_s", first_contact_at_);
+  num("first_moving_contact_at_s", first_moving_contact_at_);
+  double peak = 0.0;
+  for (double v : peak_speed_) peak = std::max(peak, v);
+  num("human_peak_speed_mps", peak);
+  // The safety layer: the longest any arm was scaled and stopped, the stops of all of them, and
+  // the smallest perceived separation minus S_p while an arm moved (negative: below S_p).
+  double scaled = 0.0, stopped_s = 0.0, stops = 0.0;
+  if (const control::SpeedSeparationMonitor* m = safety_col_ >= 0 ? channel_->safety() : nullptr)
+    for (int r = 0; r < safety_robots_; ++r) {
+      scaled = std::max(scaled, m->status(r).time_scaled_s);
+      stopped_s = std::max(stopped_s, m->status(r).time_stopped_s);
+      stops += static_cast<double>(m->status(r).stops);
+    }
+  flag("safety_monitor", safety_col_ >= 0);
+  num("time_scaled_s", scaled);
+  num("time_stopped_s", stopped_s);
+  num("protective_stops", stops);
+  num("safety_margin_min_m", safety_margin_min_);
+  num("stale_s", stale_s_);
+  num("lost_s", lost_s_);
+  num("hidden_by_filter_s", hidden_s_);
+  num("filtered_near_person_points", static_cast<double>(removed_near_person_));
+  num("first_human_peak_speed_mps", peak_speed_.empty() ? 0.0 : peak_speed_[0]);
   num("tracking_rms_outside_m", track_out_.value());
   num("tracking_rms_avoiding_m", track_in_.value());
   num("follow_rms_outside_m", follow_out_.value());

@@ -90,6 +90,10 @@ PerceptionMargin perception_margin(std::span<const double> d_true, std::span<con
                                    double near = 1.0, double blind_radius = 0.5, double blind_margin = 0.3,
                                    double tolerance = 0.03);
 
+// The speed above which a link point in contact with a person counts as moving (ISO/TS 15066
+// counts a contact with a moving robot as a failure; a stopped one is reported apart).
+inline constexpr double kMovingContactSpeed = 0.01;  // m/s
+
 // What the avoidance recorder samples, and how often.
 struct AvoidanceMetricsSpec {
   std::string track_task;               // the leading pose task (tracking error)
@@ -154,7 +158,29 @@ class AvoidanceMetrics : public twin::Recorder {
   Rms track_out_, track_in_, follow_out_, follow_in_;
   JointLimits limits_;
   double min_true_ = std::numeric_limits<double>::infinity(), min_perceived_ = std::numeric_limits<double>::infinity();
+  double min_true_at_ = std::numeric_limits<double>::quiet_NaN();
   std::string min_true_link_;
+  // Contacts (true distance <= 0 at a sample), as ISO/TS 15066 counts them: an episode of
+  // contact is one while the robot moves when, at any of its samples, the link point at the
+  // contact moves faster than kMovingContactSpeed; otherwise it is a contact with a stopped robot.
+  Mat6X J_;
+  bool in_contact_ = false, contact_moving_ = false;
+  int contacts_ = 0, moving_contacts_ = 0, stopped_contacts_ = 0;
+  double contact_s_ = 0.0, contact_speed_max_ = 0.0, first_contact_at_ = std::numeric_limits<double>::quiet_NaN();
+  double first_moving_contact_at_ = std::numeric_limits<double>::quiet_NaN();
+  // The safety layer (when the channel has one): per robot, trace columns from safety_col_ on,
+  // and the smallest margin separation - S_p while that robot moved.
+  int safety_col_ = -1, safety_robots_ = 0;
+  double safety_margin_min_ = std::numeric_limits<double>::infinity();
+  // The perception's watchdog (time not Fresh, time Lost) and the self-filter's accounting
+  // (time a tracked person coasted hidden by it, points it removed beside a tracked person).
+  double stale_s_ = 0.0, lost_s_ = 0.0, hidden_s_ = 0.0;
+  long long removed_near_person_ = 0;
+  // People's walking speed: their pelvis's horizontal displacement over speed_steps_ steps.
+  long long speed_steps_ = 100;
+  std::vector<Vec3> last_pelvis_;
+  std::vector<bool> last_present_;
+  std::vector<double> peak_speed_;
   // Per step: the flange's last positions and its acceleration peaks.
   Vec3 p1_ = Vec3::Zero(), p2_ = Vec3::Zero();
   long long samples_ = 0, entry_until_ = -1, exit_until_ = -1;

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "twin/watchdog.h"
 
 namespace tg::twin {
 
@@ -76,10 +77,11 @@ void ControlChannel::measure(world::State& s, std::span<const geometry::Volume> 
   // The distance query's normal points from the obstacle's side to the link's; the avoidance
   // task wants the direction away from the obstacle.
   for (const auto& d : distances_)
-    if (d.obstacle >= 0) inputs_.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal});
+    if (d.obstacle >= 0)
+      inputs_.push_back({d.link, d.result.distance, d.result.point_a, d.result.point_b, -d.result.normal, d.obstacle});
 }
 
-const VecX& ControlChannel::control(world::State& s, int delay) {
+const VecX& ControlChannel::control(world::State& s, int delay, const SafetyInputs& safety) {
   if (&s.model() != model_.get()) throw Error("controller: the simulation belongs to another model");
   if (delay < 0 || delay > 10000) throw Error("controller: delay must be between 0 and 10000 cycles");
   const std::vector<control::AvoidInput>* used = &inputs_;
@@ -97,8 +99,26 @@ const VecX& ControlChannel::control(world::State& s, int delay) {
     ScopedStage stage(s.timings(), Stage::Control);
     u_ = controller_.update(s.time(), s.q(), s.kinematics(), *used);
   }
+  if (safety_) {
+    ScopedStage stage(s.timings(), Stage::Safety);
+    safety_->apply(s.time(), model_->settings.dt(), model_->tree, s.kinematics(), *used, safety.obstacle_speeds, safety.health,
+                   safety.extra_latency_s, u_);
+  }
   s.command(u_);
   return u_;
+}
+
+void ControlChannel::set_safety(std::optional<control::SsmParams> params) {
+  if (!params) {
+    safety_.reset();
+    return;
+  }
+  std::vector<control::SsmRobot> robots;
+  for (std::size_t r = 0; r < model_->robots.size(); ++r) {
+    const world::RobotInstance& R = model_->robots[r];
+    robots.push_back({R.name, R.q_offset, R.robot.dof(), world::moving_links(*model_, static_cast<int>(r))});
+  }
+  safety_ = std::make_unique<control::SpeedSeparationMonitor>(*params, std::move(robots), model_->dof());
 }
 
 void validate(const ControlSetup& setup) {
@@ -112,7 +132,15 @@ void validate(const ControlSetup& setup) {
 Twin::Twin(std::shared_ptr<const world::Model> model)
     : model_(std::move(model)), state_(std::make_shared<world::State>(model_)), robot_(model_) {}
 
+Twin::~Twin() = default;
+
 void Twin::set_device(std::shared_ptr<RenderDevice> device) { device_ = std::move(device); }
+
+const Watchdog* Twin::watchdog(const PerceptionUnit& unit) const {
+  for (std::size_t i = 0; i < perception_.size(); ++i)
+    if (perception_[i].get() == &unit) return watchdogs_[i].get();
+  return nullptr;
+}
 
 bool Twin::has_camera(const sensors::Camera& camera) const {
   for (const auto& c : cameras_)
@@ -155,9 +183,13 @@ bool Twin::sense(bool all) {
 
 void Twin::sense_and_perceive(bool all) {
   if (!cameras_.empty()) sense(all);
-  // A perception unit runs on the frame set that completes its cameras.
-  for (auto& u : perception_)
-    if (u->fresh()) perceive(*u);
+  // A perception unit runs on the frame set that completes its cameras; its watchdog then
+  // judges how old and how usable the data is.
+  for (std::size_t i = 0; i < perception_.size(); ++i) {
+    PerceptionUnit& u = *perception_[i];
+    if (u.fresh()) perceive(u);
+    watchdogs_[i]->update(state_->time(), u);
+  }
 }
 
 std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_ptr<sensors::Camera>> cameras,
@@ -197,6 +229,7 @@ std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_
   // Those frames are older than the chain: it starts with the next frame set.
   for (std::size_t i = 0; i < unit->cameras_.size(); ++i) unit->seen_[i] = unit->cameras_[i]->frame_count();
   perception_.push_back(unit);
+  watchdogs_.push_back(std::make_unique<Watchdog>(*unit));
   return unit;
 }
 
@@ -234,7 +267,10 @@ void Twin::attach_controller(std::shared_ptr<ControlChannel> channel, const Cont
   if (channel && &channel->model() != model_.get()) throw Error("controller: the simulation belongs to another model");
   if (setup.perception && std::find(perception_.begin(), perception_.end(), setup.perception) == perception_.end())
     throw Error("controller: that perception belongs to another simulation");
-  if (channel && channel != channel_) channel->reset_delay();
+  if (channel && channel != channel_) {
+    channel->reset_delay();
+    channel->reset_safety();
+  }
   channel_ = std::move(channel);
   control_ = setup;
 }
@@ -270,7 +306,15 @@ bool step(const world::Model& model, Twin& d, StepHooks* hooks) {
   // distance, control
   if (d.channel_) {
     d.channel_->measure(s, d.obstacles());
-    d.channel_->control(s, d.control_.delay);
+    if (d.control_.source == ControlSetup::Source::Perceived) {
+      // The safety stage takes the perception's own view of itself.
+      const PerceptionUnit& u = *d.control_.perception;
+      const Watchdog* w = d.watchdog(u);
+      d.safety_inputs_.obstacle_speeds = u.chain().obstacle_speeds();
+      d.safety_inputs_.health = w ? w->health() : control::PerceptionHealth::Fresh;
+      d.safety_inputs_.extra_latency_s = w ? w->extra_latency_s() : 0.0;
+    }
+    d.channel_->control(s, d.control_.delay, d.safety_inputs_);
   }
   // record
   if (!d.recorders_.empty()) {

@@ -9,6 +9,8 @@
 //   volumes   clusters -> tracked KCCD volumes (Algorithm 1)
 //   distance  robot link volumes vs the obstacles -> avoidance inputs
 //   control   tasks, stacked weighted Jacobians, damped pinv -> u
+//   safety    speed and separation monitoring (ISO/TS 15066 S_p) of an attached monitor:
+//             u scaled per robot, or a protective stop (control/ssm.h)
 //   record    the cycle sampled for metrics (state at t, command u), by an observer
 //   script    the scene's own reaction (a Lua callback), timed on its own
 //   act       u to the joints, one physics step: t -> t + dt
@@ -17,11 +19,14 @@
 // Everything attached is this simulation's configuration, set up before it steps; the world
 // Model is what simulations share (threads, GA). Buffers are reused step after step.
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "control/controller.h"
+#include "control/health.h"
+#include "control/ssm.h"
 #include "perception/pipeline.h"
 #include "render/gl_context.h"
 #include "render/renderer.h"
@@ -82,6 +87,16 @@ class PerceptionUnit {
   long long updates_ = 0;
 };
 
+// What the safety stage is told each cycle besides the distances: the measured speed of each
+// obstacle (indexed as the distance stage's obstacles; empty or NaN: unknown), the perception's
+// health and a latency beyond the monitor's reaction time (a late sensor). The span is not
+// owned: whoever sets it keeps the speeds alive while the simulation steps.
+struct SafetyInputs {
+  std::span<const double> obstacle_speeds;
+  control::PerceptionHealth health = control::PerceptionHealth::Fresh;
+  double extra_latency_s = 0.0;
+};
+
 // The distance stage of one controller and its inputs: the nearest obstacle of every link
 // volume as the avoidance tasks take it, optionally `delay` cycles late (a sensor pipeline's
 // latency). Buffers and the delay ring are reused cycle after cycle; it drives one simulation at
@@ -96,12 +111,23 @@ class ControlChannel {
   // Distances from the state's links to the obstacles (an empty set clears the inputs), timed
   // as the distance stage.
   void measure(world::State& s, std::span<const geometry::Volume> obstacles);
-  // One control cycle on the inputs of `delay` cycles ago (0: this cycle's); commands the state.
-  const VecX& control(world::State& s, int delay = 0);
+  // One control cycle on the inputs of `delay` cycles ago (0: this cycle's), then the safety
+  // monitor (when set, timed as the safety stage) on the same inputs; commands the state.
+  const VecX& control(world::State& s, int delay = 0, const SafetyInputs& safety = {});
   const std::vector<control::AvoidInput>& inputs() const { return inputs_; }
   // Forgets the delayed inputs (a new simulation starts without a past).
   void reset_delay() { ring_.clear(); }
   const VecX& u() const { return u_; }
+
+  // The speed and separation monitor after the controller (nullopt: none), made for this
+  // model's robots and their moving links; tg::Error for invalid parameters.
+  void set_safety(std::optional<control::SsmParams> params);
+  const control::SpeedSeparationMonitor* safety() const { return safety_.get(); }
+  control::SpeedSeparationMonitor* safety() { return safety_.get(); }
+  // A new episode for the monitor (every robot free, counters at 0).
+  void reset_safety() {
+    if (safety_) safety_->reset();
+  }
 
  private:
   std::shared_ptr<const world::Model> model_;
@@ -112,6 +138,7 @@ class ControlChannel {
   std::vector<std::vector<control::AvoidInput>> ring_;
   std::size_t ring_head_ = 0;
   VecX u_;
+  std::unique_ptr<control::SpeedSeparationMonitor> safety_;
 };
 
 // Where an attached controller's obstacles come from each cycle.
@@ -173,6 +200,7 @@ const Pose& default_view_pose();
 Pose look_at(const Vec3& eye, const Vec3& target);
 
 class Twin;
+class Watchdog;  // twin/watchdog.h
 
 // The record stage: an observer of each cycle after control and before act (the state at t and
 // the command chosen for it), e.g. the metrics of engine/tuning.
@@ -193,6 +221,7 @@ struct StepHooks {
 class Twin {
  public:
   explicit Twin(std::shared_ptr<const world::Model> model);
+  ~Twin();
 
   const world::Model& model() const { return *model_; }
   const std::shared_ptr<const world::Model>& model_ptr() const { return model_; }
@@ -222,6 +251,10 @@ class Twin {
                                                     const PerceptionSetup& setup);
   // The chain now on the cameras' latest frames (both stages, timed).
   void perceive(PerceptionUnit& unit);
+  // The watchdog of an attached perception unit (updated every step after the perceive stage;
+  // its verdict, the tracked obstacles' speeds and the extra latency feed the safety stage of a
+  // controller that takes its obstacles from that unit), or nullptr for another unit.
+  const Watchdog* watchdog(const PerceptionUnit& unit) const;
 
   // --- distance, control
   void attach_controller(std::shared_ptr<ControlChannel> channel, const ControlSetup& setup);
@@ -234,6 +267,10 @@ class Twin {
   // The obstacles the controller sees this cycle, and the perception they come from (or null).
   std::span<const geometry::Volume> obstacles() const;
   const PerceptionUnit* perception_source() const { return control_.perception.get(); }
+  // What the step's safety stage is told besides the distances (the default: no speeds, Fresh,
+  // no extra latency); the speeds' storage must outlive the steps.
+  void set_safety_inputs(const SafetyInputs& inputs) { safety_inputs_ = inputs; }
+  const SafetyInputs& safety_inputs() const { return safety_inputs_; }
 
   // --- record
   void attach_recorder(std::shared_ptr<Recorder> recorder);
@@ -255,8 +292,10 @@ class Twin {
   std::vector<sensors::Camera*> due_;  // scratch of a frame set
   std::vector<Pose> due_poses_;
   std::vector<std::shared_ptr<PerceptionUnit>> perception_;
+  std::vector<std::unique_ptr<Watchdog>> watchdogs_;  // one per perception unit
   std::shared_ptr<ControlChannel> channel_;
   ControlSetup control_;
+  SafetyInputs safety_inputs_;
   std::vector<geometry::Volume> known_;
   std::vector<std::shared_ptr<Recorder>> recorders_;
   std::shared_ptr<ViewRecorder> view_;

@@ -82,6 +82,15 @@ HumanMotion::HumanMotion(const HumanSpec& spec) : spec_(spec) {
   initial_.present = spec.present;
 }
 
+void HumanMotion::place(const Vec3& xy, double heading) {
+  check_finite(xy, "place");
+  if (!std::isfinite(heading)) throw Error("place: the heading must be finite");
+  if (!actions_.empty()) throw Error("place: only before the human's first action (its timeline already has " +
+                                     std::to_string(actions_.size()) + ")");
+  initial_.xy = xy.head<2>();
+  initial_.yaw = heading;
+}
+
 double HumanMotion::end_time() const { return actions_.empty() ? 0.0 : actions_.back().t1; }
 
 double HumanMotion::begin(double now) const { return std::max(now, end_time()); }

@@ -79,6 +79,9 @@ class HumanMotion {
   double stand(double now, double duration);
   double leave(double now, const Vec3& target, double speed);  // walk there, then be gone
   double play(double now, std::shared_ptr<const model::BvhClip> clip, const BvhPlacement& placement);
+  // Where the human is before its first action (floor xy, heading in rad); tg::Error once it
+  // has actions.
+  void place(const Vec3& xy, double heading);
   // Drops the actions not yet finished; the human holds the pose it has at `now`.
   void stop(double now);
 

@@ -13,6 +13,7 @@
 #include "tuning/metrics.h"
 #include "twin/coexistence_cell.h"
 #include "twin/twin.h"
+#include "twin/watchdog.h"
 #include "world/state.h"
 
 extern "C" void* __libc_malloc(std::size_t);
@@ -85,6 +86,39 @@ TEST(NoAlloc, TwinStepWithDistancesControlRecordAndKinematicAct) {
   EXPECT_EQ(t.twin.state().timings()[static_cast<std::size_t>(Stage::Record)].count, 510);
 }
 
+// The speed and separation monitor after the controller: apply() on distances to a near box,
+// with measured speeds and every health, and the twin's step with its safety stage.
+TEST(NoAlloc, SpeedSeparationMonitorApplyAndTheSafetyStage) {
+  ControlledTwin t;
+  control::SsmParams p;
+  p.joint_decel.assign(14, 4.0);
+  t.channel->set_safety(p);
+  control::SpeedSeparationMonitor& m = *t.channel->safety();
+  const double speeds[] = {1.2};
+  t.twin.set_safety_inputs({speeds, control::PerceptionHealth::Fresh, 0.02});
+  t.twin.begin_episode(1000);
+  for (int i = 0; i < 10; ++i) twin::step(*t.model, t.twin);
+  world::State& s = t.twin.state();
+  t.channel->measure(s, t.twin.obstacles());
+  VecX u = VecX::Constant(14, 0.3);
+  const control::PerceptionHealth healths[] = {control::PerceptionHealth::Fresh, control::PerceptionHealth::Stale,
+                                               control::PerceptionHealth::Lost};
+  const long n = count([&] {
+    for (int i = 0; i < 1500; ++i) {
+      u.setConstant(0.3);
+      m.apply(0.001 * i, 0.001, t.model->tree, s.kinematics(), t.channel->inputs(), speeds, healths[i / 500], 0.0, u);
+    }
+  });
+  EXPECT_EQ(n, 0) << "allocations in 1500 cycles of the monitor";
+  EXPECT_GT(m.status(0).stops, 0);
+  EXPECT_GE(m.status(0).obstacle, 0);
+  const long steps = count([&] {
+    for (int i = 0; i < 500; ++i) twin::step(*t.model, t.twin);
+  });
+  EXPECT_EQ(steps, 0) << "allocations in 500 steps of the twin with its safety stage";
+  EXPECT_EQ(s.timings()[static_cast<std::size_t>(Stage::Safety)].count, 510);
+}
+
 // The perceive stage (background, cloud, self-filter, clustering) on the coexistence cell's three
 // cameras once the worker is in view: the chain reuses its buffers frame after frame. (The volumes
 // stage, Algorithm 1 and the tracker, still allocates its hulls and candidate lists.)
@@ -132,6 +166,50 @@ TEST(NoAlloc, SenseStageOnTheCpuDepthPath) {
   });
   EXPECT_EQ(n, 0) << "allocations in 20 frame sets";
   EXPECT_GT(e.cameras[0]->frame_count(), 20);
+}
+
+// Camera faults on the sense stage (CPU depth path) and the perception watchdog after every
+// step: the latency ring, the NaN blocks, the noise fault's own cache and the watchdog's state
+// are sized before the frame loop. Warm-up and counted steps each see every kind of fault.
+TEST(NoAlloc, SenseStageWithCameraFaultsAndTheWatchdog) {
+  std::string why;
+  auto device = twin::RenderDevice::create(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  device->renderer().set_depth_backend(render::DepthBackend::Cpu);
+  const auto model = test::dual_arm_model(world::SimMode::Kinematic);
+  twin::Twin t(model);
+  t.set_device(device);
+  t.state().set_q(test::home_q());
+  std::vector<std::shared_ptr<sensors::Camera>> cams = {test::cell_camera(Vec3(2.2, 0.0, 1.8), 1),
+                                                        test::cell_camera(Vec3(1.1, 1.9, 1.9), 2),
+                                                        test::cell_camera(Vec3(1.1, -1.9, 1.9), 3)};
+  using sensors::FaultKind;
+  for (double t0 : {0.0, 0.5, 1.0}) {
+    cams[0]->add_fault({FaultKind::Latency, t0 + 0.05, t0 + 0.45, 0.15});
+    cams[1]->add_fault({FaultKind::NanBurst, t0 + 0.05, t0 + 0.2, 0.3});
+    cams[1]->add_fault({FaultKind::Noise, t0 + 0.25, t0 + 0.4, 4.0});
+    cams[2]->add_fault({FaultKind::Dropout, t0 + 0.1, t0 + 0.2, 0.0});
+    cams[2]->add_fault({FaultKind::Frozen, t0 + 0.3, t0 + 0.4, 0.0});
+  }
+  for (const auto& c : cams) t.attach_camera(c);
+  twin::PerceptionUnit unit(cams, twin::PerceptionSetup{});  // not attached: the watchdog reads its cameras
+  twin::Watchdog wd(unit);
+  auto run = [&](int steps) {
+    for (int i = 0; i < steps; ++i) {
+      twin::step(*model, t);
+      wd.update(t.state().time(), unit);
+    }
+  };
+  run(500);
+  const sensors::FaultCounts before = cams[2]->fault_counts();
+  const long n = count([&] { run(1000); });
+  EXPECT_EQ(n, 0) << "allocations in 1000 steps with faulty cameras";
+  EXPECT_GT(cams[0]->fault_counts().late, 0);
+  EXPECT_GT(cams[1]->fault_counts().nan_pixels, 0);
+  EXPECT_GT(cams[1]->fault_counts().noisy, 0);
+  EXPECT_GT(cams[2]->fault_counts().dropped, before.dropped);
+  EXPECT_GT(cams[2]->fault_counts().frozen, before.frozen);
+  EXPECT_GT(wd.stale_episodes(), 0);
 }
 
 TEST(NoAlloc, DynamicStepWithoutContacts) {

@@ -60,20 +60,20 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
                "ctl:avoidance('avoid'): unknown option 'd_0' (known: name, robot, links, kp, ybar, d0, alpha)");
   expect_error("tg.camera{ widht = 320 }\n", 1,
                "tg.camera: unknown option 'widht' (known: width, height, fov_deg, fx, fy, cx, cy, near, far, eye, target, xyz, "
-               "pos, rpy, quat, name, link, rate_hz, noise, seed, images)");
+               "pos, rpy, quat, name, link, rate_hz, noise, seed, images, faults)");
   expect_error(kCell + "tg.metrics(sim, ctl, { trak = 'track' })\n", 7,
                "tg.metrics: unknown option 'trak' (known: track, follow, avoid, link, warmup, human_every, trace_every, "
                "calm_radius, window, attach)");
   expect_error(kCell + "ctl:run(sim, 0.01, { evry = 2 })\n", 7, "ctl:run: unknown option 'evry' (known: obstacles, record, every)");
   expect_error(kCell + "ctl:update(sim, {}, { refesh = false })\n", 7, "ctl:update: unknown option 'refesh' (known: refresh, delay)");
   expect_error(kCell + "sim:attach_controller(ctl, { dealy = 2 })\n", 7,
-               "sim:attach_controller: unknown option 'dealy' (known: obstacles, delay)");
+               "sim:attach_controller: unknown option 'dealy' (known: obstacles, delay, ssm)");
   expect_error("tg.physics{ rte = 500 }\n", 1, "tg.physics: unknown option 'rte' (known: rate, mode, gravity, floor, self_collision)");
   expect_error("tg.tracker{ max_mised = 2 }\n", 1,
                "tg.tracker: unknown option 'max_mised' (known: r_init, r_step, n_max, match_distance, drop_distance, max_missed)");
   expect_error("tg.plot{ file = 'p.png', series = {}, hieght = 700 }\n", 1,
                "tg.plot: unknown option 'hieght' (known: file, title, xlabel, ylabel, width, height, ylabel_right, series)");
-  expect_error("tg.evaluate({}, { thread = 2 })\n", 1, "tg.evaluate: unknown option 'thread' (known: threads, timeout)");
+  expect_error("tg.evaluate({}, { thread = 2 })\n", 1, "tg.evaluate: unknown option 'thread' (known: threads, timeout, seeds)");
   expect_error("tg.param('x', { default = 1, integer = true })\n", 1,
                "tg.param('x'): unknown option 'integer' (known: default, min, max, choices, doc, tune)");
 }

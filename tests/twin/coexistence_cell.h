@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "control/ssm.h"
 #include "core/json.h"
 #include "test_support.h"
 #include "tuning/metrics.h"
@@ -25,8 +26,9 @@ inline std::shared_ptr<const world::Model> coexistence_model() {
   world::ModelBuilder b = dual_arm_builder(world::SimMode::Dynamic);
   world::HumanSpec worker;
   worker.name = "worker";
-  worker.start = Vec3(3.2, 0.6, 0.0);
+  worker.start = Vec3(3.2, -1.4, 0.0);  // declared there, placed by the episode
   worker.heading = 180.0 * M_PI / 180.0;
+  worker.present = false;
   b.add_human(worker);
   return b.compile();
 }
@@ -87,7 +89,7 @@ inline CoexistenceEpisode coexistence_episode(std::shared_ptr<twin::RenderDevice
   const double lap[4] = {3.0, 2.0, 3.0, 2.0};
   w.poses.push_back(through_quaternion(corners[0], start));
   w.times.push_back(t);
-  while (t < duration + 10) {
+  while (t < duration + 12) {
     for (int k = 2; k <= 5; ++k) {
       t = t + lap[k - 2];
       w.poses.push_back(through_quaternion(corners[(k - 1) % 4], start));
@@ -122,6 +124,7 @@ inline CoexistenceEpisode coexistence_episode(std::shared_ptr<twin::RenderDevice
   twin::ControlSetup cs;
   cs.source = twin::ControlSetup::Source::Perceived;
   cs.perception = e.perception;
+  e.channel->set_safety(control::SsmParams{});  // the scene's default: ssm = true
   e.twin->attach_controller(e.channel, cs);
   tuning::AvoidanceMetricsSpec ms;
   ms.track_task = "traj";
@@ -134,16 +137,20 @@ inline CoexistenceEpisode coexistence_episode(std::shared_ptr<twin::RenderDevice
   e.metrics = std::make_shared<tuning::AvoidanceMetrics>(e.model, e.channel, ms);
   e.twin->attach_recorder(e.metrics);
 
-  // The worker's day.
+  // The worker's day: from the front, standing at the table's far side (x 1.30 + 0.12) with the
+  // right shoulder (0.18 m) in line with the reach target (0.76, 0.45, 1.18), after a walk of
+  // max(1.8, v^2 / 1.2 + 1) m at 1.2 m/s.
   world::HumanMotion& h = s.human_motion(0);
   double now = s.time();
+  const Vec3 stand(1.30 + 0.12, 0.45 - 0.18, 0.0);
+  h.place(Vec3(stand.x() + std::max(1.8, 1.2 * 1.2 / 1.2 + 1.0), stand.y(), 0.0), 180.0 * M_PI / 180.0);
   h.stand(now, set_off);
-  h.walk_to(now, Vec3(1.45, 0.40, 0.0), 1.2);
+  h.walk_to(now, stand, 1.2);
   h.turn_to(now, 180.0 * M_PI / 180.0, 0.6);
-  h.reach(now, 1, Vec3(0.86, 0.32, 1.15), 2.0);
+  h.reach(now, 1, Vec3(0.76, 0.45, 1.18), 1.0);
   h.stand(now, 4.0);
   h.lower(now, 1, 0.8);
-  h.leave(now, Vec3(3.0, -1.6, 0.0), 1.2);
+  h.leave(now, Vec3(stand.x() + 1.6, stand.y() - 2.0, 0.0), 1.2);
   s.refresh_humans();
   return e;
 }

@@ -60,8 +60,12 @@ TEST(SceneSnapshot, EveryInstanceCarriesItsTypedId) {
     const bool mover = snap.ids()[k].kind == twin::ObjectKind::Link || snap.ids()[k].kind == twin::ObjectKind::Human;
     EXPECT_EQ(bg.instances[k].X_WM.translation().x() > 1e5, mover) << k;
   }
+  // Back in place, except the humans not present (the coexistence cell's worker arrives later).
   const render::Snapshot& again = snap.posed(s);
-  for (const auto& inst : again.instances) EXPECT_LT(inst.X_WM.translation().norm(), 1e5);
+  for (std::size_t k = 0; k < again.instances.size(); ++k) {
+    if (snap.ids()[k].kind == twin::ObjectKind::Human && !s.human_pose(0).present) continue;
+    EXPECT_LT(again.instances[k].X_WM.translation().norm(), 1e5) << k;
+  }
 }
 
 TEST(CapsuleCore, SpansItsAxis) {
@@ -230,7 +234,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // thread and on two at once. When a change alters the simulation on purpose, run
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
-constexpr std::uint64_t kCoexistenceHash = 0xa61ff0a6403e1400ull;
+constexpr std::uint64_t kCoexistenceHash = 0x20f0a82cd8eee747ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
