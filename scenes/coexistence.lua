@@ -463,8 +463,8 @@ local function perceived_cm(x) return x < math.huge and string.format("%.1f cm",
 local function mm(x) return x == x and string.format("%.1f mm", 1000 * x) or "none" end
 local function contact_words(g)
   if g.contacts == 0 then return "no contact" end
-  return string.format("%d contact(s), %d while the robot moved (link speed up to %.2f m/s)", g.contacts,
-                       g.contacts_while_moving, g.contact_speed_max_mps)
+  return string.format("%d contact(s), %d while the robot moved (link point at the contact up to %.2f m/s, pushes included)",
+                       g.contacts, g.contacts_while_moving, g.contact_speed_max_mps)
 end
 local avoiding = f.recurrence == 0 and "never avoiding" or
                    string.format("%s while avoiding (%.1f s, %d activations); %s", mm(f.tracking_rms_left_avoiding_m),
@@ -573,8 +573,11 @@ if f.contacts == 0 then
 else
   w("**A link touched a person**: %d contact(s), %d of them while the robot moved (a failure under ISO/TS 15066: the link",
     f.contacts, f.contacts_while_moving)
-  w("point at the contact faster than 0.01 m/s; at most %.2f m/s), %d with the robot stopped; %.2f s in contact in all.",
-    f.contact_speed_max_mps, f.contacts_while_stopped, f.contact_time_s)
+  w("point at the contact faster than 0.01 m/s as the contact began, or driven faster by the command), %d with the robot",
+    f.contacts_while_stopped)
+  w("stopped; %.2f s in contact in all. The link point moved at up to %.2f m/s in contact (a person can push a stopped",
+    f.contact_time_s, f.contact_speed_max_mps)
+  w("arm in dynamic mode).")
 end
 if twin then
   local b = twin.figures

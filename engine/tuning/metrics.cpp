@@ -285,9 +285,11 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     if (human_due) {
       const bool touching = near.distance <= 0.0 && near.link >= 0;
       if (touching) {
-        // The speed of the link's material point at the contact.
+        // The speed of the link's material point at the contact: as it moves (a person can
+        // shove a stopped arm in dynamic mode) and as the robot is commanded to move it.
         model::point_jacobian(model_->tree, s.kinematics(), near.link, near.link_point, J_);
         const double v = (J_.topRows<3>() * s.qd()).norm();
+        const double v_cmd = data.controller() == channel_.get() ? (J_.topRows<3>() * channel_->u()).norm() : v;
         contact_speed_max_ = std::max(contact_speed_max_, v);
         const double every = static_cast<double>(spec_.human_every) * dt;
         contact_s_ += every;
@@ -296,7 +298,9 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
           contact_moving_ = false;
           if (std::isnan(first_contact_at_)) first_contact_at_ = t;
         }
-        if (v > kMovingContactSpeed && !contact_moving_) {
+        // The robot moves at the contact: it arrived moving, or it is driven into the person.
+        const bool robot_moves = (!in_contact_ && v > kMovingContactSpeed) || v_cmd > kMovingContactSpeed;
+        if (robot_moves && !contact_moving_) {
           contact_moving_ = true;
           ++moving_contacts_;
           if (std::isnan(first_moving_contact_at_)) first_moving_contact_at_ = t;

@@ -161,8 +161,10 @@ class AvoidanceMetrics : public twin::Recorder {
   double min_true_at_ = std::numeric_limits<double>::quiet_NaN();
   std::string min_true_link_;
   // Contacts (true distance <= 0 at a sample), as ISO/TS 15066 counts them: an episode of
-  // contact is one while the robot moves when, at any of its samples, the link point at the
-  // contact moves faster than kMovingContactSpeed; otherwise it is a contact with a stopped robot.
+  // contact is one while the robot moves when the link point at the contact moved faster than
+  // kMovingContactSpeed as it began, or the robot's command drives that point faster than that at
+  // any of its samples; otherwise it is a contact with a stopped robot (which a person may still
+  // push: contact_speed_max_ is the point's actual speed, pushes included).
   Mat6X J_;
   bool in_contact_ = false, contact_moving_ = false;
   int contacts_ = 0, moving_contacts_ = 0, stopped_contacts_ = 0;

@@ -244,6 +244,7 @@ void run_perception(PerceptionUnit& u, world::Proximity& robot, world::State& s,
     const render::Intrinsics& K = c.spec().K;
     views[i].camera = {K.width, K.height, K.fx, K.fy, K.cx, K.cy, c.last_pose()};
     views[i].depth = c.frame().depth.data();
+    views[i].stamp = c.stamp();  // when the delivered frame was captured (late and frozen frames are old)
     seen[i] = c.frame_count();
   }
   {

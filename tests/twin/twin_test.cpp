@@ -155,6 +155,37 @@ TEST(TwinStep, ErrorsSayWhat) {
   EXPECT_NE(test::error_of([&] { tuning::run_episode(t, -1.0); }).find("duration must be"), std::string::npos);
 }
 
+// Contacts as ISO/TS 15066 counts them: a person standing inside the left arm touches it; an
+// arm held still is a contact with a stopped robot, one driven through the person a contact
+// while moving (the link point's speed at the contact above 0.01 m/s).
+TEST(Metrics, ContactsWhileMovingAndWhileStopped) {
+  EXPECT_EQ(test::run_scene(R"(
+local dual = require("dual_arm")
+dual.build{ mode = "kinematic" }
+tg.add_human{ name = "w", xyz = { 0.55, 0.35, 0 }, heading_deg = 180 }
+local model = tg.compile()
+local function episode(move)
+  local sim = model:new_state()
+  sim:set_q(dual.home, "left"); sim:set_q(dual.home, "right")
+  local ctl = tg.controller(model)
+  local p = sim:link_pose("left_tool")
+  local target = move and { p.pos[1] - 0.2, p.pos[2], p.pos[3] } or p.pos
+  ctl:pose_task{ name = "t", link = "left_tool", reference = { kind = "fixed", xyz = target, quat = p.quat } }
+  sim:attach_controller(ctl)
+  local m = tg.metrics(sim, ctl, { track = "t", human_every = 5 })
+  return m:figures(sim:run(0.5))
+end
+local held, moved = episode(false), episode(true)
+assert(held.min_true_distance_m < 0 and held.contacts == 1, "the person should touch the held arm")
+assert(held.contacts_while_moving == 0 and held.contacts_while_stopped == 1, "held: " .. held.contacts_while_moving)
+assert(held.contact_speed_max_mps < 0.01 and held.min_true_distance_at_s >= 0)
+assert(moved.contacts == 1 and moved.contacts_while_moving == 1 and moved.contacts_while_stopped == 0)
+assert(moved.contact_speed_max_mps > 0.05, moved.contact_speed_max_mps)
+assert(moved.first_moving_contact_at_s == moved.first_contact_at_s)
+)"),
+            "");
+}
+
 // ctl:run drives the simulation with its controller for its run only; the controller attached
 // before (and its obstacles) drive it again afterwards.
 TEST(TwinStep, CtlRunRestoresTheAttachedController) {
