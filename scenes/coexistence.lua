@@ -102,7 +102,7 @@ for i = 1, max_people do
   -- a person without a plan in an episode is never there.
   tg.add_human { name = i == 1 and "worker" or ("passer_" .. (i - 1)), height = i == 1 and 1.75 or 1.68,
                  xyz = { 3.2, (i - 2) * 1.4, 0 }, heading_deg = 180, present = false,
-                 color = i == 1 and nil or { 0.3, 0.45, 0.7, 1 } }
+                 color = i > 1 and { 0.3, 0.45, 0.7, 1 } or nil }  -- the worker in the default colour
 end
 
 -- The distributions of a random intrusion (twinguard campaign draws one per run; see
@@ -346,7 +346,7 @@ local function episode(p, opts)
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
     filtered_near_person_points = f.filtered_near_person_points,
   }
-  r.plan = plan
+  r.plan, r.fault, r.cameras = plan, fault, #cams
   r.perc_timings, r.stage_timings = perc and perc:timings() or nil, sim:timings()
   sim:close()
   return r
@@ -636,6 +636,13 @@ if f.safety_monitor then
   end
 else
   w("Speed and separation monitoring was off: nothing scaled or stopped the arms.")
+end
+if not blind then
+  w("The perception watchdog judged the data stale for %.2f s (lost for %.2f s)%s; a tracked person was hidden by the",
+    f.stale_s, f.lost_s, main.fault and string.format(", with a %s fault on camera %d from %.1f s to %.1f s", main.fault.kind,
+                                                  math.min(main.cameras, d.fault_camera), main.fault.from, main.fault.to) or "")
+  w("robot self-filter (coasted) for %.2f s, and the filter removed %d points beside a tracked person.", f.hidden_by_filter_s,
+    math.tointeger(f.filtered_near_person_points) or 0)
 end
 w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the limit).", f.limits_ok and "kept" or "EXCEEDED",
   100 * f.max_joint_speed_ratio)

@@ -168,10 +168,10 @@ function M.run(opts)
   end
   local done = {}
   for _, r in ipairs(runs) do done[r.seed] = true end
-  local todo = {}
+  local pending = {}
   for k = 0, opts.runs - 1 do
     local seed = opts.seed + k
-    if not done[seed] then todo[#todo + 1] = seed end
+    if not done[seed] then pending[#pending + 1] = seed end
   end
   local threads = opts.threads or 1
   local chunk = opts.chunk or math.max(2 * threads, 4)
@@ -183,14 +183,14 @@ function M.run(opts)
     os.rename(state_file .. ".tmp", state_file)
   end
   local base = #runs
-  for first = 1, #todo, chunk do
+  for first = 1, #pending, chunk do
     if tg.interrupted() then stopped = true; break end
     local batch, seeds = {}, {}
-    for i = first, math.min(#todo, first + chunk - 1) do
+    for i = first, math.min(#pending, first + chunk - 1) do
       batch[#batch + 1] = { [blind_param] = false }
-      seeds[#seeds + 1] = todo[i]
+      seeds[#seeds + 1] = pending[i]
       batch[#batch + 1] = { [blind_param] = true }
-      seeds[#seeds + 1] = todo[i]
+      seeds[#seeds + 1] = pending[i]
     end
     local results = tg.evaluate(batch, { threads = threads, seeds = seeds, timeout = opts.timeout or 600 })
     for k = 1, #results, 2 do
@@ -203,7 +203,7 @@ function M.run(opts)
       if (r.figures.contacts_while_moving or 0) > 0 then contacts = contacts + 1 end
       if (r.blind.contacts or 0) > 0 then blind_contacts = blind_contacts + 1 end
     end
-    bar(#runs - base, #todo, t0, string.format("  | moving contacts %d, blind twins touching %d", contacts, blind_contacts))
+    bar(#runs - base, #pending, t0, string.format("  | moving contacts %d, blind twins touching %d", contacts, blind_contacts))
     if stopped then break end
   end
   table.sort(runs, function(a, b) return a.seed < b.seed end)
