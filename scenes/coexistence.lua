@@ -338,6 +338,7 @@ local function episode(p, opts)
     min_true_distance_at_s = f.min_true_distance_at_s, contacts = f.contacts, contacts_while_moving = f.contacts_while_moving,
     contacts_while_stopped = f.contacts_while_stopped, contact_time_s = f.contact_time_s,
     contact_speed_max_mps = f.contact_speed_max_mps, first_contact_at_s = f.first_contact_at_s,
+    first_moving_contact_at_s = f.first_moving_contact_at_s,
     worker_peak_speed_mps = f.first_human_peak_speed_mps, people_peak_speed_mps = f.human_peak_speed_mps,
     worker_speed_asked_mps = d.speed, reach_at_s = reach_at, blind = is_blind,
     reach_target_x = plan.target[1], reach_target_y = plan.target[2], reach_target_z = plan.target[3],

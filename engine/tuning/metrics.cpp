@@ -284,12 +284,16 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     }
     if (human_due) {
       const bool touching = near.distance <= 0.0 && near.link >= 0;
-      if (touching) {
-        // The speed of the link's material point at the contact: as it moves (a person can
-        // shove a stopped arm in dynamic mode) and as the robot is commanded to move it.
+      // The speed of the link's material point nearest the person: as it moves (in dynamic mode
+      // a person shoves an arm within the very sample the contact begins) and as the robot's
+      // command drives it.
+      double v = 0.0, v_cmd = 0.0;
+      if (near.link >= 0) {
         model::point_jacobian(model_->tree, s.kinematics(), near.link, near.link_point, J_);
-        const double v = (J_.topRows<3>() * s.qd()).norm();
-        const double v_cmd = data.controller() == channel_.get() ? (J_.topRows<3>() * channel_->u()).norm() : v;
+        v = (J_.topRows<3>() * s.qd()).norm();
+        v_cmd = data.controller() == channel_.get() ? (J_.topRows<3>() * channel_->u()).norm() : v;
+      }
+      if (touching) {
         contact_speed_max_ = std::max(contact_speed_max_, v);
         const double every = static_cast<double>(spec_.human_every) * dt;
         contact_s_ += every;
@@ -298,8 +302,9 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
           contact_moving_ = false;
           if (std::isnan(first_contact_at_)) first_contact_at_ = t;
         }
-        // The robot moves at the contact: it arrived moving, or it is driven into the person.
-        const bool robot_moves = (!in_contact_ && v > kMovingContactSpeed) || v_cmd > kMovingContactSpeed;
+        // The robot moves at the contact: it was moving just before it (the sample before), or
+        // its command drives it into the person.
+        const bool robot_moves = (!in_contact_ && pre_contact_speed_ > kMovingContactSpeed) || v_cmd > kMovingContactSpeed;
         if (robot_moves && !contact_moving_) {
           contact_moving_ = true;
           ++moving_contacts_;
@@ -309,6 +314,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
         ++stopped_contacts_;
       }
       in_contact_ = touching;
+      pre_contact_speed_ = v;
     }
     d_true = finite_or_nan(near.distance);
   }
