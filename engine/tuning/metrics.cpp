@@ -302,8 +302,9 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
           contact_moving_ = false;
           if (std::isnan(first_contact_at_)) first_contact_at_ = t;
         }
-        // The robot moves at the contact: it was moving just before it (the sample before), or
-        // its command drives it into the person.
+        // The robot moves at the contact when its command drove that point just before it (the
+        // sample before) or drives it during it. The actual speed also holds what a person's
+        // push does to an arm held at rest in dynamic mode; it is reported, not judged.
         const bool robot_moves = (!in_contact_ && pre_contact_speed_ > kMovingContactSpeed) || v_cmd > kMovingContactSpeed;
         if (robot_moves && !contact_moving_) {
           contact_moving_ = true;
@@ -314,7 +315,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
         ++stopped_contacts_;
       }
       in_contact_ = touching;
-      pre_contact_speed_ = v;
+      pre_contact_speed_ = v_cmd;
     }
     d_true = finite_or_nan(near.distance);
   }

@@ -161,13 +161,13 @@ class AvoidanceMetrics : public twin::Recorder {
   double min_true_at_ = std::numeric_limits<double>::quiet_NaN();
   std::string min_true_link_;
   // Contacts (true distance <= 0 at a sample), as ISO/TS 15066 counts them: an episode of
-  // contact is one while the robot moves when the link point nearest the person moved faster
-  // than kMovingContactSpeed at the sample before it began, or the robot's command drives the
+  // contact is one while the robot moves when the robot's command drove the link point nearest
+  // the person faster than kMovingContactSpeed at the sample before it began, or drives the
   // point at the contact faster than that at any of its samples; otherwise it is a contact with a stopped robot (which a person may still
   // push: contact_speed_max_ is the point's actual speed, pushes included).
   Mat6X J_;
   bool in_contact_ = false, contact_moving_ = false;
-  double pre_contact_speed_ = 0.0;  // at the last human sample
+  double pre_contact_speed_ = 0.0;  // commanded, at the last human sample
   int contacts_ = 0, moving_contacts_ = 0, stopped_contacts_ = 0;
   double contact_s_ = 0.0, contact_speed_max_ = 0.0, first_contact_at_ = std::numeric_limits<double>::quiet_NaN();
   double first_moving_contact_at_ = std::numeric_limits<double>::quiet_NaN();
