@@ -447,7 +447,7 @@ function M.write(runs, info, opts)
                  "the same seed with nothing perceived, which measures how dangerous the intrusion was." }
   md:heading(2, "Result")
   md:bullets {
-    string.format("**Runs with a contact while the robot moved: %s** of %d finished runs (a link point at the contact faster than 0.01 m/s).", pct(c_moving, n), n),
+    string.format("**Runs with a contact while the robot moved: %s** of %d finished runs (the robot's command drove the link point at the contact faster than 0.01 m/s; docs/safety.md).", pct(c_moving, n), n),
     string.format("Runs with a contact with a stopped robot: %s.", pct(c_stopped, n)),
     string.format("Blind twins with a contact: %s%s", pct(c_blind, n),
                   tame and " — **fewer than 30 %: the intrusions are too tame to show much; widen the INTRUSIONS distributions.**" or "."),
