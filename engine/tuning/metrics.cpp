@@ -284,17 +284,16 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     }
     if (human_due) {
       const bool touching = near.distance <= 0.0 && near.link >= 0;
-      // The speed of the link's material point nearest the person: as it moves (in dynamic mode
-      // a person shoves an arm within the very sample the contact begins) and as the robot's
-      // command drives it.
-      double v = 0.0, v_cmd = 0.0;
+      // The speed at which the robot's command drives the link's material point nearest the
+      // person (every sample: the one before a contact decides too), and in contact its actual
+      // speed, which in dynamic mode includes a person's push.
+      double v_cmd = 0.0;
       if (near.link >= 0) {
         model::point_jacobian(model_->tree, s.kinematics(), near.link, near.link_point, J_);
-        v = (J_.topRows<3>() * s.qd()).norm();
-        v_cmd = data.controller() == channel_.get() ? (J_.topRows<3>() * channel_->u()).norm() : v;
+        v_cmd = (J_.topRows<3>() * (data.controller() == channel_.get() ? channel_->u() : s.qd())).norm();
       }
       if (touching) {
-        contact_speed_max_ = std::max(contact_speed_max_, v);
+        contact_speed_max_ = std::max(contact_speed_max_, (J_.topRows<3>() * s.qd()).norm());
         const double every = static_cast<double>(spec_.human_every) * dt;
         contact_s_ += every;
         if (!in_contact_) {
