@@ -35,6 +35,8 @@ local reach = { tg.param("reach_x", { default = 0.76, min = 0.3, max = 1.3, doc 
                 tg.param("reach_y", { default = 0.45, min = -0.7, max = 0.7, doc = "where the hand reaches: y (m)" }),
                 tg.param("reach_z", { default = 1.18, min = 0.8, max = 1.6, doc = "where the hand reaches: height (m)" }) }
 local reach_time = tg.param("reach_time", { default = 1.0, min = 0.1, max = 5, doc = "time the hand takes to reach (s)" })
+local carry_box = tg.param("box", { default = false,
+  doc = "the worker carries a 0.40 x 0.20 x 0.25 m box in the reaching (right) hand and holds it into the cell" })
 local hold = tg.param("hold", { default = 4.0, min = 0, max = 60, doc = "time the hand stays in the path (s)" })
 local intrusion = tg.param("intrusion", { default = tg.campaign() and "random" or "scripted", choices = { "scripted", "random" },
   doc = "scripted: the parameters above; random: drawn from the scene's INTRUSIONS with --seed (twinguard campaign)" })
@@ -97,12 +99,17 @@ local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual
 dual_arm.build { mode = mode }
 local campaign = require("campaign")
 local max_people = intrusion == "random" and 3 or humans
+local BOX_SIZE = { 0.40, 0.20, 0.25 }  -- m: along the forearm, across, and the third side
 for i = 1, max_people do
   -- Declared where they stand at the start; each episode's plan moves them (sim:human):
   -- a person without a plan in an episode is never there.
   tg.add_human { name = i == 1 and "worker" or ("passer_" .. (i - 1)), height = i == 1 and 1.75 or 1.68,
                  xyz = { 3.2, (i - 2) * 1.4, 0 }, heading_deg = 180, present = false,
-                 color = i > 1 and { 0.3, 0.45, 0.7, 1 } or nil }  -- the worker in the default colour
+                 color = i > 1 and { 0.3, 0.45, 0.7, 1 } or nil,  -- the worker in the default colour
+                 -- The worker's box (a part or a small load carrier), held by one end in the
+                 -- reaching hand when the plan says so: it reaches 0.35 m beyond the hand.
+                 box = i == 1 and BOX_SIZE or nil, box_hand = i == 1 and "right" or nil,
+                 box_color = i == 1 and { 0.3, 0.6, 0.35, 1 } or nil }
 end
 
 -- The distributions of a random intrusion (twinguard campaign draws one per run; see
@@ -125,10 +132,13 @@ INTRUSIONS = {
   { name = "passer_speed", uniform = { 0.5, 2.0 }, unit = "m/s", doc = "the others' walking speed" },
   { name = "fault", choices = { "none", "dropout", "frozen", "latency", "nan_burst", "noise" },
     weights = { 5, 1, 1, 1, 1, 1 }, doc = "a camera fault during the intrusion (none half of the time)" },
+  -- Drawn last, so that adding it left the draws above unchanged for every seed.
   { name = "fault_camera", integer = { 1, 3 }, doc = "the camera it strikes (of the three)" },
   { name = "fault_start", uniform = { -1.0, 1.0 }, unit = "s", doc = "its start against the start of the reach" },
   { name = "fault_length", uniform = { 0.3, 3.0 }, unit = "s", doc = "how long it lasts" },
   { name = "fault_level", uniform = { 0.0, 1.0 }, doc = "its severity: latency 50..300 ms, NaN fraction 0.1..0.9, noise x2..x6" },
+  { name = "box", choices = { "none", "carried" }, weights = { 2, 1 },
+    doc = "the worker carries the 0.40 x 0.20 x 0.25 m box in the reaching hand, from the start, and holds it into the cell (a third of the runs)" },
 }
 
 -- The table's far side (x 1.30) and left end (y 0.70), and where a person stands to reach
@@ -171,7 +181,7 @@ local function plan_for(seed)
     d = { approach = path == "front" and "front" or (path == "left" and "left" or "front_right"),
           speed = speed * (1 + j(0.5)), reach_x = reach[1] + j(0.05), reach_y = reach[2] + j(0.06), reach_z = reach[3] + j(0.05),
           reach_time = reach_time, hold = hold + j(2.0), start = arrive + math.abs(j(2.0)), phase = 0.0, people = humans,
-          passer_speed = 1.0, fault = "none" }
+          passer_speed = 1.0, fault = "none", box = carry_box and "carried" or "none" }
   end
   local dir = APPROACH_DIR[d.approach]
   local L = walk_length(d.speed)
@@ -258,6 +268,7 @@ local function episode(p, opts)
     local human = sim:human(h.name)
     human:place(h.start, 180)
     if i == 1 then
+      if d.box == "carried" then human:carry(true) end
       human:stand(math.max(0, d.start))
       human:walk_to(plan.stand, d.speed)
       local turned = human:turn(plan.facing, 0.6)
@@ -335,7 +346,10 @@ local function episode(p, opts)
     camera_frames = cams[1] and cams[1]:frame_count() or 0, perception_excess_max_m = f.perception_excess_max_m,
     perception_blind_s = f.perception_blind_s, perception_conservative = f.perception_conservative,
     left_acceleration_rms_avoiding = f.acceleration_rms_avoiding_mps2,
-    min_true_distance_at_s = f.min_true_distance_at_s, contacts = f.contacts, contacts_while_moving = f.contacts_while_moving,
+    min_true_distance_at_s = f.min_true_distance_at_s, min_true_distance_part = f.min_true_distance_part,
+    first_contact_part = f.first_contact_part, box = d.box == "carried",
+    contact_by_box = f.first_contact_part:find("/box$") and 1 or 0,  -- the first contact was the carried box's
+    contacts = f.contacts, contacts_while_moving = f.contacts_while_moving,
     contacts_while_stopped = f.contacts_while_stopped, contact_time_s = f.contact_time_s,
     contact_speed_max_mps = f.contact_speed_max_mps, first_contact_at_s = f.first_contact_at_s,
     first_moving_contact_at_s = f.first_moving_contact_at_s,
@@ -374,7 +388,7 @@ local TUNE_SPEC = {
 }
 -- The safety figures of an episode, as numbers (twinguard campaign's columns).
 local SAFETY_FIGURES = { "min_true_distance_m", "min_true_distance_at_s", "min_perceived_distance_m", "contacts",
-                         "contacts_while_moving", "contacts_while_stopped", "contact_time_s", "contact_speed_max_mps",
+                         "contacts_while_moving", "contacts_while_stopped", "contact_time_s", "contact_speed_max_mps", "contact_by_box",
                          "first_contact_at_s", "worker_peak_speed_mps", "people_peak_speed_mps", "reach_at_s",
                          "reach_target_x", "reach_target_y", "reach_target_z", "time_scaled_s", "time_stopped_s",
                          "protective_stops", "safety_margin_min_m", "stale_s", "lost_s", "hidden_by_filter_s",
@@ -543,8 +557,10 @@ md:heading(1, "Coexistence run (paper section 4.5)")
 w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d person(s), %s intrusion: the worker from the %s,",
   tg.seed(), mode, blind and "no cameras (blind run)" or (setup == "three" and "three 320 x 240" or "one 640 x 480"),
   (noise and not blind) and " with sensor noise" or "", d.people, intrusion, d.approach)
-w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s.",
-  d.speed, f.worker_peak_speed_mps, main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time)
+w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s%s.",
+  d.speed, f.worker_peak_speed_mps, main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time,
+  d.box == "carried" and string.format(" with a %.2f x %.2f x %.2f m box held in that hand (it reaches %.2f m beyond the hand)",
+                                       BOX_SIZE[1], BOX_SIZE[2], BOX_SIZE[3], BOX_SIZE[1] - 0.05) or "")
 w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
   main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
   main_set.kp_a, main_set.d0_a, main_set.ybar_a)
@@ -562,8 +578,9 @@ else
   end
   w("The worker's measured peak walking speed was %.2f m/s (%.2f m/s asked).", f.worker_peak_speed_mps, d.speed)
 end
-w("The nearest any link came to a person was **%.1f cm** (true geometry, %s, at %.1f s); the controller, which sees only the",
-  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no link", f.min_true_distance_at_s)
+w("The nearest any link came to a person was **%.1f cm** (true geometry, %s to %s, at %.1f s); the controller, which sees only the",
+  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no link",
+  f.min_true_distance_part ~= "" and f.min_true_distance_part or "nobody", f.min_true_distance_at_s)
 if f.min_perceived_distance_m < math.huge then
   w("perceived volumes, saw at least **%.1f cm**.", 100 * f.min_perceived_distance_m)
 else

@@ -86,11 +86,11 @@ end
 
 -- ---- the campaign ----
 
-local FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contacts_while_stopped", "contact_speed_max_mps",
+local FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contacts_while_stopped", "contact_speed_max_mps", "contact_by_box",
                "contact_time_s", "time_scaled_s", "time_stopped_s", "protective_stops", "stale_s", "hidden_by_filter_s",
                "worker_peak_speed_mps", "reach_target_x", "reach_target_y", "reach_target_z", "min_true_distance_at_s", "min_perceived_distance_m", "avoidance_time_s",
                "sim_time_s", "wall_time_s" }
-local BLIND_FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contact_speed_max_mps", "min_true_distance_at_s" }
+local BLIND_FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contact_speed_max_mps", "contact_by_box", "min_true_distance_at_s" }
 
 -- Non-finite numbers survive the state file as strings.
 local function encode(v)
@@ -319,8 +319,8 @@ function M.write(runs, info, opts)
   end
   local blind_rate = n > 0 and c_blind / n or 0 / 0
   local tame = n > 0 and blind_rate < 0.30
-  -- By walking speed (0.25 m/s bins) and by fault.
-  local by_speed, by_fault = {}, {}
+  -- By walking speed (0.25 m/s bins) and by each drawn choice.
+  local by_speed, by_choice = {}, {}
   local lo_speed, step = 0.5, 0.25
   for _, d in ipairs(INTRUSIONS) do if d.name == "speed" and d.uniform then lo_speed = d.uniform[1] end end
   for _, r in ipairs(ok) do
@@ -330,11 +330,18 @@ function M.write(runs, info, opts)
       b.runs, b.moving, b.blind = b.runs + 1, b.moving + (moving(r) and 1 or 0), b.blind + (blind_touched(r) and 1 or 0)
       by_speed[k] = b
     end
-    local fk = r.draw.fault ~= nil and tostring(r.draw.fault) or "none"
-    local b = by_fault[fk] or { runs = 0, moving = 0, stopped = 0, blind = 0 }
-    b.runs, b.moving = b.runs + 1, b.moving + (moving(r) and 1 or 0)
-    b.stopped, b.blind = b.stopped + ((r.figures.contacts_while_stopped or 0) > 0 and 1 or 0), b.blind + (blind_touched(r) and 1 or 0)
-    by_fault[fk] = b
+    -- Every drawn choice (the approach, the camera fault, a carried box, ...).
+    for _, d in ipairs(INTRUSIONS) do
+      if d.choices then
+        local t = by_choice[d.name] or {}
+        by_choice[d.name] = t
+        local key = r.draw[d.name] ~= nil and tostring(r.draw[d.name]) or "?"
+        local b = t[key] or { runs = 0, moving = 0, stopped = 0, blind = 0 }
+        b.runs, b.moving = b.runs + 1, b.moving + (moving(r) and 1 or 0)
+        b.stopped, b.blind = b.stopped + ((r.figures.contacts_while_stopped or 0) > 0 and 1 or 0), b.blind + (blind_touched(r) and 1 or 0)
+        t[key] = b
+      end
+    end
   end
   local wall = 0
   for _, r in ipairs(runs) do wall = wall + (r.wall_s or 0) end
@@ -469,15 +476,18 @@ function M.write(runs, info, opts)
     srows[#srows + 1] = { string.format("%.2f-%.2f", lo_speed + k * step, lo_speed + (k + 1) * step), b.runs, b.moving, b.blind }
   end
   md:table({ "speed (m/s)", "runs", "contact while moving", "blind twin contact" }, srows)
-  md:heading(2, "Contacts by camera fault")
-  local frows, fkeys = {}, {}
-  for k in pairs(by_fault) do fkeys[#fkeys + 1] = k end
-  table.sort(fkeys)
-  for _, k in ipairs(fkeys) do
-    local b = by_fault[k]
-    frows[#frows + 1] = { k, b.runs, b.moving, b.stopped, b.blind }
+  for _, d in ipairs(INTRUSIONS) do
+    local t = d.choices and by_choice[d.name]
+    if t then
+      md:heading(2, d.name == "fault" and "Contacts by camera fault" or ("Contacts by " .. d.name))
+      local rows = {}
+      for _, c in ipairs(d.choices) do  -- in the scene's order
+        local b = t[tostring(c)]
+        if b then rows[#rows + 1] = { tostring(c), b.runs, b.moving, b.stopped, b.blind } end
+      end
+      md:table({ d.name, "runs", "contact while moving", "contact, robot stopped", "blind twin contact" }, rows)
+    end
   end
-  md:table({ "fault", "runs", "contact while moving", "contact, robot stopped", "blind twin contact" }, frows)
   md:heading(2, "Plots")
   md:bullets { "![nearest distance](plots/min_distance_hist.png)", "![by speed](plots/min_distance_by_speed.png)",
                "![contacts by speed](plots/contacts_by_speed.png)" }
@@ -497,7 +507,7 @@ function M.write(runs, info, opts)
   end
   md:heading(2, "Not modelled")
   md:bullets {
-    "People are kinematic capsules following a drawn script: they do not react to the robot, and contact forces and pressures (ISO/TS 15066 power and force limiting) are not computed.",
+    "People are kinematic capsules following a drawn script (a carried box is a rigid box held by one end, which does not swing, slip or fall): they do not react to the robot, and contact forces and pressures (ISO/TS 15066 power and force limiting) are not computed.",
     "Contacts are counted at the nearest link-person pair, sampled every 5 ms: a contact shorter than a sample can be missed.",
     "The sensors are the scene's simulated cameras; the fault model covers dropout, frozen frames, latency, NaN bursts and raised noise only.",
     "The arms are velocity-servoed simulated iiwas: the real controller's own safety functions and brake behaviour are not modelled.",

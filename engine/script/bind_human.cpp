@@ -59,6 +59,9 @@ constexpr Option kHumanOptions[] = {
     {"heading_deg", Opt::Number, "yaw of the body's forward axis (degrees)"},
     {"color", Opt::Rgba, "skin colour {r, g, b[, a]}"},
     {"present", Opt::Bool, "in the cell from the start (false: arrives with a motion)", 1},
+    {"box", Opt::Vec3, "a box it can carry (human:carry): {length along the forearm, width, height} in m"},
+    {"box_hand", Opt::String, "the hand that holds the box: 'left' or 'right' (default)"},
+    {"box_color", Opt::Rgba, "the box's colour {r, g, b[, a]}"},
 };
 
 // tg.add_human{name =, height = 1.75, xyz = {x, y, 0}, heading_deg = 0, color =, present = true}
@@ -76,6 +79,17 @@ int l_add_human(lua_State* L) {
   h.heading = o.number("heading_deg") * M_PI / 180.0;
   h.rgba = o.rgba("color", h.rgba);
   h.present = o.boolean("present");
+  h.box = o.vec3("box", Vec3::Zero());
+  if (o.has("box") && !h.has_box())
+    throw Error("tg.add_human: human '" + h.name + "': box sides must be > 0 m ({length, width, height})");
+  if (o.has("box_hand")) {
+    try {
+      h.box_hand = world::parse_arm(o.string("box_hand"));
+    } catch (const Error& e) {
+      throw Error("tg.add_human: box_hand: " + std::string(e.what()));
+    }
+  }
+  h.box_rgba = o.rgba("box_color", h.box_rgba);
   runtime_of(L).impl().builder.add_human(h);
   lua_pushstring(L, h.name.c_str());
   return 1;
@@ -126,7 +140,7 @@ int sim_human_volumes(lua_State* L) {
     lua_push_volume(L, vols[i]);
     lua_pushstring(L, s.model().humans[static_cast<std::size_t>(ids[i].first)].name.c_str());
     lua_setfield(L, -2, "human");
-    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(ids[i].second)].name);
+    lua_pushstring(L, world::human_part_name(ids[i].second));
     lua_setfield(L, -2, "segment");
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
   }
@@ -147,7 +161,7 @@ int sim_human_distance(lua_State* L) {
     lua_setfield(L, -2, "link");
     lua_pushstring(L, s.model().humans[static_cast<std::size_t>(best.human)].name.c_str());
     lua_setfield(L, -2, "human");
-    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(best.segment)].name);
+    lua_pushstring(L, world::human_part_name(best.segment));
     lua_setfield(L, -2, "segment");
     push_vec3(L, best.link_point);
     lua_setfield(L, -2, "link_point");
@@ -213,6 +227,35 @@ int human_place(lua_State* L) {
   const double heading = luaL_optnumber(L, 3, 0.0);
   s.human_motion(h).place(p, heading * M_PI / 180.0);
   return finish(L, s, s.time());
+}
+
+// human:carry(on = true) -> time: from the end of its timeline the human carries its box (false:
+// puts it away); an error when tg.add_human declared no box
+int human_carry(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  const bool on = lua_isnoneornil(L, 2) ? true : (luaL_checktype(L, 2, LUA_TBOOLEAN), lua_toboolean(L, 2) != 0);
+  try {
+    return finish(L, s, s.human_motion(h).carry(s.time(), on));
+  } catch (const Error& e) {
+    throw Error(std::string("human:") + e.what());
+  }
+}
+
+// human:box() -> {points, radius, center, size} of the box it carries now, or nil
+int human_box(lua_State* L) {
+  auto [s, h] = check_human(L, 1);
+  Pose X_WB;
+  Vec3 half;
+  if (!s.human_box(h, X_WB, half)) {
+    lua_pushnil(L);
+    return 1;
+  }
+  lua_push_volume(L, geometry::Volume::box(X_WB, 2.0 * half));
+  push_vec3(L, X_WB.translation());
+  lua_setfield(L, -2, "center");
+  push_vec3(L, 2.0 * half);
+  lua_setfield(L, -2, "size");
+  return 1;
 }
 
 // human:stop(): drop what is queued, hold the current pose
@@ -357,7 +400,8 @@ void open_human_bindings(lua_State* L) {
                               {"turn", guarded<human_turn>},       {"reach", guarded<human_reach>},
                               {"lower", guarded<human_lower>},     {"stand", guarded<human_stand>},
                               {"stop", guarded<human_stop>},       {"play_bvh", guarded<human_play_bvh>},
-                              {"place", guarded<human_place>},
+                              {"place", guarded<human_place>},     {"carry", guarded<human_carry>},
+                              {"box", guarded<human_box>},
                               {"done_at", guarded<human_done_at>}, {"busy", guarded<human_busy>},
                               {"present", guarded<human_present>}, {"name", guarded<human_name>},
                               {"point", guarded<human_point>},     {"points", guarded<human_points>},

@@ -395,8 +395,8 @@ int frame_object(lua_State* L) {
   lua_pushstring(L, twin::object_kind_name(id.kind));
   if (id.index >= 0) lua_pushinteger(L, id.index + 1);
   else lua_pushnil(L);
-  if (id.kind == twin::ObjectKind::Human && id.segment >= 0 && id.segment < world::kHumanSegments)
-    lua_pushstring(L, world::human_segments()[static_cast<std::size_t>(id.segment)].name);
+  if (id.kind == twin::ObjectKind::Human && id.segment >= 0 && id.segment <= world::kHumanBoxSegment)
+    lua_pushstring(L, world::human_part_name(id.segment));
   else lua_pushnil(L);
   return 3;
 }

@@ -281,6 +281,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
       min_true_ = near.distance;
       min_true_at_ = t;
       min_true_link_ = near.link >= 0 ? model_->tree.link(near.link).name : "";
+      min_true_part_ = {near.human, near.segment};
     }
     if (human_due) {
       const bool touching = near.distance <= 0.0 && near.link >= 0;
@@ -299,7 +300,10 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
         if (!in_contact_) {
           ++contacts_;
           contact_moving_ = false;
-          if (std::isnan(first_contact_at_)) first_contact_at_ = t;
+          if (std::isnan(first_contact_at_)) {
+            first_contact_at_ = t;
+            first_contact_part_ = {near.human, near.segment};
+          }
         }
         // The robot moves at the contact when its command drove that point just before it (the
         // sample before) or drives it during it. The actual speed also holds what a person's
@@ -379,6 +383,12 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("contact_speed_max_mps", contact_speed_max_);
   num("first_contact_at_s", first_contact_at_);
   num("first_moving_contact_at_s", first_moving_contact_at_);
+  const auto part = [&](std::pair<int, int> hp) -> std::string {
+    if (hp.first < 0 || hp.first >= static_cast<int>(model_->humans.size())) return "";
+    return model_->humans[static_cast<std::size_t>(hp.first)].name + "/" + world::human_part_name(hp.second);
+  };
+  f.push_back({"min_true_distance_part", 0.0, part(min_true_part_), Figure::Kind::Text});
+  f.push_back({"first_contact_part", 0.0, part(first_contact_part_), Figure::Kind::Text});
   double peak = 0.0;
   for (double v : peak_speed_) peak = std::max(peak, v);
   num("human_peak_speed_mps", peak);

@@ -160,6 +160,8 @@ class AvoidanceMetrics : public twin::Recorder {
   double min_true_ = std::numeric_limits<double>::infinity(), min_perceived_ = std::numeric_limits<double>::infinity();
   double min_true_at_ = std::numeric_limits<double>::quiet_NaN();
   std::string min_true_link_;
+  // The person and body part (world::human_part_name) nearest at the minimum, and at the first contact.
+  std::pair<int, int> min_true_part_{-1, -1}, first_contact_part_{-1, -1};
   // Contacts (true distance <= 0 at a sample), as ISO/TS 15066 counts them: an episode of
   // contact is one while the robot moves when the robot's command drove the link point nearest
   // the person faster than kMovingContactSpeed at the sample before it began, or drives the

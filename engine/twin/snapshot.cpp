@@ -79,6 +79,13 @@ SceneSnapshot::SceneSnapshot(std::shared_ptr<const world::Model> model) : model_
       const double r = m.humans[h].radius(seg);
       add(render::stretch_capsule_mesh(r, 10, 6), m.humans[h].rgba, {ObjectKind::Human, static_cast<int>(h), seg});
     }
+  // Carried boxes: one per human that declares one, away while not carried.
+  for (std::size_t h = 0; h < m.humans.size(); ++h)
+    if (m.humans[h].has_box()) {
+      add(render::box_mesh(m.humans[h].box), m.humans[h].box_rgba,
+          {ObjectKind::Human, static_cast<int>(h), world::kHumanBoxSegment});
+      boxes_.push_back(static_cast<int>(h));
+    }
   if (m.settings.floor) {
     add(render::box_mesh(Vec3(8.0, 8.0, 0.01)), Eigen::Vector4d(0.78, 0.78, 0.76, 1.0), {ObjectKind::Floor, -1, -1});
     snapshot_.instances.back().X_WM.translation() = Vec3(0, 0, -0.005);
@@ -111,6 +118,11 @@ const render::Snapshot& SceneSnapshot::posed(const world::State& s) {
       inst[k].stretch = scale.z();
       if (!present) inst[k].X_WM.translation() = kAway;
     }
+  }
+  for (const int h : boxes_) {
+    Vec3 half;
+    if (!s.human_box(h, inst[k].X_WM, half)) inst[k].X_WM.translation() = kAway;
+    ++k;
   }
   return snapshot_;
 }

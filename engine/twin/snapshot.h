@@ -40,7 +40,8 @@ class SceneSnapshot {
   render::Snapshot snapshot_;
   std::vector<ObjectId> ids_;
   std::vector<Pose> X_LS_;  // per link instance: the visual in its link
-  std::size_t links_ = 0, props_ = 0;  // instance counts of each group (links first, then props, humans, floor)
+  std::size_t links_ = 0, props_ = 0;  // instance counts of each group (links first, then props, humans, boxes, floor)
+  std::vector<int> boxes_;             // the human of each carried-box instance
   std::uint64_t posed_revision_ = 0;
 };
 

@@ -47,6 +47,11 @@ const std::array<HumanSegmentDef, kHumanSegments>& human_segments() {
   return defs;
 }
 
+const char* human_part_name(int segment) {
+  if (segment == kHumanBoxSegment) return "box";
+  return segment >= 0 && segment < kHumanSegments ? human_segments()[static_cast<std::size_t>(segment)].name : "?";
+}
+
 const char* human_point_name(int point) {
   static const char* names[kHumanPoints] = {"pelvis",     "neck",    "head_base", "head_top", "shoulder_l", "elbow_l",
                                             "wrist_l",    "hand_l",  "shoulder_r", "elbow_r", "wrist_r",    "hand_r",
@@ -237,6 +242,19 @@ double HumanMotion::play(double now, std::shared_ptr<const model::BvhClip> clip,
   return actions_.back().t1;
 }
 
+double HumanMotion::carry(double now, bool on) {
+  if (!spec_.has_box())
+    throw Error("carry: human '" + spec_.name + "' has no box (declare one: tg.add_human{box = {length, width, height}})");
+  Action a;
+  a.kind = Kind::Stand;
+  a.t0 = a.t1 = begin(now);
+  a.from = posture_end();
+  a.to = a.from;
+  a.to.carrying = on;
+  actions_.push_back(a);
+  return a.t1;
+}
+
 void HumanMotion::stop(double now) {
   while (!actions_.empty() && actions_.back().t0 >= now) actions_.pop_back();
   if (actions_.empty() || actions_.back().t1 <= now) return;
@@ -374,6 +392,32 @@ void HumanMotion::keypoints(const Posture& P, HumanPose& out) const {
     k[static_cast<std::size_t>(base + 3)] = world(T);
   }
   out.present = P.present;
+  out.carrying = P.carrying;
+  place_box(out);
+}
+
+// The box in the holding hand: its x axis along the wrist -> hand-tip line, its y axis as near
+// the body's left (hip to hip) as that allows, the near end kBoxGrip behind the tip.
+void HumanMotion::place_box(HumanPose& out) const {
+  if (!out.carrying || !spec_.has_box()) {
+    out.carrying = false;
+    return;
+  }
+  const bool left = spec_.box_hand == 0;
+  const Vec3& W = out.p_W[left ? WristL : WristR];
+  const Vec3& T = out.p_W[left ? HandL : HandR];
+  Vec3 x = T - W;
+  x = x.norm() > 1e-9 ? Vec3(x.normalized()) : Vec3(-Vec3::UnitZ());
+  Vec3 y = out.p_W[HipL] - out.p_W[HipR];
+  y -= y.dot(x) * x;
+  if (y.norm() < 1e-6) y = Vec3::UnitZ() - x.z() * x;
+  if (y.norm() < 1e-6) y = Vec3::UnitY() - x.y() * x;
+  y.normalize();
+  Mat3 R;
+  R.col(0) = x;
+  R.col(1) = y;
+  R.col(2) = x.cross(y);
+  out.X_WB = make_pose(T + (0.5 * spec_.box.x() - kBoxGrip) * x, R);
 }
 
 void HumanMotion::bvh_keypoints(const Action& a, double t, HumanPose& out) const {
@@ -383,6 +427,8 @@ void HumanMotion::bvh_keypoints(const Action& a, double t, HumanPose& out) const
     out.p_W[static_cast<std::size_t>(k)] =
         a.X_WF * (a.placement.scale * (a.positions[static_cast<std::size_t>(a.joint_of[static_cast<std::size_t>(k)])] - a.anchor));
   out.present = true;
+  out.carrying = a.from.carrying;
+  place_box(out);
 }
 
 HumanMotion::Posture HumanMotion::bvh_end_posture(const Action& a) const {

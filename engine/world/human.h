@@ -41,12 +41,29 @@ struct HumanSpec {
   double heading = 0.0;       // rad: yaw of the body's forward (x) axis
   Eigen::Vector4d rgba{0.86, 0.6, 0.45, 1.0};
   bool present = true;        // in the world from t = 0 (otherwise from its first move)
+  // A box the human can carry (HumanMotion::carry): its sides in m — along the forearm of the
+  // hand that holds it, across, and the third — or zero: none. The hand grips one end, so the
+  // box reaches box.x() - kBoxGrip beyond the hand's tip.
+  Vec3 box = Vec3::Zero();
+  int box_hand = 1;  // 0 left, 1 right
+  Eigen::Vector4d box_rgba{0.72, 0.55, 0.32, 1.0};
   double radius(int segment) const;
+  bool has_box() const { return box.minCoeff() > 0.0; }
 };
+
+// How far the box's near end lies behind the hand's tip (the grip), m.
+inline constexpr double kBoxGrip = 0.05;
+// The segment index that names a carried box where segments are listed (human_volumes,
+// nearest_human): one past the capsules.
+inline constexpr int kHumanBoxSegment = kHumanSegments;
+// A segment's name: the capsules' names, and "box" for kHumanBoxSegment.
+const char* human_part_name(int segment);
 
 struct HumanPose {
   std::array<Vec3, kHumanPoints> p_W{};
   bool present = true;
+  bool carrying = false;         // holds its box (HumanSpec::box)
+  Pose X_WB = Pose::Identity();  // the box's centre frame: x along the holding forearm
 };
 
 // Where and how a BVH clip plays: p_W = xyz + Rz(yaw) * scale * (R_up * p_bvh - anchor), with
@@ -82,6 +99,9 @@ class HumanMotion {
   // Where the human is before its first action (floor xy, heading in rad); tg::Error once it
   // has actions.
   void place(const Vec3& xy, double heading);
+  // From the end of the timeline on, the human carries its box (or puts it away): an instant
+  // action; tg::Error when the spec declares no box.
+  double carry(double now, bool on);
   // Drops the actions not yet finished; the human holds the pose it has at `now`.
   void stop(double now);
 
@@ -103,6 +123,7 @@ class HumanMotion {
     std::array<Vec3, 2> target{Vec3::Zero(), Vec3::Zero()};  // reach targets (world)
     std::array<double, 2> reach{0.0, 0.0};                   // 0 rest .. 1 at the target
     bool present = true;
+    bool carrying = false;
   };
   enum class Kind { Walk, Turn, Reach, Stand, Bvh };
   struct Action {
@@ -131,6 +152,7 @@ class HumanMotion {
   Posture posture_in(const Action& a, double t) const;
   void keypoints(const Posture& p, HumanPose& out) const;
   void bvh_keypoints(const Action& a, double t, HumanPose& out) const;
+  void place_box(HumanPose& out) const;
   Posture bvh_end_posture(const Action& a) const;
 
   HumanSpec spec_;

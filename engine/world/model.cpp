@@ -139,6 +139,13 @@ void ModelBuilder::add_human(const HumanSpec& h) {
   if (!(std::isfinite(h.height) && h.height >= 0.5 && h.height <= 2.5))
     throw Error(where + ": height must be between 0.5 and 2.5 m, got " + std::to_string(h.height));
   if (!h.start.allFinite() || !std::isfinite(h.heading)) throw Error(where + ": start or heading is not finite");
+  if (!h.box.isZero()) {
+    if (!h.box.allFinite() || h.box.minCoeff() < 0.02 || h.box.maxCoeff() > 2.0)
+      throw Error(where + ": box sides must be between 0.02 and 2 m (length along the forearm, width, height), got {" +
+                  std::to_string(h.box.x()) + ", " + std::to_string(h.box.y()) + ", " + std::to_string(h.box.z()) + "}");
+    if (h.box.x() <= kBoxGrip) throw Error(where + ": the box must be longer than the grip (" + std::to_string(kBoxGrip) + " m)");
+  }
+  if (h.box_hand != 0 && h.box_hand != 1) throw Error(where + ": box_hand must be 'left' or 'right'");
   humans_.push_back(h);
 }
 

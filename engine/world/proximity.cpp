@@ -158,6 +158,12 @@ void human_volumes(const State& s, std::vector<geometry::Volume>& out, std::vect
       out.push_back(geometry::Volume::capsule(a, b, r));
       if (ids) ids->emplace_back(h, seg);
     }
+    Pose X_WB;
+    Vec3 half;
+    if (s.human_box(h, X_WB, half)) {
+      out.push_back(geometry::Volume::box(X_WB, 2.0 * half));
+      if (ids) ids->emplace_back(h, kHumanBoxSegment);
+    }
   }
 }
 

@@ -98,6 +98,13 @@ struct State::Physics {
     bool in_world = false;
   };
   std::vector<HumanBody> human_bodies;
+  // Per human, the box it can carry (no body when its spec declares none).
+  struct BoxBody {
+    std::unique_ptr<btBoxShape> shape;
+    std::unique_ptr<btRigidBody> body;
+    bool in_world = false;
+  };
+  std::vector<BoxBody> human_boxes;
 
   // Per tree link: robot index and multibody link index (-1 = base).
   std::vector<int> link_robot, link_mb;
@@ -126,6 +133,8 @@ struct State::Physics {
     if (floor) world.removeRigidBody(floor.get());
     for (auto& h : human_bodies)
       if (h.in_world) world.removeRigidBody(h.body.get());
+    for (auto& b : human_boxes)
+      if (b.in_world) world.removeRigidBody(b.body.get());
     for (auto& c : colliders) world.removeCollisionObject(c.get());
     for (auto& b : bodies) world.removeMultiBody(b.get());
   }
@@ -286,6 +295,17 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
       hb.body->setUserIndex2(3);
       P.human_bodies.push_back(std::move(hb));
     }
+    Physics::BoxBody box;
+    if (spec.has_box()) {
+      box.shape = std::make_unique<btBoxShape>(bt(Vec3(0.5 * spec.box)));
+      btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, box.shape.get());
+      box.body = std::make_unique<btRigidBody>(info);
+      box.body->setCollisionFlags(box.body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+      box.body->setActivationState(DISABLE_DEACTIVATION);
+      box.body->setUserIndex(static_cast<int>(humans_.size() - 1));
+      box.body->setUserIndex2(4);
+    }
+    P.human_boxes.push_back(std::move(box));
   }
   set_q(VecX::Zero(n));
   refresh_humans();
@@ -353,7 +373,30 @@ void State::refresh_humans() {
         hb.in_world = true;
       }
     }
+    Physics::BoxBody& box = P.human_boxes[static_cast<std::size_t>(h)];
+    if (!box.body) continue;
+    if (!pose.present || !pose.carrying) {
+      if (box.in_world) P.world.removeRigidBody(box.body.get());
+      box.in_world = false;
+      continue;
+    }
+    const btTransform T = bt(pose.X_WB);
+    box.body->setWorldTransform(T);
+    box.body->setInterpolationWorldTransform(T);
+    if (!box.in_world) {
+      P.world.addRigidBody(box.body.get(), btBroadphaseProxy::KinematicFilter, filter_all);
+      box.in_world = true;
+    }
   }
+}
+
+bool State::human_box(int h, Pose& X_WB, Vec3& half) const {
+  check_human(h, "human box");
+  const HumanPose& pose = human_poses_[static_cast<std::size_t>(h)];
+  const HumanSpec& spec = model_->humans[static_cast<std::size_t>(h)];
+  half = 0.5 * spec.box;
+  X_WB = pose.X_WB;
+  return pose.present && pose.carrying && spec.has_box();
 }
 
 State::~State() = default;
@@ -557,6 +600,7 @@ std::vector<Contact> State::contacts() {
       case 3:
         return model_->humans[static_cast<std::size_t>(o->getUserIndex() / kHumanSegments)].name + "/" +
                human_segments()[static_cast<std::size_t>(o->getUserIndex() % kHumanSegments)].name;
+      case 4: return model_->humans[static_cast<std::size_t>(o->getUserIndex())].name + "/box";
       default: return "floor";
     }
   };

@@ -73,6 +73,9 @@ class State {
   const HumanPose& human_pose(int h) const;
   // Capsule `segment` of human h (world frame): axis end points and radius.
   void human_capsule(int h, int segment, Vec3& a, Vec3& b, double& radius) const;
+  // The box human h carries now (world frame: its centre frame and half sides); false when it
+  // carries none (or is not there).
+  bool human_box(int h, Pose& X_WB, Vec3& half) const;
   void refresh_humans();
 
   // Current contacts between robot links, props, humans and the floor (collision detection runs

@@ -65,6 +65,45 @@ assert(f:object(160, 120) ~= "human", "still seen after leaving")
   EXPECT_EQ(err, "");
 }
 
+// A carried box is drawn where its volume is, and the id image names it as the person's.
+TEST(HumanRender, ACarriedBoxIsSeenAsPartOfThePerson) {
+  TG_REQUIRE_GL();
+  const std::string err = run_scene(R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.add_human{ name = "worker", xyz = { 2.5, 0, 0 }, heading_deg = 180, box = { 0.4, 0.2, 0.25 } }
+SIM = tg.compile():new_state()
+W = SIM:human("worker")
+CAM = tg.camera{ width = 320, height = 240, fov_deg = 58, eye = { 4.5, 0, 1.2 }, target = { 2.5, 0, 1.2 }, noise = false }
+F = 0.5 * 320 / math.tan(math.rad(29))
+function PIXEL(p)
+  local d = 4.5 - p[1]
+  return math.floor(159.5 + F * p[2] / d + 0.5), math.floor(119.5 - F * (p[3] - 1.2) / d + 0.5), d
+end
+assert(W:box() == nil, "nothing carried yet")
+W:carry(true)
+SIM:run(0.01)
+local b = W:box()
+assert(b and #b.points == 8 and b.size[1] == 0.4, "the box is carried")
+-- The box hangs from the right hand (facing -x, the right is +y), beside the thigh.
+assert(b.center[2] > 0.1 and b.center[3] < 0.75, string.format("box at %.2f %.2f %.2f", b.center[1], b.center[2], b.center[3]))
+local f = CAM:capture(SIM)
+local u, v = PIXEL(b.center)
+local kind, human, part = f:object(u, v)
+assert(kind == "human" and human == 1 and part == "box", "box pixel shows " .. kind .. " " .. tostring(part))
+local near = false
+for _, vol in ipairs(SIM:human_volumes()) do near = near or vol.segment == "box" end
+assert(near, "the box is one of the person's volumes")
+-- Put away: the pixel shows what is behind it.
+W:carry(false)
+SIM:run(0.01)
+assert(W:box() == nil)
+f = CAM:capture(SIM)
+kind, human, part = f:object(u, v)
+assert(part ~= "box", "the box is still drawn")
+)");
+  EXPECT_EQ(err, "");
+}
+
 TEST(HumanRender, AttachedCamerasRenderOnTheirTicks) {
   TG_REQUIRE_GL();
   const std::string err = run_scene(std::string(kScene) + R"(
@@ -105,14 +144,24 @@ TEST(HumanRender, ScriptErrorsOnHumansAreClear) {
   const std::string err = run_scene(std::string(R"(
 require("dual_arm").build{ mode = "kinematic" }
 tg.add_human{ name = "worker", xyz = { 2.5, 0, 0 } }
+local ok, e = pcall(tg.add_human, { name = "porter", box = { 0.4, 0, 0.2 } })
+assert(not ok and e:find("tg.add_human: human 'porter': box sides must be > 0 m", 1, true), e)
+ok, e = pcall(tg.add_human, { name = "porter", box = { 0.4, 0.2, 3 } })
+assert(not ok and e:find("box sides must be between 0.02 and 2 m", 1, true), e)
+ok, e = pcall(tg.add_human, { name = "porter", box = { 0.4, 0.2, 0.2 }, box_hand = "middle" })
+assert(not ok and e:find("tg.add_human: box_hand: arm must be 'left' or 'right', got 'middle'", 1, true), e)
 local sim = tg.compile():new_state()
-local ok, e = pcall(sim.human, sim, "visitor")
+ok, e = pcall(sim.human, sim, "visitor")
 assert(not ok and e:find("unknown human 'visitor'; humans are: worker"), e)
 local w = sim:human("worker")
 ok, e = pcall(w.reach, w, "middle", { 1, 1, 1 })
 assert(not ok and e:find("arm must be 'left' or 'right'"), e)
 ok, e = pcall(w.walk_to, w, { 1 })
 assert(not ok and e:find("expected a point"), e)
+ok, e = pcall(w.carry, w, true)
+assert(not ok and e:find("human:carry: human 'worker' has no box (declare one: tg.add_human{box = {length, width, height}}", 1, true), e)
+ok, e = pcall(w.carry, w, "yes")
+assert(not ok and e:find("boolean expected"), e)
 ok, e = pcall(w.play_bvh, w, "no/such/walk.bvh")
 assert(not ok and e:find("file not found: no/such/walk.bvh"), e)
 sim:close()

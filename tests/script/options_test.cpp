@@ -48,7 +48,7 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
                "tg.add_prop: unknown option 'knd' (known: name, shape, size, radius, length, kind, mass, color, xyz, pos, rpy, "
                "quat)");
   expect_error("tg.add_human{ name = 'w', hieght = 1.8 }\n", 1,
-               "tg.add_human: unknown option 'hieght' (known: name, height, xyz, heading_deg, color, present)");
+               "tg.add_human: unknown option 'hieght' (known: name, height, xyz, heading_deg, color, present, box, box_hand, box_color)");
   expect_error(kCell + "tg.controller(model, { lamda_max = 1 })\n", 7,
                "tg.controller: unknown option 'lamda_max' (known: eps, lambda_max, damping, weight_outputs, position_margin, "
                "velocity_scale)");

@@ -186,6 +186,43 @@ assert(moved.first_moving_contact_at_s == moved.first_contact_at_s)
             "");
 }
 
+// A box in a person's hand is the person's: the held arm touched by the box alone (the hand
+// itself stays clear) is a contact, named as the box's, and Bullet sees the same contact.
+TEST(Metrics, ACarriedBoxTouchesAsThePerson) {
+  EXPECT_EQ(test::run_scene(R"(
+local dual = require("dual_arm")
+dual.build{ mode = "kinematic" }
+tg.add_human{ name = "w", xyz = { 1.45, 0.35, 0 }, heading_deg = 180, box = { 0.4, 0.2, 0.25 } }
+local model = tg.compile()
+local function episode(carry)
+  local sim = model:new_state()
+  sim:set_q(dual.home, "left"); sim:set_q(dual.home, "right")
+  local ctl = tg.controller(model)
+  local p = sim:link_pose("left_tool")
+  ctl:pose_task{ name = "t", link = "left_tool", reference = { kind = "fixed", xyz = p.pos, quat = p.quat } }
+  sim:attach_controller(ctl)
+  local w = sim:human("w")
+  w:carry(carry)
+  w:reach("right", { p.pos[1] + 0.2, p.pos[2], p.pos[3] - 0.1 }, 0.5)
+  local m = tg.metrics(sim, ctl, { track = "t", human_every = 5 })
+  local f = m:figures(sim:run(1.0))
+  local touching = {}
+  for _, c in ipairs(sim:contacts()) do touching[c.a] = true; touching[c.b] = true end
+  sim:close()
+  return f, touching
+end
+local with, bullet = episode(true)
+local without = episode(false)
+assert(with.contacts == 1 and with.contacts_while_stopped == 1 and with.contacts_while_moving == 0, "contacts " .. with.contacts)
+assert(with.min_true_distance_m < -0.03 and with.min_true_distance_part == "w/box", with.min_true_distance_part)
+assert(with.first_contact_part == "w/box", with.first_contact_part)
+assert(bullet["w/box"], "Bullet has no contact with the box")
+assert(without.contacts == 0 and without.min_true_distance_m > 0.1, "without the box: " .. without.min_true_distance_m)
+assert(without.first_contact_part == "" and without.min_true_distance_part:find("^w/"), without.min_true_distance_part)
+)"),
+            "");
+}
+
 // ctl:run drives the simulation with its controller for its run only; the controller attached
 // before (and its obstacles) drive it again afterwards.
 TEST(TwinStep, CtlRunRestoresTheAttachedController) {
@@ -265,7 +302,8 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // thread and on two at once. When a change alters the simulation on purpose, run
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
-constexpr std::uint64_t kCoexistenceHash = 0x20f0a82cd8eee747ull;
+// (Text figures carry no number and are left out.)
+constexpr std::uint64_t kCoexistenceHash = 0x03b66df7577e0927ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
@@ -278,7 +316,7 @@ std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
     h.add(v.radius);
   }
   for (const auto& f : e.metrics->figures(1.0, 1.0))
-    if (f.name != "wall_time_s" && f.name != "real_time_factor") h.add(f.number);
+    if (f.kind != tuning::Figure::Kind::Text && f.name != "wall_time_s" && f.name != "real_time_factor") h.add(f.number);
   return h.value();
 }
 

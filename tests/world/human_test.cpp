@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "test_support.h"
+#include "world/proximity.h"
 #include "world/state.h"
 
 namespace tg {
@@ -19,6 +20,17 @@ HumanSpec worker(double height = 1.75) {
   s.start = Vec3(2.0, -1.0, 0.0);
   s.heading = M_PI / 2;
   return s;
+}
+
+// A kinematic cell: one iiwa on a 0.9 m pedestal at the origin, and the human.
+std::shared_ptr<const world::Model> arm_and(const HumanSpec& h) {
+  world::ModelBuilder b;
+  world::PhysicsSettings s;
+  s.mode = world::SimMode::Kinematic;
+  b.set_settings(s);
+  b.add_robot("left", test::iiwa("left_"), make_pose(Vec3(0, 0, 0.9), Mat3::Identity()));
+  b.add_human(h);
+  return b.compile();
 }
 
 HumanPose pose(const HumanMotion& m, double t) {
@@ -145,6 +157,83 @@ TEST(Human, BadArgumentsAreErrors) {
   EXPECT_EQ(test::error_of([&] { b.add_human(worker()); }), "human name 'worker' is used twice");
 }
 
+// The box is held by one end in the holding hand: along the wrist -> tip line, its near end
+// kBoxGrip behind the tip, carried from the instant the timeline says so.
+TEST(Human, CarriesItsBoxInTheHoldingHand) {
+  HumanSpec spec = worker();
+  spec.box = Vec3(0.4, 0.2, 0.25);
+  HumanMotion m(spec);
+  EXPECT_FALSE(pose(m, 0.0).carrying);
+  EXPECT_DOUBLE_EQ(m.carry(0.0, true), 0.0);  // instant
+  const Vec3 target(2.25, -0.6, 1.2);
+  const double end = m.reach(0.0, 1, target, 1.0);
+  for (double t : {0.0, 0.5, end}) {
+    const HumanPose p = pose(m, t);
+    ASSERT_TRUE(p.carrying) << t;
+    const Vec3 x = (p.p_W[world::HandR] - p.p_W[world::WristR]).normalized();
+    EXPECT_NEAR((p.X_WB.linear().col(0) - x).norm(), 0.0, 1e-12) << t;
+    EXPECT_NEAR((p.X_WB.translation() - (p.p_W[world::HandR] + (0.2 - world::kBoxGrip) * x)).norm(), 0.0, 1e-12) << t;
+    EXPECT_NEAR((p.X_WB.linear().transpose() * p.X_WB.linear() - Mat3::Identity()).norm(), 0.0, 1e-12);
+    EXPECT_GT(p.X_WB.linear().determinant(), 0.0);
+    // Its y axis lies across the body (facing +y, the left is -x).
+    EXPECT_LT(p.X_WB.linear().col(1).x(), -0.5) << t;
+  }
+  // Held out at the target, its far end is 0.35 m beyond the hand.
+  const HumanPose reached = pose(m, end);
+  const Vec3 far = reached.X_WB * Vec3(0.2, 0, 0);
+  EXPECT_NEAR((far - target).norm(), 0.4 - world::kBoxGrip, 1e-9);
+  // Put away at the end of the timeline; the left hand holds it in a left-handed spec.
+  m.carry(0.0, false);
+  EXPECT_FALSE(pose(m, end + 0.1).carrying);
+  EXPECT_TRUE(pose(m, end - 0.1).carrying);
+  spec.box_hand = 0;
+  HumanMotion lefty(spec);
+  lefty.carry(0.0, true);
+  const HumanPose l = pose(lefty, 0.0);
+  EXPECT_NEAR((l.X_WB.translation() - l.p_W[world::HandL]).norm(), 0.2 - world::kBoxGrip, 1e-12);
+  // No box declared, or a bad one: errors that say what.
+  HumanMotion none(worker());
+  EXPECT_NE(test::error_of([&] { none.carry(0.0, true); }).find("human 'worker' has no box"), std::string::npos);
+  world::ModelBuilder b;
+  HumanSpec bad = worker();
+  bad.box = Vec3(0.4, 0.01, 0.2);
+  EXPECT_NE(test::error_of([&] { b.add_human(bad); }).find("box sides must be between 0.02 and 2 m"), std::string::npos);
+  bad.box = Vec3(0.04, 0.2, 0.2);
+  EXPECT_NE(test::error_of([&] { b.add_human(bad); }).find("longer than the grip"), std::string::npos);
+  bad.box = Vec3(0.4, 0.2, std::nan(""));
+  EXPECT_NE(test::error_of([&] { b.add_human(bad); }).find("box sides"), std::string::npos);
+}
+
+// In the world the box is a kinematic body and one of the person's volumes.
+TEST(HumanInWorld, TheCarriedBoxIsAVolumeAndABody) {
+  HumanSpec h = worker();
+  h.box = Vec3(0.4, 0.2, 0.25);
+  world::State st(arm_and(h));
+  std::vector<geometry::Volume> vols;
+  std::vector<std::pair<int, int>> ids;
+  world::human_volumes(st, vols, &ids);
+  EXPECT_EQ(vols.size(), static_cast<std::size_t>(world::kHumanSegments));
+  st.human_motion(0).carry(0.0, true);
+  st.refresh_humans();
+  vols.clear();
+  ids.clear();
+  world::human_volumes(st, vols, &ids);
+  ASSERT_EQ(vols.size(), static_cast<std::size_t>(world::kHumanSegments + 1));
+  EXPECT_EQ(ids.back().second, world::kHumanBoxSegment);
+  EXPECT_EQ(vols.back().points.size(), 8u);
+  EXPECT_STREQ(world::human_part_name(ids.back().second), "box");
+  Pose X_WB;
+  Vec3 half;
+  ASSERT_TRUE(st.human_box(0, X_WB, half));
+  EXPECT_TRUE(half.isApprox(Vec3(0.2, 0.1, 0.125)));
+  for (const Vec3& c : vols.back().points) EXPECT_NEAR((X_WB.inverse() * c).cwiseAbs().cwiseQuotient(half).maxCoeff(), 1.0, 1e-9);
+  // Gone with its person.
+  st.human_motion(0).leave(0.0, Vec3(3.0, -1.0, 0.0), 1.6);
+  st.refresh_humans();
+  while (st.human_pose(0).present) st.step();
+  EXPECT_FALSE(st.human_box(0, X_WB, half));
+}
+
 TEST(Human, PlaysBvhJointsWhereThePlacementPutsThem) {
   TG_REQUIRE_SHARED(path, "cmu-mocap-bvh/scaled_131_01.bvh");
   auto clip = std::make_shared<const model::BvhClip>(model::load_bvh(path));
@@ -217,15 +306,9 @@ TEST(HumanInWorld, BodiesFollowTheMotionPushPropsAndTouchArms) {
 }
 
 TEST(HumanInWorld, ContactsWithArmsNameTheSegment) {
-  world::ModelBuilder b;
-  world::PhysicsSettings s;
-  s.mode = world::SimMode::Kinematic;
-  b.set_settings(s);
-  b.add_robot("left", test::iiwa("left_"), make_pose(Vec3(0, 0, 0.9), Mat3::Identity()));
   HumanSpec h = worker();
   h.start = Vec3(0.22, 0.0, 0.0);  // torso overlapping the arm's first links
-  b.add_human(h);
-  world::State st(b.compile());
+  world::State st(arm_and(h));
   bool touched = false;
   for (const auto& c : st.contacts())
     if (c.body_a.rfind("worker/", 0) == 0 || c.body_b.rfind("worker/", 0) == 0) touched = true;
