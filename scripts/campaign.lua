@@ -229,9 +229,7 @@ local function csv_cell(v)
     if v ~= v then return "nan" elseif v == math.huge then return "inf" elseif v == -math.huge then return "-inf" end
     return math.type(v) == "integer" and tostring(v) or string.format("%.6g", v)
   end
-  local text = tostring(v)
-  if text:find('[,"\n]') then text = '"' .. text:gsub('"', '""'):gsub("\n", " ") .. '"' end
-  return text
+  return ser.csv_field(v)
 end
 
 local function shell_word(w)
@@ -277,7 +275,7 @@ function M.write(runs, info, opts)
   for _, k in ipairs(FIGS) do cols[#cols + 1] = k end
   for _, k in ipairs(BLIND_FIGS) do cols[#cols + 1] = "blind_" .. k end
   cols[#cols + 1] = "failure"
-  local lines = { table.concat(cols, ",") }
+  local lines = { ser.csv_row(cols) }
   for _, r in ipairs(runs) do
     local cells = { tostring(r.seed) }
     for _, n in ipairs(names) do cells[#cells + 1] = csv_cell(r.draw[n]) end

@@ -70,7 +70,7 @@ function M.main(opts)
     cols[#cols + 1] = "failures"
     cols[#cols + 1] = "best_f"
     for _, g in ipairs(genes_) do cols[#cols + 1] = "best_" .. g.name end
-    local lines = { table.concat(cols, ",") }
+    local lines = { ser.csv_row(cols) }
     for _, r in ipairs(state.history) do
       local cells = {}
       for i, c in ipairs(cols) do cells[i] = r[c] ~= nil and string.format("%.10g", r[c]) or "" end

@@ -65,6 +65,21 @@ function M.lua(v, indent)
   return "{\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "}"
 end
 
+-- One CSV field (RFC 4180): as it is, or in double quotes with its quotes doubled when it holds
+-- a comma, a double quote or a line break.
+function M.csv_field(text)
+  text = tostring(text)
+  if text:find('[,"\r\n]') then return '"' .. text:gsub('"', '""') .. '"' end
+  return text
+end
+
+-- A CSV record of the given fields (strings, or anything tostring turns into one).
+function M.csv_row(fields)
+  local out = {}
+  for i, f in ipairs(fields) do out[i] = M.csv_field(f) end
+  return table.concat(out, ",")
+end
+
 function M.write(path, text)
   local f = assert(io.open(path, "w"))
   f:write(text)

@@ -131,14 +131,14 @@ function M.write(rows, info, dir, markers)
   for _, s in ipairs(sub_names) do cols[#cols + 1] = "f_" .. s end
   cols[#cols + 1] = "f"
   cols[#cols + 1] = "failure"
-  local lines = { table.concat(cols, ",") }
+  local lines = { ser.csv_row(cols) }
   for _, r in ipairs(rows) do
     local cells = {}
     for _, d in ipairs(dims) do cells[#cells + 1] = string.format("%.10g", r.params[d.name]) end
     for _, c in ipairs(crit_names) do cells[#cells + 1] = r.result.criteria and r.result.criteria[c] and string.format("%.10g", r.result.criteria[c]) or "" end
     for _, s in ipairs(sub_names) do cells[#cells + 1] = r.result.subtasks and r.result.subtasks[s] and string.format("%.10g", r.result.subtasks[s]) or "" end
     cells[#cells + 1] = string.format("%.10g", r.result.f)
-    cells[#cells + 1] = r.result.failure and ('"' .. r.result.failure:gsub('"', "'"):gsub("\n", " ") .. '"') or ""
+    cells[#cells + 1] = r.result.failure and ser.csv_field(r.result.failure) or ""
     lines[#lines + 1] = table.concat(cells, ",")
   end
   ser.write(dir .. "/sweep.csv", table.concat(lines, "\n") .. "\n")

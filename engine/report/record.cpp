@@ -3,6 +3,8 @@
 #include <charconv>
 #include <cmath>
 
+#include "report/csv.h"
+
 namespace tg::report {
 namespace {
 
@@ -48,7 +50,7 @@ void Trace::finish() {
 
 std::string Trace::csv() const {
   std::string out = "time";
-  for (const auto& c : columns_) out += "," + c;
+  for (const auto& c : columns_) out += "," + csv_field(c);
   out += '\n';
   auto write_row = [&](const Row& r) {
     append_number(out, r.time);

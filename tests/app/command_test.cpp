@@ -12,6 +12,7 @@
 
 #include "core/json.h"
 #include "geometry/distance.h"
+#include "report/csv.h"
 #include "report/png.h"
 #include "test_support.h"
 
@@ -326,15 +327,18 @@ tg.param("b", { default = 0.5, min = 0, max = 1 })
 tg.physics{ mode = "kinematic" }
 tg.compile()
 tg.episode(function(p)
-  if p.a > 0.9 then error("a is too large here") end
+  if p.a > 0.9 then error('a is too large, "here"\nsee above') end
   return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, criteria = { err = math.abs(p.a - 0.3) } }
 end)
 )");
   Result r = twinguard("sweep " + scene + " --grid a=0:1:6 --out " + d.path("s"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string csv = read(d.path("s/sweep.csv"));
-  EXPECT_NE(csv.find("\"" + scene + ":7: a is too large here\""), std::string::npos) << csv;
-  EXPECT_EQ(lines_of(csv).size(), 7u);
+  // The failure holds a comma, quotes and a line break: one RFC 4180 field, read back whole.
+  const auto records = report::parse_csv(csv, "sweep.csv");
+  ASSERT_EQ(records.size(), 7u) << csv;
+  for (const auto& rec : records) EXPECT_EQ(rec.size(), records[0].size());
+  EXPECT_EQ(records.back().back(), scene + ":7: a is too large, \"here\"\nsee above") << csv;
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/f.png")));
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/err.png")));
   EXPECT_NE(read(d.path("s/summary.json")).find("\"failures\": 1"), std::string::npos);

@@ -2,6 +2,9 @@
 
 #include "report/record.h"
 
+#include "report/csv.h"
+#include "test_support.h"
+
 namespace tg::report {
 namespace {
 
@@ -20,6 +23,38 @@ TEST(Trace, EmptyTraceHasOnlyTheTimeColumn) {
   Trace t;
   EXPECT_TRUE(t.empty());
   EXPECT_EQ(t.csv(), "time\n");
+}
+
+// Column names with a comma, a quote or a line break are quoted (RFC 4180): the header still has
+// one field per column, and a strict reader gets the names back.
+TEST(Trace, ColumnNamesAreQuotedAsRfc4180Says) {
+  Trace t;
+  const std::vector<std::string> names = {"a,b", "q\"x", "two\nlines", "plain", "cr\r"};
+  for (std::size_t i = 0; i < names.size(); ++i) t.log(0.0, names[i], static_cast<double>(i));
+  t.finish();
+  EXPECT_EQ(t.csv().find("time,\"a,b\",\"q\"\"x\",\"two\nlines\",plain,\"cr\r\"\n"), 0u) << t.csv();
+  const auto records = parse_csv(t.csv(), "trace.csv");
+  ASSERT_EQ(records.size(), 2u);
+  ASSERT_EQ(records[0].size(), names.size() + 1);
+  for (std::size_t i = 0; i < names.size(); ++i) EXPECT_EQ(records[0][i + 1], names[i]);
+  EXPECT_EQ(records[1].size(), names.size() + 1);
+}
+
+TEST(Csv, FieldsRoundTripAndMalformedTextIsAnError) {
+  for (const std::string f : {"", "x", "1.5", ",", "\"", "\"\"", "a\r\nb", " spaced ", "\xff\x01"}) {
+    const auto r = parse_csv(csv_field(f) + "," + csv_field(f) + "\n", "t.csv");
+    ASSERT_EQ(r.size(), 1u) << f;
+    ASSERT_EQ(r[0].size(), 2u) << f;
+    EXPECT_EQ(r[0][0], f);
+  }
+  // CRLF and LF records, a blank line, no final line break.
+  const auto r = parse_csv("a,b\r\n1,2\n\n3,\"4\"", "t.csv");
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_EQ(r[2][1], "4");
+  EXPECT_EQ(test::error_of([] { parse_csv("a,b\n1,x\"y\n", "t.csv"); }),
+            "t.csv:2: a double quote inside a field that does not begin with one (RFC 4180: quote the field, double the quote)");
+  EXPECT_EQ(test::error_of([] { parse_csv("a\n\"x\"y\n", "t.csv"); }), "t.csv:2: text after the closing quote of a field");
+  EXPECT_EQ(test::error_of([] { parse_csv("a\n\"open,\n\n", "t.csv"); }), "t.csv:2: a quoted field is never closed");
 }
 
 TEST(Metrics, LaterValueReplacesEarlierOne) {
