@@ -1,11 +1,15 @@
 // twinguard: the command line. Exit 0 on success, 1 when the scene fails, 2 on usage errors.
 #include <lua.hpp>
 
+#include <fcntl.h>
 #include <unistd.h>
 
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -40,6 +44,53 @@ std::string default_out_dir(const std::string& scene) {
   std::string dir = base;
   for (int k = 2; fs::exists(dir); ++k) dir = base + "-" + std::to_string(k);
   return dir;
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+// Whether `dir` exists (made when missing) and takes new files; otherwise why not.
+std::string writable_folder(const std::string& dir) {
+  std::error_code ec;
+  const fs::path d = dir.empty() ? fs::path(".") : fs::path(dir);
+  fs::create_directories(d, ec);
+  if (!fs::is_directory(d)) return "cannot create the folder " + d.string() + (ec ? " (" + ec.message() + ")" : "");
+  // A file made and removed at once: permission bits alone do not tell (root, /proc, read-only mounts).
+  const fs::path probe = d / (".twinguard-probe-" + std::to_string(::getpid()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0) return "the folder " + d.string() + " takes no new files (" + std::strerror(errno) + ")";
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return "";
+}
+
+// An output file the command line asks for, checked before the run (exit 2 when it cannot be
+// honoured): its suffix and its folder.
+bool check_output_file(const char* option, const std::string& path, std::initializer_list<const char*> suffixes) {
+  if (path.empty()) return true;
+  const std::string ext = lower_extension(path);
+  std::string known;
+  bool ok = false;
+  for (const char* s : suffixes) {
+    known += std::string(known.empty() ? "" : " or ") + s;
+    ok = ok || ext == s;
+  }
+  if (!ok) {
+    std::cerr << "twinguard: " << option << " " << path << ": the file must end in " << known << "\n";
+    return false;
+  }
+  if (fs::is_directory(path)) {
+    std::cerr << "twinguard: " << option << " " << path << ": is a folder, not a file\n";
+    return false;
+  }
+  if (const std::string why = writable_folder(fs::path(path).parent_path().string()); !why.empty()) {
+    std::cerr << "twinguard: " << option << " " << path << ": " << why << "\n";
+    return false;
+  }
+  return true;
 }
 
 int run(const tg::app::Command& cmd) {
@@ -80,13 +131,13 @@ int run(const tg::app::Command& cmd) {
   opt.frames_every = cmd.every;
   opt.video_path = cmd.video;
   if (!cmd.frames_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(cmd.frames_dir, ec);
-    if (!fs::is_directory(cmd.frames_dir)) {
-      std::cerr << "twinguard: --frames " << cmd.frames_dir << ": cannot create the folder\n";
+    if (const std::string why = writable_folder(cmd.frames_dir); !why.empty()) {
+      std::cerr << "twinguard: --frames " << cmd.frames_dir << ": " << why << "\n";
       return 2;
     }
   }
+  if (!check_output_file("--video", cmd.video, {".mp4", ".avi"}) || !check_output_file("--screenshot", cmd.screenshot, {".png"}))
+    return 2;
   opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep ||
                cmd.kind == tg::app::Command::Kind::Campaign;
   opt.campaign = cmd.kind == tg::app::Command::Kind::Campaign;
@@ -112,6 +163,12 @@ int run(const tg::app::Command& cmd) {
     if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
     const std::string video = rt->close_video();
     if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
+    // Output the command line asked for and the scene never gave: an error, never silence.
+    if (!cmd.video.empty() && video.empty())
+      throw tg::Error("--video " + cmd.video + ": no frame was drawn (the scene stepped no simulation), so no video was written");
+    if (!cmd.frames_dir.empty() && rt->frames_written() == 0)
+      throw tg::Error("--frames " + cmd.frames_dir + ": no frame was drawn (the scene stepped no simulation for " +
+                      std::to_string(cmd.every) + " steps), so no PNG was written");
     if (cmd.kind == tg::app::Command::Kind::Campaign) {
       std::string sets;
       for (const std::string& set : cmd.sets) sets += (sets.empty() ? "" : "\n") + set;

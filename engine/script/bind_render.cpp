@@ -498,6 +498,11 @@ std::string close_video_file(lua_State* L) {
   return rc ? rc->view->finish() : std::string();
 }
 
+long long frames_written_of(lua_State* L) {
+  const auto& rc = runtime_of(L).impl().render;
+  return rc ? rc->view->frames_written() : 0;
+}
+
 void open_render_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"camera", guarded<l_camera>}, {"screenshot", guarded<l_screenshot>},
                           {"view", guarded<l_view>},     {"video", guarded<l_video>},

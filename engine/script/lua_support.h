@@ -226,6 +226,8 @@ void screenshot_last_sim(lua_State* L, const std::string& path);
 void provide_view_device(lua_State* L, twin::Twin& t);
 // Finishes the video of the run: "PATH (N frames)", or "" when there is none.
 std::string close_video_file(lua_State* L);
+// The --frames PNGs written so far.
+long long frames_written_of(lua_State* L);
 // Registers tg.perception and the tg.Perception type.
 void open_perception_bindings(lua_State* L);
 // Registers sim:attach_camera (after the world's types).

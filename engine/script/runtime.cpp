@@ -302,6 +302,8 @@ void Runtime::call_module(const std::string& module, const std::string& function
 void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }
 std::string Runtime::close_video() { return close_video_file(L_); }
 
+long long Runtime::frames_written() const { return frames_written_of(L_); }
+
 bool Runtime::compiles(const std::string& code, std::string* message) {
   const bool ok = luaL_loadbuffer(L_, code.data(), code.size(), "=stdin") == LUA_OK;
   if (!ok && message) *message = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "";

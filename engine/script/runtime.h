@@ -92,6 +92,8 @@ class Runtime {
   void screenshot(const std::string& path);
   // Finishes the video of --video / tg.video; "PATH (N frames)", or "" when none was written.
   std::string close_video();
+  // The --frames PNGs the run's view wrote.
+  long long frames_written() const;
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
 

@@ -165,6 +165,7 @@ class ViewRecorder {
   // Finishes the video now: "PATH (N frames)" (or "" when none was written); no frames after it.
   std::string stop_video();
   long long video_frames() const;
+  long long frames_written() const { return frames_written_; }  // --frames PNGs so far
   // At the end of a run: the note of the video, finished now or earlier, or "" for none.
   std::string finish();
   bool active() const { return (every_ > 0 && !dir_.empty()) || (!video_path_.empty() && !video_done_); }

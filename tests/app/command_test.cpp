@@ -561,13 +561,44 @@ TEST(Command, VideoOfARun) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("video " + d.path("tour.mp4") + " (30 frames)"), std::string::npos) << r.out;
   EXPECT_GT(std::filesystem::file_size(d.path("tour.mp4")), 1000u);
-  r = twinguard("run " + tour() + " --set mode=kinematic --set timeout=1 --video " + d.path("tour.gif") + " --out " + d.path("o2"), env);
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_NE(r.out.find("cannot write video '" + d.path("tour.gif") + "': unknown video format (use .mp4 or .avi)"),
-            std::string::npos)
-      << r.out;
   r = twinguard("run --set mode=kinematic --video", env);
   EXPECT_EQ(r.code, 2) << r.out;
+}
+
+// Output the command line asks for and cannot get: exit 2 before the run when the path cannot
+// take it, exit 1 with the reason (and metrics.json saying so) when the scene drew nothing.
+TEST(Command, OutputOptionsThatCannotBeHonouredAreErrors) {
+  test::TempDir d;
+  const std::string quiet = d.file("quiet.lua", "tg.metric(\"x\", 1)\n");
+  const std::string tour_args = "run " + tour() + " --set mode=kinematic --set timeout=1 ";
+  struct Case {
+    std::string args;
+    int code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {tour_args + "--video " + d.path("tour.gif"), 2, "--video " + d.path("tour.gif") + ": the file must end in .mp4 or .avi"},
+      {tour_args + "--video " + d.path("out.txt"), 2, "the file must end in .mp4 or .avi"},
+      {tour_args + "--video /proc/x.mp4", 2, "--video /proc/x.mp4: the folder /proc takes no new files"},
+      {tour_args + "--video " + d.path("o"), 2, "the file must end in .mp4 or .avi"},
+      {tour_args + "--screenshot " + d.path("s.jpg"), 2, "--screenshot " + d.path("s.jpg") + ": the file must end in .png"},
+      {tour_args + "--frames /proc/frames", 2, "--frames /proc/frames: cannot create the folder /proc/frames"},
+      {"run " + quiet + " --video " + d.path("q.mp4"), 1,
+       "--video " + d.path("q.mp4") + ": no frame was drawn (the scene stepped no simulation), so no video was written"},
+      {"run " + quiet + " --frames " + d.path("qf"), 1, "--frames " + d.path("qf") + ": no frame was drawn"},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const std::string out = d.path("c" + std::to_string(k++));
+    const Result r = twinguard(c.args + " --out " + out, "ASAN_OPTIONS=detect_leaks=0");
+    EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << "\n" << r.out;
+    if (c.code == 1) {
+      const JsonValue m = read_json_file(out + "/metrics.json");
+      EXPECT_EQ(m.find("status")->string(), "error") << c.args;
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(d.path("q.mp4")));
 }
 
 TEST(Command, HumanDemoWritesScreenshotDepthImagesAndVideo) {
