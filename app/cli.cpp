@@ -306,6 +306,25 @@ class Cli {
         ->type_name("N");
   }
 
+  void add_limit(CLI::App& a, const std::string& name, double& target, const std::string& unit, const std::string& help) {
+    a.add_option_function<std::string>(
+         name,
+         [&target, name, unit](const std::string& v) {
+           const std::optional<double> x = parse_number<double>(v);
+           if (!x || !std::isfinite(*x) || *x < 0.0 || *x > 1e9)
+             usage_error(name + " expects " + unit + " >= 0 (0: no limit), got '" + v + "'");
+           target = *x;
+         },
+         help)
+        ->type_name(unit == "seconds" ? "S" : "MB");
+  }
+  // The budgets of a command's scene (docs/reliability.md).
+  void add_budgets(CLI::App& a, const std::string& time_help) {
+    add_limit(a, "--time-limit", cmd_.time_limit_s, "seconds", time_help);
+    add_limit(a, "--memory-limit", cmd_.memory_limit_mb, "MiB",
+              "MiB the scene's Lua heap may hold (each worker's too; default 4096, 0: no limit).");
+  }
+
   static constexpr const char* kSetHelp =
       "Override a parameter that the scene declares with tg.param (type and range checked; repeatable).";
 
@@ -330,6 +349,8 @@ class Cli {
                  "Write a video (.mp4 or .avi) of the run in real time (30 fps) from the same view, with the time and the "
                  "nearest human overlaid.")
         ->type_name("FILE.mp4");
+    add_budgets(a, "Wall-clock seconds the scene may run (default 0: no limit); past it the run stops with exit 1 and "
+                   "its outputs say why.");
   }
 
   void add_threads(CLI::App& a) { add_integer(a, "--threads", cmd_.threads, 1, 256, "Worker threads (default 2)."); }
@@ -347,6 +368,8 @@ class Cli {
     add_out(a, "Write ga.csv, best.json, checkpoint.lua, table2.md and plots into DIR. Default: a new folder under out/.");
     a.add_flag("--resume", cmd_.resume, "Continue from the checkpoint in the --out folder.");
     add_sets(a, kSetHelp);
+    add_budgets(a, "Wall-clock seconds the whole optimization may run (default 0: none; each episode has its own "
+                   "60 s limit); past it, what is done is kept and the run stops with exit 1.");
     add_quiet(a);
   }
 
@@ -373,6 +396,7 @@ class Cli {
     add_seed(a);
     add_sets(a, kSetHelp);
     add_out(a, "Write sweep.csv, summary.json and plots/ into DIR.");
+    add_budgets(a, "Wall-clock seconds the whole sweep may run (default 0: none; each episode has its own 60 s limit).");
     add_quiet(a);
   }
 
@@ -393,6 +417,8 @@ class Cli {
     add_out(a, "Write the campaign into DIR.");
     a.add_flag("--resume", cmd_.resume, "Continue the campaign in --out DIR (same scene and --seed).");
     add_sets(a, kSetHelp);
+    add_budgets(a, "Wall-clock seconds the whole campaign may run (default 0: none; each episode has its own 60 s "
+                   "limit); past it, the runs finished are kept (--resume goes on).");
     add_quiet(a);
   }
 

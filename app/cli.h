@@ -22,6 +22,9 @@ struct Command {
   std::string video;       // run: a video of the run
   std::string frames_dir;  // run: a PNG sequence, one every `every` steps
   int every = 0;
+  // Budgets of the scene (0: none): wall-clock seconds, MiB of Lua heap per state.
+  double time_limit_s = 0.0;
+  double memory_limit_mb = 4096.0;
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;

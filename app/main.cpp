@@ -141,6 +141,9 @@ int run(const tg::app::Command& cmd) {
   opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep ||
                cmd.kind == tg::app::Command::Kind::Campaign;
   opt.campaign = cmd.kind == tg::app::Command::Kind::Campaign;
+  opt.time_limit_s = cmd.time_limit_s;
+  opt.memory_limit_mb = cmd.memory_limit_mb;
+  opt.stop_on_interrupt = cmd.kind == tg::app::Command::Kind::Run;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "core/clock.h"
 #include "core/json.h"
 #include "model/urdf_loader.h"
 #include "script/lua_support.h"
@@ -351,6 +352,42 @@ int l_output(lua_State* L) {
   return 1;
 }
 
+constexpr Option kLimitOptions[] = {
+    {"time", Opt::Number, "wall-clock seconds the scene may run, from its start", 0, "", 1e-3},
+    {"memory_mb", Opt::Number, "MiB the scene's Lua heap may hold", 0, "", 1},
+};
+
+// tg.limits{time = s, memory_mb = m}: the scene's own budget; it only tightens what the command
+// line set (--time-limit, --memory-limit). Returns {time = s left or nil, memory_mb = limit or nil}.
+int l_limits(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  Runtime::Impl& impl = rt.impl();
+  if (!lua_isnoneornil(L, 1)) {
+    const Options o(L, 1, "tg.limits", kLimitOptions);
+    if (o.has("time"))
+      tighten_time_limit(impl, now_seconds() + o.number("time"),
+                         "time limit of " + param_value_text(ParamValue(o.number("time"))) + " s reached (tg.limits)");
+    if (o.has("memory_mb")) {
+      const auto bytes = static_cast<std::size_t>(o.number("memory_mb") * 1024.0 * 1024.0);
+      if (bytes < impl.heap.used)
+        throw Error("tg.limits: memory_mb = " + param_value_text(ParamValue(o.number("memory_mb"))) +
+                    " is below what the scene's Lua already holds (" +
+                    param_value_text(ParamValue(static_cast<double>(impl.heap.used) / (1024.0 * 1024.0))) + " MiB)");
+      if (impl.heap.limit == 0 || bytes < impl.heap.limit) impl.heap.limit = bytes;
+    }
+  }
+  lua_createtable(L, 0, 2);
+  if (impl.run_deadline > 0.0) {
+    lua_pushnumber(L, std::max(0.0, impl.run_deadline - now_seconds()));
+    lua_setfield(L, -2, "time");
+  }
+  if (impl.heap.limit > 0) {
+    lua_pushnumber(L, static_cast<double>(impl.heap.limit) / (1024.0 * 1024.0));
+    lua_setfield(L, -2, "memory_mb");
+  }
+  return 1;
+}
+
 int l_root(lua_State* L) {
   lua_pushstring(L, runtime_of(L).options().root.c_str());
   return 1;
@@ -367,6 +404,7 @@ void open_scene_bindings(lua_State* L) {
                           {"wall_time", guarded<l_wall_time>}, {"read_json", guarded<l_read_json>},
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
+                          {"limits", guarded<l_limits>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

@@ -1,6 +1,7 @@
 // Tuning from Lua: criteria (tg.step_response, tg.rms), fitness (tg.fitness, Eq. 9-13),
 // episodes (tg.episode) and their parallel batch evaluation (tg.evaluate): one Model, one
 // worker runtime (Lua state) per thread, each episode on a fresh State of that Model.
+#include "core/clock.h"
 #include "script/interrupt.h"
 #include "script/lua_support.h"
 #include "tuning/criteria.h"
@@ -262,6 +263,11 @@ int l_evaluate(lua_State* L) {
     o.tuning = true;
     o.worker_model = rt.compiled_model();
     o.out_dir.clear();
+    // The batch's budgets: its run's time limit and heap limit (as the scene set them).
+    o.time_limit_s = 0.0;
+    o.deadline = rt.impl().run_deadline;
+    o.memory_limit_mb = static_cast<double>(rt.impl().heap.limit) / (1024.0 * 1024.0);
+    o.stop_on_interrupt = false;
     auto w = std::make_unique<Runtime>(o);
     w->run();
     if (!w->has_episode()) throw Error("tg.evaluate: the scene registers no episode when run as a worker");
@@ -272,6 +278,11 @@ int l_evaluate(lua_State* L) {
     if (interrupted()) {
       results[i].failure = "interrupted";
       results[i].values.emplace_back("interrupted", 1.0);
+      return;
+    }
+    if (rt.impl().run_deadline > 0.0 && now_seconds() > rt.impl().run_deadline) {
+      results[i].failure = rt.impl().run_deadline_why;
+      results[i].values.emplace_back("interrupted", 1.0);  // not the episode's fault: not scored
       return;
     }
     results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(jobs[i], timeout, seeds[i]);

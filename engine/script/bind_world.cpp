@@ -147,8 +147,16 @@ int sim_step(lua_State* L) {
   twin::Twin& t = check_twin(L, 1);
   const lua_Integer n = luaL_optinteger(L, 2, 1);
   if (n < 0) throw Error("sim:step(n): n must be >= 0");
+  // At most a day of simulated time in one call (a runaway count is an error, not a hang).
+  const double dt = t.model().settings.dt();
+  if (static_cast<double>(n) * dt > 86400.0)
+    throw Error("sim:step(n): " + std::to_string(n) + " steps are " + param_value_text(ParamValue(static_cast<double>(n) * dt)) +
+                " s of simulated time; at most one day (86400 s) per call");
   provide_view_device(L, t);
-  for (lua_Integer i = 0; i < n; ++i) twin::step(t.model(), t);
+  for (lua_Integer i = 0; i < n; ++i) {
+    if (i % 1024 == 1023) check_deadline(L);
+    twin::step(t.model(), t);
+  }
   return 0;
 }
 

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "script/interrupt.h"
 #include "world/state.h"
 
 namespace tg::script {
@@ -415,9 +416,23 @@ void push_param_values(lua_State* L, const ParamSet& params) {
   }
 }
 
+const char* budget_exceeded(const Runtime::Impl& impl) {
+  if (impl.deadline <= 0.0 && impl.run_deadline <= 0.0 && !impl.stop_on_interrupt) return nullptr;
+  const double now = now_seconds();
+  if (impl.deadline > 0.0 && now > impl.deadline) return "episode timed out (wall-clock limit reached)";
+  if (impl.run_deadline > 0.0 && now > impl.run_deadline) return impl.run_deadline_why.c_str();
+  if (impl.stop_on_interrupt && interrupted()) return "interrupted (Ctrl-C)";
+  return nullptr;
+}
+
 void check_deadline(lua_State* L) {
-  const double d = runtime_of(L).impl().deadline;
-  if (d > 0.0 && now_seconds() > d) throw Error("episode timed out (wall-clock limit reached)");
+  if (const char* why = budget_exceeded(runtime_of(L).impl())) throw Error(why);
+}
+
+void tighten_time_limit(Runtime::Impl& impl, double deadline, const std::string& why) {
+  if (deadline <= 0.0 || (impl.run_deadline > 0.0 && impl.run_deadline <= deadline)) return;
+  impl.run_deadline = deadline;
+  impl.run_deadline_why = why;
 }
 
 SimSummary summarize(const world::State& state) {

@@ -45,6 +45,15 @@ struct Runtime::Impl {
   std::vector<Sim> sims;
   std::shared_ptr<twin::Twin> last_closed;  // the simulation closed last, kept for --screenshot
   double deadline = 0.0;  // now_seconds() after which long loops fail (0 = none): tuning timeouts
+  // The run's own wall-clock budget (now_seconds(), 0 = none) and what its error says.
+  double run_deadline = 0.0;
+  std::string run_deadline_why;
+  bool stop_on_interrupt = false;
+  // The Lua heap of this state, counted by its allocator against the limit (0 = none).
+  struct Heap {
+    std::size_t used = 0, limit = 0;
+    bool exceeded = false;
+  } heap;
   std::shared_ptr<const world::Model> model;  // the model tg.compile() returned last
   int episode_ref = -2;  // LUA_NOREF: the function given to tg.episode
   std::vector<std::unique_ptr<Runtime>> workers;  // tg.evaluate's worker runtimes
@@ -59,8 +68,13 @@ void push_param_values(lua_State* L, const ParamSet& params);
 // Registers tg.episode, tg.tuning, tg.evaluate, tg.step_response, tg.rms, tg.fitness.
 void open_tuning_bindings(lua_State* L);
 
-// tg::Error when the runtime's deadline has passed (checked by long C++ loops).
+// tg::Error when the runtime's deadline (an episode's, or the run's time limit) has passed, or
+// when Ctrl-C should end the scene (checked by long C++ loops).
 void check_deadline(lua_State* L);
+// What check_deadline throws, or nullptr while the budgets hold (no allocation: a hook calls it).
+const char* budget_exceeded(const Runtime::Impl& impl);
+// The message of the run's time limit; sets the budget (the earlier one wins).
+void tighten_time_limit(Runtime::Impl& impl, double deadline, const std::string& why);
 
 SimSummary summarize(const world::State& state);
 

@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "core/clock.h"
 #include "core/json.h"
+#include "script/interrupt.h"
 #include "script/lua_support.h"
 #include "twin/twin.h"
 #include "world/model.h"
@@ -28,10 +31,29 @@ int traceback(lua_State* L) {
   return 1;
 }
 
-// Count hook of an episode: ends a script that runs past its deadline (a loop in Lua).
-void deadline_hook(lua_State* L, lua_Debug*) {
-  const double d = runtime_of(L).impl().deadline;
-  if (d > 0.0 && now_seconds() > d) luaL_error(L, "episode timed out (wall-clock limit reached)");
+// Count hook of every state: ends Lua that runs past an episode's deadline or the run's time
+// limit (a loop in Lua), or that Ctrl-C should stop.
+void budget_hook(lua_State* L, lua_Debug*) {
+  if (const char* why = budget_exceeded(runtime_of(L).impl())) luaL_error(L, "%s", why);
+}
+
+// The Lua heap, counted against its limit: an allocation beyond it fails (Lua raises a memory
+// error, which the runtime reports as the limit).
+void* counted_alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsize) {
+  auto* heap = static_cast<Runtime::Impl::Heap*>(ud);
+  const std::size_t old = ptr ? osize : 0;
+  if (nsize == 0) {
+    std::free(ptr);
+    heap->used -= old;
+    return nullptr;
+  }
+  if (heap->limit > 0 && nsize > old && heap->used - old + nsize > heap->limit) {
+    heap->exceeded = true;
+    return nullptr;
+  }
+  void* p = std::realloc(ptr, nsize);
+  if (p) heap->used = heap->used - old + nsize;
+  return p;
 }
 
 int open_twinguard(lua_State* L) {
@@ -95,10 +117,23 @@ Runtime::Runtime(RunOptions options)
     : options_(std::move(options)), impl_(std::make_unique<Impl>()), start_time_(now_seconds()) {
   for (const auto& s : options_.sets) params_.add_override(s);
   impl_->scene_dir = fs::path(options_.scene_path).parent_path().string();
-  L_ = luaL_newstate();
+  if (!(options_.memory_limit_mb >= 0.0 && options_.memory_limit_mb < 1e9) || !(options_.time_limit_s >= 0.0))
+    throw Error("time and memory limits must be >= 0 (0: none)");
+  impl_->heap.limit = static_cast<std::size_t>(options_.memory_limit_mb * 1024.0 * 1024.0);
+  impl_->stop_on_interrupt = options_.stop_on_interrupt;
+  if (options_.time_limit_s > 0.0)
+    tighten_time_limit(*impl_, start_time_ + options_.time_limit_s,
+                       "time limit of " + param_value_text(ParamValue(options_.time_limit_s)) + " s reached (--time-limit)");
+  if (options_.deadline > 0.0) tighten_time_limit(*impl_, options_.deadline, "time limit of the batch reached");
+  L_ = lua_newstate(counted_alloc, &impl_->heap);
   if (!L_) throw Error("cannot create a Lua state (out of memory)");
   *static_cast<Runtime**>(lua_getextraspace(L_)) = this;
+  lua_atpanic(L_, [](lua_State* L) -> int {
+    std::fprintf(stderr, "twinguard: unprotected Lua error: %s\n", lua_tostring(L, -1) ? lua_tostring(L, -1) : "?");
+    std::abort();
+  });
   luaL_openlibs(L_);
+  lua_sethook(L_, budget_hook, LUA_MASKCOUNT, 100000);
 
   lua_newtable(L_);
   open_scene_bindings(L_);
@@ -138,6 +173,15 @@ Runtime::Runtime(RunOptions options)
   lua_pushinteger(L_, static_cast<lua_Integer>(options_.seed));
   lua_call(L_, 1, 0);
   lua_pop(L_, 1);
+}
+
+std::string Runtime::memory_message() {
+  Impl::Heap& h = impl_->heap;
+  const bool limit = h.exceeded;
+  h.exceeded = false;
+  if (!limit) return "out of memory";
+  return "the scene's Lua memory reached its limit of " +
+         param_value_text(ParamValue(static_cast<double>(h.limit) / (1024.0 * 1024.0))) + " MiB (--memory-limit, tg.limits)";
 }
 
 Runtime::~Runtime() {
@@ -199,9 +243,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   lua_pop(L_, 1);
   const std::size_t sims_before = impl_->sims.size();
   impl_->deadline = start + timeout_s;
-  lua_sethook(L_, deadline_hook, LUA_MASKCOUNT, 100000);
   const int rc = lua_pcall(L_, 1, 1, top + 1);
-  lua_sethook(L_, nullptr, 0, 0);
   impl_->deadline = 0.0;
   long long non_finite = 0;
   for (std::size_t k = sims_before; k < impl_->sims.size(); ++k)
@@ -209,6 +251,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   impl_->sims.resize(sims_before);  // the episode's states are not part of the run's report
   if (rc != LUA_OK) {
     std::string msg = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "error";
+    if (rc == LUA_ERRMEM) msg = memory_message();
     lua_settop(L_, top);
     lua_gc(L_, LUA_GCCOLLECT);
     return fail(msg.substr(0, msg.find("\nstack traceback")));
@@ -264,7 +307,9 @@ void Runtime::protected_call(int nargs, const std::string& what) {
   lua_remove(L_, base);
   if (rc != LUA_OK) {
     std::string msg = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "unknown error";
+    if (rc == LUA_ERRMEM) msg = memory_message();
     lua_pop(L_, 1);
+    lua_gc(L_, LUA_GCCOLLECT);
     throw ScriptError(what + ": " + msg);
   }
 }

@@ -47,6 +47,14 @@ struct RunOptions {
   bool campaign = false;
   // A tuning worker: scene-building calls are skipped and tg.compile() returns this model.
   std::shared_ptr<const world::Model> worker_model;
+  // Budgets (0: none). The wall-clock limit counts from the runtime's start (--time-limit);
+  // `deadline` is an absolute now_seconds() one (a worker gets its batch's); the memory limit
+  // bounds the Lua heap of this state (--memory-limit). A scene may tighten both (tg.limits).
+  double time_limit_s = 0.0;
+  double deadline = 0.0;
+  double memory_limit_mb = 0.0;
+  // Ctrl-C ends the scene's Lua with an error (twinguard run): its outputs are still written.
+  bool stop_on_interrupt = false;
 };
 
 // One episode's outcome: the numbers the episode function returned (its "f" is the fitness),
@@ -120,6 +128,7 @@ class Runtime {
 
  private:
   void protected_call(int nargs, const std::string& what);
+  std::string memory_message();
   RunOptions options_;
   ParamSet params_;
   Trace trace_;

@@ -565,6 +565,63 @@ TEST(Command, VideoOfARun) {
   EXPECT_EQ(r.code, 2) << r.out;
 }
 
+// Budgets: a scene that loops, allocates without end or steps for ever is stopped with its
+// reason in metrics.json and exit 1; a looping episode fails alone and its batch goes on.
+TEST(Command, BudgetsStopRunawayScenes) {
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";
+  struct Case {
+    std::string name, code, args, message;
+  };
+  const std::vector<Case> cases = {
+      {"loop", "while true do end\n", "--time-limit 0.5", "time limit of 0.5 s reached (--time-limit)"},
+      {"callback", "require('dual_arm').build{ mode = 'kinematic' }\nlocal sim = tg.compile():new_state()\n"
+                   "sim:run(10, function(s) if s:time() > 0.1 then while true do end end end)\n",
+       "--time-limit 1", "time limit of 1 s reached (--time-limit)"},
+      {"steps", "require('dual_arm').build{ mode = 'kinematic' }\nlocal sim = tg.compile():new_state()\n"
+                "tg.limits{ time = 0.3 }\nsim:step(50000000)\n",
+       "", "time limit of 0.3 s reached (tg.limits)"},
+      {"maxsteps", "require('dual_arm').build{ mode = 'kinematic' }\nlocal sim = tg.compile():new_state()\n"
+                   "sim:step(math.maxinteger)\n",
+       "", "s of simulated time; at most one day (86400 s) per call"},
+      {"memory", "local t = {}\nfor i = 1, 1e9 do t[i] = string.rep('x', 100) .. i end\n", "--memory-limit 64",
+       "the scene's Lua memory reached its limit of 64 MiB (--memory-limit, tg.limits)"},
+      {"scene_memory", "tg.limits{ memory_mb = 32 }\nlocal t = {}\nfor i = 1, 1e9 do t[i] = {} end\n", "",
+       "reached its limit of 32 MiB"},
+  };
+  for (const Case& c : cases) {
+    const std::string scene = d.file(c.name + ".lua", c.code);
+    const Result r = twinguard("run " + scene + " " + c.args + " --out " + d.path(c.name), env);
+    EXPECT_EQ(r.code, 1) << c.name << "\n" << r.out;
+    const JsonValue m = read_json_file(d.path(c.name + "/metrics.json"));
+    EXPECT_EQ(m.find("status")->string(), "error") << c.name;
+    EXPECT_NE(m.find("error")->string().find(c.message), std::string::npos) << c.name << ": " << m.find("error")->string();
+  }
+  // Bad budgets are usage errors.
+  Result r = twinguard("run " + tour() + " --time-limit soon");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--time-limit expects seconds >= 0 (0: no limit), got 'soon'"), std::string::npos) << r.out;
+  r = twinguard("run " + tour() + " --memory-limit -5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--memory-limit expects MiB >= 0"), std::string::npos) << r.out;
+  // In a batch the looping episode fails with its reason; the others are scored.
+  const std::string batch = d.file("batch.lua", R"(
+tg.param("a", { default = 0, min = 0, max = 1 })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  if p.a > 0.5 then while true do end end
+  return { f = p.a }
+end)
+if tg.tuning() then return end
+local res = tg.evaluate({ { a = 0.2 }, { a = 0.9 }, { a = 0.4 } }, { threads = 2, timeout = 0.3 })
+assert(res[1].f == 0.2 and res[3].f == 0.4, "the others were not scored")
+assert(res[2].f == 0 and res[2].failure:find("episode timed out"), tostring(res[2].failure))
+)");
+  r = twinguard("run " + batch + " --out " + d.path("batch"), env);
+  EXPECT_EQ(r.code, 0) << r.out;
+}
+
 // Output the command line asks for and cannot get: exit 2 before the run when the path cannot
 // take it, exit 1 with the reason (and metrics.json saying so) when the scene drew nothing.
 TEST(Command, OutputOptionsThatCannotBeHonouredAreErrors) {
