@@ -8,7 +8,6 @@
 
 #include "core/clock.h"
 #include "core/json.h"
-#include "script/interrupt.h"
 #include "script/lua_support.h"
 #include "twin/twin.h"
 #include "world/model.h"
