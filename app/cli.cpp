@@ -351,6 +351,9 @@ class Cli {
         ->type_name("FILE.mp4");
     add_budgets(a, "Wall-clock seconds the scene may run (default 0: no limit); past it the run stops with exit 1 and "
                    "its outputs say why.");
+    a.add_flag("--sandbox", cmd_.sandbox,
+               "Run the scene confined: no debug library, io only to the console, no os.execute/remove/rename, no C "
+               "modules, files written only under --out (as tuning workers always run).");
   }
 
   void add_threads(CLI::App& a) { add_integer(a, "--threads", cmd_.threads, 1, 256, "Worker threads (default 2)."); }

@@ -25,6 +25,7 @@ struct Command {
   // Budgets of the scene (0: none): wall-clock seconds, MiB of Lua heap per state.
   double time_limit_s = 0.0;
   double memory_limit_mb = 4096.0;
+  bool sandbox = false;  // run: a confined scene (tuning workers always are)
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;

@@ -144,6 +144,7 @@ int run(const tg::app::Command& cmd) {
   opt.time_limit_s = cmd.time_limit_s;
   opt.memory_limit_mb = cmd.memory_limit_mb;
   opt.stop_on_interrupt = cmd.kind == tg::app::Command::Kind::Run;
+  opt.sandbox = cmd.sandbox;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);
@@ -202,6 +203,9 @@ int run(const tg::app::Command& cmd) {
   } catch (const tg::Error& e) {
     failure = e.what();
   }
+  // os.exit(code) ended the scene: its outputs are written as for any end, with its status.
+  const std::optional<int> exit_code = rt->exit_code();
+  if (exit_code && *exit_code == 0) failure.clear();
   try {
     rt->write_outputs(out, failure);
   } catch (const tg::Error& e) {
@@ -212,7 +216,7 @@ int run(const tg::app::Command& cmd) {
   if (!failure.empty()) {
     std::cerr << "twinguard: " << failure << "\n";
     std::cerr << "twinguard: partial results in " << out << "\n";
-    return 1;
+    return exit_code ? *exit_code : 1;
   }
   if (!cmd.quiet) std::cout << "twinguard: finished " << scene << " in " << rt->wall_time_s() << " s\n";
   std::cout << "twinguard: results in " << out << "/ (metrics.json, trace.csv, params.json)\n";

@@ -94,16 +94,13 @@ md:paragraph(string.format("Perceived minus true human-robot distance over %d fr
 io.write(md:text())
 if tg.out_dir() then
   md:write(tg.output("table1.md"))
-  local f
   local js = { '{\n  "setup": "' .. setup .. '",\n  "frame_sets": ' .. t.total.count .. ',\n  "rows": [' }
   for i, r in ipairs(rows) do
     js[#js + 1] = string.format('    {"stage": "%s", "mean_ms": %.6f, "std_ms": %.6f}%s', r[1], r[2], r[3], i < #rows and "," or "")
   end
   js[#js + 1] = string.format('  ],\n  "distance_error_m": {"mean": %.6f, "std": %.6f, "max_over": %.6f, "max_under": %.6f, "frames": %d}\n}',
                               em, es, worst_over, worst_under, seen_frames)
-  f = assert(io.open(tg.output("table1.json"), "w"))
-  f:write(table.concat(js, "\n"), "\n")
-  f:close()
+  tg.write_file(tg.output("table1.json"), table.concat(js, "\n") .. "\n")
 end
 for _, r in ipairs(rows) do tg.metric(r[1]:lower():gsub(" ", "_") .. "_ms", r[2]) end
 tg.metric("distance_error_mean_m", em)

@@ -80,10 +80,6 @@ function M.csv_row(fields)
   return table.concat(out, ",")
 end
 
-function M.write(path, text)
-  local f = assert(io.open(path, "w"))
-  f:write(text)
-  f:close()
-end
+function M.write(path, text) tg.write_file(path, text) end
 
 return M

@@ -235,7 +235,7 @@ int l_plot(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
   const Options o(L, 1, "tg.plot", {kFigureOptions, kPlotOptions});
   report::Plot p;
-  const std::string file = o.string("file");
+  const std::string file = writable_path(L, o.string("file"), "tg.plot");
   if (file.empty()) throw Error("tg.plot: needs a file name (file = \"plot.png\")");
   p.title = o.string("title");
   p.xlabel = o.string("xlabel");
@@ -286,6 +286,7 @@ int l_heatmap(lua_State* L) {
   report::Heatmap h;
   const std::string file = o.string("file");
   if (file.empty()) throw Error("tg.heatmap: needs a file name");
+  writable_path(L, file, "tg.heatmap");
   h.title = o.string("title");
   h.xlabel = o.string("xlabel");
   h.ylabel = o.string("ylabel");

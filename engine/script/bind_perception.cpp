@@ -232,6 +232,7 @@ int l_perceive(lua_State* L) {
   o.inputs = opt.strings("inputs");
   o.background = opt.strings("background");
   o.out_dir = opt.string("out");
+  if (!o.out_dir.empty()) writable_path(L, o.out_dir, "tg.perceive");
   o.intrinsics = opt.string("intrinsics");
   o.trajectory = opt.string("trajectory");
   if (opt.has("depth_scale")) o.depth_scale = opt.number("depth_scale");

@@ -331,7 +331,8 @@ void require_all_images(const FrameBox& b, const char* fn) {
 int frame_save_color(lua_State* L) {
   FrameBox& b = check_frame(L, 1);
   require_all_images(b, "frame:save_color");
-  report::write_png_rgb(luaL_checkstring(L, 2), b.frame.width, b.frame.height, b.frame.rgb.data());
+  report::write_png_rgb(writable_path(L, luaL_checkstring(L, 2), "frame:save_color"), b.frame.width, b.frame.height,
+                        b.frame.rgb.data());
   return 0;
 }
 
@@ -343,7 +344,8 @@ int frame_save_depth(lua_State* L) {
     const double d = b.frame.depth[i];
     mm[i] = d > 0.0 && std::isfinite(d) ? static_cast<std::uint16_t>(std::min(65535.0, std::round(d * 1000.0))) : 0;
   }
-  report::write_png_gray16(luaL_checkstring(L, 2), b.frame.width, b.frame.height, mm.data());
+  report::write_png_gray16(writable_path(L, luaL_checkstring(L, 2), "frame:save_depth"), b.frame.width, b.frame.height,
+                           mm.data());
   return 0;
 }
 
@@ -367,7 +369,7 @@ int frame_save_info(lua_State* L) {
   }
   j.end_array();
   j.end_object();
-  write_text_file(luaL_checkstring(L, 2), j.str());
+  write_text_file(writable_path(L, luaL_checkstring(L, 2), "frame:save_info"), j.str());
   return 0;
 }
 
@@ -421,7 +423,7 @@ void read_view(const Options& o, render::Intrinsics& K, Pose& X_WC, const Pose f
 // tg.screenshot(sim, file, [{eye, target, width, height, fov_deg, overlay = false}]): without a
 // pose, the tg.view pose (the default three-quarter view of the cell unless a scene set one).
 int l_screenshot(lua_State* L) {
-  const std::string file = luaL_checkstring(L, 2);
+  const std::string file = writable_path(L, luaL_checkstring(L, 2), "tg.screenshot");
   const Options o(L, 3, "tg.screenshot", {kViewOptions, kPoseOptions, kScreenshotOptions});
   twin::Twin& t = rendering_twin(L, 1);
   twin::ViewRecorder& view = *render_state(L).view;
@@ -450,7 +452,7 @@ int l_view(lua_State* L) {
 // tg.video(file, {every = steps per frame (a real-time 30 fps video by default), width, height,
 // eye, target, fov_deg}): a video of the simulation as it steps; `--video FILE` overrides the file.
 int l_video(lua_State* L) {
-  const std::string file = luaL_checkstring(L, 1);
+  const std::string file = writable_path(L, luaL_checkstring(L, 1), "tg.video");
   const Options o(L, 2, "tg.video", {kViewOptions, kPoseOptions, kVideoOptions});
   twin::ViewRecorder& view = *render_state(L).view;
   const bool has_view = o.has("eye") || o.has("xyz") || o.has("width");

@@ -81,7 +81,7 @@ int md_text(lua_State* L) {
 }
 
 int md_write(lua_State* L) {
-  check_md(L, 1).write(luaL_checkstring(L, 2));
+  check_md(L, 1).write(writable_path(L, luaL_checkstring(L, 2), "md:write"));
   return 0;
 }
 

@@ -388,6 +388,16 @@ int l_limits(lua_State* L) {
   return 1;
 }
 
+// tg.write_file(path, text): writes (replaces) a text file; under --sandbox only inside the
+// output folder. What scripts/serialize.lua writes with.
+int l_write_file(lua_State* L) {
+  const std::string path = writable_path(L, luaL_checkstring(L, 1), "tg.write_file");
+  std::size_t len = 0;
+  const char* text = luaL_checklstring(L, 2, &len);
+  write_text_file(path, std::string(text, len));
+  return 0;
+}
+
 int l_root(lua_State* L) {
   lua_pushstring(L, runtime_of(L).options().root.c_str());
   return 1;
@@ -404,7 +414,7 @@ void open_scene_bindings(lua_State* L) {
                           {"wall_time", guarded<l_wall_time>}, {"read_json", guarded<l_read_json>},
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
-                          {"limits", guarded<l_limits>},
+                          {"limits", guarded<l_limits>},   {"write_file", guarded<l_write_file>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 #include "script/interrupt.h"
 #include "world/state.h"
@@ -427,6 +428,22 @@ const char* budget_exceeded(const Runtime::Impl& impl) {
 
 void check_deadline(lua_State* L) {
   if (const char* why = budget_exceeded(runtime_of(L).impl())) throw Error(why);
+}
+
+std::string writable_path(lua_State* L, const std::string& path, const char* fn) {
+  Runtime& rt = runtime_of(L);
+  if (!rt.sandboxed()) return path;
+  namespace fs = std::filesystem;
+  const std::string& out = rt.options().out_dir;
+  if (out.empty()) throw Error(std::string(fn) + ": a confined run (--sandbox, or an evaluated episode) writes no files here");
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(fs::absolute(out), ec);
+  const fs::path p = fs::weakly_canonical(fs::absolute(path), ec);
+  const auto rel = p.lexically_relative(root);
+  if (ec || rel.empty() || *rel.begin() == "..")
+    throw Error(std::string(fn) + ": '" + path + "' is outside the output folder " + out +
+                " (--sandbox writes only there: use tg.output(\"name\"))");
+  return path;
 }
 
 void tighten_time_limit(Runtime::Impl& impl, double deadline, const std::string& why) {

@@ -49,6 +49,7 @@ struct Runtime::Impl {
   double run_deadline = 0.0;
   std::string run_deadline_why;
   bool stop_on_interrupt = false;
+  std::optional<int> exit_code;  // set by os.exit
   // The Lua heap of this state, counted by its allocator against the limit (0 = none).
   struct Heap {
     std::size_t used = 0, limit = 0;
@@ -71,6 +72,9 @@ void open_tuning_bindings(lua_State* L);
 // tg::Error when the runtime's deadline (an episode's, or the run's time limit) has passed, or
 // when Ctrl-C should end the scene (checked by long C++ loops).
 void check_deadline(lua_State* L);
+// The path a binding may write to: as given, or under a confined run only inside the output
+// folder (tg::Error naming `fn` otherwise).
+std::string writable_path(lua_State* L, const std::string& path, const char* fn);
 // What check_deadline throws, or nullptr while the budgets hold (no allocation: a hook calls it).
 const char* budget_exceeded(const Runtime::Impl& impl);
 // The message of the run's time limit; sets the budget (the earlier one wins).

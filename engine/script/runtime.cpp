@@ -55,6 +55,74 @@ void* counted_alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsize) {
   return p;
 }
 
+// os.exit([code]) in a scene: true/none is 0, false is 1, a number is itself (0..255).
+int scene_exit(lua_State* L) {
+  int code = 0;
+  if (lua_isboolean(L, 1)) code = lua_toboolean(L, 1) ? 0 : 1;
+  else if (!lua_isnoneornil(L, 1)) code = static_cast<int>(std::clamp<lua_Integer>(luaL_checkinteger(L, 1), 0, 255));
+  Runtime::Impl& impl = runtime_of(L).impl();
+  impl.exit_code = code;
+  return luaL_error(L, "the scene called os.exit(%d)", code);
+}
+
+// The console, the only file a confined scene can write to.
+int console_write(lua_State* L) {
+  const int n = lua_gettop(L);
+  for (int i = 1; i <= n; ++i) {
+    std::size_t len = 0;
+    const char* text = luaL_checklstring(L, i, &len);
+    std::fwrite(text, 1, len, stdout);
+  }
+  return 0;
+}
+
+int console_flush(lua_State*) {
+  std::fflush(stdout);
+  return 0;
+}
+
+// --sandbox (and every tuning worker): no debug library (it could lift the budgets), no
+// dofile/loadfile, no io but the console, no os.execute/remove/rename/tmpname/getenv, no C
+// libraries for require, no binary chunks for load; files are written only under --out
+// (writable_path).
+void confine(lua_State* L) {
+  for (const char* name : {"debug", "dofile", "loadfile"}) {
+    lua_pushnil(L);
+    lua_setglobal(L, name);
+  }
+  const luaL_Reg console[] = {{"write", console_write}, {"flush", console_flush}, {nullptr, nullptr}};
+  luaL_newlib(L, console);
+  lua_setglobal(L, "io");
+  lua_getglobal(L, "os");
+  for (const char* name : {"execute", "remove", "rename", "tmpname", "getenv", "setlocale"}) {
+    lua_pushnil(L);
+    lua_setfield(L, -2, name);
+  }
+  lua_pop(L, 1);
+  lua_getglobal(L, "package");
+  lua_pushnil(L);
+  lua_setfield(L, -2, "loadlib");
+  lua_pushstring(L, "");
+  lua_setfield(L, -2, "cpath");
+  lua_getfield(L, -1, "searchers");  // keep the preload and the Lua searchers; drop the C ones
+  lua_pushnil(L);
+  lua_rawseti(L, -2, 4);
+  lua_pushnil(L);
+  lua_rawseti(L, -2, 3);
+  lua_pop(L, 2);
+  lua_getglobal(L, "string");
+  lua_pushnil(L);
+  lua_setfield(L, -2, "dump");
+  lua_pop(L, 1);
+  const char* text_only_load =
+      "local real = load\n"
+      "load = function(chunk, name, _, ...)\n"
+      "  if select('#', ...) > 0 then return real(chunk, name, 't', ...) end\n"
+      "  return real(chunk, name, 't')\n"
+      "end\n";
+  if (luaL_dostring(L, text_only_load) != LUA_OK) throw Error("sandbox: " + std::string(lua_tostring(L, -1)));
+}
+
 int open_twinguard(lua_State* L) {
   lua_getglobal(L, "tg");
   return 1;
@@ -160,11 +228,17 @@ Runtime::Runtime(RunOptions options)
   if (!impl_->scene_dir.empty()) path += impl_->scene_dir + "/?.lua;";
   if (!options_.root.empty()) path += options_.root + "/scripts/?.lua;";
   lua_getfield(L_, -1, "path");
-  path += lua_tostring(L_, -1);
+  if (!sandboxed()) path += lua_tostring(L_, -1);  // confined: only the scene's folder and scripts/
   lua_pop(L_, 1);
   lua_pushstring(L_, path.c_str());
   lua_setfield(L_, -2, "path");
   lua_pop(L_, 1);
+  // os.exit ends the scene like an error that carries its code: the outputs are still written.
+  lua_getglobal(L_, "os");
+  lua_pushcfunction(L_, scene_exit);
+  lua_setfield(L_, -2, "exit");
+  lua_pop(L_, 1);
+  if (sandboxed()) confine(L_);
 
   // Same seed, same run: math.random is seeded from --seed.
   lua_getglobal(L_, "math");
@@ -173,6 +247,10 @@ Runtime::Runtime(RunOptions options)
   lua_call(L_, 1, 0);
   lua_pop(L_, 1);
 }
+
+bool Runtime::sandboxed() const { return options_.sandbox || options_.worker_model != nullptr; }
+
+std::optional<int> Runtime::exit_code() const { return impl_->exit_code; }
 
 std::string Runtime::memory_message() {
   Impl::Heap& h = impl_->heap;

@@ -55,6 +55,9 @@ struct RunOptions {
   double memory_limit_mb = 0.0;
   // Ctrl-C ends the scene's Lua with an error (twinguard run): its outputs are still written.
   bool stop_on_interrupt = false;
+  // --sandbox: a confined Lua (no debug, io only to the console, no os.execute, no C modules,
+  // files written only under out_dir). Tuning workers are always confined.
+  bool sandbox = false;
 };
 
 // One episode's outcome: the numbers the episode function returned (its "f" is the fitness),
@@ -117,6 +120,9 @@ class Runtime {
   const Trace& trace() const { return trace_; }
   const Metrics& metrics() const { return metrics_; }
   const RunOptions& options() const { return options_; }
+  bool sandboxed() const;
+  // The code the scene gave os.exit, once it called it (the run then ended like an error).
+  std::optional<int> exit_code() const;
   double wall_time_s() const;
 
   // Used by the bindings.

@@ -622,6 +622,58 @@ assert(res[2].f == 0 and res[2].failure:find("episode timed out"), tostring(res[
   EXPECT_EQ(r.code, 0) << r.out;
 }
 
+// --sandbox confines a scene: no debug, io only to the console, no os.execute or C modules,
+// files only under --out; os.exit still writes the outputs, with its status and exit code.
+TEST(Command, SandboxConfinesTheScene) {
+  test::TempDir d;
+  const std::string scene = d.file("confined.lua", R"(local checks = {
+  debug = debug == nil, dofile = dofile == nil, execute = os.execute == nil, popen = io.popen == nil, open = io.open == nil,
+  loadlib = package.loadlib == nil, dump = string.dump == nil,
+}
+for k, v in pairs(checks) do assert(v, k .. " is still there") end
+local f, why = load("\27Lua"); assert(f == nil and why:find("binary"), tostring(why))
+assert(load("return 1 + 1")() == 2)
+local ok, e = pcall(tg.write_file, "/tmp/escape.txt", "x")
+assert(not ok and e:find("outside the output folder"), e)
+ok, e = pcall(tg.plot, { file = "/tmp/p.png", series = { { x = { 1, 2 }, y = { 1, 2 } } } })
+assert(not ok and e:find("tg.plot: '/tmp/p.png' is outside the output folder"), e)
+ok, e = pcall(tg.write_file, tg.out_dir() .. "/../escape.txt", "x")
+assert(not ok, "dot-dot escaped")
+tg.write_file(tg.output("inside.txt"), "fine")
+require("serialize").write(tg.output("ser.json"), "{}")
+io.write("console ok\n")
+os.exit(3)
+)");
+  Result r = twinguard("run " + scene + " --sandbox --out " + d.path("o"));
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("console ok"), std::string::npos) << r.out;
+  const JsonValue m = read_json_file(d.path("o/metrics.json"));
+  EXPECT_EQ(m.find("status")->string(), "error");
+  EXPECT_NE(m.find("error")->string().find("the scene called os.exit(3)"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(d.path("o/inside.txt")));
+  EXPECT_FALSE(std::filesystem::exists("/tmp/escape.txt"));
+  // Without --sandbox the library is whole; os.exit(0) is a normal end.
+  const std::string open = d.file("open.lua", "assert(io.open and debug and os.execute)\nos.exit(0)\n");
+  r = twinguard("run " + open + " --out " + d.path("p"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read_json_file(d.path("p/metrics.json")).find("status")->string(), "ok");
+  // Tuning workers are always confined: an episode cannot lift its time limit with debug.sethook.
+  const std::string batch = d.file("hook.lua", R"(
+tg.param("a", { default = 0, min = 0, max = 1 })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  debug.sethook()
+  while true do end
+end)
+if tg.tuning() then return end
+local res = tg.evaluate({ { a = 0.2 } }, { timeout = 5 })
+assert(res[1].f == 0 and res[1].failure:find("global 'debug'"), tostring(res[1].failure))
+)");
+  r = twinguard("run " + batch + " --out " + d.path("h"));
+  EXPECT_EQ(r.code, 0) << r.out;
+}
+
 // Output the command line asks for and cannot get: exit 2 before the run when the path cannot
 // take it, exit 1 with the reason (and metrics.json saying so) when the scene drew nothing.
 TEST(Command, OutputOptionsThatCannotBeHonouredAreErrors) {
