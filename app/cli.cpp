@@ -368,7 +368,7 @@ class Cli {
     add_integer(a, "--population", cmd_.population, 2, 100000, "Individuals per generation (default 100).");
     add_threads(a);
     add_seed(a);
-    add_out(a, "Write ga.csv, best.json, checkpoint.lua, table2.md and plots into DIR. Default: a new folder under out/.");
+    add_out(a, "Write ga.csv, best.json, checkpoint.json, table2.md and plots into DIR. Default: a new folder under out/.");
     a.add_flag("--resume", cmd_.resume, "Continue from the checkpoint in the --out folder.");
     add_sets(a, kSetHelp);
     add_budgets(a, "Wall-clock seconds the whole optimization may run (default 0: none; each episode has its own "

@@ -68,14 +68,20 @@ function M.run(opts)
     for i, g in ipairs(genes) do p[g.name] = ind.genes[i] end
     return p
   end
+  -- Only individuals without a result (new or changed) are evaluated. Returns how many, or nil
+  -- when the batch was cut short (Ctrl-C, a time limit): then nothing is kept, so that the
+  -- generation is evaluated again, whole, on --resume.
   local function evaluate(pop)
-    -- Only individuals without a result (new or changed) are evaluated.
     local pending, idx = {}, {}
     for i, ind in ipairs(pop) do
       if not ind.result then pending[#pending + 1] = params_of(ind); idx[#idx + 1] = i end
     end
     if #pending == 0 then return 0 end
     local results = o.evaluate(pending)
+    for k = 1, #idx do
+      if results[k].interrupted then return nil end
+    end
+    if tg and tg.interrupted and tg.interrupted() then return nil end
     for k, i in ipairs(idx) do pop[i].result = results[k] end
     return #pending
   end
@@ -91,6 +97,7 @@ function M.run(opts)
       pop[i] = ind
     end
     local n = evaluate(pop)
+    if not n then return { generation = -1, interrupted = true } end  -- nothing finished to keep
     state = { generation = 0, population = pop, evaluations = n, history = {} }
     local best = pop[1]
     for _, ind in ipairs(pop) do if ind.result.f > best.result.f then best = ind end end
@@ -135,7 +142,12 @@ function M.run(opts)
         ind.result = nil
       end
     end
-    state.evaluations = state.evaluations + evaluate(offspring)
+    local n = evaluate(offspring)
+    if not n then
+      state.interrupted = true  -- the last checkpoint (generation gen - 1) stays the one to resume
+      break
+    end
+    state.evaluations = state.evaluations + n
     -- Elitism: the hall of fame replaces the worst offspring.
     if o.elite > 0 then
       table.sort(offspring, function(a, b) return a.result.f > b.result.f end)

@@ -1,8 +1,10 @@
 -- `twinguard optimize SCENE`: the GA of scripts/ga.lua over the scene's tunable parameters
 -- (declared with tg.param{..., tune = true}), each individual an episode of the scene (tg.episode),
 -- evaluated in parallel (tg.evaluate). Writes, after every generation, ga.csv, best.json and
--- checkpoint.lua (from which --resume continues); at the end table2.md/json (the scene's
--- reference sets against the GA's best) and plots of the run.
+-- checkpoint.json (data, from which --resume continues: a generation cut short by Ctrl-C or a
+-- time limit is not kept, and is evaluated again, whole, on --resume, so the resumed files equal
+-- an uninterrupted run's); at the end table2.md/json (the scene's reference sets against the
+-- GA's best) and plots of the run.
 local ga = require("ga")
 local ser = require("serialize")
 local M = {}
@@ -31,12 +33,26 @@ function M.main(opts)
   assert(#genes > 0, "the scene declares no tunable parameters (tg.param{..., tune = true})")
   local subtask_names = {}
   local start
-  local checkpoint = out .. "/checkpoint.lua"
+  local checkpoint = out .. "/checkpoint.json"
+  local run_options = { population = opts.population, seed = opts.seed, genes = {} }
+  for i, g in ipairs(genes) do run_options.genes[i] = g.name end
   if opts.resume then
-    local f = io.open(checkpoint)
-    if not f then error("--resume: no checkpoint in " .. out) end
-    f:close()
-    start = dofile(checkpoint)
+    local ok, saved = pcall(tg.read_json, checkpoint)
+    if not ok then
+      error("--resume: no checkpoint.json in " .. out .. " (" .. tostring(saved) .. "); a checkpoint.lua from an " ..
+            "earlier version is code, not data, and is not read: start a new run", 0)
+    end
+    if type(saved) ~= "table" or type(saved.state) ~= "table" or type(saved.options) ~= "table" then
+      error("--resume: " .. checkpoint .. " is not a twinguard optimize checkpoint", 0)
+    end
+    local so = saved.options
+    if so.population ~= opts.population or so.seed ~= opts.seed or table.concat(so.genes or {}, ",") ~= table.concat(run_options.genes, ",") then
+      error(string.format("--resume: the checkpoint in %s is of --population %s --seed %s over %s; resume with those " ..
+                          "(--generations may change), or start a new --out", out, tostring(math.tointeger(so.population) or so.population),
+                          tostring(math.tointeger(so.seed) or so.seed),
+                          table.concat(so.genes or {}, ", ")), 0)
+    end
+    start = saved.state
     io.write(string.format("twinguard: resuming at generation %d of %d\n", start.generation, opts.generations))
   end
   local t0 = os.clock()
@@ -77,10 +93,13 @@ function M.main(opts)
       lines[#lines + 1] = table.concat(cells, ",")
     end
     ser.write(out .. "/ga.csv", table.concat(lines, "\n") .. "\n")
-    local best = { f = state.hall.result.f, generation = state.generation, parameters = {}, result = state.hall.result }
+    -- best.json: what the best scored, without the episode's wall time (the file repeats exactly).
+    local result = {}
+    for k, v in pairs(state.hall.result) do if k ~= "wall_s" then result[k] = v end end
+    local best = { f = state.hall.result.f, generation = state.generation, parameters = {}, result = result }
     for k, g in ipairs(genes_) do best.parameters[g.name] = state.hall.genes[k] end
     ser.write(out .. "/best.json", ser.json(best) .. "\n")
-    ser.write(checkpoint, "return " .. ser.lua(state) .. "\n")
+    ser.write(checkpoint, ser.json({ options = run_options, state = state }) .. "\n")
     local elapsed = tg.wall_time() - wall0
     local done = state.evaluations - evals_at_start
     local rate = elapsed > 0 and done / elapsed or 0
@@ -96,6 +115,15 @@ function M.main(opts)
     on_generation = on_generation,
   }
   local _ = t0
+  if state.interrupted then
+    if state.generation < 0 then
+      io.write("twinguard: interrupted before the first generation was complete: nothing to resume\n")
+    else
+      io.write(string.format("twinguard: interrupted; generation %d is the last complete one (checkpoint.json): --resume goes on\n",
+                             state.generation))
+    end
+    return
+  end
 
   -- Table 2: the scene's reference sets and the GA's best, evaluated in this scenario.
   local sets = {}
@@ -106,6 +134,12 @@ function M.main(opts)
   local pops = {}
   for i, s in ipairs(sets) do pops[i] = s.params end
   local results = tg.evaluate(pops, { threads = opts.threads })
+  for _, r in ipairs(results) do
+    if r.interrupted then
+      io.write("twinguard: interrupted while evaluating Table 2; the GA is complete (checkpoint.json): --resume writes Table 2\n")
+      return
+    end
+  end
   local header = { "set" }
   for _, n in ipairs(subtask_names) do header[#header + 1] = n end
   header[#header + 1] = "f"

@@ -1,4 +1,5 @@
--- Writing Lua values as JSON and as Lua source (for checkpoints that `dofile` reads back).
+-- Writing Lua values as JSON (strings escaped by the engine's JSON writer: control characters,
+-- and invalid UTF-8 replaced) and as Lua source (for reading by eye), and CSV fields.
 local M = {}
 
 local function sorted_keys(t)
@@ -30,7 +31,7 @@ function M.json(v, indent)
   local t = type(v)
   if t == "number" then return number_text(v) or "null" end
   if t == "boolean" then return tostring(v) end
-  if t == "string" then return string.format("%q", v):gsub("\\\n", "\\n") end
+  if t == "string" then return tg.json_quote(v) end
   if t ~= "table" then return "null" end
   local inner = indent .. "  "
   local parts = {}
@@ -39,7 +40,7 @@ function M.json(v, indent)
     for _, x in ipairs(v) do parts[#parts + 1] = inner .. M.json(x, inner) end
     return "[\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "]"
   end
-  for _, k in ipairs(sorted_keys(v)) do parts[#parts + 1] = inner .. string.format("%q", tostring(k)) .. ": " .. M.json(v[k], inner) end
+  for _, k in ipairs(sorted_keys(v)) do parts[#parts + 1] = inner .. tg.json_quote(tostring(k)) .. ": " .. M.json(v[k], inner) end
   if #parts == 0 then return "{}" end
   return "{\n" .. table.concat(parts, ",\n") .. "\n" .. indent .. "}"
 end

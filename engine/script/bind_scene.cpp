@@ -398,6 +398,16 @@ int l_write_file(lua_State* L) {
   return 0;
 }
 
+// tg.json_quote(s) -> s as a JSON string, quotes included (control characters escaped,
+// invalid UTF-8 replaced by U+FFFD): what scripts/serialize.lua writes strings with.
+int l_json_quote(lua_State* L) {
+  std::size_t len = 0;
+  const char* s = luaL_checklstring(L, 1, &len);
+  const std::string q = json_escape(std::string_view(s, len));
+  lua_pushlstring(L, q.data(), q.size());
+  return 1;
+}
+
 int l_root(lua_State* L) {
   lua_pushstring(L, runtime_of(L).options().root.c_str());
   return 1;
@@ -415,6 +425,7 @@ void open_scene_bindings(lua_State* L) {
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
                           {"limits", guarded<l_limits>},   {"write_file", guarded<l_write_file>},
+                          {"json_quote", guarded<l_json_quote>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

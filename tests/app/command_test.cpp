@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <tuple>
 
@@ -239,7 +240,7 @@ TEST(Command, OptimizeWritesItsFilesAndResumes) {
                        d.path("ga"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("gen   2/2  best"), std::string::npos) << r.out;
-  for (const char* f : {"ga.csv", "best.json", "checkpoint.lua", "table2.md", "table2.json", "plots/fitness.png",
+  for (const char* f : {"ga.csv", "best.json", "checkpoint.json", "table2.md", "table2.json", "plots/fitness.png",
                         "plots/weights.png", "plots/step_response.png"})
     EXPECT_TRUE(std::filesystem::exists(d.path(std::string("ga/") + f))) << f;
   const std::string csv = read(d.path("ga/ga.csv"));
@@ -257,6 +258,52 @@ TEST(Command, OptimizeWritesItsFilesAndResumes) {
                 d.path("ga2"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read(d.path("ga2/ga.csv")), csv2);
+}
+
+// Exact resume: Ctrl-C at a random moment, then --resume (again until done), gives ga.csv and
+// best.json byte for byte equal to the uninterrupted run's, five times over.
+TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
+  test::TempDir d;
+  const std::string scene = d.file("toy_ga.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
+require("dual_arm").build{ mode = "kinematic" }
+local model = tg.compile()
+tg.episode(function(p)
+  local sim = model:new_state()
+  sim:step(100)
+  sim:close()
+  local t0 = tg.wall_time()
+  while tg.wall_time() - t0 < 0.03 do end  -- an episode that takes time, so that Ctrl-C lands in one
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, subtasks = { a = 1 - math.abs(p.a - 0.3) } }
+end)
+)");
+  const std::string args = "optimize " + scene + " --generations 6 --population 8 --threads 2 --seed 5 --out ";
+  Result r = twinguard(args + d.path("ref"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string csv = read(d.path("ref/ga.csv")), best = read(d.path("ref/best.json"));
+  ASSERT_EQ(std::count(csv.begin(), csv.end(), '\n'), 8) << csv;
+  std::mt19937 rng(42);
+  std::uniform_int_distribution<int> when(50, 800);  // ms after the start (the run takes about 0.8 s)
+  for (int trial = 0; trial < 5; ++trial) {
+    const std::string out = d.path("t" + std::to_string(trial));
+    const int ms = when(rng);
+    const std::string interrupted = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + out +
+                                    " > " + out + ".log 2>&1 & p=$!; sleep " + std::to_string(ms / 1000.0) +
+                                    "; kill -INT $p 2>/dev/null; wait $p'";
+    ASSERT_EQ(std::system(interrupted.c_str()) == -1, false);
+    for (int k = 0; k < 10; ++k) {
+      if (read(out + "/ga.csv").find("\n6,") != std::string::npos && read(out + ".log").find("interrupted") == std::string::npos &&
+          std::filesystem::exists(out + "/table2.json"))
+        break;
+      const bool has_checkpoint = std::filesystem::exists(out + "/checkpoint.json");
+      r = twinguard(args + out + (has_checkpoint ? " --resume" : ""));
+      ASSERT_EQ(r.code, 0) << "trial " << trial << " (interrupted at " << ms << " ms):\n" << r.out;
+      std::ofstream(out + ".log") << r.out;
+    }
+    EXPECT_EQ(read(out + "/ga.csv"), csv) << "trial " << trial << ", interrupted at " << ms << " ms";
+    EXPECT_EQ(read(out + "/best.json"), best) << "trial " << trial << ", interrupted at " << ms << " ms";
+  }
 }
 
 TEST(Command, OptimizeUsageErrors) {

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/json.h"
 #include "script/runtime.h"
 #include "test_support.h"
 
@@ -269,6 +270,28 @@ tg.metric("answer", 42)
   const std::string params = read(out.path("res/params.json"));
   EXPECT_NE(params.find("\"value\": 3"), std::string::npos) << params;
   EXPECT_NE(params.find("\"source\": \"--set\""), std::string::npos) << params;
+}
+
+// Strings with control characters, quotes and invalid UTF-8 — in metrics.json (C++) and in
+// what scripts/serialize.lua writes (best.json, table2.json, summaries) — stay valid JSON.
+TEST(Runtime, JsonOutputsStayValidWithAnyString) {
+  TempDir out;
+  const std::string code = "local bad = " + std::string("\"tab\\there \\\"quoted\\\" \\\\ ctl\\1 bad\\255 utf8 \\195\\169\"") + R"(
+tg.metric(bad, bad)
+require("serialize").write(OUT .. "/ser.json", require("serialize").json({ [bad] = bad, list = { bad, 1.5 } }))
+)";
+  SceneRun r("OUT = '" + out.path("") + "'\n" + code);
+  ASSERT_EQ(r.error, "");
+  r.rt->write_outputs(out.path("res"));
+  for (const std::string& file : {out.path("res/metrics.json"), out.path("ser.json")}) {
+    JsonValue doc;
+    ASSERT_NO_THROW(doc = read_json_file(file)) << file << ":\n" << read(file);
+    const std::string text = read(file);
+    EXPECT_NE(text.find("\\t"), std::string::npos) << file;
+    EXPECT_NE(text.find("\\u0001"), std::string::npos) << file;
+    EXPECT_NE(text.find("\xc3\xa9"), std::string::npos) << file;  // valid UTF-8 kept
+    EXPECT_NE(text.find("\xef\xbf\xbd"), std::string::npos) << file;  // the invalid byte replaced by U+FFFD
+  }
 }
 
 TEST(Runtime, ParametersComeBeforeCompile) {
