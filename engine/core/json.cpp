@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <optional>
@@ -316,12 +317,29 @@ class JsonParser final : public nlohmann::json_sax<Json> {
 
 JsonValue parse_json(std::string_view text, const std::string& source) { return JsonParser(text, source).document(); }
 
-JsonValue read_json_file(const std::string& path) {
+std::string read_text_file(const std::string& path, const std::string& what, std::uintmax_t max_bytes) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw Error(path + ": cannot open (missing file?)");
+  if (!fs::is_regular_file(st))
+    throw Error(path + ": not a regular file (" + (fs::is_directory(st) ? "a folder" : "a device, pipe or socket") +
+                "), so it is not read as " + what);
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw Error(path + ": cannot read its size (" + ec.message() + ")");
+  if (size > max_bytes)
+    throw Error(path + ": " + std::to_string(size) + " bytes; " + what + " is read up to " +
+                std::to_string(max_bytes >> 20) + " MiB");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open (missing file?)");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(path + ": read error");
-  return parse_json(text, path);
+  if (!in) throw Error(path + ": cannot open");
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  if (in.bad() || static_cast<std::uintmax_t>(in.gcount()) != size) throw Error(path + ": read error");
+  return text;
+}
+
+JsonValue read_json_file(const std::string& path) {
+  return parse_json(read_text_file(path, "JSON", std::uintmax_t{512} << 20), path);
 }
 
 }  // namespace tg

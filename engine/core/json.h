@@ -3,6 +3,7 @@
 // null, since JSON has no NaN), and a reader for inputs such as camera intrinsics. Both are
 // nlohmann-json underneath (json.cpp); its headers stay out of the callers.
 #include <memory>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -40,6 +41,10 @@ std::string json_escape(std::string_view s);
 
 // Writes `text` to `path`, replacing the file; tg::Error naming the path on failure.
 void write_text_file(const std::string& path, const std::string& text);
+
+// The whole of a regular file of at most `max_bytes` (checked before anything is read: a
+// device, a pipe or an oversized file is a tg::Error naming the path and `what` it was to be).
+std::string read_text_file(const std::string& path, const std::string& what, std::uintmax_t max_bytes);
 
 }  // namespace tg
 

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "core/error.h"
+#include "core/json.h"
 
 namespace tg::model {
 namespace {
@@ -40,6 +39,7 @@ class Tokens {
     return v;
   }
   // The rest of the current line (for names with spaces) without surrounding blanks.
+  std::size_t remaining() const { return pos_ < text_.size() ? text_.size() - pos_ : 0; }
   std::string rest_of_line() {
     while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t')) ++pos_;
     const std::size_t start = pos_;
@@ -172,6 +172,12 @@ BvhClip parse_bvh(const std::string& text, const std::string& source) {
   clip.frame_time = t.number("a frame time");
   if (!(clip.frame_time > 0.0)) t.fail("the frame time must be > 0 s");
   clip.frame_count = static_cast<int>(frames);
+  // Every value takes at least a byte of what follows: a count the file cannot hold is an error
+  // before anything is allocated for it (a short file's exact error comes from the frames).
+  const double values = frames * static_cast<double>(clip.channel_count);
+  if (values > static_cast<double>(t.remaining()))
+    t.fail("the header declares " + std::to_string(clip.frame_count) + " frames of " + std::to_string(clip.channel_count) +
+           " values, more than the " + std::to_string(t.remaining()) + " bytes after it can hold (the file is cut short or the count is wrong)");
   clip.values.resize(static_cast<std::size_t>(clip.frame_count) * static_cast<std::size_t>(clip.channel_count));
   std::size_t k = 0;
   for (int f = 0; f < clip.frame_count; ++f) {
@@ -189,11 +195,7 @@ BvhClip parse_bvh(const std::string& text, const std::string& source) {
 }
 
 BvhClip load_bvh(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot open BVH file '" + path + "'");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_bvh(ss.str(), path);
+  return parse_bvh(read_text_file(path, "a BVH clip", std::uintmax_t{1} << 30), path);
 }
 
 void bvh_positions(const BvhClip& clip, double t, std::vector<Vec3>& positions, std::vector<Pose>& scratch) {

@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -216,6 +217,7 @@ void check_pcd_header(const std::string& path) {
   std::size_t fields = 0;
   bool has_fields = false, has_size = false, has_type = false, has_width = false, has_points = false;
   std::vector<long long> sizes, counts;
+  std::vector<std::string> types;
   long long width = 0, height = 1, points = -1;
   auto bad = [&](const std::string& what) { throw Error(path + ":" + std::to_string(line_no) + ": " + what + " (not a PCD file?)"); };
   while (std::getline(in, line)) {
@@ -251,7 +253,12 @@ void check_pcd_header(const std::string& path) {
       if (words.size() != fields)
         bad(key + " has " + std::to_string(words.size()) + " entries for " + std::to_string(fields) + " fields");
       if (key == "SIZE") has_size = true;
-      if (key == "TYPE") has_type = true;
+      if (key == "TYPE") {
+        has_type = true;
+        for (const std::string& w : words)
+          if (w != "F" && w != "I" && w != "U") bad("TYPE entries must be F, I or U, got '" + w.substr(0, 20) + "'");
+        types = words;
+      }
       if (key == "SIZE" || key == "COUNT") {
         std::vector<long long>& dst = key == "SIZE" ? sizes : counts;
         dst.clear();
@@ -280,11 +287,46 @@ void check_pcd_header(const std::string& path) {
       if (!has_fields || !has_size || !has_type) bad("the header needs FIELDS, SIZE and TYPE before DATA");
       if (!has_width && !has_points) bad("the header needs WIDTH or POINTS before DATA");
       if (points < 0) points = width * height;
+      for (std::size_t k = 0; k < fields; ++k) {
+        const long long sz = sizes[k];
+        const bool ok = types[k] == "F" ? (sz == 4 || sz == 8) : (sz == 1 || sz == 2 || sz == 4 || sz == 8);
+        if (!ok)
+          bad("field " + std::to_string(k + 1) + " is TYPE " + types[k] + " of SIZE " + std::to_string(sz) +
+              " (F takes 4 or 8 bytes, I and U 1, 2, 4 or 8)");
+      }
       // Binary data must hold every point (PCL reads past a short file without a word).
       long long point_bytes = 0;
       for (std::size_t k = 0; k < sizes.size(); ++k) point_bytes += sizes[k] * (counts.empty() ? 1 : counts[k]);
       const long long offset = static_cast<long long>(in.tellg());
       const long long left = static_cast<long long>(fs::file_size(path)) - offset;
+      if (words[0] == "ascii") {
+        // Every value must parse, every line hold one point; PCL would read what does not as 0.
+        long long values = 0;
+        for (std::size_t k = 0; k < fields; ++k) values += counts.empty() ? 1 : counts[k];
+        if (left < points * values)  // at least a byte per value, before PCL allocates for them
+          throw Error(path + ": the header declares " + std::to_string(points) + " points of " + std::to_string(values) +
+                      " values, more than the " + std::to_string(left) + " bytes of data can hold (a truncated file?)");
+        auto bad_data = [&](const std::string& what) { throw Error(path + ":" + std::to_string(line_no) + ": " + what); };
+        long long seen = 0;
+        while (std::getline(in, line)) {
+          ++line_no;
+          if (!line.empty() && line.back() == '\r') line.pop_back();
+          if (line.find_first_not_of(" \t") == std::string::npos) continue;
+          if (++seen > points) bad_data("more data lines than the " + std::to_string(points) + " points the header declares");
+          std::istringstream ls(line);
+          long long n = 0;
+          for (std::string tok; ls >> tok; ++n) {
+            char* end = nullptr;
+            std::strtod(tok.c_str(), &end);
+            if (end == tok.c_str() || *end != '\0') bad_data("'" + tok.substr(0, 40) + "' is not a number");
+          }
+          if (n != values) bad_data(std::to_string(n) + " values on a point's line, the header's fields make " + std::to_string(values));
+        }
+        if (seen < points)
+          throw Error(path + ": " + std::to_string(seen) + " data lines for the " + std::to_string(points) +
+                      " points the header declares (a truncated file?)");
+        return;
+      }
       if (words[0] == "binary" && left < points * point_bytes)
         throw Error(path + ": binary data of " + std::to_string(left) + " bytes is too short for " + std::to_string(points) +
                     " points of " + std::to_string(point_bytes) + " bytes (a truncated file?)");

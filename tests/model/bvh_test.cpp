@@ -83,7 +83,13 @@ TEST(Bvh, MalformedInputIsAClearError) {
   EXPECT_NE(err(with("OFFSET 0 -1 0\n    CHANNELS", "OFFSET 0 x 0\n    CHANNELS")).find("expected an OFFSET value, found 'x'"),
             std::string::npos);
   EXPECT_NE(err(ok.substr(0, ok.find("MOTION") - 3)).find("unexpected end of file"), std::string::npos);
-  EXPECT_EQ(test::error_of([] { model::load_bvh("/nonexistent/walk.bvh"); }), "cannot open BVH file '/nonexistent/walk.bvh'");
+  EXPECT_EQ(test::error_of([] { model::load_bvh("/nonexistent/walk.bvh"); }), "/nonexistent/walk.bvh: cannot open (missing file?)");
+  // A frame count the file cannot hold is refused before anything is allocated for it.
+  const std::string huge = err(with("Frames: 2", "Frames: 9000000"));
+  EXPECT_NE(huge.find("the header declares 9000000 frames of"), std::string::npos) << huge;
+  EXPECT_NE(huge.find("bytes after it can hold"), std::string::npos) << huge;
+  EXPECT_NE(test::error_of([] { model::load_bvh("/dev/zero"); }).find("/dev/zero: not a regular file"), std::string::npos);
+  EXPECT_NE(test::error_of([] { model::load_bvh("/tmp"); }).find("/tmp: not a regular file (a folder)"), std::string::npos);
 }
 
 TEST(Bvh, ReadsTheCmuWalk) {

@@ -49,6 +49,10 @@ TEST(Json, ParsesDocuments) {
 }
 
 TEST(Json, MalformedTextNamesLineAndColumn) {
+  // Devices and folders are not read at all (a read of /dev/zero would never end).
+  EXPECT_NE(error_of([] { read_json_file("/dev/zero"); }).find("/dev/zero: not a regular file (a device, pipe or socket)"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { read_json_file("/tmp"); }).find("/tmp: not a regular file (a folder)"), std::string::npos);
   EXPECT_EQ(error_of([] { parse_json("{\n  \"a\": 1,\n  \"b\" 2}", "cam.json"); }), "cam.json:3:7: expected ':' after the key \"b\"");
   EXPECT_NE(error_of([] { parse_json("[1, 2", "x"); }).find("x:1:6: expected ',' or ']'"), std::string::npos);
   EXPECT_NE(error_of([] { parse_json("{} x", "x"); }).find("unexpected text after the document"), std::string::npos);
@@ -172,8 +176,28 @@ TEST(Recorded, PcdThroughPcl) {
   EXPECT_NE(error_of([&] {
               recorded::read_pcd(dir.file("short.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
                                                        "COUNT 1 1 1\nWIDTH 10\nHEIGHT 1\nPOINTS 10\nDATA ascii\n1 2 3\n4 5\n"));
-            }).find("short.pcd: PCL cannot read it"),
+            }).find("short.pcd: the header declares 10 points of 3 values, more than the 10 bytes of data can hold"),
             std::string::npos);
+  // ASCII data that does not parse, types and sizes PCL would misread: errors, never zeros.
+  const std::string head = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+                           "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n";
+  const std::vector<std::pair<std::string, std::string>> bad_clouds = {
+      {head + "1 2 3\nabc def ghi\n4 5 6\n", "a.pcd:13: 'abc' is not a number"},
+      {head + "1 2 3\n4 5\n6 7 8\n", "a.pcd:13: 2 values on a point's line, the header's fields make 3"},
+      {head + "1 2 3\n4 5 6 7\n6 7 8\n", "a.pcd:13: 4 values on a point's line"},
+      {head + "1 2 3\n4 5 6\n", "a.pcd: 2 data lines for the 3 points the header declares"},
+      {head + "1 2 3\n4 5 6\n7 8 9\n1 1 1\n", "a.pcd:15: more data lines than the 3 points"},
+      {head + "1 2 3\n4 5 6\n7 8 9x\n", "'9x' is not a number"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nDATA ascii\n1 2 3\n", "a.pcd:3: TYPE entries must be F, I or U, got 'Q'"},
+      {"FIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "field 3 is TYPE F of SIZE 3 (F takes 4 or 8 bytes"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nDATA ascii\n1 2 3\n",
+       "declares 1000000000 points of 3 values, more than the 6 bytes"},
+      {head + "1 2 3\n", "a.pcd: the header declares 3 points of 3 values, more than the 6 bytes"},
+  };
+  for (const auto& [text, message] : bad_clouds) {
+    const std::string e = error_of([&] { recorded::read_pcd(dir.file("a.pcd", text)); });
+    EXPECT_NE(e.find(message), std::string::npos) << e;
+  }
   EXPECT_NE(error_of([&] {
               recorded::read_pcd(dir.file("rgb.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS intensity\nSIZE 4\nTYPE F\nCOUNT 1\n"
                                                      "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n7\n"));
