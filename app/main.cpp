@@ -213,6 +213,7 @@ int run(const tg::app::Command& cmd) {
     return 1;
   }
   if (tg::script::interrupted()) std::cout << "twinguard: interrupted; what was computed is kept\n";
+  for (const std::string& w : rt->warning_lines()) std::cerr << "twinguard: warning: " << w << " (metrics.json: warnings)\n";
   if (!failure.empty()) {
     std::cerr << "twinguard: " << failure << "\n";
     std::cerr << "twinguard: partial results in " << out << "\n";

@@ -329,6 +329,12 @@ int sim_warnings(lua_State* L) {
   lua_setfield(L, -2, "non_finite_state");
   lua_pushinteger(L, w.velocity_clamped);
   lua_setfield(L, -2, "velocity_clamped");
+  lua_pushinteger(L, w.joint_overspeed);
+  lua_setfield(L, -2, "joint_overspeed_steps");
+  lua_pushnumber(L, w.overspeed_max_ratio);
+  lua_setfield(L, -2, "joint_speed_max_ratio");
+  lua_pushinteger(L, w.joint_pushed);
+  lua_setfield(L, -2, "joint_pushed_steps");
   return 1;
 }
 

@@ -460,6 +460,9 @@ SimSummary summarize(const world::State& state) {
   s.warnings_non_finite_command = state.warnings().non_finite_command;
   s.warnings_non_finite_state = state.warnings().non_finite_state;
   s.warnings_velocity_clamped = state.warnings().velocity_clamped;
+  s.warnings_joint_overspeed = state.warnings().joint_overspeed;
+  s.warnings_joint_pushed = state.warnings().joint_pushed;
+  s.warnings_overspeed_max_ratio = state.warnings().overspeed_max_ratio;
   for (std::size_t i = 0; i < kStageNames.size(); ++i) {
     const StageStats& st = state.timings()[i];
     if (st.count == 0) continue;

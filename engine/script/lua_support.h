@@ -32,6 +32,8 @@ struct SimSummary {
   long long steps = 0;
   std::string mode;
   long long warnings_non_finite_command = 0, warnings_non_finite_state = 0, warnings_velocity_clamped = 0;
+  long long warnings_joint_overspeed = 0, warnings_joint_pushed = 0;
+  double warnings_overspeed_max_ratio = 0.0;
   std::vector<std::pair<std::string, std::array<double, 4>>> stages;  // mean, std, max (s), count
 };
 

@@ -248,6 +248,27 @@ Runtime::Runtime(RunOptions options)
   lua_pop(L_, 1);
 }
 
+std::vector<std::string> Runtime::warning_lines() const {
+  std::vector<std::string> lines;
+  for (std::size_t k = 0; k < impl_->sims.size(); ++k) {
+    const auto& sim = impl_->sims[k];
+    const SimSummary s = sim.twin ? summarize(sim.twin->state()) : sim.summary;
+    std::string parts;
+    auto add = [&](const std::string& p) { parts += (parts.empty() ? "" : "; ") + p; };
+    if (s.warnings_joint_overspeed > 0)
+      add(std::to_string(s.warnings_joint_overspeed) + " steps with a joint faster than 1.1 x its limit (up to " +
+          param_value_text(ParamValue(std::round(s.warnings_overspeed_max_ratio * 10.0) / 10.0)) +
+          " x): a physics fault (bodies interpenetrating, a violent push)");
+    if (s.warnings_joint_pushed > 0)
+      add(std::to_string(s.warnings_joint_pushed) + " steps with a joint pushed off its command by more than half its limit");
+    if (s.warnings_non_finite_state > 0)
+      add(std::to_string(s.warnings_non_finite_state) + " non-finite physics states (reset to zero)");
+    if (s.warnings_non_finite_command > 0) add(std::to_string(s.warnings_non_finite_command) + " non-finite commands (replaced by 0)");
+    if (!parts.empty()) lines.push_back("simulation " + std::to_string(k + 1) + ": " + parts);
+  }
+  return lines;
+}
+
 bool Runtime::sandboxed() const { return options_.sandbox || options_.worker_model != nullptr; }
 
 std::optional<int> Runtime::exit_code() const { return impl_->exit_code; }
@@ -480,6 +501,9 @@ void Runtime::write_outputs(const std::string& dir, const std::string& error_mes
     m.key("non_finite_command").value(s.warnings_non_finite_command);
     m.key("non_finite_state").value(s.warnings_non_finite_state);
     m.key("velocity_clamped").value(s.warnings_velocity_clamped);
+    m.key("joint_overspeed_steps").value(s.warnings_joint_overspeed);
+    m.key("joint_speed_max_ratio").value(s.warnings_overspeed_max_ratio);
+    m.key("joint_pushed_steps").value(s.warnings_joint_pushed);
     m.end_object();
     m.key("stages").begin_object();
     for (const auto& [name, st] : s.stages) {

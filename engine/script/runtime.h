@@ -103,6 +103,8 @@ class Runtime {
   void screenshot(const std::string& path);
   // Finishes the video of --video / tg.video; "PATH (N frames)", or "" when none was written.
   std::string close_video();
+  // One line per simulation with physics faults or numeric trouble (printed at the end of a run).
+  std::vector<std::string> warning_lines() const;
   // The --frames PNGs the run's view wrote.
   long long frames_written() const;
   // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).

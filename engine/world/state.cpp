@@ -478,6 +478,18 @@ void State::step() {
     P.world.stepSimulation(dt, 0, dt);
     read_back();
   }
+  // Physics faults on the joints (kinematic mode tracks its commands exactly: none there).
+  if (m.settings.mode != SimMode::Kinematic) {
+    bool over = false, pushed = false;
+    for (int qi = 0; qi < q_.size(); ++qi) {
+      const double ratio = std::abs(qd_[qi]) / m.qd_max[qi];
+      warnings_.overspeed_max_ratio = std::max(warnings_.overspeed_max_ratio, ratio);
+      over = over || ratio > Warnings::kOverspeedFactor;
+      pushed = pushed || std::abs(qd_[qi] - u_[qi]) > Warnings::kPushedFraction * m.qd_max[qi];
+    }
+    warnings_.joint_overspeed += over ? 1 : 0;
+    warnings_.joint_pushed += pushed ? 1 : 0;
+  }
   time_ += dt;
   ++steps_;
   forward_kinematics(m.tree, q_, kin_);

@@ -25,6 +25,13 @@ struct Warnings {
   std::int64_t non_finite_command = 0;  // a NaN/inf joint velocity command was replaced by 0
   std::int64_t non_finite_state = 0;    // the physics produced NaN/inf; the state was reset
   std::int64_t velocity_clamped = 0;    // commands scaled down to the joint velocity limits
+  // Physics faults, measured on the joints after each step: a joint faster than
+  // kOverspeedFactor times its limit (interpenetration, a violent push), and a joint moving
+  // more than kPushedFraction of its limit away from its command (a contact pushing it).
+  std::int64_t joint_overspeed = 0;     // steps
+  double overspeed_max_ratio = 0.0;     // the largest |qd| / qd_max seen in any step
+  std::int64_t joint_pushed = 0;        // steps
+  static constexpr double kOverspeedFactor = 1.1, kPushedFraction = 0.5;
   std::int64_t total() const { return non_finite_command + non_finite_state; }
 };
 

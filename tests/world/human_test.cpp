@@ -305,6 +305,39 @@ TEST(HumanInWorld, BodiesFollowTheMotionPushPropsAndTouchArms) {
   EXPECT_NE(test::error_of([&] { b2.add_prop(box); }).find("needs a mass"), std::string::npos);
 }
 
+// Physics faults are measured, not hidden: in dynamic mode a person standing inside the arm
+// drives its joints far past their limits, and the warnings say so; the arm alone has none.
+TEST(HumanInWorld, APersonInsideTheArmIsAPhysicsFaultWarning) {
+  auto cell = [](bool with_human) {
+    world::ModelBuilder b;
+    b.set_settings(world::PhysicsSettings{});  // dynamic
+    b.add_robot("left", test::iiwa("left_"), make_pose(Vec3(0, 0, 0.9), Mat3::Identity()));
+    HumanSpec h = worker();
+    h.start = Vec3(0.22, 0.0, 0.0);  // torso overlapping the arm's first links
+    if (with_human) b.add_human(h);
+    return b.compile();
+  };
+  world::State alone(cell(false)), pushed(cell(true));
+  VecX q0 = VecX::Zero(7);
+  q0[1] = 0.7;  // leaning forward, through the torso
+  alone.set_q(q0);
+  pushed.set_q(q0);
+  VecX u = VecX::Zero(7);
+  u[0] = 0.5;  // a slow turn of the first joint, within its limit
+  for (int i = 0; i < 500; ++i) {
+    alone.command(u);
+    alone.step();
+    pushed.command(u);
+    pushed.step();
+  }
+  EXPECT_EQ(alone.warnings().joint_overspeed, 0);
+  EXPECT_EQ(alone.warnings().joint_pushed, 0);
+  EXPECT_LT(alone.warnings().overspeed_max_ratio, 1.0);
+  EXPECT_GT(pushed.warnings().joint_overspeed, 0);
+  EXPECT_GT(pushed.warnings().overspeed_max_ratio, 2.0);
+  EXPECT_GT(pushed.warnings().joint_pushed, 0);
+}
+
 TEST(HumanInWorld, ContactsWithArmsNameTheSegment) {
   HumanSpec h = worker();
   h.start = Vec3(0.22, 0.0, 0.0);  // torso overlapping the arm's first links
