@@ -506,6 +506,10 @@ class Cli {
     }
     if (t.kind == Command::Kind::Optimize && cmd_.resume && cmd_.out_dir.empty())
       usage_error("--resume needs the --out folder of the run to continue");
+    for (std::size_t i = 0; i < cmd_.grids.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j)
+        if (cmd_.grids[i].name == cmd_.grids[j].name)
+          usage_error("--grid " + cmd_.grids[i].name + " is given twice (one --grid per parameter: its points are LOW:HIGH:N)");
     for (const std::string& name : log_names_) {
       bool found = false;
       for (Command::Grid& g : cmd_.grids)

@@ -207,6 +207,18 @@ int l_add_robot(lua_State* L) {
   if (!uncovered.empty())
     std::cerr << "twinguard: warning: robot '" << name << "': links without collision geometry, not seen by the distances "
               << "and the avoidance: " << join(uncovered) << "\n";
+  // A moving joint whose URDF limit gives velocity or effort 0 (some files use 0 for "not
+  // given") has no such limit here: the controller, the speed monitor and the metrics then
+  // have no speed limit for it. Said in every run.
+  std::vector<std::string> unlimited;
+  for (int jn : robot.dof_joints) {
+    const model::Joint& j = robot.joints[static_cast<std::size_t>(jn)];
+    if (!(j.velocity > 0.0) || !(j.effort > 0.0))
+      unlimited.push_back(j.name + (j.velocity > 0.0 ? " (effort)" : j.effort > 0.0 ? " (velocity)" : " (velocity, effort)"));
+  }
+  if (!unlimited.empty())
+    std::cerr << "twinguard: warning: robot '" << name << "': joints whose URDF limit is 0 or missing, taken as unlimited: "
+              << join(unlimited) << "\n";
   rt.impl().builder.add_robot(name, std::move(robot), X_WB);
   lua_pushstring(L, name.c_str());
   return 1;

@@ -721,6 +721,26 @@ assert(res[1].f == 0 and res[1].failure:find("global 'debug'"), tostring(res[1].
   EXPECT_EQ(r.code, 0) << r.out;
 }
 
+// A joint whose URDF limit is 0 has no limit here: every run says so.
+TEST(Command, UnlimitedJointsAreAWarning) {
+  test::TempDir d;
+  const std::string urdf = d.file("free.urdf", R"(<?xml version="1.0"?>
+<robot name="v">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="arm"><collision><geometry><cylinder radius="0.05" length="0.3"/></geometry></collision></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="0" effort="0"/></joint>
+</robot>
+)");
+  const std::string scene = d.file("free.lua", "tg.add_robot{ name = 'a', urdf = '" + urdf + "' }\ntg.compile()\n");
+  const Result r = twinguard("run " + scene + " --out " + d.path("o"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("twinguard: warning: robot 'a': joints whose URDF limit is 0 or missing, taken as unlimited: a_j "
+                       "(velocity, effort)"),
+            std::string::npos)
+      << r.out;
+}
+
 // Output the command line asks for and cannot get: exit 2 before the run when the path cannot
 // take it, exit 1 with the reason (and metrics.json saying so) when the scene drew nothing.
 TEST(Command, OutputOptionsThatCannotBeHonouredAreErrors) {
