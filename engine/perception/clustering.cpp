@@ -49,6 +49,12 @@ void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams&
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& p = points[i];
     if (!p.allFinite()) throw Error("clustering: point " + std::to_string(i) + " has a non-finite coordinate");
+    // 21 bits per axis, neighbours included: beyond that a key would wrap onto another cell.
+    constexpr double kCells = static_cast<double>(kBias - 2);
+    if (!(std::abs(p.x() * inv) < kCells && std::abs(p.y() * inv) < kCells && std::abs(p.z() * inv) < kCells))
+      throw Error("clustering: point " + std::to_string(i) + " at (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
+                  ", " + std::to_string(p.z()) + ") m is beyond +-" + std::to_string(kCells * cell) +
+                  " m from the origin, the range of the clustering grid at tolerance " + std::to_string(params.tolerance) + " m");
     keys_[i] = pack(static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
                     static_cast<std::int64_t>(std::floor(p.z() * inv)));
   }

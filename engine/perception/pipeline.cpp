@@ -225,7 +225,15 @@ void Perception::add_point(const Vec3& p) {
       voxel_table_[s] = v;
     }
   }
-  const std::int64_t key = voxel_key(p, 1.0 / params_.voxel);
+  // The key holds 21 bits per axis: a point beyond the grid's range is an error, not a key
+  // that wraps onto another voxel.
+  const double inv = 1.0 / params_.voxel;
+  constexpr double kCells = static_cast<double>((1 << 20) - 1);
+  if (!(std::abs(p.x() * inv) < kCells && std::abs(p.y() * inv) < kCells && std::abs(p.z() * inv) < kCells))
+    throw Error("perception: a point at (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
+                std::to_string(p.z()) + ") m is beyond +-" + std::to_string(kCells * params_.voxel) +
+                " m from the world origin, the range of the voxel grid at voxel " + std::to_string(params_.voxel) + " m");
+  const std::int64_t key = voxel_key(p, inv);
   // Neighbouring pixels mostly fall into the voxel of the one before: no table lookup then.
   if (key == last_key_) {
     voxel_sum_[last_voxel_] += p;

@@ -144,6 +144,15 @@ TEST(Clustering, BadInputIsAnError) {
   EXPECT_NE(test::error_of([&] { ours.run({}, {0.05, 10, 5}); }).find("min_points <= max_points"), std::string::npos);
   ours.run({}, {});
   EXPECT_EQ(ours.cluster_count(), 0);
+  // Keys hold 21 bits per axis (+-30 km at a 5 cm tolerance): beyond that a key would wrap onto
+  // another cell, so it is an error; points within it still cluster apart.
+  const std::vector<Vec3> far = {Vec3(0, 0, 0), Vec3(0.01, 0, 0), Vec3(100000.0, 0, 0), Vec3(100000.01, 0, 0)};
+  const std::string e = test::error_of([&] { ours.run(far, {0.05, 1, 100}); });
+  EXPECT_NE(e.find("clustering: point 2 at (100000"), std::string::npos) << e;
+  EXPECT_NE(e.find("the range of the clustering grid at tolerance 0.05"), std::string::npos) << e;
+  const std::vector<Vec3> near = {Vec3(0, 0, 0), Vec3(0.01, 0, 0), Vec3(1000.0, 0, 0), Vec3(1000.01, 0, 0)};
+  ours.run(near, {0.05, 1, 100});
+  EXPECT_EQ(ours.cluster_count(), 2);
 }
 
 }  // namespace

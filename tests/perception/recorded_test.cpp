@@ -229,6 +229,10 @@ TEST(Recorded, PcdThroughPcl) {
   perception::Perception perc;
   const std::vector<Vec3> bad = {Vec3(0, 0, 1), Vec3(NAN, 0, 1)};
   EXPECT_NE(error_of([&] { perc.update_points(bad, {}); }).find("point 1 of the cloud is not finite"), std::string::npos);
+  // Beyond the voxel grid's range (21 bits per axis): an error, not a key that wraps.
+  const std::vector<Vec3> far = {Vec3(0, 0, 1), Vec3(30000.0, 0, 1)};
+  EXPECT_NE(error_of([&] { perc.update_points(far, {}); }).find("m from the world origin, the range of the voxel grid"),
+            std::string::npos);
 }
 
 // A recording of a board in front of a wall, with the empty wall as background: one cluster,
