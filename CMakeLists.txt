@@ -12,6 +12,8 @@ endif()
 option(TWINGUARD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TWINGUARD_TESTS "Build the test suite" ON)
 option(TWINGUARD_BENCHMARKS "Build the benchmarks in tests/bench" ON)
+# libFuzzer targets in tests/fuzz (Clang only; scripts/fuzz.sh configures such a build).
+option(TWINGUARD_FUZZ "Build the libFuzzer targets (Clang) with ASan and UBSan" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -41,7 +43,15 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
 endif()
 
 add_library(twinguard_sanitize INTERFACE)
-if(TWINGUARD_SANITIZE)
+if(TWINGUARD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TWINGUARD_FUZZ needs Clang (CMAKE_CXX_COMPILER=clang++): libFuzzer is Clang's")
+  endif()
+  # Our code instrumented for coverage and checked by ASan and UBSan; the targets link libFuzzer.
+  target_compile_options(twinguard_sanitize INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g)
+  target_link_options(twinguard_sanitize INTERFACE -fsanitize=address,undefined)
+elseif(TWINGUARD_SANITIZE)
   target_compile_options(twinguard_sanitize INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(twinguard_sanitize INTERFACE -fsanitize=address,undefined)
@@ -55,4 +65,7 @@ add_subdirectory(app)
 if(TWINGUARD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(TWINGUARD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

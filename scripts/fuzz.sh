@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Fuzzing: builds the libFuzzer targets of tests/fuzz with Clang, ASan and UBSan in build-fuzz/,
+# then runs each for SECONDS (default 30) from its seed corpus (tests/fuzz/corpus/<target>;
+# what a run finds new is kept in build-fuzz/corpus/<target>, never in the source tree).
+#
+#   bash scripts/fuzz.sh [SECONDS] [TARGET ...]      targets: urdf bvh json csv geometry
+#
+# Prints per target the executions, the corpus size and whether it crashed; a crashing input
+# is saved in build-fuzz/crashes/<target>/ (add it to tests/fuzz/corpus/<target> once fixed,
+# as a regression input). Exit 1 when any target crashed. Needs clang and libclang-rt-14-dev.
+set -euo pipefail
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$here"
+secs=${1:-30}
+[ $# -gt 0 ] && shift
+targets=("$@")
+[ ${#targets[@]} -eq 0 ] && targets=(urdf bvh json csv geometry)
+dir=${FUZZ_BUILD_DIR:-build-fuzz}
+
+command -v clang++ > /dev/null || { echo "fuzz: clang++ is missing (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
+if [ ! -f "$dir/CMakeCache.txt" ]; then
+  cmake -S . -B "$dir" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTWINGUARD_FUZZ=ON \
+        -DTWINGUARD_TESTS=OFF -DTWINGUARD_BENCHMARKS=OFF > "$dir.configure.log" 2>&1 || { cat "$dir.configure.log" >&2; exit 2; }
+fi
+build_targets=()
+for t in "${targets[@]}"; do build_targets+=("fuzz_$t"); done
+cmake --build "$dir" -j "${JOBS:-$(nproc)}" --target "${build_targets[@]}" > "$dir.build.log" 2>&1 || {
+  grep -E "error" "$dir.build.log" | head -n 40 >&2
+  echo "fuzz: build failed (full log: $dir.build.log)" >&2
+  exit 2
+}
+
+failed=0
+for t in "${targets[@]}"; do
+  mkdir -p "$dir/corpus/$t" "$dir/crashes/$t"
+  log="$dir/fuzz_$t.log"
+  set +e
+  "$dir/tests/fuzz/fuzz_$t" "$dir/corpus/$t" "tests/fuzz/corpus/$t" -max_total_time="$secs" -timeout=10 \
+    -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$dir/crashes/$t/" -print_final_stats=1 > "$log" 2>&1
+  rc=$?
+  set -e
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
+  corpus=$(ls "$dir/corpus/$t" | wc -l)
+  if [ $rc -eq 0 ]; then
+    echo "fuzz $t: $execs executions in ${secs} s, corpus $corpus new inputs, no crash"
+  else
+    failed=1
+    echo "fuzz $t: CRASH after $execs executions (input in $dir/crashes/$t/; log $log):"
+    grep -E "ERROR|SUMMARY|runtime error|deadly signal" "$log" | head -n 5
+  fi
+done
+exit $failed
