@@ -14,7 +14,9 @@ namespace {
 
 using Result = test::CliResult;
 
-Result twinguard(const std::string& args) { return test::run_twinguard(args, ""); }
+// Campaign runs render (Mesa's llvmpipe, whose driver keeps allocations LeakSanitizer reports
+// at exit): leak checks off in the sanitizer build, as for every rendering command test.
+Result twinguard(const std::string& args) { return test::run_twinguard(args, "ASAN_OPTIONS=detect_leaks=0"); }
 
 std::string read(const std::string& path) {
   std::ifstream in(path);
