@@ -4,6 +4,9 @@
 # what a run finds new is kept in build-fuzz/corpus/<target>, never in the source tree).
 #
 #   bash scripts/fuzz.sh [SECONDS] [TARGET ...]      targets: urdf bvh json csv geometry
+#   bash scripts/fuzz.sh --smoke                     the test job's check: a fixed number of
+#                                                    executions per target from seed 1 (the same
+#                                                    inputs on every machine), about 20 s each
 #
 # Prints per target the executions, the corpus size and whether it crashed; a crashing input
 # is saved in build-fuzz/crashes/<target>/ (add it to tests/fuzz/corpus/<target> once fixed,
@@ -12,6 +15,11 @@ set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$here"
+smoke=0
+if [ "${1:-}" = "--smoke" ]; then
+  smoke=1
+  shift
+fi
 secs=${1:-30}
 [ $# -gt 0 ] && shift
 targets=("$@")
@@ -35,15 +43,27 @@ failed=0
 for t in "${targets[@]}"; do
   mkdir -p "$dir/corpus/$t" "$dir/crashes/$t"
   log="$dir/fuzz_$t.log"
+  if [ $smoke = 1 ]; then
+    # Executions per target for about 20 s on a 2-core machine; seed 1 and a corpus of the seeds
+    # only, so every machine runs the same inputs.
+    case $t in urdf) n=80000 ;; bvh | json) n=300000 ;; csv) n=150000 ;; geometry) n=6000 ;; *) n=10000 ;; esac
+    rm -rf "$dir/corpus/$t"
+    mkdir -p "$dir/corpus/$t"
+    budget=(-runs="$n" -seed=1)
+    what="$n runs from seed 1"
+  else
+    budget=(-max_total_time="$secs")
+    what="$secs s"
+  fi
   set +e
-  "$dir/tests/fuzz/fuzz_$t" "$dir/corpus/$t" "tests/fuzz/corpus/$t" -max_total_time="$secs" -timeout=10 \
+  "$dir/tests/fuzz/fuzz_$t" "$dir/corpus/$t" "tests/fuzz/corpus/$t" "${budget[@]}" -timeout=10 \
     -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$dir/crashes/$t/" -print_final_stats=1 > "$log" 2>&1
   rc=$?
   set -e
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   corpus=$(ls "$dir/corpus/$t" | wc -l)
   if [ $rc -eq 0 ]; then
-    echo "fuzz $t: $execs executions in ${secs} s, corpus $corpus new inputs, no crash"
+    echo "fuzz $t: $execs executions ($what), corpus $corpus new inputs, no crash"
   else
     failed=1
     echo "fuzz $t: CRASH after $execs executions (input in $dir/crashes/$t/; log $log):"

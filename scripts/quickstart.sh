@@ -3,12 +3,14 @@
 #
 #   bash scripts/quickstart.sh run [SCENE.lua] [twinguard options]   set up, build, run a scene
 #   bash scripts/quickstart.sh test                                  set up, build, run the tests
+#                                                                    (and the fuzz smoke check)
 #   bash scripts/quickstart.sh setup                                 only install and build
 #
 # Installs the Debian packages the project needs when some are missing (needs root then),
 # configures build/ with CMake and builds it. Idempotent and quiet when everything is there.
 # Environment: BUILD_DIR (default build), BUILD_TYPE (default Release), JOBS (default nproc),
-# SANITIZE=1 for the ASan+UBSan build (in build-asan unless BUILD_DIR is set).
+# SANITIZE=1 for the ASan+UBSan build (in build-asan unless BUILD_DIR is set), FUZZ=0 to skip
+# the fuzz smoke check after the tests.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -21,6 +23,7 @@ packages=(
   libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev
+  clang libclang-rt-14-dev
 )
 
 install_missing() {
@@ -81,8 +84,12 @@ case "$cmd" in
   test)
     install_missing
     build
-    cd "$BUILT_DIR"
-    exec ctest --output-on-failure -j "${JOBS:-$(nproc)}" "$@"
+    (cd "$BUILT_DIR" && ctest --output-on-failure -j "${JOBS:-$(nproc)}" "$@")
+    # Then the fuzz targets' smoke check (FUZZ=0 skips it): a fixed number of executions each,
+    # in their own Clang build (build-fuzz), about two minutes (docs/reliability.md).
+    if [ "${FUZZ:-1}" = 1 ]; then
+      bash scripts/fuzz.sh --smoke
+    fi
     ;;
   *)
     echo "usage: bash scripts/quickstart.sh run|test|setup [args]" >&2
