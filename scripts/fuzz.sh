@@ -5,8 +5,8 @@
 #
 #   bash scripts/fuzz.sh [SECONDS] [TARGET ...]      targets: urdf bvh json csv geometry
 #   bash scripts/fuzz.sh --smoke                     the test job's check: a fixed number of
-#                                                    executions per target from seed 1 (the same
-#                                                    inputs on every machine), about 20 s each
+#                                                    executions per target from seed 1 (nearly the
+#                                                    same inputs on every run), about 20 s each
 #
 # Prints per target the executions, the corpus size and whether it crashed; a crashing input
 # is saved in build-fuzz/crashes/<target>/ (add it to tests/fuzz/corpus/<target> once fixed,
@@ -45,7 +45,8 @@ for t in "${targets[@]}"; do
   log="$dir/fuzz_$t.log"
   if [ $smoke = 1 ]; then
     # Executions per target for about 20 s on a 2-core machine; seed 1 and a corpus of the seeds
-    # only, so every machine runs the same inputs.
+    # only, so runs explore nearly the same inputs (libFuzzer's choices also follow what a run
+    # finds first).
     case $t in urdf) n=80000 ;; bvh | json) n=300000 ;; csv) n=150000 ;; geometry) n=6000 ;; *) n=10000 ;; esac
     rm -rf "$dir/corpus/$t"
     mkdir -p "$dir/corpus/$t"
