@@ -256,11 +256,13 @@ std::vector<std::string> Runtime::warning_lines() const {
     std::string parts;
     auto add = [&](const std::string& p) { parts += (parts.empty() ? "" : "; ") + p; };
     if (s.warnings_joint_overspeed > 0)
-      add(std::to_string(s.warnings_joint_overspeed) + " steps with a joint faster than 1.1 x its limit (up to " +
+      add(std::to_string(s.warnings_joint_overspeed) + " steps with a joint faster than " +
+          param_value_text(ParamValue(world::Warnings::kOverspeedFactor)) + " x its limit (up to " +
           param_value_text(ParamValue(std::round(s.warnings_overspeed_max_ratio * 10.0) / 10.0)) +
           " x): a physics fault (bodies interpenetrating, a violent push)");
     if (s.warnings_joint_pushed > 0)
-      add(std::to_string(s.warnings_joint_pushed) + " steps with a joint pushed off its command by more than half its limit");
+      add(std::to_string(s.warnings_joint_pushed) + " steps with a joint pushed off its command by more than " +
+          param_value_text(ParamValue(world::Warnings::kPushedFraction)) + " x its limit");
     if (s.warnings_non_finite_state > 0)
       add(std::to_string(s.warnings_non_finite_state) + " non-finite physics states (reset to zero)");
     if (s.warnings_non_finite_command > 0) add(std::to_string(s.warnings_non_finite_command) + " non-finite commands (replaced by 0)");
