@@ -3,14 +3,15 @@
 #
 #   bash scripts/quickstart.sh run [SCENE.lua] [twinguard options]   set up, build, run a scene
 #   bash scripts/quickstart.sh test                                  set up, build, run the tests
-#                                                                    (and the fuzz smoke check)
+#                                                                    (then again under ASan and
+#                                                                    UBSan, and the fuzz smoke check)
 #   bash scripts/quickstart.sh setup                                 only install and build
 #
 # Installs the Debian packages the project needs when some are missing (needs root then),
 # configures build/ with CMake and builds it. Idempotent and quiet when everything is there.
 # Environment: BUILD_DIR (default build), BUILD_TYPE (default Release), JOBS (default nproc),
 # SANITIZE=1 for the ASan+UBSan build (in build-asan unless BUILD_DIR is set), FUZZ=0 to skip
-# the fuzz smoke check after the tests.
+# the sanitized suite and the fuzz smoke check after the tests.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -85,9 +86,11 @@ case "$cmd" in
     install_missing
     build
     (cd "$BUILT_DIR" && ctest --output-on-failure -j "${JOBS:-$(nproc)}" "$@")
-    # Then the fuzz targets' smoke check (FUZZ=0 skips it): a fixed number of executions each,
-    # in their own Clang build (build-fuzz), about two minutes (docs/reliability.md).
+    # Then, in a Clang build with ASan and UBSan (build-fuzz; FUZZ=0 skips both): the unit suite
+    # again under the sanitizers, and the fuzz targets' smoke check, a fixed number of
+    # executions each (docs/reliability.md says what they cost).
     if [ "${FUZZ:-1}" = 1 ]; then
+      bash scripts/fuzz.sh --suite
       bash scripts/fuzz.sh --smoke
     fi
     ;;

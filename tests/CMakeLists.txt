@@ -4,8 +4,21 @@ include(GoogleTest)
 # Data checked against lives beside the project (../shared); tests skip when it is absent.
 get_filename_component(TWINGUARD_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
 
+# Sanitized builds (ASan, UBSan; the fuzz build also counts coverage) run the end-to-end tests
+# several times slower: the campaign test takes about 380 s there against 40 s in Release.
+if(TWINGUARD_SANITIZE OR TWINGUARD_FUZZ)
+  set(TWINGUARD_TEST_TIMEOUT 900)
+else()
+  set(TWINGUARD_TEST_TIMEOUT 300)
+endif()
+
+# COST: CTest starts costlier tests first (the command tests that run whole episodes), so that
+# the longest ones do not run alone at the end.
 function(twinguard_test name)
-  cmake_parse_arguments(ARG "" "" "ENVIRONMENT" ${ARGN})
+  cmake_parse_arguments(ARG "" "COST" "ENVIRONMENT" ${ARGN})
+  if(NOT ARG_COST)
+    set(ARG_COST 0)
+  endif()
   set(ARGN ${ARG_UNPARSED_ARGUMENTS})
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tg_script GTest::gtest GTest::gtest_main twinguard_warnings twinguard_sanitize)
@@ -14,7 +27,8 @@ function(twinguard_test name)
     TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
     TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}"
     TWINGUARD_BINARY="$<TARGET_FILE:twinguard>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${ARG_ENVIRONMENT}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT ${TWINGUARD_TEST_TIMEOUT} COST ${ARG_COST} ENVIRONMENT "${ARG_ENVIRONMENT}")
 endfunction()
 
 twinguard_test(core_test core/json_test.cpp core/types_test.cpp layering_test.cpp)
@@ -42,19 +56,22 @@ twinguard_test(recorded_test perception/recorded_test.cpp)
 twinguard_test(control_test control/controller_test.cpp)
 twinguard_test(ssm_test control/ssm_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
-if(NOT TWINGUARD_SANITIZE)
+if(NOT TWINGUARD_SANITIZE AND NOT TWINGUARD_FUZZ)
   twinguard_test(no_alloc_test control/no_alloc_test.cpp)
 endif()
 twinguard_test(tuning_test tuning/criteria_test.cpp tuning/episode_test.cpp tuning/metrics_test.cpp)
 # The twin's step; rendering through llvmpipe (see render_test on leak checking).
-twinguard_test(twin_test twin/twin_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+twinguard_test(twin_test twin/twin_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0" COST 50)
 add_dependencies(twin_test twinguard)
 # The perception watchdog under camera faults; rendering through llvmpipe (as twin_test).
 twinguard_test(watchdog_test twin/watchdog_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 twinguard_test(script_test script/params_test.cpp report/record_test.cpp report/plot_test.cpp script/runtime_test.cpp script/options_test.cpp)
-twinguard_test(app_test app/cli_test.cpp app/command_test.cpp app/campaign_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp)
+twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp COST 100)
 target_link_libraries(app_test PRIVATE CLI11::CLI11)
 add_dependencies(app_test twinguard)
+# The longest test of the suite, started first.
+twinguard_test(campaign_test app/campaign_test.cpp COST 200)
+add_dependencies(campaign_test twinguard)
 
 if(TWINGUARD_BENCHMARKS)
   add_subdirectory(bench)

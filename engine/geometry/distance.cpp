@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#include "core/error.h"
+#include "geometry/hull.h"
 
 namespace tg::geometry {
 namespace {
@@ -277,6 +281,65 @@ bool initial_tetrahedron(const DistanceInput& in, Simplex& s, Penetration& out) 
   return true;
 }
 
+// The penetration depth from the convex hull of the Minkowski difference a - b (all pairs of
+// points): the origin is inside it, and the depth is the distance to the nearest face plane.
+// Exact, but O(|a| |b|) points and allocating: only for the inputs EPA cannot finish (above
+// 65 536 pairs it keeps EPA's answer). False when the difference is flat (no solid hull).
+bool exact_penetration(const DistanceInput& in, Penetration& out) {
+  const std::size_t na = in.a.size(), nb = in.b.size();
+  if (na * nb > 65536) return false;
+  std::vector<Vec3> m;
+  m.reserve(na * nb);
+  for (const Vec3& pa : in.a)
+    for (const Vec3& pb : in.b) m.push_back(pa - pb);
+  Hull h;
+  try {
+    h = convex_hull(m);
+  } catch (const Error&) {
+    return false;
+  }
+  if (h.kind != HullKind::Solid) return false;
+  int best = -1;
+  double best_d = 0.0;
+  Vec3 best_n = Vec3::UnitX();
+  for (std::size_t k = 0; k < h.triangles.size(); ++k) {
+    const auto& t = h.triangles[k];
+    const Vec3 n = (m[static_cast<std::size_t>(t[1])] - m[static_cast<std::size_t>(t[0])])
+                       .cross(m[static_cast<std::size_t>(t[2])] - m[static_cast<std::size_t>(t[0])]);
+    const double len = n.norm();
+    if (!(len > 1e-300)) continue;
+    const Vec3 u = n / len;
+    const double d = u.dot(m[static_cast<std::size_t>(t[0])]);
+    if (best < 0 || d < best_d) {
+      best = static_cast<int>(k);
+      best_d = d;
+      best_n = u;
+    }
+  }
+  if (best < 0) return false;
+  // The witness points: barycentric coordinates of the origin's projection on that face.
+  const auto& t = h.triangles[static_cast<std::size_t>(best)];
+  const Vec3 p = best_n * best_d;
+  const Vec3 a = m[static_cast<std::size_t>(t[0])], b = m[static_cast<std::size_t>(t[1])], c = m[static_cast<std::size_t>(t[2])];
+  const Vec3 v0 = b - a, v1 = c - a, v2 = p - a;
+  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
+  const double den = d00 * d11 - d01 * d01;
+  const double l1 = den != 0.0 ? (d11 * d20 - d01 * d21) / den : 1.0 / 3.0;
+  const double l2 = den != 0.0 ? (d00 * d21 - d01 * d20) / den : 1.0 / 3.0;
+  const double l[3] = {1.0 - l1 - l2, l1, l2};
+  out.pa = Vec3::Zero();
+  out.pb = Vec3::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const std::size_t k = static_cast<std::size_t>(t[static_cast<std::size_t>(j)]);
+    out.pa += l[j] * in.a[k / nb];
+    out.pb += l[j] * in.b[k % nb];
+  }
+  out.depth = std::max(0.0, best_d);
+  out.normal = best_n;
+  out.ok = true;
+  return true;
+}
+
 Penetration epa(const DistanceInput& in, Simplex s) {
   Penetration out;
   if (!initial_tetrahedron(in, s, out)) return out;
@@ -298,6 +361,7 @@ Penetration epa(const DistanceInput& in, Simplex s) {
   }
   const double tol = 1e-10 * (1.0 + std::max(in.a[0].norm(), in.b[0].norm()));
   int best = -1;
+  bool converged = false;
   for (int it = 0; it < 64; ++it) {
     out.iterations = it + 1;
     best = -1;
@@ -309,7 +373,11 @@ Penetration epa(const DistanceInput& in, Simplex s) {
     const double gain = fb.n.dot(w.w) - fb.d;
     bool dup = false;
     for (int k = 0; k < P.nv; ++k) dup = dup || (P.v[k].ia == w.ia && P.v[k].ib == w.ib);
-    if (gain <= tol || dup || P.nv >= 128) break;
+    if (gain <= tol) {
+      converged = true;
+      break;
+    }
+    if (dup || P.nv >= 128) break;
     // Remove the faces the new point sees; keep their boundary (the horizon).
     int edges[256][2];
     int ne = 0;
@@ -342,6 +410,10 @@ Penetration epa(const DistanceInput& in, Simplex s) {
     if (!ok) break;
   }
   if (best < 0) return out;
+  // Stopped before the nearest face was final (a degenerate new face on coplanar or coincident
+  // support points, a support point already in the polytope, a capacity): the face found is
+  // only a lower bound of the depth, so the depth is computed exactly instead.
+  if (!converged && exact_penetration(in, out)) return out;
   // Barycentric coordinates of the origin's projection on the nearest face.
   const Face& f = P.f[best];
   const Vec3 p = f.n * f.d;

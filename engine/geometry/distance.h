@@ -1,7 +1,8 @@
 #pragma once
 // Signed distance between two KCCD volumes: GJK on the support points with the buffer radii
-// applied analytically, EPA when the point hulls overlap. Plain structs in the manner of
-// Box2D's b2DistanceInput/Output, with a warm-start cache reused from the last cycle.
+// applied analytically, EPA when the point hulls overlap (and, where EPA's polytope cannot
+// grow on degenerate sets, the exact hull of the Minkowski difference). Plain structs in the
+// manner of Box2D's b2DistanceInput/Output, with a warm-start cache reused from the last cycle.
 #include <array>
 #include <cstdint>
 #include <span>

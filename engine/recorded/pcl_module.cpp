@@ -3,7 +3,6 @@
 // nothing to runs that never touch a cloud file.
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
-#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
@@ -19,10 +18,38 @@ namespace {
 
 void say(char* err, int errlen, const std::string& what) { std::snprintf(err, static_cast<std::size_t>(errlen), "%s", what.c_str()); }
 
-bool has_field(const pcl::PCLPointCloud2& c, const char* name) {
+const pcl::PCLPointField* find_field(const pcl::PCLPointCloud2& c, const char* name) {
   for (const auto& f : c.fields)
-    if (f.name == name) return true;
-  return false;
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+std::size_t type_bytes(std::uint8_t t) {
+  switch (t) {
+    case pcl::PCLPointField::INT8: case pcl::PCLPointField::UINT8: return 1;
+    case pcl::PCLPointField::INT16: case pcl::PCLPointField::UINT16: return 2;
+    case pcl::PCLPointField::INT32: case pcl::PCLPointField::UINT32: case pcl::PCLPointField::FLOAT32: return 4;
+    case pcl::PCLPointField::FLOAT64: return 8;
+    default: return 0;
+  }
+}
+
+// One value of a field as a double, whatever its stored type.
+double read_value(const std::uint8_t* p, std::uint8_t t) {
+  auto get = [&](auto v) {
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+  };
+  switch (t) {
+    case pcl::PCLPointField::INT8: return get(std::int8_t{});
+    case pcl::PCLPointField::UINT8: return get(std::uint8_t{});
+    case pcl::PCLPointField::INT16: return get(std::int16_t{});
+    case pcl::PCLPointField::UINT16: return get(std::uint16_t{});
+    case pcl::PCLPointField::INT32: return get(std::int32_t{});
+    case pcl::PCLPointField::UINT32: return get(std::uint32_t{});
+    case pcl::PCLPointField::FLOAT32: return get(float{});
+    default: return get(double{});
+  }
 }
 
 }  // namespace
@@ -41,28 +68,52 @@ __attribute__((visibility("default"))) int tg_pcl_read_pcd(const char* path, flo
       say(err, errlen, "PCL cannot read it as a PCD file (corrupt header or data?)");
       return 1;
     }
-    if (!has_field(blob, "x") || !has_field(blob, "y") || !has_field(blob, "z")) {
+    const pcl::PCLPointField* fx = find_field(blob, "x");
+    const pcl::PCLPointField* fy = find_field(blob, "y");
+    const pcl::PCLPointField* fz = find_field(blob, "z");
+    if (!fx || !fy || !fz) {
       say(err, errlen, "the cloud has no x, y, z fields");
       return 1;
     }
-    pcl::PointCloud<pcl::PointXYZ> cloud;
-    pcl::fromPCLPointCloud2(blob, cloud);
-    *xyz = static_cast<float*>(std::malloc(sizeof(float) * 3 * (cloud.size() + 1)));
+    // x, y, z are read here, field by field at their offsets and in their stored types (F 4 or
+    // 8, I or U), after checking the blob's layout: PCL's own conversion trusts it and reads
+    // past the data of a cloud whose header disagrees with its data.
+    const std::size_t points = static_cast<std::size_t>(blob.width) * blob.height;
+    const std::size_t step = blob.point_step;
+    for (const pcl::PCLPointField* f : {fx, fy, fz}) {
+      const std::size_t b = type_bytes(f->datatype);
+      if (b == 0 || f->count < 1 || f->offset + b > step) {
+        say(err, errlen, "field " + f->name + " does not fit in a point's bytes (corrupt header?)");
+        return 1;
+      }
+    }
+    if (points > 0 && (static_cast<std::size_t>(blob.row_step) < step * blob.width ||
+                       blob.data.size() / blob.height < blob.row_step)) {
+      say(err, errlen, "the data is shorter than the header's points (corrupt or truncated file?)");
+      return 1;
+    }
+    *xyz = static_cast<float*>(std::malloc(sizeof(float) * 3 * (points + 1)));
     if (!*xyz) {
       say(err, errlen, "out of memory");
       return 1;
     }
     long k = 0, bad = 0;
-    for (const auto& p : cloud) {
-      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-        ++bad;
-        continue;
+    for (std::size_t r = 0; r < blob.height; ++r)
+      for (std::size_t c = 0; c < blob.width; ++c) {
+        const std::uint8_t* p = blob.data.data() + r * blob.row_step + c * step;
+        const double x = read_value(p + fx->offset, fx->datatype);
+        const double y = read_value(p + fy->offset, fy->datatype);
+        const double z = read_value(p + fz->offset, fz->datatype);
+        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) || std::fabs(x) > 3e38 || std::fabs(y) > 3e38 ||
+            std::fabs(z) > 3e38) {
+          ++bad;
+          continue;
+        }
+        (*xyz)[3 * k] = static_cast<float>(x);
+        (*xyz)[3 * k + 1] = static_cast<float>(y);
+        (*xyz)[3 * k + 2] = static_cast<float>(z);
+        ++k;
       }
-      (*xyz)[3 * k] = p.x;
-      (*xyz)[3 * k + 1] = p.y;
-      (*xyz)[3 * k + 2] = p.z;
-      ++k;
-    }
     *n = k;
     *dropped = bad;
     return 0;

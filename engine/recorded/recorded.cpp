@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "core/error.h"
@@ -207,6 +208,16 @@ void label_colour(int label, unsigned char* rgb) {
 
 namespace {
 
+// Products and sums of header counts, saturated at LLONG_MAX (a header may declare any count).
+long long sat_mul(long long a, long long b) {
+  long long r = 0;
+  return __builtin_mul_overflow(a, b, &r) ? std::numeric_limits<long long>::max() : r;
+}
+long long sat_add(long long a, long long b) {
+  long long r = 0;
+  return __builtin_add_overflow(a, b, &r) ? std::numeric_limits<long long>::max() : r;
+}
+
 // PCL's reader trusts the header (a file without FIELDS crashes it): the header is checked
 // here first, entry by entry, up to its DATA line.
 void check_pcd_header(const std::string& path) {
@@ -215,7 +226,7 @@ void check_pcd_header(const std::string& path) {
   std::string line;
   int line_no = 0;
   std::size_t fields = 0;
-  bool has_fields = false, has_size = false, has_type = false, has_width = false, has_points = false;
+  bool has_fields = false, has_size = false, has_type = false, has_width = false;
   std::vector<long long> sizes, counts;
   std::vector<std::string> types;
   long long width = 0, height = 1, points = -1;
@@ -223,6 +234,10 @@ void check_pcd_header(const std::string& path) {
   while (std::getline(in, line)) {
     ++line_no;
     if (line_no > 1000) bad("no DATA line in the header");
+    // PCL splits a header line at white space and reads its first word as the key: a line that
+    // starts with a space, tab or carriage return crashes its reader (PCL 1.13).
+    if (!line.empty() && (line[0] == ' ' || line[0] == '\t' || line[0] == '\r'))
+      bad("a header line starts with white space");
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     std::istringstream ss(line);
@@ -246,6 +261,7 @@ void check_pcd_header(const std::string& path) {
     if (key == "VERSION" || key == "VIEWPOINT") continue;
     if (key == "FIELDS" || key == "COLUMNS") {
       if (words.empty()) bad("FIELDS lists no field");
+      if (has_fields) bad("a second FIELDS line (the header gives its fields once)");
       fields = words.size();
       has_fields = true;
     } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
@@ -265,11 +281,13 @@ void check_pcd_header(const std::string& path) {
         for (const std::string& w : words) {
           long long v = 0;
           try {
-            v = std::stoll(w);
+            std::size_t used = 0;
+            v = std::stoll(w, &used);
+            if (used != w.size()) v = 0;  // "4x" is not 4
           } catch (const std::exception&) {
             v = 0;
           }
-          if (v < 1 || v > 1 << 20) bad(key + " entries must be whole numbers >= 1");
+          if (v < 1 || v > 1 << 20) bad(key + " entries must be whole numbers >= 1, got '" + w.substr(0, 20) + "'");
           dst.push_back(v);
         }
       }
@@ -280,13 +298,16 @@ void check_pcd_header(const std::string& path) {
       height = whole("HEIGHT");
     } else if (key == "POINTS") {
       points = whole("POINTS");
-      has_points = true;
     } else if (key == "DATA") {
       if (words.size() != 1 || (words[0] != "ascii" && words[0] != "binary" && words[0] != "binary_compressed"))
         bad("DATA must be ascii, binary or binary_compressed");
       if (!has_fields || !has_size || !has_type) bad("the header needs FIELDS, SIZE and TYPE before DATA");
-      if (!has_width && !has_points) bad("the header needs WIDTH or POINTS before DATA");
-      if (points < 0) points = width * height;
+      if (!has_width) bad("the header needs WIDTH before DATA");
+      if (points < 0) points = sat_mul(width, height);
+      if (points != sat_mul(width, height))
+        bad("POINTS " + std::to_string(points) + " is not WIDTH x HEIGHT (" + std::to_string(width) + " x " + std::to_string(height) + ")");
+      if (sizes.size() != fields || types.size() != fields || (!counts.empty() && counts.size() != fields))
+        bad("SIZE, TYPE and COUNT must each have one entry per field");
       for (std::size_t k = 0; k < fields; ++k) {
         const long long sz = sizes[k];
         const bool ok = types[k] == "F" ? (sz == 4 || sz == 8) : (sz == 1 || sz == 2 || sz == 4 || sz == 8);
@@ -296,14 +317,14 @@ void check_pcd_header(const std::string& path) {
       }
       // Binary data must hold every point (PCL reads past a short file without a word).
       long long point_bytes = 0;
-      for (std::size_t k = 0; k < sizes.size(); ++k) point_bytes += sizes[k] * (counts.empty() ? 1 : counts[k]);
+      for (std::size_t k = 0; k < sizes.size(); ++k) point_bytes = sat_add(point_bytes, sat_mul(sizes[k], counts.empty() ? 1 : counts[k]));
       const long long offset = static_cast<long long>(in.tellg());
       const long long left = static_cast<long long>(fs::file_size(path)) - offset;
       if (words[0] == "ascii") {
         // Every value must parse, every line hold one point; PCL would read what does not as 0.
         long long values = 0;
-        for (std::size_t k = 0; k < fields; ++k) values += counts.empty() ? 1 : counts[k];
-        if (left < points * values)  // at least a byte per value, before PCL allocates for them
+        for (std::size_t k = 0; k < fields; ++k) values = sat_add(values, counts.empty() ? 1 : counts[k]);
+        if (left < sat_mul(points, values))  // at least a byte per value, before PCL allocates for them
           throw Error(path + ": the header declares " + std::to_string(points) + " points of " + std::to_string(values) +
                       " values, more than the " + std::to_string(left) + " bytes of data can hold (a truncated file?)");
         auto bad_data = [&](const std::string& what) { throw Error(path + ":" + std::to_string(line_no) + ": " + what); };
@@ -327,14 +348,14 @@ void check_pcd_header(const std::string& path) {
                       " points the header declares (a truncated file?)");
         return;
       }
-      if (words[0] == "binary" && left < points * point_bytes)
+      if (words[0] == "binary" && left < sat_mul(points, point_bytes))
         throw Error(path + ": binary data of " + std::to_string(left) + " bytes is too short for " + std::to_string(points) +
                     " points of " + std::to_string(point_bytes) + " bytes (a truncated file?)");
       if (words[0] == "binary_compressed") {
         std::uint32_t sz[2] = {0, 0};
         if (!in.read(reinterpret_cast<char*>(sz), sizeof sz) || left - 8 < static_cast<long long>(sz[0]))
           throw Error(path + ": compressed data is cut short (a truncated file?)");
-        if (static_cast<long long>(sz[1]) != points * point_bytes)
+        if (static_cast<long long>(sz[1]) != sat_mul(points, point_bytes))
           throw Error(path + ": compressed data unpacks to " + std::to_string(sz[1]) + " bytes, the header says " +
                       std::to_string(points * point_bytes));
       }

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <initializer_list>
 #include <memory>
 #include <span>
@@ -98,6 +99,9 @@ int guarded(lua_State* L) {
     message = e.what();
   } catch (const std::bad_alloc&) {
     message = "out of memory";
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A path the system refuses (too long, no permission): the user's input, said as such.
+    message = e.path1().string().substr(0, 200) + ": " + e.code().message();
   } catch (const std::exception& e) {
     message = std::string("internal error: ") + e.what();
   }

@@ -1,6 +1,7 @@
 // Algorithm 1 (fit_volume: hull and KCCD volume) and GJK on point sets made from the bytes:
 // each 3 x 16-bit triple is a point in a 2 m cube (some coincident, collinear or coplanar, as
 // fuzzing finds them); a fitted volume must cover its points and be finite.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <vector>
@@ -8,6 +9,7 @@
 #include "fuzz_support.h"
 #include "geometry/distance.h"
 #include "geometry/fit_volume.h"
+#include "geometry/hull.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::vector<tg::Vec3> pts;
@@ -42,12 +44,24 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     ba.b = ab.a;
     const double d1 = tg::geometry::distance(ab).distance, d2 = tg::geometry::distance(ba).distance;
     if (!std::isfinite(d1) || !std::isfinite(d2)) std::abort();
-    // Separated: GJK's distance is exact and symmetric. In contact: both orders say so (<= 0),
-    // but EPA's depth on degenerate sets (shared vertices, near-flat hulls) is not symmetric —
-    // 0 one way and 0.28 m the other in one input found here (docs/reliability.md, open) — so
-    // only contact itself is held to.
-    if (d1 > 1e-9 || d2 > 1e-9) {
-      if (std::abs(d1 - d2) > 1e-6) std::abort();
+    // Separated: GJK's distance is exact. In contact: EPA's depth, or the Minkowski hull's
+    // where EPA cannot finish (two findings of this target, now in its corpus). Both orders
+    // agree, and a penetration depth equals the Minkowski hull's computed here with Qhull.
+    if (std::abs(d1 - d2) > 1e-6) std::abort();
+    if (d1 < -1e-9 && ab.a.size() * ab.b.size() <= 4096) {
+      std::vector<tg::Vec3> m;
+      for (const tg::Vec3& p : ab.a)
+        for (const tg::Vec3& q : ab.b) m.push_back(p - q);
+      const tg::geometry::Hull h = tg::geometry::convex_hull(m, tg::geometry::HullMethod::Qhull);
+      if (h.kind == tg::geometry::HullKind::Solid) {
+        double exact = HUGE_VAL;
+        for (const auto& t : h.triangles) {
+          const tg::Vec3 n = (m[static_cast<std::size_t>(t[1])] - m[static_cast<std::size_t>(t[0])])
+                                 .cross(m[static_cast<std::size_t>(t[2])] - m[static_cast<std::size_t>(t[0])]);
+          if (n.norm() > 1e-300) exact = std::min(exact, n.normalized().dot(m[static_cast<std::size_t>(t[0])]));
+        }
+        if (std::abs(d1 + exact) > 1e-6) std::abort();
+      }
     }
   });
 }

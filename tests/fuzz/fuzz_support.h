@@ -4,7 +4,11 @@
 // a sanitizer report, another exception, a hang the fuzzer times out — is a finding.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
+
+#include <unistd.h>
 
 #include "core/error.h"
 
@@ -22,6 +26,18 @@ int expect_clear_errors(F&& f) {
 
 inline std::string text_of(const std::uint8_t* data, std::size_t size) {
   return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// The bytes as a file (for readers that take a path): one file per process, rewritten for every
+// input, under TMPDIR (or /tmp), named with the suffix the reader expects.
+inline std::string as_file(const std::uint8_t* data, std::size_t size, const char* suffix) {
+  const char* tmp = std::getenv("TMPDIR");
+  const std::string path = std::string(tmp && *tmp ? tmp : "/tmp") + "/twinguard_fuzz_" + std::to_string(getpid()) + suffix;
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) std::abort();  // the harness cannot run: not a finding of the code under test
+  if (size > 0 && std::fwrite(data, 1, size, f) != size) std::abort();
+  std::fclose(f);
+  return path;
 }
 
 }  // namespace tg::fuzz

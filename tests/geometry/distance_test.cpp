@@ -1,9 +1,13 @@
 // Distances against closed forms: spheres, capsules, boxes; touching, penetrating, degenerate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include "geometry/distance.h"
+#include "geometry/hull.h"
 #include "geometry/volume.h"
 
 namespace tg::geometry {
@@ -196,6 +200,90 @@ TEST(Distance, WarmStartGivesTheSameAnswerInFewerIterations) {
     if (k > 0) warm += w.iterations;
   }
   EXPECT_LT(warm, cold);
+}
+
+// The penetration depth of two point hulls, independently: Qhull's hull of every difference
+// a_i - b_j and the distance from the origin to its nearest face plane.
+double minkowski_depth(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  std::vector<Vec3> m;
+  for (const Vec3& p : a)
+    for (const Vec3& q : b) m.push_back(p - q);
+  const Hull h = convex_hull(m, HullMethod::Qhull);
+  EXPECT_EQ(h.kind, HullKind::Solid);
+  double best = HUGE_VAL;
+  for (const auto& t : h.triangles) {
+    const Vec3 n = (m[t[1]] - m[t[0]]).cross(m[t[2]] - m[t[0]]).normalized();
+    best = std::min(best, n.dot(m[t[0]]));
+  }
+  return best;
+}
+
+// Two fuzzing findings (tests/fuzz/corpus/geometry/epa_*.bin): point sets on a grid that share
+// vertices, where EPA's polytope cannot grow (a new face through collinear support points).
+// EPA stopped there with its nearest face, a lower bound: depth 0 one way and 0.276 m the
+// other, 1.83 mm against 1.95 mm in the second. The depth is now exact in both orders.
+TEST(Distance, PenetrationDepthIsExactAndSymmetricOnSharedVertices) {
+  auto g = [](int x, int y, int z) { return Vec3(x / 32768.0 - 1.0, y / 32768.0 - 1.0, z / 32768.0 - 1.0); };
+  struct Case {
+    std::vector<Vec3> a, b;
+    double depth;
+  };
+  const std::vector<Case> cases = {
+      {{g(39321, 39321, 39321), g(39321, 39215, 39321), g(39321, 39321, 65535), g(65535, 65535, 65535),
+        g(39423, 39321, 39321), g(39321, 39385, 39321)},
+       {g(39321, 39321, 39321), g(39321, 39321, 55705), g(39385, 39321, 39321), g(39321, 39216, 39321)},
+       0.0019531},
+      {{g(39321, 39321, 39321), g(39321, 32769, 12953), g(39321, 23449, 0), g(0, 0, 39168), g(55705, 39321, 39321)},
+       {g(39321, 39321, 39321), g(39321, 153, 0), g(39168, 39321, 39321), g(39321, 23449, 0), g(0, 0, 39168)},
+       0.275902},
+  };
+  for (const Case& c : cases) {
+    const double exact = minkowski_depth(c.a, c.b);
+    EXPECT_NEAR(exact, c.depth, 1e-6);
+    DistanceInput ab;
+    ab.a = c.a;
+    ab.b = c.b;
+    DistanceInput ba;
+    ba.a = c.b;
+    ba.b = c.a;
+    const DistanceOutput r1 = distance(ab), r2 = distance(ba);
+    EXPECT_EQ(r1.status, DistanceStatus::Penetrating);
+    EXPECT_EQ(r2.status, DistanceStatus::Penetrating);
+    EXPECT_NEAR(r1.distance, -exact, 1e-9);
+    EXPECT_NEAR(r2.distance, -exact, 1e-9);
+    // The witness points span the depth along the normal.
+    EXPECT_NEAR((r1.point_a - r1.point_b).dot(r1.normal), exact, 1e-6);
+  }
+}
+
+// Random overlapping clusters (integer grid coordinates, so shared and coplanar points occur):
+// GJK+EPA's depth equals the Minkowski hull's in both orders.
+TEST(Distance, PenetrationDepthMatchesTheMinkowskiHullOnGridClusters) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> coord(0, 4);
+  int compared = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<Vec3> a, b;
+    for (int k = 0; k < 6; ++k) a.emplace_back(0.1 * coord(rng), 0.1 * coord(rng), 0.1 * coord(rng));
+    for (int k = 0; k < 6; ++k) b.emplace_back(0.1 * coord(rng), 0.1 * coord(rng), 0.1 * coord(rng));
+    DistanceInput ab;
+    ab.a = a;
+    ab.b = b;
+    const DistanceOutput r = distance(ab);
+    if (r.status != DistanceStatus::Penetrating) continue;
+    std::vector<Vec3> m;
+    for (const Vec3& p : a)
+      for (const Vec3& q : b) m.push_back(p - q);
+    if (convex_hull(m, HullMethod::Qhull).kind != HullKind::Solid) continue;
+    const double exact = minkowski_depth(a, b);
+    DistanceInput ba;
+    ba.a = b;
+    ba.b = a;
+    EXPECT_NEAR(r.distance, -exact, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(distance(ba).distance, -exact, 1e-9) << "trial " << trial;
+    ++compared;
+  }
+  EXPECT_GT(compared, 100);
 }
 
 }  // namespace

@@ -193,10 +193,39 @@ TEST(Recorded, PcdThroughPcl) {
       {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nDATA ascii\n1 2 3\n",
        "declares 1000000000 points of 3 values, more than the 6 bytes"},
       {head + "1 2 3\n", "a.pcd: the header declares 3 points of 3 values, more than the 6 bytes"},
+      // Fuzzing findings: each crashed PCL's reader or read past its data (tests/fuzz/corpus/pcd).
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nFIELDS x y\nWIDTH 1\nDATA ascii\n1 2 3\n", "a.pcd:4: a second FIELDS line"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nFIELDS x y z w\nWIDTH 1\nDATA ascii\n1 2 3\n", "a.pcd:4: a second FIELDS line"},
+      {"\r\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "a.pcd:1: a header line starts with white space"},
+      {"FIELDS x y z\n SIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "a.pcd:2: a header line starts with white space"},
+      {"FIELDS x y z\nSIZE 4>> 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "SIZE entries must be whole numbers >= 1, got '4>>'"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary\n123456789012", "a.pcd:5: the header needs WIDTH before DATA"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nPOINTS 1\nDATA binary\n123456789012", "POINTS 1 is not WIDTH x HEIGHT (2 x 1)"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4611686018427387904\nHEIGHT 4\nDATA binary\n1234",
+       "is too short for 9223372036854775807 points"},
   };
-  for (const auto& [text, message] : bad_clouds) {
+  for (const auto& bad : bad_clouds) {
+    const std::string& text = bad.first;
+    const std::string& message = bad.second;
     const std::string e = error_of([&] { recorded::read_pcd(dir.file("a.pcd", text)); });
     EXPECT_NE(e.find(message), std::string::npos) << e;
+  }
+  // x, y, z in any stored type: PCL's own conversion to PointXYZ matched only 4-byte floats and
+  // read 8-byte or integer coordinates as (0, 0, 0), silently. And a cloud of no points.
+  {
+    const double xyz[3] = {1.5, -2.25, 3.0};
+    std::string bytes = "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\n";
+    bytes.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+    const auto d = recorded::read_pcd(dir.file("double.pcd", bytes));
+    ASSERT_EQ(d.points.size(), 1u);
+    EXPECT_EQ(d.points[0], Vec3(1.5, -2.25, 3.0));
+    const auto i = recorded::read_pcd(dir.file(
+        "int.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 2 1 4\nTYPE I U I\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n-7 200 9\n"));
+    ASSERT_EQ(i.points.size(), 1u);
+    EXPECT_EQ(i.points[0], Vec3(-7, 200, 9));
+    EXPECT_TRUE(recorded::read_pcd(dir.file("empty.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\n"
+                                                         "HEIGHT 1\nPOINTS 0\nDATA binary\n"))
+                    .points.empty());
   }
   EXPECT_NE(error_of([&] {
               recorded::read_pcd(dir.file("rgb.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS intensity\nSIZE 4\nTYPE F\nCOUNT 1\n"
