@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -314,6 +315,27 @@ void check_pcd_header(const std::string& path) {
         if (!ok)
           bad("field " + std::to_string(k + 1) + " is TYPE " + types[k] + " of SIZE " + std::to_string(sz) +
               " (F takes 4 or 8 bytes, I and U 1, 2, 4 or 8)");
+      }
+      // PCL's reader goes on reading lines after DATA as header (blank lines, comments and any
+      // line whose first word starts with a header key) until one that is none of those: a data
+      // line it would take as TYPE or COUNT changes the layout it reads the data with.
+      {
+        const std::streampos data_start = in.tellg();
+        static const char* const keys[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT",
+                                           "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+        std::string next;
+        for (int k = 0; k < 1000 && std::getline(in, next); ++k) {
+          std::istringstream ns(next);
+          std::string first;
+          if (!(ns >> first)) continue;      // blank: PCL reads on
+          if (first[0] == '#') continue;     // a comment to PCL
+          for (const char* key : keys)
+            if (first.compare(0, std::strlen(key), key) == 0)
+              bad("the data after DATA starts a line with '" + first.substr(0, 20) + "', which PCL would read as a header entry");
+          break;
+        }
+        in.clear();
+        in.seekg(data_start);
       }
       // Binary data must hold every point (PCL reads past a short file without a word).
       long long point_bytes = 0;

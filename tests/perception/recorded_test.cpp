@@ -201,6 +201,8 @@ TEST(Recorded, PcdThroughPcl) {
       {"FIELDS x y z\nSIZE 4>> 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "SIZE entries must be whole numbers >= 1, got '4>>'"},
       {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary\n123456789012", "a.pcd:5: the header needs WIDTH before DATA"},
       {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nPOINTS 1\nDATA binary\n123456789012", "POINTS 1 is not WIDTH x HEIGHT (2 x 1)"},
+      {"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\n#\x01\nTYPE I U I\n",
+       "a.pcd:9: the data after DATA starts a line with 'TYPE', which PCL would read as a header entry"},
       {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4611686018427387904\nHEIGHT 4\nDATA binary\n1234",
        "is too short for 9223372036854775807 points"},
   };
