@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -183,7 +184,42 @@ void check_inertia(const TiXmlElement* link, const std::function<std::string(int
                 ", izz " + std::to_string(izz) + "): a body needs positive principal moments (only a massless frame may have all zeros)");
 }
 
+// TinyXML steps over a multi-byte UTF-8 character by its lead byte's length, past the end of
+// the text when the file ends inside one (a heap overread, found by fuzzing): the text must be
+// valid UTF-8 without NUL bytes before it is parsed.
+void check_text(const std::string& xml, const std::string& source) {
+  int line = 1, col = 1;
+  for (std::size_t i = 0; i < xml.size();) {
+    const auto c = static_cast<unsigned char>(xml[i]);
+    auto bad = [&](const char* what) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02X", c);
+      throw Error(source + ":" + std::to_string(line) + ":" + std::to_string(col) + ": " + what + " (byte " + hex +
+                  "): a URDF is UTF-8 text");
+    };
+    if (c == 0) bad("a NUL byte");
+    std::size_t n = 1;
+    if (c >= 0x80) {
+      if (c >= 0xC2 && c <= 0xDF) n = 2;
+      else if (c >= 0xE0 && c <= 0xEF) n = 3;
+      else if (c >= 0xF0 && c <= 0xF4) n = 4;
+      else bad("not valid UTF-8");
+      if (i + n > xml.size()) bad("the file ends inside a UTF-8 character");
+      for (std::size_t k = 1; k < n; ++k)
+        if ((static_cast<unsigned char>(xml[i + k]) & 0xC0) != 0x80) bad("not valid UTF-8");
+    }
+    if (c == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+    i += n;
+  }
+}
+
 LineIndex index_lines(const std::string& xml, const std::string& source) {
+  check_text(xml, source);
   TiXmlDocument doc;
   doc.Parse(xml.c_str());
   if (doc.Error()) {

@@ -103,6 +103,22 @@ TEST(UrdfLoader, MalformedXmlNamesFileAndLine) {
   expect_error(p, {p + ":", "malformed XML"});
 }
 
+// TinyXML reads past the end of a text that ends inside a UTF-8 character (a fuzzing finding,
+// tests/fuzz/corpus/urdf/utf8_cut.urdf): such text is refused before it is parsed.
+TEST(UrdfLoader, TextThatIsNotUtf8IsAnError) {
+  TempDir dir;
+  const std::string head = "<?xml version=\"1.0\"?>\n<robot name=\"x\">\n  <link name=\"a";
+  std::string p = dir.file("cut.urdf", head + "\xdb\xdb\xdb");
+  expect_error(p, {p + ":3:", "not valid UTF-8 (byte 0xDB)"});
+  p = dir.file("end.urdf", head + "\xdb");
+  expect_error(p, {p + ":3:", "the file ends inside a UTF-8 character"});
+  p = dir.file("nul.urdf", head + std::string(1, '\0') + "\"/>\n</robot>\n");
+  expect_error(p, {p + ":3:", "a NUL byte"});
+  // Valid UTF-8 beyond ASCII is text like any other.
+  p = dir.file("ok.urdf", "<?xml version=\"1.0\"?>\n<!-- Gelenk \xc3\xbc -->\n<robot name=\"x\">\n  <link name=\"a\"/>\n</robot>\n");
+  EXPECT_EQ(load_urdf_file(p).links.size(), 1u);
+}
+
 TEST(UrdfLoader, NotAUrdf) {
   TempDir dir;
   const std::string p = dir.file("bad.urdf", "<?xml version=\"1.0\"?>\n<robots/>\n");
