@@ -41,7 +41,9 @@ struct DistanceOutput {
   int iterations = 0;  // GJK + EPA iterations
 };
 
-// `cache` may be null. Never NaN: degenerate input has a defined result.
+// `cache` may be null. Never NaN: degenerate input has a defined result. Coordinates must be
+// finite and well inside +-1e150 (squared norms overflow near 1e154); the Lua bindings refuse
+// anything beyond +-1e9 m.
 DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr);
 
 }  // namespace tg::geometry

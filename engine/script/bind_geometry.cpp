@@ -1,5 +1,7 @@
 // Lua functions over volumes: distances, hulls, Algorithm 1, tracking, and plots.
 // A volume in Lua is a table {points = {{x, y, z}, ...}, radius = r}.
+#include <cstdio>
+
 #include "geometry/distance.h"
 #include "geometry/fit_volume.h"
 #include "geometry/tracker.h"
@@ -10,6 +12,8 @@ namespace tg::script {
 namespace {
 
 constexpr const char* kTracker = "tg.Tracker";
+
+constexpr double kMaxCoordinate = 1e9;  // m
 
 std::vector<Vec3> check_points(lua_State* L, int index, const char* fn) {
   index = lua_absindex(L, index);
@@ -22,6 +26,14 @@ std::vector<Vec3> check_points(lua_State* L, int index, const char* fn) {
     const std::string what = std::string(fn) + " point " + std::to_string(i);
     pts.push_back(check_vector(L, -1, 3, what.c_str()));
     lua_pop(L, 1);
+    // Squared norms overflow near 1e154 (two points 2e200 apart would read as touching): a
+    // coordinate beyond a million kilometres is an error, not geometry.
+    const Vec3& p = pts.back();
+    if (p.allFinite() && p.cwiseAbs().maxCoeff() > kMaxCoordinate) {
+      char v[32];
+      std::snprintf(v, sizeof v, "%g", p.cwiseAbs().maxCoeff());
+      throw Error(what + ": coordinate " + v + " m is beyond the +-1e9 m that distances are computed in");
+    }
   }
   return pts;
 }
@@ -43,6 +55,7 @@ geometry::Volume check_volume(lua_State* L, int index, const char* fn) {
   lua_pop(L, 1);
   v.radius = get_number(L, index, "radius", 0.0, fn);
   if (v.radius < 0.0) throw Error(std::string(fn) + ": radius must be >= 0");
+  if (v.radius > kMaxCoordinate) throw Error(std::string(fn) + ": radius beyond the +-1e9 m that distances are computed in");
   if (v.points.empty()) throw Error(std::string(fn) + ": a volume needs at least one point");
   for (const Vec3& p : v.points)
     if (!p.allFinite()) throw Error(std::string(fn) + ": volume points must be finite");

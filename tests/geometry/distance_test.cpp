@@ -286,5 +286,71 @@ TEST(Distance, PenetrationDepthMatchesTheMinkowskiHullOnGridClusters) {
   EXPECT_GT(compared, 100);
 }
 
+// The penetration depth of two boxes by the separating-axis test: the overlap along the 15
+// axes (3 face normals each, 9 edge-edge cross products), smallest first; negative when apart.
+// Exact for boxes: the minimum translation is along a face normal of their Minkowski sum.
+double sat_depth(const Pose& Xa, const Vec3& ha, const Pose& Xb, const Vec3& hb) {
+  std::vector<Vec3> axes;
+  for (int i = 0; i < 3; ++i) axes.push_back(Xa.linear().col(i));
+  for (int i = 0; i < 3; ++i) axes.push_back(Xb.linear().col(i));
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const Vec3 c = Xa.linear().col(i).cross(Xb.linear().col(j));
+      if (c.norm() > 1e-9) axes.push_back(c.normalized());
+    }
+  const Vec3 d = Xb.translation() - Xa.translation();
+  double depth = HUGE_VAL;
+  for (const Vec3& L : axes) {
+    double ra = 0.0, rb = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      ra += ha[k] * std::abs(Xa.linear().col(k).dot(L));
+      rb += hb[k] * std::abs(Xb.linear().col(k).dot(L));
+    }
+    depth = std::min(depth, ra + rb - std::abs(d.dot(L)));
+  }
+  return depth;
+}
+
+// Box against box, thousands of poses in three families: b in a random orientation, b with an
+// edge pointing down (45 degrees about a horizontal axis, any yaw), b with a corner pointing
+// down; each cut 1 mm to 0.25 m into a's top face and shifted sideways. The depth in both orders
+// equals the separating-axis depth; "penetrating" never comes with depth 0.
+TEST(Distance, BoxBoxPenetrationMatchesTheSeparatingAxisDepth) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Vec3 size_a(1.0, 1.0, 1.0), size_b(0.6, 0.4, 0.5);
+  int compared = 0;
+  for (int family = 0; family < 3; ++family)
+    for (int trial = 0; trial < 1500; ++trial) {
+      Pose Xa = Pose::Identity();
+      Xa.translation() = Vec3(u(rng), u(rng), u(rng));
+      Eigen::Matrix3d R;
+      const double yaw = M_PI * u(rng);
+      if (family == 0) R = Eigen::AngleAxisd(M_PI * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+      else if (family == 1) R = Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(M_PI / 4, Vec3::UnitX());
+      else R = Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(std::atan(std::sqrt(0.5)), Vec3::UnitY()) *
+               Eigen::AngleAxisd(M_PI / 4, Vec3::UnitX());
+      Pose Xb = Pose::Identity();
+      Xb.linear() = R;
+      const Vec3 hb = 0.5 * size_b;
+      double low = 0.0;  // the lowest corner of b below its centre
+      for (int k = 0; k < 8; ++k) {
+        const Vec3 c((k & 1 ? 1 : -1) * hb.x(), (k & 2 ? 1 : -1) * hb.y(), (k & 4 ? 1 : -1) * hb.z());
+        low = std::min(low, (R * c).z());
+      }
+      const double cut = 0.001 + 0.249 * (0.5 + 0.5 * u(rng));
+      Xb.translation() = Xa.translation() + Vec3(0.3 * u(rng), 0.3 * u(rng), 0.5 - low - cut);
+      const double exact = sat_depth(Xa, 0.5 * size_a, Xb, hb);
+      ASSERT_GT(exact, 0.0);
+      const Volume a = Volume::box(Xa, size_a), b = Volume::box(Xb, size_b);
+      const DistanceOutput ab = dist(a, b), ba = dist(b, a);
+      EXPECT_EQ(ab.status, DistanceStatus::Penetrating) << family << "/" << trial;
+      EXPECT_NEAR(ab.distance, -exact, 1e-9) << family << "/" << trial;
+      EXPECT_NEAR(ba.distance, -exact, 1e-9) << family << "/" << trial;
+      ++compared;
+    }
+  EXPECT_EQ(compared, 4500);
+}
+
 }  // namespace
 }  // namespace tg::geometry

@@ -339,6 +339,12 @@ TEST(Runtime, GeometryErrorsAreClear) {
   EXPECT_NE(c.error.find("a volume needs at least one point"), std::string::npos) << c.error;
   SceneRun e("tg.hull({ { 1, 2 } })\n");
   EXPECT_NE(e.error.find("tg.hull point 1: expected 3 numbers, got 2"), std::string::npos) << e.error;
+  // Coordinates whose squares overflow read as touching (two points 2e200 apart gave -0,
+  // "degenerate"): beyond +-1e9 m they are an error.
+  SceneRun f("tg.distance({ points = { { 1e200, 0, 0 } } }, { points = { { -1e200, 0, 0 } } })\n");
+  EXPECT_NE(f.error.find("tg.distance point 1: coordinate 1e+200 m is beyond the +-1e9 m"), std::string::npos) << f.error;
+  SceneRun g("tg.distance({ points = { { 0, 0, 0 } }, radius = 1e12 }, { points = { { 1, 0, 0 } } })\n");
+  EXPECT_NE(g.error.find("radius beyond the +-1e9 m"), std::string::npos) << g.error;
 }
 
 TEST(Runtime, ControllerOptionsAreChecked) {
