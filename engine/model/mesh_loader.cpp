@@ -1,7 +1,5 @@
 #include "model/mesh_loader.h"
 
-#include <LinearMath/btConvexHullComputer.h>
-
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -45,19 +43,6 @@ TriangleMesh load_mesh(const std::string& path, const Vec3& scale) {
   if (out.triangles.empty()) throw Error(path + ": mesh has no triangles");
   for (const Vec3& v : out.vertices)
     if (!v.allFinite()) throw Error(path + ": mesh has a non-finite vertex");
-  return out;
-}
-
-std::vector<Vec3> convex_hull_vertices(const std::vector<Vec3>& points) {
-  if (points.size() < 4) return points;
-  btConvexHullComputer hull;
-  const double extent = hull.compute(points.front().data(), sizeof(Vec3), static_cast<int>(points.size()),
-                                     0.0, 0.0);
-  if (extent < 0.0 || hull.vertices.size() < 4) return points;
-  std::vector<Vec3> out;
-  out.reserve(static_cast<std::size_t>(hull.vertices.size()));
-  for (int i = 0; i < hull.vertices.size(); ++i)
-    out.emplace_back(hull.vertices[i].x(), hull.vertices[i].y(), hull.vertices[i].z());
   return out;
 }
 

@@ -1,5 +1,5 @@
 #pragma once
-// Triangle meshes from files (OBJ, STL, glTF, ... through Assimp) and their convex hulls.
+// Triangle meshes from files (OBJ, STL, glTF, ... through Assimp).
 #include <array>
 #include <string>
 #include <vector>
@@ -15,8 +15,5 @@ struct TriangleMesh {
 
 // Throws tg::Error naming the file when it cannot be read or holds no triangles.
 TriangleMesh load_mesh(const std::string& path, const Vec3& scale);
-
-// Vertices of the convex hull of `points` (all of them when the set is flat or smaller).
-std::vector<Vec3> convex_hull_vertices(const std::vector<Vec3>& points);
 
 }  // namespace tg::model

@@ -23,8 +23,9 @@ struct Shape {
   double length = 0.0;            // cylinder, along the shape's z axis
   std::string mesh_path;          // resolved file path (mesh only)
   Vec3 mesh_scale = Vec3::Ones();
-  // Mesh vertices in the shape frame, scaled. Collision meshes hold their convex hull's
-  // vertices; visual meshes hold all vertices with the triangles below.
+  // Mesh vertices in the shape frame, scaled. Collision meshes hold all their vertices as
+  // loaded (world::ModelBuilder::add_robot keeps only the exact convex hull's); visual meshes
+  // hold all vertices with the triangles below.
   std::vector<Vec3> points;
   std::vector<std::array<int, 3>> triangles;
   Eigen::Vector4d rgba{0.7, 0.7, 0.7, 1.0};

@@ -390,7 +390,7 @@ Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origi
           throw Error(owner + ": " + e.what());
         }
         if (collision) {
-          s.points = convex_hull_vertices(mesh.vertices);
+          s.points = std::move(mesh.vertices);  // world::ModelBuilder keeps the exact hull's
         } else {
           s.points = std::move(mesh.vertices);
           s.triangles = std::move(mesh.triangles);

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "geometry/hull.h"
 
 namespace tg::world {
 
@@ -95,6 +96,20 @@ void ModelBuilder::add_robot(const std::string& name, model::RobotModel robot, c
   for (const auto& r : robots_)
     if (r.name == name) throw Error("robot name '" + name + "' is used twice");
   if (!all_finite(X_WB)) throw Error("robot '" + name + "': base pose has a non-finite value");
+  // A collision mesh comes with all its vertices: its convex hull's are kept here, exactly (our
+  // quickhull, Qhull where it declines), so the link volumes and Bullet's hull shapes cover
+  // every vertex. Bullet's btConvexHullComputer, used before, moved hull vertices by up to 10 µm
+  // (Drake's iiwa link 7), leaving mesh vertices outside the link volume.
+  for (model::Link& link : robot.links)
+    for (model::Shape& s : link.collisions) {
+      if (s.kind != model::ShapeKind::Mesh || s.points.size() < 4) continue;
+      const geometry::Hull h = geometry::convex_hull(s.points);
+      if (h.kind != geometry::HullKind::Solid) continue;  // flat: every point is kept
+      std::vector<Vec3> kept;
+      kept.reserve(h.vertices.size());
+      for (int i : h.vertices) kept.push_back(s.points[static_cast<std::size_t>(i)]);
+      s.points = std::move(kept);
+    }
   RobotInstance inst;
   inst.name = name;
   inst.robot = std::move(robot);
