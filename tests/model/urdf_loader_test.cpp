@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "model/urdf_loader.h"
 #include "test_support.h"
+#include "world/model.h"
 
 namespace tg::model {
 namespace {
@@ -211,8 +212,14 @@ TEST(UrdfLoader, ObjMeshBecomesConvexHullForCollision) {
   const RobotModel r = load_urdf_file(dir.file("m.urdf", mesh_robot("cube.obj")));
   const Shape& c = r.links[0].collisions[0];
   EXPECT_EQ(c.kind, ShapeKind::Mesh);
-  EXPECT_EQ(c.points.size(), 8u);  // the inner vertex is gone
-  for (const Vec3& p : c.points) EXPECT_NEAR(p.cwiseAbs().maxCoeff(), 0.5, 1e-12);  // scaled
+  EXPECT_EQ(c.points.size(), 9u);  // every vertex, scaled; the world model keeps the hull's
+  // In the world model the inner vertex is gone: the exact hull's 8 corners, exactly scaled.
+  world::ModelBuilder b;
+  b.add_robot("m", r, Pose::Identity());
+  const auto m = b.compile();
+  const Shape& h = m->robots[0].robot.links[0].collisions[0];
+  EXPECT_EQ(h.points.size(), 8u);
+  for (const Vec3& p : h.points) EXPECT_EQ(p.cwiseAbs().maxCoeff(), 0.5);
   const Shape& v = r.links[0].visuals[0];
   EXPECT_EQ(v.points.size(), 9u);
   EXPECT_EQ(v.triangles.size(), 13u);
@@ -254,7 +261,10 @@ endsolid t
 )";
   dir.file("t.stl", stl);
   const RobotModel r = load_urdf_file(dir.file("m.urdf", mesh_robot("t.stl")));
-  EXPECT_EQ(r.links[0].collisions[0].points.size(), 4u);
+  EXPECT_GE(r.links[0].collisions[0].points.size(), 4u);  // per facet, as the STL lists them
+  world::ModelBuilder b;
+  b.add_robot("m", r, Pose::Identity());
+  EXPECT_EQ(b.compile()->robots[0].robot.links[0].collisions[0].points.size(), 4u);  // the hull's
 }
 
 TEST(UrdfLoader, MissingMeshNamesLinkAndFile) {
