@@ -383,7 +383,7 @@ class Cli {
                {{"--grid"}, "sweep needs at least one --grid NAME=LOW:HIGH:N"},
                {{"--out"}, "sweep needs --out DIR"}};
     CLI::App& a = *t.app;
-    a.footer("Writes sweep.csv, summary.json and plots. Ctrl-C keeps what is done.");
+    a.footer("Writes sweep.csv, summary.json, sweep_state.json and plots. Ctrl-C keeps what is done; --resume goes on.");
     add_scene(a, "The scene, with a tg.episode.");
     repeated(a.add_option_function<std::vector<std::string>>(
                   "--grid",
@@ -399,6 +399,7 @@ class Cli {
     add_seed(a);
     add_sets(a, kSetHelp);
     add_out(a, "Write sweep.csv, summary.json and plots/ into DIR.");
+    a.add_flag("--resume", cmd_.resume, "Continue the sweep in --out DIR (same scene and options): only the points not yet done are run.");
     add_budgets(a, "Wall-clock seconds the whole sweep may run (default 0: none; each episode has its own 60 s limit).");
     add_quiet(a);
   }

@@ -194,8 +194,14 @@ int run(const tg::app::Command& cmd) {
                             .set("hi", g.hi)
                             .set("n", static_cast<long long>(g.n))
                             .set("log", g.log));
+      std::string sets;
+      for (const std::string& set : cmd.sets) sets += (sets.empty() ? "" : "\n") + set;
       tg::script::LuaTable o;
-      o.set("threads", static_cast<long long>(cmd.threads)).set("seed", static_cast<long long>(cmd.seed));
+      o.set("threads", static_cast<long long>(cmd.threads))
+          .set("seed", static_cast<long long>(cmd.seed))
+          .set("resume", cmd.resume)
+          .set("scene", scene)
+          .set("sets", std::move(sets));
       if (cmd.random > 0) o.set("random", static_cast<long long>(cmd.random));
       o.set("grids", std::move(grids));
       rt->call_module("sweep", "main", o);

@@ -92,28 +92,6 @@ local FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "cont
                "sim_time_s", "wall_time_s" }
 local BLIND_FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contact_speed_max_mps", "contact_by_box", "min_true_distance_at_s" }
 
--- Non-finite numbers survive the state file as strings.
-local function encode(v)
-  if type(v) == "number" and (v ~= v or v == math.huge or v == -math.huge) then
-    return v ~= v and "nan" or (v > 0 and "inf" or "-inf")
-  end
-  if type(v) == "table" then
-    local o = {}
-    for k, x in pairs(v) do o[k] = encode(x) end
-    return o
-  end
-  return v
-end
-local function decode(v)
-  if v == "nan" then return 0 / 0 elseif v == "inf" then return math.huge elseif v == "-inf" then return -math.huge end
-  if type(v) == "table" then
-    local o = {}
-    for k, x in pairs(v) do o[k] = decode(x) end
-    return o
-  end
-  return v
-end
-
 -- A run's record from its two episode results.
 local function record(seed, space, res, blind)
   local r = { seed = seed, draw = M.draw(space, seed), figures = {}, blind = {}, wall_s = (res.wall_s or 0) + (blind.wall_s or 0) }
@@ -160,7 +138,7 @@ function M.run(opts)
                           tostring(doc.scene), tostring(doc.seed), opts.scene, opts.seed), 0)
     end
     for _, r in ipairs(doc.runs) do
-      r = decode(r)
+      r = ser.decode_nonfinite(r)
       r.seed = math.tointeger(r.seed) or r.seed  -- JSON numbers come back as floats
       runs[#runs + 1] = r
     end
@@ -178,7 +156,7 @@ function M.run(opts)
   local t0, stopped = tg.wall_time(), false
   local function save()
     local enc = {}
-    for i, r in ipairs(runs) do enc[i] = encode(r) end
+    for i, r in ipairs(runs) do enc[i] = ser.encode_nonfinite(r) end
     ser.write(state_file .. ".tmp", ser.json({ scene = opts.scene, seed = opts.seed, runs = enc }) .. "\n")
     os.rename(state_file .. ".tmp", state_file)
   end
@@ -365,7 +343,7 @@ function M.write(runs, info, opts)
     summary.worst[i] = { seed = r.seed, min_true_distance_m = r.figures.min_true_distance_m, contacts_while_moving = r.figures.contacts_while_moving,
                          command = M.command(opts, r.seed) }
   end
-  ser.write(dir .. "/summary.json", ser.json(encode(summary)) .. "\n")
+  ser.write(dir .. "/summary.json", ser.json(ser.encode_nonfinite(summary)) .. "\n")
 
   -- Plots.
   local function hist(xs, lo, hi, width)

@@ -83,4 +83,28 @@ end
 
 function M.write(path, text) tg.write_file(path, text) end
 
+-- JSON has no NaN or infinity: state files keep them as the strings "nan", "inf", "-inf"
+-- (encode_nonfinite) and read them back as numbers (decode_nonfinite), in nested tables too.
+function M.encode_nonfinite(v)
+  if type(v) == "number" and (v ~= v or v == math.huge or v == -math.huge) then
+    return v ~= v and "nan" or (v > 0 and "inf" or "-inf")
+  end
+  if type(v) == "table" then
+    local o = {}
+    for k, x in pairs(v) do o[k] = M.encode_nonfinite(x) end
+    return o
+  end
+  return v
+end
+
+function M.decode_nonfinite(v)
+  if v == "nan" then return 0 / 0 elseif v == "inf" then return math.huge elseif v == "-inf" then return -math.huge end
+  if type(v) == "table" then
+    local o = {}
+    for k, x in pairs(v) do o[k] = M.decode_nonfinite(x) end
+    return o
+  end
+  return v
+end
+
 return M

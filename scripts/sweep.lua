@@ -43,8 +43,17 @@ function M.check(dims)
   end
 end
 
+-- What fixes a sweep's points, in the state file: a resumed sweep must have the same.
+local function plan_of(opts)
+  local grids = {}
+  for i, d in ipairs(opts.grids) do grids[i] = { name = d.name, lo = d.lo, hi = d.hi, n = d.n, log = d.log or false } end
+  return { scene = opts.scene or false, sets = opts.sets or "", grids = grids, random = opts.random or false,
+           seed = opts.seed or 1, base = opts.base or {} }
+end
+
 -- opts: grids = {{name, lo, hi, n, log}}, random = N (sample instead of the grid), seed,
--- threads, chunk (points per evaluation call), progress (bool).
+-- threads, chunk (points per evaluation call), progress (bool), state (a file: the results
+-- so far are saved there after every chunk), resume (continue from `state`).
 function M.run(opts)
   local dims = assert(opts.grids, "sweep.run: grids needed")
   assert(#dims > 0, "sweep.run: at least one parameter to sweep")
@@ -85,18 +94,44 @@ function M.run(opts)
   local chunk = opts.chunk or math.max(2 * threads, 4)
   local rows, t0 = {}, tg.wall_time()
   local stopped = false
-  for first = 1, #points, chunk do
+  -- Results so far, in the order of the points: saved after every chunk, so that --resume
+  -- evaluates only the points not yet done (an episode does not depend on its batch, so the
+  -- resumed sweep.csv equals an uninterrupted one).
+  local plan_text = ser.json(plan_of(opts))
+  if opts.resume then
+    local ok, doc = pcall(tg.read_json, opts.state)
+    if not ok or type(doc) ~= "table" or type(doc.results) ~= "table" or type(doc.plan) ~= "table" then
+      error("sweep: --resume: no sweep to continue (" .. tostring(opts.state) .. " is missing or unreadable)", 0)
+    end
+    if ser.json(doc.plan) ~= plan_text then
+      error("sweep: --resume: the sweep in " .. opts.state .. " has another scene or other --grid, --log, --random, --seed or --set options; " ..
+            "resume with the same ones, or drop --resume to start again", 0)
+    end
+    if #doc.results > #points then error("sweep: --resume: " .. opts.state .. " holds more results than the sweep has points", 0) end
+    for i, r in ipairs(doc.results) do rows[i] = { params = points[i], result = ser.decode_nonfinite(r) } end
+    if opts.progress ~= false then io.write(string.format("sweep: resuming after %d of %d points\n", #rows, #points)) end
+  end
+  local function save()
+    if not opts.state then return end
+    local enc = {}
+    for i, r in ipairs(rows) do enc[i] = ser.encode_nonfinite(r.result) end
+    ser.write(opts.state, ser.json({ plan = plan_of(opts), results = enc }) .. "\n")
+  end
+  local done = #rows
+  for first = done + 1, #points, chunk do
     if tg.interrupted() then stopped = true; break end
     local batch = {}
     for i = first, math.min(#points, first + chunk - 1) do batch[#batch + 1] = points[i] end
     local results = tg.evaluate(batch, { threads = threads })
     for k, r in ipairs(results) do
       if r.interrupted then stopped = true; break end
+      r.wall_s = nil  -- not a result: a resumed sweep's state equals an uninterrupted one's
       rows[#rows + 1] = { params = batch[k], result = r }
     end
+    save()
     if opts.progress ~= false then
       local dt = tg.wall_time() - t0
-      local rate = #rows / math.max(dt, 1e-9)
+      local rate = (#rows - done) / math.max(dt, 1e-9)
       io.write(string.format("sweep %d/%d points  %.1f points/s  left %.0fs\n", #rows, #points, rate, (#points - #rows) / math.max(rate, 1e-9)))
       io.flush()
     end
@@ -220,10 +255,13 @@ end
 -- The command line's entry: parses nothing, everything comes in opts.
 function M.main(opts)
   local out = assert(tg.out_dir(), "sweep needs an output folder")
+  opts.state = out .. "/sweep_state.json"
   local rows, info = M.run(opts)
   info.random = opts.random ~= nil
   local summary = M.write(rows, info, out, REFERENCE_SETS)
-  if info.interrupted then io.write(string.format("sweep: interrupted after %d of %d points; results kept\n", #rows, info.total)) end
+  if info.interrupted then
+    io.write(string.format("sweep: interrupted after %d of %d points; results kept (--resume goes on)\n", #rows, info.total))
+  end
   if summary and summary.best then
     local parts = {}
     for _, d in ipairs(opts.grids) do parts[#parts + 1] = string.format("%s=%.4g", d.name, summary.best.parameters[d.name]) end

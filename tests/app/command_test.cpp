@@ -306,6 +306,51 @@ end)
   }
 }
 
+// A sweep cut short by Ctrl-C at a random moment and continued with --resume writes the same
+// sweep.csv as an uninterrupted one (5 times); --resume refuses other options.
+TEST(Command, SweepResumesExactlyAfterCtrlC) {
+  test::TempDir d;
+  const std::string scene = d.file("toy_sweep.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
+require("dual_arm").build{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  local t0 = tg.wall_time()
+  while tg.wall_time() - t0 < 0.03 do end  -- an episode that takes time, so that Ctrl-C lands in one
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2 + 1e-3 * math.random(), subtasks = { a = 1 - math.abs(p.a - 0.3) } }
+end)
+)");
+  const std::string args = "sweep " + scene + " --grid a=0:1:5 --grid b=0:1:4 --threads 2 --seed 3 --out ";
+  Result r = twinguard(args + d.path("ref"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string csv = read(d.path("ref/sweep.csv"));
+  ASSERT_EQ(std::count(csv.begin(), csv.end(), '\n'), 21) << csv;
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> when(30, 400);  // ms after the start (the sweep takes about 0.4 s)
+  for (int trial = 0; trial < 5; ++trial) {
+    const std::string out = d.path("t" + std::to_string(trial));
+    const int ms = when(rng);
+    const std::string interrupted = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + out + " > " + out +
+                                    ".log 2>&1 & p=$!; sleep " + std::to_string(ms / 1000.0) + "; kill -INT $p 2>/dev/null; wait $p'";
+    ASSERT_EQ(std::system(interrupted.c_str()) == -1, false);
+    if (std::filesystem::exists(out + "/sweep_state.json")) {
+      r = twinguard(args + out + " --resume");
+      ASSERT_EQ(r.code, 0) << "trial " << trial << " (interrupted at " << ms << " ms):\n" << r.out;
+    } else {
+      r = twinguard(args + out);  // interrupted before its first chunk: nothing to resume
+      ASSERT_EQ(r.code, 0) << r.out;
+    }
+    EXPECT_EQ(read(out + "/sweep.csv"), csv) << "trial " << trial << ", interrupted at " << ms << " ms";
+  }
+  r = twinguard("sweep " + scene + " --grid a=0:1:3 --threads 2 --seed 3 --resume --out " + d.path("ref"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("has another scene or other --grid, --log, --random, --seed or --set options"), std::string::npos) << r.out;
+  r = twinguard(args + d.path("none") + " --resume");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("no sweep to continue"), std::string::npos) << r.out;
+}
+
 TEST(Command, OptimizeUsageErrors) {
   Result r = twinguard("optimize");
   EXPECT_EQ(r.code, 2);
