@@ -260,11 +260,8 @@ TEST(Command, OptimizeWritesItsFilesAndResumes) {
   EXPECT_EQ(read(d.path("ga2/ga.csv")), csv2);
 }
 
-// Exact resume: Ctrl-C at a random moment, then --resume (again until done), gives ga.csv and
-// best.json byte for byte equal to the uninterrupted run's, five times over.
-TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
-  test::TempDir d;
-  const std::string scene = d.file("toy_ga.lua", R"(
+// Two tunable parameters and an episode that takes 30 ms, so that Ctrl-C lands in one.
+const char* const kToyScene = R"(
 tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
 tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
 require("dual_arm").build{ mode = "kinematic" }
@@ -277,7 +274,13 @@ tg.episode(function(p)
   while tg.wall_time() - t0 < 0.03 do end  -- an episode that takes time, so that Ctrl-C lands in one
   return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, subtasks = { a = 1 - math.abs(p.a - 0.3) } }
 end)
-)");
+)";
+
+// Exact resume: Ctrl-C at a random moment, then --resume (again until done), gives ga.csv and
+// best.json byte for byte equal to the uninterrupted run's, five times over.
+TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
+  test::TempDir d;
+  const std::string scene = d.file("toy_ga.lua", kToyScene);
   const std::string args = "optimize " + scene + " --generations 6 --population 8 --threads 2 --seed 5 --out ";
   Result r = twinguard(args + d.path("ref"));
   ASSERT_EQ(r.code, 0) << r.out;
@@ -310,17 +313,7 @@ end)
 // sweep.csv as an uninterrupted one (5 times); --resume refuses other options.
 TEST(Command, SweepResumesExactlyAfterCtrlC) {
   test::TempDir d;
-  const std::string scene = d.file("toy_sweep.lua", R"(
-tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
-tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
-require("dual_arm").build{ mode = "kinematic" }
-tg.compile()
-tg.episode(function(p)
-  local t0 = tg.wall_time()
-  while tg.wall_time() - t0 < 0.03 do end  -- an episode that takes time, so that Ctrl-C lands in one
-  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2 + 1e-3 * math.random(), subtasks = { a = 1 - math.abs(p.a - 0.3) } }
-end)
-)");
+  const std::string scene = d.file("toy_sweep.lua", kToyScene);
   const std::string args = "sweep " + scene + " --grid a=0:1:5 --grid b=0:1:4 --threads 2 --seed 3 --out ";
   Result r = twinguard(args + d.path("ref"));
   ASSERT_EQ(r.code, 0) << r.out;
