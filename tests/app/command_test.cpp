@@ -276,6 +276,14 @@ tg.episode(function(p)
 end)
 )";
 
+// Runs twinguard with `args` (output into `log`) and sends it SIGINT, as Ctrl-C does, `ms` ms
+// after its start; false when the shell could not be started.
+bool run_then_ctrl_c(const std::string& args, const std::string& log, int ms) {
+  const std::string command = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + " > " + log + " 2>&1 & p=$!; sleep " +
+                              std::to_string(ms / 1000.0) + "; kill -INT $p 2>/dev/null; wait $p'";
+  return std::system(command.c_str()) != -1;
+}
+
 // Exact resume: Ctrl-C at a random moment, then --resume (again until done), gives ga.csv and
 // best.json byte for byte equal to the uninterrupted run's, five times over.
 TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
@@ -291,10 +299,7 @@ TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
   for (int trial = 0; trial < 5; ++trial) {
     const std::string out = d.path("t" + std::to_string(trial));
     const int ms = when(rng);
-    const std::string interrupted = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + out +
-                                    " > " + out + ".log 2>&1 & p=$!; sleep " + std::to_string(ms / 1000.0) +
-                                    "; kill -INT $p 2>/dev/null; wait $p'";
-    ASSERT_EQ(std::system(interrupted.c_str()) == -1, false);
+    ASSERT_TRUE(run_then_ctrl_c(args + out, out + ".log", ms));
     for (int k = 0; k < 10; ++k) {
       if (read(out + "/ga.csv").find("\n6,") != std::string::npos && read(out + ".log").find("interrupted") == std::string::npos &&
           std::filesystem::exists(out + "/table2.json"))
@@ -324,9 +329,7 @@ TEST(Command, SweepResumesExactlyAfterCtrlC) {
   for (int trial = 0; trial < 5; ++trial) {
     const std::string out = d.path("t" + std::to_string(trial));
     const int ms = when(rng);
-    const std::string interrupted = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + out + " > " + out +
-                                    ".log 2>&1 & p=$!; sleep " + std::to_string(ms / 1000.0) + "; kill -INT $p 2>/dev/null; wait $p'";
-    ASSERT_EQ(std::system(interrupted.c_str()) == -1, false);
+    ASSERT_TRUE(run_then_ctrl_c(args + out, out + ".log", ms));
     if (std::filesystem::exists(out + "/sweep_state.json")) {
       r = twinguard(args + out + " --resume");
       ASSERT_EQ(r.code, 0) << "trial " << trial << " (interrupted at " << ms << " ms):\n" << r.out;
