@@ -281,6 +281,28 @@ bool initial_tetrahedron(const DistanceInput& in, Simplex& s, Penetration& out) 
   return true;
 }
 
+// The result from the face nearest the origin (vertices w[j] = a[ia[j]] - b[ib[j]], outward
+// unit normal n at distance d): the witness points from the barycentric coordinates of the
+// origin's projection n d on the face.
+void face_result(const DistanceInput& in, const Vec3 (&w)[3], const int (&ia)[3], const int (&ib)[3], const Vec3& n,
+                 double d, Penetration& out) {
+  const Vec3 v0 = w[1] - w[0], v1 = w[2] - w[0], v2 = n * d - w[0];
+  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
+  const double den = d00 * d11 - d01 * d01;
+  const double l1 = den != 0.0 ? (d11 * d20 - d01 * d21) / den : 1.0 / 3.0;
+  const double l2 = den != 0.0 ? (d00 * d21 - d01 * d20) / den : 1.0 / 3.0;
+  const double l[3] = {1.0 - l1 - l2, l1, l2};
+  out.pa = Vec3::Zero();
+  out.pb = Vec3::Zero();
+  for (int j = 0; j < 3; ++j) {
+    out.pa += l[j] * in.a[static_cast<std::size_t>(ia[j])];
+    out.pb += l[j] * in.b[static_cast<std::size_t>(ib[j])];
+  }
+  out.depth = std::max(0.0, d);
+  out.normal = n;
+  out.ok = true;
+}
+
 // The penetration depth from the convex hull of the Minkowski difference a - b (all pairs of
 // points): the origin is inside it, and the depth is the distance to the nearest face plane.
 // Exact, but O(|a| |b|) points and allocating: only for the inputs EPA cannot finish (above
@@ -317,26 +339,16 @@ bool exact_penetration(const DistanceInput& in, Penetration& out) {
     }
   }
   if (best < 0) return false;
-  // The witness points: barycentric coordinates of the origin's projection on that face.
   const auto& t = h.triangles[static_cast<std::size_t>(best)];
-  const Vec3 p = best_n * best_d;
-  const Vec3 a = m[static_cast<std::size_t>(t[0])], b = m[static_cast<std::size_t>(t[1])], c = m[static_cast<std::size_t>(t[2])];
-  const Vec3 v0 = b - a, v1 = c - a, v2 = p - a;
-  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
-  const double den = d00 * d11 - d01 * d01;
-  const double l1 = den != 0.0 ? (d11 * d20 - d01 * d21) / den : 1.0 / 3.0;
-  const double l2 = den != 0.0 ? (d00 * d21 - d01 * d20) / den : 1.0 / 3.0;
-  const double l[3] = {1.0 - l1 - l2, l1, l2};
-  out.pa = Vec3::Zero();
-  out.pb = Vec3::Zero();
+  Vec3 w[3];
+  int ia[3], ib[3];
   for (int j = 0; j < 3; ++j) {
     const std::size_t k = static_cast<std::size_t>(t[static_cast<std::size_t>(j)]);
-    out.pa += l[j] * in.a[k / nb];
-    out.pb += l[j] * in.b[k % nb];
+    w[j] = m[k];
+    ia[j] = static_cast<int>(k / nb);
+    ib[j] = static_cast<int>(k % nb);
   }
-  out.depth = std::max(0.0, best_d);
-  out.normal = best_n;
-  out.ok = true;
+  face_result(in, w, ia, ib, best_n, best_d, out);
   return true;
 }
 
@@ -414,23 +426,15 @@ Penetration epa(const DistanceInput& in, Simplex s) {
   // support points, a support point already in the polytope, a capacity): the face found is
   // only a lower bound of the depth, so the depth is computed exactly instead.
   if (!converged && exact_penetration(in, out)) return out;
-  // Barycentric coordinates of the origin's projection on the nearest face.
   const Face& f = P.f[best];
-  const Vec3 p = f.n * f.d;
-  const Vec3 a = P.v[f.i[0]].w, b = P.v[f.i[1]].w, cc = P.v[f.i[2]].w;
-  const Vec3 v0 = b - a, v1 = cc - a, v2 = p - a;
-  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
-  const double den = d00 * d11 - d01 * d01;
-  double l1 = den != 0.0 ? (d11 * d20 - d01 * d21) / den : 1.0 / 3.0;
-  double l2 = den != 0.0 ? (d00 * d21 - d01 * d20) / den : 1.0 / 3.0;
-  double l0 = 1.0 - l1 - l2;
-  out.pa = l0 * in.a[static_cast<std::size_t>(P.v[f.i[0]].ia)] + l1 * in.a[static_cast<std::size_t>(P.v[f.i[1]].ia)] +
-           l2 * in.a[static_cast<std::size_t>(P.v[f.i[2]].ia)];
-  out.pb = l0 * in.b[static_cast<std::size_t>(P.v[f.i[0]].ib)] + l1 * in.b[static_cast<std::size_t>(P.v[f.i[1]].ib)] +
-           l2 * in.b[static_cast<std::size_t>(P.v[f.i[2]].ib)];
-  out.depth = std::max(0.0, f.d);
-  out.normal = f.n;
-  out.ok = true;
+  Vec3 w[3];
+  int ia[3], ib[3];
+  for (int j = 0; j < 3; ++j) {
+    w[j] = P.v[f.i[j]].w;
+    ia[j] = P.v[f.i[j]].ia;
+    ib[j] = P.v[f.i[j]].ib;
+  }
+  face_result(in, w, ia, ib, f.n, f.d, out);
   return out;
 }
 
