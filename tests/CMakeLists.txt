@@ -32,14 +32,14 @@ function(twinguard_test name)
 endfunction()
 
 twinguard_test(core_test core/json_test.cpp core/types_test.cpp layering_test.cpp)
-twinguard_test(model_test model/urdf_loader_test.cpp model/kinematics_test.cpp model/drake_check_test.cpp model/bvh_test.cpp)
+twinguard_test(model_test model/urdf_loader_test.cpp model/robots_test.cpp model/kinematics_test.cpp model/drake_check_test.cpp model/bvh_test.cpp)
 twinguard_test(geometry_test geometry/distance_test.cpp geometry/hull_fit_test.cpp geometry/tracker_test.cpp)
 # FCL is a test-only oracle; its pkg-config flags carry -std=c++11, so only its paths are used.
 pkg_check_modules(FCL REQUIRED fcl)
 twinguard_test(fcl_oracle_test geometry/fcl_oracle_test.cpp)
 target_include_directories(fcl_oracle_test SYSTEM PRIVATE ${FCL_INCLUDE_DIRS})
 target_link_libraries(fcl_oracle_test PRIVATE ${FCL_LINK_LIBRARIES})
-twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proximity_test.cpp world/human_test.cpp)
+twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proximity_test.cpp world/human_test.cpp world/self_collision_test.cpp)
 # Mesa's llvmpipe keeps allocations in JIT-compiled code that LeakSanitizer reports as leaks
 # without a module to suppress by: leak checking is off for this one binary.
 twinguard_test(render_test render/renderer_test.cpp render/human_render_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")

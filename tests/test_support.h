@@ -41,6 +41,17 @@ inline std::string shared_data(const std::string& rel) {
   if (var.empty()) GTEST_SKIP() << "reference data ../shared/data/" << rel            \
                                 << " is absent; skipping the check against it"
 
+// The arms of ../shared/data (published URDFs with meshes), relative to it.
+struct SharedRobot {
+  const char* name;
+  const char* urdf;
+};
+inline constexpr SharedRobot kSharedRobots[] = {
+    {"panda", "franka-panda-hand/example-robot-data/robots/panda_description/urdf/panda.urdf"},
+    {"ur10", "ur10/ur_description/urdf/ur10_robot.urdf"},
+    {"kinova", "kinova-gen3-7dof/kortex_description/arms/gen3/7dof/urdf/GEN3-7DOF-NOVISION_FOR_URDF_ARM_V12.urdf"},
+};
+
 // A fresh folder under the system temp dir, removed with the object.
 class TempDir {
  public:

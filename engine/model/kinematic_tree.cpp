@@ -28,7 +28,13 @@ int KinematicTree::add_robot(const RobotModel& robot, const Pose& X_WB) {
     l.axis = j.axis;
     if (j.moves()) {
       l.q_index = q_offset + j.q_index;
-      q_links_.push_back(link_count());
+      if (j.is_mimic()) {
+        l.mimic = true;
+        l.q_scale = j.mimic_multiplier;
+        l.q_bias = j.mimic_offset;
+      } else {
+        q_links_.push_back(link_count());
+      }
     }
     tree_index[static_cast<std::size_t>(j.child_link)] = link_count();
     links_.push_back(l);
@@ -50,7 +56,7 @@ void forward_kinematics(const KinematicTree& tree, const VecX& q, KinematicsData
     const TreeLink& l = tree.link(i);
     Pose X = l.parent < 0 ? l.X_PJ : data.X_WL[static_cast<std::size_t>(l.parent)] * l.X_PJ;
     if (l.q_index >= 0) {
-      const double qi = q[l.q_index];
+      const double qi = l.joint_position(q);
       if (l.type == JointType::Prismatic)
         X.translation() += X.linear() * (l.axis * qi);
       else
@@ -71,11 +77,12 @@ void point_jacobian(const KinematicTree& tree, const KinematicsData& data, int l
     if (l.q_index < 0) continue;
     const Pose& X_WJ = data.X_WL[static_cast<std::size_t>(i)];
     const Vec3 a_W = X_WJ.linear() * l.axis;
+    // += and q_scale: a mimic joint adds its motion, scaled, to the column of the q it follows.
     if (l.type == JointType::Prismatic) {
-      J_W.col(l.q_index).head<3>() = a_W;
+      J_W.col(l.q_index).head<3>() += l.q_scale * a_W;
     } else {
-      J_W.col(l.q_index).head<3>() = a_W.cross(p_W - X_WJ.translation());
-      J_W.col(l.q_index).tail<3>() = a_W;
+      J_W.col(l.q_index).head<3>() += l.q_scale * a_W.cross(p_W - X_WJ.translation());
+      J_W.col(l.q_index).tail<3>() += l.q_scale * a_W;
     }
   }
 }

@@ -18,6 +18,11 @@ struct TreeLink {
   JointType type = JointType::Fixed;
   Vec3 axis = Vec3::UnitZ();  // in the joint frame
   int q_index = -1;           // generalized coordinate, -1 for fixed
+  // Joint position = q_scale * q[q_index] + q_bias: 1 and 0, except for a mimic joint, whose
+  // q_index is the joint it follows (its Jacobian column is folded into that one, scaled).
+  double q_scale = 1.0, q_bias = 0.0;
+  bool mimic = false;
+  double joint_position(const VecX& q) const { return q_scale * q[q_index] + q_bias; }
 };
 
 class KinematicTree {
@@ -30,7 +35,7 @@ class KinematicTree {
   const TreeLink& link(int i) const { return links_[static_cast<std::size_t>(i)]; }
   const std::vector<TreeLink>& links() const { return links_; }
   int find_link(const std::string& name) const;  // -1 when absent
-  // Tree link index of each q.
+  // Tree link index of each q (the driving joint's link: mimic links are not listed).
   const std::vector<int>& q_links() const { return q_links_; }
 
  private:

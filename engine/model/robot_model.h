@@ -45,6 +45,8 @@ struct Link {
   Inertial inertial;
   std::vector<Shape> collisions;
   std::vector<Shape> visuals;
+  // The visuals are copies of the collision shapes (a visual mesh file was not found).
+  bool visuals_from_collision = false;
 };
 
 struct Joint {
@@ -58,9 +60,14 @@ struct Joint {
   double lower = 0.0, upper = 0.0;
   double velocity = 0.0;  // max |qdot|, 0 = unlimited
   double effort = 0.0;    // max |tau|, 0 = unlimited
-  int q_index = -1;       // index into this robot's q, -1 for fixed joints
+  // Index into this robot's q, -1 for fixed joints. A mimic joint has the q of the joint it
+  // follows (its own position is mimic_multiplier * q + mimic_offset) and no q of its own.
+  int q_index = -1;
+  int mimic = -1;  // the joint whose q drives this one (after following mimic chains), -1 if none
+  double mimic_multiplier = 1.0, mimic_offset = 0.0;
 
   bool moves() const { return type != JointType::Fixed; }
+  bool is_mimic() const { return mimic >= 0; }
 };
 
 struct RobotModel {
@@ -71,7 +78,9 @@ struct RobotModel {
   std::vector<Joint> joints;
   int root_link = -1;
   std::vector<int> joint_order;  // joints, parents before children
-  std::vector<int> dof_joints;   // moving joints in q order
+  std::vector<int> dof_joints;   // moving joints with a q of their own, in q order (no mimic joints)
+  // What loading noticed but did not refuse (a visual mesh that was not found, ...), one line each.
+  std::vector<std::string> warnings;
   int dof() const { return static_cast<int>(dof_joints.size()); }
 
   int find_link(const std::string& name) const;   // -1 when absent

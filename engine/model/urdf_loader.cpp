@@ -5,6 +5,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +14,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <sstream>
 
@@ -105,6 +107,8 @@ constexpr NumberRule kJointRules[] = {
     {"safety_controller", "soft_upper_limit", 1, NumberRule::Any, false},
     {"safety_controller", "k_position", 1, NumberRule::Any, false},
     {"safety_controller", "k_velocity", 1, NumberRule::Any, false},
+    {"mimic", "multiplier", 1, NumberRule::Any, false},
+    {"mimic", "offset", 1, NumberRule::Any, false},
 };
 
 // The numbers of `text`, exactly `count` finite ones separated by white space; false otherwise.
@@ -316,31 +320,133 @@ Pose to_pose(const urdf::Pose& p) {
   return X;
 }
 
+// ---- mesh files. URDFs name them by path, file:// URI or package://PKG/PATH. A package is
+// found as ROS finds it: a folder with a package.xml whose <name> is PKG, searched upward from
+// the URDF's folder and then along ROS_PACKAGE_PATH. PyBullet-style files that write
+// package://meshes/... for a folder beside the URDF resolve too (no package is named "meshes").
+
+// The <name> of dir/package.xml; empty when there is none or it has no <name>.
+std::string package_name(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path xml = dir / "package.xml";
+  if (!fs::is_regular_file(xml, ec) || fs::file_size(xml, ec) > (1u << 20)) return {};
+  std::ifstream in(xml, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::string t = text.str();
+  const std::size_t a = t.find("<name>");
+  const std::size_t b = a == std::string::npos ? a : t.find("</name>", a);
+  if (b == std::string::npos) return dir.filename().string();  // a package.xml without <name>: the folder's
+  std::string name = t.substr(a + 6, b - a - 6);
+  const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
+  while (!name.empty() && space(name.back())) name.pop_back();
+  std::size_t lead = 0;
+  while (lead < name.size() && space(name[lead])) ++lead;
+  return name.substr(lead);
+}
+
+bool is_package(const fs::path& dir, const std::string& pkg) { return package_name(dir) == pkg; }
+
+// A package below `root` (ROS_PACKAGE_PATH entries are crawled; a package's own folders are not).
+std::optional<fs::path> crawl_for_package(const fs::path& root, const std::string& pkg, int depth) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return std::nullopt;
+  if (is_package(root, pkg)) return root;
+  if (!package_name(root).empty() || depth == 0) return std::nullopt;
+  std::vector<fs::path> dirs;
+  for (fs::directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (!name.empty() && name[0] != '.' && it->is_directory(ec)) dirs.push_back(it->path());
+    if (dirs.size() > 4096) break;
+  }
+  std::sort(dirs.begin(), dirs.end());
+  for (const fs::path& d : dirs)
+    if (auto found = crawl_for_package(d, pkg, depth - 1)) return found;
+  return std::nullopt;
+}
+
+// The file at `p`, or one in the same folder whose name differs only in the extension's case
+// (a URDF naming link.stl for link.STL).
+std::optional<fs::path> existing_file(const fs::path& p) {
+  std::error_code ec;
+  if (fs::is_regular_file(p, ec)) return p;
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  if (!fs::is_directory(dir, ec)) return std::nullopt;
+  const std::string stem = p.stem().string();
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::vector<fs::path> found;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const fs::path& q = it->path();
+    std::string e = q.extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (q.stem().string() == stem && e == ext && it->is_regular_file(ec)) found.push_back(q);
+  }
+  if (found.empty()) return std::nullopt;
+  std::sort(found.begin(), found.end());
+  return found.front();
+}
+
+std::string ros_package_path() {
+  const char* v = std::getenv("ROS_PACKAGE_PATH");
+  return v ? v : "";
+}
+
+// The resolved path, or a tg::Error naming what was searched.
 std::string resolve_mesh_path(const std::string& filename, const Context& ctx, const std::string& owner) {
   std::string f = filename;
   if (f.rfind("file://", 0) == 0) f = f.substr(7);
-  fs::path rel;
+  const fs::path base = fs::absolute(fs::path(ctx.base_dir)).lexically_normal();
   if (f.rfind("package://", 0) == 0) {
-    // package://PKG/path: without a ROS package index, look beside the URDF and one level up.
     const std::string rest = f.substr(10);
     const std::size_t slash = rest.find('/');
-    rel = slash == std::string::npos ? fs::path(rest) : fs::path(rest.substr(slash + 1));
-    for (const fs::path& dir : {fs::path(ctx.base_dir), fs::path(ctx.base_dir).parent_path()}) {
-      const fs::path candidate = dir / rel;
-      if (fs::exists(candidate)) return candidate.lexically_normal().string();
+    const std::string pkg = rest.substr(0, slash);
+    const fs::path inside = slash == std::string::npos ? fs::path() : fs::path(rest.substr(slash + 1));
+    if (pkg.empty() || inside.empty())
+      throw Error(owner + ": mesh '" + filename + "': expected package://PACKAGE/PATH");
+    std::optional<fs::path> root;
+    std::string searched;
+    for (fs::path d = base;; d = d.parent_path()) {
+      if (is_package(d, pkg)) root = d;
+      else if (is_package(d / pkg, pkg)) root = d / pkg;
+      if (root || d == d.parent_path()) break;
     }
-    throw Error(owner + ": mesh '" + filename + "' not found (looked for '" + rel.string() + "' in " +
-                ctx.base_dir + " and its parent)");
+    const std::string rpp = ros_package_path();
+    if (!root) {
+      std::stringstream entries(rpp);
+      for (std::string e; !root && std::getline(entries, e, ':');)
+        if (!e.empty()) root = crawl_for_package(e, pkg, 6);
+    }
+    const std::string where = "the folders above " + base.string() + " and ROS_PACKAGE_PATH (" +
+                              (rpp.empty() ? std::string("not set") : "'" + rpp + "'") + ")";
+    if (root) {
+      if (auto p = existing_file(*root / inside)) return p->lexically_normal().string();
+      throw Error(owner + ": mesh '" + filename + "' not found: package '" + pkg + "' is " + root->string() +
+                  ", which has no " + inside.string());
+    }
+    // No such package: a path written relative to the URDF's folder (or the one above it).
+    std::vector<fs::path> tried;
+    for (const fs::path& d : {base, base.parent_path()})
+      for (const fs::path& r : {fs::path(rest), inside}) tried.push_back((d / r).lexically_normal());
+    for (const fs::path& t : tried)
+      if (auto p = existing_file(t)) return p->string();
+    std::string list;
+    for (const fs::path& t : tried) list += (list.empty() ? "" : ", ") + t.string();
+    throw Error(owner + ": mesh '" + filename + "' not found: no package '" + pkg +
+                "' (a folder with a package.xml naming it) in " + where + ", and none of " + list + " exists");
   }
   fs::path p(f);
   if (p.is_relative()) p = fs::path(ctx.base_dir) / p;
   p = p.lexically_normal();
-  if (!fs::exists(p)) throw Error(owner + ": mesh file '" + filename + "' not found (resolved to " + p.string() + ")");
-  return p.string();
+  if (auto found = existing_file(p)) return found->string();
+  throw Error(owner + ": mesh file '" + filename + "' not found (resolved to " + p.string() + ")");
 }
 
+// `missing_visual`: set to the reason when a visual mesh file is not found (the shape is then
+// returned without triangles); a missing collision mesh is an error.
 Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origin, bool collision,
-                       const Context& ctx, const std::string& owner) {
+                       const Context& ctx, const std::string& owner, std::string* missing_visual = nullptr) {
   if (!g) throw Error(owner + ": " + (collision ? "collision" : "visual") + " element has no geometry");
   Shape s;
   s.X_LS = to_pose(origin);
@@ -381,7 +487,18 @@ Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origi
       s.kind = ShapeKind::Mesh;
       s.mesh_scale = Vec3(m.scale.x, m.scale.y, m.scale.z);
       if (!s.mesh_scale.allFinite()) throw Error(owner + ": mesh scale has a non-finite value");
-      s.mesh_path = resolve_mesh_path(m.filename, ctx, owner);
+      if (collision) {
+        s.mesh_path = resolve_mesh_path(m.filename, ctx, owner);
+      } else {
+        // Visual meshes are optional: descriptions often ship collision meshes only.
+        try {
+          s.mesh_path = resolve_mesh_path(m.filename, ctx, owner);
+        } catch (const Error& e) {
+          s.mesh_path = m.filename;
+          if (ctx.options.load_visual_meshes && missing_visual) *missing_visual = e.what();
+          break;
+        }
+      }
       if (collision || ctx.options.load_visual_meshes) {
         TriangleMesh mesh;
         try {
@@ -389,12 +506,10 @@ Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origi
         } catch (const Error& e) {
           throw Error(owner + ": " + e.what());
         }
-        if (collision) {
-          s.points = std::move(mesh.vertices);  // world::ModelBuilder keeps the exact hull's
-        } else {
-          s.points = std::move(mesh.vertices);
-          s.triangles = std::move(mesh.triangles);
-        }
+        // A collision mesh keeps its triangles until world::ModelBuilder keeps its exact hull's
+        // vertices: they draw it where the visual mesh is missing.
+        s.points = std::move(mesh.vertices);
+        s.triangles = std::move(mesh.triangles);
       }
       break;
     }
@@ -414,6 +529,52 @@ JointType convert_joint_type(const urdf::Joint& j, const Context& ctx) {
   }
 }
 
+// <mimic joint="J" multiplier="m" offset="o">: this joint's position is m * q_J + o. Chains
+// (J mimicking another) are followed to the joint with a q of its own, composing m and o.
+void resolve_mimics(const urdf::ModelInterface& in, const Context& ctx, const std::map<std::string, int>& joint_names,
+                    RobotModel& out) {
+  std::string names;
+  for (const auto& [name, index] : joint_names) names += (names.empty() ? "'" : ", '") + name + "'";
+  for (const auto& [name, index] : joint_names) {
+    const urdf::Joint& j = *in.joints_.at(name);
+    if (!j.mimic) continue;
+    Joint& joint = out.joints[static_cast<std::size_t>(index)];
+    if (!joint.moves())
+      throw Error(ctx.at_joint(name) + ": a fixed joint cannot mimic another (<mimic joint='" + j.mimic->joint_name + "'>)");
+    double multiplier = 1.0, offset = 0.0;
+    std::vector<std::string> chain = {name};
+    for (const urdf::Joint* cur = &j; cur->mimic;) {
+      const std::string& target = cur->mimic->joint_name;
+      const auto t = joint_names.find(target);
+      if (t == joint_names.end())
+        throw Error(ctx.at_joint(cur->name) + ": <mimic joint='" + target + "'> names a joint that does not exist (joints are: " +
+                    names + ")");
+      if (std::find(chain.begin(), chain.end(), target) != chain.end()) {
+        std::string loop;
+        for (const std::string& c : chain) loop += c + " -> ";
+        throw Error(ctx.at_joint(name) + ": mimic joints form a loop: " + loop + target);
+      }
+      chain.push_back(target);
+      const urdf::Joint& next = *in.joints_.at(target);
+      if (next.type == urdf::Joint::FIXED)
+        throw Error(ctx.at_joint(cur->name) + ": <mimic joint='" + target + "'> names a fixed joint (it has no position to follow)");
+      // position(cur) = m * position(next) + o, and position(joint) = multiplier * position(cur) + offset.
+      const double m = cur->mimic->multiplier, o = cur->mimic->offset;
+      offset += multiplier * o;
+      multiplier *= m;
+      if (!next.mimic) {
+        joint.mimic = t->second;
+        break;
+      }
+      cur = &next;
+    }
+    if (!std::isfinite(multiplier) || !std::isfinite(offset))
+      throw Error(ctx.at_joint(name) + ": mimic multiplier and offset must be finite");
+    joint.mimic_multiplier = multiplier;
+    joint.mimic_offset = offset;
+  }
+}
+
 RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
   RobotModel out;
   out.name = in.getName();
@@ -429,6 +590,8 @@ RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
   }
   std::sort(link_order.begin(), link_order.end());
   std::map<std::string, int> link_index;
+  std::vector<std::string> missing_visuals;
+  std::string first_missing;
   for (const auto& [line, name] : link_order) {
     const urdf::Link& l = *in.links_.at(name);
     Link link;
@@ -446,16 +609,34 @@ RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
       if (!link.inertial.I_I.allFinite()) throw Error(owner + ": inertia has a non-finite value");
     }
     for (const auto& c : l.collision_array) link.collisions.push_back(convert_geometry(c->geometry, c->origin, true, ctx, owner));
+    std::string missing;
+    std::optional<Eigen::Vector4d> color;
     for (const auto& v : l.visual_array) {
-      Shape s = convert_geometry(v->geometry, v->origin, false, ctx, owner);
+      Shape s = convert_geometry(v->geometry, v->origin, false, ctx, owner, &missing);
       if (v->material) {
         const auto& c = v->material->color;
         s.rgba = Eigen::Vector4d(c.r, c.g, c.b, c.a);
+        if (!color) color = s.rgba;
       }
       link.visuals.push_back(std::move(s));
     }
+    if (!missing.empty()) {
+      // The link is drawn (and seen by the cameras) as its collision geometry.
+      link.visuals = link.collisions;
+      if (color)
+        for (Shape& s : link.visuals) s.rgba = *color;
+      link.visuals_from_collision = true;
+      missing_visuals.push_back(px + name);
+      if (first_missing.empty()) first_missing = missing;
+    }
     link_index[name] = static_cast<int>(out.links.size());
     out.links.push_back(std::move(link));
+  }
+  if (!missing_visuals.empty()) {
+    std::string names;
+    for (const std::string& n : missing_visuals) names += (names.empty() ? "" : ", ") + n;
+    out.warnings.push_back(std::to_string(missing_visuals.size()) + " link(s) drawn as their collision geometry, their visual mesh " +
+                           "not being found: " + names + " (first: " + first_missing + ")");
   }
 
   std::vector<std::pair<int, std::string>> joint_order;
@@ -464,6 +645,7 @@ RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
     joint_order.emplace_back(it != ctx.lines.joints.end() ? it->second : 0, name);
   }
   std::sort(joint_order.begin(), joint_order.end());
+  std::map<std::string, int> joint_names;  // URDF name (no prefix) -> index
   for (const auto& [line, name] : joint_order) {
     const urdf::Joint& j = *in.joints_.at(name);
     const std::string owner = ctx.at_joint(name);
@@ -505,6 +687,7 @@ RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
                   out.joints[static_cast<std::size_t>(child_link.parent_joint)].name +
                   "' (kinematic loops are not supported)");
     const int index = static_cast<int>(out.joints.size());
+    joint_names[name] = index;
     child_link.parent_joint = index;
     out.links[static_cast<std::size_t>(joint.parent_link)].child_joints.push_back(index);
     out.joints.push_back(std::move(joint));
@@ -533,13 +716,16 @@ RobotModel convert(const urdf::ModelInterface& in, const Context& ctx) {
   }
   for (std::size_t i = 0; i < seen.size(); ++i)
     if (!seen[i]) throw Error(ctx.at_link(link_order[i].second) + ": not connected to the root link (the joints form a loop)");
+  resolve_mimics(in, ctx, joint_names, out);
   for (int jn : out.joint_order) {
     Joint& joint = out.joints[static_cast<std::size_t>(jn)];
-    if (joint.moves()) {
+    if (joint.moves() && !joint.is_mimic()) {
       joint.q_index = out.dof();
       out.dof_joints.push_back(jn);
     }
   }
+  for (Joint& joint : out.joints)
+    if (joint.is_mimic()) joint.q_index = out.joints[static_cast<std::size_t>(joint.mimic)].q_index;
   return out;
 }
 

@@ -160,7 +160,39 @@ constexpr Option kRobotOptions[] = {
     {"visual_meshes", Opt::Bool, "load the visual meshes for rendering", 1},
     {"links_without_collision", Opt::Strings,
      "links (full names) accepted with visual but no collision geometry: the avoidance does not see them"},
+    {"self_collision", Opt::String, "a self_collision.json (from an earlier run) to use instead of computing the table"},
+    {"ignore_pairs", Opt::Table, "{{link_a, link_b}, ...}: also leave these pairs out of self-collision"},
+    {"collide_pairs", Opt::Table, "{{link_a, link_b}, ...}: check these pairs even where the table leaves them out"},
 };
+
+// {{"link_a", "link_b"}, ...} of option `key`.
+std::vector<std::pair<std::string, std::string>> link_pairs_option(const Options& o, const char* key) {
+  std::vector<std::pair<std::string, std::string>> out;
+  lua_State* L = o.state();
+  if (o.push(key) == LUA_TNIL) {
+    lua_pop(L, 1);
+    return out;
+  }
+  const std::string what = std::string(o.fn()) + ": " + key;
+  if (!lua_istable(L, -1)) throw Error(what + " must be a list of {link_a, link_b} pairs");
+  const lua_Integer n = luaL_len(L, -1);
+  for (lua_Integer i = 1; i <= n; ++i) {
+    lua_rawgeti(L, -1, i);
+    bool ok = lua_istable(L, -1) && luaL_len(L, -1) == 2;
+    std::string names[2];
+    for (int k = 0; ok && k < 2; ++k) {
+      lua_rawgeti(L, -1, k + 1);
+      ok = lua_type(L, -1) == LUA_TSTRING;
+      if (ok) names[k] = lua_tostring(L, -1);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+    if (!ok) throw Error(what + "[" + std::to_string(i) + "] must be a pair of link names {\"link_a\", \"link_b\"}");
+    out.emplace_back(names[0], names[1]);
+  }
+  lua_pop(L, 1);
+  return out;
+}
 
 // tg.add_robot{name = "left", urdf = "robots/iiwa14.urdf", prefix = "left_", xyz = {..}, rpy = {..}}
 int l_add_robot(lua_State* L) {
@@ -183,6 +215,7 @@ int l_add_robot(lua_State* L) {
   rt.impl().builder.require_open("add a robot");  // before the URDF is read
   const std::string path = resolve_data_path(urdf, rt.impl().scene_dir, rt.options().root);
   model::RobotModel robot = model::load_urdf_file(path, opt);
+  for (const std::string& w : robot.warnings) std::cerr << "twinguard: warning: robot '" << name << "': " << w << "\n";
   // A link that is drawn but has no collision geometry is invisible to the distances and the
   // avoidance: an error, unless the scene accepts it by name (then a warning in every run).
   std::vector<std::string> uncovered;
@@ -219,7 +252,14 @@ int l_add_robot(lua_State* L) {
   if (!unlimited.empty())
     std::cerr << "twinguard: warning: robot '" << name << "': joints whose URDF limit is 0 or missing, taken as unlimited: "
               << join(unlimited) << "\n";
-  rt.impl().builder.add_robot(name, std::move(robot), X_WB);
+  world::SelfCollisionOverride sc;
+  if (const std::string file = o.string("self_collision", ""); !file.empty())
+    sc = world::read_self_collision_json(resolve_data_path(file, rt.impl().scene_dir, rt.options().root), name);
+  else
+    sc.source = std::string(fn) + " '" + name + "'";
+  for (auto& p : link_pairs_option(o, "ignore_pairs")) sc.disable.push_back(std::move(p));
+  sc.enable = link_pairs_option(o, "collide_pairs");
+  rt.impl().builder.add_robot(name, std::move(robot), X_WB, std::move(sc));
   lua_pushstring(L, name.c_str());
   return 1;
 }
@@ -266,7 +306,8 @@ constexpr Option kPhysicsOptions[] = {
     {"mode", Opt::String, "dynamic (Bullet steps the arms) or kinematic (joints follow the command)"},
     {"gravity", Opt::Vec3, "m/s^2 (default {0, 0, -9.81})"},
     {"floor", Opt::Bool, "a static plane at z = 0 (default true)"},
-    {"self_collision", Opt::Bool, "between non-adjacent links and between arms (default true)"},
+    {"self_collision", Opt::Bool, "between the link pairs each arm's self-collision table checks, and between arms (default true)"},
+    {"self_collision_samples", Opt::Integer, "random poses for the self-collision tables (default 10000, 0..1000000)"},
 };
 
 int l_physics(lua_State* L) {
@@ -280,6 +321,7 @@ int l_physics(lua_State* L) {
   s.gravity = o.vec3("gravity", s.gravity);
   s.floor = o.boolean("floor", s.floor);
   s.self_collision = o.boolean("self_collision", s.self_collision);
+  s.self_collision_samples = o.integer("self_collision_samples", s.self_collision_samples);
   builder.set_settings(s);
   return 0;
 }

@@ -525,6 +525,8 @@ void Runtime::write_outputs(const std::string& dir, const std::string& error_mes
   write_text_file((fs::path(dir) / "metrics.json").string(), m.str());
 
   write_text_file((fs::path(dir) / "trace.csv").string(), trace_.csv());
+  if (impl_->model && !impl_->model->robots.empty())
+    write_text_file((fs::path(dir) / "self_collision.json").string(), world::self_collision_json(*impl_->model));
 
   JsonWriter p;
   p.begin_object();

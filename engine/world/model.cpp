@@ -90,7 +90,63 @@ void ModelBuilder::require_open(const char* what) const {
     throw Error(std::string("cannot ") + what + ": the model is already compiled (build the scene before compile())");
 }
 
-void ModelBuilder::add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB) {
+bool Model::self_collision_disabled(int a, int b) const {
+  const model::TreeLink& la = tree.link(a);
+  const model::TreeLink& lb = tree.link(b);
+  if (la.robot != lb.robot) return false;
+  return self_collision[static_cast<std::size_t>(la.robot)].is_disabled(la.robot_link, lb.robot_link);
+}
+
+namespace {
+
+// The robot link a scene names (URDF name, with or without the prefix), or a tg::Error.
+int override_link(const RobotInstance& r, const std::string& name) {
+  const model::RobotModel& m = r.robot;
+  const std::string from = r.self_collision.source.empty() ? "" : r.self_collision.source + ": ";
+  int i = m.find_link(name);
+  if (i < 0) i = m.find_link(m.prefix + name);
+  if (i < 0) {
+    std::string known;
+    for (const auto& l : m.links) known += (known.empty() ? "" : ", ") + l.name.substr(m.prefix.size());
+    throw Error(from + "robot '" + r.name + "': self-collision pair names link '" + name + "', which it does not have (links: " +
+                known + ")");
+  }
+  if (m.links[static_cast<std::size_t>(i)].collisions.empty())
+    throw Error(from + "robot '" + r.name + "': self-collision pair names link '" + name + "', which has no collision geometry");
+  return i;
+}
+
+SelfCollisionTable self_collision_table(const RobotInstance& r, const PhysicsSettings& settings) {
+  SelfCollisionTable t;
+  if (!r.self_collision.replace) {
+    SelfCollisionParams params;
+    params.samples = settings.self_collision_samples;
+    t = compute_self_collision(r.robot, params);
+  }
+  auto key = [&](const std::pair<std::string, std::string>& p) {
+    const int a = override_link(r, p.first), b = override_link(r, p.second);
+    if (a == b) throw Error(r.self_collision.source + ": robot '" + r.name + "': self-collision pair '" + p.first + "', '" + p.second + "' names one link twice");
+    return std::make_pair(std::min(a, b), std::max(a, b));
+  };
+  for (const auto& p : r.self_collision.disable) {
+    const auto [a, b] = key(p);
+    if (!t.is_disabled(a, b)) {
+      t.disabled.push_back({a, b, PairReason::Scene, 0.0});
+      std::sort(t.disabled.begin(), t.disabled.end(),
+                [](const LinkPair& x, const LinkPair& y) { return std::tie(x.link_a, x.link_b) < std::tie(y.link_a, y.link_b); });
+    }
+  }
+  for (const auto& p : r.self_collision.enable) {
+    const auto k = key(p);
+    std::erase_if(t.disabled, [&](const LinkPair& x) { return x.link_a == k.first && x.link_b == k.second; });
+  }
+  return t;
+}
+
+}  // namespace
+
+void ModelBuilder::add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB,
+                             SelfCollisionOverride self_collision) {
   require_open("add a robot");
   if (name.empty()) throw Error("a robot needs a non-empty name");
   for (const auto& r : robots_)
@@ -110,10 +166,14 @@ void ModelBuilder::add_robot(const std::string& name, model::RobotModel robot, c
       for (int i : h.vertices) kept.push_back(s.points[static_cast<std::size_t>(i)]);
       s.points = std::move(kept);
     }
+  // The triangles of collision meshes were only for drawing links whose visual mesh is missing.
+  for (model::Link& link : robot.links)
+    for (model::Shape& s : link.collisions) s.triangles.clear();
   RobotInstance inst;
   inst.name = name;
   inst.robot = std::move(robot);
   inst.X_WB = X_WB;
+  inst.self_collision = std::move(self_collision);
   robots_.push_back(std::move(inst));
 }
 
@@ -169,6 +229,8 @@ void ModelBuilder::set_settings(const PhysicsSettings& s) {
   if (!(std::isfinite(s.rate_hz) && s.rate_hz >= 10.0 && s.rate_hz <= 100000.0))
     throw Error("physics rate must be between 10 and 100000 Hz, got " + std::to_string(s.rate_hz));
   if (!s.gravity.allFinite()) throw Error("gravity has a non-finite value");
+  if (s.self_collision_samples < 0 || s.self_collision_samples > 1000000)
+    throw Error("self_collision_samples must be between 0 and 1000000, got " + std::to_string(s.self_collision_samples));
   settings_ = s;
 }
 
@@ -212,6 +274,7 @@ std::shared_ptr<const Model> ModelBuilder::compile() {
     for (const model::Shape& s : r.robot.links[static_cast<std::size_t>(tl.robot_link)].collisions)
       m->link_volumes.push_back({li, tl.robot, shape_volume(s, geometry::FitParams{})});
   }
+  for (const auto& r : robots_) m->self_collision.push_back(self_collision_table(r, settings_));
   m->robots = robots_;
   m->props = props_;
   m->humans = humans_;

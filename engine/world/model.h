@@ -10,6 +10,7 @@
 #include "model/robot_model.h"
 #include "world/human.h"
 #include "world/link_volumes.h"
+#include "world/self_collision.h"
 
 namespace tg::world {
 
@@ -44,13 +45,23 @@ struct PhysicsSettings {
   SimMode mode = SimMode::Dynamic;
   Vec3 gravity{0.0, 0.0, -9.81};
   bool floor = true;           // a static plane at z = 0
-  bool self_collision = true;  // between non-adjacent links of one arm and between arms
+  bool self_collision = true;  // between the checked link pairs of one arm (self_collision.h) and between arms
+  int self_collision_samples = 10000;  // random poses for the pair table (self_collision.h)
   double dt() const { return 1.0 / rate_hz; }
+};
+
+// A scene's changes to a robot's self-collision table. Links by URDF name, with or without the
+// robot's prefix.
+struct SelfCollisionOverride {
+  bool replace = false;  // the table is `disable` alone (e.g. a self_collision.json read back)
+  std::string source;    // where the pairs come from, for messages (a file, "tg.add_robot")
+  std::vector<std::pair<std::string, std::string>> disable, enable;
 };
 
 struct RobotInstance {
   std::string name;  // e.g. "left"
   model::RobotModel robot;
+  SelfCollisionOverride self_collision;
   Pose X_WB = Pose::Identity();
   int q_offset = 0;   // first generalized coordinate of this robot
   int tree_root = 0;  // tree link index of its root link
@@ -69,6 +80,8 @@ struct Model {
   VecX effort_max;        // +inf where unlimited
   // Collision geometry of every link as KCCD volumes in link frames (see link_volumes.h).
   std::vector<LinkVolume> link_volumes;
+  // Per robot: its link pairs left out of self-collision (robot link indices), with reasons.
+  std::vector<SelfCollisionTable> self_collision;
 
   int dof() const { return tree.dof(); }
   int find_robot(const std::string& name) const;
@@ -77,6 +90,8 @@ struct Model {
   int find_q(const std::string& joint_name) const;
   // Tree link index of a link by its full name, or a tg::Error listing close names.
   int link_index(const std::string& name) const;
+  // Whether tree links a and b are a pair the self-collision table leaves out (false across robots).
+  bool self_collision_disabled(int tree_link_a, int tree_link_b) const;
 };
 
 // The links of robot `robot` that move (a joint above them) and have collision geometry: what
@@ -86,7 +101,8 @@ std::vector<int> moving_links(const Model& model, int robot);
 // The mutable spec a scene assembles. compile() validates it and freezes it.
 class ModelBuilder {
  public:
-  void add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB);
+  void add_robot(const std::string& name, model::RobotModel robot, const Pose& X_WB,
+                 SelfCollisionOverride self_collision = {});
   void add_prop(const PropSpec& prop);
   void add_human(const HumanSpec& human);
   void set_settings(const PhysicsSettings& settings);

@@ -18,23 +18,6 @@ geometry::DistanceOutput query(const geometry::Volume& a, const geometry::Volume
   return geometry::distance(in, cache);
 }
 
-// Number of moving joints on the tree path between two links.
-int joint_hops(const model::KinematicTree& tree, int a, int b) {
-  std::vector<int> path_a;
-  for (int l = a; l >= 0; l = tree.link(l).parent) path_a.push_back(l);
-  int hops_b = 0;
-  for (int l = b; l >= 0; l = tree.link(l).parent) {
-    for (std::size_t k = 0; k < path_a.size(); ++k)
-      if (path_a[k] == l) {
-        int hops = hops_b;
-        for (std::size_t m = 0; m < k; ++m) hops += tree.link(path_a[m]).q_index >= 0 ? 1 : 0;
-        return hops;
-      }
-    hops_b += tree.link(l).q_index >= 0 ? 1 : 0;
-  }
-  return std::numeric_limits<int>::max();  // different robots
-}
-
 }  // namespace
 
 geometry::Volume prop_volume(const PropSpec& p, const Pose& X) {
@@ -49,11 +32,12 @@ Proximity::Proximity(std::shared_ptr<const Model> model) : model_(std::move(mode
   world_.resize(lv.size());
   spheres_.resize(lv.size());
   for (std::size_t i = 0; i < lv.size(); ++i) world_[i] = lv[i].volume;
-  // Pair list at the reference pose q = 0.
   model::KinematicsData kin;
   kin.resize(model_->tree);
   forward_kinematics(model_->tree, VecX::Zero(model_->dof()), kin);
   update_links(kin);
+  // The pairs: between arms (not base to base), and within an arm those its self-collision
+  // table checks.
   for (std::size_t i = 0; i < lv.size(); ++i)
     for (std::size_t j = i + 1; j < lv.size(); ++j) {
       const int li = lv[i].link, lj = lv[j].link;
@@ -61,9 +45,8 @@ Proximity::Proximity(std::shared_ptr<const Model> model) : model_(std::move(mode
       if (lv[i].robot != lv[j].robot) {
         // Two fixed bases never move relative to each other.
         if (model_->tree.link(li).parent < 0 && model_->tree.link(lj).parent < 0) continue;
-      } else {
-        if (joint_hops(model_->tree, li, lj) <= 1) continue;
-        if (query(world_[i], world_[j], nullptr).distance <= 0.0) continue;
+      } else if (model_->self_collision_disabled(li, lj)) {
+        continue;  // adjacent, or in collision at the default pose, always or never (self_collision.h)
       }
       pairs_.emplace_back(static_cast<int>(i), static_cast<int>(j));
     }

@@ -44,8 +44,8 @@ class Proximity {
   // are not reported. `out` keeps its capacity across calls.
   void nearest_obstacles(std::span<const geometry::Volume> obstacles, double cutoff, std::vector<ObstacleDistance>& out);
 
-  // Pairs between the arms and within an arm (excluding adjacent links and pairs that
-  // overlap at q = 0, as an SRDF would disable them). Pairs beyond `cutoff` report +inf.
+  // Pairs between the arms and within an arm (leaving out the pairs the model's self-collision
+  // table disables, as MoveIt's SRDF would: self_collision.h). Pairs beyond `cutoff` report +inf.
   void link_pairs(double cutoff, std::vector<LinkPairDistance>& out);
   const std::vector<std::pair<int, int>>& pair_list() const { return pairs_; }
 

@@ -25,6 +25,8 @@ namespace {
 // the largest lag of the reference behind the joint (rad).
 constexpr double kServoGain = 0.2;
 constexpr double kMaxLag = 0.05;
+// Collision margin of mesh hulls (m), by which Bullet grows them.
+constexpr double kHullMargin = 0.001;
 
 btVector3 bt(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 Vec3 eig(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
@@ -66,12 +68,34 @@ std::unique_ptr<btCollisionShape> make_shape(const model::Shape& s) {
     case model::ShapeKind::Mesh: {
       auto hull = std::make_unique<btConvexHullShape>();
       for (const Vec3& p : s.points) hull->addPoint(bt(p), false);
+      // Bullet grows a hull by its collision margin (4 cm by default): links would touch 8 cm
+      // early, and neighbouring links that the self-collision table checks (clear of each other
+      // in the link volumes) would push each other apart for ever. 1 mm keeps contacts stable.
+      hull->setMargin(kHullMargin);
       hull->recalcLocalAabb();
       return hull;
     }
   }
   return nullptr;
 }
+
+// A link collider that also skips the pairs of its arm that the model's self-collision table
+// disables (Bullet itself only skips a link and its parent).
+class LinkCollider : public btMultiBodyLinkCollider {
+ public:
+  LinkCollider(btMultiBody* mb, int mb_link, const Model* model, int tree_link)
+      : btMultiBodyLinkCollider(mb, mb_link), model_(model), tree_link_(tree_link) {}
+  bool checkCollideWithOverride(const btCollisionObject* co) const override {
+    if (!btMultiBodyLinkCollider::checkCollideWithOverride(co)) return false;
+    const btMultiBodyLinkCollider* other = btMultiBodyLinkCollider::upcast(co);
+    if (!other || other->m_multiBody != m_multiBody) return true;
+    return !model_->self_collision_disabled(tree_link_, static_cast<const LinkCollider*>(other)->tree_link_);
+  }
+
+ private:
+  const Model* model_;
+  int tree_link_;
+};
 
 }  // namespace
 
@@ -111,6 +135,30 @@ struct State::Physics {
   std::vector<MassFrame> frames;
   // Per q: robot and multibody link.
   std::vector<int> q_robot, q_mb;
+  // Mimic joints: multibody link, the q they follow, position = scale * q + bias.
+  struct Mimic {
+    int robot, mb_link, q;
+    double scale, bias;
+    btMultiBodyJointMotor* motor;  // owned by constraints
+  };
+  std::vector<Mimic> mimics;
+
+  // Bullet's joints (mimic joints following theirs) and collision objects at q, qd.
+  void write_joints(const VecX& q, const VecX& qd) {
+    for (int qi = 0; qi < q.size(); ++qi) {
+      btMultiBody* mb = bodies[static_cast<std::size_t>(q_robot[static_cast<std::size_t>(qi)])].get();
+      mb->setJointPos(q_mb[static_cast<std::size_t>(qi)], q[qi]);
+      mb->setJointVel(q_mb[static_cast<std::size_t>(qi)], qd[qi]);
+    }
+    for (const Mimic& mj : mimics) {
+      btMultiBody* mb = bodies[static_cast<std::size_t>(mj.robot)].get();
+      mb->setJointPos(mj.mb_link, mj.scale * q[mj.q] + mj.bias);
+      mb->setJointVel(mj.mb_link, mj.scale * qd[mj.q]);
+    }
+    for (auto& mb : bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+  }
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_m;
 
   btCollisionShape* own(std::unique_ptr<btCollisionShape> s) {
     shapes.push_back(std::move(s));
@@ -201,7 +249,9 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
                          pivot_to_com, true);
           break;
       }
-      if (tl.q_index >= 0) {
+      if (tl.q_index >= 0 && tl.mimic) {
+        P.mimics.push_back({static_cast<int>(r), k - 1, tl.q_index, tl.q_scale, tl.q_bias, nullptr});
+      } else if (tl.q_index >= 0) {
         P.q_robot[static_cast<std::size_t>(tl.q_index)] = static_cast<int>(r);
         P.q_mb[static_cast<std::size_t>(tl.q_index)] = k - 1;
       }
@@ -212,20 +262,30 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
     mb->finalizeMultiDof();
     P.world.addMultiBody(mb.get());
 
+    // Links with no moving joint between them and the base.
+    std::vector<bool> rooted(static_cast<std::size_t>(count), true);
+    for (int k = 1; k < count; ++k) {
+      const auto& tl = m.tree.link(first + k);
+      rooted[static_cast<std::size_t>(k)] = tl.q_index < 0 && rooted[static_cast<std::size_t>(tl.parent - first)];
+    }
     for (int k = 0; k < count; ++k) {
       const int li = first + k;
       const auto& tl = m.tree.link(li);
       btCollisionShape* shape = P.link_shape(robot.links[static_cast<std::size_t>(tl.robot_link)],
                                              P.frames[static_cast<std::size_t>(li)]);
       if (!shape) continue;
-      auto col = std::make_unique<btMultiBodyLinkCollider>(mb.get(), k - 1);
+      auto col = std::make_unique<LinkCollider>(mb.get(), k - 1, &m, li);
       col->setCollisionShape(shape);
       col->setUserIndex(li);
       col->setUserIndex2(0);  // 0 = robot link, 1 = prop, 2 = floor
-      // The fixed base is static: it rests on its stand without generating contacts.
+      // The fixed base, and links fixed to it, are static: they rest on their stand without
+      // generating contacts (a link below the first moving joint cannot move).
       if (k == 0) {
         P.world.addCollisionObject(col.get(), static_group, all ^ static_group);
         mb->setBaseCollider(col.get());
+      } else if (rooted[static_cast<std::size_t>(k)]) {
+        P.world.addCollisionObject(col.get(), static_group, all ^ static_group);
+        mb->getLink(k - 1).m_collider = col.get();
       } else {
         P.world.addCollisionObject(col.get(), btBroadphaseProxy::DefaultFilter, all);
         mb->getLink(k - 1).m_collider = col.get();
@@ -250,6 +310,16 @@ State::State(std::shared_ptr<const Model> model) : model_(std::move(model)), phy
       P.world.addMultiBodyConstraint(limit.get());
       P.constraints.push_back(std::move(limit));
     }
+  }
+
+  // A mimic joint follows its joint through a servo of its own.
+  for (Physics::Mimic& mj : P.mimics) {
+    btMultiBody* mb = P.bodies[static_cast<std::size_t>(mj.robot)].get();
+    const double effort = std::isfinite(m.effort_max[mj.q]) ? m.effort_max[mj.q] : 1e4;
+    auto motor = std::make_unique<btMultiBodyJointMotor>(mb, mj.mb_link, 0.0, effort * dt);
+    mj.motor = motor.get();
+    P.world.addMultiBodyConstraint(motor.get());
+    P.constraints.push_back(std::move(motor));
   }
 
   for (std::size_t i = 0; i < m.props.size(); ++i) {
@@ -415,15 +485,7 @@ void State::set_q(const VecX& q) {
   }
   qd_.setZero();
   q_ref_ = q_;
-  Physics& P = *physics_;
-  for (int qi = 0; qi < q_.size(); ++qi) {
-    btMultiBody* mb = P.bodies[static_cast<std::size_t>(P.q_robot[static_cast<std::size_t>(qi)])].get();
-    mb->setJointPos(P.q_mb[static_cast<std::size_t>(qi)], q_[qi]);
-    mb->setJointVel(P.q_mb[static_cast<std::size_t>(qi)], 0.0);
-  }
-  btAlignedObjectArray<btQuaternion> scratch_q;
-  btAlignedObjectArray<btVector3> scratch_m;
-  for (auto& mb : P.bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+  physics_->write_joints(q_, qd_);
   physics_stale_ = false;
   forward_kinematics(m.tree, q_, kin_);
   touch();
@@ -474,6 +536,10 @@ void State::step() {
       btMultiBodyJointMotor* motor = P.motors[static_cast<std::size_t>(qi)];
       motor->setPositionTarget(q_ref_[qi], kServoGain);
       motor->setVelocityTarget(u_[qi], 1.0);
+    }
+    for (const Physics::Mimic& mj : P.mimics) {
+      mj.motor->setPositionTarget(mj.scale * q_ref_[mj.q] + mj.bias, kServoGain);
+      mj.motor->setVelocityTarget(mj.scale * u_[mj.q], 1.0);
     }
     P.world.stepSimulation(dt, 0, dt);
     read_back();
@@ -584,15 +650,7 @@ void State::remove_prop(int prop) {
 
 void State::sync_physics() {
   if (!physics_stale_) return;
-  Physics& P = *physics_;
-  for (int qi = 0; qi < q_.size(); ++qi) {
-    btMultiBody* mb = P.bodies[static_cast<std::size_t>(P.q_robot[static_cast<std::size_t>(qi)])].get();
-    mb->setJointPos(P.q_mb[static_cast<std::size_t>(qi)], q_[qi]);
-    mb->setJointVel(P.q_mb[static_cast<std::size_t>(qi)], qd_[qi]);
-  }
-  btAlignedObjectArray<btQuaternion> scratch_q;
-  btAlignedObjectArray<btVector3> scratch_m;
-  for (auto& mb : P.bodies) mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+  physics_->write_joints(q_, qd_);
   physics_stale_ = false;
 }
 

@@ -68,7 +68,7 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
   expect_error(kCell + "ctl:update(sim, {}, { refesh = false })\n", 7, "ctl:update: unknown option 'refesh' (known: refresh, delay)");
   expect_error(kCell + "sim:attach_controller(ctl, { dealy = 2 })\n", 7,
                "sim:attach_controller: unknown option 'dealy' (known: obstacles, delay, ssm)");
-  expect_error("tg.physics{ rte = 500 }\n", 1, "tg.physics: unknown option 'rte' (known: rate, mode, gravity, floor, self_collision)");
+  expect_error("tg.physics{ rte = 500 }\n", 1, "tg.physics: unknown option 'rte' (known: rate, mode, gravity, floor, self_collision, self_collision_samples)");
   expect_error("tg.tracker{ max_mised = 2 }\n", 1,
                "tg.tracker: unknown option 'max_mised' (known: r_init, r_step, n_max, match_distance, drop_distance, max_missed)");
   expect_error("tg.plot{ file = 'p.png', series = {}, hieght = 700 }\n", 1,

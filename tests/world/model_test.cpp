@@ -139,6 +139,13 @@ TEST(WorldModel, SharedRobotsMeshVolumesCoverEveryVertex) {
   for (const char* f : {"iiwa14_primitive_collision.relpath.urdf", "iiwa14_polytope_collision.relpath.urdf"})
     checked += check_mesh_volumes_cover_vertices(dir + "/" + f);
   EXPECT_GT(checked, 1000);
+  // The published arms (package:// meshes, STL in either case).
+  const std::string root = test::shared_data("");
+  for (const auto& r : test::kSharedRobots) {
+    const long long n = check_mesh_volumes_cover_vertices(root + r.urdf);
+    EXPECT_GT(n, 1000) << r.name;
+    checked += n;
+  }
 }
 
 }  // namespace
