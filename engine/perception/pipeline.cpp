@@ -335,6 +335,8 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
       const float* depth = views[c].depth;
       const std::uint8_t* fg = foreground_mask_[c].data();
       const std::size_t W = static_cast<std::size_t>(K.width);
+      const auto& keep = stages_.keep;
+      const int camera = static_cast<int>(c);
       for (int v = 0; v < K.height; ++v) {
         const std::size_t row = static_cast<std::size_t>(v) * W;
         // The ray of depth 1 through (u, v) is R (x0 + u / fx, y, 1): a row's rays step by R.col(0) / fx.
@@ -342,6 +344,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
         for_each_set(fg + row, W, [&](std::size_t u) {
           const double z = depth[row + u];
           const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
+          if (keep && !keep(camera, p)) return;
           if (P.voxel > 0) {
             add_point(p);
             cloud_zmax_ = std::max(cloud_zmax_, z);
@@ -354,6 +357,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
     }
     end_cloud();
   }
+  select_cloud();
   filter_and_cluster(robot, t_start);
 }
 
@@ -375,8 +379,27 @@ void Perception::update_points(std::span<const Vec3> points, std::span<const geo
     }
     end_cloud();
   }
+  select_cloud();
   filter_and_cluster(robot, t_start);
   update_volumes();
+}
+
+void Perception::select_cloud() {
+  if (!stages_.select) return;
+  selected_.assign(raw_.size(), 1);
+  stages_.select(raw_, selected_);
+  // Without voxels each point has its depth beside it; with voxels raw_depth_ only holds the
+  // depths whose largest sets the margin, and stays as it is.
+  const bool depths = params_.voxel <= 0 && raw_depth_.size() == raw_.size();
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < raw_.size(); ++i) {
+    if (!selected_[i]) continue;
+    raw_[k] = raw_[i];
+    if (depths) raw_depth_[k] = raw_depth_[i];
+    ++k;
+  }
+  raw_.resize(k);
+  if (depths) raw_depth_.resize(k);
 }
 
 void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, double t_start) {

@@ -4,6 +4,8 @@
 // self-filter -> Euclidean clustering -> tracked KCCD volumes (Algorithm 1). Only what the
 // depth images show reaches the obstacles; every sub-stage is timed (the rows of Table 1).
 // Buffers live here and are reused frame after frame.
+#include <cstdint>
+#include <functional>
 #include <limits>
 #include <span>
 #include <string>
@@ -97,6 +99,17 @@ class Perception {
   // Forget the tracks (frames that follow are unrelated to those before).
   void reset_tracks();
 
+  // Stages of recorded data's own (`twinguard perceive`: crop box, plane removal), none by
+  // default. `keep` is asked about every point deprojected from a depth view (the camera's index
+  // in the set, the point in the world frame) before downsampling, inside the cloud stage;
+  // `select` gets the downsampled cloud of update or update_points (world frame) and clears the
+  // entries of the points to leave out, before the self-filter.
+  struct CloudStages {
+    std::function<bool(int camera, const Vec3& p_W)> keep;
+    std::function<void(std::span<const Vec3> cloud, std::vector<std::uint8_t>& keep)> select;
+  };
+  void set_cloud_stages(CloudStages stages) { stages_ = std::move(stages); }
+
   const std::vector<Vec3>& cloud() const { return cloud_; }  // after the self-filter
   const EuclideanClustering& clusters() const { return clustering_; }
   // Obstacle volumes of this frame (tracked; inflated), and the tracks behind them.
@@ -129,6 +142,9 @@ class Perception {
   void add_point(const Vec3& p);
   void begin_cloud();  // empties the cloud and the voxel grid
   void end_cloud();    // voxel centroids into the cloud
+  void select_cloud(); // stages_.select on the downsampled cloud
+  CloudStages stages_;
+  std::vector<std::uint8_t> selected_;
   void filter_and_cluster(std::span<const geometry::Volume> robot, double t_start);  // self-filter, clustering
   double clusters_start_ = -1.0;  // when the clusters of the pending update_volumes began
   PerceptionParams params_;
