@@ -34,6 +34,12 @@ recorded::PerceiveOptions perceive_options(const Command& cmd) {
   o.depth_scale = cmd.depth_scale;
   o.independent = cmd.independent;
   o.cameras = cmd.cameras;
+  o.crop = cmd.crop;
+  o.crop_frame = cmd.crop_frame;
+  o.top_view = cmd.top_view;
+  o.plane_tolerance = cmd.plane_tolerance;
+  o.planes = cmd.planes;
+  o.plane_min_points = cmd.plane_min_points;
   o.out_dir = cmd.out_dir;
   return o;
 }
@@ -90,6 +96,32 @@ Command::Grid parse_grid(const std::string& g) {
   for (char ch : grid.name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
   if (!ok) usage_error("--grid " + g + ": expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
   return grid;
+}
+
+// XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX, a box in metres (recorded::check_crop holds its rule).
+recorded::CropBox parse_crop(const std::string& v) {
+  const std::vector<std::string> axes = split_list(v);
+  recorded::CropBox box;
+  bool ok = axes.size() == 3 && std::count(v.begin(), v.end(), ',') == 2;
+  for (std::size_t k = 0; ok && k < 3; ++k) {
+    const std::size_t colon = axes[k].find(':');
+    ok = colon != std::string::npos;
+    if (!ok) break;
+    const auto lo = parse_number<double>(std::string_view(axes[k]).substr(0, colon));
+    const auto hi = parse_number<double>(std::string_view(axes[k]).substr(colon + 1));
+    ok = lo && hi;
+    if (ok) {
+      box.lo[static_cast<int>(k)] = *lo;
+      box.hi[static_cast<int>(k)] = *hi;
+    }
+  }
+  if (!ok) usage_error("--crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '" + v + "'");
+  try {
+    recorded::check_crop(box, "--crop");
+  } catch (const Error& e) {
+    usage_error(e.what());
+  }
+  return box;
 }
 
 // An option (or one of several) that a command cannot do without, and the message saying so.
@@ -465,8 +497,10 @@ class Cli {
     CLI::App& a = *t.app;
     a.footer(
         "Depth PNGs are 16-bit, with X.json beside X.png or --intrinsics, as frame:save_info and Open3D write them;\n"
-        "depth in 1/S m, S = 1000 by default. Writes per frame X_clusters.pcd|ply, X_volumes.json and X_overlay.png,\n"
-        "and perceive.json.");
+        "depth in 1/S m, S = 1000 by default. PCD clouds are taken into the world through their VIEWPOINT; --set\n"
+        "min_depth/max_depth limit them along z of the cloud frame when given. The chain: depth range, crop box,\n"
+        "voxels, planes, clusters (labelled by size, largest first), volumes. Writes per frame X_clusters.pcd|ply,\n"
+        "X_volumes.json and X_overlay.png, and perceive.json. A room out of a cloud: docs/perception.md.");
     a.add_option("frames", cmd_.inputs, "Recorded frames: 16-bit depth PNGs or PCD clouds.")->type_name("FRAME.png|CLOUD.pcd");
     add_out(a, "Write the clusters, volumes, overlays and perceive.json into DIR.");
     a.add_option("--intrinsics", cmd_.intrinsics, "Camera intrinsics for every PNG (instead of X.json beside X.png).")
@@ -486,15 +520,61 @@ class Cli {
     add_integer(a, "--cameras", cmd_.cameras, std::numeric_limits<int>::min(), std::numeric_limits<int>::max(),
                 "Take the PNGs N at a time as frame sets of N cameras (1..16, default 1).");
     a.add_flag("--independent", cmd_.independent, "Perceive each frame on its own (no tracking between frames).");
+    a.add_option_function<std::string>(
+         "--crop", [this](const std::string& v) { cmd_.crop = parse_crop(v); },
+         "Keep only the points inside this box (metres, bounds included), before downsampling; negative bounds "
+         "after '=' (--crop=-1:1,-1:1,0:3).")
+        ->type_name("XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX");
+    add_frame(a, "--crop-frame", cmd_.crop_frame,
+              "The crop box's frame: cloud (default; a PCD's points as stored, a depth frame's camera: x right, y down, "
+              "z forward) or world (through the PCD's VIEWPOINT, the frame's pose or --trajectory).");
+    a.add_option_function<std::string>(
+         "--remove-plane",
+         [this](const std::string& v) {
+           cmd_.plane_tolerance = parse_number<double>(v);
+           if (!cmd_.plane_tolerance) usage_error("--remove-plane expects a distance in metres (e.g. 0.02), got '" + v + "'");
+         },
+         "Remove the largest plane (floor, wall) of the downsampled cloud, its points within TOL m of it (PCL's "
+         "SACSegmentation, RANSAC).")
+        ->type_name("TOL");
+    add_count(a, "--planes", cmd_.planes, "With --remove-plane: remove up to N planes, largest first (1..20, default 1).");
+    add_count(a, "--plane-min-points", cmd_.plane_min_points,
+              "With --remove-plane: a plane of fewer points stays (default 1000; above the points a person shows).");
+    add_frame(a, "--top-view", cmd_.top_view,
+              "A cloud's image: world (looking down z) or cloud (a camera frame from above, -y up); default world for "
+              "a PCD with a VIEWPOINT, else cloud.");
     add_sets(a, "A tg.perception option (voxel, tolerance, ...) as NAME=NUMBER (repeatable).");
     add_quiet(a);
+  }
+
+  void add_frame(CLI::App& a, const std::string& name, std::optional<recorded::Frame>& target, const std::string& help) {
+    a.add_option_function<std::string>(
+         name,
+         [&target, name](const std::string& v) {
+           try {
+             target = recorded::parse_frame(v, name);
+           } catch (const Error& e) {
+             usage_error(e.what());
+           }
+         },
+         help)
+        ->type_name("cloud|world");
+  }
+  void add_count(CLI::App& a, const std::string& name, std::optional<int>& target, const std::string& help) {
+    a.add_option_function<std::string>(
+         name,
+         [&target, name](const std::string& v) {
+           target = integer_in(name, v, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
+         },
+         help)
+        ->type_name("N");
   }
 
   // The checks that tie options together, after the options' own.
   void check(const Table& t) {
     if (t.kind == Command::Kind::Perceive) {
       try {
-        recorded::validate(perceive_options(cmd_));
+        recorded::validate(perceive_options(cmd_), recorded::Spelling::CommandLine);
       } catch (const Error& e) {
         usage_error(e.what());
       }

@@ -50,6 +50,10 @@ struct Command {
   std::optional<double> depth_scale;  // none: the intrinsics' own
   bool independent = false;
   int cameras = 1;
+  std::optional<recorded::CropBox> crop;
+  std::optional<recorded::Frame> crop_frame, top_view;
+  std::optional<double> plane_tolerance;
+  std::optional<int> planes, plane_min_points;
 };
 
 // Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.

@@ -288,17 +288,22 @@ int perceive(const tg::app::Command& cmd) {
       const std::size_t eq = set.find('=');
       const std::optional<double> x = tg::app::parse_number<double>(std::string_view(set).substr(eq + 1));
       if (!x) throw tg::Error("--set " + set + ": the value must be a number");
-      tg::perception::set_param(o.params, set.substr(0, eq), *x);
+      const std::string name = set.substr(0, eq);
+      tg::perception::set_param(o.params, name, *x);
+      o.min_depth_given = o.min_depth_given || name == "min_depth";
+      o.max_depth_given = o.max_depth_given || name == "max_depth";
     }
     tg::perception::validate(o.params);
     const auto result = tg::recorded::perceive(o, cmd.quiet ? nullptr : &std::cout);
-    const auto& t = result.timings;
     if (!cmd.quiet) {
-      std::printf("twinguard: chain per frame, mean ms: background %.3f, cloud %.3f, self-filter %.3f, clustering %.3f, "
-                  "volumes %.3f, total %.3f\n",
-                  t.background.mean_s() * 1e3, t.cloud.mean_s() * 1e3, t.self_filter.mean_s() * 1e3,
-                  t.clustering.mean_s() * 1e3, t.volumes.mean_s() * 1e3, t.total.mean_s() * 1e3);
-      std::fflush(stdout);
+      // The stages that ran, each over the frames it ran on.
+      std::string line;
+      for (const tg::recorded::NamedStage& s : result.stages) {
+        char t[64];
+        std::snprintf(t, sizeof t, "%s %.3f", s.name.c_str(), s.stats.mean_s() * 1e3);
+        line += (line.empty() ? "" : ", ") + std::string(t);
+      }
+      std::cout << "twinguard: chain per frame, mean ms: " << line << "\n";
     }
   } catch (const tg::Error& e) {
     std::cerr << "twinguard: " << e.what() << "\n";

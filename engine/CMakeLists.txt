@@ -60,12 +60,13 @@ target_compile_definitions(tg_report PRIVATE TG_VIDEO_MODULE="${CMAKE_BINARY_DIR
 add_dependencies(tg_report tg_video)
 
 # Recorded data in: depth PNGs with JSON intrinsics, trajectories, and PCD clouds through PCL's
-# IO, which lives in a module loaded on first use (it links VTK: 60 libraries at start-up).
+# IO, which lives in a module loaded on first use (it links VTK: 60 libraries at start-up), with
+# PCL's plane segmentation (SACSegmentation) for the floor and walls of recorded rooms.
 twinguard_layer(recorded
-  SOURCES recorded/recorded.cpp recorded/perceive.cpp
+  SOURCES recorded/recorded.cpp recorded/perceive.cpp recorded/overlay.cpp
   DEPS tg_core tg_geometry tg_perception tg_report opencv_core opencv_imgproc ${CMAKE_DL_LIBS})
 target_include_directories(tg_recorded SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-pkg_check_modules(PCL_IO REQUIRED IMPORTED_TARGET pcl_io)
+pkg_check_modules(PCL_IO REQUIRED IMPORTED_TARGET pcl_io pcl_segmentation pcl_sample_consensus)
 add_library(tg_pcl_io MODULE recorded/pcl_module.cpp)
 target_link_libraries(tg_pcl_io PRIVATE PkgConfig::PCL_IO twinguard_warnings twinguard_sanitize)
 set_target_properties(tg_pcl_io PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

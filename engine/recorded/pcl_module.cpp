@@ -1,12 +1,18 @@
-// The PCL IO module (libtg_pcl_io.so): PCD reading and PCD / PLY writing behind a C interface,
-// loaded by recorded/recorded.cpp on first use, so that PCL's IO (and the VTK it links) costs
-// nothing to runs that never touch a cloud file.
+// The PCL module (libtg_pcl_io.so): PCD reading, PCD / PLY writing and plane segmentation
+// behind a C interface, loaded by recorded/recorded.cpp on first use, so that PCL (and the VTK
+// its IO links) costs nothing to runs that never touch a cloud file.
+#include <pcl/ModelCoefficients.h>
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/PointIndices.h>
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdint>
@@ -56,15 +62,19 @@ double read_value(const std::uint8_t* p, std::uint8_t t) {
 
 extern "C" {
 
-// 0 and *xyz (free with tg_pcl_free) holding *n points as x, y, z floats; non-zero and a
-// message in err on failure.
+// 0 and *xyz (free with tg_pcl_free) holding *n points as x, y, z floats, and the header's
+// VIEWPOINT as PCL reads it (tx ty tz qw qx qy qz; 0 0 0 1 0 0 0 when absent) in viewpoint[7];
+// non-zero and a message in err on failure.
 __attribute__((visibility("default"))) int tg_pcl_read_pcd(const char* path, float** xyz, long* n, long* dropped,
-                                                          char* err, int errlen) {
+                                                          double* viewpoint, char* err, int errlen) {
   try {
     pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
     pcl::PCLPointCloud2 blob;
     pcl::PCDReader reader;
-    if (reader.read(path, blob) < 0) {
+    Eigen::Vector4f origin = Eigen::Vector4f::Zero();
+    Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+    int version = 0;
+    if (reader.read(path, blob, origin, orientation, version) < 0) {
       say(err, errlen, "PCL cannot read it as a PCD file (corrupt header or data?)");
       return 1;
     }
@@ -116,6 +126,8 @@ __attribute__((visibility("default"))) int tg_pcl_read_pcd(const char* path, flo
       }
     *n = k;
     *dropped = bad;
+    const double vp[7] = {origin[0], origin[1], origin[2], orientation.w(), orientation.x(), orientation.y(), orientation.z()};
+    std::memcpy(viewpoint, vp, sizeof vp);
     return 0;
   } catch (const std::exception& e) {
     say(err, errlen, std::string("PCL: ") + e.what());
@@ -151,6 +163,48 @@ __attribute__((visibility("default"))) int tg_pcl_write(const char* path, const 
       say(err, errlen, "PCL could not write it");
       return 1;
     }
+    return 0;
+  } catch (const std::exception& e) {
+    say(err, errlen, std::string("PCL: ") + e.what());
+    return 1;
+  }
+}
+
+// The plane with the most of the n points (x, y, z floats) within `tolerance`: PCL's
+// SACSegmentation with SACMODEL_PLANE and RANSAC (its fixed seed: the same plane on every run),
+// the coefficients refined on the inliers and the inliers chosen again by them. 0, *count
+// inlier indices (ascending) in inliers (room for n) and a b c d in coefficients; no plane
+// (*count 0) when RANSAC finds none. Non-zero and a message in err on failure.
+__attribute__((visibility("default"))) int tg_pcl_fit_plane(const float* xyz, long n, double tolerance, int max_iterations,
+                                                           long* inliers, long* count, double* coefficients, char* err,
+                                                           int errlen) {
+  try {
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+    *count = 0;
+    if (n < 3) return 0;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->resize(static_cast<std::size_t>(n));
+    for (long i = 0; i < n; ++i) {
+      auto& p = (*cloud)[static_cast<std::size_t>(i)];
+      p.x = xyz[3 * i];
+      p.y = xyz[3 * i + 1];
+      p.z = xyz[3 * i + 2];
+    }
+    pcl::SACSegmentation<pcl::PointXYZ> seg;
+    seg.setOptimizeCoefficients(true);
+    seg.setModelType(pcl::SACMODEL_PLANE);
+    seg.setMethodType(pcl::SAC_RANSAC);
+    seg.setDistanceThreshold(tolerance);
+    seg.setMaxIterations(max_iterations);
+    seg.setInputCloud(cloud);
+    pcl::PointIndices found;
+    pcl::ModelCoefficients model;
+    seg.segment(found, model);
+    if (found.indices.empty() || model.values.size() != 4) return 0;
+    for (int k = 0; k < 4; ++k) coefficients[k] = model.values[static_cast<std::size_t>(k)];
+    std::sort(found.indices.begin(), found.indices.end());
+    for (std::size_t i = 0; i < found.indices.size(); ++i) inliers[i] = found.indices[i];
+    *count = static_cast<long>(found.indices.size());
     return 0;
   } catch (const std::exception& e) {
     say(err, errlen, std::string("PCL: ") + e.what());

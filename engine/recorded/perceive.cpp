@@ -1,19 +1,17 @@
 #include "recorded/perceive.h"
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <numeric>
 #include <set>
 
 #include "core/error.h"
 #include "core/json.h"
+#include "recorded/overlay.h"
 #include "recorded/recorded.h"
-#include "report/png.h"
 
 namespace tg::recorded {
 namespace fs = std::filesystem;
@@ -26,155 +24,7 @@ std::string lower_extension(const std::string& path) {
   return e;
 }
 
-cv::Scalar colour_of(int label) {
-  unsigned char rgb[3];
-  label_colour(label, rgb);
-  return cv::Scalar(rgb[2], rgb[1], rgb[0]);  // OpenCV draws BGR
-}
-
-// The outline of a volume in an image: the 2-D convex hull of its support points' circles.
-// `project` maps a world point to (pixel x, pixel y, pixels per metre there); false behind the camera.
-template <class Project>
-std::vector<cv::Point> outline(const geometry::Volume& v, Project project) {
-  std::vector<cv::Point2f> ring;
-  for (const Vec3& p : v.points) {
-    double x = 0, y = 0, scale = 0;
-    if (!project(p, x, y, scale)) continue;
-    const double r = std::max(1.0, v.radius * scale);
-    for (int k = 0; k < 24; ++k) {
-      const double a = 2.0 * M_PI * k / 24.0;
-      ring.emplace_back(static_cast<float>(x + r * std::cos(a)), static_cast<float>(y + r * std::sin(a)));
-    }
-  }
-  std::vector<cv::Point2f> hull;
-  if (ring.size() >= 3) cv::convexHull(ring, hull);
-  std::vector<cv::Point> out;
-  for (const auto& q : hull) out.emplace_back(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
-  return out;
-}
-
-// Where a volume's label goes: just above its outline's top point, kept inside the image.
-cv::Point top_of(const std::vector<cv::Point>& poly) {
-  cv::Point top = poly[0];
-  for (const cv::Point& q : poly)
-    if (q.y < top.y) top = q;
-  return {std::max(2, top.x - 8), std::max(30, top.y - 4)};
-}
-
-void caption(cv::Mat& img, const std::string& text, cv::Point at) {
-  cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-}
-
-void save_bgr(const cv::Mat& bgr, const std::string& path) {
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  report::write_png_rgb(path, rgb.cols, rgb.rows, rgb.data);
-}
-
-// The depth frame in grey (near is light), cluster points in their colours, volume outlines.
-void depth_overlay(const DepthFrame& f, const perception::Perception& perc, const std::string& path) {
-  const perception::DepthCamera& K = f.camera;
-  cv::Mat img(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
-  float zmax = 0.0f;
-  for (float z : f.depth) zmax = std::max(zmax, z);
-  for (int v = 0; v < K.height; ++v)
-    for (int u = 0; u < K.width; ++u) {
-      const float z = f.depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u)];
-      const int g = z > 0.0f ? static_cast<int>(60 + 170 * (1.0f - z / std::max(zmax, 1e-3f))) : 0;
-      img.at<cv::Vec3b>(v, u) = cv::Vec3b(static_cast<uchar>(g), static_cast<uchar>(g), static_cast<uchar>(g));
-    }
-  const Pose X_CW = K.X_WC.inverse();
-  auto project = [&](const Vec3& w, double& x, double& y, double& scale) {
-    const Vec3 c = X_CW * w;
-    if (c.z() < 0.05) return false;
-    x = K.fx * c.x() / c.z() + K.cx;
-    y = K.fy * c.y() / c.z() + K.cy;
-    scale = K.fx / c.z();
-    return true;
-  };
-  // Cluster points on a layer blended half over the depth, so that the depth stays readable.
-  const auto& cl = perc.clusters();
-  cv::Mat layer = img.clone();
-  for (int k = 0; k < cl.cluster_count(); ++k) {
-    const cv::Scalar c = colour_of(k + 1);
-    for (int i : cl.cluster(k)) {
-      double x = 0, y = 0, s = 0;
-      if (!project(perc.cloud()[static_cast<std::size_t>(i)], x, y, s)) continue;
-      const int r = std::max(1, static_cast<int>(0.5 * perc.params().voxel * s));
-      cv::circle(layer, {static_cast<int>(x), static_cast<int>(y)}, r, c, cv::FILLED);
-    }
-  }
-  cv::addWeighted(img, 0.45, layer, 0.55, 0.0, img);
-  for (std::size_t k = 0; k < perc.obstacles().size(); ++k) {
-    const auto& track = perc.tracks()[k];
-    const auto poly = outline(perc.obstacles()[k], project);
-    if (poly.size() < 3) continue;
-    const cv::Scalar c = track.cluster >= 0 ? colour_of(track.cluster + 1) : cv::Scalar(160, 160, 160);
-    cv::polylines(img, poly, true, cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
-    cv::polylines(img, poly, true, c, 1, cv::LINE_AA);
-    caption(img, "#" + std::to_string(track.id), top_of(poly));
-  }
-  caption(img, fs::path(f.path).filename().string() + ": " + std::to_string(cl.cluster_count()) + " clusters, " +
-                   std::to_string(perc.obstacles().size()) + " volumes",
-          {6, 16});
-  save_bgr(img, path);
-}
-
-// A cloud without a depth frame: a top view (x right, y up) at equal scale.
-void top_view(const std::string& name, const perception::Perception& perc, const std::string& path) {
-  const int W = 800, H = 800, margin = 40;
-  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
-  for (const Vec3& p : perc.cloud())
-    for (int a = 0; a < 2; ++a) {
-      lo[a] = std::min(lo[a], p[a]);
-      hi[a] = std::max(hi[a], p[a]);
-    }
-  for (const auto& v : perc.obstacles())
-    for (const Vec3& p : v.points)
-      for (int a = 0; a < 2; ++a) {
-        lo[a] = std::min(lo[a], p[a] - v.radius);
-        hi[a] = std::max(hi[a], p[a] + v.radius);
-      }
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(30, 30, 30));
-  if (hi[0] >= lo[0]) {
-    const double span = std::max({hi[0] - lo[0], hi[1] - lo[1], 1e-6});
-    const double scale = (W - 2 * margin) / span;
-    auto project = [&](const Vec3& w, double& x, double& y, double& s) {
-      x = margin + (w.x() - lo[0]) * scale;
-      y = H - margin - (w.y() - lo[1]) * scale;
-      s = scale;
-      return true;
-    };
-    std::vector<int> label(perc.cloud().size(), 0);
-    for (int k = 0; k < perc.clusters().cluster_count(); ++k)
-      for (int i : perc.clusters().cluster(k)) label[static_cast<std::size_t>(i)] = k + 1;
-    for (std::size_t i = 0; i < perc.cloud().size(); ++i) {
-      double x = 0, y = 0, s = 0;
-      project(perc.cloud()[i], x, y, s);
-      const cv::Scalar c = label[i] ? colour_of(label[i]) : cv::Scalar(110, 110, 110);
-      cv::circle(img, {static_cast<int>(x), static_cast<int>(y)}, 1, c, cv::FILLED);
-    }
-    for (std::size_t k = 0; k < perc.obstacles().size(); ++k) {
-      const auto poly = outline(perc.obstacles()[k], project);
-      if (poly.size() < 3) continue;
-      cv::polylines(img, poly, true, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-      caption(img, "#" + std::to_string(perc.tracks()[k].id), top_of(poly));
-    }
-    // A scale bar of a round length.
-    const double bar = std::pow(10.0, std::floor(std::log10(span / 4)));
-    cv::line(img, {margin, H - 15}, {margin + static_cast<int>(bar * scale), H - 15}, cv::Scalar(255, 255, 255), 2);
-    char t[32];
-    std::snprintf(t, sizeof t, "%g m", bar);
-    caption(img, t, {margin + static_cast<int>(bar * scale) + 8, H - 10});
-  }
-  caption(img, name + " (top view, x right, y up): " + std::to_string(perc.clusters().cluster_count()) + " clusters, " +
-                   std::to_string(perc.obstacles().size()) + " volumes",
-          {6, 16});
-  save_bgr(img, path);
-}
-
-void write_stage(JsonWriter& j, const char* name, const StageStats& s) {
+void write_stage(JsonWriter& j, const std::string& name, const StageStats& s) {
   j.key(name).begin_object();
   j.key("mean_ms").value(s.mean_s() * 1e3);
   j.key("std_ms").value(s.stddev_s() * 1e3);
@@ -213,17 +63,142 @@ class InfoCache {
   std::map<std::string, CameraInfo> cache_;
 };
 
+std::string number_text(double v) {
+  char t[32];
+  std::snprintf(t, sizeof t, "%g", v);
+  return t;
+}
+
+// An option's name as the user wrote it: "--crop-frame" on the command line, "crop_frame" in Lua.
+std::string spelt(Spelling s, std::string name) {
+  if (s == Spelling::CommandLine) return "--" + name;
+  std::replace(name.begin(), name.end(), '-', '_');
+  return name;
+}
+
+bool any_input(const std::vector<std::string>& inputs, const char* ext) {
+  return std::any_of(inputs.begin(), inputs.end(), [&](const std::string& in) { return lower_extension(in) == ext; });
+}
+
+bool inside(const CropBox& b, const Vec3& p) {
+  return (p.array() >= b.lo.array()).all() && (p.array() <= b.hi.array()).all();
+}
+
+// The stages a recorded frame can run, in chain order, and the frame's total.
+enum StageId { kBackground, kDepthRange, kCloud, kCrop, kPlane, kClustering, kVolumes, kTotal, kStageCount };
+constexpr const char* kStageNames[kStageCount] = {"background", "depth_range", "cloud",   "crop",
+                                                  "plane",      "clustering",  "volumes", "total"};
+
+// What one of the chain's own timers recorded during a frame, into the named stage.
+void take(StageStats& to, const StageStats& before, const StageStats& after) {
+  if (after.count > before.count) to.add(after.last_s);
+}
+
+// Planes out of the downsampled cloud, largest first, while they hold at least min_points
+// points: their entries in `keep` cleared, each plane in r.planes.
+void remove_planes(std::span<const Vec3> cloud, std::vector<std::uint8_t>& keep, double tolerance, int count, int min_points,
+                   FrameResult& r) {
+  std::vector<int> index;
+  std::vector<Vec3> left;
+  for (int k = 0; k < count; ++k) {
+    index.clear();
+    left.clear();
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (keep[i]) {
+        index.push_back(static_cast<int>(i));
+        left.push_back(cloud[i]);
+      }
+    const Plane plane = fit_plane(left, tolerance);
+    const long long n = static_cast<long long>(plane.inliers.size());
+    if (n < min_points) {
+      r.smaller_plane = n;
+      return;
+    }
+    for (int i : plane.inliers) keep[static_cast<std::size_t>(index[static_cast<std::size_t>(i)])] = 0;
+    r.planes.push_back({plane.coefficients, n});
+  }
+}
+
+// The counts of a frame, in perceive.json and X_volumes.json alike.
+void write_counts(JsonWriter& j, const FrameResult& r) {
+  if (r.cloud_file) j.key("points_read").value(r.points_read).key("non_finite").value(r.non_finite);
+  else j.key("valid_pixels").value(r.valid_pixels).key("foreground_pixels").value(r.foreground);
+  j.key("outside_depth").value(r.outside_depth);
+  j.key("outside_crop").value(r.outside_crop);
+  j.key("voxels").value(r.voxels);
+  j.key("planes").begin_array();
+  for (const RemovedPlane& p : r.planes) {
+    j.begin_object().key("points").value(p.points).key("coefficients").begin_array();
+    for (int k = 0; k < 4; ++k) j.value(p.coefficients[k]);
+    j.end_array().end_object();
+  }
+  j.end_array();
+  j.key("clustered_points").value(r.clustered);
+}
+
 }  // namespace
 
-void validate(const PerceiveOptions& o) {
+Frame parse_frame(const std::string& text, const std::string& option) {
+  if (text == "cloud") return Frame::Cloud;
+  if (text == "world") return Frame::World;
+  throw Error(option + " must be cloud or world, got '" + text.substr(0, 40) + "'");
+}
+
+void check_crop(const CropBox& b, const std::string& option) {
+  static const char* const axis[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    if (!(std::isfinite(b.lo[k]) && std::isfinite(b.hi[k])))
+      throw Error(option + ": the box's bounds must be finite numbers (metres), got " + axis[k] + " " + number_text(b.lo[k]) +
+                  " to " + number_text(b.hi[k]));
+    if (!(b.lo[k] < b.hi[k]))
+      throw Error(option + ": " + axis[k] + " min " + number_text(b.lo[k]) + " must be below " + axis[k] + " max " +
+                  number_text(b.hi[k]));
+  }
+}
+
+void validate(const PerceiveOptions& o, Spelling s) {
   if (o.inputs.empty()) throw Error("perceive: no input files (depth .png or .pcd)");
   if (o.out_dir.empty()) throw Error("perceive: needs an output folder");
   if (o.cameras < 1 || o.cameras > 16) throw Error("perceive: cameras must be 1..16, got " + std::to_string(o.cameras));
-  if (o.depth_scale && !(std::isfinite(*o.depth_scale) && *o.depth_scale > 0)) {
-    char got[32];
-    std::snprintf(got, sizeof got, "%g", *o.depth_scale);
-    throw Error(std::string("perceive: depth_scale must be a number > 0 (units per metre, 1000 for millimetres), got ") + got);
+  if (o.depth_scale && !(std::isfinite(*o.depth_scale) && *o.depth_scale > 0))
+    throw Error("perceive: depth_scale must be a number > 0 (units per metre, 1000 for millimetres), got " +
+                number_text(*o.depth_scale));
+  auto name = [&](const char* n) { return spelt(s, n); };
+  // Options of depth frames, with clouds alone: an error, not silence.
+  const bool png = any_input(o.inputs, ".png"), pcd = any_input(o.inputs, ".pcd");
+  if (pcd && !png) {
+    const std::pair<bool, const char*> depth_only[] = {{!o.background.empty(), "background"},
+                                                       {!o.intrinsics.empty(), "intrinsics"},
+                                                       {o.depth_scale.has_value(), "depth-scale"},
+                                                       {!o.trajectory.empty(), "trajectory"}};
+    for (const auto& [given, option] : depth_only)
+      if (given)
+        throw Error("perceive: " + name(option) + " applies to depth .png frames, and every input is a .pcd cloud" +
+                    (std::string(option) == "background"
+                         ? " (a cloud has no background subtraction: " + name("crop") + " and " + name("remove-plane") +
+                               " take the room out of it)"
+                         : std::string(option) == "trajectory" ? " (a cloud's pose is its VIEWPOINT)" : ""));
   }
+  if (o.cameras > 1)
+    for (const std::string& in : o.inputs)
+      if (lower_extension(in) == ".pcd")
+        throw Error(in + ": a frame set of " + std::to_string(o.cameras) + " cameras takes depth .png files only");
+  if (o.crop_frame && !o.crop) throw Error("perceive: " + name("crop-frame") + " needs " + name("crop") + " (the box it is the frame of)");
+  if (o.crop) check_crop(*o.crop, "perceive: " + name("crop"));
+  if (o.crop && o.crop_frame.value_or(Frame::Cloud) == Frame::Cloud && o.cameras > 1)
+    throw Error("perceive: a crop box in the cloud frame needs one camera (each of a frame set of " + std::to_string(o.cameras) +
+                " has its own frame): give " + name("crop-frame") + " world");
+  if (!o.plane_tolerance && (o.planes || o.plane_min_points))
+    throw Error("perceive: " + name(o.planes ? "planes" : "plane-min-points") + " needs " + name("remove-plane") + " TOL");
+  if (o.plane_tolerance && !(std::isfinite(*o.plane_tolerance) && *o.plane_tolerance > 0 && *o.plane_tolerance <= 1))
+    throw Error("perceive: " + name("remove-plane") + " is the planes' inlier distance, in (0, 1] m (e.g. 0.02), got " +
+                number_text(*o.plane_tolerance));
+  if (o.planes && (*o.planes < 1 || *o.planes > 20))
+    throw Error("perceive: " + name("planes") + " must be 1..20, got " + std::to_string(*o.planes));
+  if (o.plane_min_points && *o.plane_min_points < 3)
+    throw Error("perceive: " + name("plane-min-points") + " must be a whole number >= 3, got " + std::to_string(*o.plane_min_points));
+  if (o.top_view && !pcd)
+    throw Error("perceive: " + name("top-view") + " applies to .pcd clouds (a depth frame's overlay is its camera's image)");
   perception::validate(o.params);
 }
 
@@ -252,8 +227,6 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
   const int N = o.cameras;
   const std::size_t n = static_cast<std::size_t>(N);
   if (N > 1) {
-    for (const std::string& in : o.inputs)
-      if (lower_extension(in) == ".pcd") throw Error(in + ": a frame set of " + std::to_string(N) + " cameras takes depth .png files only");
     if (o.inputs.size() % n != 0)
       throw Error("perceive: " + std::to_string(o.inputs.size()) + " depth frames do not make whole sets of " + std::to_string(N) +
                   " cameras (give them set by set, camera 1 first)");
@@ -291,6 +264,29 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
   fs::create_directories(o.out_dir, ec);
   if (ec || !fs::is_directory(o.out_dir)) throw Error(o.out_dir + ": cannot create the output folder");
 
+  // Recorded data's own stages in the chain: the crop box for depth frames (their points are
+  // made inside it), plane removal on the downsampled cloud of every frame.
+  StageStats stages[kStageCount];
+  FrameResult* current = nullptr;  // the frame they count into
+  const Frame crop_frame = o.crop_frame.value_or(Frame::Cloud);
+  std::vector<Pose> X_CW(n, Pose::Identity());  // world to each camera of the frame set
+  perception::Perception::CloudStages cloud_stages;
+  if (o.crop)
+    cloud_stages.keep = [&](int c, const Vec3& p_W) {
+      const bool in = inside(*o.crop, crop_frame == Frame::Cloud ? X_CW[static_cast<std::size_t>(c)] * p_W : p_W);
+      current->outside_crop += !in;
+      return in;
+    };
+  if (o.plane_tolerance)
+    cloud_stages.select = [&](std::span<const Vec3> cloud, std::vector<std::uint8_t>& keep) {
+      const double t0 = now_seconds();
+      current->voxels = static_cast<long long>(cloud.size());
+      remove_planes(cloud, keep, *o.plane_tolerance, o.planes.value_or(1), o.plane_min_points.value_or(1000), *current);
+      stages[kPlane].add(now_seconds() - t0);
+    };
+  perc.set_cloud_stages(std::move(cloud_stages));
+  const double min_depth = o.params.min_depth, max_depth = o.params.max_depth;
+
   PerceiveResult result;
   std::set<std::string> stems;
   int depth_index = 0;
@@ -302,6 +298,7 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     const std::size_t count = cloud_file ? 1 : n;
     const std::string& in = o.inputs[first];
     FrameResult r;
+    current = &r;
     r.input = in;
     r.inputs.assign(o.inputs.begin() + static_cast<long>(first), o.inputs.begin() + static_cast<long>(first + count));
     first += count;
@@ -310,11 +307,42 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     stems.insert(r.stem);
     r.cloud_file = cloud_file;
     if (o.independent) perc.reset_tracks();
-    const double before = perc.timings().total.total_s;
+    const perception::PerceptionTimings before = perc.timings();
+    double t0 = 0.0;
+    Pose X_WS = Pose::Identity();  // a cloud's VIEWPOINT
+    bool has_viewpoint = false;
     if (r.cloud_file) {
-      const Cloud c = read_pcd(in);
-      r.dropped = c.dropped;
-      perc.update_points(c.points, {});
+      Cloud c = read_pcd(in);
+      r.points_read = static_cast<long long>(c.points.size()) + c.dropped;
+      r.non_finite = c.dropped;
+      X_WS = c.X_WS;
+      has_viewpoint = c.has_viewpoint;
+      t0 = now_seconds();
+      std::vector<Vec3>& pts = c.points;
+      // The depth range along z in the cloud's (the sensor's) frame, as PCL's PassThrough on z.
+      if (o.min_depth_given || o.max_depth_given) {
+        const double t = now_seconds();
+        const auto end = std::remove_if(pts.begin(), pts.end(), [&](const Vec3& p) {
+          return (o.min_depth_given && !(p.z() > min_depth)) || (o.max_depth_given && !(p.z() < max_depth));
+        });
+        r.outside_depth = pts.end() - end;
+        pts.erase(end, pts.end());
+        stages[kDepthRange].add(now_seconds() - t);
+      }
+      // Into the world through the VIEWPOINT (p_W = X_WS p_S), the crop box tested in its frame.
+      const double t = now_seconds();
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const Vec3 p_S = pts[i], p_W = X_WS * p_S;
+        if (o.crop && !inside(*o.crop, crop_frame == Frame::Cloud ? p_S : p_W)) {
+          ++r.outside_crop;
+          continue;
+        }
+        pts[kept++] = p_W;
+      }
+      pts.resize(kept);
+      if (o.crop) stages[kCrop].add(now_seconds() - t);
+      perc.update_points(pts, {});
     } else {
       for (std::size_t c = 0; c < n; ++c) {
         const std::string& file = r.inputs[c];
@@ -329,31 +357,52 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
         check_size(c, frames[c]);
         if (!background_set) perc.no_background(static_cast<int>(c), cam_w[c], cam_h[c]);
         views[c] = frames[c].view();
+        X_CW[c] = frames[c].camera.X_WC.inverse();
         r.valid_pixels += frames[c].valid;
+        for (const float z : frames[c].depth) r.outside_depth += z > 0.0f && !(z > min_depth && z < max_depth);
       }
       background_set = true;
+      t0 = now_seconds();
       perc.update(views, {});
       r.foreground = perc.foreground_pixels();
+      // Without background frames that pass is the depth range alone.
+      take(stages[background.empty() ? kDepthRange : kBackground], before.background, perc.timings().background);
     }
-    r.total_ms = (perc.timings().total.total_s - before) * 1e3;
-    r.points = static_cast<long long>(perc.cloud().size());
+    const double total_s = now_seconds() - t0;
+    stages[kTotal].add(total_s);
+    r.total_ms = total_s * 1e3;
+    take(stages[kCloud], before.cloud, perc.timings().cloud);
+    take(stages[kClustering], before.clustering, perc.timings().clustering);
+    take(stages[kVolumes], before.volumes, perc.timings().volumes);
+    if (!o.plane_tolerance) r.voxels = perc.points_before_filter();
+    r.clustered = static_cast<long long>(perc.cloud().size());
+
+    // Cluster labels by size, largest first (as PCL's EuclideanClusterExtraction sorts them),
+    // ties in the chain's order: labels[k] is the label of the chain's cluster k.
     const auto& cl = perc.clusters();
+    std::vector<int> order(static_cast<std::size_t>(cl.cluster_count())), labels(order.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cl.cluster(a).size() > cl.cluster(b).size(); });
+    for (std::size_t rank = 0; rank < order.size(); ++rank) labels[static_cast<std::size_t>(order[rank])] = static_cast<int>(rank + 1);
     std::vector<Vec3> pts;
-    std::vector<int> labels;
-    for (int k = 0; k < cl.cluster_count(); ++k) {
+    std::vector<int> point_labels;
+    for (const int k : order) {
       r.cluster_sizes.push_back(static_cast<int>(cl.cluster(k).size()));
       for (int i : cl.cluster(k)) {
         pts.push_back(perc.cloud()[static_cast<std::size_t>(i)]);
-        labels.push_back(k + 1);
+        point_labels.push_back(labels[static_cast<std::size_t>(k)]);
       }
     }
     r.volumes = perc.obstacles();
-    for (const auto& t : perc.tracks()) r.track_ids.push_back(t.id);
+    for (const auto& t : perc.tracks()) {
+      r.track_ids.push_back(t.id);
+      r.volume_labels.push_back(t.cluster >= 0 ? labels[static_cast<std::size_t>(t.cluster)] : 0);
+    }
 
     const fs::path base = fs::path(o.out_dir) / r.stem;
     if (!pts.empty()) {
-      write_labelled_cloud(base.string() + "_clusters.pcd", pts, labels);
-      write_labelled_cloud(base.string() + "_clusters.ply", pts, labels);
+      write_labelled_cloud(base.string() + "_clusters.pcd", pts, point_labels);
+      write_labelled_cloud(base.string() + "_clusters.ply", pts, point_labels);
     }
     JsonWriter j;
     j.begin_object();
@@ -361,14 +410,15 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     j.key("inputs").begin_array();
     for (const std::string& f : r.inputs) j.value(f);
     j.end_array();
-    j.key("points").value(r.points);
+    write_counts(j, r);
     j.key("clusters").begin_array();
-    for (int k = 0; k < cl.cluster_count(); ++k) {
+    for (std::size_t rank = 0; rank < order.size(); ++rank) {
+      const auto members = cl.cluster(order[rank]);
       Vec3 c = Vec3::Zero();
-      for (int i : cl.cluster(k)) c += perc.cloud()[static_cast<std::size_t>(i)];
-      c /= static_cast<double>(std::max<std::size_t>(1, cl.cluster(k).size()));
-      j.begin_object().key("label").value(static_cast<long long>(k + 1));
-      j.key("points").value(static_cast<long long>(cl.cluster(k).size()));
+      for (int i : members) c += perc.cloud()[static_cast<std::size_t>(i)];
+      c /= static_cast<double>(std::max<std::size_t>(1, members.size()));
+      j.begin_object().key("label").value(static_cast<long long>(rank + 1));
+      j.key("points").value(static_cast<long long>(members.size()));
       j.key("centroid");
       write_point(j, c);
       j.end_object();
@@ -376,9 +426,8 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     j.end_array();
     j.key("volumes").begin_array();
     for (std::size_t k = 0; k < r.volumes.size(); ++k) {
-      const auto& t = perc.tracks()[k];
-      j.begin_object().key("track").value(static_cast<long long>(t.id));
-      j.key("cluster_label").value(static_cast<long long>(t.cluster >= 0 ? t.cluster + 1 : 0));
+      j.begin_object().key("track").value(static_cast<long long>(r.track_ids[k]));
+      j.key("cluster_label").value(static_cast<long long>(r.volume_labels[k]));
       j.key("radius").value(r.volumes[k].radius);
       j.key("points").begin_array();
       for (const Vec3& p : r.volumes[k].points) write_point(j, p);
@@ -388,51 +437,73 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     j.key("total_ms").value(r.total_ms);
     j.end_object();
     write_text_file(base.string() + "_volumes.json", j.str());
-    if (r.cloud_file) top_view(fs::path(in).filename().string(), perc, base.string() + "_overlay.png");
-    else
+    if (r.cloud_file) {
+      // From above: down the world's z axis, or a camera frame's from -y (its up), as the label says.
+      TopView view;
+      if (o.top_view.value_or(has_viewpoint ? Frame::World : Frame::Cloud) == Frame::World) {
+        view.what = "top view of the world frame, looking down z: x right, y up";
+      } else {
+        view.X_VW = X_WS.inverse();
+        view.up_is_z = true;
+        view.what = "top view of the cloud frame from above, from -y: x right, z up";
+      }
+      top_view(fs::path(in).filename().string(), perc, labels, view, base.string() + "_overlay.png");
+    } else {
       for (std::size_t c = 0; c < n; ++c) {
         // One image per camera of the set: X_overlay.png, or X_cam1_overlay.png ... for a set.
-        depth_overlay(frames[c], perc,
+        depth_overlay(frames[c], perc, labels,
                       base.string() + (N > 1 ? "_cam" + std::to_string(c + 1) : std::string()) + "_overlay.png");
       }
+    }
     if (log) {
+      const char* grain = o.params.voxel > 0 ? " voxels" : " points";
       *log << in;
       for (std::size_t c = 1; c < r.inputs.size(); ++c) *log << " + " << fs::path(r.inputs[c]).filename().string();
       *log << ": ";
-      if (r.cloud_file) *log << r.points << " points" << (r.dropped ? " (" + std::to_string(r.dropped) + " non-finite left out)" : "");
+      if (r.cloud_file) *log << r.points_read << " points read, ";
       else
         *log << frames[0].camera.width << " x " << frames[0].camera.height << (N > 1 ? " x " + std::to_string(N) + " cameras" : "")
-             << ", " << r.foreground << " foreground pixels, " << r.points << " points";
+             << ", " << r.foreground << " foreground pixels, ";
+      *log << r.voxels << (o.params.voxel > 0 ? " voxels" : " points kept");
+      std::string left;
+      auto also = [&](long long count, const std::string& what) {
+        if (count > 0) left += (left.empty() ? "" : ", ") + std::to_string(count) + what;
+      };
+      also(r.non_finite, " non-finite");
+      also(r.outside_depth, r.cloud_file ? " outside the depth range" : " pixels outside the depth range");
+      also(r.outside_crop, " outside the crop box");
+      if (!left.empty()) *log << " (left out: " << left << ")";
+      for (std::size_t k = 0; k < r.planes.size(); ++k) *log << ", plane " << k + 1 << " removed " << r.planes[k].points << grain;
+      if (o.plane_tolerance && static_cast<int>(r.planes.size()) < o.planes.value_or(1))
+        *log << ", no " << (r.planes.empty() ? "" : "further ") << "plane of " << o.plane_min_points.value_or(1000) << grain
+             << " or more (the largest: " << r.smaller_plane << ")";
       char ms[32];
       std::snprintf(ms, sizeof ms, "%.2f", r.total_ms);
       *log << ", " << cl.cluster_count() << " clusters, " << r.volumes.size() << " volumes, " << ms << " ms\n";
     }
     result.frames.push_back(std::move(r));
   }
-  result.timings = perc.timings();
+  current = nullptr;
+  for (int k = 0; k < kStageCount; ++k)
+    if (stages[k].count > 0) result.stages.push_back({kStageNames[k], stages[k]});
 
   JsonWriter j;
   j.begin_object();
   j.key("frames").begin_array();
   for (const FrameResult& r : result.frames) {
     j.begin_object().key("input").value(r.input).key("stem").value(r.stem);
-    j.key("points").value(r.points);
-    if (!r.cloud_file) j.key("foreground_pixels").value(r.foreground).key("valid_pixels").value(r.valid_pixels);
-    else j.key("dropped_points").value(r.dropped);
+    write_counts(j, r);
     j.key("clusters").value(static_cast<long long>(r.cluster_sizes.size()));
+    j.key("cluster_sizes").begin_array();
+    for (const int size : r.cluster_sizes) j.value(static_cast<long long>(size));
+    j.end_array();
     j.key("volumes").value(static_cast<long long>(r.volumes.size()));
     j.key("total_ms").value(r.total_ms);
     j.end_object();
   }
   j.end_array();
   j.key("timings").begin_object();
-  const auto& t = result.timings;
-  write_stage(j, "background", t.background);
-  write_stage(j, "cloud", t.cloud);
-  write_stage(j, "self_filter", t.self_filter);
-  write_stage(j, "clustering", t.clustering);
-  write_stage(j, "volumes", t.volumes);
-  write_stage(j, "total", t.total);
+  for (const NamedStage& s : result.stages) write_stage(j, s.name, s.stats);
   j.end_object();
   j.end_object();
   write_text_file((fs::path(o.out_dir) / "perceive.json").string(), j.str());

@@ -162,26 +162,28 @@ std::vector<Pose> read_trajectory_log(const std::string& path) {
 namespace {
 
 struct PclModule {
-  int (*read)(const char*, float**, long*, long*, char*, int) = nullptr;
+  int (*read)(const char*, float**, long*, long*, double*, char*, int) = nullptr;
   void (*release)(float*) = nullptr;
   int (*write)(const char*, const float*, const int*, const unsigned char*, long, int, char*, int) = nullptr;
+  int (*fit_plane)(const float*, long, double, int, long*, long*, double*, char*, int) = nullptr;
   std::string why;
 };
 
 const PclModule& pcl_module() {
   static const PclModule m = [] {
     PclModule r;
-    static const char* const names[] = {"tg_pcl_read_pcd", "tg_pcl_free", "tg_pcl_write"};
+    static const char* const names[] = {"tg_pcl_read_pcd", "tg_pcl_free", "tg_pcl_write", "tg_pcl_fit_plane"};
 #ifdef TG_PCL_MODULE
     const char* built = TG_PCL_MODULE;
 #else
     const char* built = nullptr;
 #endif
-    void* lib = load_module("libtg_pcl_io.so", built, names, 3, "the PCL IO module", r.why);
+    void* lib = load_module("libtg_pcl_io.so", built, names, 4, "the PCL IO module", r.why);
     if (!lib) return r;
     r.read = reinterpret_cast<decltype(r.read)>(dlsym(lib, names[0]));
     r.release = reinterpret_cast<decltype(r.release)>(dlsym(lib, names[1]));
     r.write = reinterpret_cast<decltype(r.write)>(dlsym(lib, names[2]));
+    r.fit_plane = reinterpret_cast<decltype(r.fit_plane)>(dlsym(lib, names[3]));
     return r;
   }();
   if (!m.read) throw Error("the PCL IO module is missing (" + m.why + ")");
@@ -227,7 +229,7 @@ void check_pcd_header(const std::string& path) {
   std::string line;
   int line_no = 0;
   std::size_t fields = 0;
-  bool has_fields = false, has_size = false, has_type = false, has_width = false;
+  bool has_fields = false, has_size = false, has_type = false, has_width = false, has_viewpoint = false;
   std::vector<long long> sizes, counts;
   std::vector<std::string> types;
   long long width = 0, height = 1, points = -1;
@@ -259,7 +261,25 @@ void check_pcd_header(const std::string& path) {
       if (v < 0) bad(std::string(what) + " must be a whole number >= 0, got '" + words[0] + "'");
       return v;
     };
-    if (key == "VERSION" || key == "VIEWPOINT") continue;
+    if (key == "VERSION") continue;
+    if (key == "VIEWPOINT") {
+      // The sensor's pose, which the points are taken through into the world: seven finite
+      // numbers, a unit quaternion (PCL reads whatever is there, and missing numbers as zeros).
+      if (has_viewpoint) bad("a second VIEWPOINT line (the header gives the sensor's pose once)");
+      has_viewpoint = true;
+      if (words.size() != 7) bad("VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz), got " + std::to_string(words.size()));
+      double q2 = 0.0;
+      for (std::size_t k = 0; k < 7; ++k) {
+        char* end = nullptr;
+        const double v = std::strtod(words[k].c_str(), &end);
+        if (end == words[k].c_str() || *end != '\0' || !std::isfinite(v) || std::fabs(v) > 1e9)
+          bad("VIEWPOINT entry " + std::to_string(k + 1) + " must be a finite number, got '" + words[k].substr(0, 20) + "'");
+        if (k >= 3) q2 += v * v;
+      }
+      if (std::fabs(std::sqrt(q2) - 1.0) > 1e-3)
+        bad("VIEWPOINT's quaternion qw qx qy qz has length " + std::to_string(std::sqrt(q2)) + ", not 1");
+      continue;
+    }
     if (key == "FIELDS" || key == "COLUMNS") {
       if (words.empty()) bad("FIELDS lists no field");
       if (has_fields) bad("a second FIELDS line (the header gives its fields once)");
@@ -398,14 +418,43 @@ Cloud read_pcd(const std::string& path) {
   const PclModule& m = pcl_module();
   float* xyz = nullptr;
   long n = 0, dropped = 0;
+  double vp[7] = {0, 0, 0, 1, 0, 0, 0};
   char err[512] = {0};
-  if (m.read(path.c_str(), &xyz, &n, &dropped, err, sizeof err) != 0) throw Error(path + ": " + err);
+  if (m.read(path.c_str(), &xyz, &n, &dropped, vp, err, sizeof err) != 0) throw Error(path + ": " + err);
   Cloud c;
   c.points.resize(static_cast<std::size_t>(n));
   for (long i = 0; i < n; ++i) c.points[static_cast<std::size_t>(i)] = Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
   m.release(xyz);
   c.dropped = dropped;
+  // PCL stores the VIEWPOINT in floats: normalized again (the header check held it to length 1).
+  const Eigen::Quaterniond q(vp[3], vp[4], vp[5], vp[6]);
+  c.X_WS.linear() = q.normalized().toRotationMatrix();
+  c.X_WS.translation() = Vec3(vp[0], vp[1], vp[2]);
+  c.has_viewpoint = c.X_WS.matrix() != Eigen::Matrix4d::Identity();
   return c;
+}
+
+Plane fit_plane(std::span<const Vec3> points, double tolerance) {
+  if (!(std::isfinite(tolerance) && tolerance > 0)) throw Error("plane fit: the tolerance must be a distance > 0");
+  Plane plane;
+  if (points.size() < 3) return plane;
+  std::vector<float> xyz(points.size() * 3);
+  for (std::size_t i = 0; i < points.size(); ++i)
+    for (int k = 0; k < 3; ++k) xyz[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(points[i][k]);
+  std::vector<long> inliers(points.size());
+  long count = 0;
+  double abcd[4] = {0, 0, 0, 0};
+  char err[512] = {0};
+  if (pcl_module().fit_plane(xyz.data(), static_cast<long>(points.size()), tolerance, 1000, inliers.data(), &count, abcd,
+                             err, sizeof err) != 0)
+    throw Error(std::string("plane fit: ") + err);
+  const double norm = Vec3(abcd[0], abcd[1], abcd[2]).norm();
+  if (count == 0 || !(norm > 0) || !std::isfinite(norm)) return plane;
+  // One orientation for every plane: unit normal, signed so that d >= 0.
+  const double s = (abcd[3] < 0 ? -1.0 : 1.0) / norm;
+  plane.coefficients = Eigen::Vector4d(abcd[0], abcd[1], abcd[2], abcd[3]) * s;
+  plane.inliers.assign(inliers.begin(), inliers.begin() + count);
+  return plane;
 }
 
 void write_labelled_cloud(const std::string& path, const std::vector<Vec3>& points, const std::vector<int>& labels) {

@@ -4,6 +4,7 @@
 // intrinsic_matrix), camera trajectories in the Redwood .log format, and PCD point clouds
 // (through PCL's IO, in a module loaded when a cloud is first read or written).
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,13 +43,27 @@ std::optional<std::string> info_beside(const std::string& png);
 // Redwood / Open3D trajectory.log: per frame a line "id id frame" and a 4x4 camera_to_world.
 std::vector<Pose> read_trajectory_log(const std::string& path);
 
-// A point cloud read with PCL's IO: x, y, z of every finite point (`dropped` counts the
-// others). tg::Error when the file is missing, corrupt or has no x, y, z fields.
+// A point cloud read with PCL's IO: x, y, z of every finite point as stored, in the sensor's
+// frame (`dropped` counts the others), and the header's VIEWPOINT (tx ty tz qw qx qy qz), the
+// sensor's pose in the world, as PCL's sensor_origin_ and sensor_orientation_ hold it. tg::Error
+// when the file is missing, corrupt, has no x, y, z fields or a VIEWPOINT that is no pose.
 struct Cloud {
   std::vector<Vec3> points;
   long long dropped = 0;
+  Pose X_WS = Pose::Identity();  // p_W = X_WS p_S
+  bool has_viewpoint = false;    // a VIEWPOINT other than the identity
 };
 Cloud read_pcd(const std::string& path);
+
+// The plane holding the most of `points` within `tolerance` (m), by PCL's SACSegmentation
+// (SACMODEL_PLANE, RANSAC with PCL's fixed seed, coefficients refined on the inliers):
+// a x + b y + c z + d = 0 with (a, b, c) of length 1 and d >= 0, and the indices of its inliers
+// in ascending order. No inliers when there is no plane (fewer than 3 points).
+struct Plane {
+  Eigen::Vector4d coefficients = Eigen::Vector4d::Zero();
+  std::vector<int> inliers;
+};
+Plane fit_plane(std::span<const Vec3> points, double tolerance);
 
 // A distinct, bright colour per cluster label (golden-ratio steps of hue), as RGB bytes.
 void label_colour(int label, unsigned char* rgb);

@@ -59,6 +59,12 @@ constexpr Option kPerceiveOptions[] = {
     {"background", Opt::Strings, "depth PNGs (or folders of them) of the scene without the obstacles"},
     {"independent", Opt::Bool, "unrelated frames: no tracking from one to the next"},
     {"cameras", Opt::Integer, "the PNGs come in frame sets of this many cameras", 1},
+    {"crop", Opt::Numbers, "{xmin, xmax, ymin, ymax, zmin, zmax}: keep the points inside this box (m)"},
+    {"crop_frame", Opt::String, "the crop box's frame: 'cloud' (default: as stored, the camera's) or 'world'"},
+    {"remove_plane", Opt::Number, "remove planes (PCL's RANSAC) of the points within this distance (m)"},
+    {"planes", Opt::Integer, "with remove_plane: how many planes at most (default 1)"},
+    {"plane_min_points", Opt::Integer, "with remove_plane: a plane of fewer points stays (default 1000)"},
+    {"top_view", Opt::String, "a cloud's top view: 'cloud' or 'world' (default: world with a VIEWPOINT)"},
 };
 
 void read_params(const Options& o, perception::PerceptionParams& p) {
@@ -178,12 +184,10 @@ int perc_cloud(lua_State* L) {
   return 1;
 }
 
-// perc:timings() -> {background, self_filter, cloud, clustering, volumes, total = {mean_ms, std_ms, max_ms, count}}
-void push_timings(lua_State* L, const perception::PerceptionTimings& t) {
+// {name = {mean_ms, std_ms, max_ms, count}} of each stage.
+void push_stages(lua_State* L, std::span<const std::pair<std::string, const StageStats*>> stages) {
   lua_newtable(L);
-  for (const auto& [name, st] : {std::pair<const char*, const StageStats*>{"background", &t.background},
-                                 {"self_filter", &t.self_filter}, {"cloud", &t.cloud}, {"clustering", &t.clustering},
-                                 {"volumes", &t.volumes}, {"total", &t.total}}) {
+  for (const auto& [name, st] : stages) {
     lua_createtable(L, 0, 4);
     lua_pushnumber(L, st->mean_s() * 1e3);
     lua_setfield(L, -2, "mean_ms");
@@ -193,8 +197,16 @@ void push_timings(lua_State* L, const perception::PerceptionTimings& t) {
     lua_setfield(L, -2, "max_ms");
     lua_pushinteger(L, st->count);
     lua_setfield(L, -2, "count");
-    lua_setfield(L, -2, name);
+    lua_setfield(L, -2, name.c_str());
   }
+}
+
+// perc:timings() -> {background, self_filter, cloud, clustering, volumes, total = {mean_ms, std_ms, max_ms, count}}
+void push_timings(lua_State* L, const perception::PerceptionTimings& t) {
+  const std::pair<std::string, const StageStats*> stages[] = {{"background", &t.background}, {"self_filter", &t.self_filter},
+                                                              {"cloud", &t.cloud},           {"clustering", &t.clustering},
+                                                              {"volumes", &t.volumes},       {"total", &t.total}};
+  push_stages(L, stages);
 }
 
 int perc_timings(lua_State* L) {
@@ -221,9 +233,16 @@ int perc_stats(lua_State* L) {
   return 1;
 }
 
+void set_integer(lua_State* L, const char* key, long long v) {
+  lua_pushinteger(L, static_cast<lua_Integer>(v));
+  lua_setfield(L, -2, key);
+}
+
 // tg.perceive{inputs = {files}, out = DIR, intrinsics, depth_scale, trajectory, background =
-// {files}, independent, <tg.perception options>} -> {frames = {{input, points, clusters =
-// {sizes}, volumes = {{points, radius, id}}, total_ms}}, timings = {...}}: `twinguard perceive`
+// {files}, independent, crop = {xmin, xmax, ymin, ymax, zmin, zmax}, crop_frame, remove_plane,
+// planes, plane_min_points, top_view, <tg.perception options>} -> {frames = {{input, counts...,
+// planes = {{points, coefficients}}, clusters = {sizes, largest first}, volumes = {{points,
+// radius, id, cluster}}, total_ms}}, timings = {the stages that ran}}: `twinguard perceive`
 // (cameras = N: the depth PNGs are frame sets of N cameras)
 int l_perceive(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
@@ -238,17 +257,51 @@ int l_perceive(lua_State* L) {
   if (opt.has("depth_scale")) o.depth_scale = opt.number("depth_scale");
   o.independent = opt.boolean("independent");
   o.cameras = opt.integer("cameras");
+  if (opt.has("crop")) {
+    const std::vector<double> b = opt.numbers("crop");
+    if (b.size() != 6) throw Error("tg.perceive: crop must be {xmin, xmax, ymin, ymax, zmin, zmax}, got " + std::to_string(b.size()) + " numbers");
+    o.crop = recorded::CropBox{Vec3(b[0], b[2], b[4]), Vec3(b[1], b[3], b[5])};
+  }
+  if (opt.has("crop_frame")) o.crop_frame = recorded::parse_frame(opt.string("crop_frame"), "tg.perceive: crop_frame");
+  if (opt.has("top_view")) o.top_view = recorded::parse_frame(opt.string("top_view"), "tg.perceive: top_view");
+  if (opt.has("remove_plane")) o.plane_tolerance = opt.number("remove_plane");
+  if (opt.has("planes")) o.planes = opt.integer("planes");
+  if (opt.has("plane_min_points")) o.plane_min_points = opt.integer("plane_min_points");
+  o.min_depth_given = opt.has("min_depth");
+  o.max_depth_given = opt.has("max_depth");
   read_params(opt, o.params);
   const recorded::PerceiveResult r = recorded::perceive(o, nullptr);  // recorded::validate(o) first
   lua_createtable(L, 0, 2);
   lua_createtable(L, static_cast<int>(r.frames.size()), 0);
   for (std::size_t f = 0; f < r.frames.size(); ++f) {
     const recorded::FrameResult& fr = r.frames[f];
-    lua_createtable(L, 0, 5);
+    lua_createtable(L, 0, 12);
     lua_pushstring(L, fr.input.c_str());
     lua_setfield(L, -2, "input");
-    lua_pushinteger(L, fr.points);
-    lua_setfield(L, -2, "points");
+    if (fr.cloud_file) {
+      set_integer(L, "points_read", fr.points_read);
+      set_integer(L, "non_finite", fr.non_finite);
+    } else {
+      set_integer(L, "valid_pixels", fr.valid_pixels);
+      set_integer(L, "foreground_pixels", fr.foreground);
+    }
+    set_integer(L, "outside_depth", fr.outside_depth);
+    set_integer(L, "outside_crop", fr.outside_crop);
+    set_integer(L, "voxels", fr.voxels);
+    set_integer(L, "clustered_points", fr.clustered);
+    lua_createtable(L, static_cast<int>(fr.planes.size()), 0);
+    for (std::size_t k = 0; k < fr.planes.size(); ++k) {
+      lua_createtable(L, 0, 2);
+      set_integer(L, "points", fr.planes[k].points);
+      lua_createtable(L, 4, 0);
+      for (int i = 0; i < 4; ++i) {
+        lua_pushnumber(L, fr.planes[k].coefficients[i]);
+        lua_rawseti(L, -2, i + 1);
+      }
+      lua_setfield(L, -2, "coefficients");
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "planes");
     lua_pushnumber(L, fr.total_ms);
     lua_setfield(L, -2, "total_ms");
     lua_createtable(L, static_cast<int>(fr.cluster_sizes.size()), 0);
@@ -260,25 +313,36 @@ int l_perceive(lua_State* L) {
     lua_createtable(L, static_cast<int>(fr.volumes.size()), 0);
     for (std::size_t k = 0; k < fr.volumes.size(); ++k) {
       lua_push_volume(L, fr.volumes[k]);
-      lua_pushinteger(L, fr.track_ids[k]);
-      lua_setfield(L, -2, "id");
+      set_integer(L, "id", fr.track_ids[k]);
+      set_integer(L, "cluster", fr.volume_labels[k]);
       lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
     }
     lua_setfield(L, -2, "volumes");
     lua_rawseti(L, -2, static_cast<lua_Integer>(f + 1));
   }
   lua_setfield(L, -2, "frames");
-  push_timings(L, r.timings);
+  std::vector<std::pair<std::string, const StageStats*>> stages;
+  for (const recorded::NamedStage& s : r.stages) stages.emplace_back(s.name, &s.stats);
+  push_stages(L, stages);
   lua_setfield(L, -2, "timings");
   return 1;
 }
 
-// tg.read_pcd(path) -> {points}, dropped: a PCD cloud through PCL's IO (non-finite points left out)
+// tg.read_pcd(path) -> {points}, dropped, viewpoint: a PCD cloud through PCL's IO, its points
+// as stored (the sensor's frame; non-finite points left out) and its VIEWPOINT {tx, ty, tz, qw,
+// qx, qy, qz}, the sensor's pose in the world
 int l_read_pcd(lua_State* L) {
   const recorded::Cloud c = recorded::read_pcd(luaL_checkstring(L, 1));
   push_points(L, c.points);
   lua_pushinteger(L, c.dropped);
-  return 2;
+  const Eigen::Quaterniond q(c.X_WS.linear());
+  const double vp[7] = {c.X_WS.translation().x(), c.X_WS.translation().y(), c.X_WS.translation().z(), q.w(), q.x(), q.y(), q.z()};
+  lua_createtable(L, 7, 0);
+  for (int k = 0; k < 7; ++k) {
+    lua_pushnumber(L, vp[k]);
+    lua_rawseti(L, -2, k + 1);
+  }
+  return 3;
 }
 
 }  // namespace

@@ -110,6 +110,64 @@ TEST(Cli, OptimizeSweepAndPerceiveOptions) {
   EXPECT_EQ(r.every, 100);  // the default with --frames
 }
 
+// Recorded clouds: the crop box, plane removal and top view, and the options that do not apply.
+TEST(Cli, PerceiveCropPlanesAndTopView) {
+  const Command p = parse_command_line({"perceive", "a.pcd", "--out", "o", "--crop", "-1:1,-2:2.5,0:3.5", "--crop-frame", "world",
+                                        "--remove-plane", "0.02", "--planes", "2", "--plane-min-points", "500", "--top-view", "cloud"});
+  ASSERT_TRUE(p.crop);
+  EXPECT_EQ(p.crop->lo, Vec3(-1, -2, 0));
+  EXPECT_EQ(p.crop->hi, Vec3(1, 2.5, 3.5));
+  EXPECT_EQ(p.crop_frame, recorded::Frame::World);
+  EXPECT_EQ(p.top_view, recorded::Frame::Cloud);
+  EXPECT_EQ(p.plane_tolerance, 0.02);
+  EXPECT_EQ(p.planes, 2);
+  EXPECT_EQ(p.plane_min_points, 500);
+  const recorded::PerceiveOptions o = perceive_options(p);
+  EXPECT_EQ(o.crop->hi, Vec3(1, 2.5, 3.5));
+  EXPECT_EQ(o.plane_min_points, 500);
+  EXPECT_FALSE(parse_command_line({"perceive", "a.pcd", "--out", "o"}).crop_frame) << "the default frame is left to perceive";
+  EXPECT_TRUE(parse_command_line({"perceive", "a.pcd", "--out", "o", "--crop=-1:1,-1:1,-1:1"}).crop);
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"--crop", "1:2,3:4"}, "--crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '1:2,3:4'"},
+      {{"--crop", "0:1,0:1,0:1,"}, "--crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '0:1,0:1,0:1,'"},
+      {{"--crop", "0:1,0:1,0:nan"}, "--crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '0:1,0:1,0:nan'"},
+      {{"--crop", "0:1,0:1,0-1"}, "--crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '0:1,0:1,0-1'"},
+      {{"--crop", "0:1,2:1,0:1"}, "--crop: y min 2 must be below y max 1"},
+      {{"--crop", "0:1,0:1,1:1"}, "--crop: z min 1 must be below z max 1"},
+      {{"--crop-frame", "sky"}, "--crop-frame must be cloud or world, got 'sky'"},
+      {{"--crop-frame", "world"}, "perceive: --crop-frame needs --crop (the box it is the frame of)"},
+      {{"--remove-plane", "abc"}, "--remove-plane expects a distance in metres (e.g. 0.02), got 'abc'"},
+      {{"--remove-plane", "0"}, "perceive: --remove-plane is the planes' inlier distance, in (0, 1] m (e.g. 0.02), got 0"},
+      {{"--planes", "2"}, "perceive: --planes needs --remove-plane TOL"},
+      {{"--remove-plane", "0.02", "--planes", "x"}, "--planes expects an integer, got 'x'"},
+      {{"--remove-plane", "0.02", "--planes", "0"}, "perceive: --planes must be 1..20, got 0"},
+      {{"--plane-min-points", "100"}, "perceive: --plane-min-points needs --remove-plane TOL"},
+      {{"--top-view", "up"}, "--top-view must be cloud or world, got 'up'"},
+      {{"--background", "bg.png"}, "perceive: --background applies to depth .png frames, and every input is a .pcd cloud (a cloud "
+                                   "has no background subtraction: --crop and --remove-plane take the room out of it)"},
+      {{"--intrinsics", "k.json"}, "perceive: --intrinsics applies to depth .png frames, and every input is a .pcd cloud"},
+      {{"--depth-scale", "5000"}, "perceive: --depth-scale applies to depth .png frames, and every input is a .pcd cloud"},
+      {{"--trajectory", "t.log"}, "perceive: --trajectory applies to depth .png frames, and every input is a .pcd cloud (a cloud's "
+                                  "pose is its VIEWPOINT)"},
+      {{"--cameras", "2"}, "a.pcd: a frame set of 2 cameras takes depth .png files only"},
+  };
+  for (const auto& [extra, message] : bad) {
+    std::vector<std::string> args = {"perceive", "a.pcd", "--out", "o"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    EXPECT_EQ(usage_error(args), message) << extra[0];
+  }
+  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--top-view", "world"}),
+            "perceive: --top-view applies to .pcd clouds (a depth frame's overlay is its camera's image)");
+  EXPECT_EQ(usage_error({"perceive", "a.png", "b.png", "--out", "o", "--cameras", "2", "--crop", "0:1,0:1,0:1"}),
+            "perceive: a crop box in the cloud frame needs one camera (each of a frame set of 2 has its own frame): give "
+            "--crop-frame world");
+  // Depth frames take them all; a mix of frames and clouds takes the depth frames' options.
+  EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--crop", "0:1,0:1,0:1", "--remove-plane", "0.02", "--background", "b.png",
+                         "--intrinsics", "k.json", "--depth-scale", "5000", "--trajectory", "t.log"}),
+            "");
+  EXPECT_EQ(usage_error({"perceive", "f.png", "a.pcd", "--out", "o", "--background", "b.png", "--top-view", "world"}), "");
+}
+
 TEST(Cli, NumbersGoThroughOneParserWithTheOldMessages) {
   EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=0:1:2", "--grid", "a=0:2:3", "--out", "o"}),
             "--grid a is given twice (one --grid per parameter: its points are LOW:HIGH:N)");

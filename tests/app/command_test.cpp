@@ -13,6 +13,8 @@
 
 #include "core/json.h"
 #include "geometry/distance.h"
+#include "perception/recorded_support.h"
+#include "recorded/recorded.h"
 #include "report/csv.h"
 #include "report/png.h"
 #include "test_support.h"
@@ -629,6 +631,81 @@ TEST(Command, PerceiveRulesReadTheSameFromTheCommandLineAndLua) {
     ASSERT_EQ(cli_message.rfind("twinguard: perceive: ", 0), 0u) << cli.out;
     const std::string message = cli_message.substr(std::string("twinguard: ").size());
     EXPECT_NE(run.out.find("p.lua:1: " + message + "\n"), std::string::npos) << message << "\n" << run.out;
+  }
+}
+
+// A room cloud as a user meets it: the floor joins two boxes into one cluster until
+// --remove-plane takes it out; the counts are of points read and voxels; the stage times are
+// those that ran; what does not apply is an error.
+TEST(Command, PerceiveCloudsAsPclUsersExpect) {
+  test::TempDir d;
+  std::size_t small_box = 0, large_box = 0;
+  const std::vector<Vec3> pts = test::floor_and_boxes(&small_box, &large_box);
+  const std::string room = d.path("room.pcd");
+  recorded::write_labelled_cloud(room, pts, std::vector<int>(pts.size(), 0));
+  const std::string read = room + ": " + std::to_string(pts.size()) + " points read, ";
+  Result r = twinguard("perceive " + room + " --out " + d.path("a"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find(read), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" voxels, 1 clusters, 1 volumes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("twinguard: chain per frame, mean ms: cloud "), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("self-filter"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("background"), std::string::npos) << r.out;
+  r = twinguard("perceive " + room + " --out " + d.path("b") + " --remove-plane 0.02 --crop=-1.2:1.2,-1.2:1.2,-2:0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find(" voxels (left out: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" outside the crop box), plane 1 removed "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" voxels, 2 clusters, 2 volumes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mean ms: cloud "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", crop "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", plane "), std::string::npos) << r.out;
+  const JsonValue frame = read_json_file(d.path("b/perceive.json")).find("frames")->array()[0];
+  const auto& sizes = frame.find("cluster_sizes")->array();
+  ASSERT_EQ(sizes.size(), 2u);
+  EXPECT_GT(sizes[0].number(), sizes[1].number());
+  EXPECT_EQ(frame.find("points_read")->number(), static_cast<double>(pts.size()));
+  EXPECT_GT(frame.find("outside_crop")->number(), 0);
+  // --set min_depth and max_depth reach clouds (z of the sensor's frame: here the floor is at -1 m).
+  r = twinguard("perceive " + room + " --out " + d.path("c") + " --set min_depth=0 --set max_depth=1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find(read + "0 voxels (left out: " + std::to_string(pts.size()) + " outside the depth range), 0 clusters"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("mean ms: depth_range "), std::string::npos) << r.out;
+  // From Lua, the same options.
+  const std::string lua = d.file("p.lua", "local r = tg.perceive{inputs = {'" + room + "'}, out = tg.output('p'), remove_plane = 0.02,\n"
+                                          "  crop = {-1.2, 1.2, -1.2, 1.2, -2, 0}, crop_frame = 'world', top_view = 'world'}\n"
+                                          "local f = r.frames[1]\n"
+                                          "assert(#f.clusters == 2 and f.clusters[1] > f.clusters[2], #f.clusters)\n"
+                                          "assert(#f.planes == 1 and f.planes[1].points > 0 and math.abs(f.planes[1].coefficients[3]) > 0.99)\n"
+                                          "assert(f.points_read == " + std::to_string(pts.size()) + " and f.voxels > f.clustered_points)\n"
+                                          "assert(f.volumes[1].cluster >= 1 and f.outside_crop > 0)\n"
+                                          "assert(r.timings.plane.count == 1 and r.timings.crop and not r.timings.self_filter)\n"
+                                          "assert(not r.timings.background and not r.timings.depth_range)\n"
+                                          "local pts, dropped, vp = tg.read_pcd('" + room + "')\n"
+                                          "assert(#pts == " + std::to_string(pts.size()) + " and dropped == 0 and #vp == 7 and vp[4] == 1)\n");
+  r = twinguard("run " + lua + " --out " + d.path("l"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  const std::string bad_crop = d.file("c.lua", "tg.perceive{inputs = {'" + room + "'}, out = tg.output('p'), crop = {2, 1, 0, 1, 0, 1}}\n");
+  r = twinguard("run " + bad_crop + " --quiet");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("c.lua:1: perceive: crop: x min 2 must be below x max 1"), std::string::npos) << r.out;
+  const std::string short_crop = d.file("s.lua", "tg.perceive{inputs = {'" + room + "'}, out = tg.output('p'), crop = {0, 1, 0, 1}}\n");
+  r = twinguard("run " + short_crop + " --quiet");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("tg.perceive: crop must be {xmin, xmax, ymin, ymax, zmin, zmax}, got 4 numbers"), std::string::npos) << r.out;
+  // What does not apply, or is not a box: exit 2 and one line saying so.
+  const std::pair<std::string, std::string> bad[] = {
+      {" --background " + d.path("bg.png"), "twinguard: perceive: --background applies to depth .png frames, and every input is a .pcd cloud"},
+      {" --intrinsics k.json", "twinguard: perceive: --intrinsics applies to depth .png frames"},
+      {" --crop 1:2,1:2", "twinguard: --crop expects XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX (six numbers, metres), got '1:2,1:2'"},
+      {" --crop 0:1,0:1,3:2", "twinguard: --crop: z min 3 must be below z max 2"},
+      {" --planes 2", "twinguard: perceive: --planes needs --remove-plane TOL"},
+  };
+  for (const auto& [extra, message] : bad) {
+    r = twinguard("perceive " + room + " --out " + d.path("x") + extra);
+    EXPECT_EQ(r.code, 2) << extra << "\n" << r.out;
+    EXPECT_EQ(r.out.rfind(message, 0), 0u) << extra << "\n" << r.out;
   }
 }
 

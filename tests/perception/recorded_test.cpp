@@ -12,29 +12,16 @@
 #include "recorded/perceive.h"
 #include "recorded/recorded.h"
 #include "report/png.h"
+#include "recorded_support.h"
 #include "test_support.h"
 
 namespace tg {
 namespace {
 
 using test::error_of;
+using test::kInfo320;
+using test::synthetic_depth;
 namespace fs = std::filesystem;
-
-const char* kInfo320 = R"({"width": 320, "height": 240, "fx": 300, "fy": 300, "cx": 159.5, "cy": 119.5,
-  "depth_scale": 1000, "camera_to_world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
-
-// A wall 3 m away; with `box`, a 0.4 x 0.6 m board 2 m away in the middle of the view.
-std::vector<std::uint16_t> synthetic_depth(bool box) {
-  std::vector<std::uint16_t> mm(320 * 240, 3000);
-  if (box)
-    for (int v = 0; v < 240; ++v)
-      for (int u = 0; u < 320; ++u) {
-        const double x = (u - 159.5) / 300 * 2.0, y = (v - 119.5) / 300 * 2.0;
-        if (std::fabs(x) < 0.2 && std::fabs(y) < 0.3) mm[static_cast<std::size_t>(v) * 320 + static_cast<std::size_t>(u)] = 2000;
-      }
-  for (int u = 0; u < 320; ++u) mm[static_cast<std::size_t>(u)] = 0;  // a row without measurements
-  return mm;
-}
 
 TEST(Json, ParsesDocuments) {
   const JsonValue v = parse_json(R"({"a": [1, -2.5e1, true, null], "b": {"c": "x\"y\u0041"}, "e": []})", "t");
