@@ -496,11 +496,12 @@ class Cli {
                {{"--out"}, "perceive needs --out DIR"}};
     CLI::App& a = *t.app;
     a.footer(
-        "Depth PNGs are 16-bit, with X.json beside X.png or --intrinsics, as frame:save_info and Open3D write them;\n"
-        "depth in 1/S m, S = 1000 by default. PCD clouds are taken into the world through their VIEWPOINT; --set\n"
-        "min_depth/max_depth limit them along z of the cloud frame when given. The chain: depth range, crop box,\n"
-        "voxels, planes, clusters (labelled by size, largest first), volumes. Writes per frame X_clusters.pcd|ply,\n"
-        "X_volumes.json and X_overlay.png, and perceive.json. A room out of a cloud: docs/perception.md.");
+        "Depth PNGs are 16-bit, with X.json beside X.png or --intrinsics, as frame:save_info and Open3D\n"
+        "write them; depth in 1/S m, S = 1000 by default. PCD clouds go into the world through their\n"
+        "VIEWPOINT; --set min_depth/max_depth, when given, limit them along z of the cloud frame. The\n"
+        "chain: depth range, crop box, voxels, planes, clusters (labelled by size, largest first),\n"
+        "volumes. Writes per frame X_clusters.pcd|ply, X_volumes.json and X_overlay.png, and\n"
+        "perceive.json. Taking a room out of a cloud, step by step: docs/perception.md.");
     a.add_option("frames", cmd_.inputs, "Recorded frames: 16-bit depth PNGs or PCD clouds.")->type_name("FRAME.png|CLOUD.pcd");
     add_out(a, "Write the clusters, volumes, overlays and perceive.json into DIR.");
     a.add_option("--intrinsics", cmd_.intrinsics, "Camera intrinsics for every PNG (instead of X.json beside X.png).")
@@ -522,8 +523,7 @@ class Cli {
     a.add_flag("--independent", cmd_.independent, "Perceive each frame on its own (no tracking between frames).");
     a.add_option_function<std::string>(
          "--crop", [this](const std::string& v) { cmd_.crop = parse_crop(v); },
-         "Keep only the points inside this box (metres, bounds included), before downsampling; negative bounds "
-         "after '=' (--crop=-1:1,-1:1,0:3).")
+         "Keep only the points inside this box (metres, bounds included), before downsampling.")
         ->type_name("XMIN:XMAX,YMIN:YMAX,ZMIN:ZMAX");
     add_frame(a, "--crop-frame", cmd_.crop_frame,
               "The crop box's frame: cloud (default; a PCD's points as stored, a depth frame's camera: x right, y down, "
@@ -539,7 +539,7 @@ class Cli {
         ->type_name("TOL");
     add_count(a, "--planes", cmd_.planes, "With --remove-plane: remove up to N planes, largest first (1..20, default 1).");
     add_count(a, "--plane-min-points", cmd_.plane_min_points,
-              "With --remove-plane: a plane of fewer points stays (default 1000; above the points a person shows).");
+              "With --remove-plane: a plane of fewer points (voxels) stays, and all after it (default 1000).");
     add_frame(a, "--top-view", cmd_.top_view,
               "A cloud's image: world (looking down z) or cloud (a camera frame from above, -y up); default world for "
               "a PCD with a VIEWPOINT, else cloud.");

@@ -277,6 +277,7 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
       current->outside_crop += !in;
       return in;
     };
+  if (o.plane_tolerance) load_pcl_module();  // before the plane stage's first timing
   if (o.plane_tolerance)
     cloud_stages.select = [&](std::span<const Vec3> cloud, std::vector<std::uint8_t>& keep) {
       const double t0 = now_seconds();

@@ -434,6 +434,8 @@ Cloud read_pcd(const std::string& path) {
   return c;
 }
 
+void load_pcl_module() { pcl_module(); }
+
 Plane fit_plane(std::span<const Vec3> points, double tolerance) {
   if (!(std::isfinite(tolerance) && tolerance > 0)) throw Error("plane fit: the tolerance must be a distance > 0");
   Plane plane;

@@ -65,6 +65,10 @@ struct Plane {
 };
 Plane fit_plane(std::span<const Vec3> points, double tolerance);
 
+// Loads the PCL module now (tg::Error when it is missing), so that a stage timed later does not
+// count the loading (about 0.1 s: PCL's IO links VTK).
+void load_pcl_module();
+
 // A distinct, bright colour per cluster label (golden-ratio steps of hue), as RGB bytes.
 void label_colour(int label, unsigned char* rgb);
 
