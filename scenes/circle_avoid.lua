@@ -40,7 +40,7 @@ local perceive = tg.param("perceive", { default = false,
   doc = "see the obstacle through the three noisy cameras and the perception chain instead of knowing it" })
 local plots = tg.param("plots", { default = true, doc = "write plots/trajectory.png into the output folder" })
 
-dual_arm.build { mode = mode }
+local cell = dual_arm.build { mode = mode, robot = dual_arm.robot_param() }
 -- Parked far away until it is put into the path.
 tg.add_prop { name = "obstacle", shape = "sphere", radius = obstacle_r, xyz = { 5, 5, 0.5 }, kind = "kinematic",
               color = { 0.85, 0.2, 0.2 } }
@@ -54,13 +54,13 @@ if perceive then
   perc = tg.perception(sim, require("cameras").three { seed = tg.seed() }, { hide = { "obstacle" } })
 end
 
-local start = sim:link_pose("left_tool")
+local start = sim:link_pose(cell.left_tool)
 local ctl = tg.controller(model, { weight_outputs = eq5 == "weighted", eps = eps, lambda_max = lambda_max,
                           damping = damping })
-ctl:pose_task { name = "circle", link = "left_tool", kp = kp_track, ybar = ybar_track, w = 1,
+ctl:pose_task { name = "circle", link = cell.left_tool, kp = kp_track, ybar = ybar_track, w = 1,
                 reference = { kind = "circle", start = start, normal = { 0, 0, 1 }, radius = radius, period = period } }
-ctl:pose_task { name = "right_hold", link = "right_tool", kp = 1.5, ybar = 0.5, w = 1,
-                reference = sim:link_pose("right_tool") }
+ctl:pose_task { name = "right_hold", link = cell.right_tool, kp = 1.5, ybar = 0.5, w = 1,
+                reference = sim:link_pose(cell.right_tool) }
 ctl:avoidance { name = "avoid", robot = "left", kp = kp_avoid, ybar = ybar_avoid, d0 = d0 }
 
 -- The circle's centre and the seeded moment and place where the obstacle enters the path.
@@ -75,7 +75,7 @@ local obstacle = sim:prop("obstacle")
 -- cycles: tracking RMS outside avoidance, recurrence, time avoiding, joint limits, and the
 -- flange's acceleration from its last three positions over the run and in the 20 ms after each
 -- activation and deactivation (entering and leaving d0).
-local metrics = tg.metrics(sim, ctl, { track = "circle", avoid = { "avoid" }, link = "left_tool", trace_every = log_every,
+local metrics = tg.metrics(sim, ctl, { track = "circle", avoid = { "avoid" }, link = cell.left_tool, trace_every = log_every,
                                        window = 20, attach = false })
 local min_d = math.huge
 local present = false

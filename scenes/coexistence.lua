@@ -96,7 +96,7 @@ local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual
 -- The cell and the people. A scripted intrusion (the default) takes its geometry from the
 -- parameters above; `--set intrusion=random` draws it from INTRUSIONS below with --seed (what
 -- `twinguard campaign` does, run after run), so that `twinguard run ... --seed N` repeats run N.
-dual_arm.build { mode = mode }
+local cell = dual_arm.build { mode = mode, robot = dual_arm.robot_param() }
 local campaign = require("campaign")
 local max_people = intrusion == "random" and 3 or humans
 local BOX_SIZE = { 0.40, 0.20, 0.25 }  -- m: along the forearm, across, and the third side
@@ -238,7 +238,7 @@ local function episode(p, opts)
 
   -- The leading arm's rectangle over the table (flange orientation held), 10 s a lap, entered
   -- at the task phase (2 s to get there).
-  local start = sim:link_pose("left_tool")
+  local start = sim:link_pose(cell.left_tool)
   local entry, next_corner, to_corner = rect_point(d.phase)
   local poses, times = { start, { xyz = entry, quat = start.quat } }, { 0.0, 2.0 }
   local t, k = 2.0 + to_corner, next_corner
@@ -246,12 +246,12 @@ local function episode(p, opts)
     poses[#poses + 1], times[#times + 1] = { xyz = CORNERS[k], quat = start.quat }, t
     t, k = t + LAP[k], k % 4 + 1
   end
-  -- 5 % below the iiwa's joint speed limits: in dynamic mode the joint servos overshoot a
+  -- 5 % below the arm's joint speed limits: in dynamic mode the joint servos overshoot a
   -- command at the limit by about 1 %.
   local ctl = tg.controller(model, { velocity_scale = 0.95, damping = damping })
-  ctl:pose_task { name = "traj", link = "left_tool", kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
+  ctl:pose_task { name = "traj", link = cell.left_tool, kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
                   reference = { kind = "waypoints", poses = poses, times = times } }
-  ctl:keep_parallel { name = "keep", link = "right_tool", other = "left_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
+  ctl:keep_parallel { name = "keep", link = cell.right_tool, other = cell.left_tool, kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
   ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
   ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
   -- The controller sees only the perceived volumes, refreshed at every frame set (blind: none).
@@ -259,7 +259,7 @@ local function episode(p, opts)
   -- Tracking outside avoidance counts after the first approach to the rectangle (3 s); the true
   -- distance to the people is sampled every 5 ms.
   local metrics = tg.metrics(sim, ctl, { track = "traj", follow = "keep", avoid = { "avoid_left", "avoid_right" },
-                                         link = "left_tool", warmup = 3.0, human_every = 5, trace_every = log_every })
+                                         link = cell.left_tool, warmup = 3.0, human_every = 5, trace_every = log_every })
 
   -- The people's day: the worker walks up, turns to the table, puts the right hand into the
   -- left arm's path, holds it there, lowers it and leaves; the others walk past.

@@ -1,4 +1,4 @@
--- Default scene: both iiwa 14 arms of the dual-arm cell move through joint waypoints over the
+-- Default scene: both arms of the dual-arm cell (two iiwa 14 unless --set robot=) move through joint waypoints over the
 -- shared table and back home, logging their flange poses. Metrics: how closely each arm
 -- returned home, the largest joint speed against its limit, and contacts seen.
 local dual_arm = require("dual_arm")
@@ -14,7 +14,7 @@ local timeout = tg.param("timeout", { default = 20.0, min = 1, max = 600, doc = 
 local log_every = tg.param("log_every", { default = 10, min = 1, max = 100000,
                                           doc = "write a trace row every N physics steps" })
 
-local cell = dual_arm.build { mode = mode, rate = rate }
+local cell = dual_arm.build { mode = mode, rate = rate, robot = dual_arm.robot_param() }
 local model = tg.compile()
 local sim = model:new_state()
 
@@ -22,22 +22,19 @@ local home = cell.home
 sim:set_q(home, "left")
 sim:set_q(home, "right")
 
--- Left reaches over the table to its side and inward; right mirrors it (joint 1, 3, 5, 7 flip).
-local left_wps = {
-  { 0.60, 0.90, 0.00, -1.00, 0.00, 1.20, 0.00 },
-  { -0.30, 1.10, 0.30, -0.80, -0.30, 1.10, 0.50 },
-  { 0.20, 0.70, -0.20, -1.60, 0.40, 0.90, -0.50 },
-  home,
-}
-local function mirror(q) return { -q[1], q[2], -q[3], q[4], -q[5], q[6], -q[7] } end
+-- Left reaches over the table to its side and inward (the arm's tour in robots/NAME.lua); right
+-- mirrors it.
+local left_wps = {}
+for _, q in ipairs(cell.arm.tour) do left_wps[#left_wps + 1] = q end
+left_wps[#left_wps + 1] = home
 local right_wps = {}
-for i, q in ipairs(left_wps) do right_wps[i] = mirror(q) end
+for i, q in ipairs(left_wps) do right_wps[i] = dual_arm.mirror(cell.arm, q) end
 
 local opts = { kp = kp, vmax = speed, tolerance = 0.005, dwell = 0.2 }
 local left = motion.follower(sim, "left", left_wps, opts)
 local right = motion.follower(sim, "right", right_wps, opts)
 
-local start_tool = { left = sim:link_pose("left_tool").pos, right = sim:link_pose("right_tool").pos }
+local start_tool = { left = sim:link_pose(cell.left_tool).pos, right = sim:link_pose(cell.right_tool).pos }
 local max_speed_ratio = 0.0
 local limits = model:limits().velocity
 local contacts_seen = 0
@@ -48,8 +45,8 @@ sim:run(timeout, function(s)
   local qd = s:qd()
   for i = 1, #qd do max_speed_ratio = math.max(max_speed_ratio, math.abs(qd[i]) / limits[i]) end
   if s:steps() % log_every == 0 then
-    s:log("left_tool", s:link_pose("left_tool").pos)
-    s:log("right_tool", s:link_pose("right_tool").pos)
+    s:log(cell.left_tool, s:link_pose(cell.left_tool).pos)
+    s:log(cell.right_tool, s:link_pose(cell.right_tool).pos)
     s:log("left_waypoint", left.index)
     s:log("right_waypoint", right.index)
   end
@@ -67,12 +64,12 @@ end
 local finished = left.done and right.done
 tg.metric("finished", finished)
 tg.metric("duration_s", sim:time())
-tg.metric("left_home_error_m", dist(sim:link_pose("left_tool").pos, start_tool.left))
-tg.metric("right_home_error_m", dist(sim:link_pose("right_tool").pos, start_tool.right))
+tg.metric("left_home_error_m", dist(sim:link_pose(cell.left_tool).pos, start_tool.left))
+tg.metric("right_home_error_m", dist(sim:link_pose(cell.right_tool).pos, start_tool.right))
 tg.metric("max_joint_speed_ratio", max_speed_ratio)
 tg.metric("contact_samples", contacts_seen)
 print(string.format("dual_arm_tour: %s after %.2f s simulated; home error left %.2f mm, right %.2f mm; " ..
                     "peak joint speed %.0f%% of limit",
                     finished and "finished" or "timed out", sim:time(),
-                    1000 * dist(sim:link_pose("left_tool").pos, start_tool.left),
-                    1000 * dist(sim:link_pose("right_tool").pos, start_tool.right), 100 * max_speed_ratio))
+                    1000 * dist(sim:link_pose(cell.left_tool).pos, start_tool.left),
+                    1000 * dist(sim:link_pose(cell.right_tool).pos, start_tool.right), 100 * max_speed_ratio))

@@ -26,7 +26,7 @@ local step = tg.param("step", { default = 0.2, min = 0.01, max = 0.4, doc = "ste
 local regularize = tg.param("regularize", { default = true, doc = "use the xi term of Eq. 10" })
 local every = tg.param("record_every", { default = 10, min = 1, max = 1000, doc = "recording interval (steps)" })
 
-dual_arm.build { mode = mode }
+local cell = dual_arm.build { mode = mode, robot = dual_arm.robot_param() }
 -- The pole stands on the table in the left flange's way as it follows the step.
 local pole_xyz = { 0.92, 0.32, 1.05 }
 tg.add_prop { name = "pole", shape = "cylinder", radius = 0.025, length = 0.7, xyz = pole_xyz,
@@ -54,16 +54,16 @@ local function episode(p)
   local sim = model:new_state()
   sim:set_q(dual_arm.home, "left")
   sim:set_q(dual_arm.home, "right")
-  local start = sim:link_pose("right_tool")
+  local start = sim:link_pose(cell.right_tool)
   local after = { pos = { start.pos[1] + step, start.pos[2], start.pos[3] }, quat = start.quat }
   local ctl = tg.controller(model, { damping = damping })
-  ctl:pose_task { name = "step", link = "right_tool", kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
+  ctl:pose_task { name = "step", link = cell.right_tool, kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
                   reference = { kind = "step", before = start, after = after, t = t_step } }
-  ctl:keep_parallel { name = "keep", link = "left_tool", other = "right_tool", kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
+  ctl:keep_parallel { name = "keep", link = cell.left_tool, other = cell.right_tool, kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
   ctl:avoidance { name = "avoid", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
   -- Every step is recorded: the criteria must not depend on how a run is traced.
-  local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { "right_tool", "left_tool" } })
-  local sr = tg.step_response(rec.t, rec.links.right_tool.x,
+  local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { cell.right_tool, cell.left_tool } })
+  local sr = tg.step_response(rec.t, rec.links[cell.right_tool].x,
                               { start = start.pos[1], target = after.pos[1], t_step = t_step, band = 0.02, band_min = 0.002 })
   local raw = {
     steady_state_error = sr.steady_state_error,
@@ -88,7 +88,7 @@ REFERENCE_SETS = {
 
 tg.episode(function(p) return (episode(p)) end, function(p)
   local _, rec = episode(p)
-  return { { name = "right x", x = rec.t, y = rec.links.right_tool.x }, { name = "left x", x = rec.t, y = rec.links.left_tool.x } }
+  return { { name = "right x", x = rec.t, y = rec.links[cell.right_tool].x }, { name = "left x", x = rec.t, y = rec.links[cell.left_tool].x } }
 end)
 
 if not tg.tuning() then
@@ -102,9 +102,9 @@ if not tg.tuning() then
   tg.metric("f_avoid", r.subtasks.avoid)
   for i = 1, #rec.t, every do
     local t = rec.t[i]
-    tg.log(t, "right_x", rec.links.right_tool.x[i])
-    tg.log(t, "left_x", rec.links.left_tool.x[i])
-    tg.log(t, "left_y", rec.links.left_tool.y[i])
+    tg.log(t, "right_x", rec.links[cell.right_tool].x[i])
+    tg.log(t, "left_x", rec.links[cell.left_tool].x[i])
+    tg.log(t, "left_y", rec.links[cell.left_tool].y[i])
     tg.log(t, "keep_error", rec.tasks.keep.error[i])
     tg.log(t, "avoid_weight", rec.tasks.avoid.weight[i])
     tg.log(t, "pole_distance", rec.tasks.avoid.distance[i])
@@ -117,8 +117,8 @@ if not tg.tuning() then
   if png then
     tg.plot { file = png, title = "Step response and the left flange near the pole", xlabel = "time (s)",
               ylabel = "x (m)", ylabel_right = "distance to the pole (m)",
-              series = { { name = "right flange x", x = rec.t, y = rec.links.right_tool.x },
-                         { name = "left flange x", x = rec.t, y = rec.links.left_tool.x },
+              series = { { name = "right flange x", x = rec.t, y = rec.links[cell.right_tool].x },
+                         { name = "left flange x", x = rec.t, y = rec.links[cell.left_tool].x },
                          { name = "left arm - pole distance", x = rec.t, y = rec.tasks.avoid.distance, right = true } } }
   end
 end

@@ -84,6 +84,10 @@ struct RobotModel {
   int dof() const { return static_cast<int>(dof_joints.size()); }
 
   int find_link(const std::string& name) const;   // -1 when absent
+  // The link a task moves when a scene names none: the end of the longest chain of moving
+  // joints from the root, followed through fixed joints to its last link (the flange or tool
+  // frame; ties go to the first in the file).
+  int default_tool_link() const;
   int find_joint(const std::string& name) const;  // -1 when absent
 };
 

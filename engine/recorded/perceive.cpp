@@ -85,9 +85,11 @@ bool inside(const CropBox& b, const Vec3& p) {
 }
 
 // The stages a recorded frame can run, in chain order, and the frame's total.
-enum StageId { kBackground, kDepthRange, kCloud, kCrop, kPlane, kClustering, kVolumes, kTotal, kStageCount };
-constexpr const char* kStageNames[kStageCount] = {"background", "depth_range", "cloud",   "crop",
-                                                  "plane",      "clustering",  "volumes", "total"};
+// "other" is the part of a frame's total in none of the stages before it (the chain's own
+// bookkeeping between them), so that the stages listed add up to the total.
+enum StageId { kBackground, kDepthRange, kCloud, kCrop, kPlane, kClustering, kVolumes, kOther, kTotal, kStageCount };
+constexpr const char* kStageNames[kStageCount] = {"background", "depth_range", "cloud", "crop", "plane",
+                                                  "clustering", "volumes",     "other", "total"};
 
 // What one of the chain's own timers recorded during a frame, into the named stage.
 void take(StageStats& to, const StageStats& before, const StageStats& after) {
@@ -295,6 +297,8 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
   std::vector<perception::DepthView> views(n);
   bool background_set = !background.empty();
   for (std::size_t first = 0; first < o.inputs.size();) {
+    std::int64_t counts_before[kStageCount];
+    for (int k = 0; k < kStageCount; ++k) counts_before[k] = stages[k].count;
     const bool cloud_file = lower_extension(o.inputs[first]) == ".pcd";
     const std::size_t count = cloud_file ? 1 : n;
     const std::string& in = o.inputs[first];
@@ -375,6 +379,10 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     take(stages[kCloud], before.cloud, perc.timings().cloud);
     take(stages[kClustering], before.clustering, perc.timings().clustering);
     take(stages[kVolumes], before.volumes, perc.timings().volumes);
+    double listed_s = 0.0;
+    for (int k = 0; k < kOther; ++k)
+      if (stages[k].count > counts_before[k]) listed_s += stages[k].last_s;
+    if (total_s > listed_s) stages[kOther].add(total_s - listed_s);
     if (!o.plane_tolerance) r.voxels = perc.points_before_filter();
     r.clustered = static_cast<long long>(perc.cloud().size());
 

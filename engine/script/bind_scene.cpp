@@ -2,10 +2,14 @@
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 #include "core/clock.h"
 #include "core/json.h"
+#include "model/kinematic_tree.h"
 #include "model/urdf_loader.h"
+#include "world/link_volumes.h"
+#include "world/model.h"
 #include "script/lua_support.h"
 
 namespace tg::script {
@@ -150,6 +154,62 @@ int l_path(lua_State* L) {
   Runtime& rt = runtime_of(L);
   const std::string p = resolve_data_path(luaL_checkstring(L, 1), rt.impl().scene_dir, rt.options().root);
   lua_pushstring(L, p.c_str());
+  return 1;
+}
+
+// tg.robot_info(urdf) -> {name, dof, joints = {..}, lower = {..}, upper = {..}, velocity = {..},
+//                        links = {..}, tool = link, lowest_z = m}: a URDF read without building
+// anything (what scripts/dual_arm.lua derives a cell from). lower/upper are -inf/inf and
+// velocity is inf where the URDF gives none; lowest_z is the lowest collision point at q = 0
+// in the root link's frame.
+int l_robot_info(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  const std::string path = resolve_data_path(luaL_checkstring(L, 1), rt.impl().scene_dir, rt.options().root);
+  model::UrdfOptions opt;
+  opt.load_visual_meshes = false;
+  const model::RobotModel r = model::load_urdf_file(path, opt);
+  const double inf = std::numeric_limits<double>::infinity();
+  lua_newtable(L);
+  lua_pushstring(L, r.name.c_str());
+  lua_setfield(L, -2, "name");
+  lua_pushinteger(L, r.dof());
+  lua_setfield(L, -2, "dof");
+  lua_pushstring(L, path.c_str());
+  lua_setfield(L, -2, "urdf");
+  const char* fields[] = {"joints", "lower", "upper", "velocity"};
+  for (int f = 0; f < 4; ++f) {
+    lua_newtable(L);
+    for (int i = 0; i < r.dof(); ++i) {
+      const model::Joint& j = r.joints[static_cast<std::size_t>(r.dof_joints[static_cast<std::size_t>(i)])];
+      if (f == 0) lua_pushstring(L, j.name.c_str());
+      else if (f == 1) lua_pushnumber(L, j.has_limits ? j.lower : -inf);
+      else if (f == 2) lua_pushnumber(L, j.has_limits ? j.upper : inf);
+      else lua_pushnumber(L, j.velocity > 0.0 ? j.velocity : inf);
+      lua_rawseti(L, -2, i + 1);
+    }
+    lua_setfield(L, -2, fields[f]);
+  }
+  lua_newtable(L);
+  for (std::size_t i = 0; i < r.links.size(); ++i) {
+    lua_pushstring(L, r.links[i].name.c_str());
+    lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
+  }
+  lua_setfield(L, -2, "links");
+  lua_pushstring(L, r.links[static_cast<std::size_t>(r.default_tool_link())].name.c_str());
+  lua_setfield(L, -2, "tool");
+  model::KinematicTree tree;
+  tree.add_robot(r, Pose::Identity());
+  model::KinematicsData kin;
+  kin.resize(tree);
+  model::forward_kinematics(tree, VecX::Zero(tree.dof()), kin);
+  double lowest = inf;
+  for (int li = 0; li < tree.link_count(); ++li)
+    for (const model::Shape& s : r.links[static_cast<std::size_t>(tree.link(li).robot_link)].collisions) {
+      const geometry::Volume v = world::shape_volume(s, geometry::FitParams{});
+      for (const Vec3& p : v.points) lowest = std::min(lowest, (kin.X_WL[static_cast<std::size_t>(li)] * p).z() - v.radius);
+    }
+  lua_pushnumber(L, lowest);
+  lua_setfield(L, -2, "lowest_z");
   return 1;
 }
 
@@ -471,7 +531,7 @@ int l_root(lua_State* L) {
 
 void open_scene_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"param", guarded<l_param>},     {"params", guarded<l_params>},
-                          {"path", guarded<l_path>},       {"add_robot", guarded<l_add_robot>},
+                          {"path", guarded<l_path>}, {"robot_info", guarded<l_robot_info>},       {"add_robot", guarded<l_add_robot>},
                           {"add_prop", guarded<l_add_prop>}, {"physics", guarded<l_physics>},
                           {"compile", guarded<l_compile>}, {"metric", guarded<l_metric>},
                           {"log", guarded<l_log>},         {"param_info", guarded<l_param_info>},

@@ -718,6 +718,57 @@ TEST(Command, TourInDynamicModeReturnsHome) {
   EXPECT_NE(metrics.find("\"mode\": \"dynamic\""), std::string::npos) << metrics;
 }
 
+// The cell with another arm: by name (robots/NAME.lua) or by URDF (tool, home and mount derived).
+TEST(Command, AnyArmInTheCell) {
+  test::TempDir d;
+  Result r = twinguard("run " + tour() + " --set robot=ur10 --out " + d.path("ur10"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: finished"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("ur10/metrics.json")).find("metrics");
+  EXPECT_LT(m.find("left_home_error_m")->number(), 0.005);
+  EXPECT_LT(m.find("right_home_error_m")->number(), 0.005);
+  EXPECT_EQ(m.find("contact_samples")->number(), 0.0);
+  // The self-collision tables of the run, one per arm.
+  const JsonValue sc = read_json_file(d.path("ur10/self_collision.json"));
+  ASSERT_EQ(sc.find("robots")->array().size(), 2u);
+  EXPECT_NE(sc.find("robots")->array()[0].find("urdf")->string().find("robots/ur10.urdf"), std::string::npos);
+  r = twinguard("run " + tour() + " --set robot=nope --quiet");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("robot 'nope': no robots/nope.json (arms with a table: iiwa14, ur10), and not a .urdf file"),
+            std::string::npos)
+      << r.out;
+  r = twinguard("run " + tour() + " --set robot=/nonexistent/arm.urdf --quiet");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("file not found: /nonexistent/arm.urdf"), std::string::npos) << r.out;
+}
+
+// The coexistence scene runs with each published arm of ../shared/data and our UR10: its
+// figures come out, and Bullet does not push the arms about.
+TEST(Command, CoexistenceWithEveryArm) {
+  if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
+  std::vector<std::string> arms = {"ur10"};
+  const std::string root = test::shared_data("");
+  if (root.empty()) std::cout << "../shared/data is absent: only robots/ur10 is run\n";
+  else
+    for (const auto& a : test::kSharedRobots) arms.push_back(root + a.urdf);
+  for (const std::string& arm : arms) {
+    test::TempDir d;
+    const Result r = twinguard("run " + test::root_path("scenes/coexistence.lua") + " --set robot=" + arm +
+                                   " --set duration=4 --set compare=false --set video=false --set screens=0 --out " + d.path("co"),
+                               "ASAN_OPTIONS=detect_leaks=0");
+    ASSERT_EQ(r.code, 0) << arm << "\n" << r.out;
+    EXPECT_NE(r.out.find("coexistence (GA optimized): nearest true distance"), std::string::npos) << r.out;
+    const JsonValue m = *read_json_file(d.path("co/metrics.json")).find("metrics");
+    // No physics fault (a joint beyond its limit by 10 %: links pushing each other). Whether
+    // the rectangle over the table is in reach, and the joint ranges kept, depends on the arm
+    // (the Panda's is not: limits_ok is false there, and the run says so).
+    EXPECT_LE(m.find("max_joint_speed_ratio")->number(), 1.1) << arm;
+    EXPECT_EQ(m.find("contacts")->number(), 0.0) << arm;
+    EXPECT_TRUE(m.find("tracking_rms_left_outside_m")->is_number()) << arm;
+    EXPECT_TRUE(m.find("limits_ok")->type() == JsonValue::Type::Bool) << arm;
+  }
+}
+
 TEST(Command, VideoOfARun) {
   test::TempDir d;
   const std::string env = "ASAN_OPTIONS=detect_leaks=0";

@@ -290,7 +290,12 @@ TEST(RecordedCloud, CountsAndStagesAreThoseOfTheInput) {
   const std::string file = dir.file("p.pcd", text);
   std::ostringstream log;
   auto r = recorded::perceive(options(file, dir.path("a")), &log);
-  EXPECT_EQ(names(r), "cloud clustering volumes total");
+  EXPECT_EQ(names(r), "cloud clustering volumes other total");
+  // The stages listed add up to the total: none of the frame's time is left out.
+  double listed = 0.0;
+  for (const auto& s : r.stages)
+    if (s.name != "total") listed += s.stats.total_s;
+  EXPECT_NEAR(listed, r.stages.back().stats.total_s, 1e-9);
   EXPECT_EQ(r.frames[0].points_read, static_cast<long long>(n + 1));
   EXPECT_EQ(r.frames[0].non_finite, 1);
   EXPECT_NE(log.str().find("p.pcd: " + std::to_string(n + 1) + " points read, " + std::to_string(r.frames[0].voxels) +
@@ -305,7 +310,7 @@ TEST(RecordedCloud, CountsAndStagesAreThoseOfTheInput) {
   o.params.voxel = 0;
   log.str("");
   r = recorded::perceive(o, &log);
-  EXPECT_EQ(names(r), "depth_range cloud crop plane clustering volumes total");
+  EXPECT_EQ(names(r), "depth_range cloud crop plane clustering volumes other total");
   EXPECT_NE(log.str().find(" points read, " + std::to_string(r.frames[0].voxels) + " points kept (left out: 1 non-finite, "),
             std::string::npos)
       << log.str();
@@ -321,9 +326,9 @@ TEST(RecordedCloud, CountsAndStagesAreThoseOfTheInput) {
   dir.file("bg.json", test::kInfo320);
   dir.file("f.json", test::kInfo320);
   auto d = options(dir.path("f.png"), dir.path("c"));
-  EXPECT_EQ(names(recorded::perceive(d, nullptr)), "depth_range cloud clustering volumes total");
+  EXPECT_EQ(names(recorded::perceive(d, nullptr)), "depth_range cloud clustering volumes other total");
   d.background = {dir.path("bg.png")};
-  EXPECT_EQ(names(recorded::perceive(d, nullptr)), "background cloud clustering volumes total");
+  EXPECT_EQ(names(recorded::perceive(d, nullptr)), "background cloud clustering volumes other total");
 }
 
 TEST(RecordedCloud, OptionsThatDoNotApplyAreRefused) {
