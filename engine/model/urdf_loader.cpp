@@ -443,6 +443,28 @@ std::string resolve_mesh_path(const std::string& filename, const Context& ctx, c
   throw Error(owner + ": mesh file '" + filename + "' not found (resolved to " + p.string() + ")");
 }
 
+// A collision mesh whose vertices lie in one point or on one line has no surface to collide
+// with (an export gone wrong, a scale of 0 along two axes): an error naming the link and file.
+// A flat mesh (a plate) is kept.
+void check_not_degenerate(const std::vector<Vec3>& v, const std::string& owner, const std::string& file) {
+  const Vec3 a = v.front();
+  std::size_t far = 0;
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if ((v[i] - a).squaredNorm() > (v[far] - a).squaredNorm()) far = i;
+  const double length = (v[far] - a).norm();
+  double off_line = 0.0;
+  if (length > 0.0) {
+    const Vec3 dir = (v[far] - a) / length;
+    for (const Vec3& p : v) off_line = std::max(off_line, (p - a - dir * dir.dot(p - a)).norm());
+  }
+  const double tiny = 1e-9 * std::max(1.0, a.cwiseAbs().maxCoeff());
+  if (length <= tiny)
+    throw Error(owner + ": collision mesh '" + file + "' is degenerate: its vertices are all one point (no surface to collide with)");
+  if (off_line <= tiny)
+    throw Error(owner + ": collision mesh '" + file + "' is degenerate: its " + std::to_string(v.size()) +
+                " vertices lie on one line, " + std::to_string(length) + " m long (no surface to collide with)");
+}
+
 // `missing_visual`: set to the reason when a visual mesh file is not found (the shape is then
 // returned without triangles); a missing collision mesh is an error.
 Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origin, bool collision,
@@ -506,6 +528,7 @@ Shape convert_geometry(const urdf::GeometrySharedPtr& g, const urdf::Pose& origi
         } catch (const Error& e) {
           throw Error(owner + ": " + e.what());
         }
+        if (collision) check_not_degenerate(mesh.vertices, owner, m.filename);
         // A collision mesh keeps its triangles until world::ModelBuilder keeps its exact hull's
         // vertices: they draw it where the visual mesh is missing.
         s.points = std::move(mesh.vertices);

@@ -742,6 +742,38 @@ TEST(Command, AnyArmInTheCell) {
   EXPECT_NE(r.out.find("file not found: /nonexistent/arm.urdf"), std::string::npos) << r.out;
 }
 
+// A scene changes an arm's self-collision table from Lua, and takes back a run's own file.
+TEST(Command, SelfCollisionTableFromTheScene) {
+  test::TempDir d;
+  const std::string scene = d.file("sc.lua", R"(
+local file = tg.param("file", { default = "", doc = "a self_collision.json to use" })
+tg.physics { mode = "kinematic" }
+tg.add_robot { name = "left", urdf = "robots/iiwa14.urdf", ignore_pairs = { { "link_0", "link_6" } },
+               collide_pairs = { { "left_link_5", "link_7" } }, self_collision = file ~= "" and file or nil }
+local sim = tg.compile():new_state()
+local seen = {}
+for _, p in ipairs(sim:link_pair_distances()) do seen[#seen + 1] = p.link_a .. "/" .. p.link_b end
+print("pairs: " .. table.concat(seen, " "))
+)");
+  Result r = twinguard("run " + scene + " --out " + d.path("a"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("left_link_5/left_link_7"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("left_link_0/left_link_6"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("left_link_0/left_link_5"), std::string::npos) << r.out;
+  const std::string json = read(d.path("a/self_collision.json"));
+  EXPECT_NE(json.find("\"reason\": \"scene\""), std::string::npos) << json;
+  // The file back as the table: the same pairs.
+  const Result again = twinguard("run " + scene + " --set file=" + d.path("a/self_collision.json") + " --out " + d.path("b"));
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_EQ(again.out.substr(again.out.find("pairs:"), again.out.find('\n', again.out.find("pairs:")) - again.out.find("pairs:")),
+            r.out.substr(r.out.find("pairs:"), r.out.find('\n', r.out.find("pairs:")) - r.out.find("pairs:")));
+  const std::string bad = d.file("bad.lua", "tg.add_robot { name = \"left\", urdf = \"robots/iiwa14.urdf\", ignore_pairs = { { \"link_0\" } } }\n");
+  r = twinguard("run " + bad + " --quiet");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("tg.add_robot: ignore_pairs[1] must be a pair of link names {\"link_a\", \"link_b\"}"), std::string::npos)
+      << r.out;
+}
+
 // The coexistence scene runs with each published arm of ../shared/data and our UR10: its
 // figures come out, and Bullet does not push the arms about.
 TEST(Command, CoexistenceWithEveryArm) {

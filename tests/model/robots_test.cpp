@@ -132,6 +132,23 @@ TEST(RosUrdf, MissingVisualMeshIsAWarningAndTheCollisionIsDrawn) {
             std::string::npos);
 }
 
+TEST(RosUrdf, DegenerateCollisionMeshIsAnErrorWithTheLine) {
+  test::TempDir dir;
+  dir.file("point.obj", "v 0.1 0.1 0.1\nv 0.1 0.1 0.1\nv 0.1 0.1 0.1\nf 1 2 3\n");
+  dir.file("line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+  dir.file("flat.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string point = error_of([&] { load_urdf_file(dir.file("p.urdf", two_links("point.obj"))); });
+  EXPECT_NE(point.find("p.urdf:3: link 'a': collision mesh 'point.obj' is degenerate: its vertices are all one point"),
+            std::string::npos)
+      << point;
+  const std::string line = error_of([&] { load_urdf_file(dir.file("l.urdf", two_links("line.obj"))); });
+  EXPECT_NE(line.find("l.urdf:3: link 'a': collision mesh 'line.obj' is degenerate: its 3 vertices lie on one line, 2.0"),
+            std::string::npos)
+      << line;
+  // A plate is a surface: kept.
+  EXPECT_EQ(load_urdf_file(dir.file("f.urdf", two_links("flat.obj"))).links[0].collisions[0].points.size(), 3u);
+}
+
 // A gripper: finger2 mimics finger1 (x 2 + 0.01), finger3 mimics finger2 (a chain).
 std::string gripper(const std::string& mimic2, const std::string& mimic3 = "<mimic joint=\"f2\" multiplier=\"-1\"/>",
                     const char* type3 = "prismatic") {
