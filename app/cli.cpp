@@ -392,12 +392,21 @@ class Cli {
 
   void add_optimize() {
     Table& t = table(Command::Kind::Optimize, "optimize",
-                     "Tune the scene's tunable parameters with the genetic algorithm (scripts/ga.lua).", "(one scene per run)");
+                     "Tune the scene's tunable parameters with the genetic algorithm (scripts/ga.lua) or CMA-ES (scripts/cmaes.lua).",
+                     "(one scene per run)");
     t.needs.push_back({{"scene"}, "optimize needs a scene (e.g. scenes/step_pole.lua)"});
     CLI::App& a = *t.app;
     add_scene(a, "The scene, with tunable parameters and a tg.episode.");
     add_integer(a, "--generations", cmd_.generations, 0, 100000, "Generations to run (default 50).");
-    add_integer(a, "--population", cmd_.population, 2, 100000, "Individuals per generation (default 100).");
+    add_integer(a, "--population", cmd_.population, 2, 100000, "Individuals per generation (default 100; CMA-ES: at least 4).");
+    a.add_option_function<std::string>(
+         "--method",
+         [this](const std::string& v) {
+           if (v != "ga" && v != "cmaes") usage_error("--method must be ga or cmaes, got '" + v + "'");
+           cmd_.method = v;
+         },
+         "ga (default: the paper's genetic algorithm) or cmaes (CMA-ES, the same fitness, batches and checkpoint).")
+        ->type_name("ga|cmaes");
     add_threads(a);
     add_seed(a);
     add_out(a, "Write ga.csv, best.json, checkpoint.json, table2.md and plots into DIR. Default: a new folder under out/.");
@@ -585,6 +594,9 @@ class Cli {
       if (!cmd_.frames_dir.empty() && cmd_.every == 0) cmd_.every = 100;  // 10 frames per simulated second at 1 kHz
       if (cmd_.frames_dir.empty() && cmd_.every > 0) usage_error("--every needs --frames DIR");
     }
+    if (t.kind == Command::Kind::Optimize && cmd_.method == "cmaes" && cmd_.population < 4)
+      usage_error("--method cmaes needs --population 4 or more (its parents are the best half), got " +
+                  std::to_string(cmd_.population));
     if (t.kind == Command::Kind::Optimize && cmd_.resume && cmd_.out_dir.empty())
       usage_error("--resume needs the --out folder of the run to continue");
     for (std::size_t i = 0; i < cmd_.grids.size(); ++i)

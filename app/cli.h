@@ -29,6 +29,7 @@ struct Command {
   // optimize
   int generations = 50, population = 100, threads = 2;
   bool resume = false;
+  std::string method = "ga";  // optimize: ga (scripts/ga.lua) or cmaes (scripts/cmaes.lua)
   // sweep: "name", low, high, points, log scale
   struct Grid {
     std::string name;

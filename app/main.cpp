@@ -161,7 +161,8 @@ int run(const tg::app::Command& cmd) {
           .set("population", static_cast<long long>(cmd.population))
           .set("threads", static_cast<long long>(cmd.threads))
           .set("seed", static_cast<long long>(cmd.seed))
-          .set("resume", cmd.resume);
+          .set("resume", cmd.resume)
+          .set("method", cmd.method);
       rt->call_module("optimize", "main", o);
     }
     if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);

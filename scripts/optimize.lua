@@ -1,11 +1,11 @@
--- `twinguard optimize SCENE`: the GA of scripts/ga.lua over the scene's tunable parameters
--- (declared with tg.param{..., tune = true}), each individual an episode of the scene (tg.episode),
--- evaluated in parallel (tg.evaluate). Writes, after every generation, ga.csv, best.json and
+-- `twinguard optimize SCENE`: the GA of scripts/ga.lua (or, with --method cmaes, the CMA-ES of
+-- scripts/cmaes.lua) over the scene's tunable parameters (declared with
+-- tg.param{..., tune = true}), each individual an episode of the scene (tg.episode), evaluated in
+-- parallel (tg.evaluate). Writes, after every generation, ga.csv (cmaes.csv), best.json and
 -- checkpoint.json (data, from which --resume continues: a generation cut short by Ctrl-C or a
 -- time limit is not kept, and is evaluated again, whole, on --resume, so the resumed files equal
 -- an uninterrupted run's); at the end table2.md/json (the scene's reference sets against the
 -- GA's best) and plots of the run.
-local ga = require("ga")
 local ser = require("serialize")
 local M = {}
 
@@ -23,6 +23,10 @@ end
 
 function M.main(opts)
   local out = assert(tg.out_dir(), "optimize needs an output folder")
+  local method = opts.method or "ga"
+  local algorithm = require(method == "cmaes" and "cmaes" or "ga")
+  local label = method == "cmaes" and "CMA-ES" or "GA"
+  local csv_name = method == "cmaes" and "cmaes.csv" or "ga.csv"
   local genes = {}
   for _, p in ipairs(tg.param_info()) do
     if p.tune then
@@ -34,7 +38,7 @@ function M.main(opts)
   local subtask_names = {}
   local start
   local checkpoint = out .. "/checkpoint.json"
-  local run_options = { population = opts.population, seed = opts.seed, genes = {} }
+  local run_options = { population = opts.population, seed = opts.seed, genes = {}, method = method }
   for i, g in ipairs(genes) do run_options.genes[i] = g.name end
   if opts.resume then
     local ok, saved = pcall(tg.read_json, checkpoint)
@@ -46,9 +50,12 @@ function M.main(opts)
       error("--resume: " .. checkpoint .. " is not a twinguard optimize checkpoint", 0)
     end
     local so = saved.options
-    if so.population ~= opts.population or so.seed ~= opts.seed or table.concat(so.genes or {}, ",") ~= table.concat(run_options.genes, ",") then
-      error(string.format("--resume: the checkpoint in %s is of --population %s --seed %s over %s; resume with those " ..
-                          "(--generations may change), or start a new --out", out, tostring(math.tointeger(so.population) or so.population),
+    local saved_method = so.method or "ga"  -- checkpoints from before --method are the GA's
+    if so.population ~= opts.population or so.seed ~= opts.seed or saved_method ~= method or
+        table.concat(so.genes or {}, ",") ~= table.concat(run_options.genes, ",") then
+      error(string.format("--resume: the checkpoint in %s is of --method %s --population %s --seed %s over %s; resume with " ..
+                          "those (--generations may change), or start a new --out", out, saved_method,
+                          tostring(math.tointeger(so.population) or so.population),
                           tostring(math.tointeger(so.seed) or so.seed),
                           table.concat(so.genes or {}, ", ")), 0)
     end
@@ -80,7 +87,7 @@ function M.main(opts)
     row.best_f = state.hall.result.f
     for k, g in ipairs(genes_) do row["best_" .. g.name] = state.hall.genes[k] end
     state.history[state.generation + 1] = row
-    -- ga.csv from the whole history (rewritten, never appended to).
+    -- ga.csv (cmaes.csv) from the whole history (rewritten, never appended to).
     local cols = { "generation", "evaluations", "f_min", "f_mean", "f_max" }
     for _, s in ipairs(subtask_names) do for _, a in ipairs { "_min", "_mean", "_max" } do cols[#cols + 1] = s .. a end end
     cols[#cols + 1] = "failures"
@@ -92,7 +99,7 @@ function M.main(opts)
       for i, c in ipairs(cols) do cells[i] = r[c] ~= nil and string.format("%.10g", r[c]) or "" end
       lines[#lines + 1] = table.concat(cells, ",")
     end
-    ser.write(out .. "/ga.csv", table.concat(lines, "\n") .. "\n")
+    ser.write(out .. "/" .. csv_name, table.concat(lines, "\n") .. "\n")
     -- best.json: what the best scored, without the episode's wall time (the file repeats exactly).
     local result = {}
     for k, v in pairs(state.hall.result) do if k ~= "wall_s" then result[k] = v end end
@@ -103,13 +110,14 @@ function M.main(opts)
     local elapsed = tg.wall_time() - wall0
     local done = state.evaluations - evals_at_start
     local rate = elapsed > 0 and done / elapsed or 0
-    local left = (opts.generations - state.generation) * opts.population * (1 - 0.2) -- about 80 % re-evaluated
+    -- The GA evaluates about 80 % of each generation anew; CMA-ES all of it.
+    local left = (opts.generations - state.generation) * opts.population * (method == "cmaes" and 1 or 0.8)
     io.write(string.format("gen %3d/%d  best %.4f  mean %.4f  %.1f eval/s  left %s\n", state.generation,
                            opts.generations, row.f_max, row.f_mean, rate, rate > 0 and fmt_time(left / rate) or "?"))
     io.flush()
   end
 
-  local state = ga.run {
+  local state = algorithm.run {
     genes = genes, population = opts.population, generations = opts.generations, seed = opts.seed, start = start,
     evaluate = function(pop) return tg.evaluate(pop, { threads = opts.threads }) end,
     on_generation = on_generation,
@@ -130,13 +138,14 @@ function M.main(opts)
   for _, s in ipairs(REFERENCE_SETS or {}) do sets[#sets + 1] = s end
   local best = {}
   for k, g in ipairs(genes) do best[g.name] = state.hall.genes[k] end
-  sets[#sets + 1] = { name = "GA optimized (this run)", params = best }
+  sets[#sets + 1] = { name = label .. " optimized (this run)", params = best }
   local pops = {}
   for i, s in ipairs(sets) do pops[i] = s.params end
   local results = tg.evaluate(pops, { threads = opts.threads })
   for _, r in ipairs(results) do
     if r.interrupted then
-      io.write("twinguard: interrupted while evaluating Table 2; the GA is complete (checkpoint.json): --resume writes Table 2\n")
+      io.write("twinguard: interrupted while evaluating Table 2; the " .. label ..
+               " is complete (checkpoint.json): --resume writes Table 2\n")
       return
     end
   end

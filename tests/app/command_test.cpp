@@ -287,14 +287,15 @@ bool run_then_ctrl_c(const std::string& args, const std::string& log, int ms) {
 }
 
 // Exact resume: Ctrl-C at a random moment, then --resume (again until done), gives ga.csv and
-// best.json byte for byte equal to the uninterrupted run's, five times over.
-TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
+// best.json byte for byte equal to the uninterrupted run's, five times over; the same for
+// CMA-ES (cmaes.csv), whose checkpoint holds its mean, step size, paths and covariance.
+void expect_exact_resume(const std::string& method, const std::string& csv_name) {
   test::TempDir d;
   const std::string scene = d.file("toy_ga.lua", kToyScene);
-  const std::string args = "optimize " + scene + " --generations 6 --population 8 --threads 2 --seed 5 --out ";
+  const std::string args = "optimize " + scene + " --method " + method + " --generations 6 --population 8 --threads 2 --seed 5 --out ";
   Result r = twinguard(args + d.path("ref"));
   ASSERT_EQ(r.code, 0) << r.out;
-  const std::string csv = read(d.path("ref/ga.csv")), best = read(d.path("ref/best.json"));
+  const std::string csv = read(d.path("ref/" + csv_name)), best = read(d.path("ref/best.json"));
   ASSERT_EQ(std::count(csv.begin(), csv.end(), '\n'), 8) << csv;
   std::mt19937 rng(42);
   std::uniform_int_distribution<int> when(50, 800);  // ms after the start (the run takes about 0.8 s)
@@ -303,7 +304,7 @@ TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
     const int ms = when(rng);
     ASSERT_TRUE(run_then_ctrl_c(args + out, out + ".log", ms));
     for (int k = 0; k < 10; ++k) {
-      if (read(out + "/ga.csv").find("\n6,") != std::string::npos && read(out + ".log").find("interrupted") == std::string::npos &&
+      if (read(out + "/" + csv_name).find("\n6,") != std::string::npos && read(out + ".log").find("interrupted") == std::string::npos &&
           std::filesystem::exists(out + "/table2.json"))
         break;
       const bool has_checkpoint = std::filesystem::exists(out + "/checkpoint.json");
@@ -311,9 +312,25 @@ TEST(Command, OptimizeResumesExactlyAfterCtrlC) {
       ASSERT_EQ(r.code, 0) << "trial " << trial << " (interrupted at " << ms << " ms):\n" << r.out;
       std::ofstream(out + ".log") << r.out;
     }
-    EXPECT_EQ(read(out + "/ga.csv"), csv) << "trial " << trial << ", interrupted at " << ms << " ms";
+    EXPECT_EQ(read(out + "/" + csv_name), csv) << "trial " << trial << ", interrupted at " << ms << " ms";
     EXPECT_EQ(read(out + "/best.json"), best) << "trial " << trial << ", interrupted at " << ms << " ms";
   }
+}
+
+TEST(Command, OptimizeResumesExactlyAfterCtrlC) { expect_exact_resume("ga", "ga.csv"); }
+
+TEST(Command, OptimizeWithCmaEsResumesExactlyAfterCtrlC) {
+  expect_exact_resume("cmaes", "cmaes.csv");
+  // A checkpoint of one method does not resume the other.
+  test::TempDir d;
+  const std::string scene = d.file("toy.lua", kToyScene);
+  Result r = twinguard("optimize " + scene + " --method cmaes --generations 1 --population 4 --seed 5 --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = twinguard("optimize " + scene + " --generations 2 --population 4 --seed 5 --resume --out " + d.path("o"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("the checkpoint in " + d.path("o") + " is of --method cmaes --population 4 --seed 5 over a, b"),
+            std::string::npos)
+      << r.out;
 }
 
 // A sweep cut short by Ctrl-C at a random moment and continued with --resume writes the same
@@ -358,6 +375,12 @@ TEST(Command, OptimizeUsageErrors) {
   EXPECT_EQ(r.out, "twinguard: --population expects an integer from 2 to 100000, got '1'\n");
   r = twinguard("optimize x.lua --resume");
   EXPECT_EQ(r.code, 2);
+  r = twinguard("optimize x.lua --method pso");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: --method must be ga or cmaes, got 'pso'\n");
+  r = twinguard("optimize x.lua --method cmaes --population 3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: --method cmaes needs --population 4 or more (its parents are the best half), got 3\n");
   test::TempDir d;
   const std::string plain = d.file("plain.lua", "tg.param('a', { default = 1.0 })\n");
   r = twinguard("optimize " + plain + " --generations 1 --population 2 --out " + d.path("o"));

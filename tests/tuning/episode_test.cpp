@@ -84,6 +84,54 @@ for i = 1, #h1 do assert(h1[i] == h2[i], "generation " .. i .. ": " .. h1[i] .. 
 )"), "");
 }
 
+// CMA-ES (scripts/cmaes.lua) on the same 9-D function, and on a plain sphere within a bounded
+// number of evaluations (a fixed seed); the same history for 1 and 2 threads.
+TEST(Episodes, CmaEsFindsTheOptimumOfA9DFunction) {
+  Tuning t(kToy);
+  EXPECT_EQ(t.run(R"(
+local cmaes = require("cmaes")
+local genes = {}
+for i = 1, 9 do genes[i] = { name = "x" .. i, lo = -1, hi = 1 } end
+local function run(threads)
+  local history = {}
+  local st = cmaes.run{ genes = genes, population = 12, generations = 150, seed = 7,
+                        evaluate = function(pop) return tg.evaluate(pop, { threads = threads }) end,
+                        on_generation = function(s) history[#history + 1] = s.hall.result.f end }
+  return st, history
+end
+local st, h1 = run(1)
+assert(st.hall.result.f > 0.99999, "best " .. st.hall.result.f)
+for i = 1, 9 do assert(math.abs(st.hall.genes[i] - i / 10) < 0.005, "gene " .. i .. " = " .. st.hall.genes[i]) end
+assert(st.evaluations == 12 * 151, "evaluations " .. st.evaluations)
+local st2, h2 = run(2)
+assert(#h1 == #h2)
+for i = 1, #h1 do assert(h1[i] == h2[i], "generation " .. i .. ": " .. h1[i] .. " vs " .. h2[i]) end
+-- The sphere in 9 D, without episodes: 1e-8 within 2000 evaluations (1300 to 1500 over seeds 1-10).
+local evals, reached = 0, nil
+cmaes.run{ genes = genes, population = 10, generations = 400, seed = 1, evaluate = function(pop)
+  local out = {}
+  for i, p in ipairs(pop) do
+    local s = 0
+    for k = 1, 9 do s = s + (p["x" .. k] - 0.3) ^ 2 end
+    evals = evals + 1
+    if not reached and s < 1e-8 then reached = evals end
+    out[i] = { f = -s, interrupted = reached ~= nil }
+  end
+  return out
+end }
+assert(reached and reached < 2000, "sphere: " .. tostring(reached))
+-- The fold keeps every gene in its box, and the eigen decomposition is one.
+assert(cmaes.fold(-0.25) == 0.25 and cmaes.fold(1.5) == 0.5 and cmaes.fold(2.25) == 0.25)
+local A = { { 4, 1, 0.5 }, { 1, 3, 0.2 }, { 0.5, 0.2, 2 } }
+local d, B = cmaes.eigen(A, 3)
+for r = 1, 3 do for c = 1, 3 do
+  local v = 0
+  for k = 1, 3 do v = v + B[r][k] * d[k] * B[c][k] end
+  assert(math.abs(v - A[r][c]) < 1e-12, "B D B^T differs from A at " .. r .. "," .. c)
+end end
+)"), "");
+}
+
 TEST(Episodes, StepPoleIsIdenticalForOneAndTwoThreads) {
   RunOptions o;
   o.scene_path = test::root_path("scenes/step_pole.lua");
