@@ -16,6 +16,7 @@
 -- Generation 0 is the first batch drawn from the start distribution; each generation after it
 -- is one batch and one update. Every batch draws its numbers from (seed, generation), so a
 -- resumed run repeats an uninterrupted one exactly.
+local common = require("evolution")
 local M = {}
 
 M.defaults = { population = nil, generations = 50, seed = 1, sigma0 = 0.3 }
@@ -106,23 +107,12 @@ local function constants(n, lambda)
   return k
 end
 
-local function copy(ind)
-  local c = { genes = {}, result = ind.result }
-  for i, g in ipairs(ind.genes) do c.genes[i] = g end
-  return c
-end
-
 -- opts: genes, evaluate(list of {name = value}) -> results with f, population (lambda; default
 -- 4 + floor(3 ln n)), generations, seed, sigma0 (in units of each gene's range),
 -- on_generation(state, genes) after every generation, start (a checkpoint state to resume from).
 function M.run(opts)
-  local o = {}
-  for k, v in pairs(M.defaults) do o[k] = v end
-  for k, v in pairs(opts) do o[k] = v end
-  local genes = assert(o.genes, "cmaes.run: genes needed")
+  local o, genes = common.options("cmaes.run", M.defaults, opts)
   local n = #genes
-  assert(n > 0, "cmaes.run: at least one gene")
-  for _, g in ipairs(genes) do assert(g.lo and g.hi and g.lo <= g.hi, "cmaes.run: gene " .. tostring(g.name) .. " needs lo <= hi") end
   local lambda = o.population or (4 + math.floor(3 * math.log(n)))
   assert(lambda >= 4, "cmaes.run: a population (lambda) of at least 4")
   assert(o.sigma0 > 0, "cmaes.run: sigma0 > 0")
@@ -133,11 +123,7 @@ function M.run(opts)
     for k, g in ipairs(genes) do x[k] = g.lo + (g.hi - g.lo) * fold(u[k]) end
     return x
   end
-  local function params_of(x)
-    local p = {}
-    for k, g in ipairs(genes) do p[g.name] = x[k] end
-    return p
-  end
+  local function params_of(x) return common.params(genes, x) end
 
   -- One batch drawn from the state's distribution: z, y = B D z, u = m + sigma y.
   local function sample(state, gen)
@@ -218,7 +204,7 @@ function M.run(opts)
     for i, ind in ipairs(batch) do pop[i] = { genes = ind.genes, result = ind.result } end
     state.population = pop
     for _, ind in ipairs(pop) do
-      if not state.hall or ind.result.f > state.hall.result.f then state.hall = copy(ind) end
+      if not state.hall or ind.result.f > state.hall.result.f then state.hall = common.copy(ind) end
     end
   end
 

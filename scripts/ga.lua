@@ -4,6 +4,7 @@
 --
 --   local ga = require("ga")
 --   local result = ga.run{ genes = {{name = "kp", lo = 0, hi = 5}, ...}, evaluate = function(pop) ... end }
+local common = require("evolution")
 local M = {}
 
 local function clamp(x, lo, hi) return math.max(lo, math.min(hi, x)) end
@@ -41,11 +42,7 @@ local function poly(x, lo, hi, eta)
   return clamp(x + dq * (hi - lo), lo, hi)
 end
 
-local function copy(ind)
-  local c = { genes = {}, result = ind.result }
-  for i, g in ipairs(ind.genes) do c.genes[i] = g end
-  return c
-end
+local copy = common.copy
 
 M.defaults = { population = 100, generations = 50, cxpb = 0.5, mutpb = 0.2, indpb = nil, eta_c = 15, eta_m = 20,
                tournament = 3, elite = 1, seed = 1 }
@@ -54,20 +51,11 @@ M.defaults = { population = 100, generations = 50, cxpb = 0.5, mutpb = 0.2, indp
 -- cxpb, mutpb, indpb (default 1/#genes), eta_c, eta_m, tournament, elite, seed,
 -- on_generation(state) (after every generation), start (a checkpoint state to resume from).
 function M.run(opts)
-  local o = {}
-  for k, v in pairs(M.defaults) do o[k] = v end
-  for k, v in pairs(opts) do o[k] = v end
-  local genes = assert(o.genes, "ga.run: genes needed")
-  assert(#genes > 0, "ga.run: at least one gene")
-  for _, g in ipairs(genes) do assert(g.lo and g.hi and g.lo <= g.hi, "ga.run: gene " .. tostring(g.name) .. " needs lo <= hi") end
+  local o, genes = common.options("ga.run", M.defaults, opts)
   assert(o.population >= 2 and o.tournament >= 1, "ga.run: population >= 2 and tournament >= 1")
   local indpb = o.indpb or 1.0 / #genes
 
-  local function params_of(ind)
-    local p = {}
-    for i, g in ipairs(genes) do p[g.name] = ind.genes[i] end
-    return p
-  end
+  local function params_of(ind) return common.params(genes, ind.genes) end
   -- Only individuals without a result (new or changed) are evaluated. Returns how many, or nil
   -- when the batch was cut short (Ctrl-C, a time limit): then nothing is kept, so that the
   -- generation is evaluated again, whole, on --resume.

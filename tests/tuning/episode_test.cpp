@@ -61,51 +61,51 @@ assert(r[6].f == 0 and r[6].failure:find("unknown parameter 'nope'"), r[6].failu
 )"), "");
 }
 
-TEST(Episodes, GaFindsTheOptimumOfA9DFunction) {
-  Tuning t(kToy);
-  EXPECT_EQ(t.run(R"(
-local ga = require("ga")
+// OPTIONS, MIN_F and TOL of `code` replaced.
+std::string substitute(std::string code, const std::string& options, const std::string& min_f, const std::string& tol) {
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"OPTIONS", options}, {"MIN_F", min_f}, {"TOL", tol}})
+    for (std::size_t at = code.find(key); at != std::string::npos; at = code.find(key, at + value.size()))
+      code.replace(at, key.size(), value);
+  return code;
+}
+
+// Lua that runs `module`.run (ga or cmaes) on the toy's 9-D function with `options`, with 1
+// and 2 threads: the best above `min_f`, every gene within `tol` of i / 10, and the same history
+// for both thread counts. `st` is the 1-thread result for what follows.
+std::string optimizer_on_toy(const std::string& module, const std::string& options, const std::string& min_f,
+                             const std::string& tol) {
+  return substitute("local opt = require(\"" + module + "\")\n" + R"(
 local genes = {}
 for i = 1, 9 do genes[i] = { name = "x" .. i, lo = -1, hi = 1 } end
 local function run(threads)
   local history = {}
-  local st = ga.run{ genes = genes, population = 60, generations = 40, seed = 7,
-                     evaluate = function(pop) return tg.evaluate(pop, { threads = threads }) end,
-                     on_generation = function(s) history[#history + 1] = s.hall.result.f end }
-  return st, history
+  local o = { genes = genes, evaluate = function(pop) return tg.evaluate(pop, { threads = threads }) end,
+              on_generation = function(s) history[#history + 1] = s.hall.result.f end }
+  for k, v in pairs(OPTIONS) do o[k] = v end
+  return opt.run(o), history
 end
 local st, h1 = run(1)
-assert(st.hall.result.f > 0.95, "best " .. st.hall.result.f)
-for i = 1, 9 do assert(math.abs(st.hall.genes[i] - i / 10) < 0.15, "gene " .. i .. " = " .. st.hall.genes[i]) end
+assert(st.hall.result.f > MIN_F, "best " .. st.hall.result.f)
+for i = 1, 9 do assert(math.abs(st.hall.genes[i] - i / 10) < TOL, "gene " .. i .. " = " .. st.hall.genes[i]) end
 -- Same seed, same history, whatever the number of threads.
 local st2, h2 = run(2)
 assert(#h1 == #h2)
 for i = 1, #h1 do assert(h1[i] == h2[i], "generation " .. i .. ": " .. h1[i] .. " vs " .. h2[i]) end
-)"), "");
+)", options, min_f, tol);
+}
+
+TEST(Episodes, GaFindsTheOptimumOfA9DFunction) {
+  Tuning t(kToy);
+  EXPECT_EQ(t.run(optimizer_on_toy("ga", "{ population = 60, generations = 40, seed = 7 }", "0.95", "0.15")), "");
 }
 
 // CMA-ES (scripts/cmaes.lua) on the same 9-D function, and on a plain sphere within a bounded
 // number of evaluations (a fixed seed); the same history for 1 and 2 threads.
 TEST(Episodes, CmaEsFindsTheOptimumOfA9DFunction) {
   Tuning t(kToy);
-  EXPECT_EQ(t.run(R"(
-local cmaes = require("cmaes")
-local genes = {}
-for i = 1, 9 do genes[i] = { name = "x" .. i, lo = -1, hi = 1 } end
-local function run(threads)
-  local history = {}
-  local st = cmaes.run{ genes = genes, population = 12, generations = 150, seed = 7,
-                        evaluate = function(pop) return tg.evaluate(pop, { threads = threads }) end,
-                        on_generation = function(s) history[#history + 1] = s.hall.result.f end }
-  return st, history
-end
-local st, h1 = run(1)
-assert(st.hall.result.f > 0.99999, "best " .. st.hall.result.f)
-for i = 1, 9 do assert(math.abs(st.hall.genes[i] - i / 10) < 0.005, "gene " .. i .. " = " .. st.hall.genes[i]) end
+  EXPECT_EQ(t.run(optimizer_on_toy("cmaes", "{ population = 12, generations = 150, seed = 7 }", "0.99999", "0.005") + R"(
+local cmaes = opt
 assert(st.evaluations == 12 * 151, "evaluations " .. st.evaluations)
-local st2, h2 = run(2)
-assert(#h1 == #h2)
-for i = 1, #h1 do assert(h1[i] == h2[i], "generation " .. i .. ": " .. h1[i] .. " vs " .. h2[i]) end
 -- The sphere in 9 D, without episodes: 1e-8 within 2000 evaluations (1300 to 1500 over seeds 1-10).
 local evals, reached = 0, nil
 cmaes.run{ genes = genes, population = 10, generations = 400, seed = 1, evaluate = function(pop)
