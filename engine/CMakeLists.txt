@@ -39,7 +39,7 @@ twinguard_layer(perception
   DEPS tg_core tg_geometry)
 
 twinguard_layer(control
-  SOURCES control/motion.cpp control/solver.cpp control/controller.cpp control/ssm.cpp
+  SOURCES control/motion.cpp control/solver.cpp control/qp.cpp control/controller.cpp control/ssm.cpp
   DEPS tg_core tg_model)
 
 # Only OpenCV's core and imgproc (drawing): imgcodecs drags in a hundred libraries at start-up.

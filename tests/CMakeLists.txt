@@ -53,7 +53,7 @@ twinguard_test(perception_test perception/clustering_test.cpp perception/percept
 target_link_libraries(perception_test PRIVATE tg_perception PkgConfig::PCL_REF)
 # Recorded data through the PCL IO module: no PCL linked into this binary itself.
 twinguard_test(recorded_test perception/recorded_test.cpp perception/recorded_cloud_test.cpp)
-twinguard_test(control_test control/controller_test.cpp)
+twinguard_test(control_test control/controller_test.cpp control/qp_test.cpp)
 twinguard_test(ssm_test control/ssm_test.cpp)
 # Counting mallocs replaces malloc in that binary, which the sanitizers' runtime also does.
 if(NOT TWINGUARD_SANITIZE AND NOT TWINGUARD_FUZZ)

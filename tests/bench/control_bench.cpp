@@ -4,7 +4,10 @@
 // Run: build/tests/bench/control_bench --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <random>
+
 #include "control/controller.h"
+#include "control/qp.h"
 #include "test_support.h"
 #include "twin/twin.h"
 #include "world/state.h"
@@ -109,6 +112,55 @@ void BM_SolverOnly_12x14(benchmark::State& bs) {
   }
 }
 BENCHMARK(BM_SolverOnly_12x14);
+
+// The velocity-damper QP's size (control/qp.h): 14 joints, the two flanges' 12 tracking rows in
+// the objective (J^T J + 0.01 I), 13 links x 5 obstacles = 65 damper rows n^T J_p qd >= -xi
+// (d - d_s) / (d_i - d_s) with the distances d drawn between d_s and d_i, and 28 joint speed
+// bounds: the QP alone, without building the rows.
+void BM_Qp_14Joints_65Dampers_28Bounds(benchmark::State& bs) {
+  Setup s;
+  const auto& tree = s.model->tree;
+  const auto& kin = s.twin.state().kinematics();
+  Mat6X J(6, 14);
+  Eigen::MatrixXd A(12, 14);
+  for (int k = 0; k < 2; ++k) {
+    const int li = tree.find_link(k == 0 ? "left_tool" : "right_tool");
+    model::point_jacobian(tree, kin, li, s.twin.state().link_pose(li).translation(), J);
+    A.middleRows(6 * k, 6) = J;
+  }
+  const Eigen::MatrixXd G = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(14, 14);
+  const Eigen::VectorXd a = -A.transpose() * Eigen::VectorXd::Constant(12, 0.2);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  Eigen::MatrixXd C(65 + 28, 14);
+  Eigen::VectorXd b(65 + 28);
+  for (int r = 0; r < 65; ++r) {
+    const int robot = r % 2;
+    const std::vector<int> lk = world::moving_links(*s.model, robot);
+    const int li = lk[static_cast<std::size_t>(r / 2) % lk.size()];
+    model::point_jacobian(tree, kin, li, kin.X_WL[static_cast<std::size_t>(li)].translation(), J);
+    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
+    C.row(r) = n.transpose() * J.topRows<3>();
+    const double ds = 0.05, di = 0.3, d = ds + (di - ds) * U(rng);
+    b[r] = -1.0 * (d - ds) / (di - ds);
+  }
+  for (int j = 0; j < 14; ++j) {
+    C.row(65 + 2 * j) = Eigen::RowVectorXd::Unit(14, j);
+    C.row(66 + 2 * j) = -Eigen::RowVectorXd::Unit(14, j);
+    b[65 + 2 * j] = -1.4;
+    b[66 + 2 * j] = -1.4;
+  }
+  control::QpSolver qp(14);
+  int active = 0;
+  for (auto _ : bs) {
+    const auto& r = qp.solve(G, a, C, b);
+    active = r.active;
+    benchmark::DoNotOptimize(qp.x()[0]);
+  }
+  bs.counters["active"] = active;
+}
+BENCHMARK(BM_Qp_14Joints_65Dampers_28Bounds);
 
 }  // namespace
 

@@ -8,6 +8,7 @@
 #include <cstdlib>
 
 #include "control/controller.h"
+#include "control/qp.h"
 #include "test_support.h"
 #include "tuning/episode.h"
 #include "tuning/metrics.h"
@@ -228,6 +229,26 @@ TEST(NoAlloc, DynamicStepWithoutContacts) {
     }
   });
   EXPECT_EQ(n, 0) << "allocations in 500 physics steps";
+}
+
+// The velocity-damper QP: a solve with an active set (Cholesky, factor updates, drops) allocates
+// nothing once the problem's matrices exist.
+TEST(NoAlloc, QpSolve) {
+  const int n = 14, m = 60;
+  Eigen::MatrixXd G = Eigen::MatrixXd::Identity(n, n), C(m, n);
+  Eigen::VectorXd a = Eigen::VectorXd::Constant(n, -1.0), b(m);
+  for (int r = 0; r < m; ++r) {
+    for (int j = 0; j < n; ++j) C(r, j) = std::sin(1.0 + r * 13 + j * 7);
+    b[r] = -0.1 * (r % 5);
+  }
+  control::QpSolver qp(n);
+  qp.solve(G, a, C, b);
+  long active = 0;
+  const long calls = count([&] {
+    for (int i = 0; i < 100; ++i) active += qp.solve(G, a, C, b).active;
+  });
+  EXPECT_GT(active, 0);
+  EXPECT_EQ(calls, 0) << "allocations in 100 QP solves";
 }
 
 }  // namespace
