@@ -35,6 +35,7 @@ local damping = tg.param("damping", { default = "smallest", choices = { "smalles
 local eps = tg.param("eps", { default = 0.05, min = 1e-4, max = 1,
   doc = "Eq. 7: singular value below which damping starts" })
 local lambda_max = tg.param("lambda_max", { default = 0.1, min = 0, max = 10, doc = "largest damping of Eq. 7" })
+local av = require("avoidance_options").declare()
 local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
 local perceive = tg.param("perceive", { default = false,
   doc = "see the obstacle through the three noisy cameras and the perception chain instead of knowing it" })
@@ -56,12 +57,12 @@ end
 
 local start = sim:link_pose(cell.left_tool)
 local ctl = tg.controller(model, { weight_outputs = eq5 == "weighted", eps = eps, lambda_max = lambda_max,
-                          damping = damping })
+                          damping = damping, avoidance = av.method })
 ctl:pose_task { name = "circle", link = cell.left_tool, kp = kp_track, ybar = ybar_track, w = 1,
                 reference = { kind = "circle", start = start, normal = { 0, 0, 1 }, radius = radius, period = period } }
 ctl:pose_task { name = "right_hold", link = cell.right_tool, kp = 1.5, ybar = 0.5, w = 1,
                 reference = sim:link_pose(cell.right_tool) }
-ctl:avoidance { name = "avoid", robot = "left", kp = kp_avoid, ybar = ybar_avoid, d0 = d0 }
+ctl:avoidance { name = "avoid", robot = "left", kp = kp_avoid, ybar = ybar_avoid, d0 = d0, ds = av.ds, xi = av.xi }
 
 -- The circle's centre and the seeded moment and place where the obstacle enters the path.
 local c = { start.pos[1] - radius, start.pos[2], start.pos[3] }

@@ -21,6 +21,7 @@ local cameras = require("cameras")
 local mode = tg.param("mode", { default = "dynamic", choices = { "dynamic", "kinematic" }, doc = "physics mode" })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },
   doc = "Eq. 7 damping: one delta from the smallest singular value (the paper), or each singular value below eps on its own" })
+local av = require("avoidance_options").declare()
 local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc = "simulated time (s)" })
 local setup = tg.param("setup", { default = "three", choices = { "three", "single" },
                                   doc = "cameras: three 320 x 240 or one 640 x 480 (paper 4.2.2)" })
@@ -248,12 +249,12 @@ local function episode(p, opts)
   end
   -- 5 % below the arm's joint speed limits: in dynamic mode the joint servos overshoot a
   -- command at the limit by about 1 %.
-  local ctl = tg.controller(model, { velocity_scale = 0.95, damping = damping })
+  local ctl = tg.controller(model, { velocity_scale = 0.95, damping = damping, avoidance = av.method })
   ctl:pose_task { name = "traj", link = cell.left_tool, kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
                   reference = { kind = "waypoints", poses = poses, times = times } }
   ctl:keep_parallel { name = "keep", link = cell.right_tool, other = cell.left_tool, kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
-  ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
-  ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a }
+  ctl:avoidance { name = "avoid_left", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a, ds = av.ds, xi = av.xi }
+  ctl:avoidance { name = "avoid_right", robot = "right", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a, ds = av.ds, xi = av.xi }
   -- The controller sees only the perceived volumes, refreshed at every frame set (blind: none).
   sim:attach_controller(ctl, { obstacles = perc, ssm = opts.ssm == nil and ssm or opts.ssm })
   -- Tracking outside avoidance counts after the first approach to the rectangle (3 s); the true

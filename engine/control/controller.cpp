@@ -34,8 +34,19 @@ double avoidance_weight(double d, double d0) {
   return std::clamp((d0 - d) / d0, 0.0, 1.0);
 }
 
+const char* avoidance_method_name(AvoidanceMethod m) { return m == AvoidanceMethod::Field ? "field" : "damper"; }
+
+AvoidanceMethod parse_avoidance_method(const std::string& name) {
+  if (name == "field") return AvoidanceMethod::Field;
+  if (name == "damper") return AvoidanceMethod::Damper;
+  throw Error("avoidance '" + name + "' is not one of field (the paper's potential field), damper (velocity dampers in a QP)");
+}
+
 void validate(const ControllerParams& p) {
   validate(p.solver);
+  if (!(std::isfinite(p.damper.acceleration) && p.damper.acceleration >= 0.0))
+    throw Error("controller: acceleration must be >= 0 (0: no acceleration bound)");
+  if (!(std::isfinite(p.damper.rho) && p.damper.rho > 0.0)) throw Error("controller: rho must be > 0");
   if (!(std::isfinite(p.limits.position_margin) && p.limits.position_margin > 0.0))
     throw Error("controller: position_margin must be > 0");
   if (!(std::isfinite(p.limits.velocity_scale) && p.limits.velocity_scale > 0.0 && p.limits.velocity_scale <= 1.0))
@@ -44,11 +55,18 @@ void validate(const ControllerParams& p) {
 
 Controller::Controller(const model::KinematicTree& tree, const VecX& q_lower, const VecX& q_upper, const VecX& qd_max,
                        const ControllerParams& params)
-    : tree_(tree), q_lower_(q_lower), q_upper_(q_upper), qd_max_(qd_max), params_(params), solver_(tree.dof()) {
+    : tree_(tree), q_lower_(q_lower), q_upper_(q_upper), qd_max_(qd_max), params_(params), solver_(tree.dof()),
+      qp_(std::min(tree.dof() + 1, kMaxQpVars)) {
   validate(params_);
   J_.resize(6, tree.dof());
   J2_.resize(6, tree.dof());
   u_.setZero(tree.dof());
+  const int nv = qp_.vars();
+  qp_G_.setZero(nv, nv);
+  qp_C_.setZero(kMaxQpRows, nv);
+  qp_a_.setZero(nv);
+  qp_b_.setZero(kMaxQpRows);
+  u_prev_.setZero(tree.dof());
   link_input_.assign(static_cast<std::size_t>(tree.link_count()), -1);
 }
 
@@ -93,6 +111,9 @@ int Controller::add_avoidance(const AvoidSpec& spec) {
     if (l < 0 || l >= tree_.link_count()) throw Error("task '" + spec.name + "': no such link");
   if (!(std::isfinite(spec.d0) && spec.d0 > 0.0)) throw Error("task '" + spec.name + "': d0 must be > 0");
   if (!(std::isfinite(spec.alpha) && spec.alpha > 0.0)) throw Error("task '" + spec.name + "': alpha must be > 0");
+  if (!(std::isfinite(spec.ds) && spec.ds >= 0.0 && spec.ds < spec.d0))
+    throw Error("task '" + spec.name + "': ds must be >= 0 and below d0 (" + std::to_string(spec.d0) + ")");
+  if (!(std::isfinite(spec.xi) && spec.xi > 0.0)) throw Error("task '" + spec.name + "': xi must be > 0");
   if (!spec.kp.allFinite() || (spec.kp.array() < 0.0).any() || !spec.ybar.allFinite() || (spec.ybar.array() < 0.0).any())
     throw Error("task '" + spec.name + "': kp and ybar must be finite and >= 0");
   kinds_.push_back(Kind::Avoid);
@@ -134,8 +155,14 @@ void Controller::set_parameter(const std::string& task, const std::string& name,
       } else if (name == "alpha") {
         if (value <= 0.0) throw Error("task '" + task + "': alpha must be > 0");
         a.alpha = value;
+      } else if (name == "ds") {
+        if (value >= a.d0) throw Error("task '" + task + "': ds must be below d0 (" + std::to_string(a.d0) + ")");
+        a.ds = value;
+      } else if (name == "xi") {
+        if (value <= 0.0) throw Error("task '" + task + "': xi must be > 0");
+        a.xi = value;
       } else {
-        throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, d0, alpha)");
+        throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, d0, alpha, ds, xi)");
       }
       break;
     }
@@ -153,6 +180,11 @@ void Controller::reset_keep_parallel() { std::fill(keep_captured_.begin(), keep_
 
 const VecX& Controller::update(double t, const VecX& q, const model::KinematicsData& kin, std::span<const AvoidInput> avoid) {
   solver_.clear();
+  const bool dampers = params_.avoidance == AvoidanceMethod::Damper;
+  if (dampers && tree_.dof() + 1 > kMaxQpVars)
+    throw Error("controller: damper avoidance handles up to " + std::to_string(kMaxQpVars - 1) + " joints, this model has " +
+                std::to_string(tree_.dof()));
+  damper_rows_ = 0;
   // Nearest input per link (a link may have several volumes).
   for (std::size_t i = 0; i < avoid.size(); ++i) {
     const int l = avoid[i].link;
@@ -176,6 +208,18 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
         if (w <= 0.0) continue;
         ++rep.active;
         rep.weight = std::max(rep.weight, w);
+        if (dampers) {
+          // n^T J_p qd + s >= -xi (d - ds) / (d0 - ds): the slack s is the last variable.
+          if (damper_rows_ + 1 + 2 * tree_.dof() >= kMaxQpRows)
+            throw Error("controller: more than " + std::to_string(kMaxQpRows - 1 - 2 * tree_.dof()) + " active damper rows");
+          model::point_jacobian(tree_, kin, l, d.link_point, J_);
+          qp_C_.row(damper_rows_).head(tree_.dof()).noalias() = d.away.transpose() * J_.topRows<3>();
+          qp_C_(damper_rows_, tree_.dof()) = 1.0;
+          qp_b_[damper_rows_] = -a.xi * (d.distance - a.ds) / (a.d0 - a.ds);
+          if (rep.active == 1) rep.y[0] = qp_b_[damper_rows_];
+          ++damper_rows_;
+          continue;
+        }
         // Eq. 3: along (x_a - x_0) / d, which is `away` (also defined when touching).
         Eigen::Vector3d y = a.kp.cwiseProduct(d.away) * avoidance_sigmoid(d.distance, a.d0, a.alpha);
         y = y.cwiseMax(-a.ybar).cwiseMin(a.ybar);
@@ -220,10 +264,73 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
   }
   for (std::size_t i = 0; i < avoid.size(); ++i)
     if (avoid[i].link >= 0 && avoid[i].link < tree_.link_count()) link_input_[static_cast<std::size_t>(avoid[i].link)] = -1;
-  const JointVector& u = solver_.solve(params_.solver);
-  for (int i = 0; i < tree_.dof(); ++i) u_[i] = u[i];
+  if (dampers) {
+    solve_dampers(t, q);
+  } else {
+    const JointVector& u = solver_.solve(params_.solver);
+    for (int i = 0; i < tree_.dof(); ++i) u_[i] = u[i];
+  }
   apply_limits(q);
+  u_prev_ = u_;
+  t_prev_ = t;
   return u_;
+}
+
+void Controller::solve_dampers(double t, const VecX& q) {
+  const int n = tree_.dof();
+  // Objective: |A qd - y|^2 + lambda^2 |qd|^2 + rho s^2 (halved).
+  const auto A = solver_.stacked();
+  const auto y = solver_.outputs();
+  qp_G_.setZero();
+  qp_G_.topLeftCorner(n, n).noalias() = A.transpose() * A;
+  const double lambda = params_.solver.lambda_max;
+  for (int i = 0; i < n; ++i) qp_G_(i, i) += lambda * lambda;
+  qp_G_(n, n) = params_.damper.rho;
+  qp_a_.head(n).noalias() = -(A.transpose() * y);
+  qp_a_[n] = 0.0;
+  int m = damper_rows_;
+  // s >= 0.
+  qp_C_.row(m).setZero();
+  qp_C_(m, n) = 1.0;
+  qp_b_[m++] = 0.0;
+  // Joint bounds: speed, position (the speed allowed within position_margin of a limit, as
+  // apply_limits), acceleration from the last command.
+  const double dt = t_prev_ >= 0.0 && t > t_prev_ ? t - t_prev_ : 0.0;
+  const double margin = params_.limits.position_margin, acc = params_.damper.acceleration;
+  for (int i = 0; i < n; ++i) {
+    const double vmax = std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3;
+    double hi = params_.limits.velocity_scale * vmax, lo = -hi;
+    if (std::isfinite(q_upper_[i])) hi = std::min(hi, vmax * std::max(0.0, (q_upper_[i] - q[i]) / margin));
+    if (std::isfinite(q_lower_[i])) lo = std::max(lo, -vmax * std::max(0.0, (q[i] - q_lower_[i]) / margin));
+    if (acc > 0.0 && dt > 0.0) {
+      const double ahi = std::min(hi, u_prev_[i] + acc * dt), alo = std::max(lo, u_prev_[i] - acc * dt);
+      // Moving fast near a limit, the two can exclude each other: the position bound wins.
+      if (alo <= ahi) {
+        hi = ahi;
+        lo = alo;
+      }
+    }
+    lo = std::min(lo, hi);
+    qp_C_.row(m).setZero();
+    qp_C_(m, i) = 1.0;
+    qp_b_[m++] = lo;
+    qp_C_.row(m).setZero();
+    qp_C_(m, i) = -1.0;
+    qp_b_[m++] = -hi;
+  }
+  const QpReport& r = qp_.solve(qp_G_, qp_a_, qp_C_.topRows(m), qp_b_.head(m), 1e-9);
+  damper_ = {};
+  damper_.rows = damper_rows_;
+  damper_.status = r.status;
+  damper_.active = r.active;
+  if (r.status == QpStatus::Optimal) {
+    for (int i = 0; i < n; ++i) u_[i] = qp_.x()[i];
+    damper_.slack = std::max(0.0, qp_.x()[n]);
+    damper_.infeasible = damper_.slack > 1e-6;
+  } else {
+    u_.setZero();  // no command satisfies the joint bounds themselves: stop
+    damper_.infeasible = true;
+  }
 }
 
 void Controller::apply_limits(const VecX& q) {

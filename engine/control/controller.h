@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "control/motion.h"
+#include "control/qp.h"
 #include "control/solver.h"
 #include "model/kinematic_tree.h"
 
@@ -42,6 +43,11 @@ struct AvoidSpec {
   Eigen::Vector3d kp = Eigen::Vector3d::Constant(0.05), ybar = Eigen::Vector3d::Constant(0.5);
   double d0 = 0.5;
   double alpha = 6.0;  // sigmoid steepness of Eq. 4
+  // Velocity dampers (ControllerParams::avoidance = Damper): within d_i = d0, the link point
+  // may approach the obstacle no faster than xi (d - ds) / (d0 - ds), and must move away when
+  // nearer than ds.
+  double ds = 0.05;  // m, the distance the damper keeps
+  double xi = 0.5;   // m/s, the approach speed allowed at d0
 };
 
 // The nearest obstacle of one link, from the distance queries (world frame).
@@ -59,9 +65,38 @@ struct LimitParams {
   double velocity_scale = 1.0;   // fraction of the joint speed limits usable
 };
 
+// How avoidance tasks act. Field: the paper's, rows of the stack (Eq. 2-4, 8), an equality
+// the damped least squares trades against the other tasks. Damper: Faverjon and Tournassoud's
+// velocity dampers, one hard inequality per active link, d_dot = n^T J_p qd >= -xi (d - ds) /
+// (d0 - ds), in a QP whose objective is the other tasks' stack (|A qd - y|^2 + lambda_max^2
+// |qd|^2) and whose other constraints are the joint limits: position (through the speed
+// allowed within position_margin of a limit), speed, and acceleration (|qd - qd_prev| <=
+// acceleration * dt). One slack s >= 0, shared by every damper row and weighted by rho in the
+// objective, keeps the QP feasible when no motion satisfies all dampers (a person too near on
+// every side): s > 0 is reported as infeasible.
+enum class AvoidanceMethod { Field, Damper };
+const char* avoidance_method_name(AvoidanceMethod m);
+AvoidanceMethod parse_avoidance_method(const std::string& name);  // "field" | "damper"
+
+struct DamperParams {
+  double acceleration = 20.0;  // rad/s^2 (m/s^2 prismatic), every joint; 0: no acceleration bound
+  double rho = 1e6;            // weight of the slack's square
+};
+
 struct ControllerParams {
   SolverParams solver;
   LimitParams limits;
+  AvoidanceMethod avoidance = AvoidanceMethod::Field;
+  DamperParams damper;
+};
+
+// The damper QP's last cycle.
+struct DamperReport {
+  int rows = 0;             // active damper rows
+  QpStatus status = QpStatus::Optimal;
+  int active = 0;           // constraints active at the solution
+  double slack = 0.0;       // m/s: how far the dampers had to give
+  bool infeasible = false;  // slack > 0: no motion met every damper
 };
 void validate(const ControllerParams& p);
 
@@ -104,6 +139,7 @@ class Controller {
 
   const TaskReport& report(int task) const { return reports_[static_cast<std::size_t>(task)]; }
   const SolverReport& solver_report() const { return solver_.report(); }
+  const DamperReport& damper_report() const { return damper_; }
   // Whether the last cycle's command was scaled by the velocity limits or clipped by a position limit.
   bool velocity_scaled() const { return velocity_scaled_; }
   bool position_clipped() const { return position_clipped_; }
@@ -112,6 +148,7 @@ class Controller {
  private:
   enum class Kind { Pose, Keep, Avoid };
   void apply_limits(const VecX& q);
+  void solve_dampers(double t, const VecX& q);
 
   const model::KinematicTree& tree_;
   VecX q_lower_, q_upper_, qd_max_;
@@ -130,6 +167,13 @@ class Controller {
   VecX u_;
   std::vector<int> link_input_;  // per tree link: index into this cycle's avoid inputs
   bool velocity_scaled_ = false, position_clipped_ = false;
+  // The damper QP (dof + 1 variables: the joint speeds and the slack), its rows and last command.
+  QpSolver qp_;
+  Eigen::MatrixXd qp_G_, qp_C_;
+  Eigen::VectorXd qp_a_, qp_b_, u_prev_;
+  int damper_rows_ = 0;
+  double t_prev_ = -1.0;
+  DamperReport damper_;
 };
 
 }  // namespace tg::control

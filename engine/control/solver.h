@@ -65,6 +65,11 @@ class DampedSolver {
   const JointVector& solve(const SolverParams& p);
   const SolverReport& report() const { return report_; }
   int dof() const { return dof_; }
+  // The stacked (weighted) rows and outputs added since clear(): the velocity dampers' QP takes
+  // them as its objective.
+  int rows() const { return rows_; }
+  auto stacked() const { return A_.topRows(rows_); }
+  auto outputs() const { return y_.head(rows_); }
 
  private:
   void solve_block(const SolverParams& p);

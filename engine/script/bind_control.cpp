@@ -121,6 +121,9 @@ constexpr Option kControllerOptions[] = {
     {"weight_outputs", Opt::Bool, "weighted least squares W (J u - y) (false: W J u = y as printed)"},
     {"position_margin", Opt::Number, "rad kept from the joint limits"},
     {"velocity_scale", Opt::Number, "fraction of the joint speed limits"},
+    {"avoidance", Opt::String, "field (the paper's potential field) or damper (velocity dampers in a QP)", 0, "field"},
+    {"acceleration", Opt::Number, "damper: joint acceleration bound (rad/s^2; 0: none; default 20)"},
+    {"rho", Opt::Number, "damper: weight of the dampers' shared slack (default 1e6)"},
 };
 
 // Keys of the pose and keep-parallel tasks (gains: a number for every axis or a list of 6).
@@ -148,6 +151,8 @@ constexpr Option kAvoidanceOptions[] = {
     {"ybar", Opt::Gain, "saturation per axis"},
     {"d0", Opt::Number, "activation distance (m)"},
     {"alpha", Opt::Number, "steepness of S(d) (Eq. 3)"},
+    {"ds", Opt::Number, "damper: the distance kept (m, below d0; default 0.05)"},
+    {"xi", Opt::Number, "damper: approach speed allowed at d0 (m/s; default 0.5)"},
 };
 
 // tg.controller(model, {eps, lambda_max, damping = "smallest"|"each", weight_outputs,
@@ -162,6 +167,9 @@ int l_controller(lua_State* L) {
   p.solver.weight_outputs = o.boolean("weight_outputs", p.solver.weight_outputs);
   p.limits.position_margin = o.number("position_margin", p.limits.position_margin);
   p.limits.velocity_scale = o.number("velocity_scale", p.limits.velocity_scale);
+  p.avoidance = o.parse("avoidance", control::parse_avoidance_method);
+  p.damper.acceleration = o.number("acceleration", p.damper.acceleration);
+  p.damper.rho = o.number("rho", p.damper.rho);
   control::validate(p);
   void* mem = lua_newuserdatauv(L, sizeof(ControllerBox), 0);
   ControllerBox* box = new (mem) ControllerBox();
@@ -204,7 +212,7 @@ int ctl_keep_parallel(lua_State* L) {
   return 1;
 }
 
-// ctl:avoidance{name, robot = "left" | links = {...}, kp, ybar, d0, alpha}
+// ctl:avoidance{name, robot = "left" | links = {...}, kp, ybar, d0, alpha, ds, xi}
 int ctl_avoidance(lua_State* L) {
   ControllerBox& b = check_box(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
@@ -226,6 +234,8 @@ int ctl_avoidance(lua_State* L) {
   s.ybar = o.gain<3>("ybar", s.ybar);
   s.d0 = o.number("d0", s.d0);
   s.alpha = o.number("alpha", s.alpha);
+  s.ds = o.number("ds", s.ds);
+  s.xi = o.number("xi", s.xi);
   lua_pushinteger(L, b.ctl->add_avoidance(s) + 1);
   return 1;
 }
@@ -384,7 +394,8 @@ int ctl_report(lua_State* L) {
   return 1;
 }
 
-// ctl:solver() -> {rows, rank, sigma_min, sigma_max, damping}
+// ctl:solver() -> {rows, rank, sigma_min, sigma_max, damping, blocks, damper_rows, damper_slack,
+//                  damper_infeasible, damper_status}
 int ctl_solver(lua_State* L) {
   const control::SolverReport& r = check_box(L, 1).ctl->solver_report();
   lua_createtable(L, 0, 5);
@@ -400,6 +411,15 @@ int ctl_solver(lua_State* L) {
   lua_setfield(L, -2, "damping");
   lua_pushinteger(L, r.blocks);
   lua_setfield(L, -2, "blocks");
+  const control::DamperReport& d = check_box(L, 1).ctl->damper_report();
+  lua_pushinteger(L, d.rows);
+  lua_setfield(L, -2, "damper_rows");
+  lua_pushnumber(L, d.slack);
+  lua_setfield(L, -2, "damper_slack");
+  lua_pushboolean(L, d.infeasible);
+  lua_setfield(L, -2, "damper_infeasible");
+  lua_pushstring(L, control::qp_status_name(d.status));
+  lua_setfield(L, -2, "damper_status");
   return 1;
 }
 

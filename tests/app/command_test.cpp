@@ -182,6 +182,30 @@ TEST(Command, CircleAvoidWithThePaperParameters) {
   EXPECT_EQ(trace.rfind("time,desired_x,desired_y,desired_z,actual_x,actual_y,actual_z,avoid_weight,distance", 0), 0u);
 }
 
+// The second avoidance method on the paper's circle: the field lets the flange come within
+// 1.6 cm of the obstacle; the velocity dampers keep ds = 5 cm (distances at 30 Hz, so within a
+// few mm), and enter d0 without the field's jump in acceleration.
+TEST(Command, CircleAvoidWithVelocityDampers) {
+  test::TempDir d;
+  const std::string run = "run " + test::root_path("scenes/circle_avoid.lua") + " --set plots=false";
+  Result r = twinguard(run + " --out " + d.path("field"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = twinguard(run + " --set avoidance=damper --set ds=0.05 --out " + d.path("damper"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string f = read(d.path("field/metrics.json")), m = read(d.path("damper/metrics.json"));
+  EXPECT_LT(metric(f, "min_distance_m"), 0.04) << f;
+  EXPECT_GE(metric(m, "min_distance_m"), 0.048) << m;
+  EXPECT_LT(metric(m, "entry_acceleration_max_mps2"), 0.1 * metric(f, "entry_acceleration_max_mps2")) << m;
+  EXPECT_NE(m.find("\"limits_ok\": true"), std::string::npos) << m;
+  r = twinguard(run + " --set avoidance=qp --quiet");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("avoidance"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("field, damper"), std::string::npos) << r.out;
+  r = twinguard(run + " --set avoidance=damper --set ds=0.6 --quiet");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("ds must be >= 0 and below d0"), std::string::npos) << r.out;
+}
+
 // Recurrence (paper 4.3): a steep potential field (kp_avoid 5 over d0 = 0.1 m) fed with distances
 // 0.15 s old overshoots: the link leaves d0, the task switches off, the circle pulls it back in.
 // A gentler gain under the same delay enters once and stays. Eq. 5 as printed, as in the paper.

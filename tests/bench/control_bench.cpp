@@ -71,6 +71,20 @@ void BM_ControlCycle_DualArm_AllTasks(benchmark::State& bs) {
 }
 BENCHMARK(BM_ControlCycle_DualArm_AllTasks);
 
+// The same case with the velocity dampers (avoidance = "damper"): every active link a hard
+// constraint of the QP (control/qp.h) instead of rows of the stack; the budget is 50 us.
+void BM_ControlCycle_DualArm_AllTasks_Dampers(benchmark::State& bs) {
+  Setup s;
+  s.ctl.params().avoidance = control::AvoidanceMethod::Damper;
+  for (auto _ : bs) {
+    const double u0 = s.cycle()[0];
+    benchmark::DoNotOptimize(u0);
+  }
+  bs.counters["damper_rows"] = s.ctl.damper_report().rows;
+  bs.counters["qp_active"] = s.ctl.damper_report().active;
+}
+BENCHMARK(BM_ControlCycle_DualArm_AllTasks_Dampers);
+
 // The same with every singular value below eps damped on its own (damping = "each").
 void BM_ControlCycle_DualArm_AllTasks_EachDamping(benchmark::State& bs) {
   Setup s;

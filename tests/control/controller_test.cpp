@@ -322,6 +322,87 @@ namespace {
 
 // The fast normal-equation path against Eigen's JacobiSVD on random stacks, near-singular ones
 // included: the same joint velocities, damping and singular values.
+// Velocity dampers: the left flange is sent 0.3 m along x, through an obstacle point 0.2 m
+// ahead. The field trades avoidance against tracking and lets the flange come nearer than ds;
+// the dampers keep d >= ds and meet every joint bound; obstacles on both sides nearer than ds
+// leave no motion that satisfies both, and the controller says so through the slack.
+TEST(Controller, DampersKeepTheSafetyDistance) {
+  for (const AvoidanceMethod method : {AvoidanceMethod::Field, AvoidanceMethod::Damper}) {
+    Rig r;
+    ControllerParams p;
+    p.avoidance = method;
+    Controller ctl{r.model->tree, r.model->q_lower, r.model->q_upper, r.model->qd_max, p};
+    PoseTaskSpec go = reach(r, "go", "left_tool", Vec3(0.3, 0, 0));
+    go.kp.setConstant(2.0);
+    ctl.add_pose_task(go);
+    AvoidSpec a;
+    a.name = "avoid";
+    a.links = {r.link("left_tool")};
+    a.d0 = 0.15;
+    a.ds = 0.08;
+    a.xi = 0.5;
+    ctl.add_avoidance(a);
+    const Vec3 obstacle = r.pose("left_tool").translation() + Vec3(0.2, 0, 0);
+    double d_min = 1e9;
+    const VecX qd_max = r.model->qd_max;
+    VecX u_prev = VecX::Zero(14);
+    for (int k = 0; k < 3000; ++k) {
+      const Vec3 p_link = r.pose("left_tool").translation();
+      AvoidInput in;
+      in.link = r.link("left_tool");
+      in.distance = (p_link - obstacle).norm();
+      in.link_point = p_link;
+      in.away = (p_link - obstacle).normalized();
+      d_min = std::min(d_min, in.distance);
+      const VecX u = ctl.update(r.state.time(), r.state.q(), r.state.kinematics(), std::span<const AvoidInput>(&in, 1));
+      for (int i = 0; i < 14; ++i) EXPECT_LE(std::abs(u[i]), qd_max[i] * (1 + 1e-9));
+      if (method == AvoidanceMethod::Damper && k > 0) {
+        EXPECT_LE((u - u_prev).cwiseAbs().maxCoeff(), p.damper.acceleration * r.model->settings.dt() + 1e-9) << k;
+      }
+      u_prev = u;
+      r.state.command(u);
+      r.state.step();
+    }
+    if (method == AvoidanceMethod::Field) {
+      EXPECT_LT(d_min, 0.06) << "the field alone let the obstacle come near";
+    } else {
+      EXPECT_GE(d_min, 0.08 - 0.002) << "the dampers keep ds (within one step of motion)";
+      EXPECT_FALSE(ctl.damper_report().infeasible);
+    }
+  }
+  // Two obstacles, on either side of the flange, nearer than ds: no motion meets both.
+  Rig r;
+  ControllerParams p;
+  p.avoidance = AvoidanceMethod::Damper;
+  Controller ctl{r.model->tree, r.model->q_lower, r.model->q_upper, r.model->qd_max, p};
+  AvoidSpec a;
+  a.name = "avoid";
+  a.links = {r.link("left_tool"), r.link("left_link_7")};
+  a.d0 = 0.3;
+  a.ds = 0.1;
+  ctl.add_avoidance(a);
+  AvoidInput in[2];
+  const Vec3 p_link = r.pose("left_tool").translation();
+  for (int k = 0; k < 2; ++k) {
+    in[k].link = k == 0 ? r.link("left_tool") : r.link("left_link_7");
+    in[k].distance = 0.05;
+    in[k].link_point = p_link;
+    in[k].away = Vec3(k == 0 ? 1.0 : -1.0, 0.0, 0.0);
+  }
+  ctl.update(0.0, r.state.q(), r.state.kinematics(), in);
+  EXPECT_TRUE(ctl.damper_report().infeasible);
+  EXPECT_GT(ctl.damper_report().slack, 0.0);
+  EXPECT_EQ(ctl.damper_report().rows, 2);
+  // Bad values.
+  EXPECT_THROW(parse_avoidance_method("dampers"), Error);
+  AvoidSpec bad = a;
+  bad.name = "bad";
+  bad.ds = 0.3;
+  EXPECT_THROW(ctl.add_avoidance(bad), Error);
+  p.damper.acceleration = -1;
+  EXPECT_THROW(validate(p), Error);
+}
+
 TEST(Solver, NormalEquationsAgreeWithJacobiSvd) {
   std::mt19937 rng(31);
   std::normal_distribution<double> g(0.0, 1.0);

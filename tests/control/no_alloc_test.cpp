@@ -233,7 +233,7 @@ TEST(NoAlloc, DynamicStepWithoutContacts) {
 
 // The velocity-damper QP: a solve with an active set (Cholesky, factor updates, drops) allocates
 // nothing once the problem's matrices exist.
-TEST(NoAlloc, QpSolve) {
+TEST(NoAlloc, QpSolveAndADamperControlCycle) {
   const int n = 14, m = 60;
   Eigen::MatrixXd G = Eigen::MatrixXd::Identity(n, n), C(m, n);
   Eigen::VectorXd a = Eigen::VectorXd::Constant(n, -1.0), b(m);
@@ -249,6 +249,42 @@ TEST(NoAlloc, QpSolve) {
   });
   EXPECT_GT(active, 0);
   EXPECT_EQ(calls, 0) << "allocations in 100 QP solves";
+  // A damper control cycle: tracking of both flanges, dampers on every moving link.
+  const auto model = test::dual_arm_model(world::SimMode::Kinematic);
+  world::State state(model);
+  state.set_q(test::home_q());
+  control::ControllerParams params;
+  params.avoidance = control::AvoidanceMethod::Damper;
+  control::Controller ctl(model->tree, model->q_lower, model->q_upper, model->qd_max, params);
+  for (const char* l : {"left_tool", "right_tool"}) {
+    control::PoseTaskSpec t;
+    t.name = l;
+    t.link = model->tree.find_link(l);
+    Pose goal = state.link_pose(t.link);
+    goal.translation().x() += 0.2;
+    t.reference = control::FixedPose{goal};
+    ctl.add_pose_task(t);
+  }
+  control::AvoidSpec dampers;
+  dampers.name = "avoid";
+  for (int r = 0; r < 2; ++r)
+    for (int l : world::moving_links(*model, r)) dampers.links.push_back(l);
+  ctl.add_avoidance(dampers);
+  std::vector<control::AvoidInput> inputs;
+  for (int l : dampers.links) {
+    control::AvoidInput in;
+    in.link = l;
+    in.link_point = state.link_pose(l).translation();
+    in.distance = 0.2;
+    in.away = Vec3(-1, 0, 0);
+    inputs.push_back(in);
+  }
+  ctl.update(0.0, state.q(), state.kinematics(), inputs);
+  const long cycle_calls = count([&] {
+    for (int i = 1; i <= 100; ++i) ctl.update(i * 1e-3, state.q(), state.kinematics(), inputs);
+  });
+  EXPECT_GT(ctl.damper_report().rows, 10);
+  EXPECT_EQ(cycle_calls, 0) << "allocations in 100 damper control cycles";
 }
 
 }  // namespace

@@ -84,9 +84,10 @@ TEST(RecordedCloud, ViewpointIsTheSensorPose) {
       {"VIEWPOINT 1 2 3x 1 0 0 0\n", "VIEWPOINT entry 3 must be a finite number, got '3x'"},
       {"VIEWPOINT 0 0 0 1 0 0 0\nVIEWPOINT 1 0 0 1 0 0 0\n", "a.pcd:9: a second VIEWPOINT line"},
   };
-  for (const auto& [viewpoint, message] : bad) {
+  for (const auto& entry : bad) {
+    const std::string& viewpoint = entry.first;  // Clang 14 cannot capture a structured binding
     const std::string e = error_of([&] { recorded::read_pcd(dir.file("a.pcd", head + viewpoint + "POINTS 1\nDATA ascii\n1 2 3\n")); });
-    EXPECT_NE(e.find(message), std::string::npos) << e;
+    EXPECT_NE(e.find(entry.second), std::string::npos) << e;
   }
 }
 

@@ -51,13 +51,13 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
                "tg.add_human: unknown option 'hieght' (known: name, height, xyz, heading_deg, color, present, box, box_hand, box_color)");
   expect_error(kCell + "tg.controller(model, { lamda_max = 1 })\n", 7,
                "tg.controller: unknown option 'lamda_max' (known: eps, lambda_max, damping, weight_outputs, position_margin, "
-               "velocity_scale)");
+               "velocity_scale, avoidance, acceleration, rho)");
   expect_error(kCell + "ctl:pose_task{ name = 'track', link = 'left_tool', reference = fixed, Kp = 99 }\n", 7,
                "ctl:pose_task('track'): unknown option 'Kp' (known: name, link, reference, kp, ybar, w)");
   expect_error(kCell + "ctl:keep_parallel{ name = 'keep', link = 'right_tool', other = 'left_tool', wieght = 1 }\n", 7,
                "ctl:keep_parallel('keep'): unknown option 'wieght' (known: name, link, other, kp, ybar, w)");
   expect_error(kCell + "ctl:avoidance{ name = 'avoid', robot = 'left', d_0 = 0.3 }\n", 7,
-               "ctl:avoidance('avoid'): unknown option 'd_0' (known: name, robot, links, kp, ybar, d0, alpha)");
+               "ctl:avoidance('avoid'): unknown option 'd_0' (known: name, robot, links, kp, ybar, d0, alpha, ds, xi)");
   expect_error("tg.camera{ widht = 320 }\n", 1,
                "tg.camera: unknown option 'widht' (known: width, height, fov_deg, fx, fy, cx, cy, near, far, eye, target, xyz, "
                "pos, rpy, quat, name, link, rate_hz, noise, seed, images, faults)");
