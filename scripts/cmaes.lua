@@ -149,11 +149,8 @@ function M.run(opts)
   local function evaluate(batch)
     local pending = {}
     for i, ind in ipairs(batch) do pending[i] = params_of(ind.genes) end
-    local results = o.evaluate(pending)
-    for i = 1, #batch do
-      if results[i].interrupted then return nil end
-    end
-    if tg and tg.interrupted and tg.interrupted() then return nil end
+    local results = common.evaluate(o.evaluate, pending)
+    if not results then return nil end
     for i, ind in ipairs(batch) do ind.result = results[i] end
     return #batch
   end
@@ -218,7 +215,7 @@ function M.run(opts)
     end
   end
   while state.generation < o.generations do
-    if tg and tg.interrupted and tg.interrupted() then
+    if common.interrupted() then
       state.interrupted = true
       break
     end

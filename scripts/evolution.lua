@@ -27,4 +27,20 @@ function M.params(genes, values)
   return p
 end
 
+-- Whether Ctrl-C or a time limit asked the run to stop (false outside twinguard).
+function M.interrupted()
+  return tg ~= nil and tg.interrupted ~= nil and tg.interrupted()
+end
+
+-- `evaluate(params)`'s results, or nil when the batch was cut short (an interrupted result, or
+-- the run asked to stop): then nothing of it is kept, and --resume evaluates it again, whole.
+function M.evaluate(evaluate, params)
+  local results = evaluate(params)
+  for k = 1, #params do
+    if results[k].interrupted then return nil end
+  end
+  if M.interrupted() then return nil end
+  return results
+end
+
 return M

@@ -65,11 +65,8 @@ function M.run(opts)
       if not ind.result then pending[#pending + 1] = params_of(ind); idx[#idx + 1] = i end
     end
     if #pending == 0 then return 0 end
-    local results = o.evaluate(pending)
-    for k = 1, #idx do
-      if results[k].interrupted then return nil end
-    end
-    if tg and tg.interrupted and tg.interrupted() then return nil end
+    local results = common.evaluate(o.evaluate, pending)
+    if not results then return nil end
     for k, i in ipairs(idx) do pop[i].result = results[k] end
     return #pending
   end
@@ -95,7 +92,7 @@ function M.run(opts)
 
   while state.generation < o.generations do
     -- Ctrl-C: stop between generations; the last checkpoint is complete.
-    if tg and tg.interrupted and tg.interrupted() then
+    if common.interrupted() then
       state.interrupted = true
       break
     end

@@ -298,10 +298,9 @@ void Controller::solve_dampers(double t, const VecX& q) {
   const double dt = t_prev_ >= 0.0 && t > t_prev_ ? t - t_prev_ : 0.0;
   const double margin = params_.limits.position_margin, acc = params_.damper.acceleration;
   for (int i = 0; i < n; ++i) {
-    const double vmax = std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3;
-    double hi = params_.limits.velocity_scale * vmax, lo = -hi;
-    if (std::isfinite(q_upper_[i])) hi = std::min(hi, vmax * std::max(0.0, (q_upper_[i] - q[i]) / margin));
-    if (std::isfinite(q_lower_[i])) lo = std::max(lo, -vmax * std::max(0.0, (q[i] - q_lower_[i]) / margin));
+    double hi = params_.limits.velocity_scale * (std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3), lo = -hi;
+    if (std::isfinite(q_upper_[i])) hi = std::min(hi, speed_toward_limit(i, q_upper_[i] - q[i], margin));
+    if (std::isfinite(q_lower_[i])) lo = std::max(lo, -speed_toward_limit(i, q[i] - q_lower_[i], margin));
     if (acc > 0.0 && dt > 0.0) {
       const double ahi = std::min(hi, u_prev_[i] + acc * dt), alo = std::max(lo, u_prev_[i] - acc * dt);
       // Moving fast near a limit, the two can exclude each other: the position bound wins.
@@ -333,21 +332,25 @@ void Controller::solve_dampers(double t, const VecX& q) {
   }
 }
 
+double Controller::speed_toward_limit(int i, double room, double margin) const {
+  const double vmax = std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3;
+  return vmax * std::max(0.0, room / margin);
+}
+
 void Controller::apply_limits(const VecX& q) {
   position_clipped_ = false;
   const double m = params_.limits.position_margin;
   for (int i = 0; i < u_.size(); ++i) {
     if (!std::isfinite(u_[i])) u_[i] = 0.0;
-    const double vmax = std::isfinite(qd_max_[i]) ? qd_max_[i] : 1e3;
     // Within the margin the speed towards the limit falls linearly to 0 at the limit.
     if (u_[i] > 0.0 && std::isfinite(q_upper_[i])) {
-      const double cap = vmax * std::max(0.0, (q_upper_[i] - q[i]) / m);
+      const double cap = speed_toward_limit(i, q_upper_[i] - q[i], m);
       if (u_[i] > cap) {
         u_[i] = cap;
         position_clipped_ = true;
       }
     } else if (u_[i] < 0.0 && std::isfinite(q_lower_[i])) {
-      const double cap = vmax * std::max(0.0, (q[i] - q_lower_[i]) / m);
+      const double cap = speed_toward_limit(i, q[i] - q_lower_[i], m);
       if (-u_[i] > cap) {
         u_[i] = -cap;
         position_clipped_ = true;

@@ -149,6 +149,9 @@ class Controller {
   enum class Kind { Pose, Keep, Avoid };
   void apply_limits(const VecX& q);
   void solve_dampers(double t, const VecX& q);
+  // The speed joint i may have towards a position limit `room` away: its speed limit, falling
+  // linearly to 0 over the last `margin` (apply_limits and the dampers' bounds alike).
+  double speed_toward_limit(int i, double room, double margin) const;
 
   const model::KinematicTree& tree_;
   VecX q_lower_, q_upper_, qd_max_;

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "geometry/hull.h"
+#include "geometry/volume.h"
 
 namespace tg::geometry {
 namespace {
@@ -556,6 +557,15 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache) {
   out.point_b = pb - in.radius_b * n;
   out.status = DistanceStatus::Degenerate;
   return out;
+}
+
+DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache) {
+  DistanceInput in;
+  in.a = a.points;
+  in.b = b.points;
+  in.radius_a = a.radius;
+  in.radius_b = b.radius;
+  return distance(in, cache);
 }
 
 }  // namespace tg::geometry

@@ -46,4 +46,8 @@ struct DistanceOutput {
 // anything beyond +-1e9 m.
 DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr);
 
+// The same between two KCCD volumes (volume.h): a = first's points and radius, b = second's.
+struct Volume;
+DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache = nullptr);
+
 }  // namespace tg::geometry

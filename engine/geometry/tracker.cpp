@@ -45,12 +45,7 @@ bool hidden(const Volume& v, const TrackFrame& f) {
   if (v.points.empty()) return false;
   for (const Volume& h : f.hiders) {
     if (h.points.empty()) continue;
-    DistanceInput in;
-    in.a = v.points;
-    in.radius_a = v.radius;
-    in.b = h.points;
-    in.radius_b = h.radius;
-    if (distance(in).distance <= f.reach) return true;
+    if (distance(v, h).distance <= f.reach) return true;
   }
   return false;
 }

@@ -7,18 +7,6 @@
 #include "core/error.h"
 
 namespace tg::world {
-namespace {
-
-geometry::DistanceOutput query(const geometry::Volume& a, const geometry::Volume& b, geometry::DistanceCache* cache) {
-  geometry::DistanceInput in;
-  in.a = a.points;
-  in.b = b.points;
-  in.radius_a = a.radius;
-  in.radius_b = b.radius;
-  return geometry::distance(in, cache);
-}
-
-}  // namespace
 
 geometry::Volume prop_volume(const PropSpec& p, const Pose& X) {
   if (p.shape == model::ShapeKind::Mesh) throw Error("prop '" + p.name + "': no volume for this shape");
@@ -99,7 +87,7 @@ void Proximity::nearest_obstacles(std::span<const geometry::Volume> obstacles, d
         continue;
       }
       ++stats_.queries;
-      const auto d = query(world_[v], obstacles[o], &obstacle_cache_[v * cache_obstacles_ + o]);
+      const auto d = geometry::distance(world_[v], obstacles[o], &obstacle_cache_[v * cache_obstacles_ + o]);
       if (d.distance < best) {
         best = d.distance;
         r.obstacle = static_cast<int>(o);
@@ -127,7 +115,7 @@ void Proximity::link_pairs(double cutoff, std::vector<LinkPairDistance>& out) {
       continue;
     }
     ++stats_.queries;
-    r.result = query(world_[static_cast<std::size_t>(a)], world_[static_cast<std::size_t>(b)], &pair_cache_[k]);
+    r.result = geometry::distance(world_[static_cast<std::size_t>(a)], world_[static_cast<std::size_t>(b)], &pair_cache_[k]);
   }
 }
 

@@ -76,14 +76,8 @@ struct LinkGeometry {
 bool overlap(const LinkGeometry& a, const LinkGeometry& b) {
   if ((a.sphere.center - b.sphere.center).norm() > a.sphere.radius + b.sphere.radius) return false;
   for (const geometry::Volume& va : a.world)
-    for (const geometry::Volume& vb : b.world) {
-      geometry::DistanceInput in;
-      in.a = va.points;
-      in.b = vb.points;
-      in.radius_a = va.radius;
-      in.radius_b = vb.radius;
-      if (geometry::distance(in).distance <= 0.0) return true;
-    }
+    for (const geometry::Volume& vb : b.world)
+      if (geometry::distance(va, vb).distance <= 0.0) return true;
   return false;
 }
 
