@@ -360,7 +360,7 @@ local function episode(p, opts)
     safety_monitor = f.safety_monitor, time_scaled_s = f.time_scaled_s, time_stopped_s = f.time_stopped_s,
     protective_stops = f.protective_stops, safety_margin_min_m = f.safety_margin_min_m,
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
-    filtered_near_person_points = f.filtered_near_person_points,
+    filtered_near_person_points = f.filtered_near_person_points, damper_infeasible_s = f.damper_infeasible_s,
   }
   r.plan, r.fault, r.cameras = plan, fault, #cams
   r.perc_timings, r.stage_timings = perc and perc:timings() or nil, sim:timings()
@@ -643,6 +643,10 @@ elseif f.return_time_s == f.return_time_s then
 else
   w("The left flange was not back within its free-running band (%.1f mm) by the end of the run: the avoidance was", 1000 * f.tracking_band_m)
   w("still on, or its error still outside the band.")
+end
+if av.method == "damper" then
+  w("The velocity dampers could not all be met (the QP needed its slack: a person too near on every side) for %.3f s%s.",
+    f.damper_infeasible_s, f.safety_monitor and "; with the monitor on, each such cycle is a protective stop of the arm concerned" or "")
 end
 if f.safety_monitor then
   w("Speed and separation monitoring (ISO/TS 15066) scaled an arm down for %.1f s and held it in a protective stop for",

@@ -68,6 +68,8 @@ Controller::Controller(const model::KinematicTree& tree, const VecX& q_lower, co
   qp_b_.setZero(kMaxQpRows);
   u_prev_.setZero(tree.dof());
   link_input_.assign(static_cast<std::size_t>(tree.link_count()), -1);
+  damper_link_.assign(static_cast<std::size_t>(kMaxQpRows), -1);
+  given_way_.assign(static_cast<std::size_t>(tree.link_count()), 0);
 }
 
 int Controller::find_task(const std::string& name) const {
@@ -216,6 +218,7 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
           qp_C_.row(damper_rows_).head(tree_.dof()).noalias() = d.away.transpose() * J_.topRows<3>();
           qp_C_(damper_rows_, tree_.dof()) = 1.0;
           qp_b_[damper_rows_] = -a.xi * (d.distance - a.ds) / (a.d0 - a.ds);
+          damper_link_[static_cast<std::size_t>(damper_rows_)] = l;
           if (rep.active == 1) rep.y[0] = qp_b_[damper_rows_];
           ++damper_rows_;
           continue;
@@ -318,6 +321,7 @@ void Controller::solve_dampers(double t, const VecX& q) {
     qp_b_[m++] = -hi;
   }
   const QpReport& r = qp_.solve(qp_G_, qp_a_, qp_C_.topRows(m), qp_b_.head(m), 1e-9);
+  std::fill(given_way_.begin(), given_way_.end(), 0);
   damper_ = {};
   damper_.rows = damper_rows_;
   damper_.status = r.status;
@@ -326,10 +330,17 @@ void Controller::solve_dampers(double t, const VecX& q) {
     for (int i = 0; i < n; ++i) u_[i] = qp_.x()[i];
     damper_.slack = std::max(0.0, qp_.x()[n]);
     damper_.infeasible = damper_.slack > 1e-6;
+    if (damper_.infeasible) {
+      // The active damper rows hold with the slack: n^T J qd + s = b, so n^T J qd = b - s < b.
+      for (int k = 0; k < damper_rows_; ++k)
+        if (qp_.multipliers()[k] > 0.0) given_way_[static_cast<std::size_t>(damper_link_[static_cast<std::size_t>(k)])] = 1;
+    }
   } else {
     u_.setZero();  // no command satisfies the joint bounds themselves: stop
     damper_.infeasible = true;
+    for (int k = 0; k < damper_rows_; ++k) given_way_[static_cast<std::size_t>(damper_link_[static_cast<std::size_t>(k)])] = 1;
   }
+  for (char g : given_way_) damper_.given_way += g;
 }
 
 double Controller::speed_toward_limit(int i, double room, double margin) const {

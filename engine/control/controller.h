@@ -97,6 +97,7 @@ struct DamperReport {
   int active = 0;           // constraints active at the solution
   double slack = 0.0;       // m/s: how far the dampers had to give
   bool infeasible = false;  // slack > 0: no motion met every damper
+  int given_way = 0;        // links whose damper row binds with the slack (gave way) when infeasible
 };
 void validate(const ControllerParams& p);
 
@@ -140,6 +141,10 @@ class Controller {
   const TaskReport& report(int task) const { return reports_[static_cast<std::size_t>(task)]; }
   const SolverReport& solver_report() const { return solver_.report(); }
   const DamperReport& damper_report() const { return damper_; }
+  // Per tree link, after an infeasible damper cycle: 1 when that link's damper row binds with
+  // the slack, i.e. it is one of the dampers that gave way (all 0 after a feasible cycle, and
+  // with the field). The safety layer stops the robots these links belong to.
+  std::span<const char> damper_given_way() const { return given_way_; }
   // Whether the last cycle's command was scaled by the velocity limits or clipped by a position limit.
   bool velocity_scaled() const { return velocity_scaled_; }
   bool position_clipped() const { return position_clipped_; }
@@ -175,6 +180,8 @@ class Controller {
   Eigen::MatrixXd qp_G_, qp_C_;
   Eigen::VectorXd qp_a_, qp_b_, u_prev_;
   int damper_rows_ = 0;
+  std::vector<int> damper_link_;   // per damper row: its link (capacity kMaxQpRows)
+  std::vector<char> given_way_;    // per tree link, see damper_given_way()
   double t_prev_ = -1.0;
   DamperReport damper_;
 };

@@ -64,6 +64,7 @@ const char* stop_reason_name(StopReason reason) {
     case StopReason::Separation: return "separation";
     case StopReason::StalePerception: return "stale perception";
     case StopReason::PerceptionLost: return "perception lost";
+    case StopReason::AvoidanceInfeasible: return "avoidance infeasible";
   }
   return "?";
 }
@@ -195,7 +196,8 @@ void SpeedSeparationMonitor::stop(int r, double t, StopReason why, double T_s1, 
 
 void SpeedSeparationMonitor::apply(double t, double dt, const model::KinematicTree& tree, const model::KinematicsData& kin,
                                    std::span<const AvoidInput> inputs, std::span<const double> obstacle_speeds,
-                                   PerceptionHealth health, double extra_latency_s, VecX& u) {
+                                   PerceptionHealth health, double extra_latency_s, VecX& u,
+                                   std::span<const char> given_way) {
   if (!(std::isfinite(dt) && dt > 0.0))
     throw Error("ssm: the control cycle dt must be a finite number > 0, got " + number_text(dt));
   if (!(std::isfinite(extra_latency_s) && extra_latency_s >= 0.0))
@@ -245,6 +247,12 @@ void SpeedSeparationMonitor::apply(double t, double dt, const model::KinematicTr
       if (in.obstacle >= 0 && in.obstacle < static_cast<int>(obstacle_speeds.size()))
         measured = obstacle_speeds[static_cast<std::size_t>(in.obstacle)];
     }
+    // A velocity damper on one of this robot's links gave way.
+    bool infeasible = false;
+    for (int l : R.links)
+      if (l < static_cast<int>(given_way.size()) && given_way[static_cast<std::size_t>(l)]) infeasible = true;
+    if (infeasible) S.time_infeasible_s += dt;
+    const bool infeasible_stop = infeasible && p.stop_on_infeasible;
     const double v_h = human_speed(p, d, measured);
     const double A = v_h * T_r + K0, B = v_h * T_s1 + v_r1 * T_r, Q = 0.5 * v_r1 * T_s1;
     const double s_star = max_safe_scale(p, v_h, v_r1, T_s1, d, extra_latency_s);
@@ -255,7 +263,8 @@ void SpeedSeparationMonitor::apply(double t, double dt, const model::KinematicTr
 
     // From a protective stop: resume once the separation has stayed clear long enough.
     if (S.state == SsmState::Stopping || S.state == SsmState::Stopped) {
-      const bool clear = health == PerceptionHealth::Fresh && d >= quadratic(A, B, Q, p.min_scale) + p.resume_margin_m;
+      const bool clear = health == PerceptionHealth::Fresh && !infeasible_stop &&
+                         d >= quadratic(A, B, Q, p.min_scale) + p.resume_margin_m;
       K.clear_for = clear ? K.clear_for + dt : 0.0;
       if (K.clear_for >= p.resume_after_s - 1e-9) {
         S.state = SsmState::Scaled;
@@ -269,6 +278,8 @@ void SpeedSeparationMonitor::apply(double t, double dt, const model::KinematicTr
         why = StopReason::PerceptionLost;
       } else if (stale && K.stale_for > stale_stop) {
         why = StopReason::StalePerception;
+      } else if (infeasible_stop) {
+        why = StopReason::AvoidanceInfeasible;
       } else if (s_star < p.min_scale || s_star <= 0.0) {
         why = StopReason::Separation;
       } else if (target < p.min_scale) {

@@ -36,6 +36,9 @@
 // limits), and the robot is Stopped (u = 0). It resumes (from s = 0, rising at scale_rate_per_s)
 // once the separation has stayed >= S_p(min_scale) + resume_margin_m for resume_after_s with
 // Fresh perception. No obstacle perceived: the separation is +inf (Stale and Lost still apply).
+// With the velocity-damper avoidance, a cycle whose dampers could not all be met (the QP's
+// slack gave way: a person too near on every side) is a protective stop of every robot owning
+// one of the links that gave way (stop_on_infeasible), and resuming waits until they hold again.
 // Nothing is allocated per cycle.
 #include <limits>
 #include <span>
@@ -79,6 +82,7 @@ struct SsmParams {
   double resume_after_s = 0.5;    // ... for this long (and perception be Fresh) to resume
   double stale_scale = 0.25;      // speed cap while perception is Stale
   double stale_stop_after_s = 0.3;  // Stale for longer than this: protective stop
+  bool stop_on_infeasible = true;   // dampers that gave way (Controller::damper_given_way): stop
 };
 constexpr double kDefaultJointDecel = 5.0;  // rad/s^2
 // tg::Error naming the field and its valid range for NaN, negative or out-of-range values.
@@ -100,8 +104,9 @@ double max_safe_scale(const SsmParams& p, double v_h, double v_r1, double T_s1, 
 
 enum class SsmState { Free, Scaled, Stopping, Stopped };
 const char* ssm_state_name(SsmState state);  // "free", "scaled", "stopping", "stopped"
-enum class StopReason { None, Separation, StalePerception, PerceptionLost };
-const char* stop_reason_name(StopReason reason);  // "", "separation", "stale perception", "perception lost"
+enum class StopReason { None, Separation, StalePerception, PerceptionLost, AvoidanceInfeasible };
+// "", "separation", "stale perception", "perception lost", "avoidance infeasible"
+const char* stop_reason_name(StopReason reason);
 
 // One robot of the monitored model: its generalized coordinates [q_offset, q_offset + dof) and
 // the links whose distances count (world::moving_links).
@@ -131,6 +136,7 @@ struct SsmStatus {
   double stop_scale = 0.0, stop_distance = 0.0;
   double time_scaled_s = 0.0;   // s < 1 while Free/Scaled
   double time_stopped_s = 0.0;  // Stopping or Stopped
+  double time_infeasible_s = 0.0;  // cycles whose dampers on this robot's links gave way
   long long stops = 0;          // protective stops begun
 };
 
@@ -142,10 +148,12 @@ class SpeedSeparationMonitor {
 
   // One control cycle at time t (length dt): scales each robot's part of u in place. `inputs`
   // are the distance inputs the controller used; obstacle_speeds[k] is the measured speed of
-  // obstacle k of the inputs (empty or NaN: unknown); extra_latency_s adds to T_r.
+  // obstacle k of the inputs (empty or NaN: unknown); extra_latency_s adds to T_r; given_way
+  // holds per tree link whether its velocity damper gave way this cycle
+  // (Controller::damper_given_way; empty: none did).
   void apply(double t, double dt, const model::KinematicTree& tree, const model::KinematicsData& kin,
              std::span<const AvoidInput> inputs, std::span<const double> obstacle_speeds, PerceptionHealth health,
-             double extra_latency_s, VecX& u);
+             double extra_latency_s, VecX& u, std::span<const char> given_way = {});
   // A new episode: every robot Free at scale 1, counters at 0.
   void reset();
 

@@ -443,6 +443,7 @@ constexpr Option kSsmOptions[] = {
     {"resume_after", Opt::Number, "s the separation must stay clear before resuming"},
     {"stale_scale", Opt::Number, "speed cap while perception is stale"},
     {"stale_stop_after", Opt::Number, "s of stale perception before a protective stop"},
+    {"stop_on_infeasible", Opt::Bool, "protective stop when velocity dampers gave way (true)"},
 };
 
 // The ssm option at `index`: nullopt for nil or false, the defaults for true, else the table.
@@ -465,6 +466,7 @@ std::optional<control::SsmParams> ssm_params(lua_State* L, int index, const std:
   p.resume_after_s = o.number("resume_after", p.resume_after_s);
   p.stale_scale = o.number("stale_scale", p.stale_scale);
   p.stale_stop_after_s = o.number("stale_stop_after", p.stale_stop_after_s);
+  p.stop_on_infeasible = o.boolean("stop_on_infeasible", p.stop_on_infeasible);
   const int t = o.push("joint_decel");
   if (t == LUA_TNUMBER) {
     p.joint_decel.assign(static_cast<std::size_t>(dof), lua_tonumber(L, -1));
@@ -540,7 +542,8 @@ int sim_safety(lua_State* L) {
     const std::pair<const char*, double> numbers[] = {
         {"protective_distance", st.terms.S_p}, {"separation", st.separation},   {"human_speed", st.human_speed},
         {"robot_speed", st.robot_speed},       {"scale", st.scale},             {"target_scale", st.target_scale},
-        {"time_scaled_s", st.time_scaled_s},   {"time_stopped_s", st.time_stopped_s}};
+        {"time_scaled_s", st.time_scaled_s},   {"time_stopped_s", st.time_stopped_s},
+        {"time_infeasible_s", st.time_infeasible_s}};
     for (const auto& [name, v] : numbers) {
       lua_pushnumber(L, v);
       lua_setfield(L, -2, name);

@@ -223,6 +223,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     }
   }
 
+  if (c.damper_report().infeasible) damper_infeasible_s_ += dt;
   if (unit) {
     if (const twin::Watchdog* w = data.watchdog(*unit)) {
       if (w->health() != control::PerceptionHealth::Fresh) stale_s_ += dt;
@@ -416,6 +417,7 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("follow_rms_outside_m", follow_out_.value());
   num("follow_rms_avoiding_m", follow_in_.value());
   num("avoidance_time_s", avoid_.active_s());
+  num("damper_infeasible_s", damper_infeasible_s_);
   num("recurrence", avoid_.count());
   num("avoidance_off_at_s", avoid_.last_off_s());
   num("back_on_trajectory_at_s", back.back_at_s);

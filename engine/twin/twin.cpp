@@ -102,7 +102,7 @@ const VecX& ControlChannel::control(world::State& s, int delay, const SafetyInpu
   if (safety_) {
     ScopedStage stage(s.timings(), Stage::Safety);
     safety_->apply(s.time(), model_->settings.dt(), model_->tree, s.kinematics(), *used, safety.obstacle_speeds, safety.health,
-                   safety.extra_latency_s, u_);
+                   safety.extra_latency_s, u_, controller_.damper_given_way());
   }
   s.command(u_);
   return u_;

@@ -393,6 +393,16 @@ TEST(Controller, DampersKeepTheSafetyDistance) {
   EXPECT_TRUE(ctl.damper_report().infeasible);
   EXPECT_GT(ctl.damper_report().slack, 0.0);
   EXPECT_EQ(ctl.damper_report().rows, 2);
+  // Both rows gave way, and only their links are flagged for the safety layer.
+  EXPECT_EQ(ctl.damper_report().given_way, 2);
+  for (int l = 0; l < r.model->tree.link_count(); ++l)
+    EXPECT_EQ(ctl.damper_given_way()[static_cast<std::size_t>(l)] != 0, l == in[0].link || l == in[1].link) << l;
+  // One obstacle only, beyond ds: the dampers hold again and nothing is flagged.
+  in[0].distance = 0.2;
+  ctl.update(0.001, r.state.q(), r.state.kinematics(), std::span<const AvoidInput>(in, 1));
+  EXPECT_FALSE(ctl.damper_report().infeasible);
+  EXPECT_EQ(ctl.damper_report().given_way, 0);
+  for (char g : ctl.damper_given_way()) EXPECT_EQ(g, 0);
   // Bad values.
   EXPECT_THROW(parse_avoidance_method("dampers"), Error);
   AvoidSpec bad = a;

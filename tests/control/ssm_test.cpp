@@ -169,7 +169,7 @@ TEST(Ssm, ValidateNamesTheFieldAndItsRange) {
 struct Approach {
   std::shared_ptr<const world::Model> model = test::dual_arm_model(world::SimMode::Kinematic);
   world::State state{model};
-  twin::ControlChannel channel{model, ControllerParams{}};
+  twin::ControlChannel channel;
   SpeedSeparationMonitor* monitor = nullptr;
   VecX q = test::home_q();
   VecX command = VecX::Zero(14), u = VecX::Zero(14);
@@ -180,7 +180,9 @@ struct Approach {
   PerceptionHealth health = PerceptionHealth::Fresh;
   bool has_obstacle = true;
 
-  explicit Approach(SsmParams p) {
+  std::span<const char> given_way;  // per link: velocity dampers that gave way (empty: none)
+
+  explicit Approach(SsmParams p, ControllerParams c = {}) : channel(model, c) {
     channel.set_safety(p);
     monitor = channel.safety();
     command[0] = 1.0;
@@ -195,7 +197,7 @@ struct Approach {
     channel.measure(state, has_obstacle ? std::span<const geometry::Volume>(&sphere, 1) : std::span<const geometry::Volume>());
     speeds[0] = velocity.norm();
     u = command;
-    monitor->apply(t, dt, model->tree, state.kinematics(), channel.inputs(), speeds, health, 0.0, u);
+    monitor->apply(t, dt, model->tree, state.kinematics(), channel.inputs(), speeds, health, 0.0, u, given_way);
     q += u * dt;
     sphere.points[0] += velocity * dt;
     t += dt;
@@ -431,6 +433,72 @@ TEST(Ssm, LostPerceptionStopsAtOnceAndHolds) {
   EXPECT_NEAR(a.left().time_stopped_s, 0.2 + 2.0 + 1.0 + 0.499, 1e-6);
 }
 
+// Velocity dampers that gave way (the controller's QP needed its slack: obstacles on either
+// side of the left flange, nearer than ds) are a protective stop of the left arm only, held
+// until they hold again; with stop_on_infeasible = false they are only counted.
+TEST(Ssm, DampersThatGaveWayStopTheirRobotOnly) {
+  ControllerParams c;
+  c.avoidance = AvoidanceMethod::Damper;
+  Approach a(SsmParams{}, c);
+  a.has_obstacle = false;
+  Controller& ctl = a.channel.controller();
+  const int tool = a.model->tree.find_link("left_tool"), link7 = a.model->tree.find_link("left_link_7");
+  AvoidSpec spec;
+  spec.name = "avoid";
+  spec.links = {tool, link7};
+  spec.d0 = 0.3;
+  spec.ds = 0.1;
+  ctl.add_avoidance(spec);
+  AvoidInput in[2];
+  a.state.set_q(a.q);
+  const Vec3 p_link = a.state.link_pose(tool).translation();
+  for (int k = 0; k < 2; ++k) {
+    in[k].link = k == 0 ? tool : link7;
+    in[k].distance = 0.05;
+    in[k].link_point = p_link;
+    in[k].away = Vec3(k == 0 ? 1.0 : -1.0, 0.0, 0.0);
+  }
+  for (int k = 0; k < 50; ++k) a.cycle(Vec3::Zero());
+  EXPECT_EQ(a.left().state, SsmState::Free);
+  ctl.update(0.0, a.q, a.state.kinematics(), in);
+  ASSERT_TRUE(ctl.damper_report().infeasible);
+  a.given_way = ctl.damper_given_way();  // the controller's flags, as the twin's step passes them
+  a.cycle(Vec3::Zero());
+  EXPECT_EQ(a.left().state, SsmState::Stopping);
+  EXPECT_EQ(a.left().stop_reason, StopReason::AvoidanceInfeasible);
+  EXPECT_EQ(std::string(stop_reason_name(a.left().stop_reason)), "avoidance infeasible");
+  EXPECT_EQ(a.monitor->status(1).state, SsmState::Free) << "the right arm's dampers held";
+  EXPECT_EQ(a.monitor->status(1).stops, 0);
+  // Still infeasible: held, even with the separation clear, well past resume_after.
+  for (int k = 0; k < 1500; ++k) a.cycle(Vec3::Zero());
+  EXPECT_EQ(a.left().state, SsmState::Stopped);
+  EXPECT_EQ(a.left().stops, 1);
+  EXPECT_NEAR(a.left().time_infeasible_s, 1.501, 1e-9);
+  // One obstacle beyond ds: the dampers hold again, and it resumes after resume_after.
+  in[0].distance = 0.2;
+  ctl.update(0.001, a.q, a.state.kinematics(), std::span<const AvoidInput>(in, 1));
+  ASSERT_FALSE(ctl.damper_report().infeasible);
+  for (int k = 0; k < 499; ++k) a.cycle(Vec3::Zero());
+  EXPECT_EQ(a.left().state, SsmState::Stopped);
+  a.cycle(Vec3::Zero());
+  EXPECT_EQ(a.left().state, SsmState::Scaled);
+  EXPECT_NEAR(a.left().time_infeasible_s, 1.501, 1e-9);
+  // Counted, not stopped, without stop_on_infeasible.
+  SsmParams off;
+  off.stop_on_infeasible = false;
+  Approach b(off, c);
+  b.has_obstacle = false;
+  b.channel.controller().add_avoidance(spec);
+  in[0].distance = 0.05;
+  b.channel.controller().update(0.0, b.q, b.state.kinematics(), in);
+  ASSERT_TRUE(b.channel.controller().damper_report().infeasible);
+  b.given_way = b.channel.controller().damper_given_way();
+  for (int k = 0; k < 100; ++k) b.cycle(Vec3::Zero());
+  EXPECT_EQ(b.left().state, SsmState::Free);
+  EXPECT_EQ(b.left().stops, 0);
+  EXPECT_NEAR(b.left().time_infeasible_s, 0.1, 1e-9);
+}
+
 TEST(Ssm, ExtraLatencyAndMeasuredSpeedEnterSp) {
   SsmParams p;
   p.human_speed = HumanSpeed::Measured;
@@ -530,9 +598,10 @@ assert(math.abs(sum - l.protective_distance) < 1e-12)
 assert(l.separation < 1.0, "the sphere is seen: " .. l.separation)
 sim:attach_controller(ctl, { ssm = { human_speed = "iso", joint_decel = 3, reaction_time = 0.2, intrusion = 0.2,
   perception_uncertainty = 0.1, robot_uncertainty = 0.02, scale_rate = 1, min_scale = 0.1, resume_margin = 0.1,
-  resume_after = 1, stale_scale = 0.5, stale_stop_after = 0.2 } })
+  resume_after = 1, stale_scale = 0.5, stale_stop_after = 0.2, stop_on_infeasible = false } })
 sim:step(1)
 l = sim:safety().left
+assert(l.time_infeasible_s == 0, "the field has no dampers to give way")
 assert(math.abs(l.terms.C - 0.2) < 1e-12 and math.abs(l.terms.Z_r - 0.02) < 1e-12)
 sim:attach_controller(ctl, { ssm = false })
 assert(sim:safety() == nil)
@@ -549,7 +618,7 @@ TEST(Ssm, LuaSsmOptionErrorsNameTheField) {
   EXPECT_EQ(message("sim:attach_controller(ctl, { ssm = { reaction = 0.1 } })"),
             "sim:attach_controller ssm: unknown option 'reaction' (known: reaction_time, intrusion, perception_uncertainty, "
             "robot_uncertainty, human_speed, joint_decel, scale_rate, min_scale, resume_margin, resume_after, stale_scale, "
-            "stale_stop_after)");
+            "stale_stop_after, stop_on_infeasible)");
   EXPECT_EQ(message("sim:attach_controller(ctl, { ssm = { reaction_time = -1 } })"),
             "ssm: reaction_time_s must be between 0 and 10 s, got -1");
   EXPECT_EQ(message("sim:attach_controller(ctl, { ssm = { min_scale = 2 } })"), "ssm: min_scale must be between 0 and 1, got 2");
