@@ -3,6 +3,8 @@
 # paper's 9 on step_pole): SEEDS runs of each method, then per evaluation count the median and
 # interquartile band of the best fitness so far, in OUT/compare.csv and OUT/compare.png.
 #   bash scripts/compare_optimizers.sh [OUT] [SEEDS] [POPULATION] [GENERATIONS] [SCENE]
+# GA_GENERATIONS (default GENERATIONS) lets the GA, which evaluates only the individuals that
+# crossover or mutation changed, run long enough to spend the same budget; THREADS (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/compare}
@@ -11,10 +13,14 @@ pop=${3:-16}
 gens=${4:-12}
 scene=${5:-scenes/step_pole.lua}
 bin=${TWINGUARD:-build/twinguard}
+ga_gens=${GA_GENERATIONS:-$gens}
+threads=${THREADS:-2}
 mkdir -p "$out"
 for method in ga cmaes; do
+  g=$gens
+  [ "$method" = ga ] && g=$ga_gens
   for seed in $(seq 1 "$seeds"); do
-    "$bin" optimize "$scene" --method $method --population "$pop" --generations "$gens" --seed "$seed" --threads 2 \
+    "$bin" optimize "$scene" --method $method --population "$pop" --generations "$g" --seed "$seed" --threads "$threads" \
       --quiet --out "$out/$method-$seed" > "$out/$method-$seed.log" 2>&1
   done
 done

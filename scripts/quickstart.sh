@@ -23,7 +23,7 @@ packages=(
   libpcl-dev libqhull-dev libopencv-dev libpng-dev
   libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri
   libcli11-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libnlopt-dev
   clang libclang-rt-14-dev
 )
 

@@ -14,6 +14,10 @@ target_compile_definitions(geometry_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SO
 
 add_executable(control_bench control_bench.cpp)
 target_link_libraries(control_bench PRIVATE tg_twin benchmark::benchmark twinguard_warnings twinguard_sanitize)
+if(NLopt_FOUND)  # the QP's reference (tests/CMakeLists.txt finds it)
+  target_link_libraries(control_bench PRIVATE NLopt::nlopt)
+  target_compile_definitions(control_bench PRIVATE TWINGUARD_HAVE_NLOPT=1)
+endif()
 target_include_directories(control_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests)
 target_compile_definitions(control_bench PRIVATE TWINGUARD_ROOT_DIR="${CMAKE_SOURCE_DIR}"
   TWINGUARD_SHARED_DIR="${TWINGUARD_SHARED_DIR}")

@@ -8,6 +8,10 @@
 
 #include "control/controller.h"
 #include "control/qp.h"
+#include "control/qp_problems.h"
+#ifdef TWINGUARD_HAVE_NLOPT
+#include "control/nlopt_qp.h"
+#endif
 #include "test_support.h"
 #include "twin/twin.h"
 #include "world/state.h"
@@ -131,7 +135,7 @@ BENCHMARK(BM_SolverOnly_12x14);
 // the objective (J^T J + 0.01 I), 13 links x 5 obstacles = 65 damper rows n^T J_p qd >= -xi
 // (d - d_s) / (d_i - d_s) with the distances d drawn between d_s and d_i, and 28 joint speed
 // bounds: the QP alone, without building the rows.
-void BM_Qp_14Joints_65Dampers_28Bounds(benchmark::State& bs) {
+control::qp_ref::QpProblem damper_case() {
   Setup s;
   const auto& tree = s.model->tree;
   const auto& kin = s.twin.state().kinematics();
@@ -142,39 +146,66 @@ void BM_Qp_14Joints_65Dampers_28Bounds(benchmark::State& bs) {
     model::point_jacobian(tree, kin, li, s.twin.state().link_pose(li).translation(), J);
     A.middleRows(6 * k, 6) = J;
   }
-  const Eigen::MatrixXd G = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(14, 14);
-  const Eigen::VectorXd a = -A.transpose() * Eigen::VectorXd::Constant(12, 0.2);
+  control::qp_ref::QpProblem p;
+  p.G = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(14, 14);
+  p.a = -A.transpose() * Eigen::VectorXd::Constant(12, 0.2);
   std::mt19937 rng(1);
   std::normal_distribution<double> N(0.0, 1.0);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  Eigen::MatrixXd C(65 + 28, 14);
-  Eigen::VectorXd b(65 + 28);
+  p.C.resize(65 + 28, 14);
+  p.b.resize(65 + 28);
   for (int r = 0; r < 65; ++r) {
     const int robot = r % 2;
     const std::vector<int> lk = world::moving_links(*s.model, robot);
     const int li = lk[static_cast<std::size_t>(r / 2) % lk.size()];
     model::point_jacobian(tree, kin, li, kin.X_WL[static_cast<std::size_t>(li)].translation(), J);
     const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
-    C.row(r) = n.transpose() * J.topRows<3>();
+    p.C.row(r) = n.transpose() * J.topRows<3>();
     const double ds = 0.05, di = 0.3, d = ds + (di - ds) * U(rng);
-    b[r] = -1.0 * (d - ds) / (di - ds);
+    p.b[r] = -1.0 * (d - ds) / (di - ds);
   }
   for (int j = 0; j < 14; ++j) {
-    C.row(65 + 2 * j) = Eigen::RowVectorXd::Unit(14, j);
-    C.row(66 + 2 * j) = -Eigen::RowVectorXd::Unit(14, j);
-    b[65 + 2 * j] = -1.4;
-    b[66 + 2 * j] = -1.4;
+    p.C.row(65 + 2 * j) = Eigen::RowVectorXd::Unit(14, j);
+    p.C.row(66 + 2 * j) = -Eigen::RowVectorXd::Unit(14, j);
+    p.b[65 + 2 * j] = -1.4;
+    p.b[66 + 2 * j] = -1.4;
   }
+  return p;
+}
+
+void BM_Qp_14Joints_65Dampers_28Bounds(benchmark::State& bs) {
+  const control::qp_ref::QpProblem p = damper_case();
   control::QpSolver qp(14);
   int active = 0;
   for (auto _ : bs) {
-    const auto& r = qp.solve(G, a, C, b);
+    const auto& r = qp.solve(p.G, p.a, p.C, p.b);
     active = r.active;
     benchmark::DoNotOptimize(qp.x()[0]);
   }
   bs.counters["active"] = active;
 }
 BENCHMARK(BM_Qp_14Joints_65Dampers_28Bounds);
+
+#ifdef TWINGUARD_HAVE_NLOPT
+// The same QP through NLopt's SLSQP (libnlopt-dev), the reference the issue of the solver
+// weighed: its time per solve, its evaluations, and how far its point is from ours.
+void BM_QpNlopt_Slsqp_14Joints_65Dampers_28Bounds(benchmark::State& bs) {
+  const control::qp_ref::QpProblem p = damper_case();
+  control::qp_ref::NloptQp ref(p);
+  control::qp_ref::NloptResult r;
+  for (auto _ : bs) {
+    r = ref.solve();
+    benchmark::DoNotOptimize(r.x[0]);
+  }
+  control::QpSolver qp(14);
+  qp.solve(p.G, p.a, p.C, p.b);
+  bs.counters["evaluations"] = r.evaluations;
+  bs.counters["nlopt_code"] = r.code;
+  bs.counters["distance_to_ours"] = (r.x - Eigen::VectorXd(qp.x())).norm();
+  bs.counters["violation"] = control::qp_ref::qp_violation(p, r.x);
+}
+BENCHMARK(BM_QpNlopt_Slsqp_14Joints_65Dampers_28Bounds);
+#endif
 
 }  // namespace
 

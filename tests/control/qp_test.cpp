@@ -6,42 +6,13 @@
 
 #include "control/qp.h"
 #include "core/error.h"
+#include "qp_problems.h"
 
 namespace tg::control {
 namespace {
 
-// A random SPD G, a, and m rows through a point x0 that satisfies them all (feasible), or not.
-struct Problem {
-  Eigen::MatrixXd G, C;
-  Eigen::VectorXd a, b;
-};
-
-Problem random_problem(std::mt19937& rng, int n, int m, bool feasible) {
-  std::normal_distribution<double> N(0.0, 1.0);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  Problem p;
-  Eigen::MatrixXd M(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) M(i, j) = N(rng);
-  p.G = M * M.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
-  p.a.resize(n);
-  for (int i = 0; i < n; ++i) p.a[i] = 3.0 * N(rng);
-  p.C.resize(m, n);
-  p.b.resize(m);
-  Eigen::VectorXd x0(n);
-  for (int i = 0; i < n; ++i) x0[i] = N(rng);
-  for (int r = 0; r < m; ++r) {
-    for (int j = 0; j < n; ++j) p.C(r, j) = N(rng);
-    p.b[r] = p.C.row(r).dot(x0) - U(rng);  // x0 strictly inside
-  }
-  if (!feasible && m >= 2) {
-    // Two opposite half-spaces that do not meet: c x >= 1 and -c x >= 1.
-    p.C.row(1) = -p.C.row(0);
-    p.b[0] = 1.0;
-    p.b[1] = 1.0;
-  }
-  return p;
-}
+using qp_ref::random_qp;
+using Problem = qp_ref::QpProblem;
 
 // Stationarity G x + a = C^T lambda, lambda >= 0, C x >= b, complementarity.
 void expect_kkt(const Problem& p, const QpSolver& qp, const std::string& what) {
@@ -63,7 +34,7 @@ TEST(Qp, RandomFeasibleProblemsMeetTheKktConditions) {
   int with_active = 0;
   for (int trial = 0; trial < 400; ++trial) {
     const int n = 1 + trial % 30, m = trial % 97;
-    const Problem p = random_problem(rng, n, m, true);
+    const Problem p = random_qp(rng, n, m, true);
     QpSolver qp(n);
     const QpReport& r = qp.solve(p.G, p.a, p.C, p.b);
     ASSERT_EQ(r.status, QpStatus::Optimal) << "trial " << trial << " n " << n << " m " << m;
@@ -77,7 +48,7 @@ TEST(Qp, InfeasibleProblemsAreFound) {
   std::mt19937 rng(5);
   for (int trial = 0; trial < 100; ++trial) {
     const int n = 2 + trial % 20, m = 2 + trial % 40;
-    const Problem p = random_problem(rng, n, m, false);
+    const Problem p = random_qp(rng, n, m, false);
     QpSolver qp(n);
     EXPECT_EQ(qp.solve(p.G, p.a, p.C, p.b).status, QpStatus::Infeasible) << trial;
     EXPECT_GE(qp.report().violated, 0);
@@ -116,7 +87,7 @@ TEST(Qp, KnownSolutionsAndBadInput) {
 TEST(Qp, DegenerateRowsStillGiveTheOptimum) {
   std::mt19937 rng(3);
   for (int trial = 0; trial < 100; ++trial) {
-    Problem p = random_problem(rng, 6, 12, true);
+    Problem p = random_qp(rng, 6, 12, true);
     for (int r = 6; r < 12; ++r) {
       p.C.row(r) = p.C.row(r - 6) * (r % 2 ? 2.0 : 1.0);
       p.b[r] = p.b[r - 6] * (r % 2 ? 2.0 : 1.0);
