@@ -20,7 +20,7 @@ local P = {
 local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },
   doc = "Eq. 7 damping: one delta from the smallest singular value (the paper), or each singular value below eps on its own" })
-local av = require("avoidance_options").declare()
+local av = require("avoidance_options").declare { tune = true }
 local duration = tg.param("duration", { default = 6.0, min = 1, max = 60, doc = "episode length (s)" })
 local t_step = tg.param("t_step", { default = 0.5, min = 0, max = 10, doc = "time of the step (s)" })
 local step = tg.param("step", { default = 0.2, min = 0.01, max = 0.4, doc = "step of the right flange along +x (m)" })
@@ -61,7 +61,7 @@ local function episode(p)
   ctl:pose_task { name = "step", link = cell.right_tool, kp = p.kp_s, w = p.w_s, ybar = p.ybar_s,
                   reference = { kind = "step", before = start, after = after, t = t_step } }
   ctl:keep_parallel { name = "keep", link = cell.left_tool, other = cell.right_tool, kp = p.kp_k, w = p.w_k, ybar = p.ybar_k }
-  ctl:avoidance { name = "avoid", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a, ds = av.ds, xi = av.xi }
+  ctl:avoidance { name = "avoid", robot = "left", kp = p.kp_a, d0 = p.d0_a, ybar = p.ybar_a, ds = p.ds, xi = p.xi }
   -- Every step is recorded: the criteria must not depend on how a run is traced.
   local rec = ctl:run(sim, duration, { obstacles = { sim:prop("pole"):volume() }, record = { cell.right_tool, cell.left_tool } })
   local sr = tg.step_response(rec.t, rec.links[cell.right_tool].x,

@@ -4,14 +4,23 @@
 --   local av = require("avoidance_options").declare()
 --   tg.controller(model, { avoidance = av.method, ... })
 --   ctl:avoidance { ..., ds = av.ds, xi = av.xi }
+--
+-- declare{ tune = true } makes ds and xi tunable parameters (twinguard optimize) when the method
+-- is damper: the dampers are then tuned over their own parameters, as the field over kp, d0
+-- and ybar. An episode with ds at or above d0 fails (f = 0, "ds must be ... below d0").
 local M = {}
 
-function M.declare()
+function M.declare(opts)
+  opts = opts or {}
+  local method = tg.param("avoidance", { default = "field", choices = { "field", "damper" },
+    doc = "field: the paper's potential field (Eq. 2-4); damper: velocity dampers as hard constraints of a QP (docs/comparison.md)" })
+  local tune = opts.tune == true and method == "damper"
   return {
-    method = tg.param("avoidance", { default = "field", choices = { "field", "damper" },
-      doc = "field: the paper's potential field (Eq. 2-4); damper: velocity dampers as hard constraints of a QP (docs/comparison.md)" }),
-    ds = tg.param("ds", { default = 0.05, min = 0, max = 1, doc = "damper: the distance kept (m, below the avoidance's d0)" }),
-    xi = tg.param("xi", { default = 0.5, min = 0.001, max = 10, doc = "damper: approach speed allowed at d0 (m/s)" }),
+    method = method,
+    ds = tg.param("ds", { default = 0.05, min = 0, max = 0.5, tune = tune,
+      doc = "damper: the distance kept (m, below the avoidance's d0)" }),
+    xi = tg.param("xi", { default = 0.5, min = 0.01, max = 2, tune = tune,
+      doc = "damper: approach speed allowed at d0 (m/s)" }),
   }
 end
 

@@ -159,7 +159,8 @@ function M.main(opts)
     local cells = { s.name }
     for _, n in ipairs(subtask_names) do cells[#cells + 1] = string.format("%.4f", r.subtasks and r.subtasks[n] or 0) end
     cells[#cells + 1] = string.format("%.4f", r.f)
-    for _, g in ipairs(genes) do cells[#cells + 1] = string.format("%.3f", s.params[g.name]) end
+    -- A gene a reference set does not name (e.g. the dampers' ds, xi) ran at its --set value.
+    for _, g in ipairs(genes) do cells[#cells + 1] = string.format("%.3f", s.params[g.name] or tg.params()[g.name]) end
     rows[i] = cells
     json[i] = { name = s.name, parameters = s.params, result = r }
   end

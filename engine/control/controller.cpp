@@ -113,7 +113,10 @@ int Controller::add_avoidance(const AvoidSpec& spec) {
     if (l < 0 || l >= tree_.link_count()) throw Error("task '" + spec.name + "': no such link");
   if (!(std::isfinite(spec.d0) && spec.d0 > 0.0)) throw Error("task '" + spec.name + "': d0 must be > 0");
   if (!(std::isfinite(spec.alpha) && spec.alpha > 0.0)) throw Error("task '" + spec.name + "': alpha must be > 0");
-  if (!(std::isfinite(spec.ds) && spec.ds >= 0.0 && spec.ds < spec.d0))
+  // ds matters to the velocity dampers only; the field ignores it.
+  if (!(std::isfinite(spec.ds) && spec.ds >= 0.0))
+    throw Error("task '" + spec.name + "': ds must be >= 0");
+  if (params_.avoidance == AvoidanceMethod::Damper && !(spec.ds < spec.d0))
     throw Error("task '" + spec.name + "': ds must be >= 0 and below d0 (" + std::to_string(spec.d0) + ")");
   if (!(std::isfinite(spec.xi) && spec.xi > 0.0)) throw Error("task '" + spec.name + "': xi must be > 0");
   if (!spec.kp.allFinite() || (spec.kp.array() < 0.0).any() || !spec.ybar.allFinite() || (spec.ybar.array() < 0.0).any())
@@ -153,12 +156,16 @@ void Controller::set_parameter(const std::string& task, const std::string& name,
       else if (name == "ybar") a.ybar.setConstant(value);
       else if (name == "d0") {
         if (value <= 0.0) throw Error("task '" + task + "': d0 must be > 0");
+        if (params_.avoidance == AvoidanceMethod::Damper && value <= a.ds)
+          throw Error("task '" + task + "': d0 must be above ds (" + std::to_string(a.ds) + ") with the velocity dampers");
         a.d0 = value;
       } else if (name == "alpha") {
         if (value <= 0.0) throw Error("task '" + task + "': alpha must be > 0");
         a.alpha = value;
       } else if (name == "ds") {
-        if (value >= a.d0) throw Error("task '" + task + "': ds must be below d0 (" + std::to_string(a.d0) + ")");
+        if (!(value >= 0.0)) throw Error("task '" + task + "': ds must be >= 0");
+        if (params_.avoidance == AvoidanceMethod::Damper && value >= a.d0)
+          throw Error("task '" + task + "': ds must be below d0 (" + std::to_string(a.d0) + ")");
         a.ds = value;
       } else if (name == "xi") {
         if (value <= 0.0) throw Error("task '" + task + "': xi must be > 0");
@@ -212,6 +219,8 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
         rep.weight = std::max(rep.weight, w);
         if (dampers) {
           // n^T J_p qd + s >= -xi (d - ds) / (d0 - ds): the slack s is the last variable.
+          if (!(a.ds < a.d0))  // the method was switched to dampers after the task was made
+            throw Error("task '" + a.name + "': ds must be below d0 (" + std::to_string(a.d0) + ") with the velocity dampers");
           if (damper_rows_ + 1 + 2 * tree_.dof() >= kMaxQpRows)
             throw Error("controller: more than " + std::to_string(kMaxQpRows - 1 - 2 * tree_.dof()) + " active damper rows");
           model::point_jacobian(tree_, kin, l, d.link_point, J_);

@@ -201,7 +201,7 @@ TEST(Command, CircleAvoidWithVelocityDampers) {
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("avoidance"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("field, damper"), std::string::npos) << r.out;
-  r = twinguard(run + " --set avoidance=damper --set ds=0.6 --quiet");
+  r = twinguard(run + " --set avoidance=damper --set ds=0.5 --quiet");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("ds must be >= 0 and below d0"), std::string::npos) << r.out;
 }

@@ -409,6 +409,22 @@ TEST(Controller, DampersKeepTheSafetyDistance) {
   bad.name = "bad";
   bad.ds = 0.3;
   EXPECT_THROW(ctl.add_avoidance(bad), Error);
+  EXPECT_THROW(ctl.set_parameter("avoid", "d0", 0.05), Error) << "d0 below ds = 0.1";
+  EXPECT_THROW(ctl.set_parameter("avoid", "ds", -0.1), Error);
+  // The field ignores ds: any ds >= 0 is accepted there (a sweep of d0 down to ds is no error).
+  Controller field{r.model->tree, r.model->q_lower, r.model->q_upper, r.model->qd_max, ControllerParams{}};
+  EXPECT_NO_THROW(field.add_avoidance(bad));
+  EXPECT_NO_THROW(field.set_parameter("bad", "d0", 0.05));
+  bad.name = "negative";
+  bad.ds = -0.01;
+  EXPECT_THROW(field.add_avoidance(bad), Error);
+  // Switched to dampers afterwards: the cycle says what is wrong.
+  field.params().avoidance = AvoidanceMethod::Damper;
+  AvoidInput near;
+  near.link = r.link("left_tool");
+  near.distance = 0.01;
+  near.link_point = r.pose("left_tool").translation();
+  EXPECT_THROW(field.update(0.0, r.state.q(), r.state.kinematics(), std::span<const AvoidInput>(&near, 1)), Error);
   p.damper.acceleration = -1;
   EXPECT_THROW(validate(p), Error);
 }
