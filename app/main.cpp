@@ -15,6 +15,9 @@
 #include <iostream>
 
 #include "cli.h"
+#ifdef TWINGUARD_HAVE_MPI
+#include "mpi_backend.h"
+#endif
 #include "core/heap.h"
 #include "recorded/perceive.h"
 #include "report/csv.h"
@@ -93,10 +96,34 @@ bool check_output_file(const char* option, const std::string& path, std::initial
   return true;
 }
 
-int run(const tg::app::Command& cmd) {
-  const std::string root = project_root();
-  std::string scene = cmd.scene;
-  if (scene.empty()) scene = (fs::path(root) / "scenes" / "coexistence.lua").string();
+std::string scene_of(const tg::app::Command& cmd) {
+  return cmd.scene.empty() ? (fs::path(project_root()) / "scenes" / "coexistence.lua").string() : cmd.scene;
+}
+
+// The options of the command's runtime (its scene, sets, seed and budgets; where it writes).
+tg::script::RunOptions run_options(const tg::app::Command& cmd, const std::string& scene, const std::string& out) {
+  tg::script::RunOptions opt;
+  opt.scene_path = scene;
+  opt.sets = cmd.sets;
+  opt.seed = cmd.seed;
+  opt.root = project_root();
+  opt.out_dir = out;
+  opt.frames_dir = cmd.frames_dir;
+  opt.frames_every = cmd.every;
+  opt.video_path = cmd.video;
+  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep ||
+               cmd.kind == tg::app::Command::Kind::Campaign;
+  opt.campaign = cmd.kind == tg::app::Command::Kind::Campaign;
+  opt.time_limit_s = cmd.time_limit_s;
+  opt.memory_limit_mb = cmd.memory_limit_mb;
+  opt.stop_on_interrupt = cmd.kind == tg::app::Command::Kind::Run;
+  opt.sandbox = cmd.sandbox;
+  return opt;
+}
+
+// A scene command; with `remote`, tg.evaluate's batches go there (the MPI ranks).
+int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullptr) {
+  const std::string scene = scene_of(cmd);
   if (!fs::exists(scene)) {
     std::cerr << "twinguard: scene file not found: " << scene << "\n";
     return 2;
@@ -121,15 +148,8 @@ int run(const tg::app::Command& cmd) {
       return 2;
     }
   }
-  tg::script::RunOptions opt;
-  opt.scene_path = scene;
-  opt.sets = cmd.sets;
-  opt.seed = cmd.seed;
-  opt.root = root;
-  opt.out_dir = out;
-  opt.frames_dir = cmd.frames_dir;
-  opt.frames_every = cmd.every;
-  opt.video_path = cmd.video;
+  tg::script::RunOptions opt = run_options(cmd, scene, out);
+  opt.remote = remote;
   if (!cmd.frames_dir.empty()) {
     if (const std::string why = writable_folder(cmd.frames_dir); !why.empty()) {
       std::cerr << "twinguard: --frames " << cmd.frames_dir << ": " << why << "\n";
@@ -138,13 +158,6 @@ int run(const tg::app::Command& cmd) {
   }
   if (!check_output_file("--video", cmd.video, {".mp4", ".avi"}) || !check_output_file("--screenshot", cmd.screenshot, {".png"}))
     return 2;
-  opt.tuning = cmd.kind == tg::app::Command::Kind::Optimize || cmd.kind == tg::app::Command::Kind::Sweep ||
-               cmd.kind == tg::app::Command::Kind::Campaign;
-  opt.campaign = cmd.kind == tg::app::Command::Kind::Campaign;
-  opt.time_limit_s = cmd.time_limit_s;
-  opt.memory_limit_mb = cmd.memory_limit_mb;
-  opt.stop_on_interrupt = cmd.kind == tg::app::Command::Kind::Run;
-  opt.sandbox = cmd.sandbox;
   std::unique_ptr<tg::script::Runtime> rt;
   try {
     rt = std::make_unique<tg::script::Runtime>(opt);
@@ -314,6 +327,65 @@ int perceive(const tg::app::Command& cmd) {
   return 0;
 }
 
+int dispatch(const tg::app::Command& cmd);
+
+// Whether an MPI launcher started this process (mpirun / mpiexec, or srun with PMI or PMIx).
+bool launched_by_mpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
+    if (const char* e = std::getenv(v); e && *e) return true;
+  return false;
+}
+
+// Under mpirun or srun: rank 0 runs the command with its batches on the other ranks, which
+// evaluate episodes until it is done (app/mpi_backend.h). A world of one rank runs as without.
+int mpi_main(int argc, char** argv, const tg::app::Command& cmd, const std::vector<std::string>& args) {
+#ifdef TWINGUARD_HAVE_MPI
+  std::unique_ptr<tg::app::MpiSession> session;
+  try {
+    session = std::make_unique<tg::app::MpiSession>(&argc, &argv);
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 2;
+  }
+  if (session->size() == 1) return dispatch(cmd);
+  using Kind = tg::app::Command::Kind;
+  const bool rank0 = session->rank() == 0;
+  if (cmd.kind == Kind::Help || cmd.kind == Kind::Version) return rank0 ? dispatch(cmd) : 0;
+  if (cmd.kind != Kind::Optimize && cmd.kind != Kind::Sweep && cmd.kind != Kind::Campaign) {
+    if (rank0)
+      std::cerr << "twinguard: this command cannot be distributed over MPI ranks; only optimize, sweep and campaign "
+                   "can (run it without mpirun)\n";
+    return 2;
+  }
+  const std::string scene = scene_of(cmd);
+  if (const std::string differ = session->check_same(tg::app::command_hash(args, scene)); !differ.empty()) {
+    if (rank0) std::cerr << "twinguard: " << differ << "\n";
+    return 2;
+  }
+  if (!rank0) return tg::app::mpi_worker_main(run_options(cmd, scene, ""), cmd.threads);
+  tg::app::MpiEvaluator evaluator(*session, cmd.threads);
+  if (!cmd.quiet)
+    std::cout << "twinguard: " << session->size() - 1 << " worker rank(s) x " << cmd.threads
+              << " thread(s) evaluate the episodes; this rank runs the loop\n";
+  const int code = run(cmd, &evaluator);
+  evaluator.stop_workers();
+  return code;
+#else
+  (void)argc;
+  (void)argv;
+  (void)cmd;
+  (void)args;
+  const char* n = std::getenv("OMPI_COMM_WORLD_SIZE");
+  if (!n) n = std::getenv("PMI_SIZE");
+  if (n && std::string(n) != "1") {
+    std::cerr << "twinguard: started by an MPI launcher, but this build has no MPI (configure with libopenmpi-dev "
+                 "installed and -DTWINGUARD_MPI=ON); every rank would run the whole command\n";
+    return 2;
+  }
+  return dispatch(cmd);
+#endif
+}
+
 }  // namespace
 
 extern "C" void on_sigint(int) {
@@ -326,18 +398,32 @@ int main(int argc, char** argv) {
   tg::configure_heap();
   std::signal(SIGINT, on_sigint);
   tg::app::Command cmd;
+  const std::vector<std::string> args(argv + 1, argv + argc);
   try {
-    cmd = tg::app::parse_command_line(std::vector<std::string>(argv + 1, argv + argc));
+    cmd = tg::app::parse_command_line(args);
   } catch (const tg::app::UsageError& e) {
     std::cerr << "twinguard: " << e.message << "\n";
     return 2;
   }
+  if (launched_by_mpi()) return mpi_main(argc, argv, cmd, args);
+  return dispatch(cmd);
+}
+
+namespace {
+
+int dispatch(const tg::app::Command& cmd) {
   switch (cmd.kind) {
     case tg::app::Command::Kind::Help: std::cout << tg::app::usage_text(cmd.help_topic); return 0;
     case tg::app::Command::Kind::Version:
       std::cout << "twinguard " << TWINGUARD_VERSION << "\n"
                 << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION
                 << ", " << LUA_RELEASE << "\n";
+#ifdef TWINGUARD_HAVE_MPI
+      std::cout << "  MPI: " << tg::app::mpi_library()
+                << " (mpirun -np N twinguard optimize|sweep|campaign: episodes on ranks 1..N-1)\n";
+#else
+      std::cout << "  MPI: not built in (install libopenmpi-dev and configure with -DTWINGUARD_MPI=ON)\n";
+#endif
       {
         std::string why;
         const auto gl = tg::render::GlContext::create(&why);
@@ -373,3 +459,5 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+}  // namespace

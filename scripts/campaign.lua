@@ -152,7 +152,8 @@ function M.run(opts)
     if not done[seed] then pending[#pending + 1] = seed end
   end
   local threads = opts.threads or 1
-  local chunk = opts.chunk or math.max(2 * threads, 4)
+  -- Batches keep every worker busy: the threads here, or the ranks' threads under mpirun.
+  local chunk = opts.chunk or math.max(2 * tg.workers(threads).slots, 4)
   local t0, stopped = tg.wall_time(), false
   local function save()
     local enc = {}
@@ -422,9 +423,10 @@ function M.write(runs, info, opts)
   local function pct(k, total) return total > 0 and string.format("%d (%.1f %%)", k, 100 * k / total) or tostring(k) end
   local function cmq(x) return x == x and string.format("%.1f cm", 100 * x) or "none" end
   md:heading(1, "Safety campaign")
-  md:paragraph { string.format("Scene `%s`, %d runs with seeds %d..%d%s, %d thread(s)%s.", opts.scene, #runs, opts.seed,
+  local workers = tg.workers(opts.threads or 1).text
+  md:paragraph { string.format("Scene `%s`, %d runs with seeds %d..%d%s, %s%s.", opts.scene, #runs, opts.seed,
                                opts.seed + opts.runs - 1, info.interrupted and string.format(" (interrupted: %d of %d planned)", #runs, info.planned) or "",
-                               opts.threads or 1, #(opts.sets or {}) > 0 and (", with --set " .. table.concat(opts.sets, " --set ")) or ""),
+                               workers, #(opts.sets or {}) > 0 and (", with --set " .. table.concat(opts.sets, " --set ")) or ""),
                  "Each run is one random intrusion drawn from the scene's INTRUSIONS with its seed, run with the scene's " ..
                  "safety chain (perception, avoidance and whatever the scene switches on), and again as its blind twin: " ..
                  "the same seed with nothing perceived, which measures how dangerous the intrusion was." }
@@ -442,8 +444,8 @@ function M.write(runs, info, opts)
                   summary.time_scaled_s.mean, summary.time_scaled_s.max, summary.time_stopped_s.mean, summary.time_stopped_s.max,
                   summary.protective_stops.mean),
     string.format("Runs that failed with an error: %d (in campaign.csv with the reason; not counted above).", n_fail),
-    string.format("Speed: %.1f runs per minute (each with its blind twin) on %d thread(s), %.0f s of wall time for the %d new runs.",
-                  rate, opts.threads or 1, info.wall_s, info.new_runs),
+    string.format("Speed: %.1f runs per minute (each with its blind twin) on %s, %.0f s of wall time for the %d new runs.",
+                  rate, workers, info.wall_s, info.new_runs),
   }
   md:heading(2, "Contacts by walking speed")
   local srows = {}

@@ -24,6 +24,7 @@ packages=(
   libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libnlopt-dev
+  libopenmpi-dev openmpi-bin
   clang libclang-rt-14-dev
 )
 

@@ -91,7 +91,8 @@ function M.run(opts)
     end
   end
   local threads = opts.threads or 1
-  local chunk = opts.chunk or math.max(2 * threads, 4)
+  -- Batches keep every worker busy: the threads here, or the ranks' threads under mpirun.
+  local chunk = opts.chunk or math.max(2 * tg.workers(threads).slots, 4)
   local rows, t0 = {}, tg.wall_time()
   local stopped = false
   -- Results so far, in the order of the points: saved after every chunk, so that --resume

@@ -77,6 +77,11 @@ twinguard_test(script_test script/params_test.cpp report/record_test.cpp report/
 twinguard_test(app_test app/cli_test.cpp app/command_test.cpp ${CMAKE_SOURCE_DIR}/app/cli.cpp COST 100)
 target_link_libraries(app_test PRIVATE CLI11::CLI11)
 add_dependencies(app_test twinguard)
+# The MPI backend through mpirun on this machine (built when twinguard has MPI).
+if(TWINGUARD_HAVE_MPI)
+  twinguard_test(mpi_test app/mpi_test.cpp COST 150)
+  add_dependencies(mpi_test twinguard)
+endif()
 # The longest test of the suite, started first.
 twinguard_test(campaign_test app/campaign_test.cpp COST 200)
 add_dependencies(campaign_test twinguard)

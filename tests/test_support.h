@@ -118,8 +118,9 @@ struct CliResult {
   std::string out;
 };
 
-inline CliResult run_twinguard(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TWINGUARD_BINARY) + " " + args + " 2>&1";
+// A shell command line: its exit code and its stdout and stderr together.
+inline CliResult run_shell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   CliResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -129,6 +130,10 @@ inline CliResult run_twinguard(const std::string& args, const std::string& env =
   const int status = pclose(p);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+inline CliResult run_twinguard(const std::string& args, const std::string& env = "") {
+  return run_shell(env + (env.empty() ? "" : " ") + std::string(TWINGUARD_BINARY) + " " + args);
 }
 #endif
 

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -131,11 +134,44 @@ JsonWriter& JsonWriter::null() {
   return *this;
 }
 
-void write_text_file(const std::string& path, const std::string& text) {
+namespace {
+
+void write_in_place(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw Error(path + ": cannot open for writing");
   out << text;
   if (!out) throw Error(path + ": write failed");
+}
+
+}  // namespace
+
+void write_text_file(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  // A device or a pipe is written as it is; a regular file is replaced whole (written beside it,
+  // then renamed over it), so that a process killed mid-write leaves the old file or the new
+  // one, never half of one: checkpoints stay readable for --resume.
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) return write_in_place(path, text);
+  static std::atomic<unsigned> counter{0};
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return write_in_place(path, text);  // the folder takes no new files: in place
+    out << text;
+    out.flush();
+    if (!out) {
+      out.close();
+      fs::remove(tmp, ec);
+      throw Error(path + ": write failed");
+    }
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw Error(path + ": cannot replace the file (" + ec.message() + ")");
+  }
 }
 
 const JsonValue* JsonValue::find(std::string_view key) const {

@@ -256,42 +256,62 @@ int l_evaluate(lua_State* L) {
     }
     lua_pop(L, 1);
   }
-  // Worker runtimes, made once per run and reused: each loads the scene against the shared Model.
-  auto& workers = rt.impl().workers;
-  while (static_cast<int>(workers.size()) < threads) {
-    RunOptions o = rt.options();
-    o.tuning = true;
-    o.worker_model = rt.compiled_model();
-    o.out_dir.clear();
-    // The batch's budgets: its run's time limit and heap limit (as the scene set them).
-    o.time_limit_s = 0.0;
-    o.deadline = rt.impl().run_deadline;
-    o.memory_limit_mb = static_cast<double>(rt.impl().heap.limit) / (1024.0 * 1024.0);
-    o.stop_on_interrupt = false;
-    auto w = std::make_unique<Runtime>(o);
-    w->run();
-    if (!w->has_episode()) throw Error("tg.evaluate: the scene registers no episode when run as a worker");
-    workers.push_back(std::move(w));
-  }
-  std::vector<EpisodeResult> results(jobs.size());
-  tuning::parallel_for(jobs.size(), threads, [&](int worker, std::size_t i) {
+  std::vector<EpisodeJob> batch(jobs.size());
+  for (std::size_t i = 0; i < jobs.size(); ++i) batch[i] = {std::move(jobs[i]), seeds[i], timeout};
+  // A job not to run: Ctrl-C, or the run's time limit (not the episode's fault: not scored).
+  const auto skip = [&rt](EpisodeResult& r) {
     if (interrupted()) {
-      results[i].failure = "interrupted";
-      results[i].values.emplace_back("interrupted", 1.0);
-      return;
+      r.failure = "interrupted";
+      r.values.emplace_back("interrupted", 1.0);
+      return true;
     }
     if (rt.impl().run_deadline > 0.0 && now_seconds() > rt.impl().run_deadline) {
-      results[i].failure = rt.impl().run_deadline_why;
-      results[i].values.emplace_back("interrupted", 1.0);  // not the episode's fault: not scored
-      return;
+      r.failure = rt.impl().run_deadline_why;
+      r.values.emplace_back("interrupted", 1.0);
+      return true;
     }
-    results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(jobs[i], timeout, seeds[i]);
-  });
+    return false;
+  };
+  std::vector<EpisodeResult> results(batch.size());
+  if (RemoteEvaluator* remote = rt.options().remote) {
+    remote->evaluate(batch, results, skip);
+  } else {
+    // Worker runtimes, made once per run and reused: each loads the scene against the shared Model.
+    auto& workers = rt.impl().workers;
+    while (static_cast<int>(workers.size()) < threads) workers.push_back(rt.make_worker());
+    tuning::parallel_for(batch.size(), threads, [&](int worker, std::size_t i) {
+      if (skip(results[i])) return;
+      results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(batch[i].params, batch[i].timeout_s, batch[i].seed);
+    });
+  }
   lua_createtable(L, static_cast<int>(results.size()), 0);
   for (std::size_t i = 0; i < results.size(); ++i) {
     push_result(L, results[i]);
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
   }
+  return 1;
+}
+
+// tg.workers(threads) -> {slots, ranks, threads, text}: what evaluates tg.evaluate's batches.
+// Without MPI, `threads` threads of this process (ranks = 0); under mpirun, ranks worker ranks
+// of `threads` each. slots = how many episodes run at once (what a batch should at least hold).
+int l_workers(lua_State* L) {
+  Runtime& rt = runtime_of(L);
+  const lua_Integer threads = luaL_optinteger(L, 1, 1);
+  if (threads < 1) throw Error("tg.workers: threads must be >= 1, got " + std::to_string(threads));
+  const RemoteEvaluator* remote = rt.options().remote;
+  const lua_Integer ranks = remote ? remote->ranks() : 0;
+  lua_createtable(L, 0, 4);
+  lua_pushinteger(L, ranks > 0 ? ranks * threads : threads);
+  lua_setfield(L, -2, "slots");
+  lua_pushinteger(L, ranks);
+  lua_setfield(L, -2, "ranks");
+  lua_pushinteger(L, threads);
+  lua_setfield(L, -2, "threads");
+  const std::string text = ranks > 0 ? std::to_string(ranks) + " MPI rank(s) x " + std::to_string(threads) + " thread(s)"
+                                     : std::to_string(threads) + " thread(s)";
+  lua_pushstring(L, text.c_str());
+  lua_setfield(L, -2, "text");
   return 1;
 }
 
@@ -301,7 +321,7 @@ void open_tuning_bindings(lua_State* L) {
   const luaL_Reg fns[] = {{"step_response", guarded<l_step_response>}, {"rms", guarded<l_rms>},
                           {"fitness", guarded<l_fitness>},             {"episode", guarded<l_episode>},
                           {"tuning", guarded<l_tuning>},               {"evaluate", guarded<l_evaluate>},
-                          {"campaign", guarded<l_campaign>},
+                          {"campaign", guarded<l_campaign>},             {"workers", guarded<l_workers>},
                           {"trace_episode", guarded<l_trace_episode>}, {"interrupted", guarded<l_interrupted>},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);

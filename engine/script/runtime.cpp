@@ -293,6 +293,24 @@ std::shared_ptr<const world::Model> Runtime::compiled_model() const { return imp
 
 bool Runtime::has_episode() const { return impl_->episode_ref != LUA_NOREF; }
 
+std::unique_ptr<Runtime> Runtime::make_worker() {
+  if (!compiled_model()) throw Error("tg.evaluate: the scene has not compiled its model (tg.compile) yet");
+  RunOptions o = options_;
+  o.tuning = true;
+  o.worker_model = compiled_model();
+  o.out_dir.clear();
+  o.remote = nullptr;
+  // The batch's budgets: its run's time limit and heap limit (as the scene set them).
+  o.time_limit_s = 0.0;
+  o.deadline = impl_->run_deadline;
+  o.memory_limit_mb = static_cast<double>(impl_->heap.limit) / (1024.0 * 1024.0);
+  o.stop_on_interrupt = false;
+  auto w = std::make_unique<Runtime>(o);
+  w->run();
+  if (!w->has_episode()) throw Error("tg.evaluate: the scene registers no episode when run as a worker");
+  return w;
+}
+
 EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s,
                                    std::optional<std::uint64_t> seed) {
   EpisodeResult out;

@@ -2,6 +2,7 @@
 // Runs a Lua 5.4 scene script with the engine's API (global `tg`, also `require "twinguard"`)
 // and writes what it recorded. One Runtime per run; it owns its lua_State.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -32,6 +33,30 @@ class ScriptError : public Error {
   using Error::Error;
 };
 
+struct EpisodeResult;
+
+// One episode of a batch (tg.evaluate): its parameter values, sorted by name, its seed (none:
+// the run's) and its time limit.
+struct EpisodeJob {
+  std::vector<std::pair<std::string, double>> params;
+  std::optional<std::uint64_t> seed;
+  double timeout_s = 60.0;
+};
+
+// Evaluates tg.evaluate's batches somewhere else than this process's threads (the MPI backend
+// of app/, which hands the episodes to other ranks). evaluate() fills results[i] for jobs[i]:
+// for each job it first calls skip(results[i]), which fills the result and returns true when
+// the job must not run (Ctrl-C, the run's time limit), then runs the others and returns once
+// every result is in. tg::Error when the batch cannot be evaluated.
+class RemoteEvaluator {
+ public:
+  virtual ~RemoteEvaluator() = default;
+  virtual void evaluate(const std::vector<EpisodeJob>& jobs, std::vector<EpisodeResult>& results,
+                        const std::function<bool(EpisodeResult&)>& skip) = 0;
+  // The processes that evaluate (each with --threads workers).
+  virtual int ranks() const = 0;
+};
+
 struct RunOptions {
   std::string scene_path;
   std::vector<std::string> sets;  // "name=value"
@@ -58,6 +83,8 @@ struct RunOptions {
   // --sandbox: a confined Lua (no debug, io only to the console, no os.execute, no C modules,
   // files written only under out_dir). Tuning workers are always confined.
   bool sandbox = false;
+  // tg.evaluate's batches go there instead of to worker threads (not owned; null: threads).
+  RemoteEvaluator* remote = nullptr;
 };
 
 // One episode's outcome: the numbers the episode function returned (its "f" is the fitness),
@@ -117,6 +144,10 @@ class Runtime {
   // math.random, the cameras' default noise seed); the run's own seed is restored after it.
   EpisodeResult run_episode(const std::vector<std::pair<std::string, double>>& params, double timeout_s,
                             std::optional<std::uint64_t> seed = std::nullopt);
+  // A worker of this run's batches: the scene loaded again against compiled_model(), with the
+  // run's seed, sets and budgets, confined, writing nothing. What tg.evaluate's threads and the
+  // MPI ranks' workers run their episodes on. tg::Error without a compiled model or an episode.
+  std::unique_ptr<Runtime> make_worker();
 
   const ParamSet& params() const { return params_; }
   const Trace& trace() const { return trace_; }
