@@ -247,8 +247,10 @@ function M.write(rows, info, dir, markers)
                    xlabel = a.name, ylabel = b.name, value_label = label, x = xa, y = yb, values = grid(get), markers = ms }
     end
     heat("heatmap_f", function(r) return r.result.f end, "global fitness f")
-    if crit.min_distance then heat("heatmap_min_distance", function(r) return r.result.criteria.min_distance end, "min distance (m)") end
-    if crit.recurrence then heat("heatmap_recurrence", function(r) return r.result.criteria.recurrence end, "avoidance activations") end
+    -- A failed point has no criteria: its cell is NaN (drawn as missing), as in sweep.csv.
+    local function criterion(name) return function(r) return r.result.criteria and r.result.criteria[name] end end
+    if crit.min_distance then heat("heatmap_min_distance", criterion("min_distance"), "min distance (m)") end
+    if crit.recurrence then heat("heatmap_recurrence", criterion("recurrence"), "avoidance activations") end
   end
   return summary
 end

@@ -465,10 +465,15 @@ tg.physics{ mode = "kinematic" }
 tg.compile()
 tg.episode(function(p)
   if p.a > 0.9 then error('a is too large, "here"\nsee above') end
-  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, criteria = { err = math.abs(p.a - 0.3) } }
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2, criteria = { err = math.abs(p.a - 0.3), min_distance = p.b } }
 end)
 )");
-  Result r = twinguard("sweep " + scene + " --grid a=0:1:6 --out " + d.path("s"));
+  // Two dimensions with failed points: their heatmap cells are missing, the sweep ends well.
+  Result r = twinguard("sweep " + scene + " --grid a=0:1:3 --grid b=0:1:2 --quiet --out " + d.path("two"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("two/plots/heatmap_min_distance.png")));
+  EXPECT_NE(read(d.path("two/summary.json")).find("\"failures\": 2"), std::string::npos) << read(d.path("two/summary.json"));
+  r = twinguard("sweep " + scene + " --grid a=0:1:6 --out " + d.path("s"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string csv = read(d.path("s/sweep.csv"));
   // The failure holds a comma, quotes and a line break: one RFC 4180 field, read back whole.
@@ -478,6 +483,7 @@ end)
   EXPECT_EQ(records.back().back(), scene + ":7: a is too large, \"here\"\nsee above") << csv;
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/f.png")));
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/err.png")));
+  EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/min_distance.png")));
   EXPECT_NE(read(d.path("s/summary.json")).find("\"failures\": 1"), std::string::npos);
   r = twinguard("sweep " + scene + " --grid a=0:1:2 --grid b=0:1:2 --random 7 --seed 4 --out " + d.path("r"));
   ASSERT_EQ(r.code, 0) << r.out;

@@ -97,15 +97,16 @@ TEST(Mpi, OptimizeAndSweepOnThreeRanksGiveTheThreadedFiles) {
   for (const char* f : {"ga.csv", "best.json", "table2.md"})
     EXPECT_EQ(read(d.path(std::string("threads/") + f)), read(d.path(std::string("mpi/") + f))) << f;
   EXPECT_FALSE(read(d.path("mpi/ga.csv")).empty());
-  // Two threads per rank, and a sweep: the same points in the same order.
-  const std::string sweep = "sweep " + kStepPole + " --grid kp_a=0.001:2:3 --grid d0_a=0.05:1:2 --quiet ";
+  // Two threads per rank, and a sweep: the same points in the same order. With the dampers,
+  // d0_a = 0.05 is not above ds = 0.05: those episodes fail on the worker ranks, with the reason.
+  const std::string sweep =
+      "sweep " + kStepPole + " --grid kp_a=0.001:2:3 --grid d0_a=0.05:1:2 --set avoidance=damper --quiet ";
   r = twinguard(sweep + "--threads 2 --out " + d.path("sweep-threads"));
   ASSERT_EQ(r.code, 0) << r.out;
   r = mpirun(3, sweep + "--threads 2 --out " + d.path("sweep-mpi"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read(d.path("sweep-threads/sweep.csv")), read(d.path("sweep-mpi/sweep.csv")));
-  // d0_a = 0.05 with the field: ds (5 cm) does not concern it, so no point failed.
-  EXPECT_EQ(read(d.path("sweep-mpi/sweep.csv")).find("below d0"), std::string::npos);
+  EXPECT_NE(read(d.path("sweep-mpi/sweep.csv")).find("ds must be >= 0 and below d0"), std::string::npos);
 }
 
 TEST(Mpi, CampaignOnThreeRanksGivesTheThreadedCampaign) {
