@@ -362,7 +362,7 @@ int mpi_main(int argc, char** argv, const tg::app::Command& cmd, const std::vect
     if (rank0) std::cerr << "twinguard: " << differ << "\n";
     return 2;
   }
-  if (!rank0) return tg::app::mpi_worker_main(run_options(cmd, scene, ""), cmd.threads);
+  if (!rank0) return tg::app::mpi_worker_main(run_options(cmd, scene, ""), cmd.threads, session->rank());
   tg::app::MpiEvaluator evaluator(*session, cmd.threads);
   if (!cmd.quiet)
     std::cout << "twinguard: " << session->size() - 1 << " worker rank(s) x " << cmd.threads

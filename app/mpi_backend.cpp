@@ -2,11 +2,15 @@
 
 #include <mpi.h>
 
+#include <sched.h>
+
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <mutex>
 #include <thread>
@@ -84,14 +88,37 @@ std::vector<char> receive(const MPI_Status& status) {
   return b;
 }
 
-// Polls instead of blocking, so that Ctrl-C and the worker threads' results are seen at once;
-// the pause keeps an idle rank off the CPU (well under a millisecond per message).
+// Polls instead of blocking (Open MPI's blocking calls spin on a core), so that Ctrl-C and the
+// worker threads' results are seen at once.
 bool probe(int source, int tag, MPI_Status& status) {
   int flag = 0;
   MPI_Iprobe(source, tag, MPI_COMM_WORLD, &flag, &status);
   return flag != 0;
 }
-void pause_briefly() { std::this_thread::sleep_for(std::chrono::microseconds(50)); }
+
+// The pause between polls: 20 us after a message, doubling while nothing comes, up to 1 ms (or
+// a lower ceiling). A rank waiting on long episodes then wakes a thousand times a second, not
+// fifty thousand (which took a tenth of a core from the episodes), and a message waits at most
+// 1 ms.
+class Backoff {
+ public:
+  void reset() { us_ = kMin; }
+  // A lower ceiling than 1 ms (never below 1 us; 0 is a poll without sleeping).
+  void cap_us(double us) { max_ = static_cast<int>(std::clamp(us, 0.0, static_cast<double>(kMax))); }
+  void pause() {
+    const auto us = next();
+    if (us.count() > 0) std::this_thread::sleep_for(us);
+  }
+  std::chrono::microseconds next() {
+    const int us = std::min(us_, max_);
+    us_ = std::min(kMax, 2 * us_);
+    return std::chrono::microseconds(us);
+  }
+
+ private:
+  static constexpr int kMin = 20, kMax = 1000;
+  int us_ = kMin, max_ = kMax;
+};
 
 std::vector<char> pack_job(std::uint64_t index, const script::EpisodeJob& j) {
   Packer p;
@@ -239,10 +266,11 @@ void MpiEvaluator::stop_workers() {
 void MpiEvaluator::wait_ready() {
   if (ready_) return;
   std::string errors;
+  Backoff wait;
   for (int seen = 1; seen < session_.size();) {
     MPI_Status st;
     if (!probe(MPI_ANY_SOURCE, kReady, st)) {
-      pause_briefly();
+      wait.pause();
       continue;
     }
     const std::vector<char> b = receive(st);
@@ -272,8 +300,11 @@ void MpiEvaluator::evaluate(const std::vector<script::EpisodeJob>& jobs, std::ve
       ++next;
     }
   };
-  for (int s = 0; s < threads_; ++s)
+  // Two episodes per worker thread in flight: the next one waits on the rank when a thread
+  // finishes, so the round trip to this rank is hidden behind an episode.
+  for (int s = 0; s < 2 * threads_; ++s)
     for (int r = 1; r < session_.size(); ++r) hand_out(r);
+  Backoff wait;
   while (done < n) {
     if (!told_interrupt && script::interrupted()) {
       // Ctrl-C: the worker ranks stop starting episodes; what runs comes back.
@@ -283,11 +314,15 @@ void MpiEvaluator::evaluate(const std::vector<script::EpisodeJob>& jobs, std::ve
     }
     MPI_Status st;
     if (!probe(MPI_ANY_SOURCE, kResult, st)) {
-      pause_briefly();
+      // Short episodes: poll more often (at most 1/20 of an episode between polls).
+      wait.cap_us(episodes_ > 0 ? 1e6 * episode_wall_s_ / static_cast<double>(episodes_) / 20.0 : 1000.0);
+      wait.pause();
       continue;
     }
+    wait.reset();
     std::uint64_t index = 0;
     script::EpisodeResult r = unpack_result(receive(st), index);
+    episode_wall_s_ += r.wall_s;
     if (index >= n) throw Error("mpi: rank " + std::to_string(st.MPI_SOURCE) + " returned episode " + std::to_string(index) +
                                 " of a batch of " + std::to_string(n));
     results[index] = std::move(r);
@@ -297,7 +332,7 @@ void MpiEvaluator::evaluate(const std::vector<script::EpisodeJob>& jobs, std::ve
   }
 }
 
-int mpi_worker_main(script::RunOptions options, int threads) {
+int mpi_worker_main(script::RunOptions options, int threads, int rank) {
   options.tuning = true;
   options.out_dir.clear();
   options.frames_dir.clear();
@@ -317,11 +352,18 @@ int mpi_worker_main(script::RunOptions options, int threads) {
     if (why.empty()) why = "an unknown error";
   }
   send(std::vector<char>(why.begin(), why.end()), 0, kReady);
+  // mpirun binds each rank to one core when there are two ranks or fewer: --threads would then
+  // share it. Say so rather than run at half speed unexplained.
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  if (sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) < threads)
+    std::cerr << "twinguard: warning: rank " << rank << " may use " << CPU_COUNT(&cpus) << " core(s) (its CPU binding) for --threads "
+              << threads << "; start mpirun with --bind-to none, or --map-by slot:PE=" << threads << "\n";
 
   // The worker threads take jobs from the inbox and leave results in the outbox; this thread
   // alone talks MPI (MPI_THREAD_FUNNELED).
   std::mutex m;
-  std::condition_variable cv;
+  std::condition_variable cv, result_cv;
   std::deque<std::pair<std::uint64_t, script::EpisodeJob>> inbox;
   std::deque<std::pair<std::uint64_t, script::EpisodeResult>> outbox;
   bool stopping = false;
@@ -349,11 +391,15 @@ int mpi_worker_main(script::RunOptions options, int threads) {
             r.failure = e.what();
           }
         }
-        std::lock_guard lock(m);
-        outbox.emplace_back(job.first, std::move(r));
+        {
+          std::lock_guard lock(m);
+          outbox.emplace_back(job.first, std::move(r));
+        }
+        result_cv.notify_one();
       }
     });
   bool stop = false;
+  Backoff wait;
   while (!stop) {
     bool busy = false;
     MPI_Status st;
@@ -385,7 +431,13 @@ int mpi_worker_main(script::RunOptions options, int threads) {
     }
     for (const auto& [index, r] : ready) send(pack_result(index, r), 0, kResult);
     busy = busy || !ready.empty();
-    if (!busy) pause_briefly();
+    if (busy) {
+      wait.reset();
+    } else {
+      // Until a result is ready (sent at once) or it is time to look for messages again.
+      std::unique_lock lock(m);
+      result_cv.wait_for(lock, wait.next(), [&] { return !outbox.empty(); });
+    }
   }
   {
     std::lock_guard lock(m);

@@ -10,8 +10,9 @@
 // same scene file and command line, which start-up checks with a hash. Numbers travel as the
 // machine's doubles (the ranks must share a byte order).
 //
-// Work is handed out one episode at a time: each worker rank holds at most --threads episodes,
-// and gets the next one as soon as one of its results comes back. Results are stored by their
+// Work is handed out one episode at a time: each worker rank holds at most 2 x --threads
+// episodes (one running and one waiting per thread), and gets the next one as soon as one of
+// its results comes back. Results are stored by their
 // index, so a batch comes back in submission order whatever the ranks and threads: the run's
 // files are those of the threaded run with the same seed.
 //
@@ -74,10 +75,11 @@ class MpiEvaluator : public script::RemoteEvaluator {
   int threads_;
   bool ready_ = false, stopped_ = false;
   long long episodes_ = 0;
+  double episode_wall_s_ = 0.0;  // the episodes' own wall time, summed
 };
 
 // A worker rank (rank > 0, inside an MpiSession): loads the scene of `options` (tuning on, writing nothing), makes
 // `threads` worker runtimes and serves rank 0 until it says stop. Returns the exit code.
-int mpi_worker_main(script::RunOptions options, int threads);
+int mpi_worker_main(script::RunOptions options, int threads, int rank);
 
 }  // namespace tg::app

@@ -81,6 +81,11 @@ add_dependencies(app_test twinguard)
 if(TWINGUARD_HAVE_MPI)
   twinguard_test(mpi_test app/mpi_test.cpp COST 150)
   add_dependencies(mpi_test twinguard)
+  if(TWINGUARD_SANITIZE OR TWINGUARD_FUZZ)
+    # Whole GA runs and campaigns under the sanitizers take minutes each: the sanitized suite
+    # runs the small cases, the Release suite all of them.
+    target_compile_definitions(mpi_test PRIVATE TWINGUARD_SANITIZED_BUILD=1)
+  endif()
 endif()
 # The longest test of the suite, started first.
 twinguard_test(campaign_test app/campaign_test.cpp COST 200)

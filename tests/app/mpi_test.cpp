@@ -61,6 +61,13 @@ std::string without_column(const std::string& text, const std::string& column) {
 
 bool have_mpirun() { return test::run_shell("command -v mpirun").code == 0; }
 
+#ifdef TWINGUARD_SANITIZED_BUILD
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+constexpr const char* kSlowUnderSanitizers = "whole runs through mpirun take minutes under the sanitizers: the Release suite runs this";
+
 // Starts `mpirun -np 3 twinguard ARGS --out OUT` in the background, waits for OUT's first
 // checkpoint, sends `signal` to the process of rank `rank`, and waits for the job (at most
 // 120 s: exit 124 is a hang). Returns the job's exit code; its output is in LOG.
@@ -89,7 +96,8 @@ TEST(Mpi, VersionSaysMpiIsIn) {
 TEST(Mpi, OptimizeAndSweepOnThreeRanksGiveTheThreadedFiles) {
   if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (apt install openmpi-bin)";
   test::TempDir d;
-  const std::string opt = "optimize " + kStepPole + " --population 8 --generations 3 --seed 2 --quiet ";
+  const std::string opt = "optimize " + kStepPole + (kSanitized ? " --population 4 --generations 1" : " --population 8 --generations 3") +
+                          " --seed 2 --quiet ";
   Result r = twinguard(opt + "--threads 2 --out " + d.path("threads"));
   ASSERT_EQ(r.code, 0) << r.out;
   r = mpirun(3, opt + "--threads 1 --out " + d.path("mpi"));
@@ -99,8 +107,8 @@ TEST(Mpi, OptimizeAndSweepOnThreeRanksGiveTheThreadedFiles) {
   EXPECT_FALSE(read(d.path("mpi/ga.csv")).empty());
   // Two threads per rank, and a sweep: the same points in the same order. With the dampers,
   // d0_a = 0.05 is not above ds = 0.05: those episodes fail on the worker ranks, with the reason.
-  const std::string sweep =
-      "sweep " + kStepPole + " --grid kp_a=0.001:2:3 --grid d0_a=0.05:1:2 --set avoidance=damper --quiet ";
+  const std::string sweep = "sweep " + kStepPole + (kSanitized ? " --grid kp_a=0.001:2:2" : " --grid kp_a=0.001:2:3") +
+                            " --grid d0_a=0.05:1:2 --set avoidance=damper --quiet ";
   r = twinguard(sweep + "--threads 2 --out " + d.path("sweep-threads"));
   ASSERT_EQ(r.code, 0) << r.out;
   r = mpirun(3, sweep + "--threads 2 --out " + d.path("sweep-mpi"));
@@ -110,6 +118,7 @@ TEST(Mpi, OptimizeAndSweepOnThreeRanksGiveTheThreadedFiles) {
 }
 
 TEST(Mpi, CampaignOnThreeRanksGivesTheThreadedCampaign) {
+  if (kSanitized) GTEST_SKIP() << kSlowUnderSanitizers;
   if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (apt install openmpi-bin)";
   if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
   test::TempDir d;
@@ -127,6 +136,7 @@ TEST(Mpi, CampaignOnThreeRanksGivesTheThreadedCampaign) {
 // A worker rank killed mid-run: mpirun ends the job (no hang) and says which rank died; the
 // generations finished are kept, and --resume on threads gives the uninterrupted run's files.
 TEST(Mpi, AKilledWorkerRankEndsTheJobAndResumeFinishesIt) {
+  if (kSanitized) GTEST_SKIP() << kSlowUnderSanitizers;
   if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (apt install openmpi-bin)";
   test::TempDir d;
   const std::string opt = "optimize " + kStepPole + " --population 16 --generations 12 --seed 3 --quiet ";
@@ -147,6 +157,7 @@ TEST(Mpi, AKilledWorkerRankEndsTheJobAndResumeFinishesIt) {
 
 // Ctrl-C on rank 0: every rank stops, exit 0, the generations done kept; --resume goes on.
 TEST(Mpi, CtrlCOnRankZeroStopsEveryRankAndKeepsTheResults) {
+  if (kSanitized) GTEST_SKIP() << kSlowUnderSanitizers;
   if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (apt install openmpi-bin)";
   test::TempDir d;
   const std::string opt = "optimize " + kStepPole + " --population 16 --generations 12 --seed 3 --quiet ";
