@@ -4,7 +4,8 @@
 # interquartile band of the best fitness so far, in OUT/compare.csv and OUT/compare.png.
 #   bash scripts/compare_optimizers.sh [OUT] [SEEDS] [POPULATION] [GENERATIONS] [SCENE]
 # GA_GENERATIONS (default GENERATIONS) lets the GA, which evaluates only the individuals that
-# crossover or mutation changed, run long enough to spend the same budget; THREADS (default 2).
+# crossover or mutation changed, run long enough to spend the same budget; THREADS (default 2);
+# METHODS (default "ga cmaes") runs only those, keeping the other's runs already in OUT.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/compare}
@@ -16,7 +17,7 @@ bin=${TWINGUARD:-build/twinguard}
 ga_gens=${GA_GENERATIONS:-$gens}
 threads=${THREADS:-2}
 mkdir -p "$out"
-for method in ga cmaes; do
+for method in ${METHODS:-ga cmaes}; do
   g=$gens
   [ "$method" = ga ] && g=$ga_gens
   for seed in $(seq 1 "$seeds"); do
