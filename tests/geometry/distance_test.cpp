@@ -13,14 +13,7 @@
 namespace tg::geometry {
 namespace {
 
-DistanceOutput dist(const Volume& a, const Volume& b, DistanceCache* cache = nullptr) {
-  DistanceInput in;
-  in.a = a.points;
-  in.b = b.points;
-  in.radius_a = a.radius;
-  in.radius_b = b.radius;
-  return distance(in, cache);
-}
+DistanceOutput dist(const Volume& a, const Volume& b, DistanceCache* cache = nullptr) { return distance(a, b, cache); }
 
 // Closest distance between segments p1-q1 and p2-q2 (Ericson 5.1.9), as an independent oracle.
 double segment_distance(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Vec3& q2) {
