@@ -247,6 +247,7 @@ class Cli {
     add_repl();
     add_plot();
     add_perceive();
+    add_serve();
   }
 
   Command parse(const std::vector<std::string>& args) {
@@ -472,6 +473,36 @@ class Cli {
                          "(one scene)")
                        .app;
     add_scene(a, "The scene to load (none: the engine only).");
+  }
+
+  void add_serve() {
+    Table& t = table(Command::Kind::Serve, "serve",
+                     "A local dashboard in the browser: the live run, parameter sliders, sweeps and the run folders.",
+                     "(one scene)");
+    CLI::App& a = *t.app;
+    a.footer("Open http://HOST:PORT/ in a browser (docs/dashboard.md). Every client sees the same live run and\n"
+             "the last change wins. Ctrl-C stops the server; a sweep in progress keeps what it computed.");
+    add_scene(a, "The scene, with a tg.episode (default: scenes/coexistence.lua).");
+    add_integer(a, "--port", cmd_.port, 0, 65535, "TCP port (default 8080; 0: any free port, printed at start).");
+    a.add_option("--host", cmd_.host,
+                 "Address to listen on (default 127.0.0.1, this machine only; another address lets other machines in, "
+                 "with a warning).")
+        ->type_name("ADDRESS");
+    a.add_option("--runs", cmd_.runs_dir, "The folder of run folders shown in the Runs tab and where sweeps go (default out).")
+        ->type_name("DIR");
+    a.add_option_function<std::string>(
+         "--speed",
+         [this](const std::string& v) {
+           const std::optional<double> x = parse_number<double>(v);
+           if (!x || *x < 0.0 || *x > 1000.0) usage_error("--speed expects a factor from 0 to 1000 (0: as fast as it goes), got '" + v + "'");
+           cmd_.speed = *x;
+         },
+         "The live run at K x real time (default 1; 0: as fast as it goes).")
+        ->type_name("K");
+    a.add_flag("--paused", cmd_.paused, "Start the live run paused.");
+    add_threads(a);
+    add_seed(a);
+    add_sets(a, kSetHelp);
   }
 
   void add_plot() {

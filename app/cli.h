@@ -11,7 +11,7 @@
 namespace tg::app {
 
 struct Command {
-  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Campaign, Repl, Perceive } kind = Kind::Help;
+  enum class Kind { Help, Version, Run, Plot, Optimize, Sweep, Campaign, Repl, Perceive, Serve } kind = Kind::Help;
   std::string help_topic;  // Help: the command whose options to show ("" for the overview)
   std::string scene;  // empty: the default scene
   std::vector<std::string> sets;
@@ -55,6 +55,12 @@ struct Command {
   std::optional<recorded::Frame> crop_frame, top_view;
   std::optional<double> plane_tolerance;
   std::optional<int> planes, plane_min_points;
+  // serve: the dashboard on host:port (port 0: any free one), run folders under runs_dir
+  int port = 8080;
+  std::string host = "127.0.0.1";
+  std::string runs_dir = "out";
+  double speed = 1.0;  // the live view: k x real time (0: as fast as it goes)
+  bool paused = false;  // the live view starts paused
 };
 
 // Throws UsageError (exit code 2) for unknown options, missing values and bad numbers.

@@ -13,8 +13,10 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "cli.h"
+#include "dashboard.h"
 #ifdef TWINGUARD_HAVE_MPI
 #include "mpi_backend.h"
 #endif
@@ -327,6 +329,52 @@ int perceive(const tg::app::Command& cmd) {
   return 0;
 }
 
+// twinguard serve: the dashboard until Ctrl-C (app/dashboard.h).
+int serve(const tg::app::Command& cmd) {
+  const std::string scene = scene_of(cmd);
+  if (!fs::exists(scene) || fs::is_directory(scene)) {
+    std::cerr << "twinguard: scene file not found: " << scene << "\n";
+    return 2;
+  }
+  if (const std::string why = writable_folder(cmd.runs_dir); !why.empty()) {
+    std::cerr << "twinguard: --runs " << cmd.runs_dir << ": " << why << " (sweeps started from the dashboard go there)\n";
+    return 2;
+  }
+  if (!tg::app::is_loopback(cmd.host))
+    std::cerr << "twinguard: warning: --host " << cmd.host
+              << " lets other machines reach the dashboard, which has no login: anyone who can reach this port can "
+                 "change the run and start sweeps\n";
+  std::signal(SIGPIPE, SIG_IGN);  // a browser that goes away mid-response is not an error
+  tg::app::DashboardOptions o;
+  o.live.run = run_options(cmd, scene, "");
+  o.live.run.tuning = true;
+  o.live.speed = cmd.speed;
+  o.live.paused = cmd.paused;
+  o.host = cmd.host;
+  o.port = cmd.port;
+  o.runs_dir = cmd.runs_dir;
+  o.threads = cmd.threads;
+  tg::app::Dashboard dashboard(o);
+  int port = 0;
+  try {
+    port = dashboard.start();
+  } catch (const tg::app::BindError& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 2;
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 1;
+  }
+  const std::string shown = cmd.host.find(':') != std::string::npos ? "[" + cmd.host + "]" : cmd.host;
+  std::cout << "twinguard: dashboard of " << scene << " at http://" << shown << ":" << port << "/ (Ctrl-C stops it)" << std::endl;
+  std::thread server([&dashboard] { dashboard.serve(); });
+  while (!tg::script::interrupted()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  dashboard.stop();
+  server.join();
+  std::cout << "twinguard: dashboard stopped" << std::endl;
+  return 0;
+}
+
 int dispatch(const tg::app::Command& cmd);
 
 // Whether an MPI launcher started this process (mpirun / mpiexec, or srun with PMI or PMIx).
@@ -397,6 +445,7 @@ extern "C" void on_sigint(int) {
 int main(int argc, char** argv) {
   tg::configure_heap();
   std::signal(SIGINT, on_sigint);
+  std::signal(SIGTERM, on_sigint);
   tg::app::Command cmd;
   const std::vector<std::string> args(argv + 1, argv + argc);
   try {
@@ -456,6 +505,7 @@ int dispatch(const tg::app::Command& cmd) {
     }
     case tg::app::Command::Kind::Plot: return plot(cmd);
     case tg::app::Command::Kind::Perceive: return perceive(cmd);
+    case tg::app::Command::Kind::Serve: return serve(cmd);
   }
   return 0;
 }

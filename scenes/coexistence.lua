@@ -88,8 +88,12 @@ local main_set, main_label = load_set(set_name)
 -- Single gains from the command line override the chosen set (declared with its values as defaults).
 local bounds = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
                  ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 } }
+-- `live`: the tasks each one sets, which twinguard serve changes in a running episode.
+local LIVE = { kp_s = { "traj.kp" }, w_s = { "traj.w" }, ybar_s = { "traj.ybar" }, kp_k = { "keep.kp" }, w_k = { "keep.w" },
+               ybar_k = { "keep.ybar" }, kp_a = { "avoid_left.kp", "avoid_right.kp" },
+               d0_a = { "avoid_left.d0", "avoid_right.d0" }, ybar_a = { "avoid_left.ybar", "avoid_right.ybar" } }
 for _, k in ipairs(KEYS) do
-  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2], tune = true,
+  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2], tune = true, live = LIVE[k],
                               doc = "controller parameter (default: from the chosen set)" })
 end
 local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")

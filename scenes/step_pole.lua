@@ -5,17 +5,36 @@
 -- change them; the fitness follows Eq. 9-13.
 local dual_arm = require("dual_arm")
 
--- Eq. 11, the paper's manual set as defaults (Table 2).
+-- Eq. 11, the paper's manual set as defaults (Table 2); `--set params_file=best.json` starts
+-- from a file's "parameters" (twinguard optimize's best.json, the dashboard's export), and a
+-- single `--set kp_a=...` still overrides it. `live`: the controller task parameter each one
+-- sets, which twinguard serve changes in a running episode.
+local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (best.json, the dashboard's params.json)" })
+local base = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
+if params_file ~= "" then
+  local doc = tg.read_json(params_file)
+  if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
+    error(params_file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
+  end
+  for k in pairs(base) do
+    local v = doc.parameters[k]
+    if v ~= nil and type(v) ~= "number" then error(params_file .. ": parameters." .. k .. " is not a number") end
+    if v ~= nil then base[k] = v end
+  end
+end
+local function gene(name, min, max, live, doc)
+  return tg.param(name, { default = base[name], min = min, max = max, tune = true, live = { live }, doc = doc })
+end
 local P = {
-  kp_s = tg.param("kp_s", { default = 1.5, min = 0.001, max = 5, tune = true, doc = "Step: gain (1/s)" }),
-  w_s = tg.param("w_s", { default = 1.0, min = 0, max = 1, tune = true, doc = "Step: task weight" }),
-  ybar_s = tg.param("ybar_s", { default = 0.2, min = 0.01, max = 1, tune = true, doc = "Step: saturation" }),
-  kp_k = tg.param("kp_k", { default = 2.5, min = 0.001, max = 5, tune = true, doc = "Keep: gain (1/s)" }),
-  w_k = tg.param("w_k", { default = 1.0, min = 0, max = 1, tune = true, doc = "Keep: task weight" }),
-  ybar_k = tg.param("ybar_k", { default = 0.2, min = 0.01, max = 1, tune = true, doc = "Keep: saturation" }),
-  kp_a = tg.param("kp_a", { default = 0.1, min = 0.001, max = 2, tune = true, doc = "Avoid: gain (m/s)" }),
-  d0_a = tg.param("d0_a", { default = 0.5, min = 0.05, max = 1, tune = true, doc = "Avoid: influence distance (m)" }),
-  ybar_a = tg.param("ybar_a", { default = 0.5, min = 0.01, max = 1, tune = true, doc = "Avoid: saturation (m/s)" }),
+  kp_s = gene("kp_s", 0.001, 5, "step.kp", "Step: gain (1/s)"),
+  w_s = gene("w_s", 0, 1, "step.w", "Step: task weight"),
+  ybar_s = gene("ybar_s", 0.01, 1, "step.ybar", "Step: saturation"),
+  kp_k = gene("kp_k", 0.001, 5, "keep.kp", "Keep: gain (1/s)"),
+  w_k = gene("w_k", 0, 1, "keep.w", "Keep: task weight"),
+  ybar_k = gene("ybar_k", 0.01, 1, "keep.ybar", "Keep: saturation"),
+  kp_a = gene("kp_a", 0.001, 2, "avoid.kp", "Avoid: gain (m/s)"),
+  d0_a = gene("d0_a", 0.05, 1, "avoid.d0", "Avoid: influence distance (m)"),
+  ybar_a = gene("ybar_a", 0.01, 1, "avoid.ybar", "Avoid: saturation (m/s)"),
 }
 local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },

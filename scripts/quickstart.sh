@@ -25,6 +25,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libnlopt-dev
   libopenmpi-dev openmpi-bin
+  libcpp-httplib-dev chromium chromium-driver python3-selenium
   clang libclang-rt-14-dev
 )
 

@@ -114,9 +114,13 @@ function M.run(opts)
   end
   local function save()
     if not opts.state then return end
-    local enc = {}
-    for i, r in ipairs(rows) do enc[i] = ser.encode_nonfinite(r.result) end
-    ser.write(opts.state, ser.json({ plan = plan_of(opts), results = enc }) .. "\n")
+    local enc, done_points = {}, {}
+    for i, r in ipairs(rows) do
+      enc[i] = ser.encode_nonfinite(r.result)
+      done_points[i] = r.params
+    end
+    -- points: the parameters of each result (what the dashboard draws as the sweep goes on).
+    ser.write(opts.state, ser.json({ plan = plan_of(opts), results = enc, points = done_points }) .. "\n")
   end
   local done = #rows
   for first = done + 1, #points, chunk do

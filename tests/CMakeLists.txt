@@ -87,6 +87,22 @@ if(TWINGUARD_HAVE_MPI)
     target_compile_definitions(mpi_test PRIVATE TWINGUARD_SANITIZED_BUILD=1)
   endif()
 endif()
+# The dashboard at the HTTP level, in this process (twinguard serve).
+twinguard_test(serve_test app/serve_test.cpp COST 120)
+target_link_libraries(serve_test PRIVATE tg_dashboard)
+add_dependencies(serve_test twinguard)
+# The dashboard in a real browser: headless Chromium through python3-selenium (skipped, exit 77,
+# where they are missing). Not in the sanitized builds: serve_test covers the server there.
+# Debian's python3 (the one python3-selenium installs into), not another one first on PATH.
+find_program(TWINGUARD_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT TWINGUARD_PYTHON)
+  find_program(TWINGUARD_PYTHON NAMES python3)
+endif()
+if(TWINGUARD_PYTHON AND NOT (TWINGUARD_SANITIZE OR TWINGUARD_FUZZ))
+  add_test(NAME Dashboard.InHeadlessChromium
+           COMMAND ${TWINGUARD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/app/dashboard_browser_test.py $<TARGET_FILE:twinguard>)
+  set_tests_properties(Dashboard.InHeadlessChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 COST 150)
+endif()
 # The longest test of the suite, started first.
 twinguard_test(campaign_test app/campaign_test.cpp COST 200)
 add_dependencies(campaign_test twinguard)

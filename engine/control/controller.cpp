@@ -129,6 +129,33 @@ int Controller::add_avoidance(const AvoidSpec& spec) {
   return task_count() - 1;
 }
 
+double Controller::parameter(const std::string& task, const std::string& name) const {
+  const int t = find_task(task);
+  if (t < 0) throw Error("unknown task '" + task + "'");
+  const std::size_t s = static_cast<std::size_t>(slot_[static_cast<std::size_t>(t)]);
+  switch (kinds_[static_cast<std::size_t>(t)]) {
+    case Kind::Pose:
+    case Kind::Keep: {
+      const bool pose = kinds_[static_cast<std::size_t>(t)] == Kind::Pose;
+      if (name == "kp") return pose ? pose_[s].kp[0] : keep_[s].kp[0];
+      if (name == "ybar") return pose ? pose_[s].ybar[0] : keep_[s].ybar[0];
+      if (name == "w") return pose ? pose_[s].w[0] : keep_[s].w[0];
+      throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, w)");
+    }
+    case Kind::Avoid: {
+      const AvoidSpec& a = avoid_[s];
+      if (name == "kp") return a.kp[0];
+      if (name == "ybar") return a.ybar[0];
+      if (name == "d0") return a.d0;
+      if (name == "alpha") return a.alpha;
+      if (name == "ds") return a.ds;
+      if (name == "xi") return a.xi;
+      throw Error("task '" + task + "' has no parameter '" + name + "' (kp, ybar, d0, alpha, ds, xi)");
+    }
+  }
+  return 0.0;
+}
+
 void Controller::set_parameter(const std::string& task, const std::string& name, double value) {
   const int t = find_task(task);
   if (t < 0) {

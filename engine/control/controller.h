@@ -131,6 +131,8 @@ class Controller {
   // Parameters by name ("kp", "ybar", "w" for pose/keep tasks; "kp", "ybar", "d0", "alpha" for
   // avoidance); a scalar sets every axis. tg::Error for unknown names or bad values.
   void set_parameter(const std::string& task, const std::string& name, double value);
+  // The value of such a parameter now (a gain's first axis); tg::Error as set_parameter.
+  double parameter(const std::string& task, const std::string& name) const;
   void set_reference(int task, const MotionGenerator& reference);
   ControllerParams& params() { return params_; }
 

@@ -41,7 +41,39 @@ void write(const std::string& path, int width, int height, int bit_depth, int co
   png_destroy_write_struct(&png, &info);
 }
 
+void append_bytes(png_structp png, png_bytep data, png_size_t n) {
+  auto* out = static_cast<std::vector<std::uint8_t>*>(png_get_io_ptr(png));
+  out->insert(out->end(), data, data + n);
+}
+
+void flush_nothing(png_structp) {}
+
 }  // namespace
+
+void encode_png_rgb(int width, int height, const std::uint8_t* rgb, std::vector<std::uint8_t>& out, int level) {
+  if (width <= 0 || height <= 0) throw Error("cannot encode an empty image as PNG");
+  out.clear();
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info) {
+    png_destroy_write_struct(&png, &info);
+    throw Error("out of memory encoding a PNG");
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    throw Error("PNG encoding failed");
+  }
+  png_set_write_fn(png, &out, append_bytes, flush_nothing);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, PNG_COLOR_TYPE_RGB,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_compression_level(png, level < 0 ? 0 : (level > 9 ? 9 : level));
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_write_info(png, info);
+  const std::size_t row = static_cast<std::size_t>(width) * 3;
+  for (int y = 0; y < height; ++y) png_write_row(png, const_cast<png_bytep>(rgb + static_cast<std::size_t>(y) * row));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+}
 
 void write_png_rgb(const std::string& path, int width, int height, const std::uint8_t* rgb) {
   write(path, width, height, 8, PNG_COLOR_TYPE_RGB, rgb, static_cast<std::size_t>(width) * 3, false);

@@ -10,6 +10,8 @@ namespace tg::report {
 // rgb holds width * height * 3 bytes, rows top to bottom. tg::Error naming the file on failure.
 void write_png_rgb(const std::string& path, int width, int height, const std::uint8_t* rgb);
 void write_png_gray16(const std::string& path, int width, int height, const std::uint16_t* values);
+// The same RGB image as PNG bytes in `out` (its capacity reused), at zlib level `level` (0..9).
+void encode_png_rgb(int width, int height, const std::uint8_t* rgb, std::vector<std::uint8_t>& out, int level = 1);
 
 }  // namespace tg::report
 

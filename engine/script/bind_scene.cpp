@@ -30,6 +30,7 @@ constexpr Option kParamOptions[] = {
     {"choices", Opt::Strings, "the accepted strings"},
     {"doc", Opt::String, "one line for --help and params.json"},
     {"tune", Opt::Bool, "a parameter the genetic tuner varies (a number with min and max)"},
+    {"live", Opt::Strings, "controller task parameters it sets (\"task.kp\"): twinguard serve changes them in a running episode"},
 };
 
 // tg.param(name, {default = v, min = a, max = b, choices = {...}, doc = "..."}) -> value
@@ -72,6 +73,17 @@ int l_param(lua_State* L) {
   if (d.tune && (!d.min || !d.max || d.type != ParamType::Number))
     throw Error(fn + ": a tunable parameter must be a number with min and max");
   d.choices = o.strings("choices");
+  d.live = o.strings("live");
+  if (!d.live.empty() && !d.tune) throw Error(fn + ": live needs tune = true (the value is an episode parameter)");
+  for (const std::string& target : d.live) {
+    const std::size_t dot = target.rfind('.');
+    static const char* const kFields[] = {"kp", "ybar", "w", "d0", "alpha", "ds", "xi"};
+    bool known = false;
+    if (dot != std::string::npos && dot > 0)
+      for (const char* f : kFields) known = known || target.substr(dot + 1) == f;
+    if (!known)
+      throw Error(fn + ": live target '" + target + "' must be TASK.FIELD with FIELD one of kp, ybar, w, d0, alpha, ds, xi");
+  }
   push_param_value(L, runtime_of(L).params_mut().declare(d));
   return 1;
 }
@@ -82,7 +94,7 @@ int l_params(lua_State* L) {
   return 1;
 }
 
-// tg.param_info() -> {{name, value, default, min, max, type, tune, doc}, ...} in declaration order
+// tg.param_info() -> {{name, value, default, min, max, type, tune, live, doc}, ...} in declaration order
 int l_param_info(lua_State* L) {
   const auto& all = runtime_of(L).params().resolved();
   lua_createtable(L, static_cast<int>(all.size()), 0);
@@ -107,6 +119,12 @@ int l_param_info(lua_State* L) {
     lua_setfield(L, -2, "type");
     lua_pushboolean(L, p.decl.tune);
     lua_setfield(L, -2, "tune");
+    lua_createtable(L, static_cast<int>(p.decl.live.size()), 0);
+    for (std::size_t k = 0; k < p.decl.live.size(); ++k) {
+      lua_pushstring(L, p.decl.live[k].c_str());
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "live");
     lua_pushstring(L, p.decl.doc.c_str());
     lua_setfield(L, -2, "doc");
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));

@@ -166,7 +166,7 @@ int l_trace_episode(lua_State* L) {
 }
 
 int l_interrupted(lua_State* L) {
-  lua_pushboolean(L, interrupted());
+  lua_pushboolean(L, runtime_of(L).stop_requested());
   return 1;
 }
 
@@ -260,7 +260,7 @@ int l_evaluate(lua_State* L) {
   for (std::size_t i = 0; i < jobs.size(); ++i) batch[i] = {std::move(jobs[i]), seeds[i], timeout};
   // A job not to run: Ctrl-C, or the run's time limit (not the episode's fault: not scored).
   const auto skip = [&rt](EpisodeResult& r) {
-    if (interrupted()) {
+    if (rt.stop_requested()) {
       r.failure = "interrupted";
       r.values.emplace_back("interrupted", 1.0);
       return true;

@@ -23,6 +23,9 @@ struct ParamDecl {
   std::string doc;
   std::string where;  // file:line of the declaration
   bool tune = false;  // a gene for `twinguard optimize`
+  // Controller task parameters ("task.kp") the value sets; twinguard serve changes them in a
+  // running episode instead of restarting it.
+  std::vector<std::string> live;
 };
 
 struct ResolvedParam {

@@ -8,7 +8,9 @@
 
 #include "core/clock.h"
 #include "core/json.h"
+#include "script/interrupt.h"
 #include "script/lua_support.h"
+#include "script/render_state.h"
 #include "twin/twin.h"
 #include "world/model.h"
 #include "world/state.h"
@@ -463,6 +465,8 @@ void Runtime::call_module(const std::string& module, const std::string& function
 }
 
 void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }
+std::shared_ptr<twin::RenderDevice> Runtime::render_device() { return device_of(L_); }
+bool Runtime::stop_requested() const { return interrupted() || (options_.stop && options_.stop->load()); }
 std::string Runtime::close_video() { return close_video_file(L_); }
 
 long long Runtime::frames_written() const { return frames_written_of(L_); }

@@ -1,6 +1,7 @@
 #pragma once
 // Runs a Lua 5.4 scene script with the engine's API (global `tg`, also `require "twinguard"`)
 // and writes what it recorded. One Runtime per run; it owns its lua_State.
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -19,6 +20,9 @@ struct lua_State;
 namespace tg::world {
 class State;
 struct Model;
+}
+namespace tg::twin {
+class RenderDevice;
 }
 
 namespace tg::script {
@@ -85,6 +89,10 @@ struct RunOptions {
   bool sandbox = false;
   // tg.evaluate's batches go there instead of to worker threads (not owned; null: threads).
   RemoteEvaluator* remote = nullptr;
+  // A stop besides Ctrl-C (not owned; null: none): tg.interrupted() and tg.evaluate's batches
+  // take it as Ctrl-C, so a sweep ends at its next batch and keeps what it computed (the
+  // dashboard's stop button). Worker runtimes see it too.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 // One episode's outcome: the numbers the episode function returned (its "f" is the fitness),
@@ -126,6 +134,11 @@ class Runtime {
   bool compiles(const std::string& code, std::string* message = nullptr);
   // Runs `code` and returns tostring() of its first result ("" for none).
   std::string eval_string(const std::string& code);
+  // The GL context and renderer of this runtime's thread (what its simulations' cameras and views
+  // draw with); tg::Error without EGL.
+  std::shared_ptr<twin::RenderDevice> render_device();
+  // Ctrl-C or options().stop.
+  bool stop_requested() const;
   // A PNG of the last open simulation from the default view; tg::Error without one or without EGL.
   void screenshot(const std::string& path);
   // Finishes the video of --video / tg.video; "PATH (N frames)", or "" when none was written.

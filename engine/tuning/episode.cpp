@@ -10,12 +10,24 @@
 
 namespace tg::tuning {
 
+namespace {
+thread_local EpisodeObserver* t_observer = nullptr;
+}
+
+EpisodeObserver* set_thread_observer(EpisodeObserver* observer) {
+  EpisodeObserver* before = t_observer;
+  t_observer = observer;
+  return before;
+}
+
 EpisodeRun run_episode(twin::Twin& data, double duration_s, twin::StepHooks* hooks, const std::function<void()>& check) {
   if (!(std::isfinite(duration_s) && duration_s >= 0.0)) throw Error("episode: duration must be a number >= 0");
   world::State& s = data.state();
   const long long steps = std::llround(duration_s / s.model().settings.dt());
   EpisodeRun r;
   data.begin_episode(steps);
+  EpisodeObserver* const observer = t_observer;
+  if (observer) observer->begin(data, duration_s);
   const double w0 = now_seconds();
   for (long long k = 0; k < steps; ++k) {
     if (check && (k & 255) == 0) check();
@@ -24,6 +36,7 @@ EpisodeRun run_episode(twin::Twin& data, double duration_s, twin::StepHooks* hoo
       break;
     }
     ++r.steps;
+    if (observer) observer->after_step(data);
     if (!s.q().allFinite()) throw Error("episode: the simulation state became non-finite at t = " + std::to_string(s.time()) + " s");
   }
   r.wall_s = now_seconds() - w0;

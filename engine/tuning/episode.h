@@ -8,6 +8,17 @@
 
 namespace tg::tuning {
 
+// Watches every episode that run_episode steps on one thread (the dashboard's live view): begin()
+// before the first step, after_step() after each. after_step may block (pause, pacing to real
+// time) or throw tg::Error to end the episode, which then fails with that message.
+struct EpisodeObserver {
+  virtual ~EpisodeObserver() = default;
+  virtual void begin(twin::Twin& /*data*/, double /*duration_s*/) {}
+  virtual void after_step(twin::Twin& data) = 0;
+};
+// The observer of this thread's episodes (nullptr: none); not owned. Returns the previous one.
+EpisodeObserver* set_thread_observer(EpisodeObserver* observer);
+
 struct EpisodeRun {
   long long steps = 0;     // steps done
   bool stopped = false;    // the script hook ended it early

@@ -237,6 +237,7 @@ class Twin {
   // due. tg::Error for an unknown mount link or without a render device.
   void attach_camera(const std::shared_ptr<sensors::Camera>& camera);
   bool has_camera(const sensors::Camera& camera) const;
+  const std::vector<std::shared_ptr<sensors::Camera>>& cameras() const { return cameras_; }
   // The sense stage by hand: the due cameras (every attached one when `all`) as one frame set.
   bool sense(bool all);
   // The sense stage, then the perceive and volumes stages of every perception whose cameras all

@@ -75,7 +75,23 @@ TEST(Options, UnknownKeysNameThemselvesAndTheKnownOnes) {
                "tg.plot: unknown option 'hieght' (known: file, title, xlabel, ylabel, width, height, ylabel_right, series)");
   expect_error("tg.evaluate({}, { thread = 2 })\n", 1, "tg.evaluate: unknown option 'thread' (known: threads, timeout, seeds)");
   expect_error("tg.param('x', { default = 1, integer = true })\n", 1,
-               "tg.param('x'): unknown option 'integer' (known: default, min, max, choices, doc, tune)");
+               "tg.param('x'): unknown option 'integer' (known: default, min, max, choices, doc, tune, live)");
+}
+
+TEST(Options, LiveTargetsNeedATunableParameterAndATaskField) {
+  expect_error("tg.param('k', { default = 1.0, min = 0, max = 2, live = { 'avoid.kp' } })\n", 1,
+               "tg.param('k'): live needs tune = true (the value is an episode parameter)");
+  expect_error("tg.param('k', { default = 1.0, min = 0, max = 2, tune = true, live = { 'avoid' } })\n", 1,
+               "tg.param('k'): live target 'avoid' must be TASK.FIELD with FIELD one of kp, ybar, w, d0, alpha, ds, xi");
+  expect_error("tg.param('k', { default = 1.0, min = 0, max = 2, tune = true, live = { 'avoid.gain' } })\n", 1,
+               "tg.param('k'): live target 'avoid.gain' must be TASK.FIELD with FIELD one of kp, ybar, w, d0, alpha, ds, xi");
+  expect_error("tg.param('k', { default = 1.0, min = 0, max = 2, tune = true, live = { '.kp' } })\n", 1,
+               "tg.param('k'): live target '.kp' must be TASK.FIELD with FIELD one of kp, ybar, w, d0, alpha, ds, xi");
+  // A good one is kept in the declaration (what twinguard serve reads) and in tg.param_info().
+  EXPECT_EQ(error_of_scene("tg.param('k', { default = 1.0, min = 0, max = 2, tune = true, live = { 'a.kp', 'b.d0' } })\n"
+                           "local i = tg.param_info()[1]\n"
+                           "assert(#i.live == 2 and i.live[1] == 'a.kp' and i.live[2] == 'b.d0')\n"),
+            "");
 }
 
 TEST(Options, PerceptionListsItsOwnKeysAndTheChainsParameters) {
