@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <malloc.h>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -388,9 +389,10 @@ void Dashboard::routes() {
            sw->started = now_seconds();
            // The other tunable parameters keep the live run's values (given to the sweep as --set).
            script::RunOptions o = live_->sweep_options();
-           for (const auto& [k, v] : live_->tune_values()) {
-             std::erase_if(o.sets, [&k](const std::string& set) { return set.compare(0, k.size() + 1, k + "=") == 0; });
-             o.sets.push_back(k + "=" + script::param_value_text(script::ParamValue(v)));
+           for (const auto& kv : live_->tune_values()) {
+             const std::string prefix = kv.first + "=";
+             std::erase_if(o.sets, [&prefix](const std::string& set) { return set.compare(0, prefix.size(), prefix) == 0; });
+             o.sets.push_back(prefix + script::param_value_text(script::ParamValue(kv.second)));
            }
            o.tuning = true;
            o.out_dir = sw->folder;
@@ -422,6 +424,10 @@ void Dashboard::routes() {
              } catch (const std::exception& e) {
                if (failure.empty()) failure = e.what();
              }
+             // The sweep's runtimes and their worker threads' memory go back to the system (the
+             // heap keeps freed memory for the step loop's buffers otherwise: core/heap.h).
+             rt.reset();
+             ::malloc_trim(0);
              std::lock_guard<std::mutex> lock(raw->m);
              raw->error = failure;
              raw->finished = now_seconds();

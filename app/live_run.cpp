@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include <malloc.h>
+
 #include "core/clock.h"
 #include "report/png.h"
 #include "twin/twin.h"
@@ -76,6 +78,15 @@ std::pair<std::string, std::string> split_target(const std::string& target) {
   return {target.substr(0, dot), target.substr(dot + 1)};
 }
 
+// `sets` with each name of `changes` given the new value (its earlier --set dropped).
+void replace_sets(std::vector<std::string>& sets, const std::vector<std::pair<std::string, std::string>>& changes) {
+  for (const auto& change : changes) {
+    const std::string prefix = change.first + "=";
+    std::erase_if(sets, [&prefix](const std::string& s) { return s.compare(0, prefix.size(), prefix) == 0; });
+    sets.push_back(prefix + change.second);
+  }
+}
+
 // Thrown out of a step to end the episode (caught as the episode's failure, then ignored).
 constexpr const char* kRestarted = "live run: episode ended by the dashboard";
 
@@ -123,12 +134,12 @@ void LiveRun::load_scene() {
     std::lock_guard<std::mutex> lock(m_);
     layout = layout_sets_;
   }
-  for (const auto& [name, value] : layout) {
-    std::erase_if(o.sets, [&name](const std::string& s) { return s.compare(0, name.size() + 1, name + "=") == 0; });
-    o.sets.push_back(name + "=" + value);
+  replace_sets(o.sets, layout);
+  if (runtime_) {
+    runtime_.reset();
+    device_.reset();
+    ::malloc_trim(0);  // the old scene's memory back to the system (core/heap.h keeps it otherwise)
   }
-  runtime_.reset();
-  device_.reset();
   auto rt = std::make_unique<script::Runtime>(o);
   rt->run();
   if (!rt->has_episode())
@@ -307,7 +318,13 @@ void LiveRun::apply_live(twin::Twin& data, std::unique_lock<std::mutex>&) {
     last_change_["pending"] = false;
     last_change_["latency_ms"] = ms;
     last_change_["at_t"] = data.state().time();
-    applied_latency_max_ms_ = std::max(applied_latency_max_ms_, ms);
+    // A change sent while the next episode was being set up (its cameras learning the
+    // background, say) waits for its controller to exist: counted apart from the latency of a
+    // change to a controller that runs.
+    const bool running = requested >= episode_wall0_;
+    last_change_["during"] = running ? "running" : "setup";
+    double& worst = running ? applied_latency_max_ms_ : setup_wait_max_ms_;
+    worst = std::max(worst, ms);
   }
   ++status_seq_;
   cv_.notify_all();
@@ -651,6 +668,7 @@ json LiveRun::status() const {
             {"newest_sample", next_id_ - 1},
             {"last_change", change},
             {"live_latency_max_ms", applied_latency_max_ms_},
+            {"setup_wait_max_ms", setup_wait_max_ms_},
             {"error", error_},
             {"controller", controller_},
             {"status_seq", status_seq_}};
@@ -761,10 +779,7 @@ long long LiveRun::wait_for_update(long long since, double timeout_s) const {
 script::RunOptions LiveRun::sweep_options() const {
   std::lock_guard<std::mutex> lock(m_);
   script::RunOptions o = options_.run;
-  for (const auto& [name, value] : layout_sets_) {
-    std::erase_if(o.sets, [&name](const std::string& s) { return s.compare(0, name.size() + 1, name + "=") == 0; });
-    o.sets.push_back(name + "=" + value);
-  }
+  replace_sets(o.sets, layout_sets_);
   return o;
 }
 

@@ -175,7 +175,8 @@ class LiveRun : private tuning::EpisodeObserver {
   double camera_wanted_until_ = 0.0;
   int cameras_ = 0;
   long long status_seq_ = 0;
-  double applied_latency_max_ms_ = 0.0;
+  double applied_latency_max_ms_ = 0.0;  // changes to a controller that was running
+  double setup_wait_max_ms_ = 0.0;       // changes that came while an episode was being set up
   long long frames_drawn_ = 0;
   double frames_since_ = 0.0;
   // On the thread only: pacing and sampling.

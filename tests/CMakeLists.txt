@@ -88,7 +88,8 @@ if(TWINGUARD_HAVE_MPI)
   endif()
 endif()
 # The dashboard at the HTTP level, in this process (twinguard serve).
-twinguard_test(serve_test app/serve_test.cpp COST 120)
+# Mesa (llvmpipe) leaves a few allocations at exit, as in the other rendering tests.
+twinguard_test(serve_test app/serve_test.cpp COST 120 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(serve_test PRIVATE tg_dashboard)
 add_dependencies(serve_test twinguard)
 # The dashboard in a real browser: headless Chromium through python3-selenium (skipped, exit 77,

@@ -223,9 +223,20 @@ function renderParams() {
       input.type = 'range'; input.min = p.min; input.max = p.max;
       input.step = p.type === 'integer' ? 1 : (p.max - p.min) / 1000;
       input.value = p.value;
-      input.addEventListener('input', () => { value.textContent = fmt(Number(input.value)); });
+      const current = () => (p.type === 'integer' ? Math.round(Number(input.value)) : Number(input.value));
+      let lastSent = 0, timer = null;
+      input.addEventListener('input', () => {
+        value.textContent = fmt(Number(input.value));
+        // A live parameter follows the slider while it moves (ten changes a second at most);
+        // the others change once, when it is let go.
+        if (p.applies !== 'live') return;
+        clearTimeout(timer);
+        const wait = 100 - (performance.now() - lastSent);
+        timer = setTimeout(() => { lastSent = performance.now(); setParams({ [p.name]: current() }); }, Math.max(0, wait));
+      });
       input.addEventListener('change', () => {
-        const v = p.type === 'integer' ? Math.round(Number(input.value)) : Number(input.value);
+        clearTimeout(timer);
+        const v = current();
         setParams({ [p.name]: v }).then(() => { p.value = v; });
       });
     } else if (p.type === 'boolean') {
@@ -415,8 +426,10 @@ function showRun(name, pane) {
   api('GET', '/api/runs/' + encodeURIComponent(name)).then((r) => {
     let html = `<h3>${escapeHtml(name)}</h3>`;
     if (r.report_md) html += '<div class="report">' + markdown(r.report_md, name) + '</div>';
-    const pngs = r.files.filter((f) => f.endsWith('.png')).slice(0, 12);
-    if (!r.report_md) for (const f of pngs) html += `<figure><img src="${fileUrl(name, f)}" alt="${escapeHtml(f)}"><figcaption>${escapeHtml(f)}</figcaption></figure>`;
+    // The plots the report does not show already (all of them without a report), at most 12.
+    const pngs = r.files.filter((f) => f.endsWith('.png') && !(r.report_md || '').includes(f)).slice(0, 12);
+    if (pngs.length) html += '<h4>plots</h4>';
+    for (const f of pngs) html += `<figure><img src="${fileUrl(name, f)}" alt="${escapeHtml(f)}"><figcaption>${escapeHtml(f)}</figcaption></figure>`;
     if (r.metrics) {
       const rows = flatten(r.metrics, '', [], 0).slice(0, 300);
       html += '<h4>metrics.json</h4><table>' + rows.map(([k, v]) => `<tr><td>${escapeHtml(k)}</td><td>${escapeHtml(fmt(v))}</td></tr>`).join('') + '</table>';

@@ -147,6 +147,11 @@ def main():
             fail("the change did not reach the same running episode: %s" % st["last_change"])
         figures["slider_to_controller_ms (server)"] = st["last_change"]["latency_ms"]
         figures["slider_to_page_ms (page, round trip)"] = page_ms
+        if st.get("cameras", 0) > 0:
+            # A camera's depth image beside the cell.
+            driver.find_element(By.ID, "camera-on").click()
+            wait_for("a camera's depth image", lambda: driver.execute_script(
+                "const i = document.getElementById('camera'); return i.complete && i.naturalWidth > 0"), 30.0)
         time.sleep(1.0)  # a second of plots with the new gain
         driver.save_screenshot(os.path.join(shots, "dashboard_live.png"))
 

@@ -137,8 +137,9 @@ def main():
     code = server.wait(timeout=120)
     print("summary: RSS %.1f MB after the first minute, %.1f MB at %.1f min; %d requests; serve exit %d" % (
         first_rss, last_rss, (time.time() - start) / 60, requests, code))
-    print("last status: reached %.3f x, cell images %.1f/s, live latency max %.2f ms" % (
-        st.get("achieved_speed", 0), st.get("view_fps", 0), st.get("live_latency_max_ms", 0)))
+    print("last status: reached %.3f x, cell images %.1f/s; slowest live change to a running controller %.2f ms, "
+          "to one being set up %.1f ms" % (st.get("achieved_speed", 0), st.get("view_fps", 0), st.get("live_latency_max_ms", 0),
+                                           st.get("setup_wait_max_ms", 0)))
     shutil.rmtree(work, ignore_errors=True)
     return 0 if code == 0 else 1
 
