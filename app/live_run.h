@@ -178,7 +178,6 @@ class LiveRun : private tuning::EpisodeObserver {
   double applied_latency_max_ms_ = 0.0;  // changes to a controller that was running
   double setup_wait_max_ms_ = 0.0;       // changes that came while an episode was being set up
   long long frames_drawn_ = 0;
-  double frames_since_ = 0.0;
   // On the thread only: pacing and sampling.
   double pace_wall0_ = 0.0, pace_t0_ = 0.0;
   double next_sample_t_ = 0.0, next_frame_wall_ = 0.0, next_camera_wall_ = 0.0;
