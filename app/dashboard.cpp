@@ -181,10 +181,12 @@ int Dashboard::start() {
   live_ = std::make_unique<LiveRun>(options_.live);
   live_->start();
   server_ = std::make_unique<httplib::Server>();
-  const int pool = options_.max_streams + 8;
+  // Each open connection holds a thread while it lives: the streams, and every client's idle
+  // keep-alive connections (a browser keeps up to six) until the keep-alive timeout.
+  const int pool = options_.max_streams + 24;
   server_->new_task_queue = [pool] { return new httplib::ThreadPool(static_cast<std::size_t>(pool)); };
   server_->set_payload_max_length(64 * 1024);
-  server_->set_keep_alive_timeout(5);
+  server_->set_keep_alive_timeout(2);
   server_->set_read_timeout(10, 0);
   server_->set_write_timeout(10, 0);
   routes();
@@ -387,13 +389,7 @@ void Dashboard::routes() {
            sw->folder = (fs::path(options_.runs_dir) / name).string();
            sw->request = {{"params", dims}, {"threads", threads}, {"points", points}};
            sw->started = now_seconds();
-           // The other tunable parameters keep the live run's values (given to the sweep as --set).
            script::RunOptions o = live_->sweep_options();
-           for (const auto& kv : live_->tune_values()) {
-             const std::string prefix = kv.first + "=";
-             std::erase_if(o.sets, [&prefix](const std::string& set) { return set.compare(0, prefix.size(), prefix) == 0; });
-             o.sets.push_back(prefix + script::param_value_text(script::ParamValue(kv.second)));
-           }
            o.tuning = true;
            o.out_dir = sw->folder;
            o.stop = &sw->stop;

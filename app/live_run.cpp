@@ -261,7 +261,6 @@ void LiveRun::begin(twin::Twin& data, double duration_s) {
   duration_ = duration_s;
   cameras_ = static_cast<int>(data.cameras().size());
   episode_wall0_ = now;
-  episode_t0_ = data.state().time();
   pace_wall0_ = now;
   pace_t0_ = data.state().time();
   next_sample_t_ = data.state().time();
@@ -460,8 +459,8 @@ void LiveRun::after_step(twin::Twin& data) {
   LiveProbe& p = *probe_;
   if (now - p.window_wall >= 1.0) {
     const double wall = now - p.window_wall;
-    last_result_["achieved_speed"] = (t_ - p.window_t) / wall;
-    last_result_["view_fps"] = static_cast<double>(frames_drawn_ - p.window_frames) / wall;
+    achieved_speed_ = (t_ - p.window_t) / wall;
+    view_fps_ = static_cast<double>(frames_drawn_ - p.window_frames) / wall;
     p.window_wall = now;
     p.window_t = t_;
     p.window_frames = frames_drawn_;
@@ -566,11 +565,11 @@ json LiveRun::set_params(const json& values) {
   std::lock_guard<std::mutex> lock(m_);
   if (decls_.empty()) throw BadRequest("the scene has not loaded (" + (error_.empty() ? state_ : error_) + ")");
   // Check all first: a bad value changes nothing.
-  std::vector<std::pair<const Decl*, script::ParamValue>> changes;
+  std::vector<std::pair<Decl*, script::ParamValue>> changes;
   for (auto it = values.begin(); it != values.end(); ++it) {
     const std::string& name = it.key();
     const json& v = it.value();
-    const Decl* d = find(name);
+    Decl* d = find(name);
     if (!d) {
       std::string known;
       for (const Decl& x : decls_) known += (known.empty() ? "" : ", ") + x.decl.name;
@@ -619,7 +618,7 @@ json LiveRun::set_params(const json& values) {
   std::string applied = "live";
   json names = json::array(), shown = json::object();
   for (auto& [d, value] : changes) {
-    Decl& target = const_cast<Decl&>(*d);
+    Decl& target = *d;
     target.value = value;
     const std::string kind = kind_of(target);
     names.push_back(target.decl.name);
@@ -672,16 +671,9 @@ json LiveRun::status() const {
             {"error", error_},
             {"controller", controller_},
             {"status_seq", status_seq_}};
-  if (last_result_.is_object()) {
-    r["achieved_speed"] = last_result_.value("achieved_speed", 0.0);
-    r["view_fps"] = last_result_.value("view_fps", 0.0);
-    if (last_result_.contains("f")) {
-      json last = last_result_;
-      last.erase("achieved_speed");
-      last.erase("view_fps");
-      r["last_result"] = last;
-    }
-  }
+  r["achieved_speed"] = achieved_speed_;
+  r["view_fps"] = view_fps_;
+  if (last_result_.is_object()) r["last_result"] = last_result_;
   return r;
 }
 
@@ -777,9 +769,13 @@ long long LiveRun::wait_for_update(long long since, double timeout_s) const {
 }
 
 script::RunOptions LiveRun::sweep_options() const {
+  const std::vector<std::pair<std::string, double>> tuned = tune_values();
   std::lock_guard<std::mutex> lock(m_);
   script::RunOptions o = options_.run;
   replace_sets(o.sets, layout_sets_);
+  std::vector<std::pair<std::string, std::string>> values;
+  for (const auto& kv : tuned) values.emplace_back(kv.first, script::param_value_text(script::ParamValue(kv.second)));
+  replace_sets(o.sets, values);
   return o;
 }
 

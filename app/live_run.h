@@ -99,7 +99,8 @@ class LiveRun : private tuning::EpisodeObserver {
   long long newest_sample() const;
 
   // What a sweep started from the dashboard runs on: the scene and the --set values of the run
-  // now (the command line's and the layout changes made since).
+  // now (the command line's, the layout changes made since, and the tunable parameters' values
+  // now, which the points not swept keep).
   script::RunOptions sweep_options() const;
   // The tunable parameters' values now (name -> value).
   std::vector<std::pair<std::string, double>> tune_values() const;
@@ -132,6 +133,9 @@ class LiveRun : private tuning::EpisodeObserver {
   void draw(twin::Twin& data);
   void throw_if_interrupted(std::unique_lock<std::mutex>& lock);
   const Decl* find(const std::string& name) const;
+  Decl* find(const std::string& name) {
+    return const_cast<Decl*>(static_cast<const LiveRun*>(this)->find(name));
+  }
   std::string kind_of(const Decl& d) const;
 
   LiveOptions options_;
@@ -159,7 +163,8 @@ class LiveRun : private tuning::EpisodeObserver {
   std::string state_ = "loading";
   int episode_ = 0;
   double t_ = 0.0, duration_ = 0.0;
-  double episode_wall0_ = 0.0, episode_t0_ = 0.0;
+  double episode_wall0_ = 0.0;  // wall clock at the episode's first step
+  double achieved_speed_ = 0.0, view_fps_ = 0.0;  // over the last wall-clock second
   nlohmann::json last_result_, last_change_;
   std::string error_;
   std::string render_status_ = "starting";  // "on", "off" or why not
