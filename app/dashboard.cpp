@@ -6,11 +6,11 @@
 #include <ctime>
 #include <malloc.h>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <sstream>
 
 #include "core/clock.h"
+#include "core/json.h"
 #include "web_assets.h"
 // Last: <resolv.h>, which httplib includes, defines _res, a name Eigen's headers use.
 #include <httplib.h>
@@ -92,19 +92,6 @@ std::string content_type(const fs::path& p) {
   if (e == ".md") return "text/markdown; charset=utf-8";
   if (e == ".txt" || e == ".log") return "text/plain; charset=utf-8";
   return "";
-}
-
-std::string read_file(const fs::path& p, std::size_t limit) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw Error("cannot read " + p.string());
-  std::string s;
-  in.seekg(0, std::ios::end);
-  const std::streamoff n = in.tellg();
-  if (n < 0 || static_cast<std::size_t>(n) > limit) throw Error(p.filename().string() + " is too large to serve");
-  s.resize(static_cast<std::size_t>(n));
-  in.seekg(0);
-  in.read(s.data(), n);
-  return s;
 }
 
 // The files of a run folder the dashboard shows: regular files (no links) of known kinds, at most
@@ -454,7 +441,7 @@ void Dashboard::routes() {
           std::error_code ec;
           if (fs::exists(state, ec)) {
             try {
-              const json doc = json::parse(read_file(state, kMaxFileBytes));
+              const json doc = json::parse(read_text_file(state.string(), "the sweep's state", kMaxFileBytes));
               const json& results = doc.at("results");
               const json& params = doc.at("points");
               for (std::size_t i = 0; i < results.size() && i < params.size(); ++i) {
@@ -522,11 +509,11 @@ void Dashboard::routes() {
           }
           json out = {{"name", std::string(req.matches[1])}, {"files", run_files(dir)}};
           std::error_code ec;
-          if (fs::is_regular_file(dir / "report.md", ec)) out["report_md"] = read_file(dir / "report.md", 4u << 20);
+          if (fs::is_regular_file(dir / "report.md", ec)) out["report_md"] = read_text_file((dir / "report.md").string(), "a report", 4u << 20);
           for (const char* f : {"metrics.json", "summary.json", "params.json"}) {
             if (!fs::is_regular_file(dir / f, ec)) continue;
             try {
-              out[fs::path(f).stem().string()] = json::parse(read_file(dir / f, 16u << 20));
+              out[fs::path(f).stem().string()] = json::parse(read_text_file((dir / f).string(), "JSON", 16u << 20));
             } catch (const std::exception& e) {
               out[fs::path(f).stem().string()] = {{"error", std::string(f) + " unreadable: " + e.what()}};
             }
@@ -552,7 +539,7 @@ void Dashboard::routes() {
           }
           const fs::path file = dir / rel;
           res.set_header("Cache-Control", "no-store");
-          res.set_content(read_file(file, kMaxFileBytes), content_type(file));
+          res.set_content(read_text_file(file.string(), "a run file", kMaxFileBytes), content_type(file));
         }));
 
   s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
