@@ -69,32 +69,43 @@ void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex&
   struct Edge {
     double A, B, C;  // w = A u + B v + C
     double invA;     // 1 / A (0 when A is)
+    double tol;      // 1e-6 px of the edge's normal distance, in units of w
   };
   auto edge = [](const Vertex& p, const Vertex& q) {  // (q - p) x (x - p)
     const double dx = static_cast<double>(q.sx) - p.sx, dy = static_cast<double>(q.sy) - p.sy;
-    return Edge{-dy, dx, dy * p.sx - dx * p.sy, dy != 0.0 ? -1.0 / dy : 0.0};
+    Edge g{-dy, dx, dy * p.sx - dx * p.sy, dy != 0.0 ? -1.0 / dy : 0.0, 0.0};
+    g.tol = 1e-6 * std::sqrt(g.A * g.A + g.B * g.B);
+    return g;
   };
   const Edge e[3] = {edge(*b, *c), edge(*c, *a), edge(*a, *b)};
+  const double za = 1.0 / a->z, zb = 1.0 / b->z, zc = 1.0 / c->z;
   const double ia = 1.0 / (area * a->z), ib = 1.0 / (area * b->z), ic = 1.0 / (area * c->z);
   const double Pu = e[0].A * ia + e[1].A * ib + e[2].A * ic, Pv = e[0].B * ia + e[1].B * ib + e[2].B * ic,
                P0 = e[0].C * ia + e[1].C * ib + e[2].C * ic;
   const float inv_far = static_cast<float>(1.0 / K.far_m);
   // 1/z between the vertices' values whatever the rounding (a sliver's weights are ill-conditioned).
-  const float iz_lo = static_cast<float>(std::min({1.0 / a->z, 1.0 / b->z, 1.0 / c->z})),
-              iz_hi = static_cast<float>(std::max({1.0 / a->z, 1.0 / b->z, 1.0 / c->z}));
+  const float iz_lo = static_cast<float>(std::min({za, zb, zc})), iz_hi = static_cast<float>(std::max({za, zb, zc}));
+  // The edges by the side of a row's span they bound (A > 0: from the left, A < 0: from the
+  // right), and those along a row (A = 0), which leave a row empty or not.
+  const Edge* left[3];
+  const Edge* right[3];
+  const Edge* flat[3];
+  int nl = 0, nr = 0, nf = 0;
+  for (const Edge& g : e) {
+    if (g.A > 0) left[nl++] = &g;
+    else if (g.A < 0) right[nr++] = &g;
+    else flat[nf++] = &g;
+  }
   for (int v = v0; v <= v1; ++v) {
     // The row's covered span: each edge bounds u from one side. A pixel centre within 1e-6 px of
     // an edge counts as inside, so that the two triangles of a shared edge, which round it
     // differently, never both leave a centre on it uncovered (covering it twice is harmless).
+    // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0).
     int u0 = ub0, u1 = ub1;
     bool empty = false;
-    for (const Edge& g : e) {
-      const double tol = 1e-6 * std::sqrt(g.A * g.A + g.B * g.B);
-      const double r = g.B * v + g.C + tol;  // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0)
-      if (g.A > 0) u0 = std::max(u0, ceil_int(-r * g.invA));
-      else if (g.A < 0) u1 = std::min(u1, floor_int(-r * g.invA));
-      else if (r < 0) empty = true;
-    }
+    for (int k = 0; k < nl; ++k) u0 = std::max(u0, ceil_int(-(left[k]->B * v + left[k]->C + left[k]->tol) * left[k]->invA));
+    for (int k = 0; k < nr; ++k) u1 = std::min(u1, floor_int(-(right[k]->B * v + right[k]->C + right[k]->tol) * right[k]->invA));
+    for (int k = 0; k < nf; ++k) empty = empty || flat[k]->B * v + flat[k]->C + flat[k]->tol < 0;
     if (empty || u0 > u1) continue;
     float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
     const float base = static_cast<float>(Pv * v + P0 + Pu * u0), step = static_cast<float>(Pu);

@@ -121,7 +121,14 @@ struct PixelModel {
   }
   double sigma(double z) const { return n.sigma_a + n.sigma_b * (z - 0.4) * (z - 0.4); }
   // Axial noise (g a standard normal deviate), then quantization of the disparity.
-  long long level(double z, double g) const { return static_cast<long long>(std::nearbyint(fb / (z + sigma(z) * g) * inv_step)); }
+  long long level(double z, double g) const { return static_cast<long long>(round_even(fb / (z + sigma(z) * g) * inv_step)); }
+  // std::nearbyint in the default rounding mode (to nearest, ties to even), without its libm
+  // call where |x| < 2^51: adding and subtracting 1.5 * 2^52 leaves x rounded to an integer.
+  static double round_even(double x) {
+    constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52
+    if (!(std::fabs(x) < 2251799813685248.0)) return std::nearbyint(x);
+    return (x + kShift) - kShift;  // not folded: the build keeps IEEE semantics (no -ffast-math)
+  }
   float depth_of_level(long long k) const {
     const double q = static_cast<double>(k) * n.disparity_step;
     return static_cast<float>(q > 0.0 ? fb / q : 0.0);
@@ -233,6 +240,7 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     c.frames = c.fast = c.full = 0;
     c.changed.assign(N, 1);
     c.held.assign(N, 0);
+    c.remake.assign(N, 0);
     c.updated.clear();
     c.updated.reserve(N);
     c.depth_of_level.resize(kNotCached);
@@ -256,14 +264,23 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     c.updated.push_back(static_cast<int>(i));
     ch[i] = 0;
   });
+  // Each entry made once: a pixel and its four neighbours are marked (neighbouring updates
+  // share them), then the marked entries are made from the updated truth.
+  std::uint8_t* remake = c.remake.data();
   for (int i : c.updated) {
     const int u = i % W, v = i / W;
-    make_entry(M, c, u, v);
-    if (u > 0) make_entry(M, c, u - 1, v);
-    if (u + 1 < W) make_entry(M, c, u + 1, v);
-    if (v > 0) make_entry(M, c, u, v - 1);
-    if (v + 1 < H) make_entry(M, c, u, v + 1);
+    const std::size_t k = static_cast<std::size_t>(i);
+    remake[k] = 1;
+    if (u > 0) remake[k - 1] = 1;
+    if (u + 1 < W) remake[k + 1] = 1;
+    if (v > 0) remake[k - static_cast<std::size_t>(W)] = 1;
+    if (v + 1 < H) remake[k + static_cast<std::size_t>(W)] = 1;
   }
+  if (!c.updated.empty())
+    for_each_set(remake, N, [&](std::size_t i) {
+      remake[i] = 0;
+      make_entry(M, c, static_cast<int>(i % static_cast<std::size_t>(W)), static_cast<int>(i / static_cast<std::size_t>(W)));
+    });
   // The frame's random numbers: a SplitMix64 stream seeded from the camera's generator once per
   // frame (the Mersenne Twister cost more than the sampling itself).
   SplitMix64 bits{rng()};

@@ -50,6 +50,7 @@ struct DepthNoiseCache {
   std::vector<std::uint8_t> changed;  // per pixel, this frame: truth differs from the cached one
   std::vector<std::uint8_t> held;     // per pixel, this frame: it differs and held over two frames
   std::vector<int> updated;           // pixels cached anew this frame
+  std::vector<std::uint8_t> remake;   // per pixel: its entry is made again this frame (all 0 between frames)
   std::vector<std::uint16_t> row_random, row_level;  // per row: random numbers, levels below the top
   std::vector<std::uint8_t> row_full;                // per row: pixels through the full model
   long long frames = 0, fast = 0, full = 0;          // frames, and pixels through each path, since the cache began
