@@ -211,20 +211,24 @@ void Perception::learn_background(int camera, const DepthView& view) {
   bg_limit_[c].clear();  // made again from the background at the next update
 }
 
-void Perception::add_point(const Vec3& p) {
-  // Grow the table (rarely) so that it stays at most half full.
-  if (2 * (voxel_sum_.size() + 1) > voxel_table_.size()) {
-    const std::size_t cap = std::max<std::size_t>(1024, voxel_table_.size() * 2);
-    std::vector<VoxelSlot> old(cap, VoxelSlot{});
-    old.swap(voxel_table_);
-    const std::size_t mask = cap - 1;
-    for (const VoxelSlot& v : old) {  // by their keys (a centroid may round across a voxel's face)
-      if (v.key == -1) continue;
-      std::size_t s = slot_of(v.key, mask);
-      while (voxel_table_[s].key != -1) s = (s + 1) & mask;
-      voxel_table_[s] = v;
-    }
+void Perception::reserve_voxels(std::size_t more) {
+  // Grow the table (rarely) so that it stays at most half full with `more` voxels added.
+  if (2 * (voxel_sum_.size() + more) <= voxel_table_.size()) return;
+  std::size_t cap = std::max<std::size_t>(1024, voxel_table_.size());
+  while (2 * (voxel_sum_.size() + more) > cap) cap *= 2;
+  std::vector<VoxelSlot> old(cap, VoxelSlot{});
+  old.swap(voxel_table_);
+  const std::size_t mask = cap - 1;
+  for (const VoxelSlot& v : old) {  // by their keys (a centroid may round across a voxel's face)
+    if (v.key == -1) continue;
+    std::size_t s = slot_of(v.key, mask);
+    while (voxel_table_[s].key != -1) s = (s + 1) & mask;
+    voxel_table_[s] = v;
+    voxel_slot_[static_cast<std::size_t>(v.index)] = static_cast<std::uint32_t>(s);
   }
+}
+
+void Perception::check_voxel_range(const Vec3& p) const {
   // The key holds 21 bits per axis: a point beyond the grid's range is an error, not a key
   // that wraps onto another voxel.
   const double inv = 1.0 / params_.voxel;
@@ -233,6 +237,11 @@ void Perception::add_point(const Vec3& p) {
     throw Error("perception: a point at (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
                 std::to_string(p.z()) + ") m is beyond +-" + std::to_string(kCells * params_.voxel) +
                 " m from the world origin, the range of the voxel grid at voxel " + std::to_string(params_.voxel) + " m");
+}
+
+// A point into its voxel: the table has room (reserve_voxels) and the point is in the grid's
+// range (check_voxel_range, or a bound on the camera's points); inv is 1 / voxel.
+inline void Perception::add_voxel_point(const Vec3& p, double inv) {
   const std::int64_t key = voxel_key(p, inv);
   // Neighbouring pixels mostly fall into the voxel of the one before: no table lookup then.
   if (key == last_key_) {
@@ -247,6 +256,7 @@ void Perception::add_point(const Vec3& p) {
     voxel_table_[s] = {key, static_cast<std::int64_t>(voxel_sum_.size())};
     voxel_sum_.push_back(p);
     voxel_count_.push_back(1);
+    voxel_slot_.push_back(static_cast<std::uint32_t>(s));
   } else {
     const std::size_t k = static_cast<std::size_t>(voxel_table_[s].index);
     voxel_sum_[k] += p;
@@ -256,14 +266,22 @@ void Perception::add_point(const Vec3& p) {
   last_voxel_ = static_cast<std::size_t>(voxel_table_[s].index);
 }
 
+void Perception::add_point(const Vec3& p) {
+  reserve_voxels(1);
+  check_voxel_range(p);
+  add_voxel_point(p, 1.0 / params_.voxel);
+}
+
 void Perception::begin_cloud() {
   last_key_ = -1;
   cloud_zmax_ = 0.0;
   raw_.clear();
   raw_depth_.clear();
+  // Only the slots the last cloud filled are emptied (the table is sized for the largest).
+  for (const std::uint32_t s : voxel_slot_) voxel_table_[s] = VoxelSlot{};
+  voxel_slot_.clear();
   voxel_sum_.clear();
   voxel_count_.clear();
-  if (params_.voxel > 0 && !voxel_table_.empty()) std::fill(voxel_table_.begin(), voxel_table_.end(), VoxelSlot{});
 }
 
 void Perception::end_cloud() {
@@ -327,6 +345,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
   {
     Timer t(timings_.cloud);
     begin_cloud();
+    const double inv = P.voxel > 0 ? 1.0 / P.voxel : 0.0;
     for (std::size_t c = 0; c < views.size(); ++c) {
       const DepthCamera& K = views[c].camera;
       const Mat3 R = K.X_WC.linear();
@@ -336,23 +355,40 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
       const std::uint8_t* fg = foreground_mask_[c].data();
       const std::size_t W = static_cast<std::size_t>(K.width);
       const auto& keep = stages_.keep;
+      const bool kept_all = !keep;
       const int camera = static_cast<int>(c);
+      // Every point of the camera within the voxel grid's range, when its origin plus the
+      // longest ray at the largest foreground depth is: then no point needs the check.
+      bool in_range = false;
+      if (P.voxel > 0) {
+        const double x = std::max(std::abs(K.cx), std::abs(K.width - 1 - K.cx)) * ifx;
+        const double y = std::max(std::abs(K.cy), std::abs(K.height - 1 - K.cy)) * ify;
+        const double reach = o.cwiseAbs().maxCoeff() + 1.01 * P.max_depth * std::sqrt(x * x + y * y + 1.0);
+        in_range = reach * inv < static_cast<double>((1 << 20) - 1);
+      }
       for (int v = 0; v < K.height; ++v) {
         const std::size_t row = static_cast<std::size_t>(v) * W;
         // The ray of depth 1 through (u, v) is R (x0 + u / fx, y, 1): a row's rays step by R.col(0) / fx.
         const Vec3 ray0 = R * Vec3(-K.cx * ifx, (v - K.cy) * ify, 1.0), step = R.col(0) * ifx;
-        for_each_set(fg + row, W, [&](std::size_t u) {
-          const double z = depth[row + u];
-          const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
-          if (keep && !keep(camera, p)) return;
-          if (P.voxel > 0) {
-            add_point(p);
+        if (P.voxel > 0) {
+          reserve_voxels(W);  // room for the row's points
+          for_each_set(fg + row, W, [&](std::size_t u) {
+            const double z = depth[row + u];
+            const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
+            if (!kept_all && !keep(camera, p)) return;
+            if (!in_range) check_voxel_range(p);
+            add_voxel_point(p, inv);
             cloud_zmax_ = std::max(cloud_zmax_, z);
-          } else {
+          });
+        } else {
+          for_each_set(fg + row, W, [&](std::size_t u) {
+            const double z = depth[row + u];
+            const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
+            if (!kept_all && !keep(camera, p)) return;
             raw_.push_back(p);
             raw_depth_.push_back(z);
-          }
-        });
+          });
+        }
       }
     }
     end_cloud();

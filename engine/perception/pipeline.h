@@ -139,7 +139,10 @@ class Perception {
   double frame_dt() const { return frame_dt_; }
 
  private:
-  void add_point(const Vec3& p);
+  void add_point(const Vec3& p);                      // with the table's growth and the range check
+  void reserve_voxels(std::size_t more);             // room in the table for `more` new voxels
+  void check_voxel_range(const Vec3& p) const;       // tg::Error for a point beyond the grid's keys
+  void add_voxel_point(const Vec3& p, double inv);   // neither (see the definition)
   void begin_cloud();  // empties the cloud and the voxel grid
   void end_cloud();    // voxel centroids into the cloud
   void select_cloud(); // stages_.select on the downsampled cloud
@@ -160,6 +163,7 @@ class Perception {
   std::vector<VoxelSlot> voxel_table_;
   std::vector<Vec3> voxel_sum_;
   std::vector<int> voxel_count_;
+  std::vector<std::uint32_t> voxel_slot_;  // per voxel its slot in the table (to empty them)
   std::int64_t last_key_ = -1;  // the voxel the last point went into (-1: none)
   std::size_t last_voxel_ = 0;
   std::vector<Vec3> raw_, cloud_;
