@@ -6,6 +6,16 @@
 
 namespace tg {
 
+// A 64-bit integer key mixed so that every bit of it moves every bit of the result (SplitMix64's
+// finalizer): the slot of a key in an open-addressing table of a power-of-two size is
+// mix64(key) & (size - 1). Packed grid keys need it: a plain multiply's middle bits leave out
+// the high cells.
+inline std::uint64_t mix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 class Hasher {
  public:
   void add_bytes(const void* data, std::size_t n) {

@@ -559,6 +559,99 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache) {
   return out;
 }
 
+namespace {
+
+// b's points by coordinate, for a point's support queries against a large set (the queries of
+// Algorithm 1): the products in one loop the compiler vectorizes, then the least of them, then
+// its first index, which is the index support() picks.
+struct Columns {
+  std::vector<double> x, y, z, dot;
+  void assign(std::span<const Vec3> p) {
+    const std::size_t n = p.size();
+    x.resize(n);
+    y.resize(n);
+    z.resize(n);
+    dot.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      x[i] = p[i].x();
+      y[i] = p[i].y();
+      z[i] = p[i].z();
+    }
+  }
+  int argmin(const Vec3& d) {
+    const std::size_t n = x.size();
+    const double dx = d.x(), dy = d.y(), dz = d.z();
+    const double *px = x.data(), *py = y.data(), *pz = z.data();
+    double* v = dot.data();
+    for (std::size_t i = 0; i < n; ++i) v[i] = px[i] * dx + py[i] * dy + pz[i] * dz;  // Vec3::dot's order
+    double m[4] = {v[0], v[0], v[0], v[0]};
+    std::size_t i = 0;
+    for (; i + 4 <= n; i += 4)
+      for (std::size_t k = 0; k < 4; ++k) m[k] = v[i + k] < m[k] ? v[i + k] : m[k];
+    for (; i < n; ++i) m[0] = v[i] < m[0] ? v[i] : m[0];
+    const double best = std::min({m[0], m[1], m[2], m[3]});
+    std::size_t j = 0;
+    while (j + 1 < n && !(v[j] == best)) ++j;
+    return static_cast<int>(j);
+  }
+};
+
+}  // namespace
+
+bool distance_at_most(const DistanceInput& in, double limit, double* lower) {
+  auto exact = [&] {
+    const double d = distance(in).distance;
+    if (lower) *lower = d;
+    return d <= limit;
+  };
+  if (in.a.empty() || in.b.empty() || !(limit >= -(in.radius_a + in.radius_b))) return exact();
+  const double rsum = in.radius_a + in.radius_b;
+  // A point against many: b's support from its columns.
+  thread_local Columns columns;
+  const bool point = in.a.size() == 1 && in.b.size() >= 16;
+  if (point) columns.assign(in.b);
+  auto support_of = [&](const Vec3& d) {
+    if (!point) return support(in, d);
+    const int ib = columns.argmin(d);
+    return Vertex{in.a[0] - in.b[static_cast<std::size_t>(ib)], 0, ib};
+  };
+  Simplex s;
+  s.v[0] = support_of(in.b[0] - in.a[0]);  // the cold start of distance()
+  s.lambda[0] = 1.0;
+  s.n = 1;
+  const double scale = 1.0 + std::max(in.a[0].norm(), in.b[0].norm());
+  const double touch = 1e-12 * scale;
+  for (int it = 0; it < in.max_iterations; ++it) {
+    bool overlap = false;
+    switch (s.n) {
+      case 2: solve2(s); break;
+      case 3: solve3(s); break;
+      case 4: overlap = solve4(s); break;
+      default: break;
+    }
+    if (overlap) return true;  // distance <= -rsum <= limit
+    const Vec3 v = s.closest();
+    const double vv = v.squaredNorm();
+    if (vv <= touch * touch) return true;
+    const double norm = std::sqrt(vv);
+    if (norm - rsum <= limit) return true;  // the simplex's closest point: an upper bound
+    const Vertex w = support_of(-v);
+    // Every point x of the Minkowski difference has x.v >= w.v: a lower bound.
+    const double below = v.dot(w.w) / norm - rsum;
+    bool dup = false;
+    for (int k = 0; k < s.n; ++k) dup = dup || (s.v[k].ia == w.ia && s.v[k].ib == w.ib);
+    if (dup || vv - v.dot(w.w) <= 1e-13 * vv) {
+      // Beyond the limit, or converged (the distance is |v| - rsum > limit).
+      if (lower) *lower = below;
+      return false;
+    }
+    s.v[s.n] = w;
+    s.lambda[s.n] = 0.0;
+    ++s.n;
+  }
+  return exact();
+}
+
 DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache) {
   DistanceInput in;
   in.a = a.points;

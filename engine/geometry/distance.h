@@ -46,6 +46,14 @@ struct DistanceOutput {
 // anything beyond +-1e9 m.
 DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr);
 
+// Whether the signed distance of `in` is at most `limit`, decided as soon as GJK's bounds
+// decide it, without refining the distance further (nor running EPA on an overlap when
+// limit >= -(radius_a + radius_b)): yes once the simplex's closest point is within limit (an
+// upper bound), no once a support plane is beyond it (a lower bound). The answer is
+// distance(in).distance <= limit's except where the two are within GJK's own tolerance. With
+// a no, *lower (when given) gets a lower bound of the distance.
+bool distance_at_most(const DistanceInput& in, double limit, double* lower = nullptr);
+
 // The same between two KCCD volumes (volume.h): a = first's points and radius, b = second's.
 struct Volume;
 DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache = nullptr);

@@ -36,14 +36,19 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
   double used = p.r_init;  // the radius of the last removal pass
   std::vector<Vec3> simpler;
   simpler.reserve(pts.size());
-  // gap[i]: distance from point i to the hull of the others. Removing points only shrinks the
-  // hull, so a stored gap is a lower bound of the current one: a point whose stored gap exceeds
+  // gap[i]: a lower bound of the distance from point i to the hull of the others. Removing
+  // points only shrinks the hull, so a stored bound stays one: a point whose stored gap exceeds
   // r cannot be covered and needs no query. The decisions are exactly the paper's, in order.
-  auto gap_of = [&](std::size_t i) {
+  // Whether point i is within r of the hull of the others (GJK stops as soon as its bounds
+  // say); when not, *gap gets a lower bound of its distance.
+  auto covered = [&](std::size_t i, double radius, double* gap) {
     simpler.clear();
     for (std::size_t k = 0; k < pts.size(); ++k)
       if (k != i) simpler.push_back(pts[k]);
-    return point_distance(pts[i], simpler, 0.0);
+    DistanceInput in;
+    in.a = std::span<const Vec3>(&pts[i], 1);
+    in.b = simpler;
+    return distance_at_most(in, radius, gap);
   };
   std::vector<double> gap(pts.size(), -1.0);  // -1: not computed yet (always a candidate)
   while (static_cast<int>(pts.size()) > p.n_max) {
@@ -57,8 +62,7 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
         ++i;
         continue;
       }
-      gap[i] = gap_of(i);
-      if (gap[i] <= r) {
+      if (covered(i, r, &gap[i])) {
         pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
         gap.erase(gap.begin() + static_cast<std::ptrdiff_t>(i));
       } else {

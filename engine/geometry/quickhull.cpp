@@ -70,21 +70,24 @@ class Builder {
     std::vector<std::size_t> visible;
     std::vector<std::array<int, 2>> horizon;
     std::vector<int> orphans;
+    // The live faces in index order, and the first face that may still have an outside set:
+    // points only ever join the outside sets of faces made after it, so faces before it stay
+    // dead or empty. Both give the scans over every face the same faces in the same order,
+    // without walking the dead ones (which outnumber the live ones many times over).
+    std::vector<std::size_t> live;
+    for (std::size_t k = 0; k < faces_.size(); ++k) live.push_back(k);
+    std::size_t open = 0;
     const std::size_t max_steps = 4 * p_.size() + 16;
     for (std::size_t step = 0;; ++step) {
       if (step > max_steps) return false;
-      std::size_t fi = faces_.size();
-      for (std::size_t k = 0; k < faces_.size(); ++k)
-        if (faces_[k].alive && !faces_[k].outside.empty()) {
-          fi = k;
-          break;
-        }
+      while (open < faces_.size() && (!faces_[open].alive || faces_[open].outside.empty())) ++open;
+      const std::size_t fi = open;
       if (fi == faces_.size()) break;
       const int apex = faces_[fi].farthest;
       const Vec3& q = p_[static_cast<std::size_t>(apex)];
       visible.clear();
-      for (std::size_t k = 0; k < faces_.size(); ++k)
-        if (faces_[k].alive && faces_[k].n.dot(q) - faces_[k].d > eps_) visible.push_back(k);
+      for (std::size_t k : live)
+        if (faces_[k].n.dot(q) - faces_[k].d > eps_) visible.push_back(k);
       // Horizon: directed edges of visible faces whose reverse is not on another visible face.
       horizon.clear();
       for (std::size_t k : visible)
@@ -110,6 +113,8 @@ class Builder {
       const std::size_t first_new = faces_.size();
       for (const auto& e : horizon)
         if (!add_face(e[0], e[1], apex, interior)) return false;
+      live.erase(std::remove_if(live.begin(), live.end(), [&](std::size_t k) { return !faces_[k].alive; }), live.end());
+      for (std::size_t k = first_new; k < faces_.size(); ++k) live.push_back(k);
       for (int i : orphans) assign(i, first_new);
     }
     std::vector<bool> used(p_.size(), false);

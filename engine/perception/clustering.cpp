@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/hash.h"
 
 namespace tg::perception {
 namespace {
@@ -14,9 +15,15 @@ constexpr std::int64_t kBias = 1 << 20;  // cell coordinates within +-2^20 toler
 
 std::int64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) { return ((x + kBias) << 42) | ((y + kBias) << 21) | (z + kBias); }
 
-std::size_t slot_of(std::int64_t key, std::size_t mask) {
-  std::uint64_t h = static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull;
-  return static_cast<std::size_t>(h >> 20) & mask;
+// Every bit of the key moves the slot (a product's middle bits left the x cell out, and the
+// neighbour lookups of absent cells walked long probe chains).
+std::size_t slot_of(std::int64_t key, std::size_t mask) { return static_cast<std::size_t>(mix64(static_cast<std::uint64_t>(key))) & mask; }
+
+// floor for a value well inside the int64 range, without a libm call (x86-64's baseline has no
+// rounding instruction).
+std::int64_t floor_cell(double x) {
+  const auto i = static_cast<std::int64_t>(x);
+  return i - (x < static_cast<double>(i));
 }
 
 }  // namespace
@@ -55,8 +62,7 @@ void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams&
       throw Error("clustering: point " + std::to_string(i) + " at (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
                   ", " + std::to_string(p.z()) + ") m is beyond +-" + std::to_string(kCells * cell) +
                   " m from the origin, the range of the clustering grid at tolerance " + std::to_string(params.tolerance) + " m");
-    keys_[i] = pack(static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
-                    static_cast<std::int64_t>(std::floor(p.z() * inv)));
+    keys_[i] = pack(floor_cell(p.x() * inv), floor_cell(p.y() * inv), floor_cell(p.z() * inv));
   }
   // Hash grid: cell index per distinct key (capacity a power of two, at least twice the points).
   std::size_t cap = 64;

@@ -6,14 +6,15 @@
 
 #include "core/error.h"
 #include "core/flags.h"
+#include "core/hash.h"
 #include "geometry/distance.h"
 
 namespace tg::perception {
 namespace {
 
-std::size_t slot_of(std::int64_t key, std::size_t mask) {
-  return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 20) & mask;
-}
+// A voxel key's home slot (every bit of the key moves it: a product's middle bits depended only
+// on the low cells, so that voxels along x shared slots and probed long chains).
+std::size_t slot_of(std::int64_t key, std::size_t mask) { return static_cast<std::size_t>(mix64(static_cast<std::uint64_t>(key))) & mask; }
 
 std::int64_t voxel_key(const Vec3& p, double inv) {
   constexpr std::int64_t bias = 1 << 20;
@@ -240,14 +241,14 @@ void Perception::check_voxel_range(const Vec3& p) const {
 }
 
 // A point into its voxel: the table has room (reserve_voxels) and the point is in the grid's
-// range (check_voxel_range, or a bound on the camera's points); inv is 1 / voxel.
-inline void Perception::add_voxel_point(const Vec3& p, double inv) {
-  const std::int64_t key = voxel_key(p, inv);
+// range (check_voxel_range, or a bound on the camera's points); key is its voxel_key. Returns
+// the voxel's index.
+inline std::size_t Perception::add_voxel_point(const Vec3& p, std::int64_t key) {
   // Neighbouring pixels mostly fall into the voxel of the one before: no table lookup then.
   if (key == last_key_) {
     voxel_sum_[last_voxel_] += p;
     ++voxel_count_[last_voxel_];
-    return;
+    return last_voxel_;
   }
   const std::size_t mask = voxel_table_.size() - 1;
   std::size_t s = slot_of(key, mask);
@@ -264,12 +265,13 @@ inline void Perception::add_voxel_point(const Vec3& p, double inv) {
   }
   last_key_ = key;
   last_voxel_ = static_cast<std::size_t>(voxel_table_[s].index);
+  return last_voxel_;
 }
 
 void Perception::add_point(const Vec3& p) {
   reserve_voxels(1);
   check_voxel_range(p);
-  add_voxel_point(p, 1.0 / params_.voxel);
+  add_voxel_point(p, voxel_key(p, 1.0 / params_.voxel));
 }
 
 void Perception::begin_cloud() {
@@ -370,14 +372,60 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
         const std::size_t row = static_cast<std::size_t>(v) * W;
         // The ray of depth 1 through (u, v) is R (x0 + u / fx, y, 1): a row's rays step by R.col(0) / fx.
         const Vec3 ray0 = R * Vec3(-K.cx * ifx, (v - K.cy) * ify, 1.0), step = R.col(0) * ifx;
-        if (P.voxel > 0) {
+        if (P.voxel > 0 && kept_all && in_range) {
+          // The row's points and keys by coordinate, in loops the compiler vectorizes, then
+          // into their voxels in pixel order (the same sums as point by point).
           reserve_voxels(W);  // room for the row's points
+          RowPoints& b = row_points_;
+          b.resize(W);
+          std::size_t n = 0;
+          for_each_set(fg + row, W, [&](std::size_t u) { b.u[n++] = static_cast<std::uint32_t>(u); });
+          for (std::size_t i = 0; i < n; ++i) {
+            const double z = depth[row + b.u[i]], u = static_cast<double>(b.u[i]);
+            b.x[i] = o.x() + z * (ray0.x() + u * step.x());
+            b.y[i] = o.y() + z * (ray0.y() + u * step.y());
+            b.z[i] = o.z() + z * (ray0.z() + u * step.z());
+            b.depth[i] = z;
+          }
+          // voxel_key's cells (its floor, in 32 bits: the range check keeps them below 2^20).
+          for (std::size_t i = 0; i < n; ++i) {
+            const auto cell = [inv](double c) {
+              const double x = c * inv;
+              const auto k = static_cast<std::int32_t>(x);
+              return k - static_cast<std::int32_t>(x < static_cast<double>(k));
+            };
+            b.cx[i] = cell(b.x[i]);
+            b.cy[i] = cell(b.y[i]);
+            b.cz[i] = cell(b.z[i]);
+          }
+          double zmax = cloud_zmax_;
+          for (std::size_t i = 0; i < n; ++i) zmax = std::max(zmax, b.depth[i]);
+          cloud_zmax_ = zmax;
+          // Into the voxels: the last point's voxel without a lookup (neighbouring pixels share
+          // one), else the table's.
+          voxel_sum_.reserve(voxel_sum_.size() + n);
+          voxel_count_.reserve(voxel_count_.size() + n);
+          Vec3* sum = voxel_sum_.data();
+          int* count = voxel_count_.data();
+          constexpr std::int64_t bias = std::int64_t{1} << 20;
+          for (std::size_t i = 0; i < n; ++i) {
+            const std::int64_t key = ((b.cx[i] + bias) << 42) | ((b.cy[i] + bias) << 21) | (b.cz[i] + bias);
+            const Vec3 p(b.x[i], b.y[i], b.z[i]);
+            if (key == last_key_) {
+              sum[last_voxel_] += p;
+              ++count[last_voxel_];
+            } else {
+              add_voxel_point(p, key);
+            }
+          }
+        } else if (P.voxel > 0) {
+          reserve_voxels(W);
           for_each_set(fg + row, W, [&](std::size_t u) {
             const double z = depth[row + u];
             const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
             if (!kept_all && !keep(camera, p)) return;
             if (!in_range) check_voxel_range(p);
-            add_voxel_point(p, inv);
+            add_voxel_point(p, voxel_key(p, inv));
             cloud_zmax_ = std::max(cloud_zmax_, z);
           });
         } else {

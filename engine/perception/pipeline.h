@@ -142,7 +142,25 @@ class Perception {
   void add_point(const Vec3& p);                      // with the table's growth and the range check
   void reserve_voxels(std::size_t more);             // room in the table for `more` new voxels
   void check_voxel_range(const Vec3& p) const;       // tg::Error for a point beyond the grid's keys
-  void add_voxel_point(const Vec3& p, double inv);   // neither (see the definition)
+  std::size_t add_voxel_point(const Vec3& p, std::int64_t key);  // neither (see the definition)
+  // One image row's foreground points by coordinate (columns, world x, y, z, depth, voxel cells).
+  struct RowPoints {
+    std::vector<std::uint32_t> u;
+    std::vector<double> x, y, z, depth;
+    std::vector<std::int32_t> cx, cy, cz;
+    void resize(std::size_t n) {
+      if (u.size() >= n) return;
+      u.resize(n);
+      x.resize(n);
+      y.resize(n);
+      z.resize(n);
+      depth.resize(n);
+      cx.resize(n);
+      cy.resize(n);
+      cz.resize(n);
+    }
+  };
+  RowPoints row_points_;
   void begin_cloud();  // empties the cloud and the voxel grid
   void end_cloud();    // voxel centroids into the cloud
   void select_cloud(); // stages_.select on the downsampled cloud

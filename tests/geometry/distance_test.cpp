@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -343,6 +344,48 @@ TEST(Distance, BoxBoxPenetrationMatchesTheSeparatingAxisDepth) {
       ++compared;
     }
   EXPECT_EQ(compared, 4500);
+}
+
+// distance_at_most answers as distance() <= limit does, and its lower bound is one: a point
+// against clouds of 3 to 200 points (the columns path from 16), sets against sets, radii,
+// limits below, at and above the distance, overlaps, and limits below minus the radii (EPA).
+TEST(Distance, AtMostAgreesWithTheDistanceAndBoundsItFromBelow) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int yes = 0, no = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int na = trial % 3 == 0 ? 1 + trial % 5 : 1;
+    const int nb = 3 + trial % 198;
+    std::vector<Vec3> a, b;
+    const Vec3 offset(0.6 * u(rng), 0.6 * u(rng), 0.6 * u(rng));
+    for (int k = 0; k < na; ++k) a.push_back(offset + 0.1 * Vec3(u(rng), u(rng), u(rng)));
+    for (int k = 0; k < nb; ++k) b.push_back(0.3 * Vec3(u(rng), u(rng), u(rng)));
+    DistanceInput in;
+    in.a = a;
+    in.b = b;
+    in.radius_a = trial % 4 == 0 ? 0.02 : 0.0;
+    in.radius_b = trial % 7 == 0 ? 0.05 : 0.0;
+    const double d = distance(in).distance;
+    for (const double limit : {d - 0.05, d - 1e-6, d + 1e-6, d + 0.05, -0.2, 0.0, 0.1}) {
+      double lower = std::nan("");
+      const bool at_most = distance_at_most(in, limit, &lower);
+      ASSERT_EQ(at_most, d <= limit) << "trial " << trial << " limit " << limit << " distance " << d;
+      if (at_most) {
+        ++yes;
+      } else {
+        ++no;
+        EXPECT_LE(lower, d + 1e-12) << "trial " << trial;
+        EXPECT_GT(d, limit);
+      }
+    }
+  }
+  EXPECT_GT(yes, 5000);
+  EXPECT_GT(no, 5000);
+  // No points: +inf is at most nothing.
+  DistanceInput empty;
+  double lower = 0.0;
+  EXPECT_FALSE(distance_at_most(empty, 1e300, &lower));
+  EXPECT_EQ(lower, std::numeric_limits<double>::infinity());
 }
 
 }  // namespace
