@@ -46,12 +46,12 @@ struct DistanceOutput {
 // anything beyond +-1e9 m.
 DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr);
 
-// Whether the signed distance of `in` is at most `limit`, decided as soon as GJK's bounds
-// decide it, without refining the distance further (nor running EPA on an overlap when
-// limit >= -(radius_a + radius_b)): yes once the simplex's closest point is within limit (an
-// upper bound), no once a support plane is beyond it (a lower bound). The answer is
-// distance(in).distance <= limit's except where the two are within GJK's own tolerance. With
-// a no, *lower (when given) gets a lower bound of the distance.
+// Whether the signed distance of `in` is at most `limit`: yes as soon as the simplex's closest
+// point is within limit (an upper bound), without refining the distance further or running EPA
+// on an overlap (when limit >= -(radius_a + radius_b)); a no runs GJK to convergence, and
+// *lower (when given) gets the support plane's distance there, a lower bound of the distance
+// within GJK's tolerance of it (Algorithm 1 keeps it for the next pass). The answer is
+// distance(in).distance <= limit's except where the two are within GJK's own tolerance.
 bool distance_at_most(const DistanceInput& in, double limit, double* lower = nullptr);
 
 // The same between two KCCD volumes (volume.h): a = first's points and radius, b = second's.
