@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace tg::geometry {
 namespace {
@@ -37,7 +38,7 @@ class Builder {
   }
 
   // Puts point i in the outside set of the first face (from `first`) it is above.
-  void assign(int i, std::size_t first) {
+  [[gnu::always_inline]] inline void assign(int i, std::size_t first) {
     const Vec3& q = p_[static_cast<std::size_t>(i)];
     for (std::size_t k = first; k < faces_.size(); ++k) {
       Face& f = faces_[k];
@@ -69,6 +70,7 @@ class Builder {
 
     std::vector<std::size_t> visible;
     std::vector<std::array<int, 2>> horizon;
+    std::vector<std::uint64_t> edges;
     std::vector<int> orphans;
     // The live faces in index order, and the first face that may still have an outside set:
     // points only ever join the outside sets of faces made after it, so faces before it stay
@@ -89,17 +91,17 @@ class Builder {
       for (std::size_t k : live)
         if (faces_[k].n.dot(q) - faces_[k].d > eps_) visible.push_back(k);
       // Horizon: directed edges of visible faces whose reverse is not on another visible face.
+      // The visible faces' edges sorted, each edge's reverse looked up among them.
       horizon.clear();
+      const auto pack = [](int a, int b) { return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b); };
+      edges.clear();
+      for (std::size_t k : visible)
+        for (int e = 0; e < 3; ++e) edges.push_back(pack(faces_[k].v[e], faces_[k].v[(e + 1) % 3]));
+      std::sort(edges.begin(), edges.end());
       for (std::size_t k : visible)
         for (int e = 0; e < 3; ++e) {
           const int a = faces_[k].v[e], b = faces_[k].v[(e + 1) % 3];
-          bool shared = false;
-          for (std::size_t m : visible) {
-            const Face& g = faces_[m];
-            for (int t = 0; t < 3 && !shared; ++t) shared = g.v[t] == b && g.v[(t + 1) % 3] == a;
-            if (shared) break;
-          }
-          if (!shared) horizon.push_back({a, b});
+          if (!std::binary_search(edges.begin(), edges.end(), pack(b, a))) horizon.push_back({a, b});
         }
       if (horizon.size() < 3) return false;
       orphans.clear();
@@ -144,12 +146,19 @@ bool quickhull(std::span<const Vec3> p, std::vector<int>& vertices, std::vector<
   // Extreme points along the axes give the first edge; then the farthest from it and from
   // the plane through the three.
   int ext[6] = {0, 0, 0, 0, 0, 0};
+  double lo[3] = {p[0].x(), p[0].y(), p[0].z()}, hi[3] = {lo[0], lo[1], lo[2]};
   double scale = 0.0;
   for (int i = 0; i < static_cast<int>(p.size()); ++i) {
     const Vec3& q = p[static_cast<std::size_t>(i)];
     for (int d = 0; d < 3; ++d) {
-      if (q[d] < p[static_cast<std::size_t>(ext[2 * d])][d]) ext[2 * d] = i;
-      if (q[d] > p[static_cast<std::size_t>(ext[2 * d + 1])][d]) ext[2 * d + 1] = i;
+      if (q[d] < lo[d]) {
+        lo[d] = q[d];
+        ext[2 * d] = i;
+      }
+      if (q[d] > hi[d]) {
+        hi[d] = q[d];
+        ext[2 * d + 1] = i;
+      }
     }
     scale = std::max(scale, q.cwiseAbs().maxCoeff());
   }

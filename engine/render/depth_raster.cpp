@@ -154,7 +154,13 @@ void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, cons
   }
   // The buffer holds 1/z (0: nothing) until here.
   rasterize(batch, K, X_WC, depth, false);
-  for (std::size_t i = 0; i < npx; ++i) depth[i] = depth[i] > 0.0f ? 1.0f / depth[i] : 0.0f;
+  // Without a branch, so that it vectorizes: x >= 0 here, and where x = 0 the divisor is 1 and
+  // the quotient is multiplied by 0; elsewhere both are exact (x + 0, a product with 1).
+  for (std::size_t i = 0; i < npx; ++i) {
+    const float x = depth[i];
+    const float none = static_cast<float>(x == 0.0f);
+    depth[i] = (1.0f / (x + none)) * (1.0f - none);
+  }
 }
 
 void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* depth, bool fixed) {
