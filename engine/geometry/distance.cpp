@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "core/error.h"
@@ -561,7 +562,7 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache) {
 
 namespace {
 
-// b's points by coordinate, for a point's support queries against a large set (the queries of
+// Points by coordinate, for a point's support queries against a large set (the queries of
 // Algorithm 1): the products in one loop the compiler vectorizes, then the least of them, then
 // its first index, which is the index support() picks.
 struct Columns {
@@ -571,19 +572,27 @@ struct Columns {
     x.resize(n);
     y.resize(n);
     z.resize(n);
-    dot.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       x[i] = p[i].x();
       y[i] = p[i].y();
       z[i] = p[i].z();
     }
   }
-  int argmin(const Vec3& d) {
+  void erase(std::size_t i) {
+    x.erase(x.begin() + static_cast<std::ptrdiff_t>(i));
+    y.erase(y.begin() + static_cast<std::ptrdiff_t>(i));
+    z.erase(z.begin() + static_cast<std::ptrdiff_t>(i));
+  }
+  // argmin over the points but `skip` (none when out of range) of p.d: the products (in
+  // `dot`), their least in four running minima, then its first index.
+  int argmin(const Vec3& d, std::size_t skip = static_cast<std::size_t>(-1)) {
     const std::size_t n = x.size();
+    dot.resize(n);
     const double dx = d.x(), dy = d.y(), dz = d.z();
     const double *px = x.data(), *py = y.data(), *pz = z.data();
     double* v = dot.data();
     for (std::size_t i = 0; i < n; ++i) v[i] = px[i] * dx + py[i] * dy + pz[i] * dz;  // Vec3::dot's order
+    if (skip < n) v[skip] = std::numeric_limits<double>::infinity();
     double m[4] = {v[0], v[0], v[0], v[0]};
     std::size_t i = 0;
     for (; i + 4 <= n; i += 4)
@@ -596,6 +605,46 @@ struct Columns {
   }
 };
 
+// GJK deciding whether the distance is at most `limit` (distance_at_most): 1 yes, 0 no (and
+// *lower), -1 undecided within the iterations. `first` is the cold start's vertex.
+template <class Support>
+int gjk_at_most(const Vertex& first, Support&& support_of, double scale, double rsum, double limit, int max_iterations,
+                double* lower) {
+  Simplex s;
+  s.v[0] = first;
+  s.lambda[0] = 1.0;
+  s.n = 1;
+  const double touch = 1e-12 * scale;
+  for (int it = 0; it < max_iterations; ++it) {
+    bool overlap = false;
+    switch (s.n) {
+      case 2: solve2(s); break;
+      case 3: solve3(s); break;
+      case 4: overlap = solve4(s); break;
+      default: break;
+    }
+    if (overlap) return 1;  // distance <= -rsum <= limit
+    const Vec3 v = s.closest();
+    const double vv = v.squaredNorm();
+    if (vv <= touch * touch) return 1;
+    const double norm = std::sqrt(vv);
+    if (norm - rsum <= limit) return 1;  // the simplex's closest point: an upper bound
+    const Vertex w = support_of(-v);
+    bool dup = false;
+    for (int k = 0; k < s.n; ++k) dup = dup || (s.v[k].ia == w.ia && s.v[k].ib == w.ib);
+    if (dup || vv - v.dot(w.w) <= 1e-13 * vv) {
+      // Converged: the distance is |v| - rsum > limit. Every point x of the Minkowski
+      // difference has x.v >= w.v: a lower bound.
+      if (lower) *lower = v.dot(w.w) / norm - rsum;
+      return 0;
+    }
+    s.v[s.n] = w;
+    s.lambda[s.n] = 0.0;
+    ++s.n;
+  }
+  return -1;
+}
+
 }  // namespace
 
 bool distance_at_most(const DistanceInput& in, double limit, double* lower) {
@@ -605,7 +654,6 @@ bool distance_at_most(const DistanceInput& in, double limit, double* lower) {
     return d <= limit;
   };
   if (in.a.empty() || in.b.empty() || !(limit >= -(in.radius_a + in.radius_b))) return exact();
-  const double rsum = in.radius_a + in.radius_b;
   // A point against many: b's support from its columns.
   thread_local Columns columns;
   const bool point = in.a.size() == 1 && in.b.size() >= 16;
@@ -615,41 +663,57 @@ bool distance_at_most(const DistanceInput& in, double limit, double* lower) {
     const int ib = columns.argmin(d);
     return Vertex{in.a[0] - in.b[static_cast<std::size_t>(ib)], 0, ib};
   };
-  Simplex s;
-  s.v[0] = support_of(in.b[0] - in.a[0]);  // the cold start of distance()
-  s.lambda[0] = 1.0;
-  s.n = 1;
+  const Vertex first = support_of(in.b[0] - in.a[0]);  // the cold start of distance()
   const double scale = 1.0 + std::max(in.a[0].norm(), in.b[0].norm());
-  const double touch = 1e-12 * scale;
-  for (int it = 0; it < in.max_iterations; ++it) {
-    bool overlap = false;
-    switch (s.n) {
-      case 2: solve2(s); break;
-      case 3: solve3(s); break;
-      case 4: overlap = solve4(s); break;
-      default: break;
-    }
-    if (overlap) return true;  // distance <= -rsum <= limit
-    const Vec3 v = s.closest();
-    const double vv = v.squaredNorm();
-    if (vv <= touch * touch) return true;
-    const double norm = std::sqrt(vv);
-    if (norm - rsum <= limit) return true;  // the simplex's closest point: an upper bound
-    const Vertex w = support_of(-v);
-    // Every point x of the Minkowski difference has x.v >= w.v: a lower bound.
-    const double below = v.dot(w.w) / norm - rsum;
-    bool dup = false;
-    for (int k = 0; k < s.n; ++k) dup = dup || (s.v[k].ia == w.ia && s.v[k].ib == w.ib);
-    if (dup || vv - v.dot(w.w) <= 1e-13 * vv) {
-      // Beyond the limit, or converged (the distance is |v| - rsum > limit).
-      if (lower) *lower = below;
-      return false;
-    }
-    s.v[s.n] = w;
-    s.lambda[s.n] = 0.0;
-    ++s.n;
-  }
-  return exact();
+  const int r = gjk_at_most(first, support_of, scale, in.radius_a + in.radius_b, limit, in.max_iterations, lower);
+  return r < 0 ? exact() : r == 1;
+}
+
+struct HullGapQueries::Impl {
+  std::vector<Vec3> points;
+  Columns columns;
+  std::vector<Vec3> others;  // for the rare question GJK leaves undecided
+};
+
+HullGapQueries::HullGapQueries() : impl_(std::make_unique<Impl>()) {}
+HullGapQueries::~HullGapQueries() = default;
+
+void HullGapQueries::assign(std::span<const Vec3> points) {
+  impl_->points.assign(points.begin(), points.end());
+  impl_->columns.assign(points);
+}
+
+void HullGapQueries::erase(std::size_t i) {
+  TG_ASSERT(i < impl_->points.size(), "HullGapQueries::erase: no such point");
+  impl_->points.erase(impl_->points.begin() + static_cast<std::ptrdiff_t>(i));
+  impl_->columns.erase(i);
+}
+
+std::size_t HullGapQueries::size() const { return impl_->points.size(); }
+
+bool HullGapQueries::covered(std::size_t i, double r, double* lower) {
+  const std::vector<Vec3>& P = impl_->points;
+  TG_ASSERT(i < P.size() && P.size() >= 2, "HullGapQueries::covered: needs point i and at least one other");
+  TG_ASSERT(r >= 0.0, "HullGapQueries::covered: needs r >= 0");
+  const Vec3& p = P[i];
+  // The others in their order: argmin over all points but i picks what support() over a copy
+  // of the others would, with indices into all of them (the simplex only compares them).
+  auto support_of = [&](const Vec3& d) {
+    const int k = impl_->columns.argmin(d, i);
+    return Vertex{p - P[static_cast<std::size_t>(k)], 0, k};
+  };
+  const Vec3& b0 = P[i == 0 ? 1 : 0];
+  const int answer = gjk_at_most(support_of(b0 - p), support_of, 1.0 + std::max(p.norm(), b0.norm()), 0.0, r, 64, lower);
+  if (answer >= 0) return answer == 1;
+  impl_->others.clear();
+  for (std::size_t k = 0; k < P.size(); ++k)
+    if (k != i) impl_->others.push_back(P[k]);
+  DistanceInput in;
+  in.a = std::span<const Vec3>(&p, 1);
+  in.b = impl_->others;
+  const double d = distance(in).distance;
+  if (lower) *lower = d;
+  return d <= r;
 }
 
 DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache) {

@@ -5,6 +5,7 @@
 // manner of Box2D's b2DistanceInput/Output, with a warm-start cache reused from the last cycle.
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 
 #include "core/types.h"
@@ -53,6 +54,26 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr)
 // within GJK's tolerance of it (Algorithm 1 keeps it for the next pass). The answer is
 // distance(in).distance <= limit's except where the two are within GJK's own tolerance.
 bool distance_at_most(const DistanceInput& in, double limit, double* lower = nullptr);
+
+// Algorithm 1's question about the points of a set that loses points between questions: is
+// point i within r of the convex hull of the others? GJK as in distance_at_most (the same
+// answers, the same lower bounds), with the set kept by coordinate once instead of copied for
+// every question.
+class HullGapQueries {
+ public:
+  HullGapQueries();
+  ~HullGapQueries();
+  void assign(std::span<const Vec3> points);
+  void erase(std::size_t i);  // the later points move down by one, as in a vector
+  std::size_t size() const;
+  // Needs size() >= 2 and r >= 0. With a no, *lower (when given) gets a lower bound of the
+  // distance, within GJK's tolerance of it.
+  bool covered(std::size_t i, double r, double* lower = nullptr);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // The same between two KCCD volumes (volume.h): a = first's points and radius, b = second's.
 struct Volume;

@@ -34,22 +34,11 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
   FitResult out;
   double r = p.r_init;
   double used = p.r_init;  // the radius of the last removal pass
-  std::vector<Vec3> simpler;
-  simpler.reserve(pts.size());
   // gap[i]: a lower bound of the distance from point i to the hull of the others. Removing
   // points only shrinks the hull, so a stored bound stays one: a point whose stored gap exceeds
   // r cannot be covered and needs no query. The decisions are exactly the paper's, in order.
-  // Whether point i is within r of the hull of the others (GJK stops as soon as its bounds
-  // say); when not, *gap gets a lower bound of its distance.
-  auto covered = [&](std::size_t i, double radius, double* gap) {
-    simpler.clear();
-    for (std::size_t k = 0; k < pts.size(); ++k)
-      if (k != i) simpler.push_back(pts[k]);
-    DistanceInput in;
-    in.a = std::span<const Vec3>(&pts[i], 1);
-    in.b = simpler;
-    return distance_at_most(in, radius, gap);
-  };
+  HullGapQueries queries;  // point i within r of the hull of the others? (GJK stops as soon as it knows)
+  queries.assign(pts);
   std::vector<double> gap(pts.size(), -1.0);  // -1: not computed yet (always a candidate)
   while (static_cast<int>(pts.size()) > p.n_max) {
     if (out.passes >= p.max_passes)
@@ -62,9 +51,10 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
         ++i;
         continue;
       }
-      if (covered(i, r, &gap[i])) {
+      if (queries.covered(i, r, &gap[i])) {
         pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
         gap.erase(gap.begin() + static_cast<std::ptrdiff_t>(i));
+        queries.erase(i);
       } else {
         ++i;
       }
@@ -72,8 +62,16 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
     r += p.r_step;
   }
   // Every point to cover must be inside: grow the radius by the largest shortfall.
+  // Only a positive shortfall counts: the points within (most of them, inside) are decided by
+  // GJK's first bound, without the exact distance or EPA.
   double shortfall = 0.0;
-  for (const Vec3& q : cover) shortfall = std::max(shortfall, point_distance(q, pts, used));
+  for (const Vec3& q : cover) {
+    DistanceInput in;
+    in.a = std::span<const Vec3>(&q, 1);
+    in.b = pts;
+    in.radius_b = used;
+    if (!distance_at_most(in, 0.0)) shortfall = std::max(shortfall, point_distance(q, pts, used));
+  }
   out.coverage_growth = shortfall > 0.0 ? shortfall + 1e-12 : 0.0;
   out.volume.points = std::move(pts);
   out.volume.radius = used + out.coverage_growth;

@@ -516,6 +516,21 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       track_spheres_[j].radius += P.near_person;
     }
     removed_near_ = 0;
+    // The link spheres in groups of kGroup (consecutive links, mostly of one arm), each group
+    // inside a sphere of its own: a point outside a group's sphere is outside each of its
+    // links' (the group radius is grown by a relative 1e-9 so that rounding cannot say
+    // otherwise), and skips their tests.
+    constexpr std::size_t kGroup = 4;
+    group_spheres_.resize((robot.size() + kGroup - 1) / kGroup);
+    for (std::size_t g = 0; g < group_spheres_.size(); ++g) {
+      const std::size_t k0 = g * kGroup, k1 = std::min(robot.size(), k0 + kGroup);
+      Vec3 c = Vec3::Zero();
+      for (std::size_t k = k0; k < k1; ++k) c += robot_spheres_[k].center;
+      c /= static_cast<double>(k1 - k0);
+      double r = 0.0;
+      for (std::size_t k = k0; k < k1; ++k) r = std::max(r, (robot_spheres_[k].center - c).norm() + robot_spheres_[k].radius);
+      group_spheres_[g] = {c, r * (1.0 + 1e-9) + 1e-12};
+    }
     // Voxel centroids mix depths: use the largest depth of the frame for their margin.
     cloud_.clear();
     for (std::size_t i = 0; i < raw_.size(); ++i) {
@@ -523,9 +538,14 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       const double z = P.voxel > 0 ? zmax : raw_depth_[i];
       const double m = P.self_margin + P.self_margin_z2 * z * z;
       bool on_robot = false;
-      for (std::size_t k = 0; k < robot.size() && !on_robot; ++k) {
-        if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) continue;
-        on_robot = point_distance(p, robot[k]) <= m;
+      for (std::size_t g = 0; g < group_spheres_.size() && !on_robot; ++g) {
+        const geometry::BoundingSphere& gs = group_spheres_[g];
+        if ((p - gs.center).squaredNorm() > gs.radius * gs.radius) continue;
+        const std::size_t k1 = std::min(robot.size(), (g + 1) * kGroup);
+        for (std::size_t k = g * kGroup; k < k1 && !on_robot; ++k) {
+          if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) continue;
+          on_robot = point_distance(p, robot[k]) <= m;
+        }
       }
       if (!on_robot) {
         cloud_.push_back(p);

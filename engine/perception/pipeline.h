@@ -188,6 +188,7 @@ class Perception {
   std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins), without voxels
   double cloud_zmax_ = 0.0;        // the largest depth of the frame's points, with voxels
   std::vector<geometry::BoundingSphere> robot_spheres_;
+  std::vector<geometry::BoundingSphere> group_spheres_;  // around groups of robot_spheres_ (the self-filter)
   void frame_time(std::span<const DepthView> views);  // frame_dt_ of a new frame set
   std::vector<geometry::Volume> robot_;                 // the link volumes of the pending update_volumes
   double robot_margin_ = 0.0;                           // the self-filter's largest margin of that frame set

@@ -388,5 +388,45 @@ TEST(Distance, AtMostAgreesWithTheDistanceAndBoundsItFromBelow) {
   EXPECT_EQ(lower, std::numeric_limits<double>::infinity());
 }
 
+// HullGapQueries answers as distance() from point i to a copy of the others does, as points
+// are erased; and its lower bound is one.
+TEST(Distance, HullGapQueriesAgreeWithTheDistanceToTheOthersAsPointsGo) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<Vec3> pts;
+    const int n = 8 + 5 * trial;
+    for (int k = 0; k < n; ++k) pts.push_back(Vec3(0.3 * u(rng), 0.2 * u(rng), 0.5 * u(rng)));
+    HullGapQueries q;
+    q.assign(pts);
+    while (pts.size() > 2) {
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        std::vector<Vec3> others;
+        for (std::size_t k = 0; k < pts.size(); ++k)
+          if (k != i) others.push_back(pts[k]);
+        DistanceInput in;
+        in.a = std::span<const Vec3>(&pts[i], 1);
+        in.b = others;
+        const double d = distance(in).distance;
+        for (const double r : {0.0, 0.02, std::max(0.0, d - 1e-6), std::max(0.0, d + 1e-6)}) {
+          double lower = std::nan("");
+          const bool yes = q.covered(i, r, &lower);
+          ASSERT_EQ(yes, d <= r) << "trial " << trial << " point " << i << " r " << r << " distance " << d;
+          if (!yes) {
+            EXPECT_LE(lower, d + 1e-12);
+          }
+          ++checked;
+        }
+      }
+      const std::size_t gone = static_cast<std::size_t>(rng() % pts.size());
+      pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(gone));
+      q.erase(gone);
+      ASSERT_EQ(q.size(), pts.size());
+    }
+  }
+  EXPECT_GT(checked, 10000);
+}
+
 }  // namespace
 }  // namespace tg::geometry
