@@ -181,16 +181,20 @@ void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, c
     unsigned all = ~0u;
     for (std::uint32_t k = part.first_vertex; k < part.first_vertex + part.vertex_count; ++k) {
       const float* w = batch.positions + static_cast<std::size_t>(k) * batch.stride;
-      const Eigen::Vector3d p = R * Eigen::Vector3d(w[0], w[1], w[2]) + t;
+      // R w + t in scalars, summed as Eigen's product does (column by column).
+      const double wx = w[0], wy = w[1], wz = w[2];
+      const double px = R(0, 0) * wx + R(0, 1) * wy + R(0, 2) * wz + t.x();
+      const double py = R(1, 0) * wx + R(1, 1) * wy + R(1, 2) * wz + t.y();
+      const double pz = R(2, 0) * wx + R(2, 1) * wy + R(2, 2) * wz + t.z();
       Vertex& c = cam_[k];
-      c.x = static_cast<float>(p.x());
-      c.y = static_cast<float>(p.y());
-      c.z = static_cast<float>(p.z());
-      if (p.z() > near) {
-        c.sx = static_cast<float>(K.fx * p.x() / p.z() + K.cx);
-        c.sy = static_cast<float>(K.fy * p.y() / p.z() + K.cy);
+      c.x = static_cast<float>(px);
+      c.y = static_cast<float>(py);
+      c.z = static_cast<float>(pz);
+      if (pz > near) {
+        c.sx = static_cast<float>(K.fx * px / pz + K.cx);
+        c.sy = static_cast<float>(K.fy * py / pz + K.cy);
       }
-      codes[k] = F.outcode(p.x(), p.y(), p.z());
+      codes[k] = F.outcode(px, py, pz);
       all &= codes[k];
     }
     if (all) {
@@ -204,8 +208,10 @@ void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, c
       const Vertex &a = cam_[ka], &b = cam_[kb], &c = cam_[kc];
       if (part.closed) {
         // A back face: its normal (counter-clockwise seen from outside) points away from the camera.
-        const Eigen::Vector3f e1(b.x - a.x, b.y - a.y, b.z - a.z), e2(c.x - a.x, c.y - a.y, c.z - a.z);
-        if (e1.cross(e2).dot(Eigen::Vector3f(a.x, a.y, a.z)) >= 0.0f) continue;
+        // (e1 x e2) . a in scalars, in the order of the Eigen expression it replaced.
+        const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z, e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
+        const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+        if (nx * a.x + ny * a.y + nz * a.z >= 0.0f) continue;
       }
       const unsigned nearside = (codes[ka] | codes[kb] | codes[kc]) & kNear;
       if (!nearside) {

@@ -109,15 +109,17 @@ struct PixelModel {
     if ((zl > 0 && zl < zmin) || (zr > 0 && zr < zmin) || (zu > 0 && zu < zmin) || (zd > 0 && zd < zmin)) return true;
     if (!(zl > 0 && zr > 0 && zu > 0 && zd > 0)) return false;
     // Incidence from the neighbours' 3-D points: the surface normal against the viewing ray,
-    // compared squared (no square roots).
+    // compared squared (no square roots). Written out in scalars, in the order of the Eigen
+    // expressions it replaced (du x dv, then dots summed left to right): the same bits, without
+    // the packet shuffles.
     const double y = (v - cy) * ify;
     const double xl = (u - 1 - cx) * ifx, xr = (u + 1 - cx) * ifx, x = (u - cx) * ifx;
-    const Vec3 du(xr * zr - xl * zl, y * (zr - zl), zr - zl);
-    const Vec3 dv(x * (zd - zu), (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, zd - zu);
-    const Vec3 nrm = du.cross(dv);
-    const Vec3 ray(x, y, 1.0);
-    const double dot = nrm.dot(ray);
-    return dot * dot < cos2_max * nrm.squaredNorm() * ray.squaredNorm();
+    const double ux = xr * zr - xl * zl, uy = y * (zr - zl), uz = zr - zl;
+    const double vx = x * (zd - zu), vy = (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, vz = zd - zu;
+    const double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    const double dot = nx * x + ny * y + nz * 1.0;
+    const double nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
+    return dot * dot < cos2_max * nn * rr;
   }
   double sigma(double z) const { return n.sigma_a + n.sigma_b * (z - 0.4) * (z - 0.4); }
   // Axial noise (g a standard normal deviate), then quantization of the disparity.
