@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 
@@ -30,8 +31,15 @@ std::size_t past_frames(double latency, double rate_hz) {
 
 long long count_valid(const std::vector<float>& depth) {
   const float inf = std::numeric_limits<float>::infinity();
+  // 32-bit counts in chunks (so that the loop vectorizes), summed in 64 bits.
   long long n = 0;
-  for (const float z : depth) n += (z > 0.0f) & (z < inf);  // false for NaN
+  constexpr std::size_t kChunk = std::size_t{1} << 30;
+  for (std::size_t i0 = 0; i0 < depth.size(); i0 += kChunk) {
+    const std::size_t i1 = std::min(depth.size(), i0 + kChunk);
+    std::uint32_t c = 0;
+    for (std::size_t i = i0; i < i1; ++i) c += static_cast<std::uint32_t>((depth[i] > 0.0f) & (depth[i] < inf));  // false for NaN
+    n += c;
+  }
   return n;
 }
 
