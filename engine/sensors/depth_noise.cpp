@@ -169,7 +169,9 @@ void make_entry(const PixelModel& M, DepthNoiseCache& c, int u, int v) {
   std::fill(cut, cut + kCuts, kNever);
   auto store = [&](std::uint16_t top) {
     c.level[i] = top;
-    for (int k = 0; k < kCuts; ++k) c.cut[static_cast<std::size_t>(k) * N + i] = cut[k];
+    // Stored as cut - 1 in 16 signed bits (0: -1, which every number passes; kNever: 0x7FFF,
+    // which none does), so that the sampling compares with SSE2's signed 16-bit compare.
+    for (int k = 0; k < kCuts; ++k) c.cut[static_cast<std::size_t>(k) * N + i] = static_cast<std::int16_t>(static_cast<int>(cut[k]) - 1);
   };
   if (M.dropped(c.truth.data(), u, v, i)) return store(0);
   const FastGauss& gauss = fast_gauss();
@@ -237,7 +239,7 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     c.truth.assign(N, nan);
     c.previous.assign(N, nan);
     c.level.assign(N, kNotCached);
-    c.cut.assign(kCuts * N, kNever);
+    c.cut.assign(kCuts * N, static_cast<std::int16_t>(kNever - 1));
     c.cuts_used = 0;
     c.frames = c.fast = c.full = 0;
     c.changed.assign(N, 1);
@@ -245,8 +247,10 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     c.remake.assign(N, 0);
     c.updated.clear();
     c.updated.reserve(N);
-    c.depth_of_level.resize(kNotCached);
-    for (long long k = 0; k < kNotCached; ++k) c.depth_of_level[static_cast<std::size_t>(k)] = M.depth_of_level(k);
+    // Every 16-bit level, kNotCached's too (what the sampling writes there the full model
+    // overwrites), so that the sampling looks levels up without a test.
+    c.depth_of_level.resize(std::size_t{kNotCached} + 1);
+    for (long long k = 0; k <= kNotCached; ++k) c.depth_of_level[static_cast<std::size_t>(k)] = M.depth_of_level(k);
   }
   scratch.assign(frame.depth.begin(), frame.depth.end());
   const float* truth = scratch.data();
@@ -292,7 +296,7 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
   c.row_random.resize(Ws + 4);
   c.row_level.resize(Ws);
   c.row_full.resize(Ws);
-  std::uint16_t* r = c.row_random.data();
+  std::int16_t* r = c.row_random.data();
   std::uint16_t* j = c.row_level.data();
   std::uint8_t* full = c.row_full.data();
   const float* dol = c.depth_of_level.data();
@@ -309,18 +313,18 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     for (std::size_t u = 0; u + 1 < Ws; ++u) full[u] |= mid[u + 1];
     for (std::size_t u = 0; u < Ws; u += 4) {
       const std::uint64_t w = bits();
-      r[u] = static_cast<std::uint16_t>(w & 0x7FFF);
-      r[u + 1] = static_cast<std::uint16_t>((w >> 16) & 0x7FFF);
-      r[u + 2] = static_cast<std::uint16_t>((w >> 32) & 0x7FFF);
-      r[u + 3] = static_cast<std::uint16_t>((w >> 48) & 0x7FFF);
+      r[u] = static_cast<std::int16_t>(w & 0x7FFF);
+      r[u + 1] = static_cast<std::int16_t>((w >> 16) & 0x7FFF);
+      r[u + 2] = static_cast<std::int16_t>((w >> 32) & 0x7FFF);
+      r[u + 3] = static_cast<std::int16_t>((w >> 48) & 0x7FFF);
     }
     std::fill(j, j + Ws, std::uint16_t{0});
     for (int k = 0; k < c.cuts_used; ++k) {
-      const std::uint16_t* cut = c.cut.data() + static_cast<std::size_t>(k) * N + row;
-      for (std::size_t u = 0; u < Ws; ++u) j[u] = static_cast<std::uint16_t>(j[u] + (r[u] >= cut[u]));
+      const std::int16_t* below = c.cut.data() + static_cast<std::size_t>(k) * N + row;  // cut - 1
+      for (std::size_t u = 0; u < Ws; ++u) j[u] = static_cast<std::uint16_t>(j[u] + (r[u] > below[u]));
     }
     float* out = frame.depth.data() + row;
-    for (std::size_t u = 0; u < Ws; ++u) out[u] = dol[top[u] == kNotCached ? 0 : top[u] - j[u]];
+    for (std::size_t u = 0; u < Ws; ++u) out[u] = dol[top[u] - j[u]];
     if (ids) {
       std::int32_t* id = frame.ids.data() + row;
       for (std::size_t u = 0; u < Ws; ++u)

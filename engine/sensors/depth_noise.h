@@ -44,14 +44,15 @@ struct DepthNoiseCache {
   std::vector<float> truth;         // the true depth each pixel's entry was made from
   std::vector<float> previous;      // the true depth of the last frame
   std::vector<std::uint16_t> level;  // per pixel: the highest disparity level (0: no measurement; 0xFFFF: not cached)
-  std::vector<std::uint16_t> cut;    // 7 thresholds (15 bits) between the levels, each over all pixels
+  std::vector<std::int16_t> cut;     // 7 thresholds between the levels (15 bits, stored minus 1), each over all pixels
   int cuts_used = 0;                  // the most thresholds any entry uses
   std::vector<float> depth_of_level;  // metric depth of each disparity level
   std::vector<std::uint8_t> changed;  // per pixel, this frame: truth differs from the cached one
   std::vector<std::uint8_t> held;     // per pixel, this frame: it differs and held over two frames
   std::vector<int> updated;           // pixels cached anew this frame
   std::vector<std::uint8_t> remake;   // per pixel: its entry is made again this frame (all 0 between frames)
-  std::vector<std::uint16_t> row_random, row_level;  // per row: random numbers, levels below the top
+  std::vector<std::int16_t> row_random;   // per row: random numbers (15 bits)
+  std::vector<std::uint16_t> row_level;   // per row: levels below the top
   std::vector<std::uint8_t> row_full;                // per row: pixels through the full model
   long long frames = 0, fast = 0, full = 0;          // frames, and pixels through each path, since the cache began
 };
