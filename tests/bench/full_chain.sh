@@ -4,6 +4,7 @@
 # comparison episode, no screenshots), its real-time factor and stage table as the run reports
 # them, median of 3, in dynamic and kinematic mode, on the whole machine and pinned to one core;
 # then a batch of 8 whole-chain episodes (a sweep of kp_a) on one worker thread and on two.
+# Runs that are compared alternate, so that a machine whose speed drifts slows both alike.
 #
 #   bash tests/bench/full_chain.sh [BINARY] [BASELINE_BINARY]
 #
@@ -34,28 +35,49 @@ print("%.2f %.3f %.3f %.3f %.4f" % (m["real_time_factor"], g("stage_sense_ms"), 
 EOF
 }
 
-report() {  # label, binary, pin, mode
-  local rows=()
-  for k in 1 2 3; do rows+=("$(rtf "$2" "$3" "$4")"); done
+show() {  # label, rows (one per run) -> the runs' factors and the median run
+  local label=$1
+  shift
   local med
-  med=$(printf '%s\n' "${rows[@]}" | sort -n -k1 | sed -n 2p)
-  printf '%-44s runs: %s | median run: %s\n' "$1" "$(printf '%s\n' "${rows[@]}" | cut -d' ' -f1 | tr '\n' ' ')" "$med"
+  med=$(printf '%s\n' "$@" | sort -n -k1 | sed -n "$(( ($# + 1) / 2 ))p")
+  printf '%-44s runs: %s | median run: %s\n' "$label" "$(printf '%s\n' "$@" | cut -d' ' -f1 | tr '\n' ' ')" "$med"
 }
 
+# The new and the baseline binary run in turns (new, baseline, new, ...), so that a machine
+# whose speed drifts (a shared host) slows both alike.
 echo "columns of the median run: real-time factor, sense, perceive, volumes (ms per frame set), act (ms per step)"
 for mode in dynamic kinematic; do
   for pin in "" one; do
     label="$mode${pin:+, one core (taskset -c 0)}"
-    report "new: $label" "$bin" "$pin" "$mode"
-    if [ -n "$base" ]; then report "baseline: $label" "$base" "$pin" "$mode"; fi
+    new_rows=() base_rows=()
+    for k in 1 2 3; do
+      new_rows+=("$(rtf "$bin" "$pin" "$mode")")
+      if [ -n "$base" ]; then base_rows+=("$(rtf "$base" "$pin" "$mode")"); fi
+    done
+    show "new: $label" "${new_rows[@]}"
+    if [ -n "$base" ]; then show "baseline: $label" "${base_rows[@]}"; fi
   done
 done
 
-# A batch of whole-chain episodes: 8 values of kp_a, 12 s each.
-for threads in 1 2; do
+# A batch of whole-chain episodes: 8 values of kp_a, 12 s each, on one worker thread and on two
+# in turns (1, 2, 1, 2, 1, 2); the speed-up is the median of the three pairs' ratios.
+batch() {  # binary, threads -> seconds
+  local t0 t1
   t0=$(date +%s.%N)
-  "$bin" sweep "$(scene_of "$bin")" --grid kp_a=0.1:0.8:8 --threads "$threads" --set duration=12 --quiet --out "$out/sweep$threads" > /dev/null
+  "$1" sweep "$(scene_of "$1")" --grid kp_a=0.1:0.8:8 --threads "$2" --set duration=12 --quiet --out "$out/sweep$2" > /dev/null
   t1=$(date +%s.%N)
-  printf 'batch of 8 episodes (12 s each), %d thread(s): %.1f s\n' "$threads" "$(echo "$t1 - $t0" | bc)"
+  rm -rf "$out/sweep$2"
+  echo "$t1 - $t0" | bc
+}
+ones=() twos=() ratios=()
+for k in 1 2 3; do
+  a=$(batch "$bin" 1)
+  b=$(batch "$bin" 2)
+  ones+=("$a")
+  twos+=("$b")
+  ratios+=("$(echo "scale=3; $a / $b" | bc)")
 done
+med() { printf '%s\n' "$@" | sort -n | sed -n 2p; }
+printf 'batch of 8 episodes (12 s each): 1 thread %s s (median of %s), 2 threads %s s (median of %s); speed-up %s (median of the pairs %s)\n' \
+  "$(med "${ones[@]}")" "${ones[*]}" "$(med "${twos[@]}")" "${twos[*]}" "$(med "${ratios[@]}")" "${ratios[*]}"
 rm -rf "$out"
