@@ -607,13 +607,9 @@ struct Columns {
 
 // GJK deciding whether the distance is at most `limit` (distance_at_most): 1 yes, 0 no (and
 // *lower), -1 undecided within the iterations. `first` is the cold start's vertex.
+// `s` holds the start (one vertex cold, up to four warm) and ends as GJK's last simplex.
 template <class Support>
-int gjk_at_most(const Vertex& first, Support&& support_of, double scale, double rsum, double limit, int max_iterations,
-                double* lower) {
-  Simplex s;
-  s.v[0] = first;
-  s.lambda[0] = 1.0;
-  s.n = 1;
+int gjk_at_most(Simplex& s, Support&& support_of, double scale, double rsum, double limit, int max_iterations, double* lower) {
   const double touch = 1e-12 * scale;
   for (int it = 0; it < max_iterations; ++it) {
     bool overlap = false;
@@ -663,15 +659,24 @@ bool distance_at_most(const DistanceInput& in, double limit, double* lower) {
     const int ib = columns.argmin(d);
     return Vertex{in.a[0] - in.b[static_cast<std::size_t>(ib)], 0, ib};
   };
-  const Vertex first = support_of(in.b[0] - in.a[0]);  // the cold start of distance()
+  Simplex s;
+  s.v[0] = support_of(in.b[0] - in.a[0]);  // the cold start of distance()
+  s.lambda[0] = 1.0;
+  s.n = 1;
   const double scale = 1.0 + std::max(in.a[0].norm(), in.b[0].norm());
-  const int r = gjk_at_most(first, support_of, scale, in.radius_a + in.radius_b, limit, in.max_iterations, lower);
+  const int r = gjk_at_most(s, support_of, scale, in.radius_a + in.radius_b, limit, in.max_iterations, lower);
   return r < 0 ? exact() : r == 1;
 }
 
 struct HullGapQueries::Impl {
   std::vector<Vec3> points;
   Columns columns;
+  // Warm starts: per point (by its index in the first set) the other points of the last simplex
+  // GJK ended with for it, by the same indices; where each of those indices is now (-1: gone).
+  std::vector<int> id;      // per current point: its first index
+  std::vector<int> where;   // per first index: the current index, -1 once erased
+  std::vector<std::array<int, 4>> last;
+  std::vector<std::uint8_t> last_count;
   std::vector<Vec3> others;  // for the rare question GJK leaves undecided
 };
 
@@ -679,38 +684,72 @@ HullGapQueries::HullGapQueries() : impl_(std::make_unique<Impl>()) {}
 HullGapQueries::~HullGapQueries() = default;
 
 void HullGapQueries::assign(std::span<const Vec3> points) {
-  impl_->points.assign(points.begin(), points.end());
-  impl_->columns.assign(points);
+  Impl& I = *impl_;
+  I.points.assign(points.begin(), points.end());
+  I.columns.assign(points);
+  const std::size_t n = points.size();
+  I.id.resize(n);
+  I.where.resize(n);
+  for (std::size_t k = 0; k < n; ++k) I.id[k] = I.where[k] = static_cast<int>(k);
+  I.last.assign(n, {0, 0, 0, 0});
+  I.last_count.assign(n, 0);
 }
 
 void HullGapQueries::erase(std::size_t i) {
-  TG_ASSERT(i < impl_->points.size(), "HullGapQueries::erase: no such point");
-  impl_->points.erase(impl_->points.begin() + static_cast<std::ptrdiff_t>(i));
-  impl_->columns.erase(i);
+  Impl& I = *impl_;
+  TG_ASSERT(i < I.points.size(), "HullGapQueries::erase: no such point");
+  I.points.erase(I.points.begin() + static_cast<std::ptrdiff_t>(i));
+  I.columns.erase(i);
+  I.where[static_cast<std::size_t>(I.id[i])] = -1;
+  I.id.erase(I.id.begin() + static_cast<std::ptrdiff_t>(i));
+  for (std::size_t k = i; k < I.id.size(); ++k) I.where[static_cast<std::size_t>(I.id[k])] = static_cast<int>(k);
 }
 
 std::size_t HullGapQueries::size() const { return impl_->points.size(); }
 
 bool HullGapQueries::covered(std::size_t i, double r, double* lower) {
-  const std::vector<Vec3>& P = impl_->points;
+  Impl& I = *impl_;
+  const std::vector<Vec3>& P = I.points;
   TG_ASSERT(i < P.size() && P.size() >= 2, "HullGapQueries::covered: needs point i and at least one other");
   TG_ASSERT(r >= 0.0, "HullGapQueries::covered: needs r >= 0");
   const Vec3& p = P[i];
   // The others in their order: argmin over all points but i picks what support() over a copy
   // of the others would, with indices into all of them (the simplex only compares them).
   auto support_of = [&](const Vec3& d) {
-    const int k = impl_->columns.argmin(d, i);
+    const int k = I.columns.argmin(d, i);
     return Vertex{p - P[static_cast<std::size_t>(k)], 0, k};
   };
   const Vec3& b0 = P[i == 0 ? 1 : 0];
-  const int answer = gjk_at_most(support_of(b0 - p), support_of, 1.0 + std::max(p.norm(), b0.norm()), 0.0, r, 64, lower);
+  // A point asked again starts from its last simplex when all of its points are still there
+  // (GJK then needs a few iterations instead of several); the answer is the same.
+  Simplex s;
+  const std::size_t me = static_cast<std::size_t>(I.id[i]);
+  const int warm = I.last_count[me];
+  for (int k = 0; k < warm; ++k) {
+    const int at = I.where[static_cast<std::size_t>(I.last[me][static_cast<std::size_t>(k)])];
+    if (at < 0) {
+      s.n = 0;
+      break;
+    }
+    s.v[s.n] = {p - P[static_cast<std::size_t>(at)], 0, at};
+    s.lambda[s.n] = 1.0 / warm;
+    ++s.n;
+  }
+  if (s.n == 0) {
+    s.v[0] = support_of(b0 - p);
+    s.lambda[0] = 1.0;
+    s.n = 1;
+  }
+  const int answer = gjk_at_most(s, support_of, 1.0 + std::max(p.norm(), b0.norm()), 0.0, r, 64, lower);
+  I.last_count[me] = static_cast<std::uint8_t>(s.n);
+  for (int k = 0; k < s.n; ++k) I.last[me][static_cast<std::size_t>(k)] = I.id[static_cast<std::size_t>(s.v[k].ib)];
   if (answer >= 0) return answer == 1;
-  impl_->others.clear();
+  I.others.clear();
   for (std::size_t k = 0; k < P.size(); ++k)
-    if (k != i) impl_->others.push_back(P[k]);
+    if (k != i) I.others.push_back(P[k]);
   DistanceInput in;
   in.a = std::span<const Vec3>(&p, 1);
-  in.b = impl_->others;
+  in.b = I.others;
   const double d = distance(in).distance;
   if (lower) *lower = d;
   return d <= r;
