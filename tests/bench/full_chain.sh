@@ -78,6 +78,8 @@ for k in 1 2 3; do
   ratios+=("$(echo "scale=3; $a / $b" | bc)")
 done
 med() { printf '%s\n' "$@" | sort -n | sed -n 2p; }
-printf 'batch of 8 episodes (12 s each): 1 thread %s s (median of %s), 2 threads %s s (median of %s); speed-up %s (median of the pairs %s)\n' \
-  "$(med "${ones[@]}")" "${ones[*]}" "$(med "${twos[@]}")" "${twos[*]}" "$(med "${ratios[@]}")" "${ratios[*]}"
+one_dp() { for x in "$@"; do printf '%.1f ' "$x"; done; }
+two_dp() { for x in "$@"; do printf '%.2f ' "$x"; done; }
+printf 'batch of 8 episodes (12 s each): 1 thread %.1f s (runs %s), 2 threads %.1f s (runs %s); speed-up %.2f (median of the pairs %s)\n' \
+  "$(med "${ones[@]}")" "$(one_dp "${ones[@]}")" "$(med "${twos[@]}")" "$(one_dp "${twos[@]}")" "$(med "${ratios[@]}")" "$(two_dp "${ratios[@]}")"
 rm -rf "$out"
