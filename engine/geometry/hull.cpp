@@ -121,17 +121,37 @@ Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
   Vec3 mean = Vec3::Zero();
   for (const Vec3& p : points) mean += p;
   mean /= static_cast<double>(points.size());
-  Mat3 cov = Mat3::Zero();
-  for (const Vec3& p : points) cov += (p - mean) * (p - mean).transpose();
+  // The covariance's six entries in scalars (each the same sum of the same products as the
+  // outer products it replaces), mirrored.
+  double sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+  for (const Vec3& p : points) {
+    const double dx = p.x() - mean.x(), dy = p.y() - mean.y(), dz = p.z() - mean.z();
+    sxx += dx * dx;
+    sxy += dx * dy;
+    sxz += dx * dz;
+    syy += dy * dy;
+    syz += dy * dz;
+    szz += dz * dz;
+  }
+  Mat3 cov;
+  cov << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
   Eigen::SelfAdjointEigenSolver<Mat3> eig(cov);
   const Mat3 axes = eig.eigenvectors();  // ascending eigenvalues: column 2 is the longest axis
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const Vec3& p : points) {
-    const Vec3 c = axes.transpose() * (p - mean);
-    lo = lo.cwiseMin(c);
-    hi = hi.cwiseMax(c);
+  // The points along the axes (axes^T (p - mean), each a dot summed x, y, z as Eigen's).
+  double lo[3], hi[3];
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::numeric_limits<double>::infinity();
+    hi[k] = -lo[k];
   }
-  const Vec3 extent = hi - lo;
+  for (const Vec3& p : points) {
+    const double dx = p.x() - mean.x(), dy = p.y() - mean.y(), dz = p.z() - mean.z();
+    for (int k = 0; k < 3; ++k) {
+      const double c = axes(0, k) * dx + axes(1, k) * dy + axes(2, k) * dz;
+      lo[k] = std::min(lo[k], c);
+      hi[k] = std::max(hi[k], c);
+    }
+  }
+  const Vec3 extent(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
   const double size = std::max(extent[2], 1e-300);
   Hull h;
   if (extent[2] <= 1e-12 * (1.0 + mean.norm())) {

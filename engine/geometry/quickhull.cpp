@@ -37,13 +37,17 @@ class Builder {
     return true;
   }
 
+  // n.q - d in scalars, summed as Eigen's dot (x, then y, then z): the same bits without its
+  // packet shuffles, in the loops that test every point against faces.
+  static double height(const Face& f, const Vec3& q) { return f.n.x() * q.x() + f.n.y() * q.y() + f.n.z() * q.z() - f.d; }
+
   // Puts point i in the outside set of the first face (from `first`) it is above.
   [[gnu::always_inline]] inline void assign(int i, std::size_t first) {
     const Vec3& q = p_[static_cast<std::size_t>(i)];
     for (std::size_t k = first; k < faces_.size(); ++k) {
       Face& f = faces_[k];
       if (!f.alive) continue;
-      const double h = f.n.dot(q) - f.d;
+      const double h = height(f, q);
       if (h > eps_) {
         f.outside.push_back(i);
         if (h > f.far_dist) {
@@ -89,7 +93,7 @@ class Builder {
       const Vec3& q = p_[static_cast<std::size_t>(apex)];
       visible.clear();
       for (std::size_t k : live)
-        if (faces_[k].n.dot(q) - faces_[k].d > eps_) visible.push_back(k);
+        if (height(faces_[k], q) > eps_) visible.push_back(k);
       // Horizon: directed edges of visible faces whose reverse is not on another visible face.
       // The visible faces' edges sorted, each edge's reverse looked up among them.
       horizon.clear();

@@ -37,7 +37,8 @@ long long count_valid(const std::vector<float>& depth) {
   for (std::size_t i0 = 0; i0 < depth.size(); i0 += kChunk) {
     const std::size_t i1 = std::min(depth.size(), i0 + kChunk);
     std::uint32_t c = 0;
-    for (std::size_t i = i0; i < i1; ++i) c += static_cast<std::uint32_t>((depth[i] > 0.0f) & (depth[i] < inf));  // false for NaN
+    for (std::size_t i = i0; i < i1; ++i)
+      c += static_cast<std::uint32_t>(depth[i] > 0.0f) & static_cast<std::uint32_t>(depth[i] < inf);  // false for NaN
     n += c;
   }
   return n;
