@@ -56,9 +56,10 @@ DistanceOutput distance(const DistanceInput& in, DistanceCache* cache = nullptr)
 bool distance_at_most(const DistanceInput& in, double limit, double* lower = nullptr);
 
 // Algorithm 1's question about the points of a set that loses points between questions: is
-// point i within r of the convex hull of the others? GJK as in distance_at_most (the same
-// answers, the same lower bounds), with the set kept by coordinate once instead of copied for
-// every question.
+// point i within r of the convex hull of the others? GJK as in distance_at_most, with the set
+// kept by coordinate once instead of copied for every question, and a point asked again
+// started from the simplex its last question ended with (when those points are still there):
+// the same answers, in fewer iterations.
 class HullGapQueries {
  public:
   HullGapQueries();
