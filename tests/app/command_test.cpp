@@ -48,7 +48,10 @@ TEST(Command, HelpAndVersion) {
   const Result ph = twinguard("perceive -h");
   EXPECT_EQ(ph.code, 0);
   EXPECT_NE(ph.out.find("--depth-scale S"), std::string::npos) << ph.out;
-  const Result v = twinguard("--version");
+  // --version opens an EGL display to name the renderer: Mesa's eglInitialize leaves an
+  // allocation that LeakSanitizer reports (from a driver module already unloaded, so nothing to
+  // suppress by), as in the other commands that render.
+  const Result v = twinguard("--version", "ASAN_OPTIONS=detect_leaks=0");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.out.find("Bullet 3.24 (double precision)"), std::string::npos) << v.out;
   EXPECT_NE(v.out.find("Lua 5.4"), std::string::npos) << v.out;
