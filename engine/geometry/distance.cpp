@@ -606,8 +606,8 @@ struct Columns {
 };
 
 // GJK deciding whether the distance is at most `limit` (distance_at_most): 1 yes, 0 no (and
-// *lower), -1 undecided within the iterations. `first` is the cold start's vertex.
-// `s` holds the start (one vertex cold, up to four warm) and ends as GJK's last simplex.
+// *lower), -1 undecided within the iterations. `s` holds the start (one vertex cold, up to
+// four warm) and ends as GJK's last simplex.
 template <class Support>
 int gjk_at_most(Simplex& s, Support&& support_of, double scale, double rsum, double limit, int max_iterations, double* lower) {
   const double touch = 1e-12 * scale;
