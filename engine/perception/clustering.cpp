@@ -15,17 +15,6 @@ constexpr std::int64_t kBias = 1 << 20;  // cell coordinates within +-2^20 toler
 
 std::int64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) { return ((x + kBias) << 42) | ((y + kBias) << 21) | (z + kBias); }
 
-// Every bit of the key moves the slot (a product's middle bits left the x cell out, and the
-// neighbour lookups of absent cells walked long probe chains).
-std::size_t slot_of(std::int64_t key, std::size_t mask) { return static_cast<std::size_t>(mix64(static_cast<std::uint64_t>(key))) & mask; }
-
-// floor for a value well inside the int64 range, without a libm call (x86-64's baseline has no
-// rounding instruction).
-std::int64_t floor_cell(double x) {
-  const auto i = static_cast<std::int64_t>(x);
-  return i - (x < static_cast<double>(i));
-}
-
 }  // namespace
 
 void validate(const ClusterParams& p) {
@@ -72,13 +61,13 @@ void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams&
   cell_key_.clear();
   const std::size_t mask = cap - 1;
   auto lookup = [&](std::int64_t key) -> int {
-    for (std::size_t s = slot_of(key, mask);; s = (s + 1) & mask) {
+    for (std::size_t s = grid_slot(key, mask);; s = (s + 1) & mask) {
       if (table_keys_[s] == key) return table_cells_[s];
       if (table_keys_[s] == -1) return -1;
     }
   };
   for (std::size_t i = 0; i < n; ++i) {
-    std::size_t s = slot_of(keys_[i], mask);
+    std::size_t s = grid_slot(keys_[i], mask);
     while (table_keys_[s] != -1 && table_keys_[s] != keys_[i]) s = (s + 1) & mask;
     if (table_keys_[s] == -1) {
       table_keys_[s] = keys_[i];

@@ -12,18 +12,9 @@
 namespace tg::perception {
 namespace {
 
-// A voxel key's home slot (every bit of the key moves it: a product's middle bits depended only
-// on the low cells, so that voxels along x shared slots and probed long chains).
-std::size_t slot_of(std::int64_t key, std::size_t mask) { return static_cast<std::size_t>(mix64(static_cast<std::uint64_t>(key))) & mask; }
-
 std::int64_t voxel_key(const Vec3& p, double inv) {
   constexpr std::int64_t bias = 1 << 20;
-  // floor without a libm call (x86-64's baseline has no rounding instruction).
-  const auto c = [&](double v) {
-    const double x = v * inv;
-    const auto i = static_cast<std::int64_t>(x);
-    return i - (x < static_cast<double>(i)) + bias;
-  };
+  const auto c = [&](double v) { return floor_cell(v * inv) + bias; };
   return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
 }
 
@@ -222,7 +213,7 @@ void Perception::reserve_voxels(std::size_t more) {
   const std::size_t mask = cap - 1;
   for (const VoxelSlot& v : old) {  // by their keys (a centroid may round across a voxel's face)
     if (v.key == -1) continue;
-    std::size_t s = slot_of(v.key, mask);
+    std::size_t s = grid_slot(v.key, mask);
     while (voxel_table_[s].key != -1) s = (s + 1) & mask;
     voxel_table_[s] = v;
     voxel_slot_[static_cast<std::size_t>(v.index)] = static_cast<std::uint32_t>(s);
@@ -251,7 +242,7 @@ inline std::size_t Perception::add_voxel_point(const Vec3& p, std::int64_t key) 
     return last_voxel_;
   }
   const std::size_t mask = voxel_table_.size() - 1;
-  std::size_t s = slot_of(key, mask);
+  std::size_t s = grid_slot(key, mask);
   while (voxel_table_[s].key != -1 && voxel_table_[s].key != key) s = (s + 1) & mask;
   if (voxel_table_[s].key == -1) {
     voxel_table_[s] = {key, static_cast<std::int64_t>(voxel_sum_.size())};
