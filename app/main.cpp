@@ -20,6 +20,7 @@
 #ifdef TWINGUARD_HAVE_MPI
 #include "mpi_backend.h"
 #endif
+#include "core/cpu.h"
 #include "core/heap.h"
 #include "recorded/perceive.h"
 #include "report/csv.h"
@@ -454,6 +455,12 @@ int main(int argc, char** argv) {
     std::cerr << "twinguard: " << e.message << "\n";
     return 2;
   }
+  try {
+    tg::cpu::check_environment();
+  } catch (const tg::Error& e) {
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 2;
+  }
   if (launched_by_mpi()) return mpi_main(argc, argv, cmd, args);
   return dispatch(cmd);
 }
@@ -467,6 +474,10 @@ int dispatch(const tg::app::Command& cmd) {
       std::cout << "twinguard " << TWINGUARD_VERSION << "\n"
                 << "  Bullet " << TWINGUARD_BULLET_VERSION << " (double precision), Eigen " << TWINGUARD_EIGEN_VERSION
                 << ", " << LUA_RELEASE << "\n";
+      std::cout << "  hot loops (rasterizer, depth noise, cloud): "
+                << (tg::cpu::avx2() ? "AVX2 build (TWINGUARD_ISA=baseline runs the SSE2 one; the same results)"
+                                    : "SSE2 baseline build (no AVX2 on this CPU, or TWINGUARD_ISA=baseline)")
+                << "\n";
 #ifdef TWINGUARD_HAVE_MPI
       std::cout << "  MPI: " << tg::app::mpi_library()
                 << " (mpirun -np N twinguard optimize|sweep|campaign: episodes on ranks 1..N-1)\n";

@@ -7,7 +7,7 @@ function(twinguard_layer name)
 endfunction()
 
 twinguard_layer(core
-  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp core/module.cpp
+  SOURCES core/types.cpp core/error.cpp core/clock.cpp core/json.cpp core/heap.cpp core/module.cpp core/cpu.cpp
   DEPS Eigen3::Eigen ${CMAKE_DL_LIBS})
 target_link_libraries(tg_core PRIVATE nlohmann_json::nlohmann_json)
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/cpu.h"
 #include "core/error.h"
 #include "core/flags.h"
 #include "core/hash.h"
@@ -45,6 +46,35 @@ class Timer {
   StageStats& s_;
   double t0_;
 };
+
+// Background subtraction's mask: depth in (lo, hi) and below the pixel's limit (false for NaN
+// too); returns the count. Built twice (core/cpu.h).
+TG_ALWAYS_INLINE unsigned foreground_mask_body(const float* depth, const float* lim, float lo, float hi,
+                                               std::uint8_t* mask, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const float z = depth[i];
+    mask[i] = static_cast<std::uint8_t>((z > lo) & (z < hi) & (z < lim[i]));
+  }
+  unsigned count = 0;
+  for (std::size_t i = 0; i < n; ++i) count += mask[i];
+  return count;
+}
+unsigned foreground_mask_baseline(const float* depth, const float* lim, float lo, float hi, std::uint8_t* mask,
+                                  std::size_t n) {
+  return foreground_mask_body(depth, lim, lo, hi, mask, n);
+}
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET unsigned foreground_mask_avx2(const float* depth, const float* lim, float lo, float hi,
+                                             std::uint8_t* mask, std::size_t n) {
+  return foreground_mask_body(depth, lim, lo, hi, mask, n);
+}
+#endif
+unsigned foreground_mask(const float* depth, const float* lim, float lo, float hi, std::uint8_t* mask, std::size_t n) {
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return foreground_mask_avx2(depth, lim, lo, hi, mask, n);
+#endif
+  return foreground_mask_baseline(depth, lim, lo, hi, mask, n);
+}
 
 }  // namespace
 
@@ -259,6 +289,77 @@ inline std::size_t Perception::add_voxel_point(const Vec3& p, std::int64_t key) 
   return last_voxel_;
 }
 
+// One image row's foreground points into the voxels: the points and their keys by coordinate,
+// in loops the compiler vectorizes, then into their voxels in pixel order (the same sums as
+// point by point). depth and fg are the row's; the ray of depth 1 through pixel u is
+// ray0 + u step. Built twice (core/cpu.h).
+TG_ALWAYS_INLINE void Perception::add_row_points_body(const float* depth, const std::uint8_t* fg, std::size_t W,
+                                                      const Vec3& o, const Vec3& ray0, const Vec3& step, double inv) {
+  reserve_voxels(W);  // room for the row's points
+  RowPoints& b = row_points_;
+  b.resize(W);
+  std::size_t n = 0;
+  for_each_set(fg, W, [&](std::size_t u) { b.u[n++] = static_cast<std::uint32_t>(u); });
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = depth[b.u[i]], u = static_cast<double>(b.u[i]);
+    b.x[i] = o.x() + z * (ray0.x() + u * step.x());
+    b.y[i] = o.y() + z * (ray0.y() + u * step.y());
+    b.z[i] = o.z() + z * (ray0.z() + u * step.z());
+    b.depth[i] = z;
+  }
+  // voxel_key's cells (its floor, in 32 bits: the range check keeps them below 2^20).
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto cell = [inv](double c) {
+      const double x = c * inv;
+      const auto k = static_cast<std::int32_t>(x);
+      return k - static_cast<std::int32_t>(x < static_cast<double>(k));
+    };
+    b.cx[i] = cell(b.x[i]);
+    b.cy[i] = cell(b.y[i]);
+    b.cz[i] = cell(b.z[i]);
+  }
+  double zmax = cloud_zmax_;
+  for (std::size_t i = 0; i < n; ++i) zmax = std::max(zmax, b.depth[i]);
+  cloud_zmax_ = zmax;
+  // Into the voxels: the last point's voxel without a lookup (neighbouring pixels share
+  // one), else the table's.
+  voxel_sum_.reserve(voxel_sum_.size() + n);
+  voxel_count_.reserve(voxel_count_.size() + n);
+  Vec3* sum = voxel_sum_.data();
+  int* count = voxel_count_.data();
+  constexpr std::int64_t bias = std::int64_t{1} << 20;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t key = ((b.cx[i] + bias) << 42) | ((b.cy[i] + bias) << 21) | (b.cz[i] + bias);
+    const Vec3 p(b.x[i], b.y[i], b.z[i]);
+    if (key == last_key_) {
+      sum[last_voxel_] += p;
+      ++count[last_voxel_];
+    } else {
+      add_voxel_point(p, key);
+    }
+  }
+}
+
+void Perception::add_row_points_baseline(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
+                                         const Vec3& ray0, const Vec3& step, double inv) {
+  add_row_points_body(depth, fg, W, o, ray0, step, inv);
+}
+
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET void Perception::add_row_points_avx2(const float* depth, const std::uint8_t* fg, std::size_t W,
+                                                    const Vec3& o, const Vec3& ray0, const Vec3& step, double inv) {
+  add_row_points_body(depth, fg, W, o, ray0, step, inv);
+}
+#endif
+
+void Perception::add_row_points(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
+                                const Vec3& ray0, const Vec3& step, double inv) {
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return add_row_points_avx2(depth, fg, W, o, ray0, step, inv);
+#endif
+  add_row_points_baseline(depth, fg, W, o, ray0, step, inv);
+}
+
 void Perception::add_point(const Vec3& p) {
   reserve_voxels(1);
   check_voxel_range(p);
@@ -323,15 +424,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
       const float* depth = v.depth;
       const float* lim = limit.data();
       std::uint8_t* mask = fg.data();
-      const std::size_t n = bg.size();
-      for (std::size_t i = 0; i < n; ++i) {
-        const float z = depth[i];
-        // false for NaN too
-        mask[i] = static_cast<std::uint8_t>((z > lo) & (z < hi) & (z < lim[i]));
-      }
-      unsigned count = 0;
-      for (std::size_t i = 0; i < n; ++i) count += mask[i];
-      foreground_ += count;
+      foreground_ += foreground_mask(depth, lim, lo, hi, mask, bg.size());
     }
   }
   // 2. Depth to world points, all cameras merged, downsampled to voxel centroids.
@@ -364,51 +457,7 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
         // The ray of depth 1 through (u, v) is R (x0 + u / fx, y, 1): a row's rays step by R.col(0) / fx.
         const Vec3 ray0 = R * Vec3(-K.cx * ifx, (v - K.cy) * ify, 1.0), step = R.col(0) * ifx;
         if (P.voxel > 0 && kept_all && in_range) {
-          // The row's points and keys by coordinate, in loops the compiler vectorizes, then
-          // into their voxels in pixel order (the same sums as point by point).
-          reserve_voxels(W);  // room for the row's points
-          RowPoints& b = row_points_;
-          b.resize(W);
-          std::size_t n = 0;
-          for_each_set(fg + row, W, [&](std::size_t u) { b.u[n++] = static_cast<std::uint32_t>(u); });
-          for (std::size_t i = 0; i < n; ++i) {
-            const double z = depth[row + b.u[i]], u = static_cast<double>(b.u[i]);
-            b.x[i] = o.x() + z * (ray0.x() + u * step.x());
-            b.y[i] = o.y() + z * (ray0.y() + u * step.y());
-            b.z[i] = o.z() + z * (ray0.z() + u * step.z());
-            b.depth[i] = z;
-          }
-          // voxel_key's cells (its floor, in 32 bits: the range check keeps them below 2^20).
-          for (std::size_t i = 0; i < n; ++i) {
-            const auto cell = [inv](double c) {
-              const double x = c * inv;
-              const auto k = static_cast<std::int32_t>(x);
-              return k - static_cast<std::int32_t>(x < static_cast<double>(k));
-            };
-            b.cx[i] = cell(b.x[i]);
-            b.cy[i] = cell(b.y[i]);
-            b.cz[i] = cell(b.z[i]);
-          }
-          double zmax = cloud_zmax_;
-          for (std::size_t i = 0; i < n; ++i) zmax = std::max(zmax, b.depth[i]);
-          cloud_zmax_ = zmax;
-          // Into the voxels: the last point's voxel without a lookup (neighbouring pixels share
-          // one), else the table's.
-          voxel_sum_.reserve(voxel_sum_.size() + n);
-          voxel_count_.reserve(voxel_count_.size() + n);
-          Vec3* sum = voxel_sum_.data();
-          int* count = voxel_count_.data();
-          constexpr std::int64_t bias = std::int64_t{1} << 20;
-          for (std::size_t i = 0; i < n; ++i) {
-            const std::int64_t key = ((b.cx[i] + bias) << 42) | ((b.cy[i] + bias) << 21) | (b.cz[i] + bias);
-            const Vec3 p(b.x[i], b.y[i], b.z[i]);
-            if (key == last_key_) {
-              sum[last_voxel_] += p;
-              ++count[last_voxel_];
-            } else {
-              add_voxel_point(p, key);
-            }
-          }
+          add_row_points(depth + row, fg + row, W, o, ray0, step, inv);
         } else if (P.voxel > 0) {
           reserve_voxels(W);
           for_each_set(fg + row, W, [&](std::size_t u) {

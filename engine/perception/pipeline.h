@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/clock.h"
+#include "core/cpu.h"
 #include "core/types.h"
 #include "geometry/tracker.h"
 #include "geometry/volume.h"
@@ -143,6 +144,16 @@ class Perception {
   void reserve_voxels(std::size_t more);             // room in the table for `more` new voxels
   void check_voxel_range(const Vec3& p) const;       // tg::Error for a point beyond the grid's keys
   std::size_t add_voxel_point(const Vec3& p, std::int64_t key);  // neither (see the definition)
+  // One image row's foreground points into the voxels (see the definition); the baseline and
+  // the AVX2 build of one body (core/cpu.h).
+  void add_row_points(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o, const Vec3& ray0,
+                      const Vec3& step, double inv);
+  void add_row_points_baseline(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
+                               const Vec3& ray0, const Vec3& step, double inv);
+  TG_AVX2_TARGET void add_row_points_avx2(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
+                                          const Vec3& ray0, const Vec3& step, double inv);
+  void add_row_points_body(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o, const Vec3& ray0,
+                           const Vec3& step, double inv);
   // One image row's foreground points by coordinate (columns, world x, y, z, depth, voxel cells).
   struct RowPoints {
     std::vector<std::uint32_t> u;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/cpu.h"
 #include "core/error.h"
 
 namespace tg::render {
@@ -44,9 +45,25 @@ int ceil_int(double x) {
   return i + (x > i);
 }
 
+// 1/z (0: nothing) to depth (0: nothing) in place, without a branch, so that it vectorizes:
+// x >= 0 here, and where x = 0 the divisor is 1 and the quotient is multiplied by 0; elsewhere
+// both are exact (x + 0, a product with 1). Built twice (core/cpu.h).
+TG_ALWAYS_INLINE void depth_from_inverse(float* depth, std::size_t npx) {
+  for (std::size_t i = 0; i < npx; ++i) {
+    const float x = depth[i];
+    const float none = static_cast<float>(x == 0.0f);
+    depth[i] = (1.0f / (x + none)) * (1.0f - none);
+  }
+}
+void depth_from_inverse_baseline(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
+#endif
+
 }  // namespace
 
-void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex& c0, const Intrinsics& K, float* inv_depth) {
+TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex& c0, const Intrinsics& K,
+                                                float* inv_depth) {
   const Vertex* a = &a0;
   const Vertex* b = &b0;
   const Vertex* c = &c0;
@@ -119,6 +136,16 @@ void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex&
 
 void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* depth) {
   validate(K);
+  View view;
+  {
+    const Pose X_CW = X_WC.inverse();
+    const Eigen::Matrix3d R = X_CW.linear();
+    const Eigen::Vector3d t = X_CW.translation();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) view.R[i][j] = R(i, j);
+      view.t[i] = t[i];
+    }
+  }
   const std::size_t npx = static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height);
   triangles_ = skipped_ = 0;
   bool any_fixed = false;
@@ -143,7 +170,7 @@ void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, cons
       hit->X_WC = X;
       hit->revision = batch.fixed_revision;
       hit->depth.assign(npx, 0.0f);
-      rasterize(batch, K, X_WC, hit->depth.data(), true);
+      draw(batch, K, view, hit->depth.data(), true);
     } else {
       reused_ = true;
     }
@@ -153,21 +180,37 @@ void DepthRasterizer::render(const RasterBatch& batch, const Intrinsics& K, cons
     std::fill(depth, depth + npx, 0.0f);
   }
   // The buffer holds 1/z (0: nothing) until here.
-  rasterize(batch, K, X_WC, depth, false);
-  // Without a branch, so that it vectorizes: x >= 0 here, and where x = 0 the divisor is 1 and
-  // the quotient is multiplied by 0; elsewhere both are exact (x + 0, a product with 1).
-  for (std::size_t i = 0; i < npx; ++i) {
-    const float x = depth[i];
-    const float none = static_cast<float>(x == 0.0f);
-    depth[i] = (1.0f / (x + none)) * (1.0f - none);
-  }
+  draw(batch, K, view, depth, false);
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return depth_from_inverse_avx2(depth, npx);
+#endif
+  depth_from_inverse_baseline(depth, npx);
 }
 
-void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* depth, bool fixed) {
+void DepthRasterizer::draw(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth, bool fixed) {
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return draw_avx2(batch, K, view, inv_depth, fixed);
+#endif
+  draw_baseline(batch, K, view, inv_depth, fixed);
+}
+
+void DepthRasterizer::draw_baseline(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth,
+                                    bool fixed) {
+  draw_body(batch, K, view, inv_depth, fixed);
+}
+
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET void DepthRasterizer::draw_avx2(const RasterBatch& batch, const Intrinsics& K, const View& view,
+                                               float* inv_depth, bool fixed) {
+  draw_body(batch, K, view, inv_depth, fixed);
+}
+#endif
+
+TG_ALWAYS_INLINE void DepthRasterizer::draw_body(const RasterBatch& batch, const Intrinsics& K, const View& view,
+                                                 float* depth, bool fixed) {
   const Frustum F(K);
-  const Pose X_CW = X_WC.inverse();
-  const Eigen::Matrix3d R = X_CW.linear();
-  const Eigen::Vector3d t = X_CW.translation();
+  const double (&R)[3][3] = view.R;
+  const double (&t)[3] = view.t;
   std::size_t vertices = 0;
   for (const RasterBatch::Part& p : batch.parts) vertices = std::max<std::size_t>(vertices, p.first_vertex + p.vertex_count);
   if (cam_.size() < vertices) cam_.resize(vertices);
@@ -183,9 +226,9 @@ void DepthRasterizer::rasterize(const RasterBatch& batch, const Intrinsics& K, c
       const float* w = batch.positions + static_cast<std::size_t>(k) * batch.stride;
       // R w + t in scalars, summed as Eigen's product does (column by column).
       const double wx = w[0], wy = w[1], wz = w[2];
-      const double px = R(0, 0) * wx + R(0, 1) * wy + R(0, 2) * wz + t.x();
-      const double py = R(1, 0) * wx + R(1, 1) * wy + R(1, 2) * wz + t.y();
-      const double pz = R(2, 0) * wx + R(2, 1) * wy + R(2, 2) * wz + t.z();
+      const double px = R[0][0] * wx + R[0][1] * wy + R[0][2] * wz + t[0];
+      const double py = R[1][0] * wx + R[1][1] * wy + R[1][2] * wz + t[1];
+      const double pz = R[2][0] * wx + R[2][1] * wy + R[2][2] * wz + t[2];
       Vertex& c = cam_[k];
       c.x = static_cast<float>(px);
       c.y = static_cast<float>(py);

@@ -12,6 +12,7 @@
 #include <span>
 #include <vector>
 
+#include "core/cpu.h"
 #include "render/scene.h"
 
 namespace tg::render {
@@ -53,7 +54,18 @@ class DepthRasterizer {
   };
   // Into a buffer of 1/z (0: nothing yet), which keeps the nearest surface by its largest value.
   void triangle(const Vertex& a, const Vertex& b, const Vertex& c, const Intrinsics& K, float* inv_depth);
-  void rasterize(const RasterBatch& batch, const Intrinsics& K, const Pose& X_WC, float* inv_depth, bool fixed);
+  // The camera's world-to-camera rotation and translation, as plain numbers.
+  struct View {
+    double R[3][3];
+    double t[3];
+  };
+  // The batch's fixed or moving parts into a buffer of 1/z. Built twice (core/cpu.h): draw
+  // calls the baseline or the AVX2 build of one body.
+  void draw(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth, bool fixed);
+  void draw_baseline(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth, bool fixed);
+  TG_AVX2_TARGET void draw_avx2(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth,
+                                bool fixed);
+  void draw_body(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth, bool fixed);
   // Images of the fixed parts, one per camera view (the few most recent).
   struct FixedImage {
     Intrinsics K;

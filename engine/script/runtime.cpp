@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "core/clock.h"
+#include "core/cpu.h"
 #include "core/json.h"
 #include "script/interrupt.h"
 #include "script/lua_support.h"
@@ -513,6 +514,7 @@ void Runtime::write_outputs(const std::string& dir, const std::string& error_mes
   const double wall = wall_time_s();
   m.key("run").begin_object();
   m.key("wall_time_s").value(wall);
+  m.key("hot_loops").value(cpu::isa());  // which build of the hot loops the timings are of (core/cpu.h)
   m.key("simulations").begin_array();
   for (const auto& sim : impl_->sims) {
     const SimSummary s = sim.twin ? summarize(sim.twin->state()) : sim.summary;

@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "core/cpu.h"
 #include "core/flags.h"
 
 namespace tg::sensors {
@@ -222,9 +223,11 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
     }
 }
 
-void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n, std::mt19937_64& rng,
-                       std::vector<float>& scratch, DepthNoiseCache& c) {
-  if (!n.enabled) return;
+namespace {
+
+// The cached model's body, built twice (core/cpu.h): the baseline and AVX2 wrappers below.
+TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
+                                          std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
   const FastGauss& gauss = fast_gauss();
   const int W = frame.width, H = frame.height;
   const std::size_t N = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
@@ -345,6 +348,28 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
   c.frames += 1;
   c.fast = c.frames * static_cast<long long>(N) - c.full;
   std::swap(c.previous, scratch);
+}
+
+void noise_through_cache_baseline(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
+                                  std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
+  noise_through_cache(frame, K, n, rng, scratch, c);
+}
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET void noise_through_cache_avx2(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
+                                             std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
+  noise_through_cache(frame, K, n, rng, scratch, c);
+}
+#endif
+
+}  // namespace
+
+void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n, std::mt19937_64& rng,
+                       std::vector<float>& scratch, DepthNoiseCache& c) {
+  if (!n.enabled) return;
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return noise_through_cache_avx2(frame, K, n, rng, scratch, c);
+#endif
+  noise_through_cache_baseline(frame, K, n, rng, scratch, c);
 }
 
 }  // namespace tg::sensors

@@ -55,6 +55,16 @@ TEST(Command, HelpAndVersion) {
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.out.find("Bullet 3.24 (double precision)"), std::string::npos) << v.out;
   EXPECT_NE(v.out.find("Lua 5.4"), std::string::npos) << v.out;
+  EXPECT_NE(v.out.find("hot loops (rasterizer, depth noise, cloud): "), std::string::npos) << v.out;
+  const Result b = twinguard("--version", "ASAN_OPTIONS=detect_leaks=0 TWINGUARD_ISA=baseline");
+  EXPECT_EQ(b.code, 0);
+  EXPECT_NE(b.out.find("SSE2 baseline build"), std::string::npos) << b.out;
+}
+
+TEST(Command, AnUnknownIsaIsRefused) {
+  const Result r = twinguard("--version", "TWINGUARD_ISA=avx512");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out.rfind("twinguard: TWINGUARD_ISA=avx512: unknown; valid values are auto", 0), 0u) << r.out;
 }
 
 TEST(Command, UnknownOptionIsOneLineAndExitTwo) {

@@ -1,6 +1,9 @@
 // Rendered depth against closed forms; skips when no EGL display can be opened.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
+#include "core/cpu.h"
 #include "core/error.h"
 #include "render/depth_raster.h"
 #include "render/renderer.h"
@@ -182,6 +185,34 @@ TEST(DepthRasterizer, AgreesWithTheGlPixelForPixel) {
     if (gl.depth[i] > 0 && cpu.depth[i] > 0 && std::abs(gl.depth[i] - cpu.depth[i]) > 1e-3f * gl.depth[i]) ++differ;
   EXPECT_LT(differ, static_cast<int>(gl.depth.size() / 500)) << "worst relative difference " << worst;
   EXPECT_LT(only_one, static_cast<int>(gl.depth.size() / 1000));
+}
+
+// The rasterizer's baseline and AVX2 builds (core/cpu.h) give the same bits: the mixed scene
+// from several poses, fixed parts and moving ones.
+TEST(DepthRasterizer, BaselineAndAvx2BuildsGiveTheSameImages) {
+  TG_REQUIRE_GL(ctx);
+  if (!cpu::set_avx2(true)) GTEST_SKIP() << "this CPU has no AVX2: only the baseline build runs";
+  Snapshot s = mixed_scene();
+  for (std::size_t i = 0; i < s.instances.size(); i += 2) s.instances[i].fixed = true;
+  s.revision = 1;
+  Intrinsics K;
+  K.near_m = 0.3;
+  K.far_m = 8.0;
+  for (int view = 0; view < 4; ++view) {
+    const Pose X_WC = camera_along_x() * make_pose(Vec3(0.1 * view, -0.6 + 0.2 * view, 0), rpy_to_matrix(-0.35 + 0.1 * view, 0.05 * view, 0));
+    Frame images[2];
+    for (int build = 0; build < 2; ++build) {
+      cpu::set_avx2(build == 1);
+      Renderer r(*ctx);
+      r.set_depth_backend(DepthBackend::Cpu);
+      r.render(s, K, X_WC, images[build], Images::Depth);
+      r.render(s, K, X_WC, images[build], Images::Depth);  // the fixed parts' image reused
+    }
+    cpu::set_avx2(true);
+    ASSERT_EQ(images[0].depth.size(), images[1].depth.size());
+    for (std::size_t i = 0; i < images[0].depth.size(); ++i)
+      ASSERT_EQ(std::memcmp(&images[0].depth[i], &images[1].depth[i], sizeof(float)), 0) << "view " << view << " pixel " << i;
+  }
 }
 
 // A 0.4 m thick wall whose near face, at x = 1.5, fills the view of camera_along_x().

@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <map>
 
+#include "core/cpu.h"
 #include "render/renderer.h"
 #include "sensors/depth_noise.h"
 
@@ -202,6 +204,30 @@ TEST(DepthNoiseCache, SameSeedSameImages) {
     apply_depth_noise(b, K, DepthNoise{}, r2, scratch, c2);
     ASSERT_EQ(a.depth, b.depth);
   }
+}
+
+// The cached model's baseline and AVX2 builds (core/cpu.h) give the same bits, frame after
+// frame, with content that moves (full model) and content that stays (the cache).
+TEST(DepthNoiseCache, BaselineAndAvx2BuildsGiveTheSameImages) {
+  if (!cpu::set_avx2(true)) GTEST_SKIP() << "this CPU has no AVX2: only the baseline build runs";
+  const int w = 96, h = 72;
+  const render::Intrinsics K = small_intrinsics(w, h);
+  std::vector<float> scratch[2];
+  DepthNoiseCache cache[2];
+  std::mt19937_64 rng[2] = {std::mt19937_64(21), std::mt19937_64(21)};
+  for (int k = 0; k < 8; ++k) {
+    render::Frame f[2];
+    for (int build = 0; build < 2; ++build) {
+      cpu::set_avx2(build == 1);
+      f[build] = synthetic(w, h, 0.05 * (k % 3));
+      apply_depth_noise(f[build], K, DepthNoise{}, rng[build], scratch[build], cache[build]);
+    }
+    cpu::set_avx2(true);
+    ASSERT_EQ(std::memcmp(f[0].depth.data(), f[1].depth.data(), f[0].depth.size() * sizeof(float)), 0) << "frame " << k;
+    ASSERT_EQ(f[0].ids, f[1].ids);
+  }
+  EXPECT_GT(cache[1].fast, 0);
+  EXPECT_GT(cache[1].full, 0);
 }
 
 }  // namespace

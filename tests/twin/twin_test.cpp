@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "coexistence_cell.h"
+#include "core/cpu.h"
 #include "core/hash.h"
 #include "scene_support.h"
 #include "tuning/episode.h"
@@ -343,6 +344,23 @@ TEST(Determinism, CoexistenceEpisodeHashIsPinnedOnOneAndTwoThreads) {
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(one));
   EXPECT_EQ(one, kCoexistenceHash) << "the coexistence episode changed: its hash is now " << hex
                                    << "; if the change is intended, write it into kCoexistenceHash";
+}
+
+// The hot loops' baseline build (core/cpu.h: rasterizer, depth noise, the cloud's rows and
+// the background mask) gives the same episode as the AVX2 build the test above runs where the
+// CPU has it: the pinned hash on either.
+TEST(Determinism, CoexistenceEpisodeHashIsPinnedOnTheBaselineBuild) {
+  std::string why;
+  auto device = device_or_skip(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  const bool had = cpu::avx2();
+  cpu::set_avx2(false);
+  const std::uint64_t baseline = episode_hash(device);
+  cpu::set_avx2(had);
+  char hex[24];
+  std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(baseline));
+  EXPECT_EQ(baseline, kCoexistenceHash) << "the baseline build gives another episode: its hash is " << hex
+                                        << (had ? " (the AVX2 build ran the test above)" : "");
 }
 
 // A GA generation (scenes/step_pole.lua, 6 individuals evaluated, selected and bred once, seed
