@@ -63,7 +63,7 @@ TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { dep
 }  // namespace
 
 TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex& c0, const Intrinsics& K,
-                                                float* inv_depth) {
+                                                float inv_far, float* inv_depth) {
   const Vertex* a = &a0;
   const Vertex* b = &b0;
   const Vertex* c = &c0;
@@ -88,18 +88,31 @@ TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& 
     double invA;     // 1 / A (0 when A is)
     double tol;      // 1e-6 px of the edge's normal distance, in units of w
   };
-  auto edge = [](const Vertex& p, const Vertex& q) {  // (q - p) x (x - p)
-    const double dx = static_cast<double>(q.sx) - p.sx, dy = static_cast<double>(q.sy) - p.sy;
-    Edge g{-dy, dx, dy * p.sx - dx * p.sy, dy != 0.0 ? -1.0 / dy : 0.0, 0.0};
+  // The triangle's nine divisions side by side, so that they vectorize (each lane is the same
+  // IEEE quotient as the scalar division): per edge (q - p) x (x - p) of (b, c), (c, a), (a, b)
+  // the -1 / dy of its span bound, and 1 / z and 1 / (area z) per vertex.
+  const Vertex* from[3] = {b, c, a};
+  const Vertex* to[3] = {c, a, b};
+  double dx[3], dy[3];
+  for (int k = 0; k < 3; ++k) {
+    dx[k] = static_cast<double>(to[k]->sx) - from[k]->sx;
+    dy[k] = static_cast<double>(to[k]->sy) - from[k]->sy;
+  }
+  const double za_d = a->z, zb_d = b->z, zc_d = c->z;
+  const double num[12] = {-1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
+  const double den[12] = {dy[0], dy[1], dy[2], 1.0, za_d, zb_d, zc_d, area * za_d, area * zb_d, area * zc_d, 1.0, 1.0};
+  double quot[12];
+  for (int k = 0; k < 12; ++k) quot[k] = num[k] / den[k];
+  Edge e[3];
+  for (int k = 0; k < 3; ++k) {
+    Edge& g = e[k];
+    g = {-dy[k], dx[k], dy[k] * from[k]->sx - dx[k] * from[k]->sy, dy[k] != 0.0 ? quot[k] : 0.0, 0.0};
     g.tol = 1e-6 * std::sqrt(g.A * g.A + g.B * g.B);
-    return g;
-  };
-  const Edge e[3] = {edge(*b, *c), edge(*c, *a), edge(*a, *b)};
-  const double za = 1.0 / a->z, zb = 1.0 / b->z, zc = 1.0 / c->z;
-  const double ia = 1.0 / (area * a->z), ib = 1.0 / (area * b->z), ic = 1.0 / (area * c->z);
+  }
+  const double za = quot[4], zb = quot[5], zc = quot[6];
+  const double ia = quot[7], ib = quot[8], ic = quot[9];
   const double Pu = e[0].A * ia + e[1].A * ib + e[2].A * ic, Pv = e[0].B * ia + e[1].B * ib + e[2].B * ic,
                P0 = e[0].C * ia + e[1].C * ib + e[2].C * ic;
-  const float inv_far = static_cast<float>(1.0 / K.far_m);
   // 1/z between the vertices' values whatever the rounding (a sliver's weights are ill-conditioned).
   const float iz_lo = static_cast<float>(std::min({za, zb, zc})), iz_hi = static_cast<float>(std::max({za, zb, zc}));
   // The edges by the side of a row's span they bound (A > 0: from the left, A < 0: from the
@@ -118,10 +131,13 @@ TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& 
     // an edge counts as inside, so that the two triangles of a shared edge, which round it
     // differently, never both leave a centre on it uncovered (covering it twice is harmless).
     // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0).
-    int u0 = ub0, u1 = ub1;
+    // The bounds are combined before rounding: ceil and floor are monotone, so the ceiling of
+    // the largest left bound is the largest of their ceilings (one rounding per side and row).
+    double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < nl; ++k) lo = std::max(lo, -(left[k]->B * v + left[k]->C + left[k]->tol) * left[k]->invA);
+    for (int k = 0; k < nr; ++k) hi = std::min(hi, -(right[k]->B * v + right[k]->C + right[k]->tol) * right[k]->invA);
+    const int u0 = std::max(ub0, ceil_int(lo)), u1 = std::min(ub1, floor_int(hi));
     bool empty = false;
-    for (int k = 0; k < nl; ++k) u0 = std::max(u0, ceil_int(-(left[k]->B * v + left[k]->C + left[k]->tol) * left[k]->invA));
-    for (int k = 0; k < nr; ++k) u1 = std::min(u1, floor_int(-(right[k]->B * v + right[k]->C + right[k]->tol) * right[k]->invA));
     for (int k = 0; k < nf; ++k) empty = empty || flat[k]->B * v + flat[k]->C + flat[k]->tol < 0;
     if (empty || u0 > u1) continue;
     float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
@@ -209,6 +225,7 @@ TG_AVX2_TARGET void DepthRasterizer::draw_avx2(const RasterBatch& batch, const I
 TG_ALWAYS_INLINE void DepthRasterizer::draw_body(const RasterBatch& batch, const Intrinsics& K, const View& view,
                                                  float* depth, bool fixed) {
   const Frustum F(K);
+  const float inv_far = static_cast<float>(1.0 / K.far_m);  // nothing beyond the far plane
   const double (&R)[3][3] = view.R;
   const double (&t)[3] = view.t;
   std::size_t vertices = 0;
@@ -258,7 +275,7 @@ TG_ALWAYS_INLINE void DepthRasterizer::draw_body(const RasterBatch& batch, const
       }
       const unsigned nearside = (codes[ka] | codes[kb] | codes[kc]) & kNear;
       if (!nearside) {
-        triangle(a, b, c, K, depth);
+        triangle(a, b, c, K, inv_far, depth);
         continue;
       }
       // Clipped at the near plane: the part in front is a triangle or a quadrilateral.
@@ -283,7 +300,7 @@ TG_ALWAYS_INLINE void DepthRasterizer::draw_body(const RasterBatch& batch, const
           poly[n++] = x;
         }
       }
-      for (int k = 1; k + 1 < n; ++k) triangle(poly[0], poly[k], poly[k + 1], K, depth);
+      for (int k = 1; k + 1 < n; ++k) triangle(poly[0], poly[k], poly[k + 1], K, inv_far, depth);
     }
   }
 }

@@ -53,7 +53,7 @@ class DepthRasterizer {
     float sx, sy;    // image coordinates (pixel centres at integers), when z > near
   };
   // Into a buffer of 1/z (0: nothing yet), which keeps the nearest surface by its largest value.
-  void triangle(const Vertex& a, const Vertex& b, const Vertex& c, const Intrinsics& K, float* inv_depth);
+  void triangle(const Vertex& a, const Vertex& b, const Vertex& c, const Intrinsics& K, float inv_far, float* inv_depth);
   // The camera's world-to-camera rotation and translation, as plain numbers.
   struct View {
     double R[3][3];
