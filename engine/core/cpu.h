@@ -7,8 +7,8 @@
 // without Eigen's vectorized expressions is built this way: Eigen's reductions sum in the order
 // of its packet width, which differs between the two.
 //
-// The pattern: TG_ALWAYS_INLINE f_body(...); f_baseline(...) and TG_AVX2_TARGET f_avx2(...) each
-// call it; f(...) calls f_avx2 when cpu::avx2(), else f_baseline. TWINGUARD_ISA=baseline in
+// The pattern: TG_ALWAYS_INLINE f_body(...); TG_FLATTEN f_baseline(...) and TG_FLATTEN
+// TG_AVX2_TARGET f_avx2(...) each call it; f(...) calls f_avx2 when cpu::avx2(), else f_baseline. TWINGUARD_ISA=baseline in
 // the environment runs the baseline builds on any CPU (to compare the two).
 #include <string>
 
@@ -34,3 +34,6 @@ void check_environment();
 #define TG_AVX2_TARGET
 #endif
 #define TG_ALWAYS_INLINE inline __attribute__((always_inline))
+// On the two wrappers: everything they call is inlined into them (the body's own helpers and
+// lambdas too, which the inliner would otherwise leave out of a function grown this large).
+#define TG_FLATTEN __attribute__((flatten))
