@@ -21,7 +21,7 @@ twinguard_layer(geometry
   DEPS tg_core PkgConfig::QHULL_R)
 
 twinguard_layer(world
-  SOURCES world/model.cpp world/human.cpp world/state.cpp world/link_volumes.cpp world/proximity.cpp world/self_collision.cpp
+  SOURCES world/model.cpp world/human.cpp world/state.cpp world/joint_servo.cpp world/link_volumes.cpp world/proximity.cpp world/self_collision.cpp
   DEPS tg_core tg_model tg_geometry PkgConfig::BULLET)
 
 # Headless rendering: EGL + desktop OpenGL (GLVND), no X.

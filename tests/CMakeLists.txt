@@ -39,7 +39,7 @@ pkg_check_modules(FCL REQUIRED fcl)
 twinguard_test(fcl_oracle_test geometry/fcl_oracle_test.cpp)
 target_include_directories(fcl_oracle_test SYSTEM PRIVATE ${FCL_INCLUDE_DIRS})
 target_link_libraries(fcl_oracle_test PRIVATE ${FCL_LINK_LIBRARIES})
-twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proximity_test.cpp world/human_test.cpp world/self_collision_test.cpp)
+twinguard_test(world_test world/model_test.cpp world/state_test.cpp world/proximity_test.cpp world/human_test.cpp world/self_collision_test.cpp world/joint_servo_test.cpp)
 # Mesa's llvmpipe keeps allocations in JIT-compiled code that LeakSanitizer reports as leaks
 # without a module to suppress by: leak checking is off for this one binary.
 twinguard_test(render_test render/renderer_test.cpp render/human_render_test.cpp ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
