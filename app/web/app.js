@@ -393,7 +393,11 @@ function drawSweep(s) {
 function loadPoint(p, dims) {
   const values = {};
   for (const d of dims) values[d.name] = p[d.name];
-  setParams(values).then(() => { loadParams(); showTab('live'); });
+  // To the Live tab once the change is answered, unless the user has gone to another tab since.
+  setParams(values).then(() => {
+    loadParams();
+    if ($('sweep').classList.contains('active')) showTab('live');
+  });
 }
 
 // ---- run folders

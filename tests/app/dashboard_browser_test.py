@@ -173,10 +173,13 @@ def main():
         sweep = api("/api/sweep")
         if sweep["state"] != "finished" or len(sweep["results"]) != 4:
             fail("the sweep: %s" % sweep)
-        # A cell into the live run.
+        # A cell into the live run: the server applies it, then the page, once the change is
+        # answered, shows the Live tab (the test waits for both before it goes to Runs).
         driver.find_elements(By.CSS_SELECTOR, "#sweep-grid .cell.done")[0].click()
         wait_for("the cell's parameters in the live run",
                  lambda: sorted(api("/api/status")["last_change"].get("names", [])) == ["d0_a", "kp_a"], 30.0)
+        wait_for("the page back on the Live tab",
+                 lambda: driver.execute_script("return document.getElementById('live').classList.contains('active')"), 30.0)
         # The sweep's folder in the Runs tab.
         driver.find_element(By.ID, "tab-runs").click()
         wait_for("the sweep's run folder", lambda: sweep["name"] in driver.find_element(By.ID, "run-a").text, 30.0)
