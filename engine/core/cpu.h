@@ -8,8 +8,9 @@
 // of its packet width, which differs between the two.
 //
 // The pattern: TG_ALWAYS_INLINE f_body(...); TG_FLATTEN f_baseline(...) and TG_FLATTEN
-// TG_AVX2_TARGET f_avx2(...) each call it; f(...) calls f_avx2 when cpu::avx2(), else f_baseline. TWINGUARD_ISA=baseline in
-// the environment runs the baseline builds on any CPU (to compare the two).
+// TG_AVX2_TARGET f_avx2(...) each call it; f(...) calls f_avx2 when cpu::avx2(), else
+// f_baseline. TWINGUARD_ISA=baseline in the environment runs the baseline builds on any CPU
+// (to compare the two).
 #include <string>
 
 namespace tg::cpu {

@@ -59,12 +59,14 @@ TG_ALWAYS_INLINE unsigned foreground_mask_body(const float* depth, const float* 
   for (std::size_t i = 0; i < n; ++i) count += mask[i];
   return count;
 }
-TG_FLATTEN unsigned foreground_mask_baseline(const float* depth, const float* lim, float lo, float hi, std::uint8_t* mask,
+TG_FLATTEN
+unsigned foreground_mask_baseline(const float* depth, const float* lim, float lo, float hi, std::uint8_t* mask,
                                   std::size_t n) {
   return foreground_mask_body(depth, lim, lo, hi, mask, n);
 }
 #if TG_HAVE_AVX2_BUILD
-TG_FLATTEN TG_AVX2_TARGET unsigned foreground_mask_avx2(const float* depth, const float* lim, float lo, float hi,
+TG_FLATTEN
+TG_AVX2_TARGET unsigned foreground_mask_avx2(const float* depth, const float* lim, float lo, float hi,
                                              std::uint8_t* mask, std::size_t n) {
   return foreground_mask_body(depth, lim, lo, hi, mask, n);
 }
@@ -340,13 +342,15 @@ TG_ALWAYS_INLINE void Perception::add_row_points_body(const float* depth, const 
   }
 }
 
-TG_FLATTEN void Perception::add_row_points_baseline(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
+TG_FLATTEN
+void Perception::add_row_points_baseline(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o,
                                          const Vec3& ray0, const Vec3& step, double inv) {
   add_row_points_body(depth, fg, W, o, ray0, step, inv);
 }
 
 #if TG_HAVE_AVX2_BUILD
-TG_FLATTEN TG_AVX2_TARGET void Perception::add_row_points_avx2(const float* depth, const std::uint8_t* fg, std::size_t W,
+TG_FLATTEN
+TG_AVX2_TARGET void Perception::add_row_points_avx2(const float* depth, const std::uint8_t* fg, std::size_t W,
                                                     const Vec3& o, const Vec3& ray0, const Vec3& step, double inv) {
   add_row_points_body(depth, fg, W, o, ray0, step, inv);
 }

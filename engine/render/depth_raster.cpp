@@ -55,9 +55,11 @@ TG_ALWAYS_INLINE void depth_from_inverse(float* depth, std::size_t npx) {
     depth[i] = (1.0f / (x + none)) * (1.0f - none);
   }
 }
-TG_FLATTEN void depth_from_inverse_baseline(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
+TG_FLATTEN
+void depth_from_inverse_baseline(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
 #if TG_HAVE_AVX2_BUILD
-TG_FLATTEN TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
+TG_FLATTEN
+TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
 #endif
 
 }  // namespace
@@ -210,13 +212,15 @@ void DepthRasterizer::draw(const RasterBatch& batch, const Intrinsics& K, const 
   draw_baseline(batch, K, view, inv_depth, fixed);
 }
 
-TG_FLATTEN void DepthRasterizer::draw_baseline(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth,
+TG_FLATTEN
+void DepthRasterizer::draw_baseline(const RasterBatch& batch, const Intrinsics& K, const View& view, float* inv_depth,
                                     bool fixed) {
   draw_body(batch, K, view, inv_depth, fixed);
 }
 
 #if TG_HAVE_AVX2_BUILD
-TG_FLATTEN TG_AVX2_TARGET void DepthRasterizer::draw_avx2(const RasterBatch& batch, const Intrinsics& K, const View& view,
+TG_FLATTEN
+TG_AVX2_TARGET void DepthRasterizer::draw_avx2(const RasterBatch& batch, const Intrinsics& K, const View& view,
                                                float* inv_depth, bool fixed) {
   draw_body(batch, K, view, inv_depth, fixed);
 }

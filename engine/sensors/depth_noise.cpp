@@ -350,12 +350,14 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
   std::swap(c.previous, scratch);
 }
 
-TG_FLATTEN void noise_through_cache_baseline(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
+TG_FLATTEN
+void noise_through_cache_baseline(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                   std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
   noise_through_cache(frame, K, n, rng, scratch, c);
 }
 #if TG_HAVE_AVX2_BUILD
-TG_FLATTEN TG_AVX2_TARGET void noise_through_cache_avx2(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
+TG_FLATTEN
+TG_AVX2_TARGET void noise_through_cache_avx2(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                              std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
   noise_through_cache(frame, K, n, rng, scratch, c);
 }
