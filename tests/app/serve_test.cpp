@@ -348,7 +348,10 @@ TEST_F(Serve, AStreamClientThatGoesAwayCostsNothing) {
   EXPECT_NE(read_some_then_close(port_).find("event: update"), std::string::npos);
   ASSERT_TRUE(eventually([&] { return dashboard_->open_streams() == 0; }, 30.0));
   post("/api/control", R"({"action": "resume"})");
-  EXPECT_EQ(status()["state"], "running");
+  // The request is taken at once; the episode thread, which may be waiting out its 50 ms pause
+  // tick (longer on a busy machine), reports running when it goes on.
+  EXPECT_EQ(status()["paused"], false);
+  EXPECT_TRUE(eventually([&] { return status()["state"] == "running"; }, 30.0)) << status()["state"];
   // Over the limit: a 503 that says to poll instead.
   httplib::Client a("127.0.0.1", port_), b("127.0.0.1", port_), c("127.0.0.1", port_);
   std::atomic<bool> quit{false};
