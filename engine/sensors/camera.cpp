@@ -151,10 +151,10 @@ void Camera::finish_tick() {
     DepthNoise n = spec_.noise;
     n.sigma_a *= a.noise_factor;
     n.sigma_b *= a.noise_factor;
-    apply_depth_noise(f, spec_.K, n, rng_, scratch_, fault_noise_cache_);
+    apply_depth_noise(f, spec_.K, n, rng_, fault_noise_cache_);
     ++counts_.noisy;
   } else {
-    apply_depth_noise(f, spec_.K, spec_.noise, rng_, scratch_, noise_cache_);
+    apply_depth_noise(f, spec_.K, spec_.noise, rng_, noise_cache_);
   }
   if (a.nan_fraction > 0.0) counts_.nan_pixels += nan_burst_.apply(f, a.nan_fraction, fault_rng_);
   if (ring_.empty()) {

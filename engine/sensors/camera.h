@@ -84,7 +84,6 @@ class Camera {
   std::mt19937_64 rng_;        // the noise model's stream
   std::mt19937_64 fault_rng_;  // the faults' stream (NaN blocks)
   render::Frame frame_;
-  std::vector<float> scratch_;
   DepthNoiseCache noise_cache_;        // the nominal noise parameters
   DepthNoiseCache fault_noise_cache_;  // a noise fault's (keyed by its own parameters)
   NanBurst nan_burst_;

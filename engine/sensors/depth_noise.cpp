@@ -227,7 +227,7 @@ namespace {
 
 // The cached model's body, built twice (core/cpu.h): the baseline and AVX2 wrappers below.
 TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
-                                          std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
+                                          std::mt19937_64& rng, DepthNoiseCache& c) {
   const FastGauss& gauss = fast_gauss();
   const int W = frame.width, H = frame.height;
   const std::size_t N = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
@@ -255,18 +255,22 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
     c.depth_of_level.resize(std::size_t{kNotCached} + 1);
     for (long long k = 0; k <= kNotCached; ++k) c.depth_of_level[static_cast<std::size_t>(k)] = M.depth_of_level(k);
   }
-  scratch.assign(frame.depth.begin(), frame.depth.end());
-  const float* truth = scratch.data();
   // Pixels whose true depth differs from the cached one; those that held it over two frames
-  // are cached anew, with the entries of their neighbours (whose model reads them).
+  // are cached anew, with the entries of their neighbours (whose model reads them). The frame's
+  // true depths replace the last frame's in c.previous as they are compared, and are read from
+  // there (the frame's own buffer takes the noisy depths): no copy of the image.
   std::uint8_t* ch = c.changed.data();
   std::uint8_t* held = c.held.data();
   const float* cached = c.truth.data();
-  const float* previous = c.previous.data();
+  float* previous = c.previous.data();
+  const float* input = frame.depth.data();
   for (std::size_t i = 0; i < N; ++i) {
-    ch[i] = truth[i] != cached[i];  // NaN (no entry yet) compares unequal
-    held[i] = ch[i] & (truth[i] == previous[i]);
+    const float z = input[i];
+    ch[i] = z != cached[i];  // NaN (no entry yet) compares unequal
+    held[i] = ch[i] & (z == previous[i]);
+    previous[i] = z;
   }
+  const float* truth = previous;
   c.updated.clear();
   for_each_set(held, N, [&](std::size_t i) {
     c.truth[i] = truth[i];
@@ -347,31 +351,30 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
   }
   c.frames += 1;
   c.fast = c.frames * static_cast<long long>(N) - c.full;
-  std::swap(c.previous, scratch);
 }
 
 TG_FLATTEN
 void noise_through_cache_baseline(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
-                                  std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
-  noise_through_cache(frame, K, n, rng, scratch, c);
+                                  std::mt19937_64& rng, DepthNoiseCache& c) {
+  noise_through_cache(frame, K, n, rng, c);
 }
 #if TG_HAVE_AVX2_BUILD
 TG_FLATTEN
 TG_AVX2_TARGET void noise_through_cache_avx2(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
-                                             std::mt19937_64& rng, std::vector<float>& scratch, DepthNoiseCache& c) {
-  noise_through_cache(frame, K, n, rng, scratch, c);
+                                             std::mt19937_64& rng, DepthNoiseCache& c) {
+  noise_through_cache(frame, K, n, rng, c);
 }
 #endif
 
 }  // namespace
 
 void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n, std::mt19937_64& rng,
-                       std::vector<float>& scratch, DepthNoiseCache& c) {
+                       DepthNoiseCache& c) {
   if (!n.enabled) return;
 #if TG_HAVE_AVX2_BUILD
-  if (cpu::avx2()) return noise_through_cache_avx2(frame, K, n, rng, scratch, c);
+  if (cpu::avx2()) return noise_through_cache_avx2(frame, K, n, rng, c);
 #endif
-  noise_through_cache_baseline(frame, K, n, rng, scratch, c);
+  noise_through_cache_baseline(frame, K, n, rng, c);
 }
 
 }  // namespace tg::sensors

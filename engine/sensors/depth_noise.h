@@ -42,7 +42,7 @@ struct DepthNoiseCache {
   int width = 0, height = 0;
   std::array<double, 13> key{};      // the intrinsics and noise parameters the entries were made for
   std::vector<float> truth;         // the true depth each pixel's entry was made from
-  std::vector<float> previous;      // the true depth of the last frame
+  std::vector<float> previous;      // the true depth of the last frame (during a call: of this one)
   std::vector<std::uint16_t> level;  // per pixel: the highest disparity level (0: no measurement; 0xFFFF: not cached)
   std::vector<std::int16_t> cut;     // 7 thresholds between the levels (15 bits, stored minus 1), each over all pixels
   int cuts_used = 0;                  // the most thresholds any entry uses
@@ -57,10 +57,11 @@ struct DepthNoiseCache {
   long long frames = 0, fast = 0, full = 0;          // frames, and pixels through each path, since the cache began
 };
 
-// The same model through a cache (see DepthNoiseCache); `scratch` as above. Gives the same
-// distribution of images as the uncached call, from a different use of the random stream.
+// The same model through a cache (see DepthNoiseCache), which also keeps the frame's true
+// depths (no copy buffer). Gives the same distribution of images as the uncached call, from a
+// different use of the random stream.
 void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& noise, std::mt19937_64& rng,
-                       std::vector<float>& scratch, DepthNoiseCache& cache);
+                       DepthNoiseCache& cache);
 
 // Depth quantization step at distance z for a camera of the given width: z^2 dd / (f b).
 double quantization_step(double z, int width, const DepthNoise& noise);

@@ -206,7 +206,6 @@ std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_
   perception::Perception& chain = unit->chain_;
   chain.begin_background(static_cast<int>(unit->cameras_.size()));
   render::Frame f;
-  std::vector<float> scratch;
   for (std::size_t i = 0; i < unit->cameras_.size(); ++i) {
     const sensors::CameraSpec& spec = unit->cameras_[i]->spec();
     sensors::DepthNoiseCache cache;
@@ -214,7 +213,7 @@ std::shared_ptr<PerceptionUnit> Twin::attach_perception(std::vector<std::shared_
     const Pose X_WC = camera_pose(*unit->cameras_[i]);
     for (int k = 0; k < setup.background_frames; ++k) {
       device_->renderer().render(empty, spec.K, X_WC, f, render::Images::Depth);
-      sensors::apply_depth_noise(f, spec.K, spec.noise, rng, scratch, cache);
+      sensors::apply_depth_noise(f, spec.K, spec.noise, rng, cache);
       perception::DepthView v{{spec.K.width, spec.K.height, spec.K.fx, spec.K.fy, spec.K.cx, spec.K.cy, X_WC}, f.depth.data()};
       chain.learn_background(static_cast<int>(i), v);
     }

@@ -5,6 +5,7 @@
 // Run: build/tests/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <random>
 
@@ -90,7 +91,7 @@ void noise(benchmark::State& bs, bool cached) {
   tg::sensors::DepthNoiseCache cache;
   for (auto _ : bs) {
     f.depth = truth.depth;
-    if (cached) tg::sensors::apply_depth_noise(f, K, tg::sensors::DepthNoise{}, rng, scratch, cache);
+    if (cached) tg::sensors::apply_depth_noise(f, K, tg::sensors::DepthNoise{}, rng, cache);
     else tg::sensors::apply_depth_noise(f, K, tg::sensors::DepthNoise{}, rng, scratch);
     benchmark::DoNotOptimize(f.depth.data());
   }
@@ -98,10 +99,35 @@ void noise(benchmark::State& bs, bool cached) {
 void BM_DepthNoise320x240_Full(benchmark::State& bs) { noise(bs, false); }
 void BM_DepthNoise320x240_Cached(benchmark::State& bs) { noise(bs, true); }
 
+// Through the cache as in an episode: the static cell cached, and a slanted 90 x 110 px object
+// (a person's size at 2.5 m) whose depth changes every frame, so that its pixels and their
+// neighbours (about 10,000, as many as a camera of the coexistence scene sees move) take the
+// full model.
+void BM_DepthNoise320x240_CachedMoving(benchmark::State& bs) {
+  const tg::render::Frame truth = noise_input();
+  tg::render::Frame f = truth;
+  tg::render::Intrinsics K;
+  std::mt19937_64 rng(1);
+  tg::sensors::DepthNoiseCache cache;
+  long long frame = 0;
+  for (auto _ : bs) {
+    bs.PauseTiming();
+    f.depth = truth.depth;
+    const float shift = 0.001f * static_cast<float>(frame++ % 64);
+    for (int v = 70; v < 180; ++v)
+      for (int u = 120; u < 210; ++u) f.depth[static_cast<std::size_t>(v * 320 + u)] = 2.4f + 0.003f * static_cast<float>(u - 120) + shift;
+    bs.ResumeTiming();
+    tg::sensors::apply_depth_noise(f, K, tg::sensors::DepthNoise{}, rng, cache);
+    benchmark::DoNotOptimize(f.depth.data());
+  }
+  bs.counters["full_px_per_frame"] = static_cast<double>(cache.full) / static_cast<double>(std::max(1LL, cache.frames));
+}
+
 }  // namespace
 
 BENCHMARK(BM_DepthNoise320x240_Full)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DepthNoise320x240_Cached)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DepthNoise320x240_CachedMoving)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ThreeCameras320x240_NoNoise)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ThreeCameras320x240_Noise)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ThreeCameras320x240_NoNoise_GlDepth)->Unit(benchmark::kMillisecond);

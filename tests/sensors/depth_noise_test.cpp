@@ -139,7 +139,7 @@ TEST(DepthNoiseCache, GivesTheModelsDistribution) {
   for (int k = 0; k < frames; ++k) {
     render::Frame a = synthetic(w, h), b = synthetic(w, h);
     apply_depth_noise(a, K, n, rng_a, scratch);
-    apply_depth_noise(b, K, n, rng_b, scratch, cache);
+    apply_depth_noise(b, K, n, rng_b, cache);
     for (std::size_t i = 0; i < a.depth.size(); ++i) {
       // What has no measurement is decided by the true depths alone: the same pixels, and their ids cleared.
       ASSERT_EQ(a.depth[i] == 0.0f, b.depth[i] == 0.0f) << "pixel " << i << " frame " << k;
@@ -171,13 +171,13 @@ TEST(DepthNoiseCache, WhatChangesTakesTheFullModel) {
   DepthNoiseCache cache;
   for (int k = 0; k < 4; ++k) {
     render::Frame f = synthetic(w, h);
-    apply_depth_noise(f, K, n, rng, scratch, cache);
+    apply_depth_noise(f, K, n, rng, cache);
   }
   // The block moves back by 0.6 m: in the very next frame its pixels measure the new depth and
   // the shadows are those of the new image.
   render::Frame moved = synthetic(w, h, 0.6), reference = synthetic(w, h, 0.6);
   std::mt19937_64 rng_ref(10);
-  apply_depth_noise(moved, K, n, rng, scratch, cache);
+  apply_depth_noise(moved, K, n, rng, cache);
   apply_depth_noise(reference, K, n, rng_ref, scratch);
   for (std::size_t i = 0; i < moved.depth.size(); ++i) ASSERT_EQ(moved.depth[i] == 0.0f, reference.depth[i] == 0.0f) << i;
   const std::size_t centre = static_cast<std::size_t>((h / 4 + 9) * w + 15);
@@ -186,7 +186,7 @@ TEST(DepthNoiseCache, WhatChangesTakesTheFullModel) {
   const long long fast = cache.fast;
   for (int k = 0; k < 6; ++k) {
     render::Frame f = synthetic(w, h, 0.1 * (k % 2));
-    apply_depth_noise(f, K, n, rng, scratch, cache);
+    apply_depth_noise(f, K, n, rng, cache);
     EXPECT_NEAR(f.depth[centre], 0.9 + 0.1 * (k % 2), 0.03);
   }
   EXPECT_GT(cache.fast, fast);  // the rest of the image still does
@@ -195,13 +195,12 @@ TEST(DepthNoiseCache, WhatChangesTakesTheFullModel) {
 TEST(DepthNoiseCache, SameSeedSameImages) {
   const int w = 32, h = 24;
   const render::Intrinsics K = small_intrinsics(w, h);
-  std::vector<float> scratch;
   DepthNoiseCache c1, c2;
   std::mt19937_64 r1(5), r2(5);
   for (int k = 0; k < 5; ++k) {
     render::Frame a = synthetic(w, h), b = synthetic(w, h);
-    apply_depth_noise(a, K, DepthNoise{}, r1, scratch, c1);
-    apply_depth_noise(b, K, DepthNoise{}, r2, scratch, c2);
+    apply_depth_noise(a, K, DepthNoise{}, r1, c1);
+    apply_depth_noise(b, K, DepthNoise{}, r2, c2);
     ASSERT_EQ(a.depth, b.depth);
   }
 }
@@ -212,7 +211,6 @@ TEST(DepthNoiseCache, BaselineAndAvx2BuildsGiveTheSameImages) {
   if (!cpu::set_avx2(true)) GTEST_SKIP() << "this CPU has no AVX2: only the baseline build runs";
   const int w = 96, h = 72;
   const render::Intrinsics K = small_intrinsics(w, h);
-  std::vector<float> scratch[2];
   DepthNoiseCache cache[2];
   std::mt19937_64 rng[2] = {std::mt19937_64(21), std::mt19937_64(21)};
   for (int k = 0; k < 8; ++k) {
@@ -220,7 +218,7 @@ TEST(DepthNoiseCache, BaselineAndAvx2BuildsGiveTheSameImages) {
     for (int build = 0; build < 2; ++build) {
       cpu::set_avx2(build == 1);
       f[build] = synthetic(w, h, 0.05 * (k % 3));
-      apply_depth_noise(f[build], K, DepthNoise{}, rng[build], scratch[build], cache[build]);
+      apply_depth_noise(f[build], K, DepthNoise{}, rng[build], cache[build]);
     }
     cpu::set_avx2(true);
     ASSERT_EQ(std::memcmp(f[0].depth.data(), f[1].depth.data(), f[0].depth.size() * sizeof(float)), 0) << "frame " << k;
