@@ -576,19 +576,30 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       group_spheres_[g] = {c, r * (1.0 + 1e-9) + 1e-12};
     }
     // Voxel centroids mix depths: use the largest depth of the frame for their margin.
+    // A point is the robot's when it is within its margin of any link; the link that took the
+    // point before is asked first (neighbouring points mostly lie on one link), and the others
+    // only when it does not take this one: the same answer as asking them in order.
     cloud_.clear();
+    const auto on_link = [&](const Vec3& p, std::size_t k, double m) {
+      if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) return false;
+      return point_distance(p, robot[k]) <= m;
+    };
+    std::size_t last_link = robot.size();  // none yet
     for (std::size_t i = 0; i < raw_.size(); ++i) {
       const Vec3& p = raw_[i];
       const double z = P.voxel > 0 ? zmax : raw_depth_[i];
       const double m = P.self_margin + P.self_margin_z2 * z * z;
-      bool on_robot = false;
+      bool on_robot = last_link < robot.size() && on_link(p, last_link, m);
       for (std::size_t g = 0; g < group_spheres_.size() && !on_robot; ++g) {
         const geometry::BoundingSphere& gs = group_spheres_[g];
         if ((p - gs.center).squaredNorm() > gs.radius * gs.radius) continue;
         const std::size_t k1 = std::min(robot.size(), (g + 1) * kGroup);
         for (std::size_t k = g * kGroup; k < k1 && !on_robot; ++k) {
-          if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) continue;
-          on_robot = point_distance(p, robot[k]) <= m;
+          if (k == last_link) continue;  // asked above
+          if (on_link(p, k, m)) {
+            on_robot = true;
+            last_link = k;
+          }
         }
       }
       if (!on_robot) {
