@@ -7,52 +7,67 @@
 namespace tg::geometry {
 namespace {
 
-struct Face {
-  int v[3];
-  Vec3 n;
-  double d;
-  std::vector<int> outside;
-  int farthest = -1;
-  double far_dist = 0.0;
-  bool alive = true;
-};
-
+// The faces by index: their vertices, and in arrays of their own what the scans over faces read
+// (plane, liveness, outside set), so that a scan touches a few bytes per face. A face's outside
+// set is a list through the points (head, tail and each point's next), kept in the order the
+// points joined it: no allocation per face.
 class Builder {
  public:
-  Builder(std::span<const Vec3> p, double eps) : p_(p), eps_(eps) {}
+  Builder(std::span<const Vec3> p, double eps) : p_(p), eps_(eps), next_(p.size(), -1) {
+    const std::size_t guess = std::min<std::size_t>(8 * p.size() + 16, 2048);  // faces made (they grow past it)
+    v_.reserve(guess);
+    nx_.reserve(guess);
+    ny_.reserve(guess);
+    nz_.reserve(guess);
+    d_.reserve(guess);
+    alive_.reserve(guess);
+    head_.reserve(guess);
+    tail_.reserve(guess);
+    farthest_.reserve(guess);
+    far_dist_.reserve(guess);
+  }
+
+  std::size_t faces() const { return v_.size(); }
 
   bool add_face(int a, int b, int c, const Vec3& interior) {
-    Face f;
-    f.v[0] = a;
-    f.v[1] = b;
-    f.v[2] = c;
     const Vec3 n = (p_[static_cast<std::size_t>(b)] - p_[static_cast<std::size_t>(a)])
                        .cross(p_[static_cast<std::size_t>(c)] - p_[static_cast<std::size_t>(a)]);
     const double len = n.norm();
     if (!(len > eps_ * eps_)) return false;
-    f.n = n / len;
-    f.d = f.n.dot(p_[static_cast<std::size_t>(a)]);
-    if (f.n.dot(interior) - f.d > -eps_) return false;  // interior must be strictly inside
-    faces_.push_back(std::move(f));
+    const Vec3 u = n / len;
+    const double d = u.dot(p_[static_cast<std::size_t>(a)]);
+    if (u.dot(interior) - d > -eps_) return false;  // interior must be strictly inside
+    v_.push_back({a, b, c});
+    nx_.push_back(u.x());
+    ny_.push_back(u.y());
+    nz_.push_back(u.z());
+    d_.push_back(d);
+    alive_.push_back(1);
+    head_.push_back(-1);
+    tail_.push_back(-1);
+    farthest_.push_back(-1);
+    far_dist_.push_back(0.0);
     return true;
   }
 
   // n.q - d in scalars, summed as Eigen's dot (x, then y, then z): the same bits without its
   // packet shuffles, in the loops that test every point against faces.
-  static double height(const Face& f, const Vec3& q) { return f.n.x() * q.x() + f.n.y() * q.y() + f.n.z() * q.z() - f.d; }
+  double height(std::size_t k, const Vec3& q) const { return nx_[k] * q.x() + ny_[k] * q.y() + nz_[k] * q.z() - d_[k]; }
 
   // Puts point i in the outside set of the first face (from `first`) it is above.
   [[gnu::always_inline]] inline void assign(int i, std::size_t first) {
     const Vec3& q = p_[static_cast<std::size_t>(i)];
-    for (std::size_t k = first; k < faces_.size(); ++k) {
-      Face& f = faces_[k];
-      if (!f.alive) continue;
-      const double h = height(f, q);
+    for (std::size_t k = first; k < v_.size(); ++k) {
+      if (!alive_[k]) continue;
+      const double h = height(k, q);
       if (h > eps_) {
-        f.outside.push_back(i);
-        if (h > f.far_dist) {
-          f.far_dist = h;
-          f.farthest = i;
+        next_[static_cast<std::size_t>(i)] = -1;
+        if (tail_[k] < 0) head_[k] = i;
+        else next_[static_cast<std::size_t>(tail_[k])] = i;
+        tail_[k] = i;
+        if (h > far_dist_[k]) {
+          far_dist_[k] = h;
+          farthest_[k] = i;
         }
         return;
       }
@@ -80,54 +95,86 @@ class Builder {
     // points only ever join the outside sets of faces made after it, so faces before it stay
     // dead or empty. Both give the scans over every face the same faces in the same order,
     // without walking the dead ones (which outnumber the live ones many times over).
+    // The live faces' planes beside them, so that the visibility scan runs through contiguous
+    // arrays (in vector registers: each lane the same sum as height()).
     std::vector<std::size_t> live;
-    for (std::size_t k = 0; k < faces_.size(); ++k) live.push_back(k);
+    std::vector<double> lx, ly, lz, ld, lh;
+    const auto live_push = [&](std::size_t k) {
+      live.push_back(k);
+      lx.push_back(nx_[k]);
+      ly.push_back(ny_[k]);
+      lz.push_back(nz_[k]);
+      ld.push_back(d_[k]);
+    };
+    for (std::size_t k = 0; k < v_.size(); ++k) live_push(k);
     std::size_t open = 0;
     const std::size_t max_steps = 4 * p_.size() + 16;
     for (std::size_t step = 0;; ++step) {
       if (step > max_steps) return false;
-      while (open < faces_.size() && (!faces_[open].alive || faces_[open].outside.empty())) ++open;
+      while (open < v_.size() && (!alive_[open] || head_[open] < 0)) ++open;
       const std::size_t fi = open;
-      if (fi == faces_.size()) break;
-      const int apex = faces_[fi].farthest;
+      if (fi == v_.size()) break;
+      const int apex = farthest_[fi];
       const Vec3& q = p_[static_cast<std::size_t>(apex)];
       visible.clear();
-      for (std::size_t k : live)
-        if (height(faces_[k], q) > eps_) visible.push_back(k);
+      const std::size_t nl = live.size();
+      lh.resize(nl);
+      const double qx = q.x(), qy = q.y(), qz = q.z();
+      const double *px = lx.data(), *py = ly.data(), *pz = lz.data(), *pd = ld.data();
+      double* h = lh.data();
+      for (std::size_t j = 0; j < nl; ++j) h[j] = px[j] * qx + py[j] * qy + pz[j] * qz - pd[j];
+      // The visible faces die in this step: the others move up in the live arrays as they are
+      // passed (a step that fails returns at once, so they are never needed whole again).
+      std::size_t kept = 0;
+      for (std::size_t j = 0; j < nl; ++j) {
+        if (h[j] > eps_) {
+          visible.push_back(live[j]);
+          continue;
+        }
+        live[kept] = live[j];
+        lx[kept] = lx[j];
+        ly[kept] = ly[j];
+        lz[kept] = lz[j];
+        ld[kept] = ld[j];
+        ++kept;
+      }
+      live.resize(kept);
+      lx.resize(kept);
+      ly.resize(kept);
+      lz.resize(kept);
+      ld.resize(kept);
       // Horizon: directed edges of visible faces whose reverse is not on another visible face.
       // The visible faces' edges sorted, each edge's reverse looked up among them.
       horizon.clear();
       const auto pack = [](int a, int b) { return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b); };
       edges.clear();
       for (std::size_t k : visible)
-        for (int e = 0; e < 3; ++e) edges.push_back(pack(faces_[k].v[e], faces_[k].v[(e + 1) % 3]));
+        for (int e = 0; e < 3; ++e) edges.push_back(pack(v_[k][e], v_[k][(e + 1) % 3]));
       std::sort(edges.begin(), edges.end());
       for (std::size_t k : visible)
         for (int e = 0; e < 3; ++e) {
-          const int a = faces_[k].v[e], b = faces_[k].v[(e + 1) % 3];
+          const int a = v_[k][e], b = v_[k][(e + 1) % 3];
           if (!std::binary_search(edges.begin(), edges.end(), pack(b, a))) horizon.push_back({a, b});
         }
       if (horizon.size() < 3) return false;
       orphans.clear();
       for (std::size_t k : visible) {
-        faces_[k].alive = false;
-        for (int i : faces_[k].outside)
+        alive_[k] = 0;
+        for (int i = head_[k]; i >= 0; i = next_[static_cast<std::size_t>(i)])
           if (i != apex) orphans.push_back(i);
-        faces_[k].outside.clear();
-        faces_[k].outside.shrink_to_fit();
+        head_[k] = tail_[k] = -1;
       }
-      const std::size_t first_new = faces_.size();
+      const std::size_t first_new = v_.size();
       for (const auto& e : horizon)
         if (!add_face(e[0], e[1], apex, interior)) return false;
-      live.erase(std::remove_if(live.begin(), live.end(), [&](std::size_t k) { return !faces_[k].alive; }), live.end());
-      for (std::size_t k = first_new; k < faces_.size(); ++k) live.push_back(k);
+      for (std::size_t k = first_new; k < v_.size(); ++k) live_push(k);
       for (int i : orphans) assign(i, first_new);
     }
     std::vector<bool> used(p_.size(), false);
-    for (const Face& f : faces_) {
-      if (!f.alive) continue;
-      tris.push_back({f.v[0], f.v[1], f.v[2]});
-      for (int v : f.v) used[static_cast<std::size_t>(v)] = true;
+    for (std::size_t k = 0; k < v_.size(); ++k) {
+      if (!alive_[k]) continue;
+      tris.push_back(v_[k]);
+      for (int v : v_[k]) used[static_cast<std::size_t>(v)] = true;
     }
     for (std::size_t i = 0; i < used.size(); ++i)
       if (used[i]) vertices.push_back(static_cast<int>(i));
@@ -138,7 +185,13 @@ class Builder {
  private:
   std::span<const Vec3> p_;
   double eps_;
-  std::vector<Face> faces_;
+  std::vector<std::array<int, 3>> v_;     // per face: its vertices (counter-clockwise seen from outside)
+  std::vector<double> nx_, ny_, nz_, d_;  // per face: its unit normal and offset
+  std::vector<char> alive_;
+  std::vector<int> head_, tail_;          // per face: its outside set's first and last point (-1: empty)
+  std::vector<int> farthest_;             // per face: its outside point farthest above it (-1: none yet)
+  std::vector<double> far_dist_;
+  std::vector<int> next_;                 // per point: the next point of its outside set (-1: the last)
 };
 
 }  // namespace
