@@ -261,16 +261,23 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
   // there (the frame's own buffer takes the noisy depths): no copy of the image.
   std::uint8_t* ch = c.changed.data();
   std::uint8_t* held = c.held.data();
-  const float* cached = c.truth.data();
-  float* previous = c.previous.data();
-  const float* input = frame.depth.data();
-  for (std::size_t i = 0; i < N; ++i) {
-    const float z = input[i];
-    ch[i] = z != cached[i];  // NaN (no entry yet) compares unequal
-    held[i] = ch[i] & (z == previous[i]);
-    previous[i] = z;
+  {
+    // Five distinct buffers (restrict: the byte stores cannot alias the depths, so the loop
+    // vectorizes without run-time overlap checks).
+    std::uint8_t* __restrict out_ch = ch;
+    std::uint8_t* __restrict out_held = held;
+    const float* __restrict cached = c.truth.data();
+    float* __restrict previous = c.previous.data();
+    const float* __restrict input = frame.depth.data();
+    for (std::size_t i = 0; i < N; ++i) {
+      const float z = input[i];
+      const bool changed = z != cached[i];  // NaN (no entry yet) compares unequal
+      out_ch[i] = changed;
+      out_held[i] = changed & (z == previous[i]);
+      previous[i] = z;
+    }
   }
-  const float* truth = previous;
+  const float* truth = c.previous.data();
   c.updated.clear();
   for_each_set(held, N, [&](std::size_t i) {
     c.truth[i] = truth[i];
