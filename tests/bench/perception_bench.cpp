@@ -2,7 +2,8 @@
 // the paper's three 320 x 240 cameras with noise: one frame set through background
 // subtraction, cloud (voxel 2 cm), self-filter, clustering and tracked volumes; and our
 // clustering against PCL's EuclideanClusterExtraction on the same clouds in the same run: the
-// chain's voxel cloud, and the full-resolution foreground cloud (voxel off).
+// chain's voxel cloud, and the full-resolution foreground cloud (voxel off); and our convex hull
+// against Qhull's on that cloud.
 // Run: build/tests/bench/perception_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -16,6 +17,7 @@
 #include <sstream>
 
 #include "core/heap.h"
+#include "geometry/hull.h"
 #include "perception/clustering.h"
 #include "script/runtime.h"
 
@@ -113,6 +115,32 @@ void cluster_pcl(benchmark::State& bs, double voxel) {
   bs.counters["clusters"] = static_cast<double>(n);
 }
 
+// The convex hull of the chain's cloud (the worker, voxel 2 cm, after the self-filter), as a
+// track's refit takes it every frame set: the cluster's hull, then the hull of its vertices (with
+// the last support points). Voxel centroids of quantized depths: many points near the surface,
+// and the second hull has every point on it. Ours against Qhull's.
+void hull(benchmark::State& bs, bool of_vertices, tg::geometry::HullMethod method) {
+  std::vector<tg::Vec3> pts = cloud(0.02);
+  if (of_vertices) {
+    const tg::geometry::Hull h = tg::geometry::convex_hull(pts);
+    std::vector<tg::Vec3> v;
+    for (int i : h.vertices) v.push_back(pts[static_cast<std::size_t>(i)]);
+    pts = v;
+  }
+  std::size_t vertices = 0;
+  for (auto _ : bs) {
+    const tg::geometry::Hull h = tg::geometry::convex_hull(pts, method);
+    vertices = h.vertices.size();
+    benchmark::DoNotOptimize(vertices);
+  }
+  bs.counters["points"] = static_cast<double>(pts.size());
+  bs.counters["vertices"] = static_cast<double>(vertices);
+}
+void BM_HullOfCloud_Ours(benchmark::State& bs) { hull(bs, false, tg::geometry::HullMethod::Fast); }
+void BM_HullOfCloud_Qhull(benchmark::State& bs) { hull(bs, false, tg::geometry::HullMethod::Qhull); }
+void BM_HullOfItsVertices_Ours(benchmark::State& bs) { hull(bs, true, tg::geometry::HullMethod::Fast); }
+void BM_HullOfItsVertices_Qhull(benchmark::State& bs) { hull(bs, true, tg::geometry::HullMethod::Qhull); }
+
 void BM_ClusterVoxelCloud_Ours(benchmark::State& bs) { cluster_ours(bs, 0.02); }
 void BM_ClusterVoxelCloud_Pcl(benchmark::State& bs) { cluster_pcl(bs, 0.02); }
 void BM_ClusterFullCloud_Ours(benchmark::State& bs) { cluster_ours(bs, 0.0); }
@@ -125,5 +153,10 @@ BENCHMARK(BM_ClusterVoxelCloud_Ours)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClusterVoxelCloud_Pcl)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClusterFullCloud_Ours)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClusterFullCloud_Pcl)->Unit(benchmark::kMillisecond);
+
+BENCHMARK(BM_HullOfCloud_Ours)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_HullOfCloud_Qhull)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_HullOfItsVertices_Ours)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_HullOfItsVertices_Qhull)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();
