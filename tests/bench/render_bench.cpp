@@ -101,8 +101,8 @@ void BM_DepthNoise320x240_Cached(benchmark::State& bs) { noise(bs, true); }
 
 // Through the cache as in an episode: the static cell cached, and a slanted 90 x 110 px object
 // (a person's size at 2.5 m) whose depth changes every frame, so that its pixels and their
-// neighbours (about 10,000, as many as a camera of the coexistence scene sees move) take the
-// full model.
+// neighbours (about 10,300) take the full model: somewhat more than a camera of the coexistence
+// scene sees move (4,600 to 9,100 per frame).
 void BM_DepthNoise320x240_CachedMoving(benchmark::State& bs) {
   const tg::render::Frame truth = noise_input();
   tg::render::Frame f = truth;
