@@ -95,18 +95,8 @@ class Builder {
     // points only ever join the outside sets of faces made after it, so faces before it stay
     // dead or empty. Both give the scans over every face the same faces in the same order,
     // without walking the dead ones (which outnumber the live ones many times over).
-    // The live faces' planes beside them, so that the visibility scan runs through contiguous
-    // arrays (in vector registers: each lane the same sum as height()).
     std::vector<std::size_t> live;
-    std::vector<double> lx, ly, lz, ld, lh;
-    const auto live_push = [&](std::size_t k) {
-      live.push_back(k);
-      lx.push_back(nx_[k]);
-      ly.push_back(ny_[k]);
-      lz.push_back(nz_[k]);
-      ld.push_back(d_[k]);
-    };
-    for (std::size_t k = 0; k < v_.size(); ++k) live_push(k);
+    for (std::size_t k = 0; k < v_.size(); ++k) live.push_back(k);
     std::size_t open = 0;
     const std::size_t max_steps = 4 * p_.size() + 16;
     for (std::size_t step = 0;; ++step) {
@@ -117,32 +107,17 @@ class Builder {
       const int apex = farthest_[fi];
       const Vec3& q = p_[static_cast<std::size_t>(apex)];
       visible.clear();
-      const std::size_t nl = live.size();
-      lh.resize(nl);
-      const double qx = q.x(), qy = q.y(), qz = q.z();
-      const double *px = lx.data(), *py = ly.data(), *pz = lz.data(), *pd = ld.data();
-      double* h = lh.data();
-      for (std::size_t j = 0; j < nl; ++j) h[j] = px[j] * qx + py[j] * qy + pz[j] * qz - pd[j];
-      // The visible faces die in this step: the others move up in the live arrays as they are
-      // passed (a step that fails returns at once, so they are never needed whole again).
+      // The visible faces die in this step: the others move up in the live list as they are
+      // passed (a step that fails returns at once, so the list is never needed whole again).
       std::size_t kept = 0;
-      for (std::size_t j = 0; j < nl; ++j) {
-        if (h[j] > eps_) {
+      for (std::size_t j = 0; j < live.size(); ++j) {
+        if (height(live[j], q) > eps_) {
           visible.push_back(live[j]);
           continue;
         }
-        live[kept] = live[j];
-        lx[kept] = lx[j];
-        ly[kept] = ly[j];
-        lz[kept] = lz[j];
-        ld[kept] = ld[j];
-        ++kept;
+        live[kept++] = live[j];
       }
       live.resize(kept);
-      lx.resize(kept);
-      ly.resize(kept);
-      lz.resize(kept);
-      ld.resize(kept);
       // Horizon: directed edges of visible faces whose reverse is not on another visible face.
       // The visible faces' edges sorted, each edge's reverse looked up among them.
       horizon.clear();
@@ -167,7 +142,7 @@ class Builder {
       const std::size_t first_new = v_.size();
       for (const auto& e : horizon)
         if (!add_face(e[0], e[1], apex, interior)) return false;
-      for (std::size_t k = first_new; k < v_.size(); ++k) live_push(k);
+      for (std::size_t k = first_new; k < v_.size(); ++k) live.push_back(k);
       for (int i : orphans) assign(i, first_new);
     }
     std::vector<bool> used(p_.size(), false);
