@@ -27,8 +27,6 @@ class Builder {
     far_dist_.reserve(guess);
   }
 
-  std::size_t faces() const { return v_.size(); }
-
   bool add_face(int a, int b, int c, const Vec3& interior) {
     const Vec3 n = (p_[static_cast<std::size_t>(b)] - p_[static_cast<std::size_t>(a)])
                        .cross(p_[static_cast<std::size_t>(c)] - p_[static_cast<std::size_t>(a)]);
