@@ -176,7 +176,7 @@ struct LuaScript : twin::StepHooks {
   }
 };
 
-// sim:run(duration, [fn]) -> {steps, wall_s, sim_s, stopped}: the twin's step for `duration`;
+// sim:run(duration, [fn]) -> {steps, wall_s, sim_s, t_end, stopped}: the twin's step for `duration`;
 // fn(sim) is each step's script stage (after control, before act), returning false stops.
 int sim_run(lua_State* L) {
   // Hold the simulation: the callback may close the handle, which must not free it under us.
@@ -189,13 +189,15 @@ int sim_run(lua_State* L) {
   provide_view_device(L, t);
   LuaScript script(L);
   const tuning::EpisodeRun r = tuning::run_episode(t, duration, has_fn ? &script : nullptr, [L] { check_deadline(L); });
-  lua_createtable(L, 0, 4);
+  lua_createtable(L, 0, 5);
   lua_pushinteger(L, r.steps);
   lua_setfield(L, -2, "steps");
   lua_pushnumber(L, r.wall_s);
   lua_setfield(L, -2, "wall_s");
   lua_pushnumber(L, r.sim_s);
   lua_setfield(L, -2, "sim_s");
+  lua_pushnumber(L, r.t_end);
+  lua_setfield(L, -2, "t_end");
   lua_pushboolean(L, r.stopped);
   lua_setfield(L, -2, "stopped");
   return 1;

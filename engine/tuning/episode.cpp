@@ -28,6 +28,7 @@ EpisodeRun run_episode(twin::Twin& data, double duration_s, twin::StepHooks* hoo
   data.begin_episode(steps);
   EpisodeObserver* const observer = t_observer;
   if (observer) observer->begin(data, duration_s);
+  const double t0 = s.time();
   const double w0 = now_seconds();
   for (long long k = 0; k < steps; ++k) {
     if (check && (k & 255) == 0) check();
@@ -40,7 +41,8 @@ EpisodeRun run_episode(twin::Twin& data, double duration_s, twin::StepHooks* hoo
     if (!s.q().allFinite()) throw Error("episode: the simulation state became non-finite at t = " + std::to_string(s.time()) + " s");
   }
   r.wall_s = now_seconds() - w0;
-  r.sim_s = s.time();
+  r.t_end = s.time();
+  r.sim_s = r.t_end - t0;
   return r;
 }
 

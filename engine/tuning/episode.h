@@ -23,7 +23,8 @@ struct EpisodeRun {
   long long steps = 0;     // steps done
   bool stopped = false;    // the script hook ended it early
   double wall_s = 0.0;     // wall time of the loop
-  double sim_s = 0.0;      // simulated time at the end
+  double sim_s = 0.0;      // simulated time of this run: the state's time at the end less at the start
+  double t_end = 0.0;      // the state's time at the end (a state run before starts later than 0)
 };
 
 // round(duration / dt) steps of twin::step. `check` runs before every 256th step (it throws to

@@ -187,6 +187,32 @@ assert(moved.first_moving_contact_at_s == moved.first_contact_at_s)
             "");
 }
 
+// A run's real-time factor is its own simulated time over its own wall time: the seconds a
+// state ran before (a settling phase, an earlier run) are not lent to it.
+TEST(Metrics, RealTimeFactorCountsOnlyTheRunsOwnTime) {
+  EXPECT_EQ(test::run_scene(R"(
+local dual = require("dual_arm")
+dual.build{ mode = "kinematic" }
+local model = tg.compile()
+local sim = model:new_state()
+local ctl = tg.controller(model)
+local p = sim:link_pose("left_tool")
+ctl:pose_task{ name = "t", link = "left_tool", reference = { kind = "fixed", xyz = p.pos, quat = p.quat } }
+sim:attach_controller(ctl)
+local m = tg.metrics(sim, ctl, { track = "t" })
+sim:run(0.3)
+local run = sim:run(0.1)
+assert(run.steps == 100, run.steps)
+assert(math.abs(run.sim_s - 0.1) < 1e-9, "sim_s " .. run.sim_s)
+assert(math.abs(run.t_end - 0.4) < 1e-9, "t_end " .. run.t_end)
+assert(run.wall_s > 0, run.wall_s)
+local f = m:figures(run)
+assert(math.abs(f.sim_time_s - 0.1) < 1e-9, "sim_time_s " .. f.sim_time_s)
+assert(math.abs(f.real_time_factor - run.sim_s / run.wall_s) <= 1e-9 * f.real_time_factor, f.real_time_factor)
+)"),
+            "");
+}
+
 // A box in a person's hand is the person's: the held arm touched by the box alone (the hand
 // itself stays clear) is a contact, named as the box's, and Bullet sees the same contact.
 TEST(Metrics, ACarriedBoxTouchesAsThePerson) {
