@@ -268,7 +268,7 @@ local function episode(p, opts)
 
   -- The people's day: the worker walks up, turns to the table, puts the right hand into the
   -- left arm's path, holds it there, lowers it and leaves; the others walk past.
-  local leave_at, reach_at, intrusion_end = 0, 0, 0
+  local leave_at, reach_at, intrusion_end, reach_short = 0, 0, 0, 0
   for i, h in ipairs(plan.people) do
     local human = sim:human(h.name)
     human:place(h.start, 180)
@@ -279,6 +279,9 @@ local function episode(p, opts)
       local turned = human:turn(plan.facing, 0.6)
       if plan.aim then plan.target = plan.aim(turned + d.reach_time) end
       reach_at = human:reach("right", plan.target, d.reach_time) - d.reach_time
+      -- How far the hand stays from the target at full reach: the arm's length limits it.
+      local hand = human:point("hand_r", reach_at + d.reach_time)
+      reach_short = math.sqrt((hand[1] - plan.target[1]) ^ 2 + (hand[2] - plan.target[2]) ^ 2 + (hand[3] - plan.target[3]) ^ 2)
       human:stand(math.max(0, d.hold))
       local lowered = human:lower("right", 0.8)
       leave_at = human:leave({ plan.stand[1] + 1.6, plan.stand[2] - 2.0 }, d.speed)
@@ -349,7 +352,8 @@ local function episode(p, opts)
     tracking_band_m = f.tracking_band_m, limits_ok = f.limits_ok, max_joint_speed_ratio = f.max_joint_speed_ratio,
     real_time_factor = f.real_time_factor, wall_time_s = f.wall_time_s, sim_time_s = f.sim_time_s,
     camera_frames = cams[1] and cams[1]:frame_count() or 0, perception_excess_max_m = f.perception_excess_max_m,
-    perception_blind_s = f.perception_blind_s, perception_conservative = f.perception_conservative,
+    perception_blind_s = f.perception_blind_s, perception_unseen_s = f.perception_unseen_s,
+    perception_conservative = f.perception_conservative,
     left_acceleration_rms_avoiding = f.acceleration_rms_avoiding_mps2,
     min_true_distance_at_s = f.min_true_distance_at_s, min_true_distance_part = f.min_true_distance_part,
     first_contact_part = f.first_contact_part, box = d.box == "carried",
@@ -361,6 +365,7 @@ local function episode(p, opts)
     worker_peak_speed_mps = f.first_human_peak_speed_mps, people_peak_speed_mps = f.human_peak_speed_mps,
     worker_speed_asked_mps = d.speed, reach_at_s = reach_at, blind = is_blind,
     reach_target_x = plan.target[1], reach_target_y = plan.target[2], reach_target_z = plan.target[3],
+    reach_shortfall_m = reach_short,
     safety_monitor = f.safety_monitor, time_scaled_s = f.time_scaled_s, time_stopped_s = f.time_stopped_s,
     protective_stops = f.protective_stops, safety_margin_min_m = f.safety_margin_min_m,
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
@@ -395,9 +400,10 @@ local TUNE_SPEC = {
 local SAFETY_FIGURES = { "min_true_distance_m", "min_true_distance_at_s", "min_perceived_distance_m", "contacts",
                          "contacts_while_moving", "contacts_while_stopped", "contact_time_s", "contact_speed_max_mps", "contact_by_box",
                          "first_contact_at_s", "worker_peak_speed_mps", "people_peak_speed_mps", "reach_at_s",
-                         "reach_target_x", "reach_target_y", "reach_target_z", "time_scaled_s", "time_stopped_s",
+                         "reach_target_x", "reach_target_y", "reach_target_z", "reach_shortfall_m", "time_scaled_s", "time_stopped_s",
                          "protective_stops", "safety_margin_min_m", "stale_s", "lost_s", "hidden_by_filter_s",
-                         "avoidance_time_s", "tracking_rms_left_outside_m", "perception_blind_s", "sim_time_s", "wall_time_s" }
+                         "avoidance_time_s", "tracking_rms_left_outside_m", "perception_blind_s", "perception_unseen_s", "sim_time_s",
+                         "wall_time_s" }
 local function tune_result(p)
   local f = episode(p, { blind = p.blind }).figures
   local raw = { tracking_rms = f.tracking_rms_left_outside_m, keep_rms = f.tracking_rms_right_outside_m,
@@ -496,11 +502,12 @@ local perception_note = ""
 if blind then
   perception_note = "; BLIND RUN (nothing perceived by design)"
 elseif not f.perception_conservative then
-  perception_note = f.perception_excess_max_m == f.perception_excess_max_m and
-    string.format("; PERCEPTION NOT CONSERVATIVE (perceived up to %.0f cm farther than true; %.1f s blind to a person within 0.5 m)",
-                  100 * f.perception_excess_max_m, f.perception_blind_s) or
-    string.format("; PERCEPTION NOT CONSERVATIVE (nothing perceived while a person was near; %.1f s blind to a person within 0.5 m)",
-                  f.perception_blind_s)
+  perception_note = string.format("; PERCEPTION NOT CONSERVATIVE (%s; %.1f s with nothing perceived while a person was within 1 m; " ..
+                                  "%.1f s blind to a person within 0.5 m)",
+                                  f.perception_excess_max_m == f.perception_excess_max_m and
+                                    string.format("perceived up to %.0f cm farther than true", 100 * f.perception_excess_max_m) or
+                                    "never perceived while a person was within 1 m",
+                                  f.perception_unseen_s, f.perception_blind_s)
 end
 print(string.format("coexistence (%s): nearest true distance %s%s, %s; nearest perceived %s; " ..
                     "left tracking RMS %s outside avoidance, %s; limits %s; %.2fx real time%s%s",
@@ -562,8 +569,9 @@ md:heading(1, "Coexistence run (paper section 4.5)")
 w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d person(s), %s intrusion: the worker from the %s,",
   tg.seed(), mode, blind and "no cameras (blind run)" or (setup == "three" and "three 320 x 240" or "one 640 x 480"),
   (noise and not blind) and " with sensor noise" or "", d.people, intrusion, d.approach)
-w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s%s.",
+w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s%s%s.",
   d.speed, f.worker_peak_speed_mps, main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time,
+  f.reach_shortfall_m > 0.01 and string.format(" (the hand stopped %.1f cm short of it: the arm's length)", 100 * f.reach_shortfall_m) or "",
   d.box == "carried" and string.format(" with a %.2f x %.2f x %.2f m box held in that hand (it reaches %.2f m beyond the hand)",
                                        BOX_SIZE[1], BOX_SIZE[2], BOX_SIZE[3], BOX_SIZE[1] - 0.05) or "")
 w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
@@ -610,6 +618,10 @@ if twin then
 end
 if blind then
   w("Nothing was perceived in this run by design (blind): the perception figures do not apply.")
+elseif f.perception_unseen_s > 0 and f.perception_excess_max_m ~= f.perception_excess_max_m then
+  w("**Perception was not conservative**: for %.1f s a person was within 1 m of a link with nothing perceived at all,",
+    f.perception_unseen_s)
+  w("and nothing was ever perceived while someone was that near (a person the cameras did not see).")
 elseif f.perception_excess_max_m == f.perception_excess_max_m then
   if f.perception_conservative then
     if f.perception_excess_max_m <= 0 then
@@ -621,11 +633,16 @@ elseif f.perception_excess_max_m == f.perception_excess_max_m then
       w("exceeded the true one by at most %.1f cm (3 cm allowed).", 100 * f.perception_excess_max_m)
     end
   else
-    w("**Perception was not conservative**: while someone was within 1 m, the perceived distance exceeded the true one by up")
-    w("to %.0f cm, and for %.1f s a person within 0.5 m of a link had nothing perceived within 0.3 m of that (a person, or",
+    w("**Perception was not conservative**: while someone was within 1 m and something was perceived, the perceived")
+    w("distance exceeded the true one by up to %.0f cm; for %.1f s a person within 0.5 m of a link had nothing perceived",
       100 * f.perception_excess_max_m, f.perception_blind_s)
-    w("part of one, that the cameras did not see: occlusion).")
+    w("within 0.3 m of that, and for %.1f s a person within 1 m had nothing perceived at all (a person, or part of one,",
+      f.perception_unseen_s)
+    w("that the cameras did not see: occlusion).")
   end
+end
+if not blind then
+  w("(Perceived against true distance at every sample of the true distance: every 5 steps, and at each trace row.)")
 end
 if f.recurrence == 0 then
   w("The avoidance tasks never switched on. The left flange tracked its rectangle with an RMS error of %s;",
@@ -707,7 +724,11 @@ md:bullets {
   "Sensors: the depth noise is a Kinect-class model (axial noise, disparity steps, shadows at edges); interference " ..
     "between the cameras, multipath, motion blur and exposure are not modelled.",
   "Latency: a frame set is perceived in the step it is rendered and its volumes reach the controller at once, so " ..
-    "the obstacles are at most one frame (33 ms) old; a real sensor PC's processing time is not added.",
+    "the obstacles are at most one frame (33 ms) old" ..
+    ((main.fault and (main.fault.kind == "latency" or main.fault.kind == "frozen" or main.fault.kind == "dropout")) and
+       string.format(" outside the %s fault on camera %d (%.1f s to %.1f s), during which that camera's view was older",
+                     main.fault.kind, math.min(main.cameras, d.fault_camera), main.fault.from, main.fault.to) or "") ..
+    "; a real sensor PC's processing time is not added.",
   "The arms are velocity-servoed Bullet multibodies: the KUKA controller's dynamics, its own safety functions and " ..
     "the FRI link's latency are not modelled.",
 }

@@ -88,7 +88,8 @@ end
 
 local FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contacts_while_stopped", "contact_speed_max_mps", "contact_by_box",
                "contact_time_s", "time_scaled_s", "time_stopped_s", "protective_stops", "stale_s", "hidden_by_filter_s",
-               "worker_peak_speed_mps", "reach_target_x", "reach_target_y", "reach_target_z", "min_true_distance_at_s", "min_perceived_distance_m", "avoidance_time_s",
+               "worker_peak_speed_mps", "reach_target_x", "reach_target_y", "reach_target_z", "reach_shortfall_m", "min_true_distance_at_s",
+               "min_perceived_distance_m", "avoidance_time_s",
                "sim_time_s", "wall_time_s" }
 local BLIND_FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contact_speed_max_mps", "contact_by_box", "min_true_distance_at_s" }
 
@@ -232,7 +233,9 @@ end
 local function moving(r) return (r.figures.contacts_while_moving or 0) > 0 end
 local function touched(r) return (r.figures.contacts or 0) > 0 end
 local function blind_touched(r) return (r.blind.contacts or 0) > 0 end
-local function failed(r) return r.failure ~= nil or r.blind_failure ~= nil end
+-- A run counts where its own episode finished; its blind twin's figures where the twin's did.
+local function failed(r) return r.failure ~= nil end
+local function blind_ok(r) return r.failure == nil and r.blind_failure == nil end
 
 -- Worst first: a contact while moving, then any contact, then the nearest approach.
 local function worse(a, b)
@@ -267,21 +270,24 @@ function M.write(runs, info, opts)
   ser.write(dir .. "/campaign.csv", table.concat(lines, "\n") .. "\n")
 
   -- The figures.
-  local ok, n_fail = {}, 0
+  local ok, n_fail, n_blind_fail = {}, 0, 0
   for _, r in ipairs(runs) do
     if failed(r) then n_fail = n_fail + 1 else ok[#ok + 1] = r end
+    if not failed(r) and r.blind_failure ~= nil then n_blind_fail = n_blind_fail + 1 end
   end
   local n = #ok
-  local c_moving, c_stopped, c_any, c_blind = 0, 0, 0, 0
+  local n_blind = n - n_blind_fail  -- finished runs whose blind twin finished too
+  local c_moving, c_stopped, c_any, c_blind, c_short = 0, 0, 0, 0, 0
   local d_run, d_blind, scaled, stopped, stops = {}, {}, {}, {}, {}
   for _, r in ipairs(ok) do
     if moving(r) then c_moving = c_moving + 1 end
     if (r.figures.contacts_while_stopped or 0) > 0 then c_stopped = c_stopped + 1 end
     if touched(r) then c_any = c_any + 1 end
-    if blind_touched(r) then c_blind = c_blind + 1 end
+    if blind_ok(r) and blind_touched(r) then c_blind = c_blind + 1 end
+    if (r.figures.reach_shortfall_m or 0) > 0.05 then c_short = c_short + 1 end
     local a, b = r.figures.min_true_distance_m, r.blind.min_true_distance_m
     if a and a < math.huge then d_run[#d_run + 1] = a end
-    if b and b < math.huge then d_blind[#d_blind + 1] = b end
+    if blind_ok(r) and b and b < math.huge then d_blind[#d_blind + 1] = b end
     scaled[#scaled + 1] = r.figures.time_scaled_s or 0
     stopped[#stopped + 1] = r.figures.time_stopped_s or 0
     stops[#stops + 1] = r.figures.protective_stops or 0
@@ -294,8 +300,8 @@ function M.write(runs, info, opts)
   local function dist_summary(xs)
     return { min = quantile(xs, 0), p05 = quantile(xs, 0.05), median = quantile(xs, 0.5), p95 = quantile(xs, 0.95), runs = #xs }
   end
-  local blind_rate = n > 0 and c_blind / n or 0 / 0
-  local tame = n > 0 and blind_rate < 0.30
+  local blind_rate = n_blind > 0 and c_blind / n_blind or 0 / 0
+  local tame = n_blind > 0 and blind_rate < 0.30
   -- By walking speed (0.25 m/s bins) and by each drawn choice.
   local by_speed, by_choice = {}, {}
   local lo_speed, step = 0.5, 0.25
@@ -303,8 +309,9 @@ function M.write(runs, info, opts)
   for _, r in ipairs(ok) do
     if type(r.draw.speed) == "number" then
       local k = math.floor((r.draw.speed - lo_speed) / step)
-      local b = by_speed[k] or { runs = 0, moving = 0, blind = 0 }
-      b.runs, b.moving, b.blind = b.runs + 1, b.moving + (moving(r) and 1 or 0), b.blind + (blind_touched(r) and 1 or 0)
+      local b = by_speed[k] or { runs = 0, moving = 0, blind = 0, blind_runs = 0 }
+      b.runs, b.moving = b.runs + 1, b.moving + (moving(r) and 1 or 0)
+      if blind_ok(r) then b.blind_runs, b.blind = b.blind_runs + 1, b.blind + (blind_touched(r) and 1 or 0) end
       by_speed[k] = b
     end
     -- Every drawn choice (the approach, the camera fault, a carried box, ...).
@@ -315,7 +322,8 @@ function M.write(runs, info, opts)
         local key = r.draw[d.name] ~= nil and tostring(r.draw[d.name]) or "?"
         local b = t[key] or { runs = 0, moving = 0, stopped = 0, blind = 0 }
         b.runs, b.moving = b.runs + 1, b.moving + (moving(r) and 1 or 0)
-        b.stopped, b.blind = b.stopped + ((r.figures.contacts_while_stopped or 0) > 0 and 1 or 0), b.blind + (blind_touched(r) and 1 or 0)
+        b.stopped = b.stopped + ((r.figures.contacts_while_stopped or 0) > 0 and 1 or 0)
+        b.blind = b.blind + ((blind_ok(r) and blind_touched(r)) and 1 or 0)
         t[key] = b
       end
     end
@@ -330,7 +338,8 @@ function M.write(runs, info, opts)
   for i = 1, math.min(10, #worst) do ten[i] = worst[i] end
 
   local summary = {
-    scene = opts.scene, seed = opts.seed, planned = info.planned, runs = #runs, failed_runs = n_fail, interrupted = info.interrupted,
+    scene = opts.scene, seed = opts.seed, planned = info.planned, runs = #runs, failed_runs = n_fail,
+    failed_blind_twins = n_blind_fail, reach_short_runs = c_short, interrupted = info.interrupted,
     threads = opts.threads, sets = opts.sets,
     contacts_while_moving_runs = c_moving, contacts_while_stopped_runs = c_stopped, contact_runs = c_any,
     blind_contact_runs = c_blind, blind_contact_rate = blind_rate, generator_too_tame = tame,
@@ -395,7 +404,8 @@ function M.write(runs, info, opts)
   local px, pm, pb = {}, {}, {}
   for _, k in ipairs(keys) do
     local b = by_speed[k]
-    px[#px + 1], pm[#pm + 1], pb[#pb + 1] = lo_speed + (k + 0.5) * step, 100 * b.moving / b.runs, 100 * b.blind / b.runs
+    px[#px + 1], pm[#pm + 1], pb[#pb + 1] = lo_speed + (k + 0.5) * step, 100 * b.moving / b.runs,
+                                            b.blind_runs > 0 and 100 * b.blind / b.blind_runs or 0 / 0
   end
   if #px > 0 then
     tg.plot { file = tg.output("plots/contacts_by_speed.png"), title = "Runs with contact, by walking speed (0.25 m/s bins)",
@@ -434,7 +444,7 @@ function M.write(runs, info, opts)
   md:bullets {
     string.format("**Runs with a contact while the robot moved: %s** of %d finished runs (the robot's command drove the link point at the contact faster than 0.01 m/s; docs/safety.md).", pct(c_moving, n), n),
     string.format("Runs with a contact with a stopped robot: %s.", pct(c_stopped, n)),
-    string.format("Blind twins with a contact: %s%s", pct(c_blind, n),
+    string.format("Blind twins with a contact: %s of %d whose twin finished%s", pct(c_blind, n_blind), n_blind,
                   tame and " — **fewer than 30 %: the intrusions are too tame to show much; widen the INTRUSIONS distributions.**" or "."),
     string.format("Nearest true distance with the safety chain: min %s, 5 %% %s, median %s, 95 %% %s; blind twins: min %s, 5 %% %s, median %s.",
                   cmq(summary.min_true_distance_m.min), cmq(summary.min_true_distance_m.p05), cmq(summary.min_true_distance_m.median),
@@ -443,7 +453,10 @@ function M.write(runs, info, opts)
     string.format("Time cost per run (speed and separation monitoring): scaled %.2f s on average (at most %.2f s), stopped %.2f s (at most %.2f s), %.2f protective stops.",
                   summary.time_scaled_s.mean, summary.time_scaled_s.max, summary.time_stopped_s.mean, summary.time_stopped_s.max,
                   summary.protective_stops.mean),
-    string.format("Runs that failed with an error: %d (in campaign.csv with the reason; not counted above).", n_fail),
+    string.format("Runs that failed with an error: %d (in campaign.csv with the reason; not counted above); finished runs whose blind twin failed: %d (counted above, their twins not).",
+                  n_fail, n_blind_fail),
+    string.format("Runs whose worker's hand stopped more than 5 cm short of its drawn target (the arm's length; campaign.csv: reach_shortfall_m): %s: those intrusions reached less far than drawn.",
+                  pct(c_short, n)),
     string.format("Speed: %.1f runs per minute (each with its blind twin) on %s, %.0f s of wall time for the %d new runs.",
                   rate, workers, info.wall_s, info.new_runs),
   }

@@ -336,21 +336,32 @@ int human_name(lua_State* L) {
   return 1;
 }
 
-// human:point(name) -> {x, y, z}; human:points() -> {name = {x, y, z}, ...}
+// The keypoints now, or at time t of the human's timeline (argument i: nil or a time).
+world::HumanPose pose_of(lua_State* L, world::State& s, int h, int i, const char* fn) {
+  if (lua_isnoneornil(L, i)) return s.human_pose(h);
+  const double t = luaL_checknumber(L, i);
+  if (!std::isfinite(t)) throw Error(std::string(fn) + ": the time must be a finite number of seconds");
+  world::HumanPose pose;
+  s.human_motion(h).pose_at(t, pose);
+  return pose;
+}
+
+// human:point(name, [t]) -> {x, y, z}; human:points([t]) -> {name = {x, y, z}, ...}
 int human_point(lua_State* L) {
   auto [s, h] = check_human(L, 1);
   const std::string name = luaL_checkstring(L, 2);
   const int k = world::find_human_point(name);
   if (k < 0) throw Error("human:point: unknown keypoint '" + name + "' (e.g. pelvis, head_top, hand_l, ankle_r)");
-  push_vec3(L, s.human_pose(h).p_W[static_cast<std::size_t>(k)]);
+  push_vec3(L, pose_of(L, s, h, 3, "human:point").p_W[static_cast<std::size_t>(k)]);
   return 1;
 }
 
 int human_points(lua_State* L) {
   auto [s, h] = check_human(L, 1);
+  const world::HumanPose pose = pose_of(L, s, h, 2, "human:points");
   lua_createtable(L, 0, world::kHumanPoints);
   for (int k = 0; k < world::kHumanPoints; ++k) {
-    push_vec3(L, s.human_pose(h).p_W[static_cast<std::size_t>(k)]);
+    push_vec3(L, pose.p_W[static_cast<std::size_t>(k)]);
     lua_setfield(L, -2, world::human_point_name(k));
   }
   return 1;

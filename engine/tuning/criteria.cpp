@@ -11,6 +11,10 @@ namespace tg::tuning {
 StepResponse step_response(std::span<const double> t, std::span<const double> y, double start, double target,
                            double t_step, double band_fraction, double band_min) {
   if (t.size() != y.size() || t.empty()) throw Error("step response: times and values must be non-empty and of equal length");
+  // Judged on the samples from the step on: without any, nothing was measured (not "settled").
+  if (!(t.back() >= t_step))
+    throw Error("step response: no sample at or after the step (t_step = " + std::to_string(t_step) + " s; the samples end at " +
+                std::to_string(t.back()) + " s)");
   StepResponse r;
   const double step = target - start;
   const double band = std::max(band_fraction * std::abs(step), band_min);
@@ -50,7 +54,7 @@ StepResponse step_response(std::span<const double> t, std::span<const double> y,
 }
 
 double rms(std::span<const double> v) {
-  if (v.empty()) return 0.0;
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();  // nothing measured, not a perfect 0
   double s = 0.0;
   for (double x : v) s += x * x;
   return std::sqrt(s / static_cast<double>(v.size()));

@@ -17,10 +17,12 @@ struct StepResponse {
 };
 
 // `y` sampled at times `t`; the step goes from `start` to `target` at `t_step`. The band is
-// max(band_fraction * |target - start|, band_min). tg::Error for mismatched or empty input.
+// max(band_fraction * |target - start|, band_min). tg::Error for mismatched or empty input, and
+// for samples that end before the step (nothing to judge).
 StepResponse step_response(std::span<const double> t, std::span<const double> y, double start, double target,
                            double t_step, double band_fraction = 0.02, double band_min = 0.0);
 
+// Root mean square; NaN for no values (nothing measured: a fitness maps it to 0, the worst).
 double rms(std::span<const double> v);
 
 // Eq. 9: 1 / (1 + exp((x - centre) / slope)) when lower raw values are better, mirrored when

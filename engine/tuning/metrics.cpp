@@ -78,20 +78,29 @@ ReturnTime return_time(std::span<const double> t, std::span<const double> error,
   return r;
 }
 
+void PerceptionMarginSum::add(double d_true, double d_perceived, double sample_dt) {
+  if (!(d_true < near_)) return;  // nobody near, or nobody at all (NaN)
+  const bool seen = std::isfinite(d_perceived);
+  if (seen) excess_ = std::max(excess_, d_perceived - d_true);
+  else unseen_s_ += sample_dt;
+  if (d_true < blind_radius_ && !(seen && d_perceived < d_true + blind_margin_)) blind_s_ += sample_dt;
+}
+
+PerceptionMargin PerceptionMarginSum::result() const {
+  PerceptionMargin m;
+  m.excess_max_m = excess_ == -kInf ? kNaN : excess_;
+  m.blind_s = blind_s_;
+  m.unseen_s = unseen_s_;
+  m.conservative = (std::isnan(m.excess_max_m) || m.excess_max_m <= tolerance_) && m.blind_s == 0.0 && m.unseen_s == 0.0;
+  return m;
+}
+
 PerceptionMargin perception_margin(std::span<const double> d_true, std::span<const double> d_perceived, double sample_dt,
                                    double near, double blind_radius, double blind_margin, double tolerance) {
   TG_ASSERT(d_true.size() == d_perceived.size(), "perception_margin: sizes differ");
-  PerceptionMargin m;
-  double excess = -kInf;
-  for (std::size_t i = 0; i < d_true.size(); ++i) {
-    const double dt = d_true[i], dp = d_perceived[i];
-    if (!(dt < near)) continue;  // nobody near, or nobody at all (NaN)
-    if (!std::isnan(dp)) excess = std::max(excess, dp - dt);
-    if (dt < blind_radius && !(!std::isnan(dp) && dp < dt + blind_margin)) m.blind_s += sample_dt;
-  }
-  m.excess_max_m = excess == -kInf ? kNaN : excess;
-  m.conservative = (std::isnan(m.excess_max_m) || m.excess_max_m <= tolerance) && m.blind_s == 0.0;
-  return m;
+  PerceptionMarginSum sum(near, blind_radius, blind_margin, tolerance);
+  for (std::size_t i = 0; i < d_true.size(); ++i) sum.add(d_true[i], d_perceived[i], sample_dt);
+  return sum.result();
 }
 
 std::vector<double>& EpisodeTrace::column(const std::string& name) {
@@ -272,19 +281,25 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   p1_ = pos;
   ++samples_;
 
-  // The true distance to the humans, sampled.
+  // The true distance to the humans, sampled every human_every steps and at each trace row:
+  // every sample counts (the minimum, the contacts, the perception margin), each standing for
+  // the time since the sample before it (at most human_every steps).
   double d_true = kNaN;
   const bool human_due = spec_.human_every > 0 && s.steps() % spec_.human_every == 0;
   const bool row_due = s.steps() % spec_.trace_every == 0;
   if (spec_.human_every > 0 && (human_due || row_due)) {
     const world::HumanDistance near = world::nearest_human(proximity_, s);
-    if (human_due && near.distance < min_true_) {
+    const double every = static_cast<double>(spec_.human_every) * dt;
+    const double span = std::isnan(last_human_t_) ? every : std::min(every, t - last_human_t_);
+    last_human_t_ = t;
+    margin_.add(finite_or_nan(near.distance), d_perc, span);
+    if (near.distance < min_true_) {
       min_true_ = near.distance;
       min_true_at_ = t;
       min_true_link_ = near.link >= 0 ? model_->tree.link(near.link).name : "";
       min_true_part_ = {near.human, near.segment};
     }
-    if (human_due) {
+    {
       const bool touching = near.distance <= 0.0 && near.link >= 0;
       // The speed at which the robot's command drives the link's material point nearest the
       // person (every sample: the one before a contact decides too), and in contact its actual
@@ -296,8 +311,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
       }
       if (touching) {
         contact_speed_max_ = std::max(contact_speed_max_, (J_.topRows<3>() * s.qd()).norm());
-        const double every = static_cast<double>(spec_.human_every) * dt;
-        contact_s_ += every;
+        contact_s_ += span;
         if (!in_contact_) {
           ++contacts_;
           contact_moving_ = false;
@@ -369,8 +383,7 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
     return c ? *c : none;
   };
   const ReturnTime back = return_time(col("t"), col("track_error"), calm_, avoid_);
-  const PerceptionMargin margin =
-      perception_margin(col("true_distance"), col("perceived_distance"), spec_.trace_every * model_->settings.dt());
+  const PerceptionMargin margin = margin_.result();
   num("min_true_distance_m", min_true_);
   f.push_back({"min_true_distance_link", 0.0, min_true_link_, Figure::Kind::Text});
   num("min_true_distance_at_s", min_true_at_);
@@ -430,6 +443,7 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("sim_time_s", sim_s);
   num("perception_excess_max_m", margin.excess_max_m);
   num("perception_blind_s", margin.blind_s);
+  num("perception_unseen_s", margin.unseen_s);
   flag("perception_conservative", margin.conservative);
   num("acceleration_rms_avoiding_mps2", rms_acceleration_xy(col("t"), col("act_x"), col("act_y"), avoiding_));
   num("acceleration_max_mps2", acc_max_);

@@ -77,14 +77,32 @@ ReturnTime return_time(std::span<const double> t, std::span<const double> error,
                        const Activations& avoidance, double percentile = 0.99, double margin = 0.005,
                        double fallback_band = 0.02);
 
-// Perceived against true distance over samples (NaN where nobody / nothing): the most the
-// perceived distance ever exceeded the true one while someone was within `near` (positive:
-// perception missed something), and the time someone was within `blind_radius` of a link with
-// nothing perceived within `blind_margin` of that. Conservative: excess <= tolerance, never blind.
+// Perceived against true distance over samples (NaN where nobody; NaN or infinity where nothing
+// was perceived): the most the perceived distance ever exceeded the true one while someone was
+// within `near` and something was perceived (positive: perception missed something), the time
+// someone was within `blind_radius` of a link with nothing perceived within `blind_margin` of
+// that, and the time someone was within `near` with nothing perceived at all. Conservative:
+// excess <= tolerance, never blind, never unseen.
 struct PerceptionMargin {
-  double excess_max_m = std::numeric_limits<double>::quiet_NaN();  // NaN: nobody was near
+  double excess_max_m = std::numeric_limits<double>::quiet_NaN();  // NaN: nobody was near while something was perceived
   double blind_s = 0.0;
+  double unseen_s = 0.0;
   bool conservative = true;
+};
+// The same, sample by sample (AvoidanceMetrics adds each sample of the true distance).
+class PerceptionMarginSum {
+ public:
+  explicit PerceptionMarginSum(double near = 1.0, double blind_radius = 0.5, double blind_margin = 0.3,
+                               double tolerance = 0.03)
+      : near_(near), blind_radius_(blind_radius), blind_margin_(blind_margin), tolerance_(tolerance) {}
+  // One sample, standing for `sample_dt` seconds.
+  void add(double d_true, double d_perceived, double sample_dt);
+  PerceptionMargin result() const;
+
+ private:
+  double near_, blind_radius_, blind_margin_, tolerance_;
+  double excess_ = -std::numeric_limits<double>::infinity();
+  double blind_s_ = 0.0, unseen_s_ = 0.0;
 };
 PerceptionMargin perception_margin(std::span<const double> d_true, std::span<const double> d_perceived, double sample_dt,
                                    double near = 1.0, double blind_radius = 0.5, double blind_margin = 0.3,
@@ -170,6 +188,8 @@ class AvoidanceMetrics : public twin::Recorder {
   Mat6X J_;
   bool in_contact_ = false, contact_moving_ = false;
   double pre_contact_speed_ = 0.0;  // commanded, at the last human sample
+  double last_human_t_ = std::numeric_limits<double>::quiet_NaN();  // time of the last human sample
+  PerceptionMarginSum margin_;  // perceived against true distance, at every human sample
   int contacts_ = 0, moving_contacts_ = 0, stopped_contacts_ = 0;
   double contact_s_ = 0.0, contact_speed_max_ = 0.0, first_contact_at_ = std::numeric_limits<double>::quiet_NaN();
   double first_moving_contact_at_ = std::numeric_limits<double>::quiet_NaN();

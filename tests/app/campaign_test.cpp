@@ -153,5 +153,50 @@ TEST(Campaign, AShortCampaignWritesItsFilesResumesAndItsRunsRepeat) {
   EXPECT_NEAR(metrics->find("min_true_distance_m")->number(), worst.find("min_true_distance_m")->number(), 1e-9);
 }
 
+// The report counts a run whose own episode finished even when only its blind twin failed
+// (a contact while moving must never drop out of the count), the twins' rate over the twins
+// that finished, and the runs whose worker's hand fell short of the drawn target.
+TEST(Campaign, AFailedBlindTwinKeepsItsRunInTheCounts) {
+  test::TempDir d;
+  const std::string scene_file = d.file("write.lua", R"(
+INTRUSIONS = { { name = "speed", uniform = { 0.5, 2.0 }, unit = "m/s", doc = "walking speed" } }
+CAMPAIGN = {}
+local campaign = require("campaign")
+local function run(seed, f, blind, failure, blind_failure)
+  return { seed = seed, draw = campaign.draw(INTRUSIONS, seed), figures = f, blind = blind, failure = failure,
+           blind_failure = blind_failure, wall_s = 1.0 }
+end
+local runs = {
+  run(1, { contacts = 1, contacts_while_moving = 1, min_true_distance_m = -0.01, reach_shortfall_m = 0.08 },
+      { contacts = 1, min_true_distance_m = -0.05 }),
+  run(2, { contacts = 1, contacts_while_moving = 1, min_true_distance_m = -0.02, reach_shortfall_m = 0.0 }, {}, nil,
+      "the blind twin ran out of time"),
+  run(3, { contacts = 0, contacts_while_moving = 0, min_true_distance_m = 0.2, reach_shortfall_m = 0.01 },
+      { contacts = 0, min_true_distance_m = 0.1 }),
+  run(4, {}, {}, "the run failed"),
+}
+campaign.write(runs, { wall_s = 10, new_runs = 4, planned = 4, interrupted = false },
+               { out = tg.out_dir(), scene = "scene.lua", seed = 1, runs = 4, threads = 1, shots = false })
+)");
+  const Result r = twinguard("run " + scene_file + " --out " + d.path("c"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const JsonValue summary = read_json_file(d.path("c/summary.json"));
+  const auto num = [&](const char* name) {
+    const JsonValue* v = summary.find(name);
+    if (!v) ADD_FAILURE() << "summary.json has no " << name;
+    return v ? v->number() : -1.0;
+  };
+  EXPECT_EQ(num("failed_runs"), 1.0);
+  EXPECT_EQ(num("failed_blind_twins"), 1.0);
+  EXPECT_EQ(num("contacts_while_moving_runs"), 2.0) << "the run whose twin failed was dropped";
+  EXPECT_EQ(num("blind_contact_runs"), 1.0);
+  EXPECT_DOUBLE_EQ(num("blind_contact_rate"), 0.5);
+  EXPECT_EQ(num("reach_short_runs"), 1.0);
+  const std::string report = read(d.path("c/report.md"));
+  EXPECT_NE(report.find("of 3 finished runs"), std::string::npos) << report;
+  EXPECT_NE(report.find("of 2 whose twin finished"), std::string::npos) << report;
+  EXPECT_NE(report.find("finished runs whose blind twin failed: 1"), std::string::npos) << report;
+}
+
 }  // namespace
 }  // namespace tg::app

@@ -46,11 +46,18 @@ TEST(Criteria, NeverSettledAndBadInput) {
   EXPECT_THROW(step_response(t, std::vector<double>{0, 1}, 0, 1, 0), Error);
   const std::vector<double> nan = {0, std::nan(""), 1};
   EXPECT_TRUE(std::isinf(step_response(t, nan, 0.0, 1.0, 0.0).steady_state_error));
+  // A step after the last sample: nothing to judge, an error (it was "settled" at once).
+  try {
+    step_response(t, y, 0.0, 1.0, 5.0);
+    ADD_FAILURE() << "no error for a step after the samples";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no sample at or after the step"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Criteria, Rms) {
   EXPECT_DOUBLE_EQ(rms(std::vector<double>{3, -4, 0, 0}), 2.5);
-  EXPECT_DOUBLE_EQ(rms(std::vector<double>{}), 0.0);
+  EXPECT_TRUE(std::isnan(rms(std::vector<double>{})));  // nothing measured: the fitness maps it to 0, the worst
 }
 
 TEST(Fitness, SigmoidMapsAndRegularization) {

@@ -120,7 +120,27 @@ TEST(Metrics, PerceptionMarginFlagsWhatWasMissed) {
   // Nobody near at all.
   m = perception_margin(std::vector<double>{kNaN, 3.0}, std::vector<double>{kNaN, kNaN}, 0.01);
   EXPECT_TRUE(std::isnan(m.excess_max_m));
+  EXPECT_EQ(m.unseen_s, 0.0);
   EXPECT_TRUE(m.conservative);
+  // Someone at 0.7 m (outside the blind radius) and nothing perceived at all, as NaN or as
+  // infinity: unseen, not conservative, although no excess could be measured.
+  const double inf = std::numeric_limits<double>::infinity();
+  m = perception_margin(std::vector<double>{0.7, 0.7, 2.0}, std::vector<double>{kNaN, inf, inf}, 0.01);
+  EXPECT_TRUE(std::isnan(m.excess_max_m));
+  EXPECT_EQ(m.blind_s, 0.0);
+  EXPECT_NEAR(m.unseen_s, 0.02, 1e-12);
+  EXPECT_FALSE(m.conservative);
+  // Seen at some samples and not at others: the excess of the seen ones, and the unseen time.
+  m = perception_margin(std::vector<double>{0.8, 0.8}, std::vector<double>{0.75, kNaN}, 0.01);
+  EXPECT_NEAR(m.excess_max_m, -0.05, 1e-12);
+  EXPECT_NEAR(m.unseen_s, 0.01, 1e-12);
+  EXPECT_FALSE(m.conservative);
+  // The running sum gives what the spans give.
+  PerceptionMarginSum sum;
+  sum.add(0.8, 0.75, 0.01);
+  sum.add(0.8, kNaN, 0.01);
+  EXPECT_EQ(sum.result().excess_max_m, m.excess_max_m);
+  EXPECT_EQ(sum.result().unseen_s, m.unseen_s);
 }
 
 TEST(Metrics, RecorderNamesUnknownTasks) {

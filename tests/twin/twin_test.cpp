@@ -187,6 +187,78 @@ assert(moved.first_moving_contact_at_s == moved.first_contact_at_s)
             "");
 }
 
+// Every sample of the true distance counts: the trace's rows between the human samples
+// (trace_every 3, human_every 5) join the minimum and the contacts, so that the figures never
+// say less than the trace shows; and the perception margin is taken at the samples, not at
+// the trace rows, so that a sparser trace does not flatter it.
+TEST(Metrics, EverySampleOfTheTrueDistanceCounts) {
+  EXPECT_EQ(test::run_scene(R"(
+local dual = require("dual_arm")
+local cell = dual.build{ mode = "kinematic" }
+tg.add_human{ name = "w", xyz = { 3.0, 3.0, 0 }, heading_deg = -90 }
+local model = tg.compile()
+local function episode(trace_every)
+  local sim = model:new_state()
+  sim:set_q(dual.home, "left"); sim:set_q(dual.home, "right")
+  local start = sim:link_pose(cell.left_tool)
+  local p = start.pos
+  local ctl = tg.controller(model)
+  ctl:pose_task{ name = "t", link = cell.left_tool, reference = start }
+  ctl:avoidance{ name = "a", robot = "left" }
+  sim:attach_controller(ctl)
+  local m = tg.metrics(sim, ctl, { track = "t", avoid = { "a" }, human_every = 5, trace_every = trace_every })
+  local w = sim:human("w")
+  w:place({ p[1] + 0.14, p[2] + 3.0 }, -90)
+  w:walk_to({ p[1] + 0.14, p[2] - 3.0 }, 2.5)
+  local f = m:figures(sim:run(4.0))
+  local low = math.huge
+  for _, d in ipairs(m:trace().true_distance) do if d == d and d < low then low = d end end
+  sim:close()
+  return f, low
+end
+local f3, low3 = episode(3)
+assert(f3.min_true_distance_m <= low3, string.format("figure %.6f above the trace's %.6f", f3.min_true_distance_m, low3))
+assert(f3.contacts >= 1, "the walk goes through the arm")
+local f1, low1 = episode(1)
+assert(f1.min_true_distance_m == low1, "every step sampled: the figure is the trace's minimum")
+local f5 = episode(5)
+local f50 = episode(50)
+-- Nothing is perceived here (no cameras, no known obstacles) while the worker walks through
+-- the arm: unseen, so not conservative, and the same whatever the trace keeps.
+assert(f5.perception_unseen_s > 0 and not f5.perception_conservative, f5.perception_unseen_s)
+assert(f5.perception_unseen_s == f50.perception_unseen_s and f5.perception_blind_s == f50.perception_blind_s,
+       "the margin depends on the trace's rows")
+assert(f5.contacts == f50.contacts and f5.contact_time_s == f50.contact_time_s)
+)"),
+            "");
+}
+
+// human:point(name, t): a keypoint at a time of the timeline queued so far, as the simulation
+// shows it when it gets there; a reach beyond the arm's length stops short of its target.
+TEST(HumanBinding, PointAtATimeOfTheTimelineShowsAReachFallingShort) {
+  EXPECT_EQ(test::run_scene(R"(
+require("dual_arm").build{ mode = "kinematic" }
+tg.add_human{ name = "w", xyz = { 2.5, 0.0, 0 }, heading_deg = 180 }
+local sim = tg.compile():new_state()
+local w = sim:human("w")
+local function dist(a, b) return math.sqrt((a[1] - b[1]) ^ 2 + (a[2] - b[2]) ^ 2 + (a[3] - b[3]) ^ 2) end
+local s0 = w:point("shoulder_r")
+local near, far = { s0[1] - 0.45, s0[2], s0[3] - 0.1 }, { s0[1] - 1.5, s0[2], s0[3] }
+local t1 = w:reach("right", near, 0.5)
+local t2 = w:lower("right", 0.5)
+local t3 = w:reach("right", far, 0.5)
+assert(dist(w:point("hand_r", t1), near) < 1e-6, "a target within reach is reached: " .. dist(w:point("hand_r", t1), near))
+local short = dist(w:point("hand_r", t3), far)
+assert(short > 0.7 and short < 1.0, "the far target: " .. short)
+assert(w:points(t3).hand_r[1] == w:point("hand_r", t3)[1])
+sim:run(t3)
+assert(dist(w:point("hand_r"), w:point("hand_r", t3)) < 1e-9, "the timeline's pose is not the simulation's")
+local ok, e = pcall(w.point, w, "hand_r", 0 / 0)
+assert(not ok and e:find("finite"), e)
+)"),
+            "");
+}
+
 // A run's real-time factor is its own simulated time over its own wall time: the seconds a
 // state ran before (a settling phase, an earlier run) are not lent to it.
 TEST(Metrics, RealTimeFactorCountsOnlyTheRunsOwnTime) {
@@ -330,7 +402,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
 // (Text figures carry no number and are left out.)
-constexpr std::uint64_t kCoexistenceHash = 0x410f782c293d2ba7ull;
+constexpr std::uint64_t kCoexistenceHash = 0xf4115227ef86ab87ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
