@@ -326,17 +326,20 @@ local function episode(p, opts)
               sp_left = tr.ssm_protective_distance_left, sep_left = tr.ssm_separation_left, scale_left = tr.ssm_scale_left,
               state_left = tr.ssm_state_left, scale_right = tr.ssm_scale_right, state_right = tr.ssm_state_right }
   if opts.trace then
-    metrics:log { { "left_ref", "ref_x", "ref_y", "ref_z" }, { "left_actual", "act_x", "act_y", "act_z" },
-                  { "left_error", "track_error" }, { "right_keep_error", "follow_error" },
-                  { "true_distance", "true_distance" }, { "perceived_distance", "perceived_distance" },
-                  { "avoid_weight_left", "weight_avoid_left" }, { "avoid_weight_right", "weight_avoid_right" },
-                  { "avoiding", "avoiding" }, { "obstacles", "obstacles" } }
+    -- One m:log call for every column: each call writes its rows in time order, so a second
+    -- call would start the times again below the first one's rows.
+    local columns = { { "left_ref", "ref_x", "ref_y", "ref_z" }, { "left_actual", "act_x", "act_y", "act_z" },
+                      { "left_error", "track_error" }, { "right_keep_error", "follow_error" },
+                      { "true_distance", "true_distance" }, { "perceived_distance", "perceived_distance" },
+                      { "avoid_weight_left", "weight_avoid_left" }, { "avoid_weight_right", "weight_avoid_right" },
+                      { "avoiding", "avoiding" }, { "obstacles", "obstacles" } }
     if tr.ssm_scale_left then
-      metrics:log { { "ssm_protective_distance_left", "ssm_protective_distance_left" }, { "ssm_separation_left", "ssm_separation_left" },
-                    { "ssm_scale_left", "ssm_scale_left" }, { "ssm_state_left", "ssm_state_left" },
-                    { "ssm_protective_distance_right", "ssm_protective_distance_right" }, { "ssm_separation_right", "ssm_separation_right" },
-                    { "ssm_scale_right", "ssm_scale_right" }, { "ssm_state_right", "ssm_state_right" } }
+      for _, name in ipairs { "ssm_protective_distance_left", "ssm_separation_left", "ssm_scale_left", "ssm_state_left",
+                              "ssm_protective_distance_right", "ssm_separation_right", "ssm_scale_right", "ssm_state_right" } do
+        columns[#columns + 1] = { name, name }
+      end
     end
+    metrics:log(columns)
   end
   local st = metrics:stage_trace()
   r.perc_t, r.stage = st.t, {}

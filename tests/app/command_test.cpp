@@ -1110,6 +1110,25 @@ TEST(Command, CoexistenceShortRunMeetsTheAcceptance) {
     EXPECT_TRUE(std::filesystem::exists(d.path(f))) << f;
   const std::string trace = read(d.path("co/trace.csv"));
   EXPECT_NE(trace.substr(0, 400).find("perceived_distance"), std::string::npos);
+  // One row per time, every column in it (the safety layer's columns were once a second block
+  // of rows whose times started again).
+  {
+    std::istringstream in(trace);
+    std::string line;
+    std::getline(in, line);
+    EXPECT_NE(line.find("ssm_scale_left"), std::string::npos) << line;
+    double last = -1.0;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      const double t = std::stod(line.substr(0, line.find(',')));
+      EXPECT_GT(t, last) << "row " << rows << ": " << line;
+      if (!(t > last)) break;
+      last = t;
+      ++rows;
+      EXPECT_NE(line.back(), ',') << "a row without the safety columns: " << line;
+    }
+    EXPECT_GT(rows, 100);
+  }
   const std::string report = read(d.path("co/report.md"));
   EXPECT_NE(report.find("No link touched a person."), std::string::npos) << report;
 }
