@@ -25,7 +25,11 @@ rtf() {  # binary, pin (""/"one"), mode -> prints "rtf sense perceive volumes ac
   dir=$(mktemp -d "$out/run.XXXXXX")
   local cmd=("$b" run "$(scene_of "$b")" "${common[@]}" --set mode="$mode" --out "$dir")
   if [ "$pin" = one ]; then cmd=(taskset -c 0 "${cmd[@]}"); fi
-  "${cmd[@]}" > "$dir/log" 2>&1
+  if ! "${cmd[@]}" > "$dir/log" 2>&1; then
+    echo "full_chain.sh: $b ($mode${pin:+, one core}) failed:" >&2
+    tail -5 "$dir/log" >&2
+    return 1
+  fi
   python3 - "$dir/metrics.json" <<'EOF'
 import json, sys
 m = json.load(open(sys.argv[1]))["metrics"]
@@ -51,8 +55,12 @@ for mode in dynamic kinematic; do
     label="$mode${pin:+, one core (taskset -c 0)}"
     new_rows=() base_rows=()
     for k in 1 2 3; do
-      new_rows+=("$(rtf "$bin" "$pin" "$mode")")
-      if [ -n "$base" ]; then base_rows+=("$(rtf "$base" "$pin" "$mode")"); fi
+      row=$(rtf "$bin" "$pin" "$mode") || exit 1
+      new_rows+=("$row")
+      if [ -n "$base" ]; then
+        row=$(rtf "$base" "$pin" "$mode") || exit 1
+        base_rows+=("$row")
+      fi
     done
     show "new: $label" "${new_rows[@]}"
     if [ -n "$base" ]; then show "baseline: $label" "${base_rows[@]}"; fi
@@ -61,18 +69,30 @@ done
 
 # A batch of whole-chain episodes: 8 values of kp_a, 12 s each, on one worker thread and on two
 # in turns (1, 2, 1, 2, 1, 2); the speed-up is the median of the three pairs' ratios.
+# A sweep that fails, or any of whose episodes fails, is not a time: the script stops (batch runs
+# in a command substitution, where set -e does not reach, hence the explicit exits).
 batch() {  # binary, threads -> seconds
-  local t0 t1
+  local t0 t1 failures
   t0=$(date +%s.%N)
-  "$1" sweep "$(scene_of "$1")" --grid kp_a=0.1:0.8:8 --threads "$2" --set duration=12 --quiet --out "$out/sweep$2" > /dev/null
+  if ! "$1" sweep "$(scene_of "$1")" --grid kp_a=0.1:0.8:8 --threads "$2" --set duration=12 --quiet --out "$out/sweep$2" \
+      > "$out/sweep$2.log" 2>&1; then
+    echo "full_chain.sh: the sweep on $2 thread(s) failed:" >&2
+    tail -5 "$out/sweep$2.log" >&2
+    return 1
+  fi
   t1=$(date +%s.%N)
-  rm -rf "$out/sweep$2"
+  failures=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["failures"])' "$out/sweep$2/summary.json")
+  if [ "$failures" != 0 ]; then
+    echo "full_chain.sh: $failures of the sweep's episodes failed on $2 thread(s) (see $out/sweep$2/sweep.csv)" >&2
+    return 1
+  fi
+  rm -rf "$out/sweep$2" "$out/sweep$2.log"
   echo "$t1 - $t0" | bc
 }
 ones=() twos=() ratios=()
 for k in 1 2 3; do
-  a=$(batch "$bin" 1)
-  b=$(batch "$bin" 2)
+  a=$(batch "$bin" 1) || exit 1
+  b=$(batch "$bin" 2) || exit 1
   ones+=("$a")
   twos+=("$b")
   ratios+=("$(echo "scale=3; $a / $b" | bc)")
