@@ -284,6 +284,23 @@ int l_evaluate(lua_State* L) {
       results[i] = workers[static_cast<std::size_t>(worker)]->run_episode(batch[i].params, batch[i].timeout_s, batch[i].seed);
     });
   }
+  // The run's time limit also stops the episodes that were running when it passed (a worker's
+  // deadline is the run's): they failed for the budget, not for their parameters, so they are
+  // cut short like the ones never started (a failure of a batch that ended past the limit is
+  // taken as one of those: evaluated again on --resume, it fails again if it was its own).
+  if (rt.impl().run_deadline > 0.0 && now_seconds() > rt.impl().run_deadline) {
+    for (EpisodeResult& r : results) {
+      if (r.failure.empty()) continue;
+      bool cut = false;
+      for (const auto& [k, v] : r.values) cut = cut || k == "interrupted";
+      if (!cut) {
+        r = {};
+        r.failure = rt.impl().run_deadline_why;
+        r.values.emplace_back("interrupted", 1.0);
+      }
+      if (r.failure == rt.impl().run_deadline_why) rt.impl().budget_cut = true;
+    }
+  }
   lua_createtable(L, static_cast<int>(results.size()), 0);
   for (std::size_t i = 0; i < results.size(); ++i) {
     push_result(L, results[i]);

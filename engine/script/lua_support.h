@@ -51,6 +51,9 @@ struct Runtime::Impl {
   // The run's own wall-clock budget (now_seconds(), 0 = none) and what its error says.
   double run_deadline = 0.0;
   std::string run_deadline_why;
+  // A tg.evaluate batch had episodes cut short by run_deadline (not scored): the run then ends
+  // with run_deadline_why once its scene (or module) returns, whatever the scene made of it.
+  bool budget_cut = false;
   bool stop_on_interrupt = false;
   std::optional<int> exit_code;  // set by os.exit
   // The Lua heap of this state, counted by its allocator against the limit (0 = none).

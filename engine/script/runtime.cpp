@@ -444,8 +444,14 @@ void Runtime::run() {
     throw ScriptError("error in scene " + msg);
   }
   protected_call(0, "error in scene");
+  check_budget_cut();
   params_.check_all_overrides_used();
   trace_.finish();
+}
+
+void Runtime::check_budget_cut() const {
+  if (impl_->budget_cut)
+    throw Error(impl_->run_deadline_why + ": the episodes it cut short were not scored");
 }
 
 void Runtime::run_string(const std::string& code, const std::string& chunk_name) {
@@ -463,6 +469,7 @@ void Runtime::call_module(const std::string& module, const std::string& function
   lua_pushstring(L_, function.c_str());
   lua_pushlightuserdata(L_, const_cast<LuaTable*>(&options));  // read only, built into a table in protected mode
   protected_call(3, "error");
+  check_budget_cut();
 }
 
 void Runtime::screenshot(const std::string& path) { screenshot_last_sim(L_, path); }

@@ -139,6 +139,8 @@ class Runtime {
   std::shared_ptr<twin::RenderDevice> render_device();
   // Ctrl-C or options().stop.
   bool stop_requested() const;
+  // tg::Error when a tg.evaluate batch had episodes cut short by the run's time limit.
+  void check_budget_cut() const;
   // A PNG of the last open simulation from the default view; tg::Error without one or without EGL.
   void screenshot(const std::string& path);
   // Finishes the video of --video / tg.video; "PATH (N frames)", or "" when none was written.

@@ -934,6 +934,41 @@ assert(res[2].f == 0 and res[2].failure:find("episode timed out"), tostring(res[
 )");
   r = twinguard("run " + batch + " --out " + d.path("batch"), env);
   EXPECT_EQ(r.code, 0) << r.out;
+  // The run's time limit passing while episodes run: they are cut short, not scored 0 and kept
+  // as failures of their parameters, and the run ends with exit 1 and the reason.
+  const std::string slow = d.file("slow.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  local t0 = tg.wall_time()
+  while tg.wall_time() - t0 < 0.6 do end
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2 }
+end)
+)");
+  r = twinguard("optimize " + slow + " --population 2 --generations 3 --threads 2 --time-limit 1 --out " + d.path("slow"), env);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("time limit of 1 s reached (--time-limit): the episodes it cut short were not scored"), std::string::npos)
+      << r.out;
+  const JsonValue sm = read_json_file(d.path("slow/metrics.json"));
+  EXPECT_EQ(sm.find("status")->string(), "error");
+  // Generation 0 (0.6 s) is complete and kept, without failures; the cut one is not in ga.csv.
+  const std::string ga = read(d.path("slow/ga.csv"));
+  std::istringstream lines(ga);
+  std::string header, row;
+  std::getline(lines, header);
+  int generations = 0;
+  while (std::getline(lines, row)) {
+    ++generations;
+    EXPECT_EQ(row.rfind("0,2,", 0), 0u) << "a generation with cut episodes was kept: " << row;
+    std::vector<std::string> cells;
+    std::istringstream cs(row);
+    for (std::string c; std::getline(cs, c, ',');) cells.push_back(c);
+    ASSERT_GT(cells.size(), 5u) << row;
+    EXPECT_EQ(cells[5], "0") << "failures in " << row << " (header " << header << ")";
+  }
+  EXPECT_EQ(generations, 1) << ga;
 }
 
 // --sandbox confines a scene: no debug, io only to the console, no os.execute or C modules,
