@@ -151,8 +151,12 @@ function M.run(opts)
     for i, ind in ipairs(batch) do pending[i] = params_of(ind.genes) end
     local results = common.evaluate(o.evaluate, pending)
     if not results then return nil end
-    for i, ind in ipairs(batch) do ind.result = results[i] end
-    return #batch
+    local failed = 0
+    for i, ind in ipairs(batch) do
+      ind.result = results[i]
+      if results[i].failure then failed = failed + 1 end
+    end
+    return #batch, failed
   end
 
   -- The update from an evaluated batch (Hansen's tutorial, eqs. 39-47, c_m = 1).
@@ -221,13 +225,14 @@ function M.run(opts)
     end
     local gen = state.generation + 1
     local batch, d, B = sample(state, gen)
-    local count = evaluate(batch)
+    local count, failed = evaluate(batch)
     if not count then
       if state.generation < 0 then return { generation = -1, interrupted = true } end
       state.interrupted = true
       break
     end
     state.evaluations = state.evaluations + count
+    state.failures = failed
     publish(state, batch)
     update(state, batch, d, B, gen)
     state.generation = gen

@@ -56,19 +56,23 @@ function M.run(opts)
   local indpb = o.indpb or 1.0 / #genes
 
   local function params_of(ind) return common.params(genes, ind.genes) end
-  -- Only individuals without a result (new or changed) are evaluated. Returns how many, or nil
-  -- when the batch was cut short (Ctrl-C, a time limit): then nothing is kept, so that the
-  -- generation is evaluated again, whole, on --resume.
+  -- Only individuals without a result (new or changed) are evaluated. Returns how many and how
+  -- many of those failed, or nil when the batch was cut short (Ctrl-C, a time limit): then
+  -- nothing is kept, so that the generation is evaluated again, whole, on --resume.
   local function evaluate(pop)
     local pending, idx = {}, {}
     for i, ind in ipairs(pop) do
       if not ind.result then pending[#pending + 1] = params_of(ind); idx[#idx + 1] = i end
     end
-    if #pending == 0 then return 0 end
+    if #pending == 0 then return 0, 0 end
     local results = common.evaluate(o.evaluate, pending)
     if not results then return nil end
-    for k, i in ipairs(idx) do pop[i].result = results[k] end
-    return #pending
+    local failed = 0
+    for k, i in ipairs(idx) do
+      pop[i].result = results[k]
+      if results[k].failure then failed = failed + 1 end
+    end
+    return #pending, failed
   end
 
   local state = o.start
@@ -81,9 +85,10 @@ function M.run(opts)
       for k, g in ipairs(genes) do ind.genes[k] = g.lo + math.random() * (g.hi - g.lo) end
       pop[i] = ind
     end
-    local n = evaluate(pop)
+    local n, failed = evaluate(pop)
     if not n then return { generation = -1, interrupted = true } end  -- nothing finished to keep
-    state = { generation = 0, population = pop, evaluations = n, history = {} }
+    -- failures: of the episodes evaluated in this generation (elitism may drop them from it).
+    state = { generation = 0, population = pop, evaluations = n, failures = failed, history = {} }
     local best = pop[1]
     for _, ind in ipairs(pop) do if ind.result.f > best.result.f then best = ind end end
     state.hall = copy(best)
@@ -127,12 +132,13 @@ function M.run(opts)
         ind.result = nil
       end
     end
-    local n = evaluate(offspring)
+    local n, failed = evaluate(offspring)
     if not n then
       state.interrupted = true  -- the last checkpoint (generation gen - 1) stays the one to resume
       break
     end
     state.evaluations = state.evaluations + n
+    state.failures = failed
     -- Elitism: the hall of fame replaces the worst offspring.
     if o.elite > 0 then
       table.sort(offspring, function(a, b) return a.result.f > b.result.f end)

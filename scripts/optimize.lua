@@ -65,6 +65,9 @@ function M.main(opts)
   local t0 = os.clock()
   local wall0 = tg.wall_time()
   local evals_at_start = start and start.evaluations or 0
+  -- Where the time-left estimate's mean starts (the state table itself moves on): a fresh run's
+  -- generation 0, the first population, is all evaluated and left out.
+  local gen_from, evals_from = start and start.generation or 0, start and start.evaluations or opts.population
 
   local function on_generation(state, genes_)
     local pop = state.population
@@ -81,9 +84,9 @@ function M.main(opts)
       for i, ind in ipairs(pop) do v[i] = ind.result.subtasks and ind.result.subtasks[s] or 0 end
       row[s .. "_min"], row[s .. "_mean"], row[s .. "_max"] = stats(v)
     end
-    local failures = 0
-    for _, ind in ipairs(pop) do if ind.result.failure then failures = failures + 1 end end
-    row.failures = failures
+    -- The episodes of this generation that failed (of those evaluated in it: an individual
+    -- carried over is not counted again, a failed one that elitism dropped still is).
+    row.failures = state.failures or 0
     row.best_f = state.hall.result.f
     for k, g in ipairs(genes_) do row["best_" .. g.name] = state.hall.genes[k] end
     state.history[state.generation + 1] = row
@@ -110,8 +113,11 @@ function M.main(opts)
     local elapsed = tg.wall_time() - wall0
     local done = state.evaluations - evals_at_start
     local rate = elapsed > 0 and done / elapsed or 0
-    -- The GA evaluates about 80 % of each generation anew; CMA-ES all of it.
-    local left = (opts.generations - state.generation) * opts.population * (method == "cmaes" and 1 or 0.8)
+    -- What is left, at the evaluations per generation so far (the GA evaluates only the
+    -- individuals crossover or mutation changed, about 60 % at its defaults; CMA-ES all).
+    local per_generation = state.generation > gen_from and (state.evaluations - evals_from) / (state.generation - gen_from)
+                           or opts.population
+    local left = (opts.generations - state.generation) * per_generation
     io.write(string.format("gen %3d/%d  best %.4f  mean %.4f  %.1f eval/s  left %s\n", state.generation,
                            opts.generations, row.f_max, row.f_mean, rate, rate > 0 and fmt_time(left / rate) or "?"))
     io.flush()

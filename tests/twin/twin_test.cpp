@@ -259,6 +259,37 @@ assert(not ok and e:find("finite"), e)
             "");
 }
 
+// The optimizers count a generation's failures among the episodes evaluated in it: elitism
+// puts the hall of fame in place of the worst offspring, which a failure (f = 0) always is, so
+// counting the population afterwards lost them (and counted carried-over ones again).
+TEST(Optimizers, CountEveryFailedEpisodeOfAGeneration) {
+  EXPECT_EQ(test::run_scene(R"(
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.param("b", { default = 0.5, min = 0, max = 1, tune = true })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  if (p.a * 1000) % 2 < 0.6 then error("diverged") end
+  return { f = 1 - (p.a - 0.3) ^ 2 - (p.b - 0.6) ^ 2 }
+end)
+if tg.tuning() then return end
+local genes = { { name = "a", lo = 0, hi = 1 }, { name = "b", lo = 0, hi = 1 } }
+for _, method in ipairs { "ga", "cmaes" } do
+  local failed, reported = 0, 0
+  require(method).run { genes = genes, population = 20, generations = 8, seed = 3,
+    evaluate = function(pop)
+      local r = tg.evaluate(pop, { threads = 1 })
+      for _, x in ipairs(r) do if x.failure then failed = failed + 1 end end
+      return r
+    end,
+    on_generation = function(state) reported = reported + state.failures end }
+  assert(failed > 3, method .. ": the scene should fail now and then, failed " .. failed)
+  assert(reported == failed, string.format("%s: %d failed episodes, %d reported", method, failed, reported))
+end
+)"),
+            "");
+}
+
 // A run's real-time factor is its own simulated time over its own wall time: the seconds a
 // state ran before (a settling phase, an earlier run) are not lent to it.
 TEST(Metrics, RealTimeFactorCountsOnlyTheRunsOwnTime) {
