@@ -122,7 +122,13 @@ SelfCollisionTable self_collision_table(const RobotInstance& r, const PhysicsSet
     SelfCollisionParams params;
     params.samples = settings.self_collision_samples;
     t = compute_self_collision(r.robot, params);
+  } else {
+    // A table given back: nothing is computed, its pairs are the file's (reason "file").
+    for (const auto& link : r.robot.links) t.links_with_geometry += link.collisions.empty() ? 0 : 1;
+    t.pairs_considered = t.links_with_geometry * (t.links_with_geometry - 1) / 2;
+    t.from_file = r.self_collision.source;
   }
+  const PairReason added = r.self_collision.replace ? PairReason::File : PairReason::Scene;
   auto key = [&](const std::pair<std::string, std::string>& p) {
     const int a = override_link(r, p.first), b = override_link(r, p.second);
     if (a == b) throw Error(r.self_collision.source + ": robot '" + r.name + "': self-collision pair '" + p.first + "', '" + p.second + "' names one link twice");
@@ -131,7 +137,7 @@ SelfCollisionTable self_collision_table(const RobotInstance& r, const PhysicsSet
   for (const auto& p : r.self_collision.disable) {
     const auto [a, b] = key(p);
     if (!t.is_disabled(a, b)) {
-      t.disabled.push_back({a, b, PairReason::Scene, 0.0});
+      t.disabled.push_back({a, b, added, 0.0});
       std::sort(t.disabled.begin(), t.disabled.end(),
                 [](const LinkPair& x, const LinkPair& y) { return std::tie(x.link_a, x.link_b) < std::tie(y.link_a, y.link_b); });
     }

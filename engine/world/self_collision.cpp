@@ -182,6 +182,7 @@ const char* pair_reason_name(PairReason reason) {
     case PairReason::Always: return "always";
     case PairReason::Never: return "never";
     case PairReason::Scene: return "scene";
+    case PairReason::File: return "file";
   }
   return "?";
 }
@@ -229,8 +230,9 @@ std::string self_collision_json(const Model& model) {
       "Link pairs of each arm left out of self-collision (Bullet contacts and sim:link_pair_distances): adjacent = "
       "joined by a joint (through links without geometry), default = in collision at q = 0 clamped into the limits, "
       "always / never = in collision in at least 95 % / none of `samples` random poses (MoveIt's setup assistant's "
-      "rules). In collision = KCCD link volumes at signed distance <= 0. scene = disabled by the scene. Pairs "
-      "between arms are all checked. Give this file back with tg.add_robot{self_collision = FILE} to use it as is.");
+      "rules). In collision = KCCD link volumes at signed distance <= 0. scene = disabled by the scene. file = taken "
+      "from the table file named in from_file (nothing computed: samples 0; that file holds the pairs' own reasons). "
+      "Pairs between arms are all checked. Give this file back with tg.add_robot{self_collision = FILE} to use it as is.");
   w.key("robots").begin_array();
   for (std::size_t r = 0; r < model.robots.size(); ++r) {
     const RobotInstance& inst = model.robots[r];
@@ -245,6 +247,7 @@ std::string self_collision_json(const Model& model) {
     w.key("samples").value(static_cast<long long>(t.samples));
     w.key("seconds").value(t.seconds);
     w.key("from_cache").value(t.from_cache);
+    w.key("from_file").value(t.from_file);
     w.key("disabled").begin_array();
     for (const LinkPair& p : t.disabled) {
       w.begin_object();

@@ -19,7 +19,7 @@
 
 namespace tg::world {
 
-enum class PairReason { Adjacent, Default, Always, Never, Scene };
+enum class PairReason { Adjacent, Default, Always, Never, Scene, File };
 const char* pair_reason_name(PairReason reason);
 
 struct SelfCollisionParams {
@@ -41,6 +41,7 @@ struct SelfCollisionTable {
   int samples = 0;
   double seconds = 0.0;  // time of the computation (0 when taken from the cache)
   bool from_cache = false;
+  std::string from_file;  // the table file given back (tg.add_robot{self_collision = FILE}): nothing computed
 
   bool is_disabled(int link_a, int link_b) const;
 };

@@ -101,7 +101,15 @@ TEST(SelfCollision, SceneOverridesAndTheJsonRoundTrip) {
   for (std::size_t k = 0; k < t.disabled.size(); ++k) {
     EXPECT_EQ(m2->self_collision[0].disabled[k].link_a, t.disabled[k].link_a);
     EXPECT_EQ(m2->self_collision[0].disabled[k].link_b, t.disabled[k].link_b);
+    EXPECT_EQ(m2->self_collision[0].disabled[k].reason, PairReason::File);  // not "scene": the file's
   }
+  // What it reports says so: the same links and pairs, nothing sampled, the file named.
+  const SelfCollisionTable& t2 = m2->self_collision[0];
+  EXPECT_EQ(t2.links_with_geometry, t.links_with_geometry);
+  EXPECT_EQ(t2.pairs_considered, t.pairs_considered);
+  EXPECT_EQ(t2.samples, 0);
+  EXPECT_EQ(t2.from_file, back.source);
+  EXPECT_NE(self_collision_json(*m2).find("\"from_file\""), std::string::npos);
   // Bad overrides name what is wrong.
   auto compile_error = [](SelfCollisionOverride bad) {
     ModelBuilder mb;
