@@ -345,6 +345,15 @@ local function episode(p, opts)
   r.perc_t, r.stage = st.t, {}
   for _, name in ipairs(STAGES) do r.stage[name] = st[name] end
   -- The engine's figures under this scene's names (the left arm leads, the right one follows).
+  -- How long the left arm was held (stopping or stopped) while its avoidance was on, from the
+  -- trace rows: while held, its tracking and acceleration figures say nothing of the avoidance.
+  local held_avoiding = 0
+  if tr.ssm_state_left then
+    for i, a in ipairs(tr.avoiding) do
+      if a > 0 and tr.ssm_state_left[i] >= 2 then held_avoiding = held_avoiding + 1 end
+    end
+  end
+  held_avoiding = held_avoiding * log_every * sim:dt()
   r.figures = {
     min_true_distance_m = f.min_true_distance_m, min_true_distance_link = f.min_true_distance_link,
     min_perceived_distance_m = f.min_perceived_distance_m,
@@ -370,6 +379,7 @@ local function episode(p, opts)
     reach_target_x = plan.target[1], reach_target_y = plan.target[2], reach_target_z = plan.target[3],
     reach_shortfall_m = reach_short,
     safety_monitor = f.safety_monitor, time_scaled_s = f.time_scaled_s, time_stopped_s = f.time_stopped_s,
+    left_held_while_avoiding_s = held_avoiding,
     protective_stops = f.protective_stops, safety_margin_min_m = f.safety_margin_min_m,
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
     filtered_near_person_points = f.filtered_near_person_points, damper_infeasible_s = f.damper_infeasible_s,
@@ -654,7 +664,10 @@ if f.recurrence == 0 then
 else
   w("The avoidance tasks were active for %.1f s in %d activation(s) (recurrence); the left flange's RMS acceleration",
     f.avoidance_time_s, f.recurrence)
-  w("while avoiding was %.3f m/s² (the smoothness of the reaction).", f.left_acceleration_rms_avoiding)
+  w("while avoiding was %.3f m/s² (the smoothness of the reaction)%s.", f.left_acceleration_rms_avoiding,
+    f.left_held_while_avoiding_s > 0 and
+      string.format("; the left arm was held by the safety layer (stopping or stopped) for %.1f of those %.1f s, and while held its"
+                    .. " tracking and acceleration figures say nothing of the avoidance", f.left_held_while_avoiding_s, f.avoidance_time_s) or "")
   w("The left flange tracked its rectangle with an RMS error of %s outside the avoidance phase and %s during it;",
     mm(f.tracking_rms_left_outside_m), mm(f.tracking_rms_left_avoiding_m))
   w("the right arm kept parallel with %s and %s.", mm(f.tracking_rms_right_outside_m), mm(f.tracking_rms_right_avoiding_m))
