@@ -30,6 +30,9 @@ void write_stage(JsonWriter& j, const std::string& name, const StageStats& s) {
   j.key("std_ms").value(s.stddev_s() * 1e3);
   j.key("max_ms").value(s.max_s * 1e3);
   j.key("count").value(static_cast<long long>(s.count));
+  // Over every frame it ran in: with PNG and PCD frames mixed the stages run in different
+  // frames (their counts differ), and these, not the means, add up to total's.
+  j.key("total_ms").value(s.total_s * 1e3);
   j.end_object();
 }
 

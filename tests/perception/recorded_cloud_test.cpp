@@ -320,6 +320,11 @@ TEST(RecordedCloud, CountsAndStagesAreThoseOfTheInput) {
   EXPECT_EQ(timings.find("self_filter"), nullptr);
   EXPECT_EQ(timings.find("background"), nullptr);
   EXPECT_EQ(timings.find("crop")->find("count")->number(), 1.0);
+  // The stages' totals add up to total's (to rounding in the last digits of the sum).
+  double sum = 0.0;
+  for (const char* stage : {"depth_range", "cloud", "crop", "plane", "clustering", "volumes", "other"})
+    sum += timings.find(stage)->find("total_ms")->number();
+  EXPECT_NEAR(sum, timings.find("total")->find("total_ms")->number(), 1e-9 * (1.0 + sum));
   // Depth frames: a background stage only with background frames.
   const auto bg = test::synthetic_depth(false), fg = test::synthetic_depth(true);
   report::write_png_gray16(dir.path("bg.png"), 320, 240, bg.data());
