@@ -299,7 +299,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
       min_true_link_ = near.link >= 0 ? model_->tree.link(near.link).name : "";
       min_true_part_ = {near.human, near.segment};
     }
-    {
+    {  // contacts, at every sample
       const bool touching = near.distance <= 0.0 && near.link >= 0;
       // The speed at which the robot's command drives the link's material point nearest the
       // person (every sample: the one before a contact decides too), and in contact its actual
