@@ -78,7 +78,10 @@ local obstacle = sim:prop("obstacle")
 -- activation and deactivation (entering and leaving d0).
 local metrics = tg.metrics(sim, ctl, { track = "circle", avoid = { "avoid" }, link = cell.left_tool, trace_every = log_every,
                                        window = 20, attach = false })
-local min_d = math.huge
+-- min_d: the distance the controller used (held between its distance updates at
+-- distance_rate, aged by `latency`, to the perceived volume with perceive=true); min_true: the
+-- obstacle's own volume against the links, every step it is in the cell.
+local min_d, min_true = math.huge, math.huge
 local present = false
 
 local run = sim:run(duration, function(s)
@@ -101,13 +104,19 @@ local run = sim:run(duration, function(s)
   ctl:update(s, obstacles, { refresh = tick or s:steps() == 0 or not present,
                             delay = math.floor(latency / s:dt() + 0.5) })
   metrics:sample(s)
-  if present then min_d = math.min(min_d, ctl:report("avoid").distance) end
+  if present then
+    min_d = math.min(min_d, ctl:report("avoid").distance)
+    for _, r in ipairs(s:obstacle_distances({ obstacle:volume() })) do
+      if r.obstacle then min_true = math.min(min_true, r.distance) end
+    end
+  end
 end)
 
 local f = metrics:figures(run)
 local rms = f.tracking_rms_outside_m
 tg.metric("tracking_rms_m", rms)
 tg.metric("min_distance_m", min_d)
+tg.metric("min_true_distance_m", min_true)
 tg.metric("recurrence", f.recurrence)
 tg.metric("acceleration_max_mps2", f.acceleration_max_mps2)
 tg.metric("entry_acceleration_max_mps2", f.entry_acceleration_max_mps2)
@@ -126,9 +135,9 @@ metrics:log { { "desired", "ref_x", "ref_y", "ref_z" }, { "actual", "act_x", "ac
 local tr = metrics:trace()
 local times, xd, xa, wts = tr.t, tr.ref_x, tr.act_x, tr.weight_avoid
 local recurrences, active_time, entry_acc_max = f.recurrence, f.avoidance_time_s, f.entry_acceleration_max_mps2
-print(string.format("circle_avoid: tracking RMS %.1f mm outside avoidance, min distance %.1f mm, %d activations, " ..
-                    "%.1f s avoiding, peak flange acceleration %.2f m/s^2 on entering d0", 1000 * rms, 1000 * min_d,
-                    recurrences, active_time, entry_acc_max))
+print(string.format("circle_avoid: tracking RMS %.1f mm outside avoidance, min distance %.1f mm as the controller saw it " ..
+                    "(true, every step: %.1f mm), %d activations, %.1f s avoiding, peak flange acceleration %.2f m/s^2 on " ..
+                    "entering d0", 1000 * rms, 1000 * min_d, 1000 * min_true, recurrences, active_time, entry_acc_max))
 
 local png = tg.output("plots/trajectory.png")
 if plots and png then

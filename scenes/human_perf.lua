@@ -32,8 +32,11 @@ w:walk_to({ 1.8, 0.4 }, 1.0)
 local left = motion.follower(sim, "left", { { 0.60, 0.90, 0.00, -1.00, 0.00, 1.20, 0.00 }, dual_arm.home }, { kp = 3, vmax = 0.3 })
 local right = motion.follower(sim, "right", { { -0.60, 0.90, 0.00, -1.00, 0.00, 1.20, 0.00 }, dual_arm.home }, { kp = 3, vmax = 0.3 })
 
--- Distance computation (robot links against the perceived volumes), timed here per frame set.
-local dist_ms, errors, seen_frames, last = {}, {}, 0, 0
+-- Distance computation (robot links against the perceived volumes), timed here per frame set;
+-- per frame set too, the chain's own measured total (its timings' running sum, differenced), so
+-- that the totals' spread is measured, not summed from the stages' as if they were independent.
+local dist_ms, pre_ms, all_ms, errors, seen_frames, missed_frames, last = {}, {}, {}, {}, 0, 0, 0
+local missed_near, sum_total, sum_volumes = math.huge, 0, 0
 sim:run(duration, function(s)
   left.update()
   right.update()
@@ -43,7 +46,13 @@ sim:run(duration, function(s)
     local obs = perc:obstacles()
     local t0 = tg.wall_time()
     local rows = s:obstacle_distances(obs)
-    dist_ms[#dist_ms + 1] = (tg.wall_time() - t0) * 1000
+    local d_ms = (tg.wall_time() - t0) * 1000
+    dist_ms[#dist_ms + 1] = d_ms
+    local tm = perc:timings()
+    local total, volumes = tm.total.mean_ms * tm.total.count, tm.volumes.mean_ms * tm.volumes.count
+    pre_ms[#pre_ms + 1] = (total - sum_total) - (volumes - sum_volumes)
+    all_ms[#all_ms + 1] = (total - sum_total) + d_ms
+    sum_total, sum_volumes = total, volumes
     local d_seen = math.huge
     for _, r in ipairs(rows) do if r.obstacle and r.distance < d_seen then d_seen = r.distance end end
     local d_true = s:human_distance().distance
@@ -52,6 +61,10 @@ sim:run(duration, function(s)
       seen_frames = seen_frames + 1
       s:log("true_distance", d_true)
       s:log("perceived_distance", d_seen)
+    elseif d_true < math.huge then
+      -- The human there and nothing perceived: not an error that can be measured, but a miss.
+      missed_frames = missed_frames + 1
+      missed_near = math.min(missed_near, d_true)
     end
   end
 end)
@@ -65,8 +78,10 @@ local function stats(xs)
 end
 local t = perc:timings()
 local dm, ds = stats(dist_ms)
-local pre_m = t.background.mean_ms + t.self_filter.mean_ms + t.cloud.mean_ms + t.clustering.mean_ms
-local pre_s = math.sqrt(t.background.std_ms ^ 2 + t.self_filter.std_ms ^ 2 + t.cloud.std_ms ^ 2 + t.clustering.std_ms ^ 2)
+-- Measured per frame set: the chain's total less its volume stage (the four preprocessing stages
+-- and what lies between them), and the chain's total plus the distance computation.
+local pre_m, pre_s = stats(pre_ms)
+local all_m, all_s = stats(all_ms)
 local rows = {
   { "Background subtraction", t.background.mean_ms, t.background.std_ms },
   { "Self filtering", t.self_filter.mean_ms, t.self_filter.std_ms },
@@ -75,7 +90,7 @@ local rows = {
   { "Total preprocessing", pre_m, pre_s },
   { "PC to volume conversion", t.volumes.mean_ms, t.volumes.std_ms },
   { "Distance computation", dm, ds },
-  { "Total", pre_m + t.volumes.mean_ms + dm, math.sqrt(pre_s ^ 2 + t.volumes.std_ms ^ 2 + ds ^ 2) },
+  { "Total", all_m, all_s },
 }
 local em, es = stats(errors)
 local worst_over, worst_under = -math.huge, -math.huge
@@ -88,9 +103,15 @@ md:paragraph(string.format("%d frame sets at 30 Hz, %.1f s simulated; mean ± st
 local cells = {}
 for _, r in ipairs(rows) do cells[#cells + 1] = { r[1], string.format("%.3f ± %.3f", r[2], r[3]) } end
 md:table({ "stage", "time (ms)" }, cells)
-md:paragraph(string.format("Perceived minus true human-robot distance over %d frame sets with the human in view: " ..
-                           "mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
-                           "(negative = conservative).", seen_frames, em, es, worst_over, worst_under))
+md:paragraph(string.format("The totals are measured per frame set (the chain's own total, less its volume stage for the " ..
+                           "preprocessing), so they include the work between the stages."))
+md:paragraph(string.format("Perceived minus true human-robot distance over the %d frame sets in which the human was " ..
+                           "perceived: mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
+                           "(negative = conservative).", seen_frames, em, es, worst_over, worst_under) ..
+             (missed_frames > 0 and string.format(" **In %d more frame sets the human was there (%.2f m from a link at the " ..
+                                                  "nearest) and nothing was perceived**: those are misses, not in the error figures.",
+                                                  missed_frames, missed_near) or
+                                    " In no frame set with the human there was nothing perceived."))
 io.write(md:text())
 if tg.out_dir() then
   md:write(tg.output("table1.md"))
@@ -98,10 +119,11 @@ if tg.out_dir() then
   for i, r in ipairs(rows) do
     js[#js + 1] = string.format('    {"stage": "%s", "mean_ms": %.6f, "std_ms": %.6f}%s', r[1], r[2], r[3], i < #rows and "," or "")
   end
-  js[#js + 1] = string.format('  ],\n  "distance_error_m": {"mean": %.6f, "std": %.6f, "max_over": %.6f, "max_under": %.6f, "frames": %d}\n}',
-                              em, es, worst_over, worst_under, seen_frames)
+  js[#js + 1] = string.format('  ],\n  "distance_error_m": {"mean": %.6f, "std": %.6f, "max_over": %.6f, "max_under": %.6f, "frames": %d, ' ..
+                              '"missed_frames": %d}\n}', em, es, worst_over, worst_under, seen_frames, missed_frames)
   tg.write_file(tg.output("table1.json"), table.concat(js, "\n") .. "\n")
 end
 for _, r in ipairs(rows) do tg.metric(r[1]:lower():gsub(" ", "_") .. "_ms", r[2]) end
 tg.metric("distance_error_mean_m", em)
+tg.metric("missed_frame_sets", missed_frames)
 tg.metric("distance_error_max_over_m", worst_over)

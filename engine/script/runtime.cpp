@@ -262,7 +262,8 @@ std::vector<std::string> Runtime::warning_lines() const {
       add(std::to_string(s.warnings_joint_overspeed) + " steps with a joint faster than " +
           param_value_text(ParamValue(world::Warnings::kOverspeedFactor)) + " x its limit (up to " +
           param_value_text(ParamValue(std::round(s.warnings_overspeed_max_ratio * 10.0) / 10.0)) +
-          " x): a physics fault (bodies interpenetrating, a violent push)");
+          " x): the physics did not follow the commands (bodies interpenetrating or pushed, or a joint servo "
+          "overshooting in dynamic mode)");
     if (s.warnings_joint_pushed > 0)
       add(std::to_string(s.warnings_joint_pushed) + " steps with a joint pushed off its command by more than " +
           param_value_text(ParamValue(world::Warnings::kPushedFraction)) + " x its limit");

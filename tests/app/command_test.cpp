@@ -185,7 +185,8 @@ TEST(Command, CircleAvoidWithThePaperParameters) {
   const Result r = twinguard("run " + test::root_path("scenes/circle_avoid.lua") + " --set duration=24 --out " + d.path("res"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string m = read(d.path("res/metrics.json"));
-  EXPECT_GT(metric(m, "min_distance_m"), 0.0) << m;            // never touches the obstacle
+  EXPECT_GT(metric(m, "min_distance_m"), 0.0) << m;            // the controller's distance stays positive
+  EXPECT_GT(metric(m, "min_true_distance_m"), 0.0) << m;       // and the true one, every step: never touches
   EXPECT_NE(m.find("\"limits_ok\": true"), std::string::npos) << m;  // checked every step
   EXPECT_GE(metric(m, "recurrence"), 1.0);
   // Back on the circle after the obstacle left: the error is the P controller's lag again.
@@ -231,11 +232,13 @@ TEST(Command, CircleAvoidRecurrenceWithASteepFieldAndLatency) {
   const std::string steep = read(d.path("steep/metrics.json"));
   EXPECT_GE(metric(steep, "recurrence"), 3.0) << steep;  // measured 5
   EXPECT_GT(metric(steep, "min_distance_m"), 0.0) << steep;
+  EXPECT_GT(metric(steep, "min_true_distance_m"), 0.0) << steep;
   r = twinguard(run + " --set kp_avoid=0.5 --out " + d.path("gentle"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string gentle = read(d.path("gentle/metrics.json"));
   EXPECT_EQ(metric(gentle, "recurrence"), 1.0) << gentle;
   EXPECT_GT(metric(gentle, "min_distance_m"), 0.0) << gentle;
+  EXPECT_GT(metric(gentle, "min_true_distance_m"), 0.0) << gentle;
 }
 
 // Entering d0 with the paper's parameters: Eq. 7 with one delta from the smallest singular value
@@ -253,6 +256,7 @@ TEST(Command, CircleAvoidEntryTransientByDamping) {
   EXPECT_GT(metric(smallest, "entry_acceleration_max_mps2"), 5.0) << smallest;  // measured 13.9
   EXPECT_LT(metric(each, "entry_acceleration_max_mps2"), 0.5) << each;           // measured 0.04
   EXPECT_GT(metric(each, "min_distance_m"), 0.0) << each;
+  EXPECT_GT(metric(each, "min_true_distance_m"), 0.0) << each;
   r = twinguard(run + " --set damping=most --out " + d.path("bad"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("damping"), std::string::npos) << r.out;
