@@ -381,8 +381,7 @@ int mpi_worker_main(script::RunOptions options, int threads, int rank) {
         }
         script::EpisodeResult r;
         if (script::interrupted()) {
-          r.failure = "interrupted";
-          r.values.emplace_back("interrupted", 1.0);
+          r = script::EpisodeResult::cut_short("interrupted");
         } else {
           try {
             r = workers[k]->run_episode(job.second.params, job.second.timeout_s, job.second.seed);

@@ -261,13 +261,11 @@ int l_evaluate(lua_State* L) {
   // A job not to run: Ctrl-C, or the run's time limit (not the episode's fault: not scored).
   const auto skip = [&rt](EpisodeResult& r) {
     if (rt.stop_requested()) {
-      r.failure = "interrupted";
-      r.values.emplace_back("interrupted", 1.0);
+      r = EpisodeResult::cut_short("interrupted");
       return true;
     }
     if (rt.impl().run_deadline > 0.0 && now_seconds() > rt.impl().run_deadline) {
-      r.failure = rt.impl().run_deadline_why;
-      r.values.emplace_back("interrupted", 1.0);
+      r = EpisodeResult::cut_short(rt.impl().run_deadline_why);
       return true;
     }
     return false;
@@ -291,13 +289,7 @@ int l_evaluate(lua_State* L) {
   if (rt.impl().run_deadline > 0.0 && now_seconds() > rt.impl().run_deadline) {
     for (EpisodeResult& r : results) {
       if (r.failure.empty()) continue;
-      bool cut = false;
-      for (const auto& [k, v] : r.values) cut = cut || k == "interrupted";
-      if (!cut) {
-        r = {};
-        r.failure = rt.impl().run_deadline_why;
-        r.values.emplace_back("interrupted", 1.0);
-      }
+      if (!r.was_cut_short()) r = EpisodeResult::cut_short(rt.impl().run_deadline_why);
       if (r.failure == rt.impl().run_deadline_why) rt.impl().budget_cut = true;
     }
   }

@@ -103,6 +103,21 @@ struct EpisodeResult {
   std::vector<std::pair<std::string, double>> values;  // top-level numbers, e.g. f, xi
   std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> groups;  // e.g. subtasks
   double wall_s = 0.0;
+
+  // An episode not scored because the run stopped it (Ctrl-C, the run's time limit): `why` as
+  // its failure and the value `interrupted` = 1, which the optimizers, sweeps and campaigns read
+  // as "evaluate again on --resume" rather than as a failure of its parameters.
+  static EpisodeResult cut_short(std::string why) {
+    EpisodeResult r;
+    r.failure = std::move(why);
+    r.values.emplace_back("interrupted", 1.0);
+    return r;
+  }
+  bool was_cut_short() const {
+    for (const auto& [k, v] : values)
+      if (k == "interrupted") return true;
+    return false;
+  }
 };
 
 // A Lua table built in C++, the options of a script module's function (optimize, sweep):
