@@ -30,13 +30,7 @@ rtf() {  # binary, pin (""/"one"), mode -> prints "rtf sense perceive volumes ac
     tail -5 "$dir/log" >&2
     return 1
   fi
-  python3 - "$dir/metrics.json" <<'EOF'
-import json, sys
-m = json.load(open(sys.argv[1]))["metrics"]
-g = lambda k: m.get(k, [float("nan")])[0]
-print("%.2f %.3f %.3f %.3f %.4f" % (m["real_time_factor"], g("stage_sense_ms"), g("stage_perceive_ms"),
-                                     g("stage_volumes_ms"), g("stage_act_ms")))
-EOF
+  python3 "$here/tests/bench/episode_row.py" "$dir/metrics.json"
 }
 
 show() {  # label, rows (one per run) -> the runs' factors and the median run
