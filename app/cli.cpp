@@ -368,7 +368,8 @@ class Cli {
     add_scene(a, "The scene script (default: scenes/coexistence.lua).");
     add_sets(a, kSetHelp);
     add_seed(a);
-    add_out(a, "Write metrics.json, trace.csv and params.json into DIR (created if missing; existing files are "
+    add_out(a, "Write metrics.json, trace.csv, params.json (and self_collision.json with a robot) into DIR (created "
+               "if missing; existing files are "
                "replaced). Default: a new folder out/<scene>-<date>-<time>.");
     add_quiet(a);
     a.add_option("--screenshot", cmd_.screenshot,

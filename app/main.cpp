@@ -243,7 +243,9 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
     return exit_code ? *exit_code : 1;
   }
   if (!cmd.quiet) std::cout << "twinguard: finished " << scene << " in " << rt->wall_time_s() << " s\n";
-  std::cout << "twinguard: results in " << out << "/ (metrics.json, trace.csv, params.json)\n";
+  std::string files;
+  for (const std::string& f : rt->output_files()) files += (files.empty() ? "" : ", ") + f;
+  std::cout << "twinguard: results in " << out << "/ (" << files << ")\n";
   return 0;
 }
 

@@ -270,6 +270,9 @@ std::vector<std::string> Runtime::warning_lines() const {
     if (s.warnings_non_finite_state > 0)
       add(std::to_string(s.warnings_non_finite_state) + " non-finite physics states (reset to zero)");
     if (s.warnings_non_finite_command > 0) add(std::to_string(s.warnings_non_finite_command) + " non-finite commands (replaced by 0)");
+    if (s.warnings_velocity_clamped > 0)
+      add(std::to_string(s.warnings_velocity_clamped) +
+          " commands beyond a joint's velocity limit, scaled down to it (the speed asked for was not commanded)");
     if (!parts.empty()) lines.push_back("simulation " + std::to_string(k + 1) + ": " + parts);
   }
   return lines;
@@ -589,6 +592,12 @@ void Runtime::write_outputs(const std::string& dir, const std::string& error_mes
   }
   p.end_object();
   write_text_file((fs::path(dir) / "params.json").string(), p.str());
+}
+
+std::vector<std::string> Runtime::output_files() const {
+  std::vector<std::string> files = {"metrics.json", "trace.csv", "params.json"};
+  if (impl_->model && !impl_->model->robots.empty()) files.push_back("self_collision.json");
+  return files;
 }
 
 }  // namespace tg::script

@@ -164,8 +164,10 @@ class Runtime {
   std::vector<std::string> warning_lines() const;
   // The --frames PNGs the run's view wrote.
   long long frames_written() const;
-  // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced).
+  // metrics.json, trace.csv and params.json into `dir` (created if missing, files replaced), and
+  // self_collision.json when the model has a robot: output_files() names them.
   void write_outputs(const std::string& dir, const std::string& error_message = {}) const;
+  std::vector<std::string> output_files() const;
 
   // Tuning: the model the scene compiled, and one episode with these parameter values.
   std::shared_ptr<const world::Model> compiled_model() const;

@@ -812,6 +812,35 @@ TEST(Command, AnyArmInTheCell) {
   EXPECT_NE(r.out.find("file not found: /nonexistent/arm.urdf"), std::string::npos) << r.out;
 }
 
+// A command beyond the velocity limits is scaled down to them: the run says so at its end (the
+// speed asked for was not commanded), and names every file it wrote, self_collision.json too.
+TEST(Command, ClampedCommandsAreWarnedAbout) {
+  test::TempDir d;
+  const std::string scene = d.file("fast.lua", R"(
+tg.physics { mode = "kinematic" }
+tg.add_robot { name = "left", urdf = "robots/iiwa14.urdf" }
+local sim = tg.compile():new_state()
+for _ = 1, 3 do
+  sim:command({ 100, 0, 0, 0, 0, 0, 0 })
+  sim:step()
+end
+sim:command({ 0.1, 0, 0, 0, 0, 0, 0 })
+sim:step()
+)");
+  const Result r = twinguard("run " + scene + " --out " + d.path("a"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("twinguard: warning: simulation 1: 3 commands beyond a joint's velocity limit, scaled down to it"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("(metrics.json, trace.csv, params.json, self_collision.json)"), std::string::npos) << r.out;
+  // Within the limits: no warning.
+  const std::string calm = d.file("calm.lua", "tg.physics { mode = 'kinematic' }\nlocal sim = tg.compile():new_state()\nsim:step()\n");
+  const Result c = twinguard("run " + calm + " --out " + d.path("b"));
+  ASSERT_EQ(c.code, 0) << c.out;
+  EXPECT_EQ(c.out.find("warning"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("(metrics.json, trace.csv, params.json)\n"), std::string::npos) << c.out;
+}
+
 // A scene changes an arm's self-collision table from Lua, and takes back a run's own file.
 TEST(Command, SelfCollisionTableFromTheScene) {
   test::TempDir d;
