@@ -27,8 +27,9 @@ struct PoseTaskSpec {
 };
 
 // Keeps the pose of `link` relative to `other` that it had when the task started (both arms
-// moving together as when carrying an object; paper section 4.4). Its Jacobian is the relative
-// one, so both arms take part.
+// moving together as when carrying an object; paper section 4.4). Its reference follows
+// `other`'s pose; its rows are `link`'s own Jacobian, so only `link`'s chain moves for it (the
+// other arm is followed, not driven).
 struct KeepParallelSpec {
   std::string name;
   int link = -1, other = -1;
