@@ -344,8 +344,10 @@ class Cli {
          name,
          [&target, name, unit](const std::string& v) {
            const std::optional<double> x = parse_number<double>(v);
-           if (!x || !std::isfinite(*x) || *x < 0.0 || *x > 1e9)
-             usage_error(name + " expects " + unit + " >= 0 (0: no limit), got '" + v + "'");
+           // A heap below 1 MiB cannot hold a scene (tg.limits refuses it too).
+           const double least = unit == "seconds" ? 0.0 : 1.0;
+           if (!x || !std::isfinite(*x) || *x < 0.0 || *x > 1e9 || (*x > 0.0 && *x < least))
+             usage_error(name + " expects " + unit + (least > 0.0 ? " >= 1" : " >= 0") + " (0: no limit), got '" + v + "'");
            target = *x;
          },
          help)

@@ -189,7 +189,9 @@ Runtime::Runtime(RunOptions options)
   impl_->scene_dir = fs::path(options_.scene_path).parent_path().string();
   if (!(options_.memory_limit_mb >= 0.0 && options_.memory_limit_mb < 1e9) || !(options_.time_limit_s >= 0.0))
     throw Error("time and memory limits must be >= 0 (0: none)");
-  impl_->heap.limit = static_cast<std::size_t>(options_.memory_limit_mb * 1024.0 * 1024.0);
+  // The heap limit applies once the state is set up (below): the libraries and bindings open
+  // unprotected, where running out of memory could only abort.
+  impl_->heap.limit = 0;
   impl_->stop_on_interrupt = options_.stop_on_interrupt;
   if (options_.time_limit_s > 0.0)
     tighten_time_limit(*impl_, start_time_ + options_.time_limit_s,
@@ -249,6 +251,12 @@ Runtime::Runtime(RunOptions options)
   lua_pushinteger(L_, static_cast<lua_Integer>(options_.seed));
   lua_call(L_, 1, 0);
   lua_pop(L_, 1);
+  const auto limit = static_cast<std::size_t>(options_.memory_limit_mb * 1024.0 * 1024.0);
+  if (limit > 0 && impl_->heap.used >= limit)
+    throw Error("a memory limit of " + param_value_text(ParamValue(options_.memory_limit_mb)) +
+                " MiB is below the " + param_value_text(ParamValue(std::ceil(static_cast<double>(impl_->heap.used) / 1024.0) / 1024.0)) +
+                " MiB the Lua state holds before the scene runs");
+  impl_->heap.limit = limit;
 }
 
 std::vector<std::string> Runtime::warning_lines() const {

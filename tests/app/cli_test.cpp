@@ -172,7 +172,7 @@ TEST(Cli, NumbersGoThroughOneParserWithTheOldMessages) {
   EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=0:1:2", "--grid", "a=0:2:3", "--out", "o"}),
             "--grid a is given twice (one --grid per parameter: its points are LOW:HIGH:N)");
   EXPECT_EQ(usage_error({"run", "--time-limit", "-1"}), "--time-limit expects seconds >= 0 (0: no limit), got '-1'");
-  EXPECT_EQ(usage_error({"optimize", "s.lua", "--memory-limit", "lots"}), "--memory-limit expects MiB >= 0 (0: no limit), got 'lots'");
+  EXPECT_EQ(usage_error({"optimize", "s.lua", "--memory-limit", "lots"}), "--memory-limit expects MiB >= 1 (0: no limit), got 'lots'");
   EXPECT_EQ(usage_error({"run", "--seed", "x"}), "--seed expects a non-negative integer, got 'x'");
   EXPECT_EQ(usage_error({"run", "--seed=1.5"}), "--seed expects a non-negative integer, got '1.5'");
   EXPECT_EQ(usage_error({"run", "--frames", "f", "--every", "0"}), "--every expects an integer from 1 to 100000000, got '0'");

@@ -950,7 +950,15 @@ TEST(Command, BudgetsStopRunawayScenes) {
   EXPECT_NE(r.out.find("--time-limit expects seconds >= 0 (0: no limit), got 'soon'"), std::string::npos) << r.out;
   r = twinguard("run " + tour() + " --memory-limit -5");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("--memory-limit expects MiB >= 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--memory-limit expects MiB >= 1"), std::string::npos) << r.out;
+  // Below 1 MiB (a heap no scene fits in; it used to abort while the libraries opened).
+  r = twinguard("run " + tour() + " --memory-limit 0.01");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--memory-limit expects MiB >= 1 (0: no limit), got '0.01'"), std::string::npos) << r.out;
+  // A limit the scene outgrows at once: its error, not an abort.
+  r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --memory-limit 1 --out " + d.path("small"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("reached its limit of 1 MiB"), std::string::npos) << r.out;
   // In a batch the looping episode fails with its reason; the others are scored.
   const std::string batch = d.file("batch.lua", R"(
 tg.param("a", { default = 0, min = 0, max = 1 })
