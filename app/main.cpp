@@ -223,6 +223,10 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
       o.set("grids", std::move(grids));
       rt->call_module("sweep", "main", o);
     }
+  } catch (const tg::script::CommandLineError& e) {
+    // The command's script found its options wrong (tg.usage_error): nothing ran to keep.
+    std::cerr << "twinguard: " << e.what() << "\n";
+    return 2;
   } catch (const tg::Error& e) {
     failure = e.what();
   }

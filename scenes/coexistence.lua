@@ -444,6 +444,9 @@ tg.episode(tune_result)
 CAMPAIGN = {
   sets = { "intrusion=random" },
   blind = "blind",
+  -- The scripted intrusion's parameters: a random one draws its own (INTRUSIONS).
+  not_read = { "humans", "path", "human_speed", "reach_x", "reach_y", "reach_z", "reach_time", "box", "hold", "arrive",
+               "jitter" },
   shoot = function(seed, t, file) episode(main_set, { seed = seed, shot = { t = t, file = file } }) end,
 }
 if tg.tuning() then return end

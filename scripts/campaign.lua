@@ -9,7 +9,9 @@
 -- draws one intrusion per seed with campaign.draw(INTRUSIONS, seed) (so that `twinguard run
 -- SCENE --seed N` repeats run N), and registers an episode (tg.episode) whose result carries the
 -- figures in `criteria` (min_true_distance_m, contacts_while_moving, ...), and a global CAMPAIGN
--- table: { sets = {"intrusion=random"}, blind = "blind", shoot = function(seed, t, file) }.
+-- table: { sets = {"intrusion=random"}, blind = "blind", not_read = {names}, shoot = function(seed, t, file) }
+-- (not_read: parameters a campaign run ignores, e.g. the scripted intrusion's; a --set of one of
+-- them, of a name in sets or of blind is an error).
 local ser = require("serialize")
 local M = {}
 
@@ -127,6 +129,24 @@ function M.run(opts)
   local declared = false
   for _, p in ipairs(tg.param_info()) do if p.name == blind_param then declared = p.type == "boolean" end end
   if not declared then error("campaign: the scene's CAMPAIGN.blind names '" .. tostring(blind_param) .. "', which is not a boolean parameter", 0) end
+  -- A --set on what the campaign sets itself, or on what its runs do not read, would run
+  -- something other than what campaign.csv records (or change nothing): refused.
+  local own = { [blind_param] = "each run's blind twin" }
+  for _, set in ipairs(spec.sets or {}) do
+    local name = set:match("^([^=]+)=")
+    if name then own[name] = set end
+  end
+  local unread = {}
+  for _, name in ipairs(spec.not_read or {}) do unread[name] = true end
+  for _, set in ipairs(opts.sets or {}) do
+    local name = set:match("^([^=]+)=") or set
+    if own[name] then
+      tg.usage_error(string.format("campaign: --set %s: the campaign sets %s itself (%s); leave it out", set, name, own[name]))
+    elseif unread[name] then
+      tg.usage_error(string.format("campaign: --set %s: a campaign run does not read %s (the scene's scripted " ..
+                                   "intrusion does; the campaign draws each run's intrusion from INTRUSIONS)", set, name))
+    end
+  end
   local state_file = opts.out .. "/campaign_state.json"
   local runs = {}
   if opts.resume then

@@ -540,6 +540,16 @@ int l_json_quote(lua_State* L) {
   return 1;
 }
 
+// tg.usage_error(message): ends the command as a bad command line (one line, exit status 2),
+// for a command's script that finds its options wrong.
+int l_usage_error(lua_State* L) {
+  const char* msg = luaL_checkstring(L, 1);
+  lua_createtable(L, 0, 1);
+  lua_pushstring(L, msg);
+  lua_setfield(L, -2, "__tg_usage_error");
+  return lua_error(L);
+}
+
 int l_root(lua_State* L) {
   lua_pushstring(L, runtime_of(L).options().root.c_str());
   return 1;
@@ -557,7 +567,7 @@ void open_scene_bindings(lua_State* L) {
                           {"seed", guarded<l_seed>},       {"root", guarded<l_root>},
                           {"out_dir", guarded<l_out_dir>}, {"output", guarded<l_output>},
                           {"limits", guarded<l_limits>},   {"write_file", guarded<l_write_file>},
-                          {"json_quote", guarded<l_json_quote>},
+                          {"json_quote", guarded<l_json_quote>}, {"usage_error", l_usage_error},
                           {nullptr, nullptr}};
   luaL_setfuncs(L, fns, 0);
 }

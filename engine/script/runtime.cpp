@@ -25,8 +25,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// What tg.usage_error raises: a table {[kUsageKey] = message}, which the message handler turns
+// into kUsageMark + message (no traceback) and protected_call into a CommandLineError.
+constexpr const char* kUsageKey = "__tg_usage_error";
+constexpr std::string_view kUsageMark = "\x1ftg-usage\x1f";
+
 // Message handler: the error text plus a traceback, as the user will read it.
 int traceback(lua_State* L) {
+  if (lua_type(L, 1) == LUA_TTABLE && lua_getfield(L, 1, kUsageKey) == LUA_TSTRING) {
+    lua_pushfstring(L, "%s%s", std::string(kUsageMark).c_str(), lua_tostring(L, -1));
+    return 1;
+  }
   const char* msg = lua_tostring(L, 1);
   if (!msg) msg = luaL_tolstring(L, 1, nullptr);
   luaL_traceback(L, L, msg, 1);
@@ -443,6 +452,7 @@ void Runtime::protected_call(int nargs, const std::string& what) {
     if (rc == LUA_ERRMEM) msg = memory_message();
     lua_pop(L_, 1);
     lua_gc(L_, LUA_GCCOLLECT);
+    if (msg.starts_with(kUsageMark)) throw CommandLineError(msg.substr(kUsageMark.size()));
     throw ScriptError(what + ": " + msg);
   }
 }

@@ -37,6 +37,13 @@ class ScriptError : public Error {
   using Error::Error;
 };
 
+// A command's options found wrong by its script (tg.usage_error in scripts/campaign.lua, say):
+// the command line's fault, reported as one line without a traceback (exit status 2).
+class CommandLineError : public Error {
+ public:
+  using Error::Error;
+};
+
 struct EpisodeResult;
 
 // One episode of a batch (tg.evaluate): its parameter values, sorted by name, its seed (none:

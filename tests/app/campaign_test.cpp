@@ -73,6 +73,13 @@ TEST(Campaign, BadOptionsExitTwoWithAMessage) {
       {"campaign " + s + " --runs 3 --resume --out " + d.path("none"), "holds no campaign to continue"},
       {"campaign " + s + " --runs 3 --set nonsense --out " + d.path("a"), "expected NAME=VALUE"},
       {"campaign " + s + " --runs 3 --bogus --out " + d.path("a"), "unknown option '--bogus'"},
+      // What the campaign sets itself, and what its runs do not read (the scripted intrusion's):
+      // campaign.csv would record one intrusion while the run did another, or nothing changed.
+      {"campaign " + s + " --runs 1 --set intrusion=scripted --out " + d.path("b"),
+       "campaign: --set intrusion=scripted: the campaign sets intrusion itself (intrusion=random); leave it out"},
+      {"campaign " + s + " --runs 1 --set blind=true --out " + d.path("c"), "the campaign sets blind itself"},
+      {"campaign " + s + " --runs 1 --set human_speed=0.3 --out " + d.path("e"),
+       "campaign: --set human_speed=0.3: a campaign run does not read human_speed"},
   };
   for (const Case& c : cases) {
     const Result r = twinguard(c.args);
