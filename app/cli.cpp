@@ -95,6 +95,12 @@ Command::Grid parse_grid(const std::string& g) {
   }
   for (char ch : grid.name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
   if (!ok) usage_error("--grid " + g + ": expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
+  // One point is LOW:LOW:1; N points of one value would run the same episode N times.
+  if (grid.n == 1 && grid.lo != grid.hi)
+    usage_error("--grid " + g + ": one point (N = 1) cannot span " + std::string(g.substr(eq + 1, c2 - eq - 1)) +
+                "; give LOW:LOW:1 for one value, or N >= 2");
+  if (grid.n > 1 && grid.lo == grid.hi)
+    usage_error("--grid " + g + ": LOW = HIGH is one value, so N must be 1 (N points of it would run the same episode)");
   return grid;
 }
 

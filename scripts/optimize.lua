@@ -30,6 +30,11 @@ function M.main(opts)
   local genes = {}
   for _, p in ipairs(tg.param_info()) do
     if p.tune then
+      -- The optimizer gives every tunable parameter its value: a --set of one would be replaced.
+      if p.set then
+        tg.usage_error(string.format("optimize: --set %s: %s is tuned (tune = true), so the optimizer sets it in every " ..
+                                     "episode; leave it out", p.name, p.name))
+      end
       assert(p.min and p.max, "tunable parameter " .. p.name .. " needs min and max")
       genes[#genes + 1] = { name = p.name, lo = p.min, hi = p.max }
     end

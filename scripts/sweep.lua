@@ -262,6 +262,15 @@ end
 -- The command line's entry: parses nothing, everything comes in opts.
 function M.main(opts)
   local out = assert(tg.out_dir(), "sweep needs an output folder")
+  -- Each point gives the swept parameters their values: a --set of one would be replaced.
+  local swept = {}
+  for _, d in ipairs(opts.grids or {}) do swept[d.name] = true end
+  for _, p in ipairs(tg.param_info()) do
+    if p.set and swept[p.name] then
+      tg.usage_error(string.format("sweep: --set %s: %s is swept (--grid), so each point sets it; leave one of them out",
+                                   p.name, p.name))
+    end
+  end
   opts.state = out .. "/sweep_state.json"
   local rows, info = M.run(opts)
   info.random = opts.random ~= nil
@@ -269,10 +278,26 @@ function M.main(opts)
   if info.interrupted then
     io.write(string.format("sweep: interrupted after %d of %d points; results kept (--resume goes on)\n", #rows, info.total))
   end
+  -- Failed points are said, and a sweep of which every point failed is a failure (its best is
+  -- only the first of the zeros).
+  local failed, first = 0, nil
+  for _, r in ipairs(rows) do
+    if r.result.failure then
+      failed = failed + 1
+      first = first or r.result.failure
+    end
+  end
+  if #rows > 0 and failed == #rows then
+    error(string.format("sweep: every one of the %d points failed (the first: %s); sweep.csv has each reason", #rows, first), 0)
+  end
+  if failed > 0 then
+    io.write(string.format("sweep: %d of %d points failed (the first: %s); sweep.csv has each reason\n", failed, #rows, first))
+  end
   if summary and summary.best then
     local parts = {}
     for _, d in ipairs(opts.grids) do parts[#parts + 1] = string.format("%s=%.4g", d.name, summary.best.parameters[d.name]) end
-    io.write(string.format("sweep: best f = %.4f at %s\n", summary.best.f, table.concat(parts, " ")))
+    io.write(string.format("sweep: best f = %.4f at %s%s\n", summary.best.f, table.concat(parts, " "),
+                           failed > 0 and " (of the points that finished)" or ""))
   end
   return rows
 end

@@ -94,7 +94,8 @@ int l_params(lua_State* L) {
   return 1;
 }
 
-// tg.param_info() -> {{name, value, default, min, max, type, tune, live, doc}, ...} in declaration order
+// tg.param_info() -> {{name, value, default, min, max, type, tune, live, doc, set}, ...} in
+// declaration order (set: the command line's --set gave the value)
 int l_param_info(lua_State* L) {
   const auto& all = runtime_of(L).params().resolved();
   lua_createtable(L, static_cast<int>(all.size()), 0);
@@ -127,6 +128,8 @@ int l_param_info(lua_State* L) {
     lua_setfield(L, -2, "live");
     lua_pushstring(L, p.decl.doc.c_str());
     lua_setfield(L, -2, "doc");
+    lua_pushboolean(L, p.overridden);
+    lua_setfield(L, -2, "set");
     lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
   }
   return 1;

@@ -184,6 +184,12 @@ TEST(Cli, NumbersGoThroughOneParserWithTheOldMessages) {
             "--grid a=0:1:2.5: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
   EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=0:inf:2", "--out", "o"}),
             "--grid a=0:inf:2: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)");
+  // One point spans nothing, and N points of one value repeat one episode.
+  EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=0.5:2:1", "--out", "o"}),
+            "--grid a=0.5:2:1: one point (N = 1) cannot span 0.5:2; give LOW:LOW:1 for one value, or N >= 2");
+  EXPECT_EQ(usage_error({"sweep", "s.lua", "--grid", "a=1:1:3", "--out", "o"}),
+            "--grid a=1:1:3: LOW = HIGH is one value, so N must be 1 (N points of it would run the same episode)");
+  EXPECT_EQ(parse_command_line({"sweep", "s.lua", "--grid", "a=1:1:1", "--out", "o"}).grids.at(0).n, 1);
   // perceive's ranges are recorded::validate's, in the words tg.perceive uses too.
   EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--cameras", "17"}), "perceive: cameras must be 1..16, got 17");
   EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--cameras", "two"}), "--cameras expects an integer, got 'two'");

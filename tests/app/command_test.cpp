@@ -427,6 +427,13 @@ TEST(Command, OptimizeUsageErrors) {
   r = twinguard("optimize " + plain + " --generations 1 --population 2 --out " + d.path("o"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("the scene declares no tunable parameters"), std::string::npos) << r.out;
+  // A --set of a tuned parameter would be replaced in every episode.
+  const std::string tuned = d.file("tuned.lua", "tg.param('a', { default = 0.5, min = 0, max = 1, tune = true })\n"
+                                                "tg.episode(function(p) return { f = p.a } end)\n");
+  r = twinguard("optimize " + tuned + " --generations 1 --population 2 --set a=0.2 --out " + d.path("t"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: optimize: --set a: a is tuned (tune = true), so the optimizer sets it in every episode; "
+                   "leave it out\n");
 }
 
 std::vector<std::string> lines_of(const std::string& text) {
@@ -515,6 +522,21 @@ end)
   r = twinguard("sweep " + scene + " --grid a=0:1 --out " + d.path("x"));
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "twinguard: --grid a=0:1: expected NAME=LOW:HIGH:N (N points from LOW to HIGH)\n");
+  // The failed points are said; a --set of a swept parameter would be replaced by each point.
+  r = twinguard("sweep " + scene + " --grid a=0:1:2 --quiet --out " + d.path("half"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sweep: 1 of 2 points failed (the first: " + scene + ":7: a is too large"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(of the points that finished)"), std::string::npos) << r.out;
+  r = twinguard("sweep " + scene + " --grid a=0:1:2 --set a=0.2 --out " + d.path("x"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("sweep: --set a: a is swept (--grid), so each point sets it"), std::string::npos) << r.out;
+  // A sweep of which every point failed is a failure, not a best f of 0.
+  r = twinguard("sweep " + scene + " --grid a=0.95:1:2 --quiet --out " + d.path("all"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("sweep: every one of the 2 points failed (the first: " + scene + ":7: a is too large"),
+            std::string::npos)
+      << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("all/sweep.csv")));
 }
 
 TEST(Command, ReplRunsAScriptedSession) {
