@@ -2,10 +2,9 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include "core/error.h"
+#include "core/json.h"
 
 namespace tg::report {
 
@@ -94,11 +93,9 @@ std::vector<double> Table::values(int c) const {
 }
 
 Table read_csv(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open CSV file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  const std::string text = buf.str();
+  // A regular file of at most 1 GiB: a device or a pipe (/dev/zero, a FIFO) is refused before
+  // anything is read, instead of filling memory or blocking.
+  const std::string text = read_text_file(path, "a CSV table", std::uintmax_t{1} << 30);
   std::vector<int> lines;
   auto records = parse_csv(text, path, &lines);
   if (records.empty()) throw Error(path + ": empty CSV file (expected a header row)");

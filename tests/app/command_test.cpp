@@ -172,6 +172,13 @@ TEST(Command, PlotDrawsCsvColumns) {
   r = twinguard("plot " + ragged + " --x a --y b --out " + d.path("r.png"));
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(r.out, "twinguard: " + ragged + ":3: 1 cells, the header has 2\n");
+  // A device or a folder is refused before it is read (/dev/zero filled memory without end).
+  r = twinguard("plot /dev/zero --x a --y b --out " + d.path("z.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, "twinguard: /dev/zero: not a regular file (a device, pipe or socket), so it is not read as a CSV table\n");
+  r = twinguard("plot " + d.path("") + " --x a --y b --out " + d.path("f.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("not a regular file (a folder)"), std::string::npos) << r.out;
 }
 
 double metric(const std::string& json, const std::string& name) {
