@@ -269,7 +269,13 @@ int sim_jacobian(lua_State* L) {
   world::State& s = check_sim(L, 1);
   const int link = s.model().link_index(luaL_checkstring(L, 2));
   Vec3 p_W = s.link_pose(link).translation();
-  if (!lua_isnoneornil(L, 3)) p_W = check_vector(L, 3, 3, "sim:jacobian point");
+  if (!lua_isnoneornil(L, 3)) {
+    p_W = check_vector(L, 3, 3, "sim:jacobian point");
+    // As every point given to the engine (docs/reliability.md): finite, within +-1e9 m.
+    if (!p_W.allFinite() || p_W.cwiseAbs().maxCoeff() > 1e9)
+      throw Error("sim:jacobian point: (" + std::to_string(p_W.x()) + ", " + std::to_string(p_W.y()) + ", " +
+                  std::to_string(p_W.z()) + ") must be finite and within +-1e9 m");
+  }
   Mat6X J(6, s.model().dof());
   s.jacobian(link, p_W, J);
   lua_createtable(L, 6, 0);

@@ -345,6 +345,12 @@ TEST(Runtime, GeometryErrorsAreClear) {
   EXPECT_NE(f.error.find("tg.distance point 1: coordinate 1e+200 m is beyond the +-1e9 m"), std::string::npos) << f.error;
   SceneRun g("tg.distance({ points = { { 0, 0, 0 } }, radius = 1e12 }, { points = { { 1, 0, 0 } } })\n");
   EXPECT_NE(g.error.find("radius beyond the +-1e9 m"), std::string::npos) << g.error;
+  // A Jacobian at a point that is not one: an error, not a matrix of NaN.
+  SceneRun h(std::string(kCell) + "model:new_state():jacobian('left_tool', { 0 / 0, 0, 0 })\n");
+  EXPECT_NE(h.error.find("scene.lua:6: sim:jacobian point: ("), std::string::npos) << h.error;
+  EXPECT_NE(h.error.find(") must be finite and within +-1e9 m"), std::string::npos) << h.error;
+  SceneRun k(std::string(kCell) + "model:new_state():jacobian('left_tool', { 1e300, 0, 0 })\n");
+  EXPECT_NE(k.error.find("must be finite and within +-1e9 m"), std::string::npos) << k.error;
 }
 
 TEST(Runtime, ControllerOptionsAreChecked) {
