@@ -155,12 +155,43 @@ function M.run(opts)
       error("campaign: --resume: no campaign to continue in " .. opts.out .. " (" .. state_file .. " is missing or unreadable)", 0)
     end
     if doc.seed ~= opts.seed or doc.scene ~= opts.scene then
-      error(string.format("campaign: --resume: %s holds a campaign of %s with --seed %s, not %s with --seed %d", opts.out,
-                          tostring(doc.scene), tostring(doc.seed), opts.scene, opts.seed), 0)
+      tg.usage_error(string.format("campaign: --resume: %s holds a campaign of %s with --seed %s, not %s with --seed %d",
+                                   opts.out, tostring(doc.scene), tostring(doc.seed), opts.scene, opts.seed))
     end
-    for _, r in ipairs(doc.runs) do
+    -- The same --set values, or the runs to come would differ from those kept (a state file
+    -- from before they were recorded holds none).
+    local had, now = table.concat(type(doc.sets) == "table" and doc.sets or {}, " "), table.concat(opts.sets or {}, " ")
+    if had ~= now then
+      tg.usage_error(string.format("campaign: --resume: the campaign in %s ran with --set values '%s', not '%s'; resume " ..
+                                   "with the same ones", opts.out, had, now))
+    end
+    local last = opts.seed + opts.runs - 1
+    local seen = {}
+    for i, r in ipairs(doc.runs) do
+      local where = string.format("campaign: --resume: %s: run %d", state_file, i)
+      if type(r) ~= "table" then error(where .. " is not a run", 0) end
       r = ser.decode_nonfinite(r)
       r.seed = math.tointeger(r.seed) or r.seed  -- JSON numbers come back as floats
+      if math.type(r.seed) ~= "integer" then error(where .. " has no whole seed", 0) end
+      if r.seed < opts.seed or r.seed > last then
+        error(string.format("%s has seed %d, outside this campaign's %d..%d (--seed %d --runs %d)", where, r.seed, opts.seed,
+                            last, opts.seed, opts.runs), 0)
+      end
+      if seen[r.seed] then error(string.format("%s has seed %d again (run %d has it)", where, r.seed, seen[r.seed]), 0) end
+      seen[r.seed] = i
+      for _, key in ipairs { "draw", "figures", "blind" } do
+        if type(r[key]) ~= "table" then error(string.format("%s has no '%s' table", where, key), 0) end
+      end
+      -- Its intrusion is what its seed draws from the scene's INTRUSIONS now.
+      local want = M.draw(INTRUSIONS, r.seed)
+      for _, d in ipairs(INTRUSIONS) do
+        local a, b = r.draw[d.name], want[d.name]
+        local same = a == b or (type(a) == "number" and type(b) == "number" and math.abs(a - b) <= 1e-12 * math.max(1, math.abs(b)))
+        if not same then
+          error(string.format("%s (seed %d) holds %s = %s, but the seed draws %s from the scene's INTRUSIONS: the file is " ..
+                              "of another scene version or was edited", where, r.seed, d.name, tostring(a), tostring(b)), 0)
+        end
+      end
       runs[#runs + 1] = r
     end
     io.write(string.format("campaign: resuming after %d finished runs\n", #runs))
@@ -179,7 +210,7 @@ function M.run(opts)
   local function save()
     local enc = {}
     for i, r in ipairs(runs) do enc[i] = ser.encode_nonfinite(r) end
-    ser.write(state_file .. ".tmp", ser.json({ scene = opts.scene, seed = opts.seed, runs = enc }) .. "\n")
+    ser.write(state_file .. ".tmp", ser.json({ scene = opts.scene, seed = opts.seed, sets = opts.sets or {}, runs = enc }) .. "\n")
     os.rename(state_file .. ".tmp", state_file)
   end
   local base = #runs

@@ -113,6 +113,30 @@ TEST(Campaign, AShortCampaignWritesItsFilesResumesAndItsRunsRepeat) {
   r = twinguard("campaign " + scene() + " --runs 6 --seed 12 --resume --out " + d.path("c") + kQuick);
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("not " + scene() + " with --seed 12"), std::string::npos) << r.out;
+  // ... with other --set values (the runs to come would differ from those kept), or with fewer
+  // runs than it holds.
+  r = twinguard("campaign " + scene() + " --runs 6 --seed 11 --resume --out " + d.path("c") + kQuick + " --set ssm=false");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("ran with --set values 'mode=kinematic duration=7', not 'mode=kinematic duration=7 ssm=false'"),
+            std::string::npos)
+      << r.out;
+  r = twinguard("campaign " + scene() + " --runs 4 --seed 11 --resume --out " + d.path("c") + kQuick);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("has seed 15, outside this campaign's 11..14 (--seed 11 --runs 4)"), std::string::npos) << r.out;
+  {
+    // A state file whose drawn intrusion was edited is refused (its runs no longer are their seeds').
+    test::TempDir e;
+    std::filesystem::create_directories(e.path("c"));
+    std::string state = read(d.path("c/campaign_state.json"));
+    const std::size_t at = state.find("\"speed\": ");
+    ASSERT_NE(at, std::string::npos) << state;
+    const std::size_t end = state.find_first_of(",\n", at);
+    state.replace(at, end - at, "\"speed\": 1.999");
+    e.file("c/campaign_state.json", state);
+    r = twinguard("campaign " + scene() + " --runs 6 --seed 11 --resume --out " + e.path("c") + kQuick);
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("holds speed = 1.999, but the seed draws"), std::string::npos) << r.out;
+  }
 
   // campaign.csv: one row per run, seeds 11..16, every figure a number, no failures.
   const std::vector<std::string> header = cells_of(rows[0]);
