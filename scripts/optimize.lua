@@ -21,6 +21,63 @@ local function stats(values)
   return lo, sum / #values, hi
 end
 
+-- A checkpoint's state is what the run it resumes would have had: whole counts, a population
+-- of --population individuals whose genes are the scene's tunable parameters within their
+-- bounds and whose fitness is a number (and CMA-ES's mean, paths, covariance and step size);
+-- anything else is an error naming the file, not a run that goes on from nonsense.
+local function check_state(state, genes, opts, method, file)
+  local function bad(what)
+    error(string.format("--resume: %s: %s (the checkpoint is damaged or was edited: start a new --out)", file, what), 0)
+  end
+  local function whole(v, what, least)
+    local k = type(v) == "number" and math.tointeger(v) or nil
+    if not k or k < least then bad(string.format("%s is %s, not a whole number >= %d", what, tostring(v), least)) end
+    return k
+  end
+  local function finite(v) return type(v) == "number" and v == v and v > -math.huge and v < math.huge end
+  local function individual(ind, what)
+    if type(ind) ~= "table" or type(ind.genes) ~= "table" or type(ind.result) ~= "table" then
+      bad(what .. " is not an individual {genes, result}")
+    end
+    if #ind.genes ~= #genes then bad(string.format("%s has %d genes, the scene tunes %d", what, #ind.genes, #genes)) end
+    for k, g in ipairs(genes) do
+      local v = ind.genes[k]
+      local slack = 1e-9 * math.max(1, g.hi - g.lo)
+      if not finite(v) or v < g.lo - slack or v > g.hi + slack then
+        bad(string.format("%s's %s is %s, outside its bounds [%g, %g]", what, g.name, tostring(v), g.lo, g.hi))
+      end
+    end
+    if not finite(ind.result.f) then bad(what .. "'s fitness f is " .. tostring(ind.result.f) .. ", not a number") end
+  end
+  state.generation = whole(state.generation, "the generation", 0)
+  if state.generation > opts.generations then
+    bad(string.format("it is at generation %d, past --generations %d (resume with --generations %d or more)",
+                      state.generation, opts.generations, state.generation))
+  end
+  state.evaluations = whole(state.evaluations, "the count of evaluations", 0)
+  if type(state.population) ~= "table" or #state.population ~= opts.population then
+    bad(string.format("its population has %s individuals, not --population %d",
+                      type(state.population) == "table" and tostring(#state.population) or "no", opts.population))
+  end
+  for i, ind in ipairs(state.population) do individual(ind, "individual " .. i) end
+  individual(state.hall, "the best (hall)")
+  if type(state.history) ~= "table" then bad("it has no history (the rows of " .. (method == "cmaes" and "cmaes" or "ga") .. ".csv)") end
+  if method == "cmaes" then
+    local n = #genes
+    for _, key in ipairs { "m", "ps", "pc" } do
+      local v = state[key]
+      if type(v) ~= "table" or #v ~= n then bad(string.format("CMA-ES's %s is not a list of %d numbers", key, n)) end
+      for k = 1, n do if not finite(v[k]) then bad(string.format("CMA-ES's %s[%d] is %s", key, k, tostring(v[k]))) end end
+    end
+    if type(state.C) ~= "table" or #state.C ~= n then bad(string.format("CMA-ES's covariance C is not %d x %d", n, n)) end
+    for r = 1, n do
+      if type(state.C[r]) ~= "table" or #state.C[r] ~= n then bad(string.format("CMA-ES's covariance C is not %d x %d", n, n)) end
+      for c = 1, n do if not finite(state.C[r][c]) then bad(string.format("CMA-ES's C[%d][%d] is %s", r, c, tostring(state.C[r][c]))) end end
+    end
+    if not finite(state.sigma) or state.sigma <= 0 then bad("CMA-ES's step size sigma is " .. tostring(state.sigma)) end
+  end
+end
+
 function M.main(opts)
   local out = assert(tg.out_dir(), "optimize needs an output folder")
   local method = opts.method or "ga"
@@ -65,6 +122,7 @@ function M.main(opts)
                           table.concat(so.genes or {}, ", ")), 0)
     end
     start = saved.state
+    check_state(start, genes, opts, method, checkpoint)
     io.write(string.format("twinguard: resuming at generation %d of %d\n", start.generation, opts.generations))
   end
   local t0 = os.clock()

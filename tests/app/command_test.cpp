@@ -414,6 +414,59 @@ TEST(Command, SweepResumesExactlyAfterCtrlC) {
   EXPECT_NE(r.out.find("no sweep to continue"), std::string::npos) << r.out;
 }
 
+// A damaged or edited checkpoint is refused with what is wrong in it, never resumed from
+// (genes of the wrong count or out of bounds, a fitness that is text, a generation past the run's
+// or not whole).
+TEST(Command, OptimizeRefusesADamagedCheckpoint) {
+  test::TempDir d;
+  const std::string scene = d.file("toy.lua", "tg.param('a', { default = 0.5, min = 0, max = 1, tune = true })\n"
+                                              "tg.param('b', { default = 0.5, min = 0, max = 1, tune = true })\n"
+                                              "tg.physics{ mode = 'kinematic' }\ntg.compile()\n"
+                                              "tg.episode(function(p) return { f = 1 - (p.a - 0.3) ^ 2 - p.b ^ 2 } end)\n");
+  Result r = twinguard("optimize " + scene + " --generations 1 --population 4 --quiet --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string good = read(d.path("o/checkpoint.json"));
+  r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;  // the file as written resumes
+  struct Case {
+    std::string from, to, message;
+  };
+  // Each edit applies to the first match: the state's evaluations, the hall's genes, the first
+  // individual's genes and fitness.
+  const std::size_t hall = good.find("\"hall\"");
+  ASSERT_NE(hall, std::string::npos);
+  const Case cases[] = {
+      {"\"generation\": 1", "\"generation\": 10", "it is at generation 10, past --generations 2"},
+      {"\"generation\": 1", "\"generation\": 1.5", "the generation is 1.5, not a whole number >= 0"},
+      {"\"population\": [", "\"population\": [7, ", "its population has 5 individuals, not --population 4"},
+      {"\"genes\": [", "\"genes\": [\"x\", ", "has 3 genes, the scene tunes 2"},
+      {"\"f\": ", "\"f\": \"abc\", \"was\": ", "fitness f is abc, not a number"},
+  };
+  for (const Case& c : cases) {
+    std::string text = good;
+    const std::size_t at = text.find(c.from, c.from.starts_with("\"genes") || c.from.starts_with("\"f\"") ? hall : 0);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    text.replace(at, c.from.size(), c.to);
+    test::TempDir e;
+    std::filesystem::create_directories(e.path("o"));
+    e.file("o/checkpoint.json", text);
+    r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+    EXPECT_EQ(r.code, 1) << c.to << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.to << "\n" << r.out;
+    EXPECT_NE(r.out.find("the checkpoint is damaged or was edited"), std::string::npos) << r.out;
+  }
+  // A gene outside its bounds.
+  std::string text = good;
+  const std::size_t g = text.find("\"genes\": [", hall);
+  text.replace(g, 10, "\"genes\": [5, 0.1],\"old\":[");
+  test::TempDir e;
+  std::filesystem::create_directories(e.path("o"));
+  e.file("o/checkpoint.json", text);
+  r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("the best (hall)'s a is 5.0, outside its bounds [0, 1]"), std::string::npos) << r.out;
+}
+
 TEST(Command, OptimizeUsageErrors) {
   Result r = twinguard("optimize");
   EXPECT_EQ(r.code, 2);
