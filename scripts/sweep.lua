@@ -109,7 +109,22 @@ function M.run(opts)
             "resume with the same ones, or drop --resume to start again", 0)
     end
     if #doc.results > #points then error("sweep: --resume: " .. opts.state .. " holds more results than the sweep has points", 0) end
-    for i, r in ipairs(doc.results) do rows[i] = { params = points[i], result = ser.decode_nonfinite(r) } end
+    for i, r in ipairs(doc.results) do
+      -- Each kept result is an episode's: a number f (a failure's is 0, with its reason), and
+      -- numbers (or tables of them) for its criteria.
+      local where = string.format("sweep: --resume: %s: result %d", opts.state, i)
+      if type(r) ~= "table" then error(where .. " is not a result (the file is damaged or was edited)", 0) end
+      r = ser.decode_nonfinite(r)
+      if type(r.f) ~= "number" then error(where .. " has no number f (the file is damaged or was edited)", 0) end
+      if r.failure ~= nil and type(r.failure) ~= "string" then error(where .. "'s failure is not a text", 0) end
+      for _, key in ipairs { "criteria", "subtasks" } do
+        if r[key] ~= nil and type(r[key]) ~= "table" then error(string.format("%s's %s is not a table", where, key), 0) end
+        for name, v in pairs(r[key] or {}) do
+          if type(v) ~= "number" then error(string.format("%s's %s.%s is %s, not a number", where, key, tostring(name), tostring(v)), 0) end
+        end
+      end
+      rows[i] = { params = points[i], result = r }
+    end
     if opts.progress ~= false then io.write(string.format("sweep: resuming after %d of %d points\n", #rows, #points)) end
   end
   local function save()

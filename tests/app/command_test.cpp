@@ -569,6 +569,19 @@ end)
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/err.png")));
   EXPECT_TRUE(std::filesystem::exists(d.path("s/plots/min_distance.png")));
   EXPECT_NE(read(d.path("s/summary.json")).find("\"failures\": 1"), std::string::npos);
+  {
+    // A resume reads the kept results as results: an edited f is refused, naming the file.
+    std::string state = read(d.path("s/sweep_state.json"));
+    const std::size_t at = state.find("\"f\": ");
+    ASSERT_NE(at, std::string::npos) << state;
+    state.replace(at, 5, "\"f\": \"x\", \"was\": ");
+    std::filesystem::create_directories(d.path("edited"));
+    d.file("edited/sweep_state.json", state);
+    const Result e = twinguard("sweep " + scene + " --grid a=0:1:6 --resume --out " + d.path("edited"));
+    EXPECT_EQ(e.code, 1) << e.out;
+    EXPECT_NE(e.out.find("sweep_state.json: result 1 has no number f (the file is damaged or was edited)"), std::string::npos)
+        << e.out;
+  }
   r = twinguard("sweep " + scene + " --grid a=0:1:2 --grid b=0:1:2 --random 7 --seed 4 --out " + d.path("r"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(lines_of(read(d.path("r/sweep.csv"))).size(), 8u);
