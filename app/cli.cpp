@@ -41,6 +41,8 @@ recorded::PerceiveOptions perceive_options(const Command& cmd) {
   o.planes = cmd.planes;
   o.plane_min_points = cmd.plane_min_points;
   o.out_dir = cmd.out_dir;
+  // The parameters --set names (their values are read, and checked, when the command runs).
+  for (const std::string& set : cmd.sets) o.params_given.push_back(set.substr(0, set.find('=')));
   return o;
 }
 

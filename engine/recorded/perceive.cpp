@@ -204,6 +204,19 @@ void validate(const PerceiveOptions& o, Spelling s) {
     throw Error("perceive: " + name("plane-min-points") + " must be a whole number >= 3, got " + std::to_string(*o.plane_min_points));
   if (o.top_view && !pcd)
     throw Error("perceive: " + name("top-view") + " applies to .pcd clouds (a depth frame's overlay is its camera's image)");
+  const std::string set = s == Spelling::CommandLine ? "--set " : "";
+  for (const std::string& p : o.params_given) {
+    std::string why;
+    if (p == "self_margin" || p == "self_margin_z2" || p == "near_person" || p == "coast_reach" || p == "max_coast")
+      why = "belongs to the robot self-filter, and recorded data has no robot to filter";
+    else if ((p == "bg_threshold" || p == "bg_threshold_z2") && o.background.empty())
+      why = "applies to background subtraction, and no " + name("background") + " is given" +
+            (pcd && !png ? " (a cloud has none)" : "");
+    else if (o.independent && (p == "match_distance" || p == "drop_distance" || p == "max_missed" ||
+                               p == "velocity_smoothing" || p == "frame_period"))
+      why = "belongs to the tracker, and " + name("independent") + " frames are not tracked";
+    if (!why.empty()) throw Error("perceive: " + set + p + " " + why);
+  }
   perception::validate(o.params);
 }
 

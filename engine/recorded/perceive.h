@@ -41,6 +41,10 @@ struct PerceiveOptions {
   // Clouds take params.min_depth and max_depth (along z in the cloud frame) only when given:
   // their defaults are a depth camera's range.
   bool min_depth_given = false, max_depth_given = false;
+  // The perception parameters the user named (--set, tg.perceive's options): one that does not
+  // apply to these inputs (the self-filter's, with no robot here; the background's, without a
+  // background; the tracker's, with independent frames) is an error, not silence.
+  std::vector<std::string> params_given;
   std::optional<CropBox> crop;          // keep the points inside it
   std::optional<Frame> crop_frame;      // the box's frame (default Frame::Cloud)
   std::optional<double> plane_tolerance;  // remove planes (PCL's SACSegmentation): inlier distance, m

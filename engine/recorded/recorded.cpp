@@ -58,6 +58,11 @@ CameraInfo read_camera_info(const std::string& path) {
       if (!m->array()[static_cast<std::size_t>(i)].is_number()) throw Error(path + ": \"intrinsic_matrix\" must be an array of 9 numbers");
       a[i] = m->array()[static_cast<std::size_t>(i)].number();
     }
+    // A pinhole without skew: [fx 0 0; 0 fy 0; cx cy 1] column by column. Other entries would be
+    // read as nothing, so they are an error.
+    if (a[1] != 0.0 || a[2] != 0.0 || a[3] != 0.0 || a[5] != 0.0 || a[8] != 1.0)
+      throw Error(path + ": \"intrinsic_matrix\" must be a pinhole without skew, [fx, 0, 0, 0, fy, 0, cx, cy, 1] "
+                         "(column by column); entries 2, 3, 4, 6 must be 0 and entry 9 must be 1");
     K.fx = a[0];
     K.fy = a[4];
     K.cx = a[6];
@@ -88,6 +93,9 @@ CameraInfo read_camera_info(const std::string& path) {
       }
     }
     if (!ok) throw Error(path + ": \"camera_to_world\" must be 4 rows of 4 numbers");
+    if (M(3, 0) != 0.0 || M(3, 1) != 0.0 || M(3, 2) != 0.0 || M(3, 3) != 1.0)
+      throw Error(path + ": \"camera_to_world\" is not a rigid transform (its last row must be 0, 0, 0, 1)");
+    if (!M.allFinite()) throw Error(path + ": \"camera_to_world\" has a number that is not finite");
     const Mat3 R = M.topLeftCorner<3, 3>();
     if (!is_rotation(R))
       throw Error(path + ": \"camera_to_world\" is not a rigid transform (its rotation is not orthonormal)");
@@ -147,7 +155,13 @@ std::vector<Pose> read_trajectory_log(const std::string& path) {
       for (int k = 0; k < 4; ++k)
         if (!(row >> M(r, k)) || !std::isfinite(M(r, k)))
           throw Error(path + ":" + std::to_string(line_no) + ": expected four numbers of a 4x4 pose");
+      std::string extra;
+      if (row >> extra)
+        throw Error(path + ":" + std::to_string(line_no) + ": a row of a 4x4 pose has four numbers, this one has more ('" +
+                    extra + "' after the fourth)");
     }
+    if (M(3, 0) != 0.0 || M(3, 1) != 0.0 || M(3, 2) != 0.0 || M(3, 3) != 1.0)
+      throw Error(path + ":" + std::to_string(line_no) + ": the last row of a rigid 4x4 pose is 0 0 0 1");
     Pose X = Pose::Identity();
     X.linear() = M.topLeftCorner<3, 3>();
     X.translation() = M.topRightCorner<3, 1>();

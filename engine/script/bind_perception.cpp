@@ -270,6 +270,8 @@ int l_perceive(lua_State* L) {
   o.min_depth_given = opt.has("min_depth");
   o.max_depth_given = opt.has("max_depth");
   read_params(opt, o.params);
+  for (const Option& k : param_options())
+    if (opt.has(k.key)) o.params_given.emplace_back(k.key);
   const recorded::PerceiveResult r = recorded::perceive(o, nullptr);  // recorded::validate(o) first
   lua_createtable(L, 0, 2);
   lua_createtable(L, static_cast<int>(r.frames.size()), 0);

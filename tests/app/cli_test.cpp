@@ -150,12 +150,24 @@ TEST(Cli, PerceiveCropPlanesAndTopView) {
       {{"--trajectory", "t.log"}, "perceive: --trajectory applies to depth .png frames, and every input is a .pcd cloud (a cloud's "
                                   "pose is its VIEWPOINT)"},
       {{"--cameras", "2"}, "a.pcd: a frame set of 2 cameras takes depth .png files only"},
+      // Parameters the run would not use: an error, not a silent no-op.
+      {{"--set", "bg_threshold=0.5"}, "perceive: --set bg_threshold applies to background subtraction, and no --background is "
+                                      "given (a cloud has none)"},
+      {{"--set", "self_margin=0.1"}, "perceive: --set self_margin belongs to the robot self-filter, and recorded data has no "
+                                     "robot to filter"},
+      {{"--independent", "--set", "match_distance=5"}, "perceive: --set match_distance belongs to the tracker, and "
+                                                       "--independent frames are not tracked"},
   };
   for (const auto& [extra, message] : bad) {
     std::vector<std::string> args = {"perceive", "a.pcd", "--out", "o"};
     args.insert(args.end(), extra.begin(), extra.end());
     EXPECT_EQ(usage_error(args), message) << extra[0];
   }
+  // With a background, its thresholds apply; without --independent, the tracker's parameters do.
+  EXPECT_EQ(parse_command_line({"perceive", "f.png", "--background", "b.png", "--out", "o", "--set", "bg_threshold=0.05",
+                                "--set", "match_distance=0.3"})
+                .sets.size(),
+            2u);
   EXPECT_EQ(usage_error({"perceive", "f.png", "--out", "o", "--top-view", "world"}),
             "perceive: --top-view applies to .pcd clouds (a depth frame's overlay is its camera's image)");
   EXPECT_EQ(usage_error({"perceive", "a.png", "b.png", "--out", "o", "--cameras", "2", "--crop", "0:1,0:1,0:1"}),

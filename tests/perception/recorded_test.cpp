@@ -94,6 +94,16 @@ TEST(Recorded, BadCameraInfoIsAClearError) {
   EXPECT_NE(err(R"({"width": 64, "height": 48, "fx": 1, "fy": 1, "cx": 0, "cy": 0,
                    "camera_to_world": [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})").find("not a rigid transform"),
             std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "fx": 1, "fy": 1, "cx": 0, "cy": 0,
+                   "camera_to_world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,5]]})").find("its last row must be 0, 0, 0, 1"),
+            std::string::npos);
+  // Open3D's matrix with a skew or a scaled last entry: read as a plain pinhole before, now refused.
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "intrinsic_matrix": [525, 0, 0, 3, 520, 0, 31.5, 23.5, 1]})")
+                .find("must be a pinhole without skew"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"width": 64, "height": 48, "intrinsic_matrix": [525, 0, 0, 0, 520, 0, 31.5, 23.5, 7]})")
+                .find("entry 9 must be 1"),
+            std::string::npos);
   EXPECT_NE(err(R"([1, 2])").find("must be a JSON object"), std::string::npos);
 }
 
@@ -141,6 +151,14 @@ TEST(Recorded, TrajectoryLog) {
   EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("b.log", "x y z\n")); }).find("b.log:1: expected a line of three"),
             std::string::npos);
   EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("c.log", "\n")); }).find("no poses"), std::string::npos);
+  // A row of five numbers, and a last row that is not 0 0 0 1: not a rigid pose (they were read
+  // as if they were one).
+  EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("d.log", "0 0 1\n1 0 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n")); })
+                .find("d.log:2: a row of a 4x4 pose has four numbers, this one has more ('0' after the fourth)"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { recorded::read_trajectory_log(dir.file("e.log", "0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 7\n")); })
+                .find("e.log:5: the last row of a rigid 4x4 pose is 0 0 0 1"),
+            std::string::npos);
 }
 
 TEST(Recorded, PcdThroughPcl) {
