@@ -39,8 +39,8 @@ json parse_body(const httplib::Request& req) {
   if (req.body.empty()) return json::object();
   try {
     return json::parse(req.body);
-  } catch (const json::parse_error& e) {
-    throw BadRequest(std::string("the request body must be JSON: ") + e.what());
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number such as 1e999
+    throw BadRequest(std::string("the request body must be JSON of finite numbers: ") + e.what());
   }
 }
 
@@ -377,6 +377,12 @@ void Dashboard::routes() {
            sw->request = {{"params", dims}, {"threads", threads}, {"points", points}};
            sw->started = now_seconds();
            script::RunOptions o = live_->sweep_options();
+           // The live run's values of the swept parameters are not the sweep's: each point sets them
+           // (and the sweep refuses a --set of one).
+           std::erase_if(o.sets, [&](const std::string& set) {
+             const std::string n = set.substr(0, set.find('='));
+             return std::any_of(dims.begin(), dims.end(), [&](const json& d) { return d["name"] == n; });
+           });
            o.tuning = true;
            o.out_dir = sw->folder;
            o.stop = &sw->stop;

@@ -112,6 +112,7 @@ TEST_F(Serve, BadRequestsAre400WithAJsonErrorAndTheRunGoesOn) {
       {"POST", "/api/params", R"({"regularize": 1})", "must be true or false"},
       {"POST", "/api/params", R"({"record_every": 2.5})", "must be a whole number"},
       {"POST", "/api/params", R"({"kp_a": 0.2)", "the request body must be JSON"},
+      {"POST", "/api/params", R"({"kp_a": 1e999})", "the request body must be JSON of finite numbers"},  // was a 500
       {"POST", "/api/params", "[]", "expected an object of parameter values"},
       {"POST", "/api/params", R"({"kp_a": 0.2, "d0_a": 7})", "d0_a = 7 is out of range"},
       {"POST", "/api/control", R"({"action": "warp"})", "unknown action 'warp'; actions are: pause, resume, step"},
