@@ -21,7 +21,15 @@ local cameras = require("cameras")
 local mode = tg.param("mode", { default = "dynamic", choices = { "dynamic", "kinematic" }, doc = "physics mode" })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },
   doc = "Eq. 7 damping: one delta from the smallest singular value (the paper), or each singular value below eps on its own" })
-local av = require("avoidance_options").declare()
+local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (twinguard optimize's best.json)" })
+local av_options = require("avoidance_options")
+-- What a parameter file may give: the nine of Eq. 11 (all of them, below) and the dampers' ds and xi.
+local KEYS = { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" }
+local BOUNDS = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
+                 ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 },
+                 ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
+local function read_params(file) return require("params_file").read(file, BOUNDS, { required = KEYS }) end
+local av = av_options.declare { defaults = params_file ~= "" and read_params(params_file) or nil }
 local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc = "simulated time (s)" })
 local setup = tg.param("setup", { default = "three", choices = { "three", "single" },
                                   doc = "cameras: three 320 x 240 or one 640 x 480 (paper 4.2.2)" })
@@ -47,7 +55,6 @@ local arrive = tg.param("arrive", { default = 3.0, min = 0, max = 60, doc = "tim
 local jitter = tg.param("jitter", { default = 0.0, min = 0, max = 1,
   doc = "seeded variation of start, stand and reach points (m), of the times (x 2 s) and of the speed (x 0.5)" })
 local set_name = tg.param("params", { default = "ga", choices = { "ga", "manual" }, doc = "controller parameter set" })
-local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (twinguard optimize's best.json)" })
 local compare = tg.param("compare", { default = true,
   doc = "also run the other parameter set (no video) for the Fig. 14b comparison" })
 local ssm = tg.param("ssm", { default = true,
@@ -62,7 +69,6 @@ local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc
 
 -- The parameter sets.
 local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
-local KEYS = { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" }
 local STEP_POLE_SET = tg.root() .. "/docs/figures/ga_best_xi.json"
 -- A parameter set (a new table: the caller may change it): the manual one, or the one in
 -- `file` (default: --set params_file, else the step_pole GA set).
@@ -73,27 +79,19 @@ local function load_set(name, file)
     return copy, "manual (paper)"
   end
   file = file or (params_file ~= "" and params_file or STEP_POLE_SET)
-  local doc = tg.read_json(file)
-  if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
-    error(file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
-  end
+  local values = read_params(file)
   local set = {}
-  for _, k in ipairs(KEYS) do
-    set[k] = doc.parameters[k]
-    if type(set[k]) ~= "number" then error(file .. ": parameters." .. k .. " is missing or not a number") end
-  end
+  for _, k in ipairs(KEYS) do set[k] = values[k] end
   return set, file ~= STEP_POLE_SET and ("from " .. file) or "GA optimized"
 end
 local main_set, main_label = load_set(set_name)
 -- Single gains from the command line override the chosen set (declared with its values as defaults).
-local bounds = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
-                 ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 } }
 -- `live`: the tasks each one sets, which twinguard serve changes in a running episode.
 local LIVE = { kp_s = { "traj.kp" }, w_s = { "traj.w" }, ybar_s = { "traj.ybar" }, kp_k = { "keep.kp" }, w_k = { "keep.w" },
                ybar_k = { "keep.ybar" }, kp_a = { "avoid_left.kp", "avoid_right.kp" },
                d0_a = { "avoid_left.d0", "avoid_right.d0" }, ybar_a = { "avoid_left.ybar", "avoid_right.ybar" } }
 for _, k in ipairs(KEYS) do
-  main_set[k] = tg.param(k, { default = main_set[k], min = bounds[k][1], max = bounds[k][2], tune = true, live = LIVE[k],
+  main_set[k] = tg.param(k, { default = main_set[k], min = BOUNDS[k][1], max = BOUNDS[k][2], tune = true, live = LIVE[k],
                               doc = "controller parameter (default: from the chosen set)" })
 end
 local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")

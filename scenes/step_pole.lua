@@ -10,36 +10,38 @@ local dual_arm = require("dual_arm")
 -- single `--set kp_a=...` still overrides it. `live`: the controller task parameter each one
 -- sets, which twinguard serve changes in a running episode.
 local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (best.json, the dashboard's params.json)" })
-local base = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
-if params_file ~= "" then
-  local doc = tg.read_json(params_file)
-  if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
-    error(params_file .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)")
-  end
-  for k in pairs(base) do
-    local v = doc.parameters[k]
-    if v ~= nil and type(v) ~= "number" then error(params_file .. ": parameters." .. k .. " is not a number") end
-    if v ~= nil then base[k] = v end
-  end
-end
-local function gene(name, min, max, live, doc)
-  return tg.param(name, { default = base[name], min = min, max = max, tune = true, live = { live }, doc = doc })
-end
-local P = {
-  kp_s = gene("kp_s", 0.001, 5, "step.kp", "Step: gain (1/s)"),
-  w_s = gene("w_s", 0, 1, "step.w", "Step: task weight"),
-  ybar_s = gene("ybar_s", 0.01, 1, "step.ybar", "Step: saturation"),
-  kp_k = gene("kp_k", 0.001, 5, "keep.kp", "Keep: gain (1/s)"),
-  w_k = gene("w_k", 0, 1, "keep.w", "Keep: task weight"),
-  ybar_k = gene("ybar_k", 0.01, 1, "keep.ybar", "Keep: saturation"),
-  kp_a = gene("kp_a", 0.001, 2, "avoid.kp", "Avoid: gain (m/s)"),
-  d0_a = gene("d0_a", 0.05, 1, "avoid.d0", "Avoid: influence distance (m)"),
-  ybar_a = gene("ybar_a", 0.01, 1, "avoid.ybar", "Avoid: saturation (m/s)"),
+local av_options = require("avoidance_options")
+-- name, range, the task parameter it sets live, doc.
+local GENES = {
+  { "kp_s", 0.001, 5, "step.kp", "Step: gain (1/s)" },
+  { "w_s", 0, 1, "step.w", "Step: task weight" },
+  { "ybar_s", 0.01, 1, "step.ybar", "Step: saturation" },
+  { "kp_k", 0.001, 5, "keep.kp", "Keep: gain (1/s)" },
+  { "w_k", 0, 1, "keep.w", "Keep: task weight" },
+  { "ybar_k", 0.01, 1, "keep.ybar", "Keep: saturation" },
+  { "kp_a", 0.001, 2, "avoid.kp", "Avoid: gain (m/s)" },
+  { "d0_a", 0.05, 1, "avoid.d0", "Avoid: influence distance (m)" },
+  { "ybar_a", 0.01, 1, "avoid.ybar", "Avoid: saturation (m/s)" },
 }
+local base = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
+-- The file may give any of the nine and the dampers' ds and xi (a best.json of --set avoidance=damper).
+local from_file = {}
+if params_file ~= "" then
+  local ranges = { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
+  for _, g in ipairs(GENES) do ranges[g[1]] = { g[2], g[3] } end
+  from_file = require("params_file").read(params_file, ranges)
+  for _, g in ipairs(GENES) do
+    if from_file[g[1]] ~= nil then base[g[1]] = from_file[g[1]] end
+  end
+end
+local P = {}
+for _, g in ipairs(GENES) do
+  P[g[1]] = tg.param(g[1], { default = base[g[1]], min = g[2], max = g[3], tune = true, live = { g[4] }, doc = g[5] })
+end
 local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },
   doc = "Eq. 7 damping: one delta from the smallest singular value (the paper), or each singular value below eps on its own" })
-local av = require("avoidance_options").declare { tune = true }
+local av = av_options.declare { tune = true, defaults = from_file }
 local duration = tg.param("duration", { default = 6.0, min = 1, max = 60, doc = "episode length (s)" })
 local t_step = tg.param("t_step", { default = 0.5, min = 0, max = 10, doc = "time of the step (s)" })
 local step = tg.param("step", { default = 0.2, min = 0.01, max = 0.4, doc = "step of the right flange along +x (m)" })

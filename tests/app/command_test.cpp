@@ -631,6 +631,43 @@ TEST(Command, ReplRunsAScriptedSession) {
   EXPECT_NE(s.out.find("values().kp_s)\n2\n"), std::string::npos) << s.out;
 }
 
+// Runs `twinguard args` (stdin from `input`, output into `log`) and sends it `signal` once the
+// file `mark` exists; a watchdog kills a process that outlives the signal by a minute. The
+// shell's exit status: twinguard's.
+int signal_when_marked(const std::string& args, const std::string& input, const std::string& log, const std::string& mark,
+                       const char* signal) {
+  const std::string command = "bash -c '" + std::string(TWINGUARD_BINARY) + " " + args + " < " + input + " > " + log +
+                              " 2>&1 & p=$!; for i in $(seq 600); do [ -e " + mark + " ] && break; sleep 0.1; done; kill -" +
+                              signal + " $p; ( for i in $(seq 600); do kill -0 $p || exit; sleep 0.1; done; kill -KILL $p ) " +
+                              "> /dev/null 2>&1 & wait $p'";
+  return std::system(command.c_str());
+}
+
+// Ctrl-C in the repl ends the statement that runs (an endless loop), not the session.
+TEST(Command, ReplCtrlCStopsTheStatement) {
+  test::TempDir d;
+  const std::string mark = d.path("looping");
+  const std::string input = d.file("in.txt", "local f = io.open('" + mark + "', 'w') f:close() while true do end\n"
+                                             "print('after the loop')\nexit\n");
+  const int status = signal_when_marked("repl", input, d.path("log.txt"), mark, "INT");
+  const std::string out = read(d.path("log.txt"));
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << ": " << out;
+  EXPECT_NE(out.find("interrupted (Ctrl-C)"), std::string::npos) << out;
+  EXPECT_NE(out.find("after the loop"), std::string::npos) << out;
+}
+
+// SIGTERM ends a run as Ctrl-C does, its outputs written, and the error says which it was.
+TEST(Command, SigtermEndsARunAndSaysSo) {
+  test::TempDir d;
+  const std::string mark = d.path("looping");
+  const std::string scene = d.file("loop.lua", "local f = io.open('" + mark + "', 'w') f:close() while true do end\n");
+  const int status = signal_when_marked("run " + scene + " --out " + d.path("o"), "/dev/null", d.path("log.txt"), mark, "TERM");
+  const std::string out = read(d.path("log.txt"));
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status << ": " << out;
+  EXPECT_NE(out.find("interrupted (SIGTERM)"), std::string::npos) << out;
+  EXPECT_NE(read(d.path("o/metrics.json")).find("\"status\": \"error\""), std::string::npos);
+}
+
 TEST(Command, ScreenshotAndCameraImages) {
   if (twinguard("--version").out.find("renderer: none") != std::string::npos) GTEST_SKIP() << "no EGL display here";
   test::TempDir d;
@@ -1342,6 +1379,34 @@ TEST(Command, CoexistenceBadParameters) {
   r = twinguard("run --set params_file=" + d.path("none.json") + " --out " + d.path("z"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("none.json: cannot open"), std::string::npos) << r.out;
+  // A name the file should not hold (a misspelling) and a value out of range: errors naming the
+  // file (the misspelt kp_A was ignored, the run went on with the set's kp_a).
+  const std::string nine = R"("kp_s": 1, "w_s": 1, "ybar_s": 0.2, "kp_k": 2, "w_k": 1, "ybar_k": 0.2, "kp_a": 0.1, "d0_a": 0.5, "ybar_a": 0.5)";
+  r = twinguard("run --set params_file=" + d.file("typo.json", "{\"parameters\": {" + nine + R"(, "kp_A": 0.3}})") + " --out " + d.path("t"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("typo.json: parameters.kp_A is not a parameter this scene reads from a file; it reads: d0_a, ds, kp_a,"),
+            std::string::npos)
+      << r.out;
+  r = twinguard("run --set params_file=" + d.file("far.json", R"({"parameters": {"kp_s": 9, "w_s": 1}})") + " --out " + d.path("f"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("far.json: parameters.kp_s = 9 is outside the parameter's range [0.001, 5]"), std::string::npos) << r.out;
+}
+
+// step_pole takes the dampers' ds and xi from a parameter file too (a best.json of
+// --set avoidance=damper held them, and they were dropped).
+TEST(Command, StepPoleParamsFileGivesTheDampers) {
+  test::TempDir d;
+  const std::string file = d.file("best.json", R"({"parameters": {"kp_a": 0.2, "ds": 0.08, "xi": 0.7}})");
+  Result r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set duration=1 --set avoidance=damper --set params_file=" +
+                       file + " --out " + d.path("o"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string params = read(d.path("o/params.json"));
+  for (const char* v : {"\"ds\": {\n    \"value\": 0.08,", "\"xi\": {\n    \"value\": 0.7,", "\"kp_a\": {\n    \"value\": 0.2,"})
+    EXPECT_NE(params.find(v), std::string::npos) << v << "\n" << params;
+  r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set params_file=" +
+                d.file("list.json", R"({"parameters": [1, 2]})") + " --out " + d.path("l"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("list.json: 'parameters' must be an object of names, not a list"), std::string::npos) << r.out;
 }
 
 }  // namespace
