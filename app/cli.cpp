@@ -339,7 +339,13 @@ class Cli {
          "Seed for the scene's random numbers (default 1).")
         ->type_name("N");
   }
-  void add_out(CLI::App& a, const std::string& help) { a.add_option("--out", cmd_.out_dir, help)->type_name("DIR"); }
+  // A path option given as "" (an unset shell variable, say) is a usage error: it would fall back
+  // to the default as if the option were absent.
+  static CLI::Option* a_path(CLI::Option* o) {
+    return o->check(CLI::Validator(
+        [](std::string& v) { return v.empty() ? std::string("needs a path, not an empty one") : std::string(); }, ""));
+  }
+  void add_out(CLI::App& a, const std::string& help) { a_path(a.add_option("--out", cmd_.out_dir, help))->type_name("DIR"); }
   void add_quiet(CLI::App& a) { a.add_flag("-q,--quiet", cmd_.quiet, "Print only errors and the output folder."); }
   void add_integer(CLI::App& a, const std::string& name, int& target, int lo, int hi, const std::string& help) {
     a.add_option_function<std::string>(
@@ -382,16 +388,16 @@ class Cli {
                "if missing; existing files are "
                "replaced). Default: a new folder out/<scene>-<date>-<time>.");
     add_quiet(a);
-    a.add_option("--screenshot", cmd_.screenshot,
-                 "Write a PNG of the scene's last simulation at its final state (the last one still open, else the one "
-                 "closed last) from the scene's view (tg.view; a three-quarter view of the cell by default).")
+    a_path(a.add_option("--screenshot", cmd_.screenshot,
+                        "Write a PNG of the scene's last simulation at its final state (the last one still open, else the "
+                        "one closed last) from the scene's view (tg.view; a three-quarter view of the cell by default)."))
         ->type_name("FILE.png");
-    a.add_option("--frames", cmd_.frames_dir, "Write frame_000000.png ... into DIR every N steps (--every N, default 100).")
+    a_path(a.add_option("--frames", cmd_.frames_dir, "Write frame_000000.png ... into DIR every N steps (--every N, default 100)."))
         ->type_name("DIR");
     add_integer(a, "--every", cmd_.every, 1, 100000000, "With --frames: a frame every N steps.");
-    a.add_option("--video", cmd_.video,
-                 "Write a video (.mp4 or .avi) of the run in real time (30 fps) from the same view, with the time and the "
-                 "nearest human overlaid.")
+    a_path(a.add_option("--video", cmd_.video,
+                        "Write a video (.mp4 or .avi) of the run in real time (30 fps) from the same view, with the time "
+                        "and the nearest human overlaid."))
         ->type_name("FILE.mp4");
     add_budgets(a, "Wall-clock seconds the scene may run (default 0: no limit); past it the run stops with exit 1 and "
                    "its outputs say why.");
@@ -529,7 +535,7 @@ class Cli {
     a.add_option_function<std::string>(
          "--y", [this](const std::string& v) { cmd_.y_columns = split_list(v); }, "Columns drawn against the left axis.")
         ->type_name("COLUMN[,COLUMN...]");
-    a.add_option("--out", cmd_.png, "The PNG to write.")->type_name("FILE.png");
+    a_path(a.add_option("--out", cmd_.png, "The PNG to write."))->type_name("FILE.png");
     a.add_option_function<std::string>(
          "--right", [this](const std::string& v) { cmd_.right_columns = split_list(v); },
          "Columns drawn against a right axis of their own.")
@@ -555,7 +561,7 @@ class Cli {
         "perceive.json. Taking a room out of a cloud, step by step: docs/perception.md.");
     a.add_option("frames", cmd_.inputs, "Recorded frames: 16-bit depth PNGs or PCD clouds.")->type_name("FRAME.png|CLOUD.pcd");
     add_out(a, "Write the clusters, volumes, overlays and perceive.json into DIR.");
-    a.add_option("--intrinsics", cmd_.intrinsics, "Camera intrinsics for every PNG (instead of X.json beside X.png).")
+    a_path(a.add_option("--intrinsics", cmd_.intrinsics, "Camera intrinsics for every PNG (instead of X.json beside X.png)."))
         ->type_name("FILE.json");
     a.add_option_function<std::string>(
          "--depth-scale",
@@ -565,7 +571,7 @@ class Cli {
          },
          "Depth units per metre (default: the intrinsics' depth_scale, else 1000).")
         ->type_name("S");
-    a.add_option("--trajectory", cmd_.trajectory, "Camera poses per frame (a .log trajectory).")->type_name("FILE.log");
+    a_path(a.add_option("--trajectory", cmd_.trajectory, "Camera poses per frame (a .log trajectory)."))->type_name("FILE.log");
     repeated(a.add_option("--background", cmd_.background, "Background frames (files or a folder; repeatable).")
                  ->type_name("FILE.png"));
     // Its range is recorded::validate's, reported in tg.perceive's words (check()).

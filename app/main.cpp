@@ -443,10 +443,11 @@ int mpi_main(int argc, char** argv, const tg::app::Command& cmd, const std::vect
 
 }  // namespace
 
-extern "C" void on_sigint(int) {
-  // The first Ctrl-C asks long runs to stop at the next episode; a second one ends the process.
-  if (tg::script::interrupted()) std::_Exit(130);
-  tg::script::request_interrupt();
+extern "C" void on_sigint(int sig) {
+  // The first Ctrl-C (or SIGTERM) asks long runs to stop at the next episode; a second one ends
+  // the process.
+  if (tg::script::interrupted()) std::_Exit(128 + sig);
+  tg::script::request_interrupt(sig == SIGTERM);
 }
 
 int main(int argc, char** argv) {

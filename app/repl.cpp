@@ -6,6 +6,7 @@
 #include <iostream>
 #include <memory>
 
+#include "script/interrupt.h"
 #include "script/runtime.h"
 
 namespace tg::app {
@@ -18,6 +19,8 @@ std::unique_ptr<script::Runtime> load(const std::string& scene, const std::strin
   o.root = root;
   o.seed = seed;
   o.tuning = true;
+  // Ctrl-C ends the statement that runs (a loop in Lua, an episode), not the session.
+  o.stop_on_interrupt = true;
   auto rt = std::make_unique<script::Runtime>(o);
   if (!scene.empty()) {
     try {
@@ -72,11 +75,13 @@ int run_repl(const std::string& scene, const std::string& root, std::uint64_t se
       continue;
     }
     chunk.clear();
+    script::clear_interrupt();  // a Ctrl-C at the prompt is not this statement's
     try {
       rt->run_string(code, "=stdin");
     } catch (const Error& e) {
       out << e.what() << "\n";
     }
+    script::clear_interrupt();
     // reload(): a fresh runtime with the scene loaded again, the parameter values kept.
     try {
       if (rt->eval_string("return TG_RELOAD == true") == "true") {

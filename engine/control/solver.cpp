@@ -22,7 +22,9 @@ SolverParams::Damping parse_damping(const std::string& name) {
 }
 
 DampedSolver::DampedSolver(int dof) : dof_(dof) {
-  if (dof < 1 || dof > kMaxDof) throw Error("solver: " + std::to_string(dof) + " joints, at most " + std::to_string(kMaxDof));
+  if (dof < 1)
+    throw Error("solver: the arm has no movable joints (its joints are all fixed, or it has none): nothing to control");
+  if (dof > kMaxDof) throw Error("solver: " + std::to_string(dof) + " joints, at most " + std::to_string(kMaxDof));
   A_.resize(kMaxRows, dof_);
   y_.resize(kMaxRows);
   B_.resize(kMaxRows, dof_);

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <filesystem>
 #include <functional>
 #include <fstream>
@@ -71,44 +72,50 @@ struct NumberRule {
   int count;              // numbers expected
   enum Sign { Any, Positive, NonNegative, NonZero } sign;
   bool required;
+  double max_abs;         // the largest magnitude a robot's value has (past it: a typo or a wrong unit)
+  const char* unit;
 };
 
 // What each attribute must hold. Origins and axes may be any finite numbers; sizes positive;
-// masses, efforts and speeds not negative.
+// masses, efforts and speeds not negative. Lengths, angles, masses and inertias no larger than a
+// robot's can be (1 km, 1000 rad, 1e6 kg and kg m^2), so that a value off by a unit or an
+// exponent (an origin of 1e300 m) is an error, not a world no solver can step; joint limits,
+// efforts, speeds and gains unbounded (URDFs write 'no limit' as 1e16 and the like).
+constexpr double kNoBound = std::numeric_limits<double>::max();
 constexpr NumberRule kLinkRules[] = {
-    {"inertial/origin", "xyz", 3, NumberRule::Any, false},
-    {"inertial/origin", "rpy", 3, NumberRule::Any, false},
-    {"inertial/mass", "value", 1, NumberRule::NonNegative, true},
-    {"inertial/inertia", "ixx", 1, NumberRule::Any, true},
-    {"inertial/inertia", "ixy", 1, NumberRule::Any, true},
-    {"inertial/inertia", "ixz", 1, NumberRule::Any, true},
-    {"inertial/inertia", "iyy", 1, NumberRule::Any, true},
-    {"inertial/inertia", "iyz", 1, NumberRule::Any, true},
-    {"inertial/inertia", "izz", 1, NumberRule::Any, true},
-    {"*/origin", "xyz", 3, NumberRule::Any, false},
-    {"*/origin", "rpy", 3, NumberRule::Any, false},
-    {"*/geometry/box", "size", 3, NumberRule::Positive, true},
-    {"*/geometry/cylinder", "radius", 1, NumberRule::Positive, true},
-    {"*/geometry/cylinder", "length", 1, NumberRule::Positive, true},
-    {"*/geometry/sphere", "radius", 1, NumberRule::Positive, true},
-    {"*/geometry/mesh", "scale", 3, NumberRule::NonZero, false},
+    {"inertial/origin", "xyz", 3, NumberRule::Any, false, 1e3, "m"},
+    {"inertial/origin", "rpy", 3, NumberRule::Any, false, 1e3, "rad"},
+    {"inertial/mass", "value", 1, NumberRule::NonNegative, true, 1e6, "kg"},
+    {"inertial/inertia", "ixx", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"inertial/inertia", "ixy", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"inertial/inertia", "ixz", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"inertial/inertia", "iyy", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"inertial/inertia", "iyz", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"inertial/inertia", "izz", 1, NumberRule::Any, true, 1e6, "kg m^2"},
+    {"*/origin", "xyz", 3, NumberRule::Any, false, 1e3, "m"},
+    {"*/origin", "rpy", 3, NumberRule::Any, false, 1e3, "rad"},
+    {"*/geometry/box", "size", 3, NumberRule::Positive, true, 1e3, "m"},
+    {"*/geometry/cylinder", "radius", 1, NumberRule::Positive, true, 1e3, "m"},
+    {"*/geometry/cylinder", "length", 1, NumberRule::Positive, true, 1e3, "m"},
+    {"*/geometry/sphere", "radius", 1, NumberRule::Positive, true, 1e3, "m"},
+    {"*/geometry/mesh", "scale", 3, NumberRule::NonZero, false, 1e3, ""},
 };
 constexpr NumberRule kJointRules[] = {
-    {"origin", "xyz", 3, NumberRule::Any, false},
-    {"origin", "rpy", 3, NumberRule::Any, false},
-    {"axis", "xyz", 3, NumberRule::Any, false},
-    {"limit", "lower", 1, NumberRule::Any, false},
-    {"limit", "upper", 1, NumberRule::Any, false},
-    {"limit", "effort", 1, NumberRule::NonNegative, false},
-    {"limit", "velocity", 1, NumberRule::NonNegative, false},
-    {"dynamics", "damping", 1, NumberRule::NonNegative, false},
-    {"dynamics", "friction", 1, NumberRule::NonNegative, false},
-    {"safety_controller", "soft_lower_limit", 1, NumberRule::Any, false},
-    {"safety_controller", "soft_upper_limit", 1, NumberRule::Any, false},
-    {"safety_controller", "k_position", 1, NumberRule::Any, false},
-    {"safety_controller", "k_velocity", 1, NumberRule::Any, false},
-    {"mimic", "multiplier", 1, NumberRule::Any, false},
-    {"mimic", "offset", 1, NumberRule::Any, false},
+    {"origin", "xyz", 3, NumberRule::Any, false, 1e3, "m"},
+    {"origin", "rpy", 3, NumberRule::Any, false, 1e3, "rad"},
+    {"axis", "xyz", 3, NumberRule::Any, false, kNoBound, ""},
+    {"limit", "lower", 1, NumberRule::Any, false, kNoBound, ""},
+    {"limit", "upper", 1, NumberRule::Any, false, kNoBound, ""},
+    {"limit", "effort", 1, NumberRule::NonNegative, false, kNoBound, ""},
+    {"limit", "velocity", 1, NumberRule::NonNegative, false, kNoBound, ""},
+    {"dynamics", "damping", 1, NumberRule::NonNegative, false, kNoBound, ""},
+    {"dynamics", "friction", 1, NumberRule::NonNegative, false, kNoBound, ""},
+    {"safety_controller", "soft_lower_limit", 1, NumberRule::Any, false, kNoBound, ""},
+    {"safety_controller", "soft_upper_limit", 1, NumberRule::Any, false, kNoBound, ""},
+    {"safety_controller", "k_position", 1, NumberRule::Any, false, kNoBound, ""},
+    {"safety_controller", "k_velocity", 1, NumberRule::Any, false, kNoBound, ""},
+    {"mimic", "multiplier", 1, NumberRule::Any, false, kNoBound, ""},
+    {"mimic", "offset", 1, NumberRule::Any, false, kNoBound, ""},
 };
 
 // The numbers of `text`, exactly `count` finite ones separated by white space; false otherwise.
@@ -161,6 +168,12 @@ void check_numbers(const TiXmlElement* owner, const std::function<std::string(in
         if (bad)
           throw Error(where + " = \"" + text + "\": must be " +
                       (r.sign == NumberRule::Positive ? "> 0" : r.sign == NumberRule::NonNegative ? ">= 0" : "non-zero"));
+        if (std::fabs(v[k]) > r.max_abs) {
+          char limit[32];
+          std::snprintf(limit, sizeof limit, "%g", r.max_abs);
+          throw Error(where + " = \"" + text + "\": beyond +-" + limit + (*r.unit ? std::string(" ") + r.unit : std::string()) +
+                      ", more than a robot's can be (a wrong unit or exponent?)");
+        }
       }
     }
   }

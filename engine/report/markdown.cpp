@@ -4,6 +4,22 @@
 #include "core/json.h"
 
 namespace tg::report {
+namespace {
+
+// A table cell on one line: '|' escaped (it would end the cell), line breaks as <br>.
+std::string cell_text(const std::string& c) {
+  std::string out;
+  out.reserve(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (c[i] == '|') out += "\\|";
+    else if (c[i] == '\r') continue;
+    else if (c[i] == '\n') out += "<br>";
+    else out += c[i];
+  }
+  return out;
+}
+
+}  // namespace
 
 void Markdown::begin_block() {
   if (!text_.empty()) text_ += "\n";
@@ -12,7 +28,11 @@ void Markdown::begin_block() {
 void Markdown::heading(int level, const std::string& text) {
   if (level < 1 || level > 6) throw Error("report: heading level must be 1..6, got " + std::to_string(level));
   begin_block();
-  text_ += std::string(static_cast<std::size_t>(level), '#') + " " + text + "\n";
+  // One line: a line break would end the heading there.
+  std::string line = text;
+  for (char& c : line)
+    if (c == '\n' || c == '\r') c = ' ';
+  text_ += std::string(static_cast<std::size_t>(level), '#') + " " + line + "\n";
 }
 
 void Markdown::paragraph(const std::vector<std::string>& lines) {
@@ -31,7 +51,7 @@ void Markdown::table(const std::vector<std::string>& header, const std::vector<s
   if (header.empty()) throw Error("report: a table needs a header");
   begin_block();
   auto row = [&](const std::vector<std::string>& cells) {
-    for (const auto& c : cells) text_ += "| " + c + " ";
+    for (const auto& c : cells) text_ += "| " + cell_text(c) + " ";
     text_ += "|\n";
   };
   row(header);

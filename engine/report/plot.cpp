@@ -194,6 +194,35 @@ void write_png(const Heatmap& map, const std::string& path) {
     throw Error("heatmap '" + map.title + "': needs " + std::to_string(ny) + " rows of " + std::to_string(nx) + " values");
   for (const auto& row : map.values)
     if (row.size() != nx) throw Error("heatmap '" + map.title + "': every row needs " + std::to_string(nx) + " values");
+  // The axes place the cells and the markers: finite and strictly increasing.
+  auto check_axis = [&](const std::vector<double>& a, const char* name) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!std::isfinite(a[i]) || std::fabs(a[i]) > 1e300)
+        throw Error("heatmap '" + map.title + "': " + name + "[" + std::to_string(i + 1) + "] is not a finite number");
+      if (i > 0 && !(a[i] > a[i - 1]))
+        throw Error("heatmap '" + map.title + "': " + name + " must be strictly increasing (" + name + "[" +
+                    std::to_string(i + 1) + "] is not above " + name + "[" + std::to_string(i) + "])");
+    }
+  };
+  check_axis(map.x, "x");
+  check_axis(map.y, "y");
+  // A marker lies within the cells: from half a cell before the first centre to half a cell after
+  // the last.
+  auto within = [](const std::vector<double>& a, double v) {
+    if (!std::isfinite(v)) return false;
+    if (a.size() == 1) return true;  // one cell: drawn at its centre
+    const std::size_t n = a.size();
+    return v >= a[0] - 0.5 * (a[1] - a[0]) && v <= a[n - 1] + 0.5 * (a[n - 1] - a[n - 2]);
+  };
+  for (std::size_t k = 0; k < map.markers.size(); ++k) {
+    const Marker& m = map.markers[k];
+    if (!within(map.x, m.x) || !within(map.y, m.y)) {
+      char at[64];
+      std::snprintf(at, sizeof at, "(%g, %g)", m.x, m.y);
+      throw Error("heatmap '" + map.title + "': marker " + std::to_string(k + 1) + " ('" + m.label + "') at " + at +
+                  " is not a finite point within the cells");
+    }
+  }
   Range vr;
   for (const auto& row : map.values)
     for (double v : row) vr.add(v);
@@ -227,16 +256,17 @@ void write_png(const Heatmap& map, const std::string& path) {
     const cv::Size sz = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
     text(img, t, {area.x - 8 - sz.width, area.y + area.height - static_cast<int>((iy + 0.5) * ch) + 5}, 0.45);
   }
-  // Markers at their position between the cell centres.
-  auto mx = [&](double x) {
-    if (nx == 1) return area.x + area.width / 2;
-    const double f = (x - map.x.front()) / (map.x.back() - map.x.front());
-    return area.x + static_cast<int>(std::lround((0.5 + f * (nx - 1)) * cw));
+  // Markers at their position between the cell centres: the cell index interpolated over the
+  // axis values, so that a log-spaced axis places them as its cells are placed.
+  auto cell_index = [](const std::vector<double>& a, double v) {
+    if (a.size() == 1) return 0.0;
+    std::size_t i = 0;
+    while (i + 2 < a.size() && v > a[i + 1]) ++i;
+    return static_cast<double>(i) + (v - a[i]) / (a[i + 1] - a[i]);
   };
+  auto mx = [&](double x) { return area.x + static_cast<int>(std::lround((0.5 + cell_index(map.x, x)) * cw)); };
   auto my = [&](double y) {
-    if (ny == 1) return area.y + area.height / 2;
-    const double f = (y - map.y.front()) / (map.y.back() - map.y.front());
-    return area.y + area.height - static_cast<int>(std::lround((0.5 + f * (ny - 1)) * ch));
+    return area.y + area.height - static_cast<int>(std::lround((0.5 + cell_index(map.y, y)) * ch));
   };
   for (const Marker& m : map.markers) {
     const cv::Point p(mx(m.x), my(m.y));

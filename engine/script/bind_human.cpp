@@ -3,6 +3,7 @@
 // timeline and read the ground-truth body (points, capsules, volumes); sim:human_distance()
 // is the true human-robot distance that metrics and tests compare perception against.
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "model/bvh.h"
@@ -35,6 +36,7 @@ Vec3 check_point(lua_State* L, int i, const char* fn) {
   if (n != 2 && n != 3) throw Error(std::string(fn) + ": expected a point {x, y} or {x, y, z}");
   const VecX v = check_vector(L, i, n, fn);
   if (!v.allFinite()) throw Error(std::string(fn) + ": the point has a non-finite coordinate");
+  if (v.cwiseAbs().maxCoeff() > 1e4) throw Error(std::string(fn) + ": the point lies beyond 10 km of the origin");
   return Vec3(v[0], v[1], n == 3 ? v[2] : 0.0);
 }
 
@@ -48,7 +50,12 @@ int check_arm(lua_State* L, int i, const char* fn) {
 
 double opt_duration(lua_State* L, int i, double fallback, const char* fn) {
   const double d = luaL_optnumber(L, i, fallback);
-  if (!(std::isfinite(d) && d >= 0.0)) throw Error(std::string(fn) + ": duration must be a number >= 0 s");
+  if (!(std::isfinite(d) && d >= 0.0 && d <= 86400.0))
+  {
+    char got[32];
+    std::snprintf(got, sizeof got, "%g", d);
+    throw Error(std::string(fn) + ": duration must be a number of seconds from 0 to 86400 (a day), got " + got);
+  }
   return d;
 }
 

@@ -1,5 +1,6 @@
 // tg.* functions that declare parameters, assemble the scene spec and record metrics.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -73,6 +74,13 @@ int l_param(lua_State* L) {
   if (d.tune && (!d.min || !d.max || d.type != ParamType::Number))
     throw Error(fn + ": a tunable parameter must be a number with min and max");
   d.choices = o.strings("choices");
+  if (o.has("choices")) {
+    if (d.type != ParamType::String) throw Error(fn + ": choices apply to a parameter whose default is a string");
+    if (d.choices.empty()) throw Error(fn + ": choices is empty (leave it out for free text)");
+    for (std::size_t i = 0; i < d.choices.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j)
+        if (d.choices[i] == d.choices[j]) throw Error(fn + ": choice '" + d.choices[i] + "' is listed twice");
+  }
   d.live = o.strings("live");
   if (!d.live.empty() && !d.tune) throw Error(fn + ": live needs tune = true (the value is an episode parameter)");
   for (const std::string& target : d.live) {
@@ -446,6 +454,9 @@ int l_metric(lua_State* L) {
 int l_log(lua_State* L) {
   const double t = luaL_checknumber(L, 1);
   const std::string name = luaL_checkstring(L, 2);
+  // The row's time: a NaN would never equal the open row's and start a row per value.
+  if (!std::isfinite(t)) throw Error("tg.log('" + name + "'): the time must be a finite number");
+  if (name.empty() || name == "time") throw Error("tg.log: the column needs a name other than '' and 'time'");
   double v = 0.0;
   if (lua_type(L, 3) == LUA_TNUMBER) v = lua_tonumber(L, 3);
   else if (lua_isboolean(L, 3)) v = lua_toboolean(L, 3) ? 1.0 : 0.0;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string_view>
 #include <filesystem>
 
 #include "script/interrupt.h"
@@ -422,7 +423,8 @@ const char* budget_exceeded(const Runtime::Impl& impl) {
   const double now = now_seconds();
   if (impl.deadline > 0.0 && now > impl.deadline) return "episode timed out (wall-clock limit reached)";
   if (impl.run_deadline > 0.0 && now > impl.run_deadline) return impl.run_deadline_why.c_str();
-  if (impl.stop_on_interrupt && interrupted()) return "interrupted (Ctrl-C)";
+  if (impl.stop_on_interrupt && interrupted())
+    return std::string_view(interrupt_cause()) == "SIGTERM" ? "interrupted (SIGTERM)" : "interrupted (Ctrl-C)";
   return nullptr;
 }
 

@@ -54,14 +54,25 @@ ParamValue parse_as(const ParamDecl& d, const std::string& text, const std::stri
     case ParamType::Number: {
       double v = 0.0;
       const auto r = std::from_chars(b, e, v);
+      if (!text.empty() && r.ec == std::errc::result_out_of_range && r.ptr == e)
+        throw Error(origin + ": parameter '" + d.name + "': " + text +
+                    " is beyond what a double holds (magnitudes from about 2.2e-308 to 1.8e308, or 0)");
       if (text.empty() || r.ec != std::errc() || r.ptr != e) return fail("a number");
       return v;
     }
     case ParamType::Integer: {
       long long v = 0;
       const auto r = std::from_chars(b, e, v);
-      if (text.empty() || r.ec != std::errc() || r.ptr != e) return fail("an integer");
-      return v;
+      if (!text.empty() && r.ec == std::errc() && r.ptr == e) return v;
+      // A whole number written otherwise (1e6, 200.0) is still one.
+      double x = 0.0;
+      const auto rd = std::from_chars(b, e, x);
+      if (text.empty() || rd.ptr != e || (rd.ec != std::errc() && rd.ec != std::errc::result_out_of_range))
+        return fail("an integer");
+      if (rd.ec == std::errc::result_out_of_range || !(std::fabs(x) <= 9007199254740992.0))
+        throw Error(origin + ": parameter '" + d.name + "': " + text + " is beyond the integers it can take (+-2^53)");
+      if (x != std::floor(x)) return fail("an integer");
+      return static_cast<long long>(x);
     }
     case ParamType::Boolean:
       if (text == "true" || text == "1" || text == "yes" || text == "on") return true;
@@ -106,6 +117,15 @@ void ParamSet::add_override(const std::string& assignment) {
 }
 
 ParamValue ParamSet::declare(const ParamDecl& decl) {
+  // A name is what --set NAME=VALUE, --grid NAME=... and the Lua tables use: an identifier.
+  const auto ident = [](char c, bool first) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' || (!first && c >= '0' && c <= '9');
+  };
+  bool valid = !decl.name.empty() && decl.name.size() <= 64;
+  for (std::size_t i = 0; valid && i < decl.name.size(); ++i) valid = ident(decl.name[i], i == 0);
+  if (!valid)
+    throw Error(decl.where + ": parameter name '" + decl.name +
+                "' must be 1 to 64 letters, digits or underscores, not starting with a digit (it is what --set NAME=VALUE names)");
   if (const ResolvedParam* r = find(decl.name))
     throw Error(decl.where + ": parameter '" + decl.name + "' is already declared at " + r->decl.where);
   if (decl.min && decl.max && *decl.min > *decl.max)

@@ -37,7 +37,14 @@ int traceback(lua_State* L) {
     return 1;
   }
   const char* msg = lua_tostring(L, 1);
-  if (!msg) msg = luaL_tolstring(L, 1, nullptr);
+  if (!msg && luaL_getmetafield(L, 1, "__tostring") != LUA_TNIL) {
+    lua_pop(L, 1);
+    msg = luaL_tolstring(L, 1, nullptr);
+  }
+  // error({}) or error(nil): say so, not 'table: 0x55d0c3a1'.
+  if (!msg)
+    msg = lua_pushfstring(L, "an error was raised with a %s value, not a message (error(\"...\") takes a string)",
+                          luaL_typename(L, 1));
   luaL_traceback(L, L, msg, 1);
   return 1;
 }

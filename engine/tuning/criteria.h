@@ -17,8 +17,9 @@ struct StepResponse {
 };
 
 // `y` sampled at times `t`; the step goes from `start` to `target` at `t_step`. The band is
-// max(band_fraction * |target - start|, band_min). tg::Error for mismatched or empty input, and
-// for samples that end before the step (nothing to judge).
+// max(band_fraction * |target - start|, band_min). tg::Error for mismatched or empty input, times
+// that are not finite or decrease, a start, target, t_step or band that is not finite (or a
+// band below 0), and samples that end before the step (nothing to judge).
 StepResponse step_response(std::span<const double> t, std::span<const double> y, double start, double target,
                            double t_step, double band_fraction = 0.02, double band_min = 0.0);
 

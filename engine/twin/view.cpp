@@ -62,6 +62,9 @@ void ViewRecorder::frames(const std::string& dir, int every) {
 void ViewRecorder::video(const std::string& path, int every) {
   if (every < 0) throw Error("video: every must be a number of steps >= 1 (0: a real-time 30 fps video)");
   if (writer_) throw Error("video: a video is already being written ('" + writer_->writer.path() + "')");
+  // One asked for and not yet begun would be replaced without a frame (tg.video_stop() ends it).
+  if (!video_forced_ && !video_done_ && !video_path_.empty() && video_path_ != path)
+    throw Error("video: '" + video_path_ + "' is already asked for; call tg.video_stop() before another video");
   if (video_path_.empty() || !video_forced_) video_path_ = path;
   video_every_ = every;
   video_done_ = false;

@@ -46,6 +46,10 @@ TEST(Cli, Errors) {
   EXPECT_EQ(usage_error({"run", "--seed", "-3"}), "--seed expects a non-negative integer, got '-3'");
   EXPECT_EQ(usage_error({"run", "--set", "novalue"}), "--set novalue: expected NAME=VALUE");
   EXPECT_EQ(usage_error({"run", "a.lua", "b.lua"}), "unexpected argument 'b.lua' (one scene per run)");
+  // An empty path (an unset shell variable) is not the default folder.
+  EXPECT_EQ(usage_error({"run", "--out", ""}), "--out: needs a path, not an empty one");
+  EXPECT_EQ(usage_error({"optimize", "s.lua", "--out", ""}), "--out: needs a path, not an empty one");
+  EXPECT_EQ(usage_error({"run", "--video", ""}), "--video: needs a path, not an empty one");
 }
 
 TEST(Cli, EveryCommandRejectsUnknownOptions) {

@@ -345,6 +345,28 @@ TEST(UrdfLoader, NoCorruptedNumberDropsACollisionVolume) {
   EXPECT_GT(rejected, cases / 2);
 }
 
+// Values no robot has (a wrong unit or exponent) are errors naming the attribute: an origin of
+// 1e300 m, a sphere of 1e12 m.
+TEST(UrdfLoader, ValuesBeyondARobotsSizeAreErrors) {
+  TempDir dir;
+  const std::string p = dir.file("far.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a">
+    <collision><origin xyz="0 0 1e300"/><geometry><box size="1 1 1"/></geometry></collision>
+  </link>
+</robot>
+)");
+  expect_error(p, {p + ":4:", "<origin> attribute 'xyz' = \"0 0 1e300\": beyond +-1000 m"});
+  const std::string q = dir.file("big.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a">
+    <collision><geometry><sphere radius="1e12"/></geometry></collision>
+  </link>
+</robot>
+)");
+  expect_error(q, {q + ":4:", "<sphere> attribute 'radius' = \"1e12\": beyond +-1000 m"});
+}
+
 TEST(UrdfLoader, InertiaMustBePositiveDefinite) {
   TempDir dir;
   const std::string p = dir.file("bad.urdf", R"(<?xml version="1.0"?>

@@ -36,5 +36,35 @@ TEST(Plot, NothingFiniteIsAnError) {
   EXPECT_THROW(write_png(p, d.path("p.png")), Error);
 }
 
+// A heatmap's axes place its cells and markers: axes that are not finite and strictly increasing,
+// and markers outside the cells, are errors (equal end values divided by zero, a NaN marker
+// became an undefined pixel); a marker on a log-spaced axis sits where its cells are.
+std::string heatmap_error(std::vector<double> x, std::vector<double> y, std::vector<Marker> markers) {
+  test::TempDir d;
+  Heatmap h;
+  h.title = "h";
+  h.x = std::move(x);
+  h.y = std::move(y);
+  h.values.assign(h.y.size(), std::vector<double>(h.x.size(), 1.0));
+  h.values[0][0] = 2.0;
+  h.markers = std::move(markers);
+  try {
+    write_png(h, d.path("h.png"));
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return std::filesystem::exists(d.path("h.png")) ? "" : "no file";
+}
+
+TEST(Heatmap, AxesAndMarkersAreChecked) {
+  EXPECT_EQ(heatmap_error({1, 2, 3}, {0.001, 0.01, 0.1, 1}, {{2.5, 0.05, "log"}, {3.5, 1.4, "edge"}}), "");
+  EXPECT_EQ(heatmap_error({1}, {4}, {{1, 4, "one"}}), "");
+  EXPECT_NE(heatmap_error({1, 1}, {1, 2}, {}).find("x must be strictly increasing (x[2] is not above x[1])"), std::string::npos);
+  EXPECT_NE(heatmap_error({1, 2}, {2, 1}, {}).find("y must be strictly increasing"), std::string::npos);
+  EXPECT_NE(heatmap_error({1, NAN}, {1, 2}, {}).find("x[2] is not a finite number"), std::string::npos);
+  EXPECT_NE(heatmap_error({1, 2}, {1, 2}, {{NAN, 1, "m"}}).find("marker 1 ('m')"), std::string::npos);
+  EXPECT_NE(heatmap_error({1, 2}, {1, 2}, {{1, 9, "far"}}).find("is not a finite point within the cells"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace tg::report

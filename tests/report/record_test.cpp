@@ -3,6 +3,8 @@
 #include "report/record.h"
 
 #include "report/csv.h"
+#include "report/markdown.h"
+#include "core/error.h"
 #include "test_support.h"
 
 namespace tg::report {
@@ -64,6 +66,15 @@ TEST(Metrics, LaterValueReplacesEarlierOne) {
   m.set("x", 2.0);
   ASSERT_EQ(m.items().size(), 2u);
   EXPECT_EQ(std::get<double>(m.items()[0].second), 2.0);
+}
+
+// A table cell with '|' or a line break stays one cell; a heading stays one line.
+TEST(Markdown, CellsAndHeadingsStayWhole) {
+  Markdown m;
+  m.heading(2, "two\nlines");
+  m.table({"a|b", "c"}, {{"x | y", "1\n2"}});
+  EXPECT_EQ(m.text(), "## two lines\n\n| a\\|b | c |\n|---|---|\n| x \\| y | 1<br>2 |\n");
+  EXPECT_THROW(m.table({"a"}, {{"1", "2"}}), Error);
 }
 
 }  // namespace

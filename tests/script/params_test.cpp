@@ -58,6 +58,40 @@ TEST(Params, WrongTypes) {
   EXPECT_EQ(error_of([&] { p.declare(f); }), "--set flag=maybe: parameter 'flag' expects true or false, got 'maybe'");
 }
 
+// Numbers beyond a double and integers written as whole numbers in other forms: a message that
+// says what is wrong (1e400 'expected a number'; 1e6 for an integer 'expected an integer').
+TEST(Params, NumbersAtTheirLimits) {
+  ParamSet p;
+  p.add_override("speed=1e400");
+  p.add_override("n=1e6");
+  p.add_override("m=1e300");
+  EXPECT_EQ(error_of([&] { p.declare(number("speed", 0.5, 0.0, 2.0)); }),
+            "--set speed=1e400: parameter 'speed': 1e400 is beyond what a double holds (magnitudes from about 2.2e-308 to "
+            "1.8e308, or 0)");
+  ParamDecl n;
+  n.name = "n";
+  n.type = ParamType::Integer;
+  n.default_value = 3ll;
+  n.where = "s.lua:1";
+  EXPECT_EQ(std::get<long long>(p.declare(n)), 1000000);
+  ParamDecl m = n;
+  m.name = "m";
+  EXPECT_EQ(error_of([&] { p.declare(m); }), "--set m=1e300: parameter 'm': 1e300 is beyond the integers it can take (+-2^53)");
+}
+
+// A name is what --set NAME=VALUE names: an identifier.
+TEST(Params, NamesAreIdentifiers) {
+  for (const char* bad : {"", "a=b", "1x", "two words", "kp-a"}) {
+    ParamSet p;
+    EXPECT_NE(error_of([&] { p.declare(number(bad, 0.5, 0.0, 1.0)); }).find("must be 1 to 64 letters, digits or underscores"),
+              std::string::npos)
+        << "'" << bad << "'";
+  }
+  ParamSet p;
+  EXPECT_NO_THROW(p.declare(number("kp_a2", 0.5, 0.0, 1.0)));
+  EXPECT_NO_THROW(p.declare(number("_x", 0.5, 0.0, 1.0)));
+}
+
 TEST(Params, ChoicesAreChecked) {
   ParamSet p;
   p.add_override("mode=fast");

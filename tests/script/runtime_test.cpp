@@ -240,6 +240,26 @@ TEST(Runtime, ParametersAndOverrides) {
       << unknown.error;
 }
 
+// Declarations that could not mean what they say, a trace value at no time, an error raised with
+// a table, a second video asked for before the first: errors that say so.
+TEST(Runtime, MisusedCallsSayWhatIsWrong) {
+  SceneRun empty("tg.param('mode', { default = 'a', choices = {} })\n");
+  EXPECT_NE(empty.error.find("tg.param('mode'): choices is empty"), std::string::npos) << empty.error;
+  SceneRun twice("tg.param('mode', { default = 'a', choices = { 'a', 'b', 'a' } })\n");
+  EXPECT_NE(twice.error.find("choice 'a' is listed twice"), std::string::npos) << twice.error;
+  SceneRun numeric("tg.param('n', { default = 1, choices = { '1', '2' } })\n");
+  EXPECT_NE(numeric.error.find("choices apply to a parameter whose default is a string"), std::string::npos) << numeric.error;
+  SceneRun name("tg.param('a=b', { default = 1 })\n");
+  EXPECT_NE(name.error.find("parameter name 'a=b' must be 1 to 64 letters"), std::string::npos) << name.error;
+  SceneRun log("tg.log(0/0, 'x', 1)\n");
+  EXPECT_NE(log.error.find("tg.log('x'): the time must be a finite number"), std::string::npos) << log.error;
+  SceneRun table("error({})\n");
+  EXPECT_NE(table.error.find("an error was raised with a table value, not a message"), std::string::npos) << table.error;
+  SceneRun video("tg.video('a.mp4')\ntg.video('b.mp4')\n");
+  EXPECT_NE(video.error.find("a.mp4' is already asked for; call tg.video_stop() before another video"), std::string::npos)
+      << video.error;
+}
+
 TEST(Runtime, OutputsAreWrittenAndReplaced) {
   TempDir out;
   const std::string code = "local k = tg.param('k', { default = 2 })\n" + std::string(kCell) + R"(

@@ -53,6 +53,21 @@ TEST(Criteria, NeverSettledAndBadInput) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no sample at or after the step"), std::string::npos) << e.what();
   }
+  // Times out of order or not finite, a negative band, a NaN target: errors, not a settling time.
+  auto message = [&](const std::vector<double>& tt, double target, double band) {
+    try {
+      step_response(tt, y, 0.0, target, 0.0, band);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message({0, 2, 1}, 1.0, 0.02).find("the times must not decrease (time 3 = 1 s is before time 2"),
+            std::string::npos);
+  EXPECT_NE(message({0, std::nan(""), 2}, 1.0, 0.02).find("time 2 is not a finite number"), std::string::npos);
+  EXPECT_NE(message(t, 1.0, -0.1).find("band and band_min must be finite and at least 0"), std::string::npos);
+  EXPECT_NE(message(t, std::nan(""), 0.02).find("start, target and t_step must be finite"), std::string::npos);
+  EXPECT_NO_THROW(step_response(std::vector<double>{0, 1, 1}, y, 0.0, 1.0, 0.0));  // equal times are in order
 }
 
 TEST(Criteria, Rms) {
