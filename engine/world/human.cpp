@@ -1,6 +1,7 @@
 #include "world/human.h"
 
 #include <algorithm>
+#include <iterator>
 #include <cmath>
 
 #include "core/error.h"
@@ -273,11 +274,17 @@ void HumanMotion::stop(double now) {
   a.to = hold;
 }
 
+// The last action that has started by t (the actions begin in order, each when the one before
+// ends): a binary search, so that a long queue costs each step log n, not n. Needs t at or
+// after the first action's start.
+std::vector<HumanMotion::Action>::const_iterator HumanMotion::last_started(double t) const {
+  return std::prev(std::upper_bound(actions_.begin(), actions_.end(), t, [](double x, const Action& a) { return x < a.t0; }));
+}
+
 bool HumanMotion::present_at(double t) const {
   if (actions_.empty() || t < actions_.front().t0) return initial_.present;
-  for (auto it = actions_.rbegin(); it != actions_.rend(); ++it)
-    if (t >= it->t0) return t < it->t1 ? it->from.present || it->to.present : it->to.present;
-  return initial_.present;
+  const Action& a = *last_started(t);
+  return t < a.t1 ? a.from.present || a.to.present : a.to.present;
 }
 
 HumanMotion::Posture HumanMotion::posture_in(const Action& a, double t) const {
@@ -450,10 +457,7 @@ void HumanMotion::pose_at(double t, HumanPose& out) const {
     keypoints(initial_, out);
     return;
   }
-  // The last action that has started; few actions, searched from the end.
-  std::size_t i = actions_.size();
-  while (i > 0 && actions_[i - 1].t0 > t) --i;
-  const Action& a = actions_[i - 1];
+  const Action& a = *last_started(t);
   if (t >= a.t1) {
     keypoints(a.to, out);
     return;

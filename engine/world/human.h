@@ -147,6 +147,7 @@ class HumanMotion {
     mutable std::vector<Pose> scratch;
   };
 
+  std::vector<Action>::const_iterator last_started(double t) const;
   Posture posture_end() const;
   double begin(double now) const;
   Posture posture_in(const Action& a, double t) const;
