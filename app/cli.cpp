@@ -505,7 +505,7 @@ class Cli {
                  "Address to listen on (default 127.0.0.1, this machine only; another address lets other machines in, "
                  "with a warning).")
         ->type_name("ADDRESS");
-    a.add_option("--runs", cmd_.runs_dir, "The folder of run folders shown in the Runs tab and where sweeps go (default out).")
+    a_path(a.add_option("--runs", cmd_.runs_dir, "The folder of run folders shown in the Runs tab and where sweeps go (default out)."))
         ->type_name("DIR");
     a.add_option_function<std::string>(
          "--speed",

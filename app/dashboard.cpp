@@ -350,6 +350,11 @@ void Dashboard::routes() {
                throw BadRequest(name + ": the range " + d["lo"].dump() + " .. " + d["hi"].dump() + " must lie within " +
                                 (*decl)["min"].dump() + " .. " + (*decl)["max"].dump() + " with lo <= hi");
              if (n != std::floor(n) || n < 1 || n > 50) throw BadRequest(name + ": n must be a whole number from 1 to 50");
+             // As twinguard sweep's --grid: one point is one value, and one value is one point.
+             if (n == 1 && lo != hi) throw BadRequest(name + ": one point (n = 1) cannot span " + d["lo"].dump() + " .. " +
+                                                      d["hi"].dump() + "; give lo = hi for one value, or n >= 2");
+             if (n > 1 && lo == hi)
+               throw BadRequest(name + ": lo = hi is one value, so n must be 1 (n points of it would run the same episode)");
              const bool log = d.contains("log") && d["log"].is_boolean() && d["log"].get<bool>();
              if (log && lo <= 0) throw BadRequest(name + ": a log-spaced range must be positive");
              points *= static_cast<long long>(n);

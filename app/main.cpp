@@ -519,6 +519,9 @@ int dispatch(const tg::app::Command& cmd) {
         std::cerr << "twinguard: scene file not found: " << scene << "\n";
         return 2;
       }
+      // Ctrl-C stops the statement that runs; SIGTERM ends the session at once (it has no
+      // outputs to keep), as it ends other interactive tools.
+      std::signal(SIGTERM, SIG_DFL);
       return tg::app::run_repl(scene, project_root(), cmd.seed, std::cin, std::cout, isatty(STDIN_FILENO) != 0);
     }
     case tg::app::Command::Kind::Plot: return plot(cmd);

@@ -10,7 +10,9 @@
 -- (docs/figures/ga_best_xi.json), transferred as the paper does: its step task drives the
 -- leading arm's trajectory task, its keep-parallel the follower, its avoidance both arms.
 -- `--set params=manual` uses the paper's manual set, `--set params_file=best.json` the result
--- of any `twinguard optimize` run; single gains can still be overridden (`--set kp_a=0.2`).
+-- of a `twinguard optimize` run of this scene or of step_pole (all nine gains, and the dampers'
+-- ds and xi if it has them; any other name is an error); single gains can still be overridden
+-- (`--set kp_a=0.2`).
 --
 -- With --out DIR: metrics.json, trace.csv, plots/ (Fig. 14b trajectories of both parameter
 -- sets, distances and weights, timings), screens/ (a Fig. 15-style sequence), coexistence.mp4

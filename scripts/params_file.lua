@@ -19,8 +19,11 @@ end
 
 function M.read(path, known, opts)
   opts = opts or {}
-  local doc = tg.read_json(path)
-  if type(doc) ~= "table" or type(doc.parameters) ~= "table" then
+  -- A null (what JSON writers make of a NaN) is read as a value, which the checks below refuse,
+  -- not as a name the file leaves out.
+  local NULL = {}
+  local doc = tg.read_json(path, { null = NULL })
+  if type(doc) ~= "table" or doc == NULL or type(doc.parameters) ~= "table" or doc.parameters == NULL then
     error(path .. ": expected an object with a 'parameters' table (as twinguard optimize writes best.json)", 0)
   end
   local values = {}
@@ -34,7 +37,7 @@ function M.read(path, known, opts)
             table.concat(sorted_names(known), ", "), 0)
     end
     if type(v) ~= "number" or v ~= v or v == math.huge or v == -math.huge then
-      error(path .. ": parameters." .. k .. " is not a finite number", 0)
+      error(path .. ": parameters." .. k .. " is not a finite number" .. (v == NULL and " (it is null)" or ""), 0)
     end
     if v < range[1] or v > range[2] then
       error(string.format("%s: parameters.%s = %.10g is outside the parameter's range [%.10g, %.10g]",

@@ -198,7 +198,7 @@ void write_png(const Heatmap& map, const std::string& path) {
   auto check_axis = [&](const std::vector<double>& a, const char* name) {
     for (std::size_t i = 0; i < a.size(); ++i) {
       if (!std::isfinite(a[i]) || std::fabs(a[i]) > 1e300)
-        throw Error("heatmap '" + map.title + "': " + name + "[" + std::to_string(i + 1) + "] is not a finite number");
+        throw Error("heatmap '" + map.title + "': " + name + "[" + std::to_string(i + 1) + "] is not a finite number within +-1e300");
       if (i > 0 && !(a[i] > a[i - 1]))
         throw Error("heatmap '" + map.title + "': " + name + " must be strictly increasing (" + name + "[" +
                     std::to_string(i + 1) + "] is not above " + name + "[" + std::to_string(i) + "])");

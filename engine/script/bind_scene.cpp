@@ -143,33 +143,51 @@ int l_param_info(lua_State* L) {
   return 1;
 }
 
-void push_json(lua_State* L, const JsonValue& v) {
+// `null_index`: the stack slot of the value a JSON null becomes (0: nil).
+void push_json(lua_State* L, const JsonValue& v, int null_index) {
   luaL_checkstack(L, 4, "tg.read_json: document nested too deeply");
   switch (v.type()) {
-    case JsonValue::Type::Null: lua_pushnil(L); break;
+    case JsonValue::Type::Null:
+      if (null_index) lua_pushvalue(L, null_index);
+      else lua_pushnil(L);
+      break;
     case JsonValue::Type::Bool: lua_pushboolean(L, v.boolean()); break;
     case JsonValue::Type::Number: lua_pushnumber(L, v.number()); break;
     case JsonValue::Type::String: lua_pushlstring(L, v.string().data(), v.string().size()); break;
     case JsonValue::Type::Array:
       lua_createtable(L, static_cast<int>(v.array().size()), 0);
       for (std::size_t i = 0; i < v.array().size(); ++i) {
-        push_json(L, v.array()[i]);
+        push_json(L, v.array()[i], null_index);
         lua_rawseti(L, -2, static_cast<lua_Integer>(i + 1));
       }
       break;
     case JsonValue::Type::Object:
       lua_createtable(L, 0, static_cast<int>(v.members().size()));
       for (const auto& [key, member] : v.members()) {
-        push_json(L, member);
+        push_json(L, member, null_index);
         lua_setfield(L, -2, key.c_str());
       }
       break;
   }
 }
 
-// tg.read_json(path) -> value: objects become tables with string keys, arrays lists, null nil
+// tg.read_json(path[, {null = value}]) -> value: objects become tables with string keys, arrays
+// lists, null nil (or the value given, so that a null is not taken for an absent key)
 int l_read_json(lua_State* L) {
-  push_json(L, read_json_file(luaL_checkstring(L, 1)));
+  const char* path = luaL_checkstring(L, 1);
+  int null_index = 0;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    lua_pushnil(L);
+    while (lua_next(L, 2)) {
+      lua_pop(L, 1);
+      if (lua_type(L, -1) != LUA_TSTRING || std::string(lua_tostring(L, -1)) != "null")
+        throw Error("tg.read_json: the options table takes only null (the value a JSON null becomes)");
+    }
+    lua_getfield(L, 2, "null");
+    null_index = lua_gettop(L);
+  }
+  push_json(L, read_json_file(path), null_index);
   return 1;
 }
 

@@ -293,6 +293,11 @@ int l_evaluate(lua_State* L) {
       if (r.failure == rt.impl().run_deadline_why) rt.impl().budget_cut = true;
     }
   }
+  // Where Ctrl-C ends the scene (run, repl), it ended the running episodes too (their workers'
+  // hooks raised it): cut short, not failures of their parameters.
+  if (rt.impl().stop_on_interrupt && interrupted())
+    for (EpisodeResult& r : results)
+      if (!r.was_cut_short() && r.failure.rfind("interrupted (", 0) == 0) r = EpisodeResult::cut_short("interrupted");
   lua_createtable(L, static_cast<int>(results.size()), 0);
   for (std::size_t i = 0; i < results.size(); ++i) {
     push_result(L, results[i]);

@@ -67,9 +67,8 @@ ParamValue parse_as(const ParamDecl& d, const std::string& text, const std::stri
       // A whole number written otherwise (1e6, 200.0) is still one.
       double x = 0.0;
       const auto rd = std::from_chars(b, e, x);
-      if (text.empty() || rd.ptr != e || (rd.ec != std::errc() && rd.ec != std::errc::result_out_of_range))
-        return fail("an integer");
-      if (rd.ec == std::errc::result_out_of_range || !(std::fabs(x) <= 9007199254740992.0))
+      if (text.empty() || rd.ptr != e || rd.ec != std::errc() || !std::isfinite(x)) return fail("an integer");
+      if (!(std::fabs(x) <= 9007199254740992.0))
         throw Error(origin + ": parameter '" + d.name + "': " + text + " is beyond the integers it can take (+-2^53)");
       if (x != std::floor(x)) return fail("an integer");
       return static_cast<long long>(x);

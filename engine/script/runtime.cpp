@@ -335,7 +335,9 @@ std::unique_ptr<Runtime> Runtime::make_worker() {
   o.time_limit_s = 0.0;
   o.deadline = impl_->run_deadline;
   o.memory_limit_mb = static_cast<double>(impl_->heap.limit) / (1024.0 * 1024.0);
-  o.stop_on_interrupt = false;
+  // A run or the repl, which Ctrl-C ends, stops its episodes too (they are cut short, not
+  // scored); optimize, sweep and campaign let the running ones finish and keep them.
+  o.stop_on_interrupt = options_.stop_on_interrupt;
   auto w = std::make_unique<Runtime>(o);
   w->run();
   if (!w->has_episode()) throw Error("tg.evaluate: the scene registers no episode when run as a worker");

@@ -89,7 +89,8 @@ struct RunOptions {
   double time_limit_s = 0.0;
   double deadline = 0.0;
   double memory_limit_mb = 0.0;
-  // Ctrl-C ends the scene's Lua with an error (twinguard run): its outputs are still written.
+  // Ctrl-C ends the scene's Lua with an error (twinguard run, the repl's statement): its outputs
+  // are still written. Its tuning workers' episodes stop too (cut short, not scored).
   bool stop_on_interrupt = false;
   // --sandbox: a confined Lua (no debug, io only to the console, no os.execute, no C modules,
   // files written only under out_dir). Tuning workers are always confined.

@@ -656,6 +656,30 @@ TEST(Command, ReplCtrlCStopsTheStatement) {
   EXPECT_NE(out.find("after the loop"), std::string::npos) << out;
 }
 
+// ... and an episode that run() evaluates: the worker stops it (it ran to its 60 s timeout).
+TEST(Command, ReplCtrlCStopsAnEpisode) {
+  test::TempDir d;
+  const std::string scene = d.file("endless.lua", R"(
+tg.param("a", { default = 0.0, min = 0, max = 1, tune = true })
+require("dual_arm").build{ mode = "kinematic" }
+local model = tg.compile()
+tg.episode(function(p)
+  while p.a > 0.5 do end
+  return { f = 1 }
+end)
+)");
+  const std::string mark = d.path("running");
+  // The first run() makes the worker; the second runs without end once the mark is there.
+  const std::string input = d.file("in.txt", "run()\nio.open('" + mark + "', 'w'):close() run({ a = 1 })\n"
+                                             "print('after the run')\nexit\n");
+  const int status = signal_when_marked("repl " + scene, input, d.path("log.txt"), mark, "INT");
+  const std::string out = read(d.path("log.txt"));
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << ": " << out;
+  EXPECT_NE(out.find("episode failed: interrupted"), std::string::npos) << out;
+  EXPECT_EQ(out.find("timed out"), std::string::npos) << out;
+  EXPECT_NE(out.find("after the run"), std::string::npos) << out;
+}
+
 // SIGTERM ends a run as Ctrl-C does, its outputs written, and the error says which it was.
 TEST(Command, SigtermEndsARunAndSaysSo) {
   test::TempDir d;
@@ -1407,6 +1431,11 @@ TEST(Command, StepPoleParamsFileGivesTheDampers) {
                 d.file("list.json", R"({"parameters": [1, 2]})") + " --out " + d.path("l"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("list.json: 'parameters' must be an object of names, not a list"), std::string::npos) << r.out;
+  // A null (a NaN as JSON writers write it) is not a name left out: the default was used.
+  r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set params_file=" +
+                d.file("null.json", R"({"parameters": {"kp_a": null}})") + " --out " + d.path("n"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("null.json: parameters.kp_a is not a finite number (it is null)"), std::string::npos) << r.out;
 }
 
 }  // namespace

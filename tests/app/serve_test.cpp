@@ -133,6 +133,8 @@ TEST_F(Serve, BadRequestsAre400WithAJsonErrorAndTheRunGoesOn) {
        "'duration' is not a tunable parameter of the scene; tunable: kp_s"},
       {"POST", "/api/sweep", R"({"params": [{"name": "kp_a", "lo": 0.1, "hi": 3, "n": 2}]})", "must lie within 0.001 .. 2"},
       {"POST", "/api/sweep", R"({"params": [{"name": "kp_a", "lo": 0.1, "hi": 0.2, "n": 0}]})", "n must be a whole number from 1 to 50"},
+      {"POST", "/api/sweep", R"({"params": [{"name": "kp_a", "lo": 0.2, "hi": 0.2, "n": 3}]})", "lo = hi is one value, so n must be 1"},
+      {"POST", "/api/sweep", R"({"params": [{"name": "kp_a", "lo": 0.1, "hi": 0.2, "n": 1}]})", "one point (n = 1) cannot span"},
       {"POST", "/api/sweep", R"({"params": [{"name": "kp_a", "lo": 0.1, "hi": 0.2, "n": 2}], "threads": 0})", "threads must be"},
       {"POST", "/api/sweep",
        R"({"params": [{"name": "kp_a", "lo": 0.1, "hi": 0.2, "n": 2}, {"name": "kp_a", "lo": 0.1, "hi": 0.2, "n": 2}]})",
