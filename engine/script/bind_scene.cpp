@@ -576,9 +576,7 @@ int l_json_quote(lua_State* L) {
 // for a command's script that finds its options wrong.
 int l_usage_error(lua_State* L) {
   const char* msg = luaL_checkstring(L, 1);
-  lua_createtable(L, 0, 1);
-  lua_pushstring(L, msg);
-  lua_setfield(L, -2, "__tg_usage_error");
+  lua_pushfstring(L, "%s%s", std::string(kUsageMark).c_str(), msg);
   return lua_error(L);
 }
 

@@ -9,6 +9,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/error.h"
@@ -27,6 +28,12 @@ class PerceptionUnit;
 }
 
 namespace tg::script {
+
+// What tg.usage_error raises: a string that starts with this mark and the message. The message
+// handler passes it on without a traceback (from the mark on: error() may have put a position
+// before it), and a protected call turns it into a CommandLineError. A string, so that a
+// script's pcall gets a message as from any other error.
+inline constexpr std::string_view kUsageMark = "\x1ftg-usage\x1f";
 
 struct SimSummary {
   double sim_time = 0.0;

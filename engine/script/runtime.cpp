@@ -25,16 +25,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// What tg.usage_error raises: a table {[kUsageKey] = message}, which the message handler turns
-// into kUsageMark + message (no traceback) and protected_call into a CommandLineError.
-constexpr const char* kUsageKey = "__tg_usage_error";
-constexpr std::string_view kUsageMark = "\x1ftg-usage\x1f";
-
-// Message handler: the error text plus a traceback, as the user will read it.
+// Message handler: the error text plus a traceback, as the user will read it (a usage error,
+// kUsageMark and its message, without one).
 int traceback(lua_State* L) {
-  if (lua_type(L, 1) == LUA_TTABLE && lua_getfield(L, 1, kUsageKey) == LUA_TSTRING) {
-    lua_pushfstring(L, "%s%s", std::string(kUsageMark).c_str(), lua_tostring(L, -1));
-    return 1;
+  if (lua_type(L, 1) == LUA_TSTRING) {
+    std::size_t len = 0;
+    const char* s = lua_tolstring(L, 1, &len);
+    const std::size_t at = std::string_view(s, len).find(kUsageMark);
+    if (at != std::string_view::npos) {
+      lua_pushlstring(L, s + at, len - at);
+      return 1;
+    }
   }
   const char* msg = lua_tostring(L, 1);
   if (!msg && luaL_getmetafield(L, 1, "__tostring") != LUA_TNIL) {
@@ -405,6 +406,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
     if (rc == LUA_ERRMEM) msg = memory_message();
     lua_settop(L_, top);
     lua_gc(L_, LUA_GCCOLLECT);
+    if (const std::size_t at = msg.find(kUsageMark); at != std::string::npos) msg = msg.substr(at + kUsageMark.size());
     return fail(msg.substr(0, msg.find("\nstack traceback")));
   }
   if (!lua_istable(L_, -1)) {
@@ -461,7 +463,8 @@ void Runtime::protected_call(int nargs, const std::string& what) {
     if (rc == LUA_ERRMEM) msg = memory_message();
     lua_pop(L_, 1);
     lua_gc(L_, LUA_GCCOLLECT);
-    if (msg.starts_with(kUsageMark)) throw CommandLineError(msg.substr(kUsageMark.size()));
+    if (const std::size_t at = msg.find(kUsageMark); at != std::string::npos)
+      throw CommandLineError(msg.substr(at + kUsageMark.size()));
     throw ScriptError(what + ": " + msg);
   }
 }
