@@ -18,6 +18,15 @@ ParamDecl number(const std::string& name, double def, double lo, double hi) {
   return d;
 }
 
+ParamDecl integer(const std::string& name, long long def) {
+  ParamDecl d;
+  d.name = name;
+  d.type = ParamType::Integer;
+  d.default_value = def;
+  d.where = "s.lua:1";
+  return d;
+}
+
 using test::error_of;
 
 TEST(Params, DefaultAndOverride) {
@@ -44,12 +53,7 @@ TEST(Params, WrongTypes) {
   p.add_override("flag=maybe");
   EXPECT_EQ(error_of([&] { p.declare(number("speed", 0.5, 0.0, 2.0)); }),
             "--set speed=fast: parameter 'speed' expects a number, got 'fast'");
-  ParamDecl n;
-  n.name = "n";
-  n.type = ParamType::Integer;
-  n.default_value = 3ll;
-  n.where = "s.lua:1";
-  EXPECT_EQ(error_of([&] { p.declare(n); }), "--set n=2.5: parameter 'n' expects an integer, got '2.5'");
+  EXPECT_EQ(error_of([&] { p.declare(integer("n", 3)); }), "--set n=2.5: parameter 'n' expects an integer, got '2.5'");
   ParamDecl f;
   f.name = "flag";
   f.type = ParamType::Boolean;
@@ -68,15 +72,9 @@ TEST(Params, NumbersAtTheirLimits) {
   EXPECT_EQ(error_of([&] { p.declare(number("speed", 0.5, 0.0, 2.0)); }),
             "--set speed=1e400: parameter 'speed': 1e400 is beyond what a double holds (magnitudes from about 2.2e-308 to "
             "1.8e308, or 0)");
-  ParamDecl n;
-  n.name = "n";
-  n.type = ParamType::Integer;
-  n.default_value = 3ll;
-  n.where = "s.lua:1";
-  EXPECT_EQ(std::get<long long>(p.declare(n)), 1000000);
-  ParamDecl m = n;
-  m.name = "m";
-  EXPECT_EQ(error_of([&] { p.declare(m); }), "--set m=1e300: parameter 'm': 1e300 is beyond the integers it can take (+-2^53)");
+  EXPECT_EQ(std::get<long long>(p.declare(integer("n", 3))), 1000000);
+  EXPECT_EQ(error_of([&] { p.declare(integer("m", 3)); }),
+            "--set m=1e300: parameter 'm': 1e300 is beyond the integers it can take (+-2^53)");
 }
 
 // A name is what --set NAME=VALUE names: an identifier.
