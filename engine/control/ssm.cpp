@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include "core/error.h"
 
@@ -11,12 +10,6 @@ namespace tg::control {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string number_text(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 // "ssm: FIELD must be between LO and HI UNIT, got V" (lo excluded when lo_open).
 void check_range(const std::string& field, double v, double lo, double hi, const char* unit, bool lo_open = false) {

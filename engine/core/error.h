@@ -13,6 +13,9 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// A number in a message, short whatever its size ("%g": 1e+300, not 300 digits as std::to_string).
+std::string number_text(double v);
+
 [[noreturn]] void invariant_failed(const char* expr, const char* file, int line,
                                    const std::string& message);
 

@@ -168,12 +168,9 @@ void check_numbers(const TiXmlElement* owner, const std::function<std::string(in
         if (bad)
           throw Error(where + " = \"" + text + "\": must be " +
                       (r.sign == NumberRule::Positive ? "> 0" : r.sign == NumberRule::NonNegative ? ">= 0" : "non-zero"));
-        if (std::fabs(v[k]) > r.max_abs) {
-          char limit[32];
-          std::snprintf(limit, sizeof limit, "%g", r.max_abs);
-          throw Error(where + " = \"" + text + "\": beyond +-" + limit + (*r.unit ? std::string(" ") + r.unit : std::string()) +
-                      ", more than a robot's can be (a wrong unit or exponent?)");
-        }
+        if (std::fabs(v[k]) > r.max_abs)
+          throw Error(where + " = \"" + text + "\": beyond +-" + number_text(r.max_abs) +
+                      (*r.unit ? std::string(" ") + r.unit : std::string()) + ", more than a robot's can be (a wrong unit or exponent?)");
       }
     }
   }

@@ -66,12 +66,6 @@ class InfoCache {
   std::map<std::string, CameraInfo> cache_;
 };
 
-std::string number_text(double v) {
-  char t[32];
-  std::snprintf(t, sizeof t, "%g", v);
-  return t;
-}
-
 // An option's name as the user wrote it: "--crop-frame" on the command line, "crop_frame" in Lua.
 std::string spelt(Spelling s, std::string name) {
   if (s == Spelling::CommandLine) return "--" + name;

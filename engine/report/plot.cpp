@@ -216,12 +216,9 @@ void write_png(const Heatmap& map, const std::string& path) {
   };
   for (std::size_t k = 0; k < map.markers.size(); ++k) {
     const Marker& m = map.markers[k];
-    if (!within(map.x, m.x) || !within(map.y, m.y)) {
-      char at[64];
-      std::snprintf(at, sizeof at, "(%g, %g)", m.x, m.y);
-      throw Error("heatmap '" + map.title + "': marker " + std::to_string(k + 1) + " ('" + m.label + "') at " + at +
-                  " is not a finite point within the cells");
-    }
+    if (!within(map.x, m.x) || !within(map.y, m.y))
+      throw Error("heatmap '" + map.title + "': marker " + std::to_string(k + 1) + " ('" + m.label + "') at (" +
+                  number_text(m.x) + ", " + number_text(m.y) + ") is not a finite point within the cells");
   }
   Range vr;
   for (const auto& row : map.values)

@@ -1,6 +1,5 @@
 // Lua functions over volumes: distances, hulls, Algorithm 1, tracking, and plots.
 // A volume in Lua is a table {points = {{x, y, z}, ...}, radius = r}.
-#include <cstdio>
 
 #include "geometry/distance.h"
 #include "geometry/fit_volume.h"
@@ -29,11 +28,9 @@ std::vector<Vec3> check_points(lua_State* L, int index, const char* fn) {
     // Squared norms overflow near 1e154 (two points 2e200 apart would read as touching): a
     // coordinate beyond a million kilometres is an error, not geometry.
     const Vec3& p = pts.back();
-    if (p.allFinite() && p.cwiseAbs().maxCoeff() > kMaxCoordinate) {
-      char v[32];
-      std::snprintf(v, sizeof v, "%g", p.cwiseAbs().maxCoeff());
-      throw Error(what + ": coordinate " + v + " m is beyond the +-1e9 m that distances are computed in");
-    }
+    if (p.allFinite() && p.cwiseAbs().maxCoeff() > kMaxCoordinate)
+      throw Error(what + ": coordinate " + number_text(p.cwiseAbs().maxCoeff()) +
+                  " m is beyond the +-1e9 m that distances are computed in");
   }
   return pts;
 }

@@ -3,7 +3,6 @@
 // timeline and read the ground-truth body (points, capsules, volumes); sim:human_distance()
 // is the true human-robot distance that metrics and tests compare perception against.
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include "model/bvh.h"
@@ -51,11 +50,7 @@ int check_arm(lua_State* L, int i, const char* fn) {
 double opt_duration(lua_State* L, int i, double fallback, const char* fn) {
   const double d = luaL_optnumber(L, i, fallback);
   if (!(std::isfinite(d) && d >= 0.0 && d <= 86400.0))
-  {
-    char got[32];
-    std::snprintf(got, sizeof got, "%g", d);
-    throw Error(std::string(fn) + ": duration must be a number of seconds from 0 to 86400 (a day), got " + got);
-  }
+    throw Error(std::string(fn) + ": duration must be a number of seconds from 0 to 86400 (a day), got " + number_text(d));
   return d;
 }
 

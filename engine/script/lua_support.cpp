@@ -1,7 +1,6 @@
 #include "script/lua_support.h"
 
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <string_view>
 #include <filesystem>
@@ -78,12 +77,6 @@ bool type_fits(Opt type, int t) {
     case Opt::Any: return true;
     default: return t == LUA_TTABLE;
   }
-}
-
-std::string number_text(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
 }
 
 // "fn: field 'key' must be between lo and hi, got v" for a number outside [lo, hi].

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <limits>
 
 #include "core/error.h"
@@ -15,12 +14,6 @@ namespace {
 constexpr std::uint64_t kFaultStream = 0x6661756c7473ull;  // "faults"
 
 std::string camera_name(const CameraSpec& spec) { return "camera '" + spec.name + "'"; }
-
-std::string number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 // The frames a latency ring keeps: the one rendered at t - latency is at most ceil(latency *
 // rate) + 1 ticks back. Bounded, as each is a whole image.
@@ -55,7 +48,7 @@ void validate(const CameraSpec& spec) {
     const std::string where = camera_name(spec) + ": fault " + std::to_string(i + 1);
     validate(f, where);
     if (f.kind == FaultKind::Latency && past_frames(f.value, spec.rate_hz) > kMaxPastFrames)
-      throw Error(where + " (latency): " + number(f.value) + " s at " + number(spec.rate_hz) + " Hz needs " +
+      throw Error(where + " (latency): " + number_text(f.value) + " s at " + number_text(spec.rate_hz) + " Hz needs " +
                   std::to_string(past_frames(f.value, spec.rate_hz)) + " past frames, more than " +
                   std::to_string(kMaxPastFrames) + " (lower the latency or the rate)");
   }

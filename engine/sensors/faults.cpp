@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include "core/error.h"
@@ -12,12 +11,6 @@ namespace {
 
 constexpr FaultKind kKinds[] = {FaultKind::Dropout, FaultKind::Frozen, FaultKind::Latency, FaultKind::NanBurst,
                                 FaultKind::Noise};
-
-std::string number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 }  // namespace
 
@@ -61,19 +54,19 @@ std::string fault_value_doc(FaultKind kind) {
                         : kind == FaultKind::Noise    ? "the factor on the noise's standard deviations"
                                                       : "unused";
   if (!fault_has_value(kind)) return meaning;
-  return std::string(meaning) + ", in [" + number(fault_value_min(kind)) + ", " + number(fault_value_max(kind)) + "]";
+  return std::string(meaning) + ", in [" + number_text(fault_value_min(kind)) + ", " + number_text(fault_value_max(kind)) + "]";
 }
 
 void validate(const Fault& f, const std::string& where) {
   const std::string what = where + " (" + fault_kind_name(f.kind) + ")";
   if (!std::isfinite(f.from_s) || !std::isfinite(f.to_s))
-    throw Error(what + ": from and to must be finite times (s), got from = " + number(f.from_s) + ", to = " + number(f.to_s));
+    throw Error(what + ": from and to must be finite times (s), got from = " + number_text(f.from_s) + ", to = " + number_text(f.to_s));
   if (f.to_s < f.from_s)
-    throw Error(what + ": to (" + number(f.to_s) + " s) must not be before from (" + number(f.from_s) + " s)");
+    throw Error(what + ": to (" + number_text(f.to_s) + " s) must not be before from (" + number_text(f.from_s) + " s)");
   if (!fault_has_value(f.kind)) return;
   const double lo = fault_value_min(f.kind), hi = fault_value_max(f.kind);
   if (!(std::isfinite(f.value) && f.value >= lo && f.value <= hi))
-    throw Error(what + ": value must be " + fault_value_doc(f.kind) + "; got " + number(f.value));
+    throw Error(what + ": value must be " + fault_value_doc(f.kind) + "; got " + number_text(f.value));
 }
 
 ActiveFaults active_faults(std::span<const Fault> faults, double t) {

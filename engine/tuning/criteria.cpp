@@ -1,22 +1,12 @@
 #include "tuning/criteria.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
 #include <limits>
 
 #include "core/error.h"
 
 namespace tg::tuning {
-
-namespace {
-// A number in a message, short whatever its size (std::to_string writes 1e300 with 300 digits).
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-}  // namespace
 
 StepResponse step_response(std::span<const double> t, std::span<const double> y, double start, double target,
                            double t_step, double band_fraction, double band_min) {
@@ -25,18 +15,18 @@ StepResponse step_response(std::span<const double> t, std::span<const double> y,
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!std::isfinite(t[i])) throw Error("step response: time " + std::to_string(i + 1) + " is not a finite number");
     if (i > 0 && t[i] < t[i - 1])
-      throw Error("step response: the times must not decrease (time " + std::to_string(i + 1) + " = " + num(t[i]) +
-                  " s is before time " + std::to_string(i) + " = " + num(t[i - 1]) + " s)");
+      throw Error("step response: the times must not decrease (time " + std::to_string(i + 1) + " = " + number_text(t[i]) +
+                  " s is before time " + std::to_string(i) + " = " + number_text(t[i - 1]) + " s)");
   }
   if (!std::isfinite(start) || !std::isfinite(target) || !std::isfinite(t_step))
     throw Error("step response: start, target and t_step must be finite numbers");
   if (!std::isfinite(band_fraction) || band_fraction < 0.0 || !std::isfinite(band_min) || band_min < 0.0)
-    throw Error("step response: band and band_min must be finite and at least 0 (band " + num(band_fraction) +
-                ", band_min " + num(band_min) + ")");
+    throw Error("step response: band and band_min must be finite and at least 0 (band " + number_text(band_fraction) +
+                ", band_min " + number_text(band_min) + ")");
   // Judged on the samples from the step on: without any, nothing was measured (not "settled").
   if (!(t.back() >= t_step))
-    throw Error("step response: no sample at or after the step (t_step = " + num(t_step) + " s; the samples end at " +
-                num(t.back()) + " s)");
+    throw Error("step response: no sample at or after the step (t_step = " + number_text(t_step) + " s; the samples end at " +
+                number_text(t.back()) + " s)");
   StepResponse r;
   const double step = target - start;
   const double band = std::max(band_fraction * std::abs(step), band_min);
