@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "core/cpu.h"
@@ -64,6 +67,41 @@ TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { dep
 
 }  // namespace
 
+namespace {
+
+// One row's span [u0, u1] of a triangle into a buffer of 1/z (row: the row's first pixel; room:
+// the pixels from there to the buffer's end): 1/z = base + step (u - u0), clamped to [lo, hi], where it is nearer than
+// what the pixel holds and not beyond the far plane. Eight pixels at a time (the spans are a
+// few pixels long, so a loop pixel by pixel cost a mispredicted branch per row): each lane is
+// the scalar expression's IEEE arithmetic, and the lanes outside the span store back the values
+// they loaded (one thread owns the buffer). Near the buffer's end, pixel by pixel.
+TG_ALWAYS_INLINE void span(float* row, int u0, int u1, std::ptrdiff_t room, float base, float step, float lo, float hi,
+                           float inv_far) {
+  typedef float F8 __attribute__((vector_size(32)));
+  typedef std::int32_t I8 __attribute__((vector_size(32)));
+  const F8 lane = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
+  const I8 lane_index = {0, 1, 2, 3, 4, 5, 6, 7};
+  int u = u0;
+  for (; u <= u1 && u + 8 <= room; u += 8) {
+    F8 cur;
+    std::memcpy(&cur, row + u, sizeof cur);
+    const F8 k = lane + static_cast<float>(u - u0);  // (u + j) - u0, exact: small integers
+    F8 iz = base + step * k;
+    iz = iz < lo ? F8{} + lo : (hi < iz ? F8{} + hi : iz);  // std::clamp(iz, lo, hi)
+    const I8 inside = lane_index < (u1 - u + 1);
+    const I8 take = (iz > cur) & (iz >= inv_far) & inside;
+    const F8 out = take ? iz : cur;
+    std::memcpy(row + u, &out, sizeof out);
+  }
+  for (; u <= u1; ++u) {
+    const float iz = std::clamp(base + step * static_cast<float>(u - u0), lo, hi);
+    // Nearer is a larger 1/z; nothing beyond the far plane.
+    row[u] = iz > row[u] && iz >= inv_far ? iz : row[u];
+  }
+}
+
+}  // namespace
+
 TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& b0, const Vertex& c0, const Intrinsics& K,
                                                 float inv_far, float* inv_depth) {
   const Vertex* a = &a0;
@@ -118,16 +156,35 @@ TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& 
   // 1/z between the vertices' values whatever the rounding (a sliver's weights are ill-conditioned).
   const float iz_lo = static_cast<float>(std::min({za, zb, zc})), iz_hi = static_cast<float>(std::max({za, zb, zc}));
   // The edges by the side of a row's span they bound (A > 0: from the left, A < 0: from the
-  // right), and those along a row (A = 0), which leave a row empty or not.
-  const Edge* left[3];
-  const Edge* right[3];
-  const Edge* flat[3];
+  // right), and those along a row (A = 0), which leave a row empty or not. A triangle has at
+  // most two of each side and one along a row (the A sum to 0, and two edges along a row make
+  // it flat); the slots left over hold neutral edges, whose bounds are -inf, +inf and "not
+  // empty", so that every row costs the same few operations, without loops over the edges.
+  struct Bound {
+    double B, C, tol, invA;
+  };
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  Bound lb[2] = {{0.0, kInf, 0.0, 1.0}, {0.0, kInf, 0.0, 1.0}};   // -(0 v + inf + 0) 1 = -inf
+  Bound rb[2] = {{0.0, -kInf, 0.0, 1.0}, {0.0, -kInf, 0.0, 1.0}};  // -(0 v - inf + 0) 1 = +inf
+  Bound fb = {0.0, kInf, 0.0, 1.0};                                 // 0 v + inf + 0 >= 0
   int nl = 0, nr = 0, nf = 0;
   for (const Edge& g : e) {
-    if (g.A > 0) left[nl++] = &g;
-    else if (g.A < 0) right[nr++] = &g;
-    else flat[nf++] = &g;
+    const Bound b = {g.B, g.C, g.tol, g.invA};
+    if (g.A > 0) {
+      if (nl < 2) lb[nl] = b;
+      ++nl;
+    } else if (g.A < 0) {
+      if (nr < 2) rb[nr] = b;
+      ++nr;
+    } else {
+      if (nf < 1) fb = b;
+      ++nf;
+    }
   }
+  if (nl > 2 || nr > 2 || nf > 1) return;  // not a triangle with an area (see above)
+  const int W = K.width;
+  const std::ptrdiff_t npx = static_cast<std::ptrdiff_t>(W) * K.height;
+  const float step = static_cast<float>(Pu);
   for (int v = v0; v <= v1; ++v) {
     // The row's covered span: each edge bounds u from one side. A pixel centre within 1e-6 px of
     // an edge counts as inside, so that the two triangles of a shared edge, which round it
@@ -135,20 +192,19 @@ TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& 
     // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0).
     // The bounds are combined before rounding: ceil and floor are monotone, so the ceiling of
     // the largest left bound is the largest of their ceilings (one rounding per side and row).
-    double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < nl; ++k) lo = std::max(lo, -(left[k]->B * v + left[k]->C + left[k]->tol) * left[k]->invA);
-    for (int k = 0; k < nr; ++k) hi = std::min(hi, -(right[k]->B * v + right[k]->C + right[k]->tol) * right[k]->invA);
+    // std::max and std::min in the slots' order, from -inf and +inf: a neutral slot leaves the
+    // other's bound as it is.
+    const double vd = v;
+    double lo = std::max(-kInf, -(lb[0].B * vd + lb[0].C + lb[0].tol) * lb[0].invA);
+    lo = std::max(lo, -(lb[1].B * vd + lb[1].C + lb[1].tol) * lb[1].invA);
+    double hi = std::min(kInf, -(rb[0].B * vd + rb[0].C + rb[0].tol) * rb[0].invA);
+    hi = std::min(hi, -(rb[1].B * vd + rb[1].C + rb[1].tol) * rb[1].invA);
     const int u0 = std::max(ub0, ceil_int(lo)), u1 = std::min(ub1, floor_int(hi));
-    bool empty = false;
-    for (int k = 0; k < nf; ++k) empty = empty || flat[k]->B * v + flat[k]->C + flat[k]->tol < 0;
+    const bool empty = fb.B * vd + fb.C + fb.tol < 0;
     if (empty || u0 > u1) continue;
-    float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
-    const float base = static_cast<float>(Pv * v + P0 + Pu * u0), step = static_cast<float>(Pu);
-    for (int u = u0; u <= u1; ++u) {
-      const float iz = std::clamp(base + step * static_cast<float>(u - u0), iz_lo, iz_hi);
-      // Nearer is a larger 1/z; nothing beyond the far plane.
-      row[u] = iz > row[u] && iz >= inv_far ? iz : row[u];
-    }
+    float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(W);
+    const float base = static_cast<float>(Pv * v + P0 + Pu * u0);
+    span(row, u0, u1, npx - static_cast<std::ptrdiff_t>(v) * W, base, step, iz_lo, iz_hi, inv_far);
   }
 }
 
