@@ -185,26 +185,43 @@ TG_ALWAYS_INLINE void DepthRasterizer::triangle(const Vertex& a0, const Vertex& 
   const int W = K.width;
   const std::ptrdiff_t npx = static_cast<std::ptrdiff_t>(W) * K.height;
   const float step = static_cast<float>(Pu);
-  for (int v = v0; v <= v1; ++v) {
-    // The row's covered span: each edge bounds u from one side. A pixel centre within 1e-6 px of
-    // an edge counts as inside, so that the two triangles of a shared edge, which round it
+  // Four rows at a time: their spans' bounds side by side (each lane the scalar expression's
+  // IEEE arithmetic), then each row's pixels.
+  typedef double D4 __attribute__((vector_size(32)));
+  typedef std::int64_t L4 __attribute__((vector_size(32)));
+  typedef std::int32_t I4 __attribute__((vector_size(16)));
+  const D4 row_offset = {0.0, 1.0, 2.0, 3.0};
+  for (int v = v0; v <= v1; v += 4) {
+    // The rows' covered spans: each edge bounds u from one side. A pixel centre within 1e-6 px
+    // of an edge counts as inside, so that the two triangles of a shared edge, which round it
     // differently, never both leave a centre on it uncovered (covering it twice is harmless).
     // w + tol = A u + r >= 0: u >= -r / A (A > 0) or u <= -r / A (A < 0).
     // The bounds are combined before rounding: ceil and floor are monotone, so the ceiling of
     // the largest left bound is the largest of their ceilings (one rounding per side and row).
-    // std::max and std::min in the slots' order, from -inf and +inf: a neutral slot leaves the
-    // other's bound as it is.
-    const double vd = v;
-    double lo = std::max(-kInf, -(lb[0].B * vd + lb[0].C + lb[0].tol) * lb[0].invA);
-    lo = std::max(lo, -(lb[1].B * vd + lb[1].C + lb[1].tol) * lb[1].invA);
-    double hi = std::min(kInf, -(rb[0].B * vd + rb[0].C + rb[0].tol) * rb[0].invA);
-    hi = std::min(hi, -(rb[1].B * vd + rb[1].C + rb[1].tol) * rb[1].invA);
-    const int u0 = std::max(ub0, ceil_int(lo)), u1 = std::min(ub1, floor_int(hi));
-    const bool empty = fb.B * vd + fb.C + fb.tol < 0;
-    if (empty || u0 > u1) continue;
-    float* row = inv_depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(W);
-    const float base = static_cast<float>(Pv * v + P0 + Pu * u0);
-    span(row, u0, u1, npx - static_cast<std::ptrdiff_t>(v) * W, base, step, iz_lo, iz_hi, inv_far);
+    // std::max and std::min in the slots' order, from -inf and +inf (a neutral slot leaves the
+    // other's bound as it is); then ceil_int and floor_int.
+    const D4 vd = row_offset + static_cast<double>(v);  // exact: small integers
+    const D4 l0 = -(lb[0].B * vd + lb[0].C + lb[0].tol) * lb[0].invA, l1 = -(lb[1].B * vd + lb[1].C + lb[1].tol) * lb[1].invA;
+    const D4 r0 = -(rb[0].B * vd + rb[0].C + rb[0].tol) * rb[0].invA, r1 = -(rb[1].B * vd + rb[1].C + rb[1].tol) * rb[1].invA;
+    D4 lo = -kInf < l0 ? l0 : D4{} - kInf;
+    lo = lo < l1 ? l1 : lo;
+    D4 hi = r0 < kInf ? r0 : D4{} + kInf;
+    hi = r1 < hi ? r1 : hi;
+    lo = lo < -1e8 ? D4{} - 1e8 : (1e8 < lo ? D4{} + 1e8 : lo);  // std::clamp(x, -1e8, 1e8)
+    hi = hi < -1e8 ? D4{} - 1e8 : (1e8 < hi ? D4{} + 1e8 : hi);
+    const I4 lo_i = __builtin_convertvector(lo, I4), hi_i = __builtin_convertvector(hi, I4);  // toward 0
+    const I4 lo_up = __builtin_convertvector(L4(lo > __builtin_convertvector(lo_i, D4)), I4);  // -1 where x > i
+    const I4 hi_down = __builtin_convertvector(L4(hi < __builtin_convertvector(hi_i, D4)), I4);
+    const I4 ceil_lo = lo_i - lo_up, floor_hi = hi_i + hi_down;
+    const I4 empty = __builtin_convertvector(L4(fb.B * vd + fb.C + fb.tol < 0), I4);
+    for (int k = 0; k < 4 && v + k <= v1; ++k) {
+      const int u0 = std::max(ub0, static_cast<int>(ceil_lo[k])), u1 = std::min(ub1, static_cast<int>(floor_hi[k]));
+      if (empty[k] || u0 > u1) continue;
+      const int y = v + k;
+      float* row = inv_depth + static_cast<std::size_t>(y) * static_cast<std::size_t>(W);
+      const float base = static_cast<float>(Pv * y + P0 + Pu * u0);
+      span(row, u0, u1, npx - static_cast<std::ptrdiff_t>(y) * W, base, step, iz_lo, iz_hi, inv_far);
+    }
   }
 }
 
