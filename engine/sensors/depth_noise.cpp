@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -121,6 +122,43 @@ struct PixelModel {
     const double dot = nx * x + ny * y + nz * 1.0;
     const double nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
     return dot * dot < cos2_max * nn * rr;
+  }
+  // dropped() of the four pixels (u, v) to (u + 3, v), side by side: each lane the scalar
+  // expression's IEEE arithmetic in its order. Only for pixels away from the image's border
+  // (1 <= u, u + 4 < W, 0 < v < H - 1), whose four neighbours are all in the image. A lane is
+  // nonzero where the pixel is dropped. (Vectors pass by reference: the baseline build has no
+  // AVX registers to pass them in.)
+  typedef double D4 __attribute__((vector_size(32)));
+  typedef std::int64_t L4 __attribute__((vector_size(32)));
+  typedef float F4 __attribute__((vector_size(16)));
+  TG_ALWAYS_INLINE static void load4(const float* p, D4& out) {
+    F4 f;
+    std::memcpy(&f, p, sizeof f);
+    out = __builtin_convertvector(f, D4);
+  }
+  TG_ALWAYS_INLINE void dropped4(const float* truth, int u, int v, std::size_t i, std::int64_t (&drop)[4]) const {
+    const std::size_t Ws = static_cast<std::size_t>(W);
+    D4 z, zl, zr, zu, zd;
+    load4(truth + i, z);
+    load4(truth + i - 1, zl);
+    load4(truth + i + 1, zr);
+    load4(truth + i - Ws, zu);
+    load4(truth + i + Ws, zd);
+    const L4 in_range = (z >= n.min_range) & (z <= n.max_range);
+    const D4 zmin = jump * z;
+    const L4 shadow = ((zl > 0) & (zl < zmin)) | ((zr > 0) & (zr < zmin)) | ((zu > 0) & (zu < zmin)) | ((zd > 0) & (zd < zmin));
+    const L4 all_valid = (zl > 0) & (zr > 0) & (zu > 0) & (zd > 0);
+    const D4 uu = D4{0.0, 1.0, 2.0, 3.0} + static_cast<double>(u);  // exact: small integers
+    const double y = (v - cy) * ify;
+    const D4 xl = (uu - 1.0 - cx) * ifx, xr = (uu + 1.0 - cx) * ifx, x = (uu - cx) * ifx;
+    const D4 ux = xr * zr - xl * zl, uy = y * (zr - zl), uz = zr - zl;
+    const D4 vx = x * (zd - zu), vy = (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, vz = zd - zu;
+    const D4 nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    const D4 dot = nx * x + ny * y + nz * 1.0;
+    const D4 nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
+    const L4 steep = dot * dot < cos2_max * nn * rr;
+    const L4 d = ~in_range | shadow | (all_valid & steep);
+    std::memcpy(drop, &d, sizeof drop);
   }
   double sigma(double z) const { return n.sigma_a + n.sigma_b * (z - 0.4) * (z - 0.4); }
   // Axial noise (g a standard normal deviate), then quantization of the disparity.
@@ -344,16 +382,34 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
       for (std::size_t u = 0; u < Ws; ++u)
         if (top[u] == 0 && !full[u]) id[u] = 0;
     }
-    for_each_set(full, Ws, [&](std::size_t u) {
+    // The full model, pixel by pixel in the row's order (the random stream's order): away from
+    // the border, four pixels' tests at a time from the first one flagged (a block skips to its
+    // end), each pixel's noisy depth then as the scalar call gives it.
+    auto noisy = [&](std::size_t u, bool drop) {
       ++c.full;
       const std::size_t i = row + u;
-      if (M.dropped(truth, static_cast<int>(u), v, i)) {
+      if (drop) {
         out[u] = 0.0f;
         if (ids) frame.ids[i] = 0;
       } else {
         const long long k = M.level(truth[i], gauss(bits));
         out[u] = k >= 0 && k < kNotCached ? dol[k] : M.depth_of_level(k);  // the same value, tabulated
       }
+    };
+    const bool inner_row = v > 0 && v + 1 < H;
+    std::size_t next = 0;  // pixels before it are done
+    for_each_set(full, Ws, [&](std::size_t u) {
+      if (u < next) return;
+      if (inner_row && u >= 1 && u + 4 < Ws) {
+        std::int64_t drop[4];
+        M.dropped4(truth, static_cast<int>(u), v, row + u, drop);
+        for (std::size_t k = 0; k < 4; ++k)
+          if (full[u + k]) noisy(u + k, drop[k] != 0);
+        next = u + 4;
+        return;
+      }
+      noisy(u, M.dropped(truth, static_cast<int>(u), v, row + u));
+      next = u + 1;
     });
   }
   c.frames += 1;
