@@ -110,18 +110,25 @@ struct PixelModel {
     // Shadows: a pixel behind a nearer neighbour (a depth jump) has no measurement.
     if ((zl > 0 && zl < zmin) || (zr > 0 && zr < zmin) || (zu > 0 && zu < zmin) || (zd > 0 && zd < zmin)) return true;
     if (!(zl > 0 && zr > 0 && zu > 0 && zd > 0)) return false;
-    // Incidence from the neighbours' 3-D points: the surface normal against the viewing ray,
-    // compared squared (no square roots). Written out in scalars, in the order of the Eigen
-    // expressions it replaced (du x dv, then dots summed left to right): the same bits, without
-    // the packet shuffles.
+    bool steep;
+    grazing(static_cast<double>(u), v, zl, zr, zu, zd, steep);
+    return steep;
+  }
+  // Incidence from the neighbours' 3-D points: the surface normal against the viewing ray,
+  // compared squared (no square roots). Written out in scalars, in the order of the Eigen
+  // expressions it replaced (du x dv, then dots summed left to right): the same bits, without
+  // the packet shuffles. T is double (u a pixel's column) or a vector of them (four columns,
+  // each lane the same arithmetic); steep is true (or -1) where the surface is too steep.
+  template <class T, class B>
+  TG_ALWAYS_INLINE void grazing(const T& u, int v, const T& zl, const T& zr, const T& zu, const T& zd, B& steep) const {
     const double y = (v - cy) * ify;
-    const double xl = (u - 1 - cx) * ifx, xr = (u + 1 - cx) * ifx, x = (u - cx) * ifx;
-    const double ux = xr * zr - xl * zl, uy = y * (zr - zl), uz = zr - zl;
-    const double vx = x * (zd - zu), vy = (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, vz = zd - zu;
-    const double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
-    const double dot = nx * x + ny * y + nz * 1.0;
-    const double nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
-    return dot * dot < cos2_max * nn * rr;
+    const T xl = (u - 1.0 - cx) * ifx, xr = (u + 1.0 - cx) * ifx, x = (u - cx) * ifx;  // u - 1, u + 1: exact
+    const T ux = xr * zr - xl * zl, uy = y * (zr - zl), uz = zr - zl;
+    const T vx = x * (zd - zu), vy = (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, vz = zd - zu;
+    const T nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    const T dot = nx * x + ny * y + nz * 1.0;
+    const T nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
+    steep = dot * dot < cos2_max * nn * rr;
   }
   // dropped() of the four pixels (u, v) to (u + 3, v), side by side: each lane the scalar
   // expression's IEEE arithmetic in its order. Only for pixels away from the image's border
@@ -149,14 +156,8 @@ struct PixelModel {
     const L4 shadow = ((zl > 0) & (zl < zmin)) | ((zr > 0) & (zr < zmin)) | ((zu > 0) & (zu < zmin)) | ((zd > 0) & (zd < zmin));
     const L4 all_valid = (zl > 0) & (zr > 0) & (zu > 0) & (zd > 0);
     const D4 uu = D4{0.0, 1.0, 2.0, 3.0} + static_cast<double>(u);  // exact: small integers
-    const double y = (v - cy) * ify;
-    const D4 xl = (uu - 1.0 - cx) * ifx, xr = (uu + 1.0 - cx) * ifx, x = (uu - cx) * ifx;
-    const D4 ux = xr * zr - xl * zl, uy = y * (zr - zl), uz = zr - zl;
-    const D4 vx = x * (zd - zu), vy = (v + 1 - cy) * ify * zd - (v - 1 - cy) * ify * zu, vz = zd - zu;
-    const D4 nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
-    const D4 dot = nx * x + ny * y + nz * 1.0;
-    const D4 nn = nx * nx + ny * ny + nz * nz, rr = x * x + y * y + 1.0 * 1.0;
-    const L4 steep = dot * dot < cos2_max * nn * rr;
+    L4 steep;
+    grazing(uu, v, zl, zr, zu, zd, steep);
     const L4 d = ~in_range | shadow | (all_valid & steep);
     std::memcpy(drop, &d, sizeof drop);
   }
