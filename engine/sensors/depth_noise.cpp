@@ -11,6 +11,10 @@
 #include "core/cpu.h"
 #include "core/flags.h"
 
+#if TG_HAVE_AVX2_BUILD
+#include <immintrin.h>
+#endif
+
 namespace tg::sensors {
 
 double quantization_step(double z, int width, const DepthNoise& n) {
@@ -265,6 +269,27 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
 namespace {
 
 // The cached model's body, built twice (core/cpu.h): the baseline and AVX2 wrappers below.
+// A row's noisy depths from its levels: out[u] = dol[top[u] - j[u]]. The AVX2 build gathers
+// eight at a time (the same table entries).
+TG_ALWAYS_INLINE void depths_of_levels(const float* dol, const std::uint16_t* top, const std::uint16_t* j, float* out,
+                                       std::size_t n) {
+  for (std::size_t u = 0; u < n; ++u) out[u] = dol[top[u] - j[u]];
+}
+#if TG_HAVE_AVX2_BUILD
+TG_AVX2_TARGET inline void depths_of_levels_avx2(const float* dol, const std::uint16_t* top, const std::uint16_t* j,
+                                                 float* out, std::size_t n) {
+  std::size_t u = 0;
+  for (; u + 8 <= n; u += 8) {
+    const __m128i t = _mm_loadu_si128(reinterpret_cast<const __m128i*>(top + u));
+    const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(j + u));
+    const __m256i k = _mm256_cvtepu16_epi32(_mm_sub_epi16(t, d));  // j <= top: no wrap
+    _mm256_storeu_ps(out + u, _mm256_i32gather_ps(dol, k, 4));
+  }
+  depths_of_levels(dol, top + u, j + u, out + u, n - u);
+}
+#endif
+
+template <bool kAvx2>
 TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                           std::mt19937_64& rng, DepthNoiseCache& c) {
   const FastGauss& gauss = fast_gauss();
@@ -377,7 +402,11 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
       for (std::size_t u = 0; u < Ws; ++u) j[u] = static_cast<std::uint16_t>(j[u] + (r[u] > below[u]));
     }
     float* out = frame.depth.data() + row;
-    for (std::size_t u = 0; u < Ws; ++u) out[u] = dol[top[u] - j[u]];
+#if TG_HAVE_AVX2_BUILD
+    if constexpr (kAvx2) depths_of_levels_avx2(dol, top, j, out, Ws);
+    else
+#endif
+      depths_of_levels(dol, top, j, out, Ws);
     if (ids) {
       std::int32_t* id = frame.ids.data() + row;
       for (std::size_t u = 0; u < Ws; ++u)
@@ -420,13 +449,13 @@ TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::In
 TG_FLATTEN
 void noise_through_cache_baseline(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                   std::mt19937_64& rng, DepthNoiseCache& c) {
-  noise_through_cache(frame, K, n, rng, c);
+  noise_through_cache<false>(frame, K, n, rng, c);
 }
 #if TG_HAVE_AVX2_BUILD
 TG_FLATTEN
 TG_AVX2_TARGET void noise_through_cache_avx2(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                              std::mt19937_64& rng, DepthNoiseCache& c) {
-  noise_through_cache(frame, K, n, rng, c);
+  noise_through_cache<true>(frame, K, n, rng, c);
 }
 #endif
 
