@@ -25,12 +25,11 @@ local damping = tg.param("damping", { default = "smallest", choices = { "smalles
   doc = "Eq. 7 damping: one delta from the smallest singular value (the paper), or each singular value below eps on its own" })
 local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (twinguard optimize's best.json)" })
 local av_options = require("avoidance_options")
--- What a parameter file may give: the nine of Eq. 11 (all of them, below) and the dampers' ds and xi.
-local KEYS = { "kp_s", "w_s", "ybar_s", "kp_k", "w_k", "ybar_k", "kp_a", "d0_a", "ybar_a" }
-local BOUNDS = { kp_s = { 0.001, 5 }, w_s = { 0, 1 }, ybar_s = { 0.01, 1 }, kp_k = { 0.001, 5 }, w_k = { 0, 1 },
-                 ybar_k = { 0.01, 1 }, kp_a = { 0.001, 2 }, d0_a = { 0.05, 1 }, ybar_a = { 0.01, 1 },
-                 ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
-local function read_params(file) return require("params_file").read(file, BOUNDS, { required = KEYS }) end
+-- What a parameter file may give: the nine of Eq. 11 (all of them) and the dampers' ds and xi.
+local eq11 = require("eq11")
+local KEYS = eq11.NAMES
+local FILE_RANGES = eq11.file_ranges { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
+local function read_params(file) return require("params_file").read(file, FILE_RANGES, { required = KEYS }) end
 local av = av_options.declare { defaults = params_file ~= "" and read_params(params_file) or nil }
 local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc = "simulated time (s)" })
 local setup = tg.param("setup", { default = "three", choices = { "three", "single" },
@@ -70,16 +69,11 @@ local inflate = tg.param("inflate", { default = 0.05, min = 0, max = 0.5,
 local log_every = tg.param("log_every", { default = 10, min = 1, max = 1000, doc = "trace row every N steps" })
 
 -- The parameter sets.
-local MANUAL = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
 local STEP_POLE_SET = tg.root() .. "/docs/figures/ga_best_xi.json"
 -- A parameter set (a new table: the caller may change it): the manual one, or the one in
 -- `file` (default: --set params_file, else the step_pole GA set).
 local function load_set(name, file)
-  if name == "manual" then
-    local copy = {}
-    for k, v in pairs(MANUAL) do copy[k] = v end
-    return copy, "manual (paper)"
-  end
+  if name == "manual" then return eq11.manual(), "manual (paper)" end
   file = file or (params_file ~= "" and params_file or STEP_POLE_SET)
   local values = read_params(file)
   local set = {}
@@ -93,7 +87,7 @@ local LIVE = { kp_s = { "traj.kp" }, w_s = { "traj.w" }, ybar_s = { "traj.ybar" 
                ybar_k = { "keep.ybar" }, kp_a = { "avoid_left.kp", "avoid_right.kp" },
                d0_a = { "avoid_left.d0", "avoid_right.d0" }, ybar_a = { "avoid_left.ybar", "avoid_right.ybar" } }
 for _, k in ipairs(KEYS) do
-  main_set[k] = tg.param(k, { default = main_set[k], min = BOUNDS[k][1], max = BOUNDS[k][2], tune = true, live = LIVE[k],
+  main_set[k] = tg.param(k, { default = main_set[k], min = eq11.RANGES[k][1], max = eq11.RANGES[k][2], tune = true, live = LIVE[k],
                               doc = "controller parameter (default: from the chosen set)" })
 end
 local other_set, other_label = load_set(set_name == "manual" and "ga" or "manual")

@@ -11,32 +11,23 @@ local dual_arm = require("dual_arm")
 -- sets, which twinguard serve changes in a running episode.
 local params_file = tg.param("params_file", { default = "", doc = "JSON with a 'parameters' table (best.json, the dashboard's params.json)" })
 local av_options = require("avoidance_options")
--- name, range, the task parameter it sets live, doc.
-local GENES = {
-  { "kp_s", 0.001, 5, "step.kp", "Step: gain (1/s)" },
-  { "w_s", 0, 1, "step.w", "Step: task weight" },
-  { "ybar_s", 0.01, 1, "step.ybar", "Step: saturation" },
-  { "kp_k", 0.001, 5, "keep.kp", "Keep: gain (1/s)" },
-  { "w_k", 0, 1, "keep.w", "Keep: task weight" },
-  { "ybar_k", 0.01, 1, "keep.ybar", "Keep: saturation" },
-  { "kp_a", 0.001, 2, "avoid.kp", "Avoid: gain (m/s)" },
-  { "d0_a", 0.05, 1, "avoid.d0", "Avoid: influence distance (m)" },
-  { "ybar_a", 0.01, 1, "avoid.ybar", "Avoid: saturation (m/s)" },
-}
-local base = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2, kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 }
+local eq11 = require("eq11")
+-- The controller task parameter each one sets live.
+local LIVE = { kp_s = "step.kp", w_s = "step.w", ybar_s = "step.ybar", kp_k = "keep.kp", w_k = "keep.w",
+               ybar_k = "keep.ybar", kp_a = "avoid.kp", d0_a = "avoid.d0", ybar_a = "avoid.ybar" }
+local base = eq11.manual()
 -- The file may give any of the nine and the dampers' ds and xi (a best.json of --set avoidance=damper).
 local from_file = {}
 if params_file ~= "" then
-  local ranges = { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
-  for _, g in ipairs(GENES) do ranges[g[1]] = { g[2], g[3] } end
-  from_file = require("params_file").read(params_file, ranges)
-  for _, g in ipairs(GENES) do
-    if from_file[g[1]] ~= nil then base[g[1]] = from_file[g[1]] end
+  from_file = require("params_file").read(params_file, eq11.file_ranges { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi })
+  for _, k in ipairs(eq11.NAMES) do
+    if from_file[k] ~= nil then base[k] = from_file[k] end
   end
 end
 local P = {}
-for _, g in ipairs(GENES) do
-  P[g[1]] = tg.param(g[1], { default = base[g[1]], min = g[2], max = g[3], tune = true, live = { g[4] }, doc = g[5] })
+for _, k in ipairs(eq11.NAMES) do
+  P[k] = tg.param(k, { default = base[k], min = eq11.RANGES[k][1], max = eq11.RANGES[k][2], tune = true, live = { LIVE[k] },
+                       doc = eq11.DOCS[k] })
 end
 local mode = tg.param("mode", { default = "kinematic", choices = { "dynamic", "kinematic" } })
 local damping = tg.param("damping", { default = "smallest", choices = { "smallest", "each" },
@@ -102,8 +93,7 @@ end
 
 -- The paper's sets (Table 2), which `twinguard optimize` evaluates beside its own best.
 REFERENCE_SETS = {
-  { name = "manual (paper)", params = { kp_s = 1.5, w_s = 1.0, ybar_s = 0.2, kp_k = 2.5, w_k = 1.0, ybar_k = 0.2,
-                                        kp_a = 0.1, d0_a = 0.5, ybar_a = 0.5 } },
+  { name = "manual (paper)", params = eq11.manual() },
   { name = "optimized (paper)", params = { kp_s = 2.651, w_s = 1.000, ybar_s = 0.361, kp_k = 1.578, w_k = 0.919,
                                            ybar_k = 0.371, kp_a = 0.001, d0_a = 0.654, ybar_a = 0.768 } },
 }
