@@ -239,7 +239,8 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
     std::cerr << "twinguard: " << e.what() << "\n";
     return 1;
   }
-  if (tg::script::interrupted()) std::cout << "twinguard: interrupted; what was computed is kept\n";
+  if (tg::script::interrupted())
+    std::cout << "twinguard: interrupted (" << tg::script::interrupt_cause() << "); what was computed is kept\n";
   for (const std::string& w : rt->warning_lines()) std::cerr << "twinguard: warning: " << w << " (metrics.json: warnings)\n";
   if (!failure.empty()) {
     std::cerr << "twinguard: " << failure << "\n";

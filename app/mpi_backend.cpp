@@ -13,6 +13,7 @@
 #include <iostream>
 #include <iterator>
 #include <mutex>
+#include <string_view>
 #include <thread>
 
 #include "core/error.h"
@@ -307,9 +308,11 @@ void MpiEvaluator::evaluate(const std::vector<script::EpisodeJob>& jobs, std::ve
   Backoff wait;
   while (done < n) {
     if (!told_interrupt && script::interrupted()) {
-      // Ctrl-C: the worker ranks stop starting episodes; what runs comes back.
-      const std::vector<char> none;
-      for (int r = 1; r < session_.size(); ++r) send(none, r, kInterrupt);
+      // Ctrl-C or SIGTERM: the worker ranks stop starting episodes; what runs comes back. The
+      // message says which, so that their episodes' failures name it as this rank's do.
+      const bool terminate = std::string_view(script::interrupt_cause()) == "SIGTERM";
+      const std::vector<char> cause(1, terminate ? 1 : 0);
+      for (int r = 1; r < session_.size(); ++r) send(cause, r, kInterrupt);
       told_interrupt = true;
     }
     MPI_Status st;
@@ -408,7 +411,7 @@ int mpi_worker_main(script::RunOptions options, int threads, int rank) {
       if (st.MPI_TAG == kStop) {
         stop = true;
       } else if (st.MPI_TAG == kInterrupt) {
-        script::request_interrupt();
+        script::request_interrupt(!b.empty() && b[0] == 1);
       } else if (st.MPI_TAG == kJob) {
         std::uint64_t index = 0;
         script::EpisodeJob job = unpack_job(b, index);

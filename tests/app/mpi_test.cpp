@@ -165,7 +165,7 @@ TEST(Mpi, CtrlCOnRankZeroStopsEveryRankAndKeepsTheResults) {
   const int code = signal_rank_mid_run(d, opt + "--threads 1", out, 0, "INT", d.path("mpi.log"));
   const std::string log = read(d.path("mpi.log"));
   EXPECT_EQ(code, 0) << log;
-  EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
+  EXPECT_NE(log.find("interrupted (Ctrl-C); what was computed is kept"), std::string::npos) << log;
   Result r = twinguard(opt + "--threads 2 --resume --out " + out);
   ASSERT_EQ(r.code, 0) << r.out;
   r = twinguard(opt + "--threads 2 --out " + d.path("reference"));
