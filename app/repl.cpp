@@ -2,6 +2,9 @@
 
 #include <editline/readline.h>
 
+#include <sys/select.h>
+#include <unistd.h>
+
 #include <cstdlib>
 #include <iostream>
 #include <memory>
@@ -34,20 +37,55 @@ std::unique_ptr<script::Runtime> load(const std::string& scene, const std::strin
   return rt;
 }
 
-// Reads one line: libedit on a terminal, std::getline otherwise. False at end of input.
-bool read_line(const char* prompt, std::istream& in, std::ostream& out, bool interactive, std::string& line) {
+// The line that libedit's callback interface hands over (see read_line).
+struct Pending {
+  std::string* line = nullptr;
+  bool done = false, eof = false;
+};
+Pending g_pending;
+
+void on_line(char* s) {
+  rl_callback_handler_remove();
+  g_pending.done = true;
+  if (!s) {
+    g_pending.eof = true;
+    return;
+  }
+  *g_pending.line = s;
+  if (*s) add_history(s);
+  std::free(s);
+}
+
+enum class Read { Line, End, Interrupted };
+
+// Reads one line: libedit on a terminal, std::getline otherwise. On a terminal the wait for
+// input polls the interrupt flag (select ends at a signal), so that a Ctrl-C at the prompt
+// drops the line typed so far and asks again, as a shell does; before, libedit went on reading
+// and a second Ctrl-C ended the session.
+Read read_line(const char* prompt, std::istream& in, std::ostream& out, bool interactive, std::string& line) {
   if (interactive) {
-    char* s = readline(prompt);
-    if (!s) return false;
-    line = s;
-    if (!line.empty()) add_history(s);
-    std::free(s);
-    return true;
+    g_pending = {&line, false, false};
+    rl_callback_handler_install(prompt, on_line);
+    while (!g_pending.done) {
+      fd_set fds;
+      FD_ZERO(&fds);
+      FD_SET(STDIN_FILENO, &fds);
+      timeval tv{0, 100000};
+      const int ready = select(STDIN_FILENO + 1, &fds, nullptr, nullptr, &tv);
+      if (script::interrupted()) {
+        script::clear_interrupt();
+        rl_callback_handler_remove();
+        out << "^C\n" << std::flush;
+        return Read::Interrupted;
+      }
+      if (ready > 0) rl_callback_read_char();
+    }
+    return g_pending.eof ? Read::End : Read::Line;
   }
   out << prompt << std::flush;
-  if (!std::getline(in, line)) return false;
+  if (!std::getline(in, line)) return Read::End;
   out << line << "\n";
-  return true;
+  return Read::Line;
 }
 
 }  // namespace
@@ -57,7 +95,13 @@ int run_repl(const std::string& scene, const std::string& root, std::uint64_t se
   out << "twinguard repl" << (scene.empty() ? std::string() : " - " + scene) << "; help() lists what you can do\n";
   std::unique_ptr<script::Runtime> rt = load(scene, root, seed, out);
   std::string chunk, line;
-  while (read_line(chunk.empty() ? "tg> " : "..> ", in, out, interactive, line)) {
+  for (;;) {
+    const Read got = read_line(chunk.empty() ? "tg> " : "..> ", in, out, interactive, line);
+    if (got == Read::End) break;
+    if (got == Read::Interrupted) {  // the statement typed so far is dropped
+      chunk.clear();
+      continue;
+    }
     chunk += (chunk.empty() ? "" : "\n") + line;
     if (chunk == "exit" || chunk == "quit" || chunk == "exit()") break;
     // An expression prints its values, a statement just runs; unfinished input asks for more.

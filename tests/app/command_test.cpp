@@ -1,9 +1,14 @@
 // The twinguard binary as a user runs it: exit codes and the text on the terminal.
 #include <gtest/gtest.h>
 
+#include <poll.h>
+#include <pty.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -678,6 +683,71 @@ end)
   EXPECT_NE(out.find("episode failed: interrupted"), std::string::npos) << out;
   EXPECT_EQ(out.find("timed out"), std::string::npos) << out;
   EXPECT_NE(out.find("after the run"), std::string::npos) << out;
+}
+
+// The repl on a terminal (a pseudo-terminal, as a user types into it): Ctrl-C at the prompt drops
+// the line typed so far and prompts again, also twice in a row and in the middle of a statement
+// of several lines; the session goes on, and Ctrl-D ends it. (libedit used to go on reading
+// after the first Ctrl-C, and the second ended the session.)
+TEST(Command, ReplOnATerminalCtrlCAtThePromptDropsTheLine) {
+  int fd = -1;
+  const pid_t pid = forkpty(&fd, nullptr, nullptr, nullptr);
+  ASSERT_GE(pid, 0) << std::strerror(errno);
+  if (pid == 0) {
+    setenv("ASAN_OPTIONS", "detect_leaks=0", 1);
+    execl(TWINGUARD_BINARY, "twinguard", "repl", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::string out;
+  // Reads the terminal until `what` appears after `from` (false after `seconds`).
+  auto wait_for = [&](const std::string& what, std::size_t from, double seconds) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (out.find(what, from) == std::string::npos) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      pollfd p{fd, POLLIN, 0};
+      if (poll(&p, 1, 100) <= 0) continue;
+      char buf[4096];
+      const ssize_t n = ::read(fd, buf, sizeof buf);
+      if (n <= 0) return out.find(what, from) != std::string::npos;
+      out.append(buf, static_cast<std::size_t>(n));
+    }
+    return true;
+  };
+  auto type = [&](const std::string& keys) { ASSERT_EQ(::write(fd, keys.data(), keys.size()), static_cast<ssize_t>(keys.size())); };
+  EXPECT_TRUE(wait_for("tg> ", 0, 60)) << out;
+  std::size_t at = out.size();
+  type("12");
+  EXPECT_TRUE(wait_for("12", at, 10)) << out;
+  at = out.size();
+  type("\x03");
+  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
+  at = out.size();
+  type("\x03");
+  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
+  at = out.size();
+  type("for i = 1, 2 do\n");
+  EXPECT_TRUE(wait_for("..> ", at, 10)) << out;
+  at = out.size();
+  type("\x03");
+  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
+  at = out.size();
+  type("print(6 * 7)\n");
+  EXPECT_TRUE(wait_for("42\r\ntg> ", at, 10)) << out;
+  type("\x04");
+  int status = 0;
+  pid_t done = 0;
+  for (int i = 0; i < 300 && done == 0; ++i) {
+    wait_for("\x01", 0, 0.1);  // drain the terminal while it exits
+    done = waitpid(pid, &status, WNOHANG);
+  }
+  if (done == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    ADD_FAILURE() << "the repl did not end at Ctrl-D:\n" << out;
+  } else {
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << ": " << out;
+  }
+  close(fd);
 }
 
 // SIGTERM ends a run as Ctrl-C does, its outputs written, and the error says which it was.
