@@ -714,25 +714,20 @@ TEST(Command, ReplOnATerminalCtrlCAtThePromptDropsTheLine) {
     return true;
   };
   auto type = [&](const std::string& keys) { ASSERT_EQ(::write(fd, keys.data(), keys.size()), static_cast<ssize_t>(keys.size())); };
+  // Types `keys` and waits for the terminal to show `then`.
+  auto step = [&](const std::string& keys, const std::string& then) {
+    const std::size_t at = out.size();
+    type(keys);
+    EXPECT_TRUE(wait_for(then, at, 10)) << "after " << keys << ":\n" << out;
+  };
   EXPECT_TRUE(wait_for("tg> ", 0, 60)) << out;
-  std::size_t at = out.size();
-  type("12");
-  EXPECT_TRUE(wait_for("12", at, 10)) << out;
-  at = out.size();
-  type("\x03");
-  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
-  at = out.size();
-  type("\x03");
-  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
-  at = out.size();
-  type("for i = 1, 2 do\n");
-  EXPECT_TRUE(wait_for("..> ", at, 10)) << out;
-  at = out.size();
-  type("\x03");
-  EXPECT_TRUE(wait_for("^C\r\ntg> ", at, 10)) << out;
-  at = out.size();
-  type("print(6 * 7)\n");
-  EXPECT_TRUE(wait_for("42\r\ntg> ", at, 10)) << out;
+  const std::string again = "^C\r\ntg> ";
+  step("12", "12");
+  step("\x03", again);
+  step("\x03", again);
+  step("for i = 1, 2 do\n", "..> ");
+  step("\x03", again);
+  step("print(6 * 7)\n", "42\r\ntg> ");
   type("\x04");
   int status = 0;
   pid_t done = 0;
