@@ -87,7 +87,7 @@ TG_ALWAYS_INLINE void span(float* row, int u0, int u1, std::ptrdiff_t room, floa
     std::memcpy(&cur, row + u, sizeof cur);
     const F8 k = lane + static_cast<float>(u - u0);  // (u + j) - u0, exact: small integers
     F8 iz = base + step * k;
-    iz = iz < lo ? F8{} + lo : (hi < iz ? F8{} + hi : iz);  // std::clamp(iz, lo, hi)
+    iz = iz < lo ? lo - F8{} : (hi < iz ? hi - F8{} : iz);  // std::clamp(iz, lo, hi); x - 0 is x, -0 too
     const I8 inside = lane_index < (u1 - u + 1);
     const I8 take = (iz > cur) & (iz >= inv_far) & inside;
     const F8 out = take ? iz : cur;

@@ -1,10 +1,14 @@
-// Rendered depth against closed forms; skips when no EGL display can be opened.
+// Rendered depth against closed forms; skips when no EGL display can be opened (the
+// rasterizer's pinned images need none).
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <random>
+#include <vector>
 
 #include "core/cpu.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "render/depth_raster.h"
 #include "render/renderer.h"
 
@@ -213,6 +217,73 @@ TEST(DepthRasterizer, BaselineAndAvx2BuildsGiveTheSameImages) {
     for (std::size_t i = 0; i < images[0].depth.size(); ++i)
       ASSERT_EQ(std::memcmp(&images[0].depth[i], &images[1].depth[i], sizeof(float)), 0) << "view " << view << " pixel " << i;
   }
+}
+
+// The rasterizer alone, without a GL (so that it runs on any machine), pinned as Box2D pins its
+// determinism: random triangles from a few pixels to most of the view, closed parts (culled)
+// and open ones, fixed parts and moving ones, some across the near plane or beyond the far one,
+// from three views. A change that moves a single bit of an image shows here (the value is the
+// scalar code's, before the row loops were vectorized). If a change of the rasterizer is
+// intended, say why in its commit and write the new hash here.
+inline std::uint64_t raster_pin_hash() {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::vector<float> positions;
+  std::vector<std::uint32_t> indices;
+  std::vector<RasterBatch::Part> parts;
+  for (int p = 0; p < 16; ++p) {
+    RasterBatch::Part part;
+    part.first_index = static_cast<std::uint32_t>(indices.size());
+    part.first_vertex = static_cast<std::uint32_t>(positions.size() / 3);
+    part.vertex_count = 24;
+    part.closed = p % 2 == 1;
+    part.fixed = p % 4 == 0;
+    // Sizes from a few pixels to wider than the view; centres in front of the camera, some
+    // across the near plane (0.3 m) or beyond the far one (5 m).
+    const double size = p % 4 == 1 ? 0.03 : p % 4 == 2 ? 0.3 : p % 4 == 3 ? 0.8 : 1.5;
+    const double cx = 0.8 * U(rng), cy = 0.6 * U(rng), cz = 2.6 + 2.4 * U(rng);
+    for (std::uint32_t v = 0; v < part.vertex_count; ++v)
+      for (double c : {cx + size * U(rng), cy + size * U(rng), cz + size * U(rng)}) positions.push_back(static_cast<float>(c));
+    for (int t = 0; t < 30; ++t)
+      for (int k = 0; k < 3; ++k) indices.push_back(part.first_vertex + static_cast<std::uint32_t>(rng() % part.vertex_count));
+    part.index_count = static_cast<std::uint32_t>(indices.size()) - part.first_index;
+    parts.push_back(part);
+  }
+  RasterBatch batch;
+  batch.positions = positions.data();
+  batch.indices = indices;
+  batch.parts = parts;
+  batch.fixed_revision = 1;
+  Intrinsics K;
+  K.width = 61;
+  K.height = 47;
+  K.fx = 52.0;
+  K.fy = 50.0;
+  K.cx = 30.2;
+  K.cy = 23.7;
+  K.near_m = 0.3;
+  K.far_m = 5.0;
+  const Pose views[3] = {Pose::Identity(), Pose::Identity(),
+                         make_pose(Vec3(0.2, -0.1, 0.3), Eigen::AngleAxisd(0.3, Vec3(0.2, 1.0, 0.1).normalized()).toRotationMatrix())};
+  DepthRasterizer raster;
+  std::vector<float> depth(static_cast<std::size_t>(K.width * K.height));
+  Hasher hash;
+  for (const Pose& X_WC : views) {
+    raster.render(batch, K, X_WC, depth.data());
+    hash.add_bytes(depth.data(), depth.size() * sizeof(float));
+  }
+  return hash.value();
+}
+
+TEST(DepthRasterizer, PinnedImagesOnBothBuilds) {
+  const bool have_avx2 = cpu::set_avx2(true);
+  for (int build = 0; build < (have_avx2 ? 2 : 1); ++build) {
+    cpu::set_avx2(build == 1);
+    const std::uint64_t h = raster_pin_hash();
+    EXPECT_EQ(h, 0xe0eaf02cabc6a5c7ull) << (build ? "AVX2" : "baseline") << " build: the images changed, their hash is now 0x"
+                                        << std::hex << h;
+  }
+  cpu::set_avx2(true);
 }
 
 // A 0.4 m thick wall whose near face, at x = 1.5, fills the view of camera_along_x().

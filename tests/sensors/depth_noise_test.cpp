@@ -6,6 +6,7 @@
 #include <map>
 
 #include "core/cpu.h"
+#include "core/hash.h"
 #include "render/renderer.h"
 #include "sensors/depth_noise.h"
 
@@ -226,6 +227,33 @@ TEST(DepthNoiseCache, BaselineAndAvx2BuildsGiveTheSameImages) {
   }
   EXPECT_GT(cache[1].fast, 0);
   EXPECT_GT(cache[1].full, 0);
+}
+
+// Box2D's pinned determinism hash, for the cached model alone (no rendering: it runs on any
+// machine): eight frames of the synthetic scene, its block moving, hash to a pinned value on
+// both builds. A change that moves a single bit of an image, or that consumes the random
+// stream in another order, shows here (the value is the scalar code's, before the model's loops
+// were vectorized). If a change of the model is intended, say why in its commit and write the
+// new hash here.
+TEST(DepthNoiseCache, PinnedImagesOnBothBuilds) {
+  const int w = 96, h = 72;
+  const render::Intrinsics K = small_intrinsics(w, h);
+  const bool have_avx2 = cpu::set_avx2(true);
+  for (int build = 0; build < (have_avx2 ? 2 : 1); ++build) {
+    cpu::set_avx2(build == 1);
+    DepthNoiseCache cache;
+    std::mt19937_64 rng(21);
+    Hasher hash;
+    for (int k = 0; k < 8; ++k) {
+      render::Frame f = synthetic(w, h, 0.05 * (k % 3));
+      apply_depth_noise(f, K, DepthNoise{}, rng, cache);
+      hash.add_bytes(f.depth.data(), f.depth.size() * sizeof(float));
+      hash.add_bytes(f.ids.data(), f.ids.size() * sizeof(std::int32_t));
+    }
+    EXPECT_EQ(hash.value(), 0xfc9cb42bdc8dafd5ull) << (build ? "AVX2" : "baseline") << " build: the images changed, their hash is now 0x"
+                                                   << std::hex << hash.value();
+  }
+  cpu::set_avx2(true);
 }
 
 }  // namespace
