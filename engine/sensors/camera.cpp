@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "core/cpu.h"
 #include "core/error.h"
 
 namespace tg::sensors {
@@ -22,19 +23,33 @@ std::size_t past_frames(double latency, double rate_hz) {
   return static_cast<std::size_t>(std::ceil(latency * rate_hz - 1e-9)) + 2;
 }
 
-long long count_valid(const std::vector<float>& depth) {
+// Pixels with a measurement (depth > 0 and finite): 32-bit counts in chunks (so that the loop
+// vectorizes), summed in 64 bits. Built twice (core/cpu.h).
+TG_ALWAYS_INLINE long long count_valid_body(const float* depth, std::size_t n_px) {
   const float inf = std::numeric_limits<float>::infinity();
-  // 32-bit counts in chunks (so that the loop vectorizes), summed in 64 bits.
   long long n = 0;
   constexpr std::size_t kChunk = std::size_t{1} << 30;
-  for (std::size_t i0 = 0; i0 < depth.size(); i0 += kChunk) {
-    const std::size_t i1 = std::min(depth.size(), i0 + kChunk);
+  for (std::size_t i0 = 0; i0 < n_px; i0 += kChunk) {
+    const std::size_t i1 = std::min(n_px, i0 + kChunk);
     std::uint32_t c = 0;
     for (std::size_t i = i0; i < i1; ++i)
       c += static_cast<std::uint32_t>(depth[i] > 0.0f) & static_cast<std::uint32_t>(depth[i] < inf);  // false for NaN
     n += c;
   }
   return n;
+}
+TG_FLATTEN
+long long count_valid_baseline(const float* depth, std::size_t n) { return count_valid_body(depth, n); }
+#if TG_HAVE_AVX2_BUILD
+TG_FLATTEN
+TG_AVX2_TARGET long long count_valid_avx2(const float* depth, std::size_t n) { return count_valid_body(depth, n); }
+#endif
+
+long long count_valid(const std::vector<float>& depth) {
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return count_valid_avx2(depth.data(), depth.size());
+#endif
+  return count_valid_baseline(depth.data(), depth.size());
 }
 
 }  // namespace
