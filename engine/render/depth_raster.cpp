@@ -65,16 +65,13 @@ TG_FLATTEN
 TG_AVX2_TARGET void depth_from_inverse_avx2(float* depth, std::size_t npx) { depth_from_inverse(depth, npx); }
 #endif
 
-}  // namespace
-
-namespace {
-
 // One row's span [u0, u1] of a triangle into a buffer of 1/z (row: the row's first pixel; room:
-// the pixels from there to the buffer's end): 1/z = base + step (u - u0), clamped to [lo, hi], where it is nearer than
-// what the pixel holds and not beyond the far plane. Eight pixels at a time (the spans are a
-// few pixels long, so a loop pixel by pixel cost a mispredicted branch per row): each lane is
-// the scalar expression's IEEE arithmetic, and the lanes outside the span store back the values
-// they loaded (one thread owns the buffer). Near the buffer's end, pixel by pixel.
+// the pixels from there to the buffer's end): 1/z = base + step (u - u0), clamped to [lo, hi],
+// where it is nearer than what the pixel holds and not beyond the far plane. Eight pixels at a
+// time (the spans are a few pixels long, so a loop pixel by pixel cost a mispredicted branch
+// per row): each lane is the scalar expression's IEEE arithmetic, and the lanes outside the span
+// store back the values they loaded (one thread owns the buffer). Near the buffer's end, pixel
+// by pixel.
 TG_ALWAYS_INLINE void span(float* row, int u0, int u1, std::ptrdiff_t room, float base, float step, float lo, float hi,
                            float inv_far) {
   typedef float F8 __attribute__((vector_size(32)));

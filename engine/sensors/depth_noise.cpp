@@ -268,7 +268,6 @@ void apply_depth_noise(render::Frame& frame, const render::Intrinsics& K, const 
 
 namespace {
 
-// The cached model's body, built twice (core/cpu.h): the baseline and AVX2 wrappers below.
 // A row's noisy depths from its levels: out[u] = dol[top[u] - j[u]]. The AVX2 build gathers
 // eight at a time (the same table entries).
 TG_ALWAYS_INLINE void depths_of_levels(const float* dol, const std::uint16_t* top, const std::uint16_t* j, float* out,
@@ -289,6 +288,8 @@ TG_AVX2_TARGET inline void depths_of_levels_avx2(const float* dol, const std::ui
 }
 #endif
 
+// The cached model's body, built twice (core/cpu.h): the baseline and AVX2 wrappers below
+// (kAvx2: the AVX2 one, which may call intrinsics).
 template <bool kAvx2>
 TG_ALWAYS_INLINE void noise_through_cache(render::Frame& frame, const render::Intrinsics& K, const DepthNoise& n,
                                           std::mt19937_64& rng, DepthNoiseCache& c) {
