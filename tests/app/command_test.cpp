@@ -14,6 +14,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include "core/json.h"
@@ -731,9 +732,12 @@ TEST(Command, ReplOnATerminalCtrlCAtThePromptDropsTheLine) {
   type("\x04");
   int status = 0;
   pid_t done = 0;
-  for (int i = 0; i < 300 && done == 0; ++i) {
-    wait_for("\x01", 0, 0.1);  // drain the terminal while it exits
+  // At most a minute (a sanitizer build takes a while to exit); the terminal drained meanwhile
+  // (its reads fail at once when the repl has closed it: hence the pause).
+  for (int i = 0; i < 3000 && done == 0; ++i) {
+    wait_for("\x01", 0, 0.02);
     done = waitpid(pid, &status, WNOHANG);
+    if (done == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   if (done == 0) {
     kill(pid, SIGKILL);
