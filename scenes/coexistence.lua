@@ -28,7 +28,7 @@ local av_options = require("avoidance_options")
 -- What a parameter file may give: the nine of Eq. 11 (all of them) and the dampers' ds and xi.
 local eq11 = require("eq11")
 local KEYS = eq11.NAMES
-local FILE_RANGES = eq11.file_ranges { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi }
+local FILE_RANGES = eq11.file_ranges(av_options.RANGES)
 local function read_params(file) return require("params_file").read(file, FILE_RANGES, { required = KEYS }) end
 local av = av_options.declare { defaults = params_file ~= "" and read_params(params_file) or nil }
 local duration = tg.param("duration", { default = 24.0, min = 2, max = 600, doc = "simulated time (s)" })

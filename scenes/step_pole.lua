@@ -19,7 +19,7 @@ local base = eq11.manual()
 -- The file may give any of the nine and the dampers' ds and xi (a best.json of --set avoidance=damper).
 local from_file = {}
 if params_file ~= "" then
-  from_file = require("params_file").read(params_file, eq11.file_ranges { ds = av_options.RANGES.ds, xi = av_options.RANGES.xi })
+  from_file = require("params_file").read(params_file, eq11.file_ranges(av_options.RANGES))
   for _, k in ipairs(eq11.NAMES) do
     if from_file[k] ~= nil then base[k] = from_file[k] end
   end

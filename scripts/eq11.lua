@@ -31,7 +31,7 @@ function M.manual()
 end
 
 -- The ranges a parameter file may give values in: the nine, and `more` (a name -> { min, max }
--- table, e.g. the dampers' ds and xi).
+-- table: the dampers' ds and xi, avoidance_options.RANGES).
 function M.file_ranges(more)
   local ranges = {}
   for k, r in pairs(M.RANGES) do ranges[k] = r end
