@@ -35,7 +35,7 @@ twinguard_layer(sensors
   DEPS tg_core tg_render)
 
 twinguard_layer(perception
-  SOURCES perception/clustering.cpp perception/pipeline.cpp
+  SOURCES perception/clustering.cpp perception/pipeline.cpp perception/voxel_grid.cpp
   DEPS tg_core tg_geometry)
 
 twinguard_layer(control

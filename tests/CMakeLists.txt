@@ -49,6 +49,7 @@ target_link_libraries(sensors_test PRIVATE tg_sensors)
 # PCL is the clustering reference of the tests (and benchmarks) only.
 pkg_check_modules(PCL_REF REQUIRED IMPORTED_TARGET pcl_segmentation pcl_search pcl_kdtree pcl_common)
 twinguard_test(perception_test perception/clustering_test.cpp perception/perception_scene_test.cpp perception/self_filter_test.cpp
+               perception/voxel_grid_test.cpp
                ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 target_link_libraries(perception_test PRIVATE tg_perception PkgConfig::PCL_REF)
 # Recorded data through the PCL IO module: no PCL linked into this binary itself.

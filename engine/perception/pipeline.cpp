@@ -9,16 +9,18 @@
 #include "core/flags.h"
 #include "core/hash.h"
 #include "geometry/distance.h"
+#include "perception/voxel_grid.h"
 
 namespace tg::perception {
 namespace {
 
-std::int64_t voxel_key(const Vec3& p, double inv) {
+// The biased cell indices of p in the voxel grid (the grid's range checked before).
+void voxel_cells(const Vec3& p, double inv, std::uint32_t& X, std::uint32_t& Y, std::uint32_t& Z) {
   constexpr std::int64_t bias = 1 << 20;
-  const auto c = [&](double v) { return floor_cell(v * inv) + bias; };
-  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+  X = static_cast<std::uint32_t>(floor_cell(p.x() * inv) + bias);
+  Y = static_cast<std::uint32_t>(floor_cell(p.y() * inv) + bias);
+  Z = static_cast<std::uint32_t>(floor_cell(p.z() * inv) + bias);
 }
-
 
 // Distance from p to a volume's surface (negative inside): closed forms for spheres and
 // capsules (every robot link here), GJK otherwise.
@@ -235,23 +237,6 @@ void Perception::learn_background(int camera, const DepthView& view) {
   bg_limit_[c].clear();  // made again from the background at the next update
 }
 
-void Perception::reserve_voxels(std::size_t more) {
-  // Grow the table (rarely) so that it stays at most half full with `more` voxels added.
-  if (2 * (voxel_sum_.size() + more) <= voxel_table_.size()) return;
-  std::size_t cap = std::max<std::size_t>(1024, voxel_table_.size());
-  while (2 * (voxel_sum_.size() + more) > cap) cap *= 2;
-  std::vector<VoxelSlot> old(cap, VoxelSlot{});
-  old.swap(voxel_table_);
-  const std::size_t mask = cap - 1;
-  for (const VoxelSlot& v : old) {  // by their keys (a centroid may round across a voxel's face)
-    if (v.key == -1) continue;
-    std::size_t s = grid_slot(v.key, mask);
-    while (voxel_table_[s].key != -1) s = (s + 1) & mask;
-    voxel_table_[s] = v;
-    voxel_slot_[static_cast<std::size_t>(v.index)] = static_cast<std::uint32_t>(s);
-  }
-}
-
 void Perception::check_voxel_range(const Vec3& p) const {
   // The key holds 21 bits per axis: a point beyond the grid's range is an error, not a key
   // that wraps onto another voxel.
@@ -263,83 +248,60 @@ void Perception::check_voxel_range(const Vec3& p) const {
                 " m from the world origin, the range of the voxel grid at voxel " + std::to_string(params_.voxel) + " m");
 }
 
-// A point into its voxel: the table has room (reserve_voxels) and the point is in the grid's
-// range (check_voxel_range, or a bound on the camera's points); key is its voxel_key. Returns
-// the voxel's index.
-inline std::size_t Perception::add_voxel_point(const Vec3& p, std::int64_t key) {
-  // Neighbouring pixels mostly fall into the voxel of the one before: no table lookup then.
-  if (key == last_key_) {
-    voxel_sum_[last_voxel_] += p;
-    ++voxel_count_[last_voxel_];
-    return last_voxel_;
-  }
-  const std::size_t mask = voxel_table_.size() - 1;
-  std::size_t s = grid_slot(key, mask);
-  while (voxel_table_[s].key != -1 && voxel_table_[s].key != key) s = (s + 1) & mask;
-  if (voxel_table_[s].key == -1) {
-    voxel_table_[s] = {key, static_cast<std::int64_t>(voxel_sum_.size())};
-    voxel_sum_.push_back(p);
-    voxel_count_.push_back(1);
-    voxel_slot_.push_back(static_cast<std::uint32_t>(s));
-  } else {
-    const std::size_t k = static_cast<std::size_t>(voxel_table_[s].index);
-    voxel_sum_[k] += p;
-    ++voxel_count_[k];
-  }
-  last_key_ = key;
-  last_voxel_ = static_cast<std::size_t>(voxel_table_[s].index);
-  return last_voxel_;
-}
-
-// One image row's foreground points into the voxels: the points and their keys by coordinate,
+// One image row's foreground points into the voxels: the points and their cells by coordinate,
 // in loops the compiler vectorizes, then into their voxels in pixel order (the same sums as
 // point by point). depth and fg are the row's; the ray of depth 1 through pixel u is
 // ray0 + u step. Built twice (core/cpu.h).
 TG_ALWAYS_INLINE void Perception::add_row_points_body(const float* depth, const std::uint8_t* fg, std::size_t W,
                                                       const Vec3& o, const Vec3& ray0, const Vec3& step, double inv) {
-  reserve_voxels(W);  // room for the row's points
   RowPoints& b = row_points_;
   b.resize(W);
   std::size_t n = 0;
-  for_each_set(fg, W, [&](std::size_t u) { b.u[n++] = static_cast<std::uint32_t>(u); });
-  for (std::size_t i = 0; i < n; ++i) {
-    const double z = depth[b.u[i]], u = static_cast<double>(b.u[i]);
-    b.x[i] = o.x() + z * (ray0.x() + u * step.x());
-    b.y[i] = o.y() + z * (ray0.y() + u * step.y());
-    b.z[i] = o.z() + z * (ray0.z() + u * step.z());
-    b.depth[i] = z;
+  {
+    std::uint32_t* __restrict us = b.u.data();
+    for_each_set(fg, W, [&](std::size_t u) { us[n++] = static_cast<std::uint32_t>(u); });
   }
-  // voxel_key's cells (its floor, in 32 bits: the range check keeps them below 2^20).
-  for (std::size_t i = 0; i < n; ++i) {
+  {
+    const std::uint32_t* __restrict us = b.u.data();
+    double* __restrict xs = b.x.data();
+    double* __restrict ys = b.y.data();
+    double* __restrict zs = b.z.data();
+    double* __restrict ds = b.depth.data();
+    const double ox = o.x(), oy = o.y(), oz = o.z();
+    const double rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
+    const double tx = step.x(), ty = step.y(), tz = step.z();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double z = depth[us[i]], u = static_cast<double>(us[i]);
+      xs[i] = ox + z * (rx + u * tx);
+      ys[i] = oy + z * (ry + u * ty);
+      zs[i] = oz + z * (rz + u * tz);
+      ds[i] = z;
+    }
+  }
+  // The biased cells of voxel_cells (its floor in 32 bits: the range check keeps them below 2^20).
+  {
+    const double* __restrict xs = b.x.data();
+    const double* __restrict ys = b.y.data();
+    const double* __restrict zs = b.z.data();
+    std::uint32_t* __restrict cx = b.cx.data();
+    std::uint32_t* __restrict cy = b.cy.data();
+    std::uint32_t* __restrict cz = b.cz.data();
     const auto cell = [inv](double c) {
       const double x = c * inv;
       const auto k = static_cast<std::int32_t>(x);
-      return k - static_cast<std::int32_t>(x < static_cast<double>(k));
+      return static_cast<std::uint32_t>(k - static_cast<std::int32_t>(x < static_cast<double>(k)) + (1 << 20));
     };
-    b.cx[i] = cell(b.x[i]);
-    b.cy[i] = cell(b.y[i]);
-    b.cz[i] = cell(b.z[i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      cx[i] = cell(xs[i]);
+      cy[i] = cell(ys[i]);
+      cz[i] = cell(zs[i]);
+    }
   }
   double zmax = cloud_zmax_;
   for (std::size_t i = 0; i < n; ++i) zmax = std::max(zmax, b.depth[i]);
   cloud_zmax_ = zmax;
-  // Into the voxels: the last point's voxel without a lookup (neighbouring pixels share
-  // one), else the table's.
-  voxel_sum_.reserve(voxel_sum_.size() + n);
-  voxel_count_.reserve(voxel_count_.size() + n);
-  Vec3* sum = voxel_sum_.data();
-  int* count = voxel_count_.data();
-  constexpr std::int64_t bias = std::int64_t{1} << 20;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t key = ((b.cx[i] + bias) << 42) | ((b.cy[i] + bias) << 21) | (b.cz[i] + bias);
-    const Vec3 p(b.x[i], b.y[i], b.z[i]);
-    if (key == last_key_) {
-      sum[last_voxel_] += p;
-      ++count[last_voxel_];
-    } else {
-      add_voxel_point(p, key);
-    }
-  }
+  // Into the voxels, in pixel order (the same sums as point by point).
+  voxels_.add(b.cx.data(), b.cy.data(), b.cz.data(), b.x.data(), b.y.data(), b.z.data(), n);
 }
 
 TG_FLATTEN
@@ -365,27 +327,26 @@ void Perception::add_row_points(const float* depth, const std::uint8_t* fg, std:
 }
 
 void Perception::add_point(const Vec3& p) {
-  reserve_voxels(1);
   check_voxel_range(p);
-  add_voxel_point(p, voxel_key(p, 1.0 / params_.voxel));
+  std::uint32_t X, Y, Z;
+  voxel_cells(p, 1.0 / params_.voxel, X, Y, Z);
+  voxels_.add(X, Y, Z, p);
 }
 
 void Perception::begin_cloud() {
-  last_key_ = -1;
   cloud_zmax_ = 0.0;
   raw_.clear();
   raw_depth_.clear();
-  // Only the slots the last cloud filled are emptied (the table is sized for the largest).
-  for (const std::uint32_t s : voxel_slot_) voxel_table_[s] = VoxelSlot{};
-  voxel_slot_.clear();
-  voxel_sum_.clear();
-  voxel_count_.clear();
+  voxels_.clear();
 }
 
 void Perception::end_cloud() {
   if (params_.voxel <= 0) return;
-  raw_.resize(voxel_sum_.size());
-  for (std::size_t k = 0; k < voxel_sum_.size(); ++k) raw_[k] = voxel_sum_[k] / voxel_count_[k];
+  raw_.resize(voxels_.size());
+  for (std::size_t k = 0; k < voxels_.size(); ++k) {
+    const VoxelGrid::Voxel& v = voxels_[k];
+    raw_[k] = Vec3(v.x, v.y, v.z) / v.count;
+  }
 }
 
 void Perception::update(std::span<const DepthView> views, std::span<const geometry::Volume> robot) {
@@ -463,13 +424,14 @@ void Perception::update_clusters(std::span<const DepthView> views, std::span<con
         if (P.voxel > 0 && kept_all && in_range) {
           add_row_points(depth + row, fg + row, W, o, ray0, step, inv);
         } else if (P.voxel > 0) {
-          reserve_voxels(W);
           for_each_set(fg + row, W, [&](std::size_t u) {
             const double z = depth[row + u];
             const Vec3 p = o + z * (ray0 + static_cast<double>(u) * step);
             if (!kept_all && !keep(camera, p)) return;
             if (!in_range) check_voxel_range(p);
-            add_voxel_point(p, voxel_key(p, inv));
+            std::uint32_t X, Y, Z;
+            voxel_cells(p, inv, X, Y, Z);
+            voxels_.add(X, Y, Z, p);
             cloud_zmax_ = std::max(cloud_zmax_, z);
           });
         } else {

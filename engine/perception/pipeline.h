@@ -17,6 +17,7 @@
 #include "geometry/tracker.h"
 #include "geometry/volume.h"
 #include "perception/clustering.h"
+#include "perception/voxel_grid.h"
 
 namespace tg::perception {
 
@@ -140,10 +141,8 @@ class Perception {
   double frame_dt() const { return frame_dt_; }
 
  private:
-  void add_point(const Vec3& p);                      // with the table's growth and the range check
-  void reserve_voxels(std::size_t more);             // room in the table for `more` new voxels
-  void check_voxel_range(const Vec3& p) const;       // tg::Error for a point beyond the grid's keys
-  std::size_t add_voxel_point(const Vec3& p, std::int64_t key);  // neither (see the definition)
+  void add_point(const Vec3& p);                 // with the range check
+  void check_voxel_range(const Vec3& p) const;  // tg::Error for a point beyond the grid's cells
   // One image row's foreground points into the voxels (see the definition); the baseline and
   // the AVX2 build of one body (core/cpu.h).
   void add_row_points(const float* depth, const std::uint8_t* fg, std::size_t W, const Vec3& o, const Vec3& ray0,
@@ -158,7 +157,7 @@ class Perception {
   struct RowPoints {
     std::vector<std::uint32_t> u;
     std::vector<double> x, y, z, depth;
-    std::vector<std::int32_t> cx, cy, cz;
+    std::vector<std::uint32_t> cx, cy, cz;  // biased
     void resize(std::size_t n) {
       if (u.size() >= n) return;
       u.resize(n);
@@ -184,17 +183,8 @@ class Perception {
   std::vector<int> bg_size_;  // width, height per camera (pairs)
   std::vector<std::vector<std::uint8_t>> foreground_mask_;
   std::vector<std::vector<float>> bg_limit_;  // per camera and pixel: foreground below this depth
-  // Voxel grid of the merged cloud: open addressing key -> accumulated point.
-  struct VoxelSlot {
-    std::int64_t key = -1;  // -1: empty
-    std::int64_t index = -1;  // into voxel_sum_ and voxel_count_
-  };
-  std::vector<VoxelSlot> voxel_table_;
-  std::vector<Vec3> voxel_sum_;
-  std::vector<int> voxel_count_;
-  std::vector<std::uint32_t> voxel_slot_;  // per voxel its slot in the table (to empty them)
-  std::int64_t last_key_ = -1;  // the voxel the last point went into (-1: none)
-  std::size_t last_voxel_ = 0;
+  // Voxel grid of the merged cloud: per voxel the sum and count of its points.
+  VoxelGrid voxels_;
   std::vector<Vec3> raw_, cloud_;
   std::vector<double> raw_depth_;  // camera depth of each raw point (for the margins), without voxels
   double cloud_zmax_ = 0.0;        // the largest depth of the frame's points, with voxels

@@ -2,9 +2,11 @@
 // the paper's three 320 x 240 cameras with noise: one frame set through background
 // subtraction, cloud (voxel 2 cm), self-filter, clustering and tracked volumes; and our
 // clustering against PCL's EuclideanClusterExtraction on the same clouds in the same run: the
-// chain's voxel cloud, and the full-resolution foreground cloud (voxel off); and our convex hull
-// against Qhull's on that cloud.
+// chain's voxel cloud, and the full-resolution foreground cloud (voxel off); our convex hull
+// against Qhull's on that cloud; and our voxel grid against PCL's VoxelGrid filter (2 cm) on the
+// full-resolution cloud.
 // Run: build/tests/bench/perception_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -16,9 +18,11 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/hash.h"
 #include "core/heap.h"
 #include "geometry/hull.h"
 #include "perception/clustering.h"
+#include "perception/voxel_grid.h"
 #include "script/runtime.h"
 
 namespace {
@@ -141,6 +145,47 @@ void BM_HullOfCloud_Qhull(benchmark::State& bs) { hull(bs, false, tg::geometry::
 void BM_HullOfItsVertices_Ours(benchmark::State& bs) { hull(bs, true, tg::geometry::HullMethod::Fast); }
 void BM_HullOfItsVertices_Qhull(benchmark::State& bs) { hull(bs, true, tg::geometry::HullMethod::Qhull); }
 
+// Voxel downsampling of the full-resolution cloud (the worker after the self-filter, in pixel
+// order) at 2 cm: ours (the cells' floors as the chain takes them, then the grid: centroids in
+// double, in the order of their first point) against pcl::VoxelGrid (centroids in float, by leaf
+// index), each from its own cloud type, the copy into it left out.
+void BM_VoxelFullCloud_Ours(benchmark::State& bs) {
+  const std::vector<tg::Vec3> pts = cloud(0.0);
+  const double inv = 1.0 / 0.02;
+  std::vector<std::uint32_t> X(pts.size()), Y(pts.size()), Z(pts.size());
+  std::vector<double> x(pts.size()), y(pts.size()), z(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) x[i] = pts[i].x(), y[i] = pts[i].y(), z[i] = pts[i].z();
+  tg::perception::VoxelGrid g;
+  std::vector<tg::Vec3> out;
+  for (auto _ : bs) {
+    const auto cell = [inv](double c) { return static_cast<std::uint32_t>(tg::floor_cell(c * inv) + (1 << 20)); };
+    for (std::size_t i = 0; i < pts.size(); ++i) X[i] = cell(x[i]), Y[i] = cell(y[i]), Z[i] = cell(z[i]);
+    g.clear();
+    g.add(X.data(), Y.data(), Z.data(), x.data(), y.data(), z.data(), pts.size());
+    out.resize(g.size());
+    for (std::size_t k = 0; k < g.size(); ++k) out[k] = tg::Vec3(g[k].x, g[k].y, g[k].z) / g[k].count;
+    benchmark::DoNotOptimize(out.data());
+  }
+  bs.counters["points"] = static_cast<double>(pts.size());
+  bs.counters["voxels"] = static_cast<double>(g.size());
+}
+
+void BM_VoxelFullCloud_Pcl(benchmark::State& bs) {
+  const std::vector<tg::Vec3> pts = cloud(0.0);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& q : pts) pc->push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())));
+  pcl::PointCloud<pcl::PointXYZ> out;
+  for (auto _ : bs) {
+    pcl::VoxelGrid<pcl::PointXYZ> vg;
+    vg.setLeafSize(0.02f, 0.02f, 0.02f);
+    vg.setInputCloud(pc);
+    vg.filter(out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  bs.counters["points"] = static_cast<double>(pts.size());
+  bs.counters["voxels"] = static_cast<double>(out.size());
+}
+
 void BM_ClusterVoxelCloud_Ours(benchmark::State& bs) { cluster_ours(bs, 0.02); }
 void BM_ClusterVoxelCloud_Pcl(benchmark::State& bs) { cluster_pcl(bs, 0.02); }
 void BM_ClusterFullCloud_Ours(benchmark::State& bs) { cluster_ours(bs, 0.0); }
@@ -154,6 +199,8 @@ BENCHMARK(BM_ClusterVoxelCloud_Pcl)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClusterFullCloud_Ours)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClusterFullCloud_Pcl)->Unit(benchmark::kMillisecond);
 
+BENCHMARK(BM_VoxelFullCloud_Ours)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VoxelFullCloud_Pcl)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_HullOfCloud_Ours)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_HullOfCloud_Qhull)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_HullOfItsVertices_Ours)->Unit(benchmark::kMicrosecond);

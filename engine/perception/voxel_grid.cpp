@@ -1,0 +1,84 @@
+#include "perception/voxel_grid.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+#include "core/hash.h"
+
+namespace tg::perception {
+
+void VoxelGrid::clear() {
+  for (std::size_t k = 0; k < count_; ++k) cells_[cell_of_[k]] = 0;
+  count_ = 0;
+  for (const std::uint32_t s : table_used_) table_[s] = BlockSlot{};
+  table_used_.clear();
+  blocks_ = 0;
+  last_block_key_ = -1;
+}
+
+void VoxelGrid::find_block(std::int64_t bkey) {
+  // Grow the table (rarely: only a cloud with more blocks than any before) so that it stays at
+  // most half full with one block more.
+  if (2 * (static_cast<std::size_t>(blocks_) + 1) > table_.size()) {
+    std::size_t cap = table_.empty() ? 256 : table_.size();
+    while (2 * (static_cast<std::size_t>(blocks_) + 1) > cap) cap *= 2;
+    std::vector<BlockSlot> old(cap);
+    old.swap(table_);
+    const std::size_t mask = cap - 1;
+    table_used_.clear();
+    for (const BlockSlot& b : old) {
+      if (b.key == -1) continue;
+      std::size_t s = grid_slot(b.key, mask);
+      while (table_[s].key != -1) s = (s + 1) & mask;
+      table_[s] = b;
+      table_used_.push_back(static_cast<std::uint32_t>(s));
+    }
+  }
+  const std::size_t mask = table_.size() - 1;
+  std::size_t s = grid_slot(bkey, mask);
+  while (table_[s].key != -1 && table_[s].key != bkey) s = (s + 1) & mask;
+  if (table_[s].key == -1) {
+    // Voxel numbers and cell entries are 32 bits: 2^23 blocks of 512 cells (16 GB of them).
+    if (blocks_ >= (1u << 23)) throw Error("perception: the cloud spans more than 2^23 voxel blocks (8 x 8 x 8 voxels each)");
+    table_[s] = {bkey, blocks_++};
+    table_used_.push_back(static_cast<std::uint32_t>(s));
+    if (cells_.size() < static_cast<std::size_t>(blocks_) * 512) cells_.resize(static_cast<std::size_t>(blocks_) * 512, 0);
+  }
+  last_block_key_ = bkey;
+  last_block_ = table_[s].block;
+}
+
+void VoxelGrid::add(const std::uint32_t* X, const std::uint32_t* Y, const std::uint32_t* Z, const double* x,
+                    const double* y, const double* z, std::size_t n) {
+  // Room for n new voxels (the slot at count_ is written for every point, kept for a new one).
+  if (voxels_.size() < count_ + n + 1) {
+    const std::size_t cap = std::max(2 * voxels_.size(), count_ + n + 1);
+    voxels_.resize(cap);
+    cell_of_.resize(cap);
+  }
+  Voxel* vox = voxels_.data();
+  std::uint32_t* cell_of = cell_of_.data();
+  std::size_t count = count_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t bkey = (static_cast<std::int64_t>(X[i] >> 3) << 36) |
+                              (static_cast<std::int64_t>(Y[i] >> 3) << 18) | static_cast<std::int64_t>(Z[i] >> 3);
+    if (bkey != last_block_key_) find_block(bkey);
+    const std::uint32_t e = last_block_ * 512u + ((X[i] & 7u) | ((Y[i] & 7u) << 3) | ((Z[i] & 7u) << 6));
+    const std::uint32_t old = cells_[e];
+    const bool fresh = old == 0;
+    const std::size_t k = fresh ? count : old - 1;
+    Voxel& v = vox[k];
+    // The first point is the sum as it is (not 0 + p, which turns -0 into +0).
+    const double sx = v.x + x[i], sy = v.y + y[i], sz = v.z + z[i];
+    v.x = fresh ? x[i] : sx;
+    v.y = fresh ? y[i] : sy;
+    v.z = fresh ? z[i] : sz;
+    v.count = fresh ? 1 : v.count + 1;
+    cells_[e] = static_cast<std::uint32_t>(k + 1);
+    cell_of[count] = e;
+    count += fresh;
+  }
+  count_ = count;
+}
+
+}  // namespace tg::perception
