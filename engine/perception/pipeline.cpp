@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+
+#include <immintrin.h>
 #include <limits>
 
 #include "core/cpu.h"
@@ -37,6 +40,134 @@ double point_distance(const Vec3& p, const geometry::Volume& v) {
   in.b = v.points;
   in.radius_b = v.radius;
   return geometry::distance(in).distance;
+}
+
+// Whether p is within `near` of volume v (point_distance(p, v) <= near) for a volume of more
+// than two points (a track's), from two bounds where they are sure, and point_distance (GJK)
+// only between them. The distance to the nearest support point, less the radius, is at least
+// the distance to the volume: at most near - tol says yes. The separation along the direction
+// u from the points' centroid to p, u.p - max u.s less the radius, is at most the distance: more
+// than near + tol says no. tol (1e-9 of the magnitudes involved) is far above GJK's own
+// tolerance (1e-13 of the squared distance) and the rounding of the bounds.
+bool within_reach(const Vec3& p, const geometry::Volume& v, const Vec3& centroid, double near) {
+  if (v.points.size() <= 2) return point_distance(p, v) <= near;
+  const double tol = 1e-9 * (1.0 + p.norm() + centroid.norm() + v.radius + near);
+  const double reach = v.radius + near;
+  double nearest2 = std::numeric_limits<double>::infinity();
+  for (const Vec3& s : v.points) nearest2 = std::min(nearest2, (p - s).squaredNorm());
+  if (reach - tol > 0.0 && nearest2 <= (reach - tol) * (reach - tol)) return true;
+  const Vec3 u = p - centroid;
+  const double len = u.norm();
+  if (len > 0.0) {
+    double extent = -std::numeric_limits<double>::infinity();
+    for (const Vec3& s : v.points) extent = std::max(extent, u.dot(s));
+    if ((u.dot(p) - extent) / len > reach + tol) return false;
+  }
+  return point_distance(p, v) <= near;
+}
+
+// The self-filter's test of many points against the links, four links at a time, which
+// answers for most points with certainty and leaves the rest (a point within rounding of a
+// link's surface or bounding sphere, or a link without a closed form) to the exact scalar test.
+// Sure answers are ones the exact test gives too: each compares with a tolerance of 1e-12 of
+// the squared magnitudes involved, far above the rounding of either computation.
+typedef double D4 __attribute__((vector_size(32)));
+typedef std::int64_t L4 __attribute__((vector_size(32)));
+enum : std::uint8_t { kOffRobot = 0, kOnRobot = 1, kAskExactly = 2 };
+// Per block of four links, four doubles per field (a lane per link; padding lanes are a link
+// far away from everything).
+enum LinkField { kSx, kSy, kSz, kSr2, kAx, kAy, kAz, kBx, kBy, kBz, kInvLen2, kRadius, kScale, kNoClosedForm, kLinkFields };
+// Per block of four groups of four links.
+enum GroupField { kGx, kGy, kGz, kGr2, kGscale, kGroupFields };
+constexpr double kFar = 1e300;  // the centre of a padding lane's sphere
+constexpr double kSure = 1e-12;
+
+// Four doubles from memory (a GNU statement expression: a function returning a 32-byte vector
+// has two ABIs, which the compiler warns of).
+#define TG_LOAD4(p)                  \
+  ({                                 \
+    D4 v_;                           \
+    std::memcpy(&v_, (p), sizeof v_); \
+    v_;                              \
+  })
+
+// The sign bits of four 64-bit lanes (all ones or zeros each) as four bits.
+template <bool kAvx2>
+TG_ALWAYS_INLINE int mask4(const L4& x) {
+  __m128d lo, hi;
+  std::memcpy(&lo, &x, sizeof lo);
+  std::memcpy(&hi, reinterpret_cast<const char*>(&x) + sizeof lo, sizeof hi);
+  return _mm_movemask_pd(lo) | (_mm_movemask_pd(hi) << 2);
+}
+#if TG_HAVE_AVX2_BUILD
+template <>
+TG_AVX2_TARGET inline int mask4<true>(const L4& x) {  // inlined into the AVX2 build (not always_inline: its caller is a plain template)
+  __m256d v;
+  std::memcpy(&v, &x, sizeof v);
+  return _mm256_movemask_pd(v);
+}
+#endif
+
+// state[i] for points pts[i] with margins margin[i] (or m_all when margin is null): on the
+// robot, off it, or to be asked exactly. Built twice (core/cpu.h; kAvx2: the AVX2 build).
+template <bool kAvx2>
+TG_ALWAYS_INLINE void classify_points_body(const double* links, std::size_t link_blocks, const double* groups,
+                                           std::size_t group_blocks, const Vec3* pts, std::size_t n, const double* margin,
+                                           double m_all, std::uint8_t* state) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double px = pts[i].x(), py = pts[i].y(), pz = pts[i].z();
+    const double m = margin ? margin[i] : m_all;
+    const double pp = px * px + py * py + pz * pz;
+    bool on = false, off = true;
+    for (std::size_t gb = 0; gb < group_blocks && !on; ++gb) {
+      const double* G = groups + gb * kGroupFields * 4;
+      const D4 gx = px - TG_LOAD4(G + 4 * kGx), gy = py - TG_LOAD4(G + 4 * kGy), gz = pz - TG_LOAD4(G + 4 * kGz);
+      const D4 g2 = gx * gx + gy * gy + gz * gz;
+      // The groups the point may be in (outside a group's sphere: outside each of its links').
+      int near = ~mask4<kAvx2>(g2 > TG_LOAD4(G + 4 * kGr2) + kSure * (1.0 + pp + TG_LOAD4(G + 4 * kGscale))) & 0xF;
+      const std::size_t blocks_here = std::min<std::size_t>(4, link_blocks - 4 * gb);
+      near &= (1 << blocks_here) - 1;
+      while (near && !on) {
+        const std::size_t b = 4 * gb + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(near)));
+        near &= near - 1;
+        const double* L = links + b * kLinkFields * 4;
+        const D4 tol = kSure * (1.0 + pp + TG_LOAD4(L + 4 * kScale));
+        const D4 sx = px - TG_LOAD4(L + 4 * kSx), sy = py - TG_LOAD4(L + 4 * kSy), sz = pz - TG_LOAD4(L + 4 * kSz);
+        const D4 s2 = sx * sx + sy * sy + sz * sz, sr2 = TG_LOAD4(L + 4 * kSr2);
+        const D4 bx = TG_LOAD4(L + 4 * kBx), by = TG_LOAD4(L + 4 * kBy), bz = TG_LOAD4(L + 4 * kBz);
+        const D4 qx = px - TG_LOAD4(L + 4 * kAx), qy = py - TG_LOAD4(L + 4 * kAy), qz = pz - TG_LOAD4(L + 4 * kAz);
+        D4 t = (qx * bx + qy * by + qz * bz) * TG_LOAD4(L + 4 * kInvLen2);
+        t = t < 0.0 ? D4{} : (t > 1.0 ? D4{} + 1.0 : t);
+        const D4 ex = qx - t * bx, ey = qy - t * by, ez = qz - t * bz;
+        const D4 d2 = ex * ex + ey * ey + ez * ez;
+        const D4 rm = TG_LOAD4(L + 4 * kRadius) + m;
+        const D4 rm2 = rm >= 0.0 ? rm * rm : D4{} - 1.0;  // a negative reach takes nothing
+        const L4 closed = TG_LOAD4(L + 4 * kNoClosedForm) == 0.0;
+        on = mask4<kAvx2>((s2 < sr2 - tol) & (d2 < rm2 - tol) & closed) != 0;
+        off = off && mask4<kAvx2>((s2 > sr2 + tol) | ((d2 > rm2 + tol) & closed)) == 0xF;
+      }
+    }
+    state[i] = on ? kOnRobot : off ? kOffRobot : kAskExactly;
+  }
+}
+TG_FLATTEN void classify_points_baseline(const double* links, std::size_t link_blocks, const double* groups,
+                                         std::size_t group_blocks, const Vec3* pts, std::size_t n, const double* margin,
+                                         double m_all, std::uint8_t* state) {
+  classify_points_body<false>(links, link_blocks, groups, group_blocks, pts, n, margin, m_all, state);
+}
+#if TG_HAVE_AVX2_BUILD
+TG_FLATTEN TG_AVX2_TARGET void classify_points_avx2(const double* links, std::size_t link_blocks, const double* groups,
+                                                    std::size_t group_blocks, const Vec3* pts, std::size_t n,
+                                                    const double* margin, double m_all, std::uint8_t* state) {
+  classify_points_body<true>(links, link_blocks, groups, group_blocks, pts, n, margin, m_all, state);
+}
+#endif
+void classify_points(const double* links, std::size_t link_blocks, const double* groups, std::size_t group_blocks,
+                     const Vec3* pts, std::size_t n, const double* margin, double m_all, std::uint8_t* state) {
+#if TG_HAVE_AVX2_BUILD
+  if (cpu::avx2()) return classify_points_avx2(links, link_blocks, groups, group_blocks, pts, n, margin, m_all, state);
+#endif
+  classify_points_baseline(links, link_blocks, groups, group_blocks, pts, n, margin, m_all, state);
 }
 
 class Timer {
@@ -517,9 +648,13 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
     // The last frame set's tracks, grown by near_person: what a removed point may be near.
     const std::vector<geometry::Track>& tracks = tracker_.tracks();
     track_spheres_.resize(tracks.size());
+    track_centroids_.resize(tracks.size());
     for (std::size_t j = 0; j < tracks.size(); ++j) {
       track_spheres_[j] = geometry::bounding_sphere(tracks[j].volume.points, tracks[j].volume.radius);
       track_spheres_[j].radius += P.near_person;
+      Vec3 c = Vec3::Zero();
+      for (const Vec3& q : tracks[j].volume.points) c += q;
+      track_centroids_[j] = tracks[j].volume.points.empty() ? c : Vec3(c / static_cast<double>(tracks[j].volume.points.size()));
     }
     removed_near_ = 0;
     // The link spheres in groups of kGroup (consecutive links, mostly of one arm), each group
@@ -537,10 +672,56 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       for (std::size_t k = k0; k < k1; ++k) r = std::max(r, (robot_spheres_[k].center - c).norm() + robot_spheres_[k].radius);
       group_spheres_[g] = {c, r * (1.0 + 1e-9) + 1e-12};
     }
+    // The links and groups in blocks of four for classify_points (a group's links are one block).
+    const std::size_t link_blocks = group_spheres_.size(), group_blocks = (link_blocks + 3) / 4;
+    link_blocks_.assign(link_blocks * kLinkFields * 4, 0.0);
+    group_blocks_.assign(group_blocks * kGroupFields * 4, 0.0);
+    for (std::size_t k = 0; k < link_blocks * 4; ++k) {
+      double* L = link_blocks_.data() + (k / 4) * kLinkFields * 4 + k % 4;
+      if (k >= robot.size()) {  // padding: a sphere far away
+        L[4 * kSx] = L[4 * kSy] = L[4 * kSz] = kFar;
+        continue;
+      }
+      const geometry::BoundingSphere& bs = robot_spheres_[k];
+      const geometry::Volume& vol = robot[k];
+      const bool closed = vol.points.size() == 1 || vol.points.size() == 2;
+      const Vec3 a = closed ? vol.points[0] : bs.center;
+      const Vec3 ab = vol.points.size() == 2 ? Vec3(vol.points[1] - vol.points[0]) : Vec3::Zero();
+      const double len2 = ab.squaredNorm();
+      L[4 * kSx] = bs.center.x(), L[4 * kSy] = bs.center.y(), L[4 * kSz] = bs.center.z();
+      L[4 * kSr2] = bs.radius * bs.radius;
+      L[4 * kAx] = a.x(), L[4 * kAy] = a.y(), L[4 * kAz] = a.z();
+      L[4 * kBx] = ab.x(), L[4 * kBy] = ab.y(), L[4 * kBz] = ab.z();
+      L[4 * kInvLen2] = len2 > 0 ? 1.0 / len2 : 0.0;
+      L[4 * kRadius] = vol.radius;
+      L[4 * kScale] = a.squaredNorm() + len2 + bs.center.squaredNorm() + bs.radius * bs.radius +
+                      (vol.radius + mmax) * (vol.radius + mmax);
+      L[4 * kNoClosedForm] = closed ? 0.0 : 1.0;
+    }
+    for (std::size_t g = 0; g < group_blocks * 4; ++g) {
+      double* G = group_blocks_.data() + (g / 4) * kGroupFields * 4 + g % 4;
+      if (g >= group_spheres_.size()) {
+        G[4 * kGx] = G[4 * kGy] = G[4 * kGz] = kFar;
+        continue;
+      }
+      const geometry::BoundingSphere& gs = group_spheres_[g];
+      G[4 * kGx] = gs.center.x(), G[4 * kGy] = gs.center.y(), G[4 * kGz] = gs.center.z();
+      G[4 * kGr2] = gs.radius * gs.radius;
+      G[4 * kGscale] = gs.center.squaredNorm() + gs.radius * gs.radius;
+    }
     // Voxel centroids mix depths: use the largest depth of the frame for their margin.
-    // A point is the robot's when it is within its margin of any link; the link that took the
-    // point before is asked first (neighbouring points mostly lie on one link), and the others
-    // only when it does not take this one: the same answer as asking them in order.
+    const auto margin_at = [&](double z) { return P.self_margin + P.self_margin_z2 * z * z; };
+    if (P.voxel <= 0) {
+      self_margin_.resize(raw_.size());
+      for (std::size_t i = 0; i < raw_.size(); ++i) self_margin_[i] = margin_at(raw_depth_[i]);
+    }
+    self_state_.resize(raw_.size());
+    classify_points(link_blocks_.data(), link_blocks, group_blocks_.data(), group_blocks, raw_.data(), raw_.size(),
+                    P.voxel > 0 ? nullptr : self_margin_.data(), margin_at(zmax), self_state_.data());
+    // A point is the robot's when it is within its margin of any link. Where classify_points
+    // is not sure, the exact test: the link that took a point before is asked first
+    // (neighbouring points mostly lie on one link), and the others only when it does not take
+    // this one: the same answer as asking them in order.
     cloud_.clear();
     const auto on_link = [&](const Vec3& p, std::size_t k, double m) {
       if ((p - robot_spheres_[k].center).squaredNorm() > robot_spheres_[k].radius * robot_spheres_[k].radius) return false;
@@ -549,18 +730,20 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
     std::size_t last_link = robot.size();  // none yet
     for (std::size_t i = 0; i < raw_.size(); ++i) {
       const Vec3& p = raw_[i];
-      const double z = P.voxel > 0 ? zmax : raw_depth_[i];
-      const double m = P.self_margin + P.self_margin_z2 * z * z;
-      bool on_robot = last_link < robot.size() && on_link(p, last_link, m);
-      for (std::size_t g = 0; g < group_spheres_.size() && !on_robot; ++g) {
-        const geometry::BoundingSphere& gs = group_spheres_[g];
-        if ((p - gs.center).squaredNorm() > gs.radius * gs.radius) continue;
-        const std::size_t k1 = std::min(robot.size(), (g + 1) * kGroup);
-        for (std::size_t k = g * kGroup; k < k1 && !on_robot; ++k) {
-          if (k == last_link) continue;  // asked above
-          if (on_link(p, k, m)) {
-            on_robot = true;
-            last_link = k;
+      bool on_robot = self_state_[i] == kOnRobot;
+      if (self_state_[i] == kAskExactly) {
+        const double m = P.voxel > 0 ? margin_at(zmax) : self_margin_[i];
+        on_robot = last_link < robot.size() && on_link(p, last_link, m);
+        for (std::size_t g = 0; g < group_spheres_.size() && !on_robot; ++g) {
+          const geometry::BoundingSphere& gs = group_spheres_[g];
+          if ((p - gs.center).squaredNorm() > gs.radius * gs.radius) continue;
+          const std::size_t k1 = std::min(robot.size(), (g + 1) * kGroup);
+          for (std::size_t k = g * kGroup; k < k1 && !on_robot; ++k) {
+            if (k == last_link) continue;  // asked above
+            if (on_link(p, k, m)) {
+              on_robot = true;
+              last_link = k;
+            }
           }
         }
       }
@@ -571,7 +754,7 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       for (std::size_t j = 0; j < tracks.size(); ++j) {
         const geometry::BoundingSphere& b = track_spheres_[j];
         if ((p - b.center).squaredNorm() > b.radius * b.radius) continue;
-        if (point_distance(p, tracks[j].volume) <= P.near_person) {
+        if (within_reach(p, tracks[j].volume, track_centroids_[j], P.near_person)) {
           ++removed_near_;
           break;
         }

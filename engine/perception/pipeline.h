@@ -190,10 +190,14 @@ class Perception {
   double cloud_zmax_ = 0.0;        // the largest depth of the frame's points, with voxels
   std::vector<geometry::BoundingSphere> robot_spheres_;
   std::vector<geometry::BoundingSphere> group_spheres_;  // around groups of robot_spheres_ (the self-filter)
+  std::vector<double> link_blocks_, group_blocks_;       // the links and groups, four a block (pipeline.cpp)
+  std::vector<double> self_margin_;                      // per raw point its margin (no voxels)
+  std::vector<std::uint8_t> self_state_;                 // per raw point: on, off or to be asked exactly
   void frame_time(std::span<const DepthView> views);  // frame_dt_ of a new frame set
   std::vector<geometry::Volume> robot_;                 // the link volumes of the pending update_volumes
   double robot_margin_ = 0.0;                           // the self-filter's largest margin of that frame set
   std::vector<geometry::BoundingSphere> track_spheres_;  // last tracks, grown by near_person
+  std::vector<Vec3> track_centroids_;                    // and the centroids of their points
   std::vector<long long> bg_valid_;                      // per camera: background pixels with a depth
   long long removed_near_ = 0, removed_near_total_ = 0;
   int coasting_ = 0;

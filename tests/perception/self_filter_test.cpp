@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
+
+#include "geometry/distance.h"
 
 #include "geometry/tracker.h"
 #include "perception/pipeline.h"
@@ -147,6 +150,114 @@ TEST(SelfFilter, FrameTimeFromStampsOrTheFramePeriod) {
   EXPECT_EQ(p.frame_dt(), 0.0) << "a frozen frame";
   ASSERT_EQ(p.obstacle_speeds().size(), 1u);
   EXPECT_NEAR(p.obstacle_speeds()[0], 0.0, 1e-9);
+}
+
+// The filter's answers are those of the plain tests, point by point: a point is the robot's when
+// it is inside a link's bounding sphere (grown by the margin) and within the margin of the link
+// (closed forms for spheres and capsules, GJK otherwise); a removed point is near a person when
+// it is inside the last tracks' sphere (grown by near_person) and GJK puts it within
+// near_person. Random points, and points at and within 1e-15 .. 1e-6 m of every boundary.
+double plain_distance(const Vec3& p, const geometry::Volume& v) {
+  if (v.points.size() == 1) return (p - v.points[0]).norm() - v.radius;
+  if (v.points.size() == 2) {
+    const Vec3 ab = v.points[1] - v.points[0];
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((p - v.points[0]).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    return (p - (v.points[0] + t * ab)).norm() - v.radius;
+  }
+  geometry::DistanceInput in;
+  in.a = std::span<const Vec3>(&p, 1);
+  in.b = v.points;
+  in.radius_b = v.radius;
+  return geometry::distance(in).distance;
+}
+
+bool inside_sphere(const Vec3& p, const geometry::Volume& v, double grow) {
+  geometry::BoundingSphere s = geometry::bounding_sphere(v.points, v.radius);
+  s.radius += grow;
+  return (p - s.center).squaredNorm() <= s.radius * s.radius;
+}
+
+TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  // 14 capsules along two chains, a sphere and a box (no closed form: GJK).
+  std::vector<geometry::Volume> robot;
+  for (int arm = 0; arm < 2; ++arm) {
+    Vec3 a(0.0, arm ? 0.6 : -0.6, 0.8);
+    for (int k = 0; k < 7; ++k) {
+      const Vec3 b = a + 0.18 * Vec3(u(rng), u(rng), 0.8 + 0.2 * u(rng)).normalized();
+      robot.push_back(geometry::Volume::capsule(a, b, 0.05 + 0.03 * std::abs(u(rng))));
+      a = b;
+    }
+  }
+  robot.push_back(geometry::Volume::sphere(Vec3(0.4, 0.0, 1.4), 0.1));
+  robot.push_back(geometry::Volume::box(Pose(Eigen::Translation3d(0.3, 0.0, 0.5)), Vec3(0.2, 0.3, 0.1), 0.02));
+  PerceptionParams P = params();
+  P.cluster.min_points = 1;
+  const double depth = 2.0;
+  const double m = P.self_margin + P.self_margin_z2 * depth * depth;
+  // A person's cluster first, so that frame two has a track to count removed points near.
+  Perception perc(P);
+  const std::vector<Vec3> person = person_at(Vec3(0.35, 0.0, 1.1));
+  perc.update_points(person, robot, depth);
+  ASSERT_EQ(perc.tracks().size(), 1u);
+  const geometry::Volume track = perc.tracks()[0].volume;
+  ASSERT_GT(track.points.size(), 2u);
+  // Frame two: random points, and points at the boundaries: off each link's axis (and beyond
+  // its ends) by its radius plus the margin, off its sphere, and off the track's surface by
+  // near_person (along GJK's normal from points around it), each moved by a small offset.
+  const double offsets[] = {-1e-6, -1e-9, -1e-12, -1e-15, 0.0, 1e-15, 1e-12, 1e-9, 1e-6};
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 4000; ++i) pts.push_back(Vec3(0.3 + 0.8 * u(rng), 0.9 * u(rng), 1.0 + 0.6 * u(rng)));
+  for (const geometry::Volume& link : robot) {
+    const geometry::BoundingSphere bs = geometry::bounding_sphere(link.points, link.radius);
+    for (int k = 0; k < 40; ++k) {
+      const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
+      for (double d : offsets) {
+        pts.push_back(bs.center + (bs.radius + m + d) * dir);  // the sphere grown by the margin
+        if (link.points.size() == 2) {
+          const Vec3 ab = link.points[1] - link.points[0];
+          const Vec3 side = ab.cross(dir).normalized();
+          const double t = (k % 4) * 0.4 - 0.1;  // before, along and beyond the segment
+          const Vec3 axis = link.points[0] + std::clamp(t, 0.0, 1.0) * ab;
+          const Vec3 out = t < 0 ? Vec3(-ab.normalized()) : t > 1 ? Vec3(ab.normalized()) : side;
+          pts.push_back(axis + (link.radius + m + d) * out);
+        }
+      }
+    }
+  }
+  for (int k = 0; k < 300; ++k) {
+    const Vec3 q = track.points[0] + 0.8 * Vec3(u(rng), u(rng), u(rng));
+    geometry::DistanceInput in;
+    in.a = std::span<const Vec3>(&q, 1);
+    in.b = track.points;
+    in.radius_b = track.radius;
+    const geometry::DistanceOutput o = geometry::distance(in);
+    if (o.status != geometry::DistanceStatus::Separated) continue;
+    for (double d : offsets) pts.push_back(o.point_b - (P.near_person + d) * o.normal);
+  }
+  perc.update_points(pts, robot, depth);
+  // The plain tests.
+  std::vector<Vec3> kept;
+  long long near = 0;
+  for (const Vec3& p : pts) {
+    bool on = false;
+    for (const geometry::Volume& link : robot) on = on || (inside_sphere(p, link, m) && plain_distance(p, link) <= m);
+    if (!on) {
+      kept.push_back(p);
+      continue;
+    }
+    if (inside_sphere(p, track, P.near_person) && plain_distance(p, track) <= P.near_person) ++near;
+  }
+  ASSERT_EQ(perc.points_before_filter(), static_cast<long long>(pts.size()));
+  ASSERT_EQ(perc.cloud().size(), kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(perc.cloud()[i], kept[i]) << "kept point " << i;
+  EXPECT_EQ(perc.removed_near_person(), near);
+  // Both answers occur often enough to mean something.
+  EXPECT_GT(near, 500);
+  EXPECT_GT(static_cast<long long>(pts.size() - kept.size()) - near, 500);
+  EXPECT_GT(kept.size(), 2000u);
 }
 
 TEST(SelfFilter, NewParametersAreValidatedAndNamed) {
