@@ -764,4 +764,19 @@ DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache) 
   return distance(in, cache);
 }
 
+double point_distance(const Vec3& p, const Volume& v) {
+  if (v.points.size() == 1) return (p - v.points[0]).norm() - v.radius;
+  if (v.points.size() == 2) {
+    const Vec3 ab = v.points[1] - v.points[0];
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((p - v.points[0]).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    return (p - (v.points[0] + t * ab)).norm() - v.radius;
+  }
+  DistanceInput in;
+  in.a = std::span<const Vec3>(&p, 1);
+  in.b = v.points;
+  in.radius_b = v.radius;
+  return distance(in).distance;
+}
+
 }  // namespace tg::geometry

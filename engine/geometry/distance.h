@@ -80,4 +80,8 @@ class HullGapQueries {
 struct Volume;
 DistanceOutput distance(const Volume& a, const Volume& b, DistanceCache* cache = nullptr);
 
+// Signed distance from a point to a volume's surface (negative inside): closed forms for a
+// sphere (one point) and a capsule (two), GJK otherwise.
+double point_distance(const Vec3& p, const Volume& v);
+
 }  // namespace tg::geometry

@@ -25,22 +25,7 @@ void voxel_cells(const Vec3& p, double inv, std::uint32_t& X, std::uint32_t& Y, 
   Z = static_cast<std::uint32_t>(floor_cell(p.z() * inv) + bias);
 }
 
-// Distance from p to a volume's surface (negative inside): closed forms for spheres and
-// capsules (every robot link here), GJK otherwise.
-double point_distance(const Vec3& p, const geometry::Volume& v) {
-  if (v.points.size() == 1) return (p - v.points[0]).norm() - v.radius;
-  if (v.points.size() == 2) {
-    const Vec3 ab = v.points[1] - v.points[0];
-    const double len2 = ab.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((p - v.points[0]).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    return (p - (v.points[0] + t * ab)).norm() - v.radius;
-  }
-  geometry::DistanceInput in;
-  in.a = std::span<const Vec3>(&p, 1);
-  in.b = v.points;
-  in.radius_b = v.radius;
-  return geometry::distance(in).distance;
-}
+using geometry::point_distance;
 
 // Whether p is within `near` of volume v (point_distance(p, v) <= near) for a volume of more
 // than two points (a track's), from two bounds where they are sure, and point_distance (GJK)

@@ -154,24 +154,9 @@ TEST(SelfFilter, FrameTimeFromStampsOrTheFramePeriod) {
 
 // The filter's answers are those of the plain tests, point by point: a point is the robot's when
 // it is inside a link's bounding sphere (grown by the margin) and within the margin of the link
-// (closed forms for spheres and capsules, GJK otherwise); a removed point is near a person when
-// it is inside the last tracks' sphere (grown by near_person) and GJK puts it within
-// near_person. Random points, and points at and within 1e-15 .. 1e-6 m of every boundary.
-double plain_distance(const Vec3& p, const geometry::Volume& v) {
-  if (v.points.size() == 1) return (p - v.points[0]).norm() - v.radius;
-  if (v.points.size() == 2) {
-    const Vec3 ab = v.points[1] - v.points[0];
-    const double len2 = ab.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((p - v.points[0]).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    return (p - (v.points[0] + t * ab)).norm() - v.radius;
-  }
-  geometry::DistanceInput in;
-  in.a = std::span<const Vec3>(&p, 1);
-  in.b = v.points;
-  in.radius_b = v.radius;
-  return geometry::distance(in).distance;
-}
-
+// (geometry::point_distance: closed forms for spheres and capsules, GJK otherwise); a removed
+// point is near a person when it is inside the last tracks' sphere (grown by near_person) and
+// GJK puts it within near_person. Random points, and points at and within 1e-15 .. 1e-6 m of every boundary.
 bool inside_sphere(const Vec3& p, const geometry::Volume& v, double grow) {
   geometry::BoundingSphere s = geometry::bounding_sphere(v.points, v.radius);
   s.radius += grow;
@@ -243,12 +228,12 @@ TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
   long long near = 0;
   for (const Vec3& p : pts) {
     bool on = false;
-    for (const geometry::Volume& link : robot) on = on || (inside_sphere(p, link, m) && plain_distance(p, link) <= m);
+    for (const geometry::Volume& link : robot) on = on || (inside_sphere(p, link, m) && geometry::point_distance(p, link) <= m);
     if (!on) {
       kept.push_back(p);
       continue;
     }
-    if (inside_sphere(p, track, P.near_person) && plain_distance(p, track) <= P.near_person) ++near;
+    if (inside_sphere(p, track, P.near_person) && geometry::point_distance(p, track) <= P.near_person) ++near;
   }
   ASSERT_EQ(perc.points_before_filter(), static_cast<long long>(pts.size()));
   ASSERT_EQ(perc.cloud().size(), kept.size());
