@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__SSE2__)
 #include <immintrin.h>
+#endif
 #include <limits>
 
 #include "core/cpu.h"
@@ -33,7 +35,11 @@ using geometry::point_distance;
 // the distance to the volume: at most near - tol says yes. The separation along the direction
 // u from the points' centroid to p, u.p - max u.s less the radius, is at most the distance: more
 // than near + tol says no. tol (1e-9 of the magnitudes involved) is far above GJK's own
-// tolerance (1e-13 of the squared distance) and the rounding of the bounds.
+// tolerance (1e-13 of the squared distance) and the rounding of the bounds, so where GJK
+// converges the answers are its answers. Where it stops at its iteration limit instead, its
+// distance may be too large; the early yes is then the truer answer (it errs toward counting a
+// removed point as near a person), and the early no never differs (GJK's distance is never
+// below the true one).
 bool within_reach(const Vec3& p, const geometry::Volume& v, const Vec3& centroid, double near) {
   if (v.points.size() <= 2) return point_distance(p, v) <= near;
   const double tol = 1e-9 * (1.0 + p.norm() + centroid.norm() + v.radius + near);
@@ -76,22 +82,35 @@ constexpr double kSure = 1e-12;
     v_;                              \
   })
 
-// The sign bits of four 64-bit lanes (all ones or zeros each) as four bits.
-template <bool kAvx2>
-TG_ALWAYS_INLINE int mask4(const L4& x) {
+// The sign bits of four 64-bit lanes (all ones or zeros each) as four bits: SSE2's movemask
+// in the baseline build, AVX2's in the AVX2 build. The AVX2 one is a plain inline function
+// (always_inline on a function of another target is refused where the caller is the body's
+// template, which has no target of its own); the wrapper's flatten inlines it there.
+TG_ALWAYS_INLINE int mask4_baseline(const L4& x) {
+#if defined(__SSE2__)
   __m128d lo, hi;
   std::memcpy(&lo, &x, sizeof lo);
   std::memcpy(&hi, reinterpret_cast<const char*>(&x) + sizeof lo, sizeof hi);
   return _mm_movemask_pd(lo) | (_mm_movemask_pd(hi) << 2);
+#else
+  return static_cast<int>(x[0] < 0) | static_cast<int>(x[1] < 0) << 1 | static_cast<int>(x[2] < 0) << 2 |
+         static_cast<int>(x[3] < 0) << 3;
+#endif
 }
 #if TG_HAVE_AVX2_BUILD
-template <>
-TG_AVX2_TARGET inline int mask4<true>(const L4& x) {  // inlined into the AVX2 build (not always_inline: its caller is a plain template)
+TG_AVX2_TARGET inline int mask4_avx2(const L4& x) {
   __m256d v;
   std::memcpy(&v, &x, sizeof v);
   return _mm256_movemask_pd(v);
 }
 #endif
+template <bool kAvx2>
+TG_ALWAYS_INLINE int mask4(const L4& x) {
+#if TG_HAVE_AVX2_BUILD
+  if constexpr (kAvx2) return mask4_avx2(x);
+#endif
+  return mask4_baseline(x);
+}
 
 // state[i] for points pts[i] with margins margin[i] (or m_all when margin is null): on the
 // robot, off it, or to be asked exactly. Built twice (core/cpu.h; kAvx2: the AVX2 build).
@@ -647,6 +666,7 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
     // links' (the group radius is grown by a relative 1e-9 so that rounding cannot say
     // otherwise), and skips their tests.
     constexpr std::size_t kGroup = 4;
+    static_assert(kGroup == 4, "a group block holds four groups of four links: one link block per group");
     group_spheres_.resize((robot.size() + kGroup - 1) / kGroup);
     for (std::size_t g = 0; g < group_spheres_.size(); ++g) {
       const std::size_t k0 = g * kGroup, k1 = std::min(robot.size(), k0 + kGroup);

@@ -17,22 +17,25 @@ void VoxelGrid::clear() {
 }
 
 void VoxelGrid::find_block(std::int64_t bkey) {
+  // Every allocation comes before the state changes, so that an exception (no memory, or the
+  // limit below) leaves the grid as it was: clear() then empties it as usual.
   // Grow the table (rarely: only a cloud with more blocks than any before) so that it stays at
   // most half full with one block more.
   if (2 * (static_cast<std::size_t>(blocks_) + 1) > table_.size()) {
     std::size_t cap = table_.empty() ? 256 : table_.size();
     while (2 * (static_cast<std::size_t>(blocks_) + 1) > cap) cap *= 2;
-    std::vector<BlockSlot> old(cap);
-    old.swap(table_);
+    std::vector<BlockSlot> grown(cap);
+    table_used_.reserve(cap / 2);
     const std::size_t mask = cap - 1;
-    table_used_.clear();
-    for (const BlockSlot& b : old) {
+    std::size_t used = 0;
+    for (const BlockSlot& b : table_) {
       if (b.key == -1) continue;
       std::size_t s = grid_slot(b.key, mask);
-      while (table_[s].key != -1) s = (s + 1) & mask;
-      table_[s] = b;
-      table_used_.push_back(static_cast<std::uint32_t>(s));
+      while (grown[s].key != -1) s = (s + 1) & mask;
+      grown[s] = b;
+      table_used_[used++] = static_cast<std::uint32_t>(s);  // within the old size (as many blocks)
     }
+    table_.swap(grown);
   }
   const std::size_t mask = table_.size() - 1;
   std::size_t s = grid_slot(bkey, mask);
@@ -40,9 +43,11 @@ void VoxelGrid::find_block(std::int64_t bkey) {
   if (table_[s].key == -1) {
     // Voxel numbers and cell entries are 32 bits: 2^23 blocks of 512 cells (16 GB of them).
     if (blocks_ >= (1u << 23)) throw Error("perception: the cloud spans more than 2^23 voxel blocks (8 x 8 x 8 voxels each)");
+    const std::size_t cells = (static_cast<std::size_t>(blocks_) + 1) * 512;
+    if (cells_.size() < cells) cells_.resize(cells, 0);
+    table_used_.reserve(table_used_.size() + 1);
     table_[s] = {bkey, blocks_++};
     table_used_.push_back(static_cast<std::uint32_t>(s));
-    if (cells_.size() < static_cast<std::size_t>(blocks_) * 512) cells_.resize(static_cast<std::size_t>(blocks_) * 512, 0);
   }
   last_block_key_ = bkey;
   last_block_ = table_[s].block;
@@ -53,8 +58,8 @@ void VoxelGrid::add(const std::uint32_t* X, const std::uint32_t* Y, const std::u
   // Room for n new voxels (the slot at count_ is written for every point, kept for a new one).
   if (voxels_.size() < count_ + n + 1) {
     const std::size_t cap = std::max(2 * voxels_.size(), count_ + n + 1);
+    cell_of_.resize(cap);  // first: the test above reads voxels_ (an exception leaves it short)
     voxels_.resize(cap);
-    cell_of_.resize(cap);
   }
   Voxel* vox = voxels_.data();
   std::uint32_t* cell_of = cell_of_.data();
@@ -62,7 +67,10 @@ void VoxelGrid::add(const std::uint32_t* X, const std::uint32_t* Y, const std::u
   for (std::size_t i = 0; i < n; ++i) {
     const std::int64_t bkey = (static_cast<std::int64_t>(X[i] >> 3) << 36) |
                               (static_cast<std::int64_t>(Y[i] >> 3) << 18) | static_cast<std::int64_t>(Z[i] >> 3);
-    if (bkey != last_block_key_) find_block(bkey);
+    if (bkey != last_block_key_) {
+      count_ = count;  // the voxels so far, for clear() should find_block throw
+      find_block(bkey);
+    }
     const std::uint32_t e = last_block_ * 512u + ((X[i] & 7u) | ((Y[i] & 7u) << 3) | ((Z[i] & 7u) << 6));
     const std::uint32_t old = cells_[e];
     const bool fresh = old == 0;

@@ -9,7 +9,10 @@
 // only a new block costs a hash lookup (the last block is remembered). One hash table of every
 // cell, as before, missed the cache on most cells at the cloud sizes of three cameras.
 //
-// Buffers are kept between clouds: after the largest cloud, no allocation.
+// Buffers are kept between clouds: after the largest cloud, no allocation. Memory: 32 bytes per
+// voxel and 2 KiB per block in use (its 512 cell entries), so a voxel edge far below the points'
+// spacing (a point per block) costs 2 KiB a point; the chain's 2 cm voxels on a worker fill the
+// blocks they touch with a few dozen voxels each.
 #include <cstdint>
 #include <span>
 #include <vector>

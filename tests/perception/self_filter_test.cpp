@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/cpu.h"
 #include "geometry/distance.h"
 
 #include "geometry/tracker.h"
@@ -163,7 +164,9 @@ bool inside_sphere(const Vec3& p, const geometry::Volume& v, double grow) {
   return (p - s.center).squaredNorm() <= s.radius * s.radius;
 }
 
-TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
+// `drop` capsules of the second arm left out (16 links fill four blocks of four exactly; 13
+// leave padding lanes and a group block of fewer than four link blocks).
+void check_plain_answers(int drop) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   // 14 capsules along two chains, a sphere and a box (no closed form: GJK).
@@ -176,6 +179,7 @@ TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
       a = b;
     }
   }
+  robot.erase(robot.end() - drop, robot.end());
   robot.push_back(geometry::Volume::sphere(Vec3(0.4, 0.0, 1.4), 0.1));
   robot.push_back(geometry::Volume::box(Pose(Eigen::Translation3d(0.3, 0.0, 0.5)), Vec3(0.2, 0.3, 0.1), 0.02));
   PerceptionParams P = params();
@@ -243,6 +247,19 @@ TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
   EXPECT_GT(near, 500);
   EXPECT_GT(static_cast<long long>(pts.size() - kept.size()) - near, 500);
   EXPECT_GT(kept.size(), 2000u);
+}
+
+// Both builds of the test (core/cpu.h), and both link counts.
+TEST(SelfFilter, TheAnswersAreThePlainTestsAtAndAroundEveryBoundary) {
+  const bool had = cpu::avx2();
+  for (const bool avx2 : {true, false}) {
+    if (cpu::set_avx2(avx2) != avx2) continue;  // no AVX2 here: the baseline build only
+    for (const int drop : {0, 3}) {
+      SCOPED_TRACE(std::string(avx2 ? "avx2" : "baseline") + " build, " + std::to_string(16 - drop) + " links");
+      check_plain_answers(drop);
+    }
+  }
+  cpu::set_avx2(had);
 }
 
 TEST(SelfFilter, NewParametersAreValidatedAndNamed) {
