@@ -1,6 +1,7 @@
 #include "perception/voxel_grid.h"
 
 #include <algorithm>
+#include <string>
 
 #include "core/error.h"
 #include "core/hash.h"
@@ -9,6 +10,10 @@ namespace tg::perception {
 
 void VoxelGrid::clear() {
   for (std::size_t k = 0; k < count_; ++k) cells_[cell_of_[k]] = 0;
+  // The next cloud's block size, from this one's voxels per block (see the header); every
+  // entry of cells_ is 0 again, whichever size reads them next.
+  if (shift_ == 1 && count_ > 2 * static_cast<std::size_t>(blocks_)) shift_ = 3;
+  else if (shift_ == 3 && count_ < 8 * static_cast<std::size_t>(blocks_)) shift_ = 1;
   count_ = 0;
   for (const std::uint32_t s : table_used_) table_[s] = BlockSlot{};
   table_used_.clear();
@@ -25,7 +30,6 @@ void VoxelGrid::find_block(std::int64_t bkey) {
     std::size_t cap = table_.empty() ? 256 : table_.size();
     while (2 * (static_cast<std::size_t>(blocks_) + 1) > cap) cap *= 2;
     std::vector<BlockSlot> grown(cap);
-    table_used_.reserve(cap / 2);
     const std::size_t mask = cap - 1;
     std::size_t used = 0;
     for (const BlockSlot& b : table_) {
@@ -33,7 +37,7 @@ void VoxelGrid::find_block(std::int64_t bkey) {
       std::size_t s = grid_slot(b.key, mask);
       while (grown[s].key != -1) s = (s + 1) & mask;
       grown[s] = b;
-      table_used_[used++] = static_cast<std::uint32_t>(s);  // within the old size (as many blocks)
+      table_used_[used++] = static_cast<std::uint32_t>(s);  // as many entries as blocks
     }
     table_.swap(grown);
   }
@@ -41,13 +45,15 @@ void VoxelGrid::find_block(std::int64_t bkey) {
   std::size_t s = grid_slot(bkey, mask);
   while (table_[s].key != -1 && table_[s].key != bkey) s = (s + 1) & mask;
   if (table_[s].key == -1) {
-    // Voxel numbers and cell entries are 32 bits: 2^23 blocks of 512 cells (16 GB of them).
-    if (blocks_ >= (1u << 23)) throw Error("perception: the cloud spans more than 2^23 voxel blocks (8 x 8 x 8 voxels each)");
-    const std::size_t cells = (static_cast<std::size_t>(blocks_) + 1) * 512;
+    // Cell entries are numbered in 32 bits: at most 2^32 of them.
+    const std::size_t per_block = std::size_t{1} << (3 * shift_);
+    if (static_cast<std::size_t>(blocks_) + 1 > (std::size_t{1} << 32) / per_block)
+      throw Error("perception: the cloud spans more than " + std::to_string((std::size_t{1} << 32) / per_block) +
+                  " voxel blocks of " + std::to_string(per_block) + " voxels");
+    const std::size_t cells = (static_cast<std::size_t>(blocks_) + 1) * per_block;
     if (cells_.size() < cells) cells_.resize(cells, 0);
-    table_used_.reserve(table_used_.size() + 1);
+    table_used_.push_back(static_cast<std::uint32_t>(s));  // (a push_back that throws changes nothing)
     table_[s] = {bkey, blocks_++};
-    table_used_.push_back(static_cast<std::uint32_t>(s));
   }
   last_block_key_ = bkey;
   last_block_ = table_[s].block;
@@ -61,17 +67,28 @@ void VoxelGrid::add(const std::uint32_t* X, const std::uint32_t* Y, const std::u
     cell_of_.resize(cap);  // first: the test above reads voxels_ (an exception leaves it short)
     voxels_.resize(cap);
   }
+  if (shift_ == 3) add_cells<3>(X, Y, Z, x, y, z, n);
+  else add_cells<1>(X, Y, Z, x, y, z, n);
+}
+
+template <int kShift>
+void VoxelGrid::add_cells(const std::uint32_t* X, const std::uint32_t* Y, const std::uint32_t* Z, const double* x,
+                          const double* y, const double* z, std::size_t n) {
+  constexpr int kKeyBits = 21 - kShift;  // of a block's index per axis
+  constexpr std::uint32_t kLow = (1u << kShift) - 1, kCellsPerBlock = 1u << (3 * kShift);
   Voxel* vox = voxels_.data();
   std::uint32_t* cell_of = cell_of_.data();
   std::size_t count = count_;
   for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t bkey = (static_cast<std::int64_t>(X[i] >> 3) << 36) |
-                              (static_cast<std::int64_t>(Y[i] >> 3) << 18) | static_cast<std::int64_t>(Z[i] >> 3);
+    const std::int64_t bkey = (static_cast<std::int64_t>(X[i] >> kShift) << (2 * kKeyBits)) |
+                              (static_cast<std::int64_t>(Y[i] >> kShift) << kKeyBits) |
+                              static_cast<std::int64_t>(Z[i] >> kShift);
     if (bkey != last_block_key_) {
       count_ = count;  // the voxels so far, for clear() should find_block throw
       find_block(bkey);
     }
-    const std::uint32_t e = last_block_ * 512u + ((X[i] & 7u) | ((Y[i] & 7u) << 3) | ((Z[i] & 7u) << 6));
+    const std::uint32_t e =
+        last_block_ * kCellsPerBlock + ((X[i] & kLow) | ((Y[i] & kLow) << kShift) | ((Z[i] & kLow) << (2 * kShift)));
     const std::uint32_t old = cells_[e];
     const bool fresh = old == 0;
     const std::size_t k = fresh ? count : old - 1;

@@ -3,16 +3,22 @@
 // their count, the cells numbered in the order of their first point. A cell is named by its
 // three biased indices (floor(coordinate / edge) + 2^20, each in [0, 2^21)).
 //
-// Cells are found through blocks of 8 x 8 x 8: a hash table of the blocks in use, and per block
-// a dense array of its cells' voxel numbers. Points that follow one another along an image row
-// lie in a few neighbouring cells, so their cells are found in a block already in the cache;
-// only a new block costs a hash lookup (the last block is remembered). One hash table of every
-// cell, as before, missed the cache on most cells at the cloud sizes of three cameras.
+// Cells are found through blocks: a hash table of the blocks in use, and per block a dense
+// array of its cells' voxel numbers. Points that follow one another along an image row lie in a
+// few neighbouring cells, so their cells are found in a block already in the cache; only a new
+// block costs a hash lookup (the last block is remembered). One hash table of every cell missed
+// the cache on most cells at the cloud sizes of three cameras.
 //
-// Buffers are kept between clouds: after the largest cloud, no allocation. Memory: 32 bytes per
-// voxel and 2 KiB per block in use (its 512 cell entries), so a voxel edge far below the points'
-// spacing (a point per block) costs 2 KiB a point; the chain's 2 cm voxels on a worker fill the
-// blocks they touch with a few dozen voxels each.
+// Blocks are 8 x 8 x 8 cells where clouds fill them (the chain's 2 cm voxels on a worker: a
+// few dozen voxels a block) and 2 x 2 x 2 where they do not (voxels far smaller than the
+// points' spacing, a point or two a block, where 8 x 8 x 8 would cost 2 KiB of entries a point):
+// clear() picks the size for the next cloud from the one before (the first cloud uses the small
+// blocks; 8 x 8 x 8 from a cloud of more than 2 voxels per small block, back to 2 x 2 x 2 after
+// one of fewer than 8 per large block). The size changes nothing but the speed and the memory:
+// the voxels, their order and sums are the same.
+//
+// Buffers are kept between clouds: after the largest cloud of each block size, no allocation.
+// Memory: 32 bytes per voxel, and per block in use its cells' entries (2 KiB or 32 bytes).
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -42,10 +48,15 @@ class VoxelGrid {
   void add(std::uint32_t X, std::uint32_t Y, std::uint32_t Z, const Vec3& p) { add(&X, &Y, &Z, &p.x(), &p.y(), &p.z(), 1); }
 
   std::size_t size() const { return count_; }
+  std::size_t blocks() const { return blocks_; }  // blocks in use
+  int block_edge() const { return 1 << shift_; }  // cells per side of a block, this cloud
   const Voxel& operator[](std::size_t k) const { return voxels_[k]; }
   std::span<const Voxel> voxels() const { return {voxels_.data(), count_}; }
 
  private:
+  template <int kShift>
+  void add_cells(const std::uint32_t* X, const std::uint32_t* Y, const std::uint32_t* Z, const double* x,
+                 const double* y, const double* z, std::size_t n);
   void find_block(std::int64_t bkey);  // sets last_block_ (adding the block when new)
   struct BlockSlot {
     std::int64_t key = -1;  // -1: empty
@@ -54,7 +65,8 @@ class VoxelGrid {
   std::vector<BlockSlot> table_;          // open addressing, at most half full
   std::vector<std::uint32_t> table_used_; // the slots in use (to empty them)
   std::uint32_t blocks_ = 0;              // blocks in use
-  std::vector<std::uint32_t> cells_;      // 512 per block: voxel number + 1, 0 = none
+  int shift_ = 1;                         // blocks of 2^shift_ cells a side: 1 or 3
+  std::vector<std::uint32_t> cells_;      // 8^shift_ per block: voxel number + 1, 0 = none
   std::vector<std::uint32_t> cell_of_;    // per voxel its entry in cells_ (to empty them)
   std::vector<Voxel> voxels_;             // the first count_ are the voxels; the rest is room
   std::size_t count_ = 0;

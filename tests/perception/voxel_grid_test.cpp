@@ -57,16 +57,18 @@ void expect_same(const VoxelGrid& g, const Reference& r) {
   }
 }
 
-// Points along "rows" (as a camera gives them: runs in one cell, then the next), around a
-// centre, with some jumps far away; each point's cell is the floor of its coordinates / edge.
-void cloud(std::mt19937& rng, double centre, double spread, std::size_t n, std::vector<Cell>& cells, std::vector<Vec3>& pts) {
+// Points along "rows" (as a camera gives them: runs in one cell, then the next) over patches of
+// surface around a centre, each patch somewhere else; each point's cell is the floor of its
+// coordinates / edge. kEdge: the voxel edge (2 cm: a few points a voxel and a few voxels a small
+// block; 0.5 mm: a voxel a point, and a block or two).
+void cloud(std::mt19937& rng, double centre, double spread, std::size_t n, double kEdge, std::vector<Cell>& cells,
+           std::vector<Vec3>& pts) {
   std::uniform_real_distribution<double> u(-spread, spread), step(0.0, 0.006);
-  std::uniform_int_distribution<int> jump(0, 60);
-  constexpr double kEdge = 0.02;
-  Vec3 p(centre + u(rng), centre + u(rng), centre + u(rng));
+  Vec3 start = Vec3::Zero(), p = Vec3::Zero();
   for (std::size_t i = 0; i < n; ++i) {
-    if (jump(rng) == 0) p = Vec3(centre + u(rng), centre + u(rng), centre + u(rng));
-    p += Vec3(step(rng), 0.3 * step(rng), 0.5 * (step(rng) - 0.003));
+    if (i % 6000 == 0) start = Vec3(centre + u(rng), centre + u(rng), centre + u(rng));  // a new patch
+    if (i % 200 == 0) p = start + Vec3(0.0, 0.004 * static_cast<double>(i % 6000 / 200), 0.0);  // its next row
+    p += Vec3(step(rng), 0.3 * (step(rng) - 0.003), 0.5 * (step(rng) - 0.003));
     const auto c = [&](double v) { return static_cast<std::uint32_t>(std::floor(v / kEdge) + (1 << 20)); };
     cells.push_back({c(p.x()), c(p.y()), c(p.z())});
     pts.push_back(p);
@@ -76,13 +78,16 @@ void cloud(std::mt19937& rng, double centre, double spread, std::size_t n, std::
 TEST(VoxelGrid, SameVoxelsOrderAndBitsAsAMapInBatchesAndPointByPoint) {
   std::mt19937 rng(7);
   VoxelGrid batch, single;
-  for (int frame = 0; frame < 6; ++frame) {
+  std::vector<int> edges;  // the block size of each frame
+  for (int frame = 0; frame < 9; ++frame) {
     // Frames of growing spread, so that later ones need more blocks than any before; one
     // around the origin, where the cells cross the grid's bias (negative coordinates).
     const double centre = frame == 2 ? 0.0 : 1.3 * frame - 2.0;
     std::vector<Cell> cells;
     std::vector<Vec3> pts;
-    cloud(rng, centre, 0.2 + 0.4 * frame, 4000 + 3000 * static_cast<std::size_t>(frame), cells, pts);
+    // Voxels far smaller than the points' spacing in frames 4 and 5 (small blocks after them).
+    const double edge = frame == 4 || frame == 5 ? 0.0005 : 0.02;
+    cloud(rng, centre, 0.2 + 0.4 * (frame % 6), 4000 + 3000 * static_cast<std::size_t>(frame % 6), edge, cells, pts);
     Reference ref;
     for (std::size_t i = 0; i < pts.size(); ++i) ref.add(cells[i], pts[i]);
     batch.clear();
@@ -99,11 +104,16 @@ TEST(VoxelGrid, SameVoxelsOrderAndBitsAsAMapInBatchesAndPointByPoint) {
       i += n;
     }
     for (std::size_t i = 0; i < pts.size(); ++i) single.add(cells[i].X, cells[i].Y, cells[i].Z, pts[i]);
-    SCOPED_TRACE("frame " + std::to_string(frame));
+    SCOPED_TRACE("frame " + std::to_string(frame) + ", blocks of " + std::to_string(batch.block_edge()));
+    EXPECT_EQ(batch.block_edge(), single.block_edge());
+    edges.push_back(batch.block_edge());
     expect_same(batch, ref);
     expect_same(single, ref);
     EXPECT_GT(ref.order.size(), 100u);
   }
+  // The first cloud in small blocks, the next ones in large blocks; after a sparse one small
+  // blocks again, and large ones after the next dense one.
+  EXPECT_EQ(edges, (std::vector<int>{2, 8, 8, 8, 8, 2, 2, 8, 8}));
 }
 
 TEST(VoxelGrid, AFirstPointIsTheSumAsItIsNegativeZeroIncluded) {
@@ -133,11 +143,19 @@ TEST(VoxelGrid, AFirstPointIsTheSumAsItIsNegativeZeroIncluded) {
 TEST(VoxelGrid, TheCornersOfTheIndexRangeAreCellsOfTheirOwn) {
   VoxelGrid g;
   const std::uint32_t top = VoxelGrid::kCells - 1;
-  const Cell corners[] = {{0, 0, 0}, {top, 0, 0}, {0, top, 0}, {0, 0, top}, {top, top, top}, {7, 7, 7}, {8, 8, 8}};
-  for (int pass = 0; pass < 2; ++pass)
-    for (const Cell& c : corners) g.add(c.X, c.Y, c.Z, Vec3(1, 1, 1));
-  ASSERT_EQ(g.size(), 7u);
-  for (std::size_t k = 0; k < g.size(); ++k) EXPECT_EQ(g[k].count, 2) << "voxel " << k;
+  const Cell corners[] = {{0, 0, 0}, {top, 0, 0}, {0, top, 0}, {0, 0, top}, {top, top, top},
+                          {1, 1, 1}, {2, 2, 2}, {7, 7, 7}, {8, 8, 8}};
+  for (const int edge : {2, 8}) {
+    ASSERT_EQ(g.block_edge(), edge);
+    for (int pass = 0; pass < 2; ++pass)
+      for (const Cell& c : corners) g.add(c.X, c.Y, c.Z, Vec3(1, 1, 1));
+    ASSERT_EQ(g.size(), 9u);
+    for (std::size_t k = 0; k < g.size(); ++k) EXPECT_EQ(g[k].count, 2) << "voxel " << k << ", blocks of " << edge;
+    // A full cube of cells (dense: large blocks for the next cloud).
+    g.clear();
+    for (std::uint32_t c = 0; c < 512; ++c) g.add(100 + c % 8, 100 + c / 8 % 8, 100 + c / 64, Vec3(0, 0, 0));
+    g.clear();
+  }
 }
 
 }  // namespace
