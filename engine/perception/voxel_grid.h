@@ -48,7 +48,6 @@ class VoxelGrid {
   void add(std::uint32_t X, std::uint32_t Y, std::uint32_t Z, const Vec3& p) { add(&X, &Y, &Z, &p.x(), &p.y(), &p.z(), 1); }
 
   std::size_t size() const { return count_; }
-  std::size_t blocks() const { return blocks_; }  // blocks in use
   int block_edge() const { return 1 << shift_; }  // cells per side of a block, this cloud
   const Voxel& operator[](std::size_t k) const { return voxels_[k]; }
   std::span<const Voxel> voxels() const { return {voxels_.data(), count_}; }
