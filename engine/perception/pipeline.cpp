@@ -33,8 +33,8 @@ using geometry::point_distance;
 // than two points (a track's), from two bounds where they are sure, and point_distance (GJK)
 // only between them. The distance to the nearest support point, less the radius, is at least
 // the distance to the volume: at most near - tol says yes. The separation along the direction
-// u from the points' centroid to p, u.p - max u.s less the radius, is at most the distance: more
-// than near + tol says no. tol (1e-9 of the magnitudes involved) is far above GJK's own
+// u from a point inside (the track's centroid) to p, u.p - max u.s less the radius, is at most
+// the distance (as along any direction): more than near + tol says no. tol (1e-9 of the magnitudes involved) is far above GJK's own
 // tolerance (1e-13 of the squared distance) and the rounding of the bounds, so where GJK
 // converges the answers are its answers. Where it stops at its iteration limit instead, its
 // distance may be too large; the early yes is then the truer answer (it errs toward counting a
@@ -652,13 +652,9 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
     // The last frame set's tracks, grown by near_person: what a removed point may be near.
     const std::vector<geometry::Track>& tracks = tracker_.tracks();
     track_spheres_.resize(tracks.size());
-    track_centroids_.resize(tracks.size());
     for (std::size_t j = 0; j < tracks.size(); ++j) {
       track_spheres_[j] = geometry::bounding_sphere(tracks[j].volume.points, tracks[j].volume.radius);
       track_spheres_[j].radius += P.near_person;
-      Vec3 c = Vec3::Zero();
-      for (const Vec3& q : tracks[j].volume.points) c += q;
-      track_centroids_[j] = tracks[j].volume.points.empty() ? c : Vec3(c / static_cast<double>(tracks[j].volume.points.size()));
     }
     removed_near_ = 0;
     // The link spheres in groups of kGroup (consecutive links, mostly of one arm), each group
@@ -759,7 +755,7 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
       for (std::size_t j = 0; j < tracks.size(); ++j) {
         const geometry::BoundingSphere& b = track_spheres_[j];
         if ((p - b.center).squaredNorm() > b.radius * b.radius) continue;
-        if (within_reach(p, tracks[j].volume, track_centroids_[j], P.near_person)) {
+        if (within_reach(p, tracks[j].volume, tracks[j].centroid, P.near_person)) {
           ++removed_near_;
           break;
         }

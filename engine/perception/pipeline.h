@@ -197,7 +197,6 @@ class Perception {
   std::vector<geometry::Volume> robot_;                 // the link volumes of the pending update_volumes
   double robot_margin_ = 0.0;                           // the self-filter's largest margin of that frame set
   std::vector<geometry::BoundingSphere> track_spheres_;  // last tracks, grown by near_person
-  std::vector<Vec3> track_centroids_;                    // and the centroids of their points
   std::vector<long long> bg_valid_;                      // per camera: background pixels with a depth
   long long removed_near_ = 0, removed_near_total_ = 0;
   int coasting_ = 0;
