@@ -219,9 +219,24 @@ function M.write(rows, info, dir, markers)
   for k, v in pairs(best.result) do if k ~= "wall_s" then best_result[k] = v end end
   local summary = { points = #rows, planned = info.total, interrupted = info.interrupted, failures = failures,
                     best = { f = best.result.f, parameters = best.params, result = best_result }, sensitivity = sensitivity }
-  ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
   -- Plots: one sweep dimension -> a line plot per criterion; two -> heatmaps of f and min distance.
-  if info.random then return summary end
+  -- A criterion that no point gave a finite value of (keep_rms of episodes too short to avoid
+  -- anything, min_distance where every point failed) has nothing to draw: it is left out, said
+  -- on the console and listed in summary.json's plots_skipped, instead of failing the sweep.
+  local skipped = {}
+  if not info.random then M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped) end
+  if #skipped > 0 then
+    summary.plots_skipped = skipped
+    io.write(string.format("sweep: no plot of %s: no point gave a finite value\n", table.concat(skipped, ", ")))
+  end
+  ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
+  return summary
+end
+
+-- The plots of M.write (names of those with nothing to draw go into skipped).
+function M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped)
+  local dims = info.dims
+  local function finite(v) return type(v) == "number" and v == v and v > -math.huge and v < math.huge end
   if #dims == 1 then
     local d = dims[1]
     local xs = {}
@@ -238,8 +253,14 @@ function M.write(rows, info, dir, markers)
         else v = r.result.criteria and r.result.criteria[n] end
         ys[i] = v or 0 / 0
       end
-      tg.plot { file = tg.output("plots/" .. n .. ".png") or (dir .. "/plots/" .. n .. ".png"), title = n .. " against " .. d.name,
-                xlabel = d.name, ylabel = n, series = { { name = n, x = xs, y = ys, markers = true } } }
+      local any = false
+      for _, v in ipairs(ys) do any = any or finite(v) end
+      if not any then
+        skipped[#skipped + 1] = n
+      else
+        tg.plot { file = tg.output("plots/" .. n .. ".png") or (dir .. "/plots/" .. n .. ".png"), title = n .. " against " .. d.name,
+                  xlabel = d.name, ylabel = n, series = { { name = n, x = xs, y = ys, markers = true } } }
+      end
     end
   elseif #dims == 2 and not info.interrupted then
     local a, b = dims[1], dims[2]
@@ -262,8 +283,14 @@ function M.write(rows, info, dir, markers)
       if x and y and x >= a.lo and x <= a.hi and y >= b.lo and y <= b.hi then ms[#ms + 1] = { x = x, y = y, label = m.name } end
     end
     local heat = function(name, get, label)
+      local values, any = grid(get), false
+      for _, row in ipairs(values) do for _, v in ipairs(row) do any = any or finite(v) end end
+      if not any then
+        skipped[#skipped + 1] = name
+        return
+      end
       tg.heatmap { file = tg.output("plots/" .. name .. ".png"), title = label .. " over " .. a.name .. " and " .. b.name,
-                   xlabel = a.name, ylabel = b.name, value_label = label, x = xa, y = yb, values = grid(get), markers = ms }
+                   xlabel = a.name, ylabel = b.name, value_label = label, x = xa, y = yb, values = values, markers = ms }
     end
     heat("heatmap_f", function(r) return r.result.f end, "global fitness f")
     -- A failed point has no criteria: its cell is NaN (drawn as missing), as in sweep.csv.
@@ -271,7 +298,6 @@ function M.write(rows, info, dir, markers)
     if crit.min_distance then heat("heatmap_min_distance", criterion("min_distance"), "min distance (m)") end
     if crit.recurrence then heat("heatmap_recurrence", criterion("recurrence"), "avoidance activations") end
   end
-  return summary
 end
 
 -- The command line's entry: parses nothing, everything comes in opts.

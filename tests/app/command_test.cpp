@@ -591,6 +591,29 @@ end)
   r = twinguard("sweep " + scene + " --grid a=0:1:2 --grid b=0:1:2 --random 7 --seed 4 --out " + d.path("r"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(lines_of(read(d.path("r/sweep.csv"))).size(), 8u);
+  // A criterion no point gives a number for (a short episode's tracking error, the distance to
+  // no one) has no plot: said and listed, and the sweep ends well with the other plots.
+  const std::string undefined = d.file("undefined.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1 })
+tg.param("b", { default = 0.5, min = 0, max = 1 })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p) return { f = p.a, criteria = { err = 0 / 0, min_distance = 0 / 0, recurrence = p.b } } end)
+)");
+  r = twinguard("sweep " + undefined + " --grid a=0:1:3 --quiet --out " + d.path("u1"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sweep: no plot of err, min_distance: no point gave a finite value"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("u1/plots/f.png")));
+  EXPECT_TRUE(std::filesystem::exists(d.path("u1/plots/recurrence.png")));
+  EXPECT_FALSE(std::filesystem::exists(d.path("u1/plots/err.png")));
+  EXPECT_NE(read(d.path("u1/summary.json")).find("\"plots_skipped\": [\n    \"err\",\n    \"min_distance\"\n  ]"), std::string::npos)
+      << read(d.path("u1/summary.json"));
+  r = twinguard("sweep " + undefined + " --grid a=0:1:2 --grid b=0:1:2 --quiet --out " + d.path("u2"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("sweep: no plot of heatmap_min_distance: no point gave a finite value"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("u2/plots/heatmap_f.png")));
+  EXPECT_TRUE(std::filesystem::exists(d.path("u2/plots/heatmap_recurrence.png")));
+  EXPECT_FALSE(std::filesystem::exists(d.path("u2/plots/heatmap_min_distance.png")));
   // Errors: unknown name, out of range, malformed grid.
   r = twinguard("sweep " + scene + " --grid c=0:1:3 --out " + d.path("x"));
   EXPECT_EQ(r.code, 1);
