@@ -77,8 +77,16 @@ void VoxelGrid::add_cells(const std::uint32_t* X, const std::uint32_t* Y, const 
   constexpr int kKeyBits = 21 - kShift;  // of a block's index per axis
   constexpr std::uint32_t kLow = (1u << kShift) - 1, kCellsPerBlock = 1u << (3 * kShift);
   Voxel* vox = voxels_.data();
+  std::uint32_t* cells = cells_.data();
   std::uint32_t* cell_of = cell_of_.data();
   std::size_t count = count_;
+  // Points that follow one another in one cell (a run: a few along an image row) are summed in
+  // registers, in their order, and their voxel is written once when the run ends: the same
+  // sums, without a load of the voxel that waits on the store of the point before.
+  std::uint32_t run_cell = ~0u;  // the run's entry in cells_ (~0: no run yet)
+  std::size_t run_voxel = 0;
+  double ax = 0, ay = 0, az = 0;
+  int an = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::int64_t bkey = (static_cast<std::int64_t>(X[i] >> kShift) << (2 * kKeyBits)) |
                               (static_cast<std::int64_t>(Y[i] >> kShift) << kKeyBits) |
@@ -86,23 +94,40 @@ void VoxelGrid::add_cells(const std::uint32_t* X, const std::uint32_t* Y, const 
     if (bkey != last_block_key_) {
       count_ = count;  // the voxels so far, for clear() should find_block throw
       find_block(bkey);
+      cells = cells_.data();  // find_block may have grown it
     }
     const std::uint32_t e =
         last_block_ * kCellsPerBlock + ((X[i] & kLow) | ((Y[i] & kLow) << kShift) | ((Z[i] & kLow) << (2 * kShift)));
-    const std::uint32_t old = cells_[e];
-    const bool fresh = old == 0;
-    const std::size_t k = fresh ? count : old - 1;
-    Voxel& v = vox[k];
-    // The first point is the sum as it is (not 0 + p, which turns -0 into +0).
-    const double sx = v.x + x[i], sy = v.y + y[i], sz = v.z + z[i];
-    v.x = fresh ? x[i] : sx;
-    v.y = fresh ? y[i] : sy;
-    v.z = fresh ? z[i] : sz;
-    v.count = fresh ? 1 : v.count + 1;
-    cells_[e] = static_cast<std::uint32_t>(k + 1);
-    cell_of[count] = e;
-    count += fresh;
+    if (e == run_cell) {
+      ax += x[i];
+      ay += y[i];
+      az += z[i];
+      ++an;
+      continue;
+    }
+    if (run_cell != ~0u) vox[run_voxel] = {ax, ay, az, an};
+    const std::uint32_t old = cells[e];
+    if (old == 0) {
+      // The first point is the sum as it is (not 0 + p, which turns -0 into +0).
+      run_voxel = count;
+      cells[e] = static_cast<std::uint32_t>(count + 1);
+      cell_of[count] = e;
+      ++count;
+      ax = x[i];
+      ay = y[i];
+      az = z[i];
+      an = 1;
+    } else {
+      run_voxel = old - 1;
+      const Voxel& v = vox[run_voxel];
+      ax = v.x + x[i];
+      ay = v.y + y[i];
+      az = v.z + z[i];
+      an = v.count + 1;
+    }
+    run_cell = e;
   }
+  if (run_cell != ~0u) vox[run_voxel] = {ax, ay, az, an};
   count_ = count;
 }
 

@@ -41,8 +41,9 @@ class VoxelGrid {
   // Points into their cells, in order: point i is (x[i], y[i], z[i]) in cell (X[i], Y[i],
   // Z[i]) (biased indices below kCells). A cell not seen since clear() gets the next voxel
   // number and the point as its sum, count 1; else the point is added to its voxel's sum.
-  // The loop has no branch on whether a cell is new or on the cell of the point before (both
-  // are selects), so that its cost does not depend on how the points fall into cells.
+  // Consecutive points in one cell (a run) are summed in registers and their voxel written when
+  // the run ends: the same sums in the same order as point by point (a version with selects
+  // instead of branches measured slower in BM_VoxelFullCloud_Ours).
   void add(const std::uint32_t* X, const std::uint32_t* Y, const std::uint32_t* Z, const double* x, const double* y,
            const double* z, std::size_t n);
   void add(std::uint32_t X, std::uint32_t Y, std::uint32_t Z, const Vec3& p) { add(&X, &Y, &Z, &p.x(), &p.y(), &p.z(), 1); }
