@@ -172,6 +172,8 @@ std::vector<char> pack_result(std::uint64_t index, const script::EpisodeResult& 
     }
   }
   p.f64(r.wall_s);
+  p.u64(r.params_read.size());
+  for (const std::string& name : r.params_read) p.str(name);
   return p.bytes();
 }
 
@@ -200,6 +202,8 @@ script::EpisodeResult unpack_result(const std::vector<char>& b, std::uint64_t& i
     r.groups.emplace_back(std::move(name), std::move(g));
   }
   r.wall_s = u.f64();
+  const std::uint64_t nr = u.u64();
+  for (std::uint64_t k = 0; k < nr; ++k) r.params_read.push_back(u.str());
   return r;
 }
 

@@ -186,9 +186,27 @@ function M.main(opts)
     io.flush()
   end
 
+  -- The first batch's episodes say which parameters they read: a gene none of them read is one
+  -- whose value changes nothing (the scene takes it when it loads), which the run says once.
+  local checked = false
+  local function evaluate_checked(pop)
+    local results = tg.evaluate(pop, { threads = opts.threads })
+    if not checked then
+      local names = {}
+      for i, g in ipairs(genes) do names[i] = g.name end
+      local unread, finished = require("sweep").unread(names, results)
+      checked = finished > 0
+      if #unread > 0 then
+        io.write(string.format("optimize: warning: the episode read %s in none of the first %d evaluations: the search " ..
+                               "varies them but they change nothing (the scene takes them once when it loads, not from " ..
+                               "the episode's parameters)\n", table.concat(unread, ", "), finished))
+      end
+    end
+    return results
+  end
   local state = algorithm.run {
     genes = genes, population = opts.population, generations = opts.generations, seed = opts.seed, start = start,
-    evaluate = function(pop) return tg.evaluate(pop, { threads = opts.threads }) end,
+    evaluate = evaluate_checked,
     on_generation = on_generation,
   }
   local _ = t0

@@ -43,6 +43,41 @@ function M.check(dims)
   end
 end
 
+-- Of `names`, those that no finished episode of `results` read from its parameter table (a
+-- parameter the scene takes once when it loads: its value changes nothing), with the number of
+-- finished episodes and the sorted names they did read. Also what optimize.lua checks its genes with.
+function M.unread(names, results)
+  local read, finished = {}, 0
+  for _, r in ipairs(results) do
+    if not r.failure then
+      finished = finished + 1
+      for _, name in ipairs(r.params_read or {}) do read[name] = true end
+    end
+  end
+  local unread, all = {}, {}
+  if finished > 0 then
+    for _, name in ipairs(names) do if not read[name] then unread[#unread + 1] = name end end
+  end
+  for name in pairs(read) do all[#all + 1] = name end
+  table.sort(all)
+  return unread, finished, all
+end
+
+-- After the first batch: a swept parameter that no finished episode read would make every point
+-- the same episode; that is a bad command line, naming what the episode does read. Batches of
+-- failures only say nothing here (their failures are reported).
+function M.check_read(dims, results)
+  local names = {}
+  for i, d in ipairs(dims) do names[i] = d.name end
+  local unread, finished, read = M.unread(names, results)
+  if #unread == 0 then return end
+  tg.usage_error(string.format("sweep: the scene's episode did not read '%s' in any of the first %d points, so its value " ..
+                               "changes nothing: the scene takes it once when it loads (tg.param), not from the episode's " ..
+                               "parameters, and every point would run the same episode. The episode reads: %s. Sweep one of " ..
+                               "those, or run the scene once per value (--set %s=V)", unread[1], finished,
+                               #read > 0 and table.concat(read, ", ") or "none", unread[1]))
+end
+
 -- What fixes a sweep's points, in the state file: a resumed sweep must have the same.
 local function plan_of(opts)
   local grids = {}
@@ -143,6 +178,7 @@ function M.run(opts)
     local batch = {}
     for i = first, math.min(#points, first + chunk - 1) do batch[#batch + 1] = points[i] end
     local results = tg.evaluate(batch, { threads = threads })
+    if first == done + 1 then M.check_read(dims, results) end
     for k, r in ipairs(results) do
       if r.interrupted then stopped = true; break end
       r.wall_s = nil  -- not a result: a resumed sweep's state equals an uninterrupted one's
@@ -216,7 +252,7 @@ function M.write(rows, info, dir, markers)
   local failures = 0
   for _, r in ipairs(rows) do if r.result.failure then failures = failures + 1 end end
   local best_result = {}
-  for k, v in pairs(best.result) do if k ~= "wall_s" then best_result[k] = v end end
+  for k, v in pairs(best.result) do if k ~= "wall_s" and k ~= "params_read" then best_result[k] = v end end
   local summary = { points = #rows, planned = info.total, interrupted = info.interrupted, failures = failures,
                     best = { f = best.result.f, parameters = best.params, result = best_result }, sensitivity = sensitivity }
   -- Plots: one sweep dimension -> a line plot per criterion; two -> heatmaps of f and min distance.

@@ -203,6 +203,14 @@ void push_result(lua_State* L, const EpisodeResult& r) {
   }
   lua_pushnumber(L, r.wall_s);
   lua_setfield(L, -2, "wall_s");
+  if (r.failure.empty()) {
+    lua_createtable(L, static_cast<int>(r.params_read.size()), 0);
+    for (std::size_t k = 0; k < r.params_read.size(); ++k) {
+      lua_pushstring(L, r.params_read[k].c_str());
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "params_read");
+  }
 }
 
 constexpr Option kEvaluateOptions[] = {

@@ -181,6 +181,57 @@ int call_module_function(lua_State* L) {
   return 0;
 }
 
+// The parameter table of an episode: the parameters are kept out of the table itself (upvalue
+// 1 holds them) and read through __index, which notes each read in the set of upvalue 2;
+// writes to them go to upvalue 1, other keys into the table; pairs() gives the whole table (and
+// counts as reading them all). The scene sees the same values and keys as in a plain table,
+// except through rawget and next.
+int tracked_index(lua_State* L) {
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) {
+    lua_pushvalue(L, 2);
+    lua_pushboolean(L, 1);
+    lua_rawset(L, lua_upvalueindex(2));
+  }
+  return 1;
+}
+int tracked_newindex(lua_State* L) {
+  lua_pushvalue(L, 2);
+  const bool tracked = lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL;
+  lua_pop(L, 1);
+  lua_settop(L, 3);
+  if (tracked) lua_rawset(L, lua_upvalueindex(1));
+  else lua_rawset(L, 1);
+  return 0;
+}
+int tracked_pairs(lua_State* L) {
+  lua_newtable(L);  // a copy of the whole table, to iterate
+  const int copy = lua_gettop(L);
+  for (int from : {1, lua_upvalueindex(1)}) {
+    lua_pushnil(L);
+    while (lua_next(L, from)) {
+      if (from != 1) {
+        lua_pushvalue(L, -2);
+        lua_pushboolean(L, 1);
+        lua_rawset(L, lua_upvalueindex(2));
+      }
+      lua_pushvalue(L, -2);
+      lua_insert(L, -2);
+      lua_rawset(L, copy);
+    }
+  }
+  lua_pushcfunction(L, [](lua_State* S) {
+    luaL_checktype(S, 1, LUA_TTABLE);
+    lua_settop(S, 2);
+    if (lua_next(S, 1)) return 2;
+    lua_pushnil(S);
+    return 1;
+  });
+  lua_pushvalue(L, copy);
+  lua_pushnil(L);
+  return 3;
+}
+
 }  // namespace
 
 std::string resolve_data_path(const std::string& path, const std::string& scene_dir, const std::string& root) {
@@ -378,15 +429,33 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   }
   const int top = lua_gettop(L_);
   lua_pushcfunction(L_, traceback);
+  lua_newtable(L_);  // the names of the job's parameters the episode read
+  const int read_set = lua_gettop(L_);
   lua_rawgeti(L_, LUA_REGISTRYINDEX, impl_->episode_ref);
+  // The episode's parameter table: every declared parameter, the job's values over the resolved
+  // ones, read through a metatable that notes which the episode reads (params_read).
+  lua_newtable(L_);
+  const int table = lua_gettop(L_);
   push_param_values(L_, params_);
+  const int tracked = lua_gettop(L_);
   for (const auto& [name, v] : params) {
     if (params_.find(name)->decl.type == ParamType::Boolean)
       lua_pushboolean(L_, v != 0.0);
     else
       lua_pushnumber(L_, v);
-    lua_setfield(L_, -2, name.c_str());
+    lua_setfield(L_, tracked, name.c_str());
   }
+  lua_createtable(L_, 0, 3);
+  const std::pair<const char*, lua_CFunction> methods[] = {
+      {"__index", tracked_index}, {"__newindex", tracked_newindex}, {"__pairs", tracked_pairs}};
+  for (const auto& [method, fn] : methods) {
+    lua_pushvalue(L_, tracked);
+    lua_pushvalue(L_, read_set);
+    lua_pushcclosure(L_, fn, 2);
+    lua_setfield(L_, -2, method);
+  }
+  lua_setmetatable(L_, table);
+  lua_pop(L_, 1);  // the job's values (the closures hold them)
   // Every episode starts from the same random state: results do not depend on the worker.
   lua_getglobal(L_, "math");
   lua_getfield(L_, -1, "randomseed");
@@ -395,7 +464,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   lua_pop(L_, 1);
   const std::size_t sims_before = impl_->sims.size();
   impl_->deadline = start + timeout_s;
-  const int rc = lua_pcall(L_, 1, 1, top + 1);
+  const int rc = lua_pcall(L_, 1, 1, top + 1);  // the result replaces the function, above the read set
   impl_->deadline = 0.0;
   long long non_finite = 0;
   for (std::size_t k = sims_before; k < impl_->sims.size(); ++k)
@@ -413,6 +482,12 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
     lua_settop(L_, top);
     return fail("the episode must return a table with a number f");
   }
+  lua_pushnil(L_);
+  while (lua_next(L_, read_set)) {
+    out.params_read.emplace_back(lua_tostring(L_, -2));  // only names of declared parameters
+    lua_pop(L_, 1);
+  }
+  std::sort(out.params_read.begin(), out.params_read.end());
   const int res = lua_gettop(L_);
   lua_pushnil(L_);
   while (lua_next(L_, res)) {

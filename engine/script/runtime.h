@@ -111,6 +111,10 @@ struct EpisodeResult {
   std::vector<std::pair<std::string, double>> values;  // top-level numbers, e.g. f, xi
   std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> groups;  // e.g. subtasks
   double wall_s = 0.0;
+  // The declared parameters the episode read from its parameter table (sorted). One it never
+  // read cannot have changed the episode: a scene that takes a parameter once when it loads
+  // (tg.param at the top) and not from the table ignores a job's value of it.
+  std::vector<std::string> params_read;
 
   // An episode not scored because the run stopped it (Ctrl-C, the run's time limit): `why` as
   // its failure and the value `interrupted` = 1, which the optimizers, sweeps and campaigns read

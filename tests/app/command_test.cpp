@@ -614,6 +614,33 @@ tg.episode(function(p) return { f = p.a, criteria = { err = 0 / 0, min_distance 
   EXPECT_TRUE(std::filesystem::exists(d.path("u2/plots/heatmap_f.png")));
   EXPECT_TRUE(std::filesystem::exists(d.path("u2/plots/heatmap_recurrence.png")));
   EXPECT_FALSE(std::filesystem::exists(d.path("u2/plots/heatmap_min_distance.png")));
+  // A parameter the episode never reads (the scene takes it when it loads) would make every
+  // point the same episode: a bad command line that says what the episode does read. The GA
+  // says the same of such a gene, and goes on.
+  const std::string loaded = d.file("loaded.lua", R"(
+local scale = tg.param("scale", { default = 1.0, min = 0, max = 2, tune = true })
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p) return { f = p.a * scale } end)
+)");
+  r = twinguard("sweep " + loaded + " --grid scale=0:2:3 --out " + d.path("l1"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("sweep: the scene's episode did not read 'scale' in any of the first 3 points, so its value changes "
+                       "nothing"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("The episode reads: a. Sweep one of those, or run the scene once per value (--set scale=V)"),
+            std::string::npos)
+      << r.out;
+  r = twinguard("sweep " + loaded + " --grid a=0:1:3 --grid scale=0:2:2 --out " + d.path("l2"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  r = twinguard("sweep " + loaded + " --grid a=0:1:3 --quiet --out " + d.path("l3"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  r = twinguard("optimize " + loaded + " --generations 1 --population 4 --quiet --out " + d.path("l4"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("optimize: warning: the episode read scale in none of the first 4 evaluations"), std::string::npos)
+      << r.out;
   // Errors: unknown name, out of range, malformed grid.
   r = twinguard("sweep " + scene + " --grid c=0:1:3 --out " + d.path("x"));
   EXPECT_EQ(r.code, 1);

@@ -185,6 +185,38 @@ end
   EXPECT_EQ(r.error, "");
 }
 
+// An episode's parameter table behaves as a plain one (values, writes, pairs), and its result
+// names the declared parameters it read: the ones a sweep may vary.
+TEST(Runtime, EpisodeParameterTableNotesWhatTheEpisodeReads) {
+  SceneRun r(R"(
+local a = tg.param("a", { default = 0.5, min = 0, max = 1 })
+tg.param("b", { default = 0.25, min = 0, max = 1 })
+tg.param("c", { default = 2, min = 0, max = 5 })
+tg.param("on", { default = false })
+require("dual_arm").build{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p)
+  if p.on then
+    local n = 0
+    for k, v in pairs(p) do n = n + 1; assert(p[k] == v) end
+    return { f = n }
+  end
+  p.c = p.b * 4                  -- a write reads back
+  p.extra = 7                    -- so does a key that is no parameter
+  return { f = p.b + p.c + p.extra + a, unknown = p.nothing == nil and 1 or 0 }
+end)
+if not tg.tuning() then
+  local r = tg.evaluate({ { b = 0.5 }, { on = true } })
+  assert(r[1].f == 0.5 + 2 + 7 + 0.5, "f " .. tostring(r[1].f))
+  assert(r[1].unknown == 1)
+  assert(table.concat(r[1].params_read, ",") == "b,c,on", table.concat(r[1].params_read, ","))
+  assert(r[2].f == 4, "pairs gives every parameter: " .. tostring(r[2].f))
+  assert(table.concat(r[2].params_read, ",") == "a,b,c,on", table.concat(r[2].params_read, ","))
+end
+)");
+  EXPECT_EQ(r.error, "");
+}
+
 TEST(Runtime, RemovedPropHandleIsAnErrorNotACrash) {
   SceneRun r(std::string(kCell) + R"(
 local t = sim:prop("table")
