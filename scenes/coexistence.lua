@@ -315,6 +315,7 @@ local function episode(p, opts)
 
   local f = metrics:figures(run)
   local tr = metrics:trace()
+  local shots_taken = shots
   local r = { t = tr.t, ref_x = tr.ref_x, ref_y = tr.ref_y, act_x = tr.act_x, act_y = tr.act_y, d_true = tr.true_distance,
               d_perc = tr.perceived_distance, w_left = tr.weight_avoid_left, w_right = tr.weight_avoid_right,
               sp_left = tr.ssm_protective_distance_left, sep_left = tr.ssm_separation_left, scale_left = tr.ssm_scale_left,
@@ -378,7 +379,7 @@ local function episode(p, opts)
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
     filtered_near_person_points = f.filtered_near_person_points, damper_infeasible_s = f.damper_infeasible_s,
   }
-  r.plan, r.fault, r.cameras = plan, fault, #cams
+  r.plan, r.fault, r.cameras, r.shots = plan, fault, #cams, shots_taken
   r.perc_timings, r.stage_timings = perc and perc:timings() or nil, sim:timings()
   sim:close()
   return r
@@ -563,8 +564,12 @@ for _, name in ipairs(STAGES) do
   timing_series[#timing_series + 1] = series(name .. (PER_STEP[name] and " (per step)" or " (per frame set)"), main.perc_t,
                                              main.stage[name], { right = PER_STEP[name] or false })
 end
-tg.plot { file = tg.output("plots/timings.png"), title = "Time of each stage of the step", xlabel = "time (s)",
-          ylabel = "ms per frame set", ylabel_right = "ms per step", series = timing_series }
+-- Timed at each frame set: a blind run has none (its step stages are in the report's table).
+local timings_plot = #main.perc_t > 0
+if timings_plot then
+  tg.plot { file = tg.output("plots/timings.png"), title = "Time of each stage of the step", xlabel = "time (s)",
+            ylabel = "ms per frame set", ylabel_right = "ms per step", series = timing_series }
+end
 
 -- report.md: the figures in words, through the report layer (tg.markdown).
 local md = tg.markdown()
@@ -576,14 +581,21 @@ local function para()
   lines = {}
 end
 md:heading(1, "Coexistence run (paper section 4.5)")
-w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d person(s), %s intrusion: the worker from the %s,",
+-- The worker's plan, and whether the run lasted until they set off.
+local walked = d.people > 0 and d.start < f.sim_time_s
+w("Scene `scenes/coexistence.lua`, seed %d, %s mode, %s camera set-up%s, %d person(s)%s",
   tg.seed(), mode, blind and "no cameras (blind run)" or (setup == "three" and "three 320 x 240" or "one 640 x 480"),
-  (noise and not blind) and " with sensor noise" or "", d.people, intrusion, d.approach)
-w("walking at %.2f m/s asked (%.2f m/s measured peak), reaching to (%.2f, %.2f, %.2f) m in %.1f s%s%s.",
-  d.speed, f.worker_peak_speed_mps, main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time,
-  f.reach_shortfall_m > 0.01 and string.format(" (the hand stopped %.1f cm short of it: the arm's length)", 100 * f.reach_shortfall_m) or "",
-  d.box == "carried" and string.format(" with a %.2f x %.2f x %.2f m box held in that hand (it reaches %.2f m beyond the hand)",
-                                       BOX_SIZE[1], BOX_SIZE[2], BOX_SIZE[3], BOX_SIZE[1] - 0.05) or "")
+  (noise and not blind) and " with sensor noise" or "", d.people,
+  d.people == 0 and ": nobody in the cell." or string.format(", %s intrusion: the worker from the %s,", intrusion, d.approach))
+if d.people > 0 then
+  w("walking at %.2f m/s asked (%s), reaching to (%.2f, %.2f, %.2f) m in %.1f s%s%s.",
+    d.speed, walked and string.format("%.2f m/s measured peak", f.worker_peak_speed_mps) or
+      string.format("not walked: the run ended at %.1f s, before the worker's start at %.1f s", f.sim_time_s, d.start),
+    main.plan.target[1], main.plan.target[2], main.plan.target[3], d.reach_time,
+    f.reach_shortfall_m > 0.01 and string.format(" (the hand stopped %.1f cm short of it: the arm's length)", 100 * f.reach_shortfall_m) or "",
+    d.box == "carried" and string.format(" with a %.2f x %.2f x %.2f m box held in that hand (it reaches %.2f m beyond the hand)",
+                                         BOX_SIZE[1], BOX_SIZE[2], BOX_SIZE[3], BOX_SIZE[1] - 0.05) or "")
+end
 w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
   main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
   main_set.kp_a, main_set.d0_a, main_set.ybar_a)
@@ -591,6 +603,9 @@ para()
 md:heading(2, "What happened")
 if d.people == 0 then
   w("Nobody came: the arms ran their trajectory alone.")
+elseif not walked then
+  w("The run ended at %.1f s, before the worker was to set off (%.1f s): the arms ran their trajectory alone.", f.sim_time_s,
+    d.start)
 else
   if f.worker_left_at_s <= f.sim_time_s then
     w("The worker set off at %.1f s, reached into the left arm's path at %.1f s, held the hand there for %.1f s and was gone at %.1f s.",
@@ -601,9 +616,13 @@ else
   end
   w("The worker's measured peak walking speed was %.2f m/s (%.2f m/s asked).", f.worker_peak_speed_mps, d.speed)
 end
-w("The nearest any link came to a person was **%.1f cm** (true geometry, %s to %s, at %.1f s); the controller, which sees only the",
-  100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no link",
-  f.min_true_distance_part ~= "" and f.min_true_distance_part or "nobody", f.min_true_distance_at_s)
+if f.min_true_distance_m < math.huge then
+  w("The nearest any link came to a person was **%.1f cm** (true geometry, %s to %s, at %.1f s); the controller, which sees only the",
+    100 * f.min_true_distance_m, f.min_true_distance_link ~= "" and f.min_true_distance_link or "no link",
+    f.min_true_distance_part ~= "" and f.min_true_distance_part or "nobody", f.min_true_distance_at_s)
+else
+  w("No person was in the cell during the run, so there is no nearest distance to a person; the controller, which sees only the")
+end
 if f.min_perceived_distance_m < math.huge then
   w("perceived volumes, saw at least **%.1f cm**.", 100 * f.min_perceived_distance_m)
 else
@@ -750,8 +769,13 @@ local files = {}
 for _, file in ipairs(fig) do files[#files + 1] = string.format("![%s](%s)", file, file) end
 files[#files + 1] = "![distances](plots/distances.png)"
 if main.scale_left then files[#files + 1] = "![safety](plots/safety.png)" end
-files[#files + 1] = "![timings](plots/timings.png)"
-if screens > 0 then files[#files + 1] = string.format("screens/screen_01.png ... : the cell every %.1f s", math.max(1.0, (duration - 2.0) / screens)) end
+if timings_plot then files[#files + 1] = "![timings](plots/timings.png)" end
+if main.shots > 0 then
+  files[#files + 1] = string.format("screens/screen_01.png ... screen_%02d.png: the cell from 2.0 s, every %.1f s", main.shots,
+                                    math.max(1.0, (duration - 2.0) / screens))
+elseif screens > 0 then
+  files[#files + 1] = "no screenshots: the first is taken at 2.0 s, after this run's end"
+end
 if video then files[#files + 1] = "coexistence.mp4: the whole run in real time" end
 files[#files + 1] = string.format("metrics.json (every figure above), trace.csv (per %d steps), params.json", log_every)
 md:bullets(files)

@@ -2,7 +2,8 @@
 -- worker walks into the shared workspace, turns to the table and reaches toward it with the
 -- right hand, then leaves. The three 320 x 240 cameras of the paper (section 4.2.2) run at
 -- 30 Hz with the structured-light noise model. Writes into the output folder:
---   screenshot.png           the cell at the moment of the reach (three-quarter view)
+--   screenshot.png           the cell at the moment of the reach (three-quarter view; at the
+--                            run's end if that comes first, said on the console)
 --   depth_1..3.png           the three depth images at that moment (16-bit, millimetres)
 --   color_1..3.png, camera_1..3.json   their colour images, intrinsics and poses
 --   human_demo.mp4           a real-time video of the whole run (video = false: none)
@@ -48,8 +49,20 @@ local left = motion.follower(sim, "left", left_wps, opts)
 local right = motion.follower(sim, "right", right_wps, opts)
 
 local min_d, min_at = math.huge, 0
-local saved = false
+local saved_at = nil
 local human_pixels = {}
+-- What the cameras see (their latest frames) and a screenshot, at time s:time().
+local function save(s)
+  saved_at = s:time()
+  for i, c in ipairs(cams) do
+    local f = c:frame()
+    f:save_depth(tg.output("depth_" .. i .. ".png"))
+    f:save_color(tg.output("color_" .. i .. ".png"))
+    f:save_info(tg.output("camera_" .. i .. ".json"))
+    human_pixels[i] = cameras.human_pixels(f)
+  end
+  tg.screenshot(s, tg.output("screenshot.png"), { overlay = true })
+end
 sim:run(duration, function(s)
   left.update()
   right.update()
@@ -59,18 +72,16 @@ sim:run(duration, function(s)
     s:log("human_distance", d.distance)
   end
   -- The moment of the reach (hand at the target, cameras just refreshed): save what they see.
-  if not saved and s:time() >= reach_at + 0.05 and tg.out_dir() then
-    saved = true
-    for i, c in ipairs(cams) do
-      local f = c:frame()
-      f:save_depth(tg.output("depth_" .. i .. ".png"))
-      f:save_color(tg.output("color_" .. i .. ".png"))
-      f:save_info(tg.output("camera_" .. i .. ".json"))
-      human_pixels[i] = cameras.human_pixels(f)
-    end
-    tg.screenshot(s, tg.output("screenshot.png"), { overlay = true })
-  end
+  if not saved_at and s:time() >= reach_at + 0.05 and tg.out_dir() then save(s) end
 end)
+-- A run that ends before the reach (a short duration, a slow walk): the images of its end,
+-- said as such.
+if not saved_at and tg.out_dir() then
+  save(sim)
+  print(string.format("human_demo: the run ended at %.2f s, before the reach (%.2f s): screenshot.png and the camera images " ..
+                      "are of the run's end", sim:time(), reach_at + 0.05))
+end
+tg.metric("images_at_s", saved_at or 0 / 0)
 
 tg.metric("min_human_distance_m", min_d)
 tg.metric("min_human_distance_at_s", min_at)

@@ -92,9 +92,15 @@ local rows = {
   { "Distance computation", dm, ds },
   { "Total", all_m, all_s },
 }
+-- With no frame set in which the human was perceived there is no error to measure: NaN (null
+-- in table1.json, said in words in table1.md), not a mean of 0 or a largest error of -inf.
 local em, es = stats(errors)
-local worst_over, worst_under = -math.huge, -math.huge
-for _, e in ipairs(errors) do worst_over = math.max(worst_over, e); worst_under = math.max(worst_under, -e) end
+local worst_over, worst_under = 0 / 0, 0 / 0
+if #errors == 0 then em, es = 0 / 0, 0 / 0 end
+for i, e in ipairs(errors) do
+  worst_over = i == 1 and e or math.max(worst_over, e)
+  worst_under = i == 1 and -e or math.max(worst_under, -e)
+end
 
 local label = setup == "three" and "three 320 x 240 cameras" or "one 640 x 480 camera"
 local md = tg.markdown()
@@ -105,23 +111,25 @@ for _, r in ipairs(rows) do cells[#cells + 1] = { r[1], string.format("%.3f ± %
 md:table({ "stage", "time (ms)" }, cells)
 md:paragraph(string.format("The totals are measured per frame set (the chain's own total, less its volume stage for the " ..
                            "preprocessing), so they include the work between the stages."))
-md:paragraph(string.format("Perceived minus true human-robot distance over the %d frame sets in which the human was " ..
-                           "perceived: mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
-                           "(negative = conservative).", seen_frames, em, es, worst_over, worst_under) ..
-             (missed_frames > 0 and string.format(" **In %d more frame sets the human was there (%.2f m from a link at the " ..
+md:paragraph((seen_frames > 0 and
+              string.format("Perceived minus true human-robot distance over the %d frame sets in which the human was " ..
+                            "perceived: mean %.3f m, std %.3f m, largest over-estimate %.3f m, largest under-estimate %.3f m " ..
+                            "(negative = conservative).", seen_frames, em, es, worst_over, worst_under) or
+              "The human was perceived in no frame set: there is no distance error to measure.") ..
+             (missed_frames > 0 and string.format(" **In %d%s frame sets the human was there (%.2f m from a link at the " ..
                                                   "nearest) and nothing was perceived**: those are misses, not in the error figures.",
-                                                  missed_frames, missed_near) or
+                                                  missed_frames, seen_frames > 0 and " more" or "", missed_near) or
                                     " In no frame set with the human there was nothing perceived."))
 io.write(md:text())
 if tg.out_dir() then
   md:write(tg.output("table1.md"))
-  local js = { '{\n  "setup": "' .. setup .. '",\n  "frame_sets": ' .. t.total.count .. ',\n  "rows": [' }
-  for i, r in ipairs(rows) do
-    js[#js + 1] = string.format('    {"stage": "%s", "mean_ms": %.6f, "std_ms": %.6f}%s', r[1], r[2], r[3], i < #rows and "," or "")
-  end
-  js[#js + 1] = string.format('  ],\n  "distance_error_m": {"mean": %.6f, "std": %.6f, "max_over": %.6f, "max_under": %.6f, "frames": %d, ' ..
-                              '"missed_frames": %d}\n}', em, es, worst_over, worst_under, seen_frames, missed_frames)
-  tg.write_file(tg.output("table1.json"), table.concat(js, "\n") .. "\n")
+  local doc_rows = {}
+  for i, r in ipairs(rows) do doc_rows[i] = { stage = r[1], mean_ms = r[2], std_ms = r[3] } end
+  -- serialize.json writes a non-finite number as null (JSON has no NaN or infinity).
+  local doc = { setup = setup, frame_sets = math.tointeger(t.total.count) or t.total.count, rows = doc_rows,
+                distance_error_m = { mean = em, std = es, max_over = worst_over, max_under = worst_under,
+                                     frames = seen_frames, missed_frames = missed_frames } }
+  tg.write_file(tg.output("table1.json"), require("serialize").json(doc) .. "\n")
 end
 for _, r in ipairs(rows) do tg.metric(r[1]:lower():gsub(" ", "_") .. "_ms", r[2]) end
 tg.metric("distance_error_mean_m", em)

@@ -1511,6 +1511,48 @@ TEST(Command, ScreenshotOfEveryShippedScene) {
   }
 }
 
+// Shipped scenes at the edges of their parameters end well and say what did not happen: a
+// blind coexistence run (no frame set to time), one that ends before the worker sets off or
+// the first screenshot, a human_perf run that never perceives the human, a human_demo run
+// that ends before the reach.
+TEST(Command, ShippedScenesSayWhatDidNotHappen) {
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";  // Mesa's allocations (see tests/CMakeLists.txt)
+  const std::string co = "run " + test::root_path("scenes/coexistence.lua") + " --set duration=2 --set compare=false --set video=false";
+  Result r = twinguard(co + " --set blind=true --out " + d.path("blind"), env);
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::string report = read(d.path("blind/report.md"));
+  EXPECT_EQ(report.find("timings.png"), std::string::npos) << report;
+  r = twinguard(co + " --set screens=3 --set blind_twin=false --out " + d.path("early"), env);
+  EXPECT_EQ(r.code, 0) << r.out;
+  report = read(d.path("early/report.md"));
+  for (const char* text : {"(not walked: the run ended at 2.0 s, before the worker's start at 3.0 s)",
+                           "The run ended at 2.0 s, before the worker was to set off (3.0 s)",
+                           "No person was in the cell during the run, so there is no nearest distance to a person",
+                           "no screenshots: the first is taken at 2.0 s, after this run's end"})
+    EXPECT_NE(report.find(text), std::string::npos) << text << "\n" << report;
+  for (const char* wrong : {"inf cm", "nan s", "measured peak", "screen_01.png"})
+    EXPECT_EQ(report.find(wrong), std::string::npos) << wrong << "\n" << report;
+  EXPECT_FALSE(std::filesystem::exists(d.path("early/screens")));
+  r = twinguard(co + " --set humans=0 --set screens=0 --out " + d.path("nobody"), env);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(read(d.path("nobody/report.md")).find("0 person(s): nobody in the cell."), std::string::npos);
+  r = twinguard("run " + test::root_path("scenes/human_perf.lua") + " --set duration=1 --set tolerance=0.01 --out " + d.path("perf"), env);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("The human was perceived in no frame set: there is no distance error to measure."), std::string::npos)
+      << r.out;
+  const JsonValue table = read_json_file(d.path("perf/table1.json"));  // JSON, no -inf
+  ASSERT_NE(table.find("distance_error_m"), nullptr);
+  EXPECT_EQ(table.find("distance_error_m")->find("max_over")->type(), JsonValue::Type::Null);
+  EXPECT_EQ(table.find("distance_error_m")->find("frames")->number(), 0.0);
+  r = twinguard("run " + test::root_path("scenes/human_demo.lua") + " --set duration=1 --set video=false --out " + d.path("demo"),
+                "ASAN_OPTIONS=detect_leaks=0");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("before the reach"), std::string::npos) << r.out;
+  for (const char* f : {"screenshot.png", "depth_1.png", "color_3.png", "camera_2.json"})
+    EXPECT_TRUE(std::filesystem::exists(d.path(std::string("demo/") + f))) << f;
+}
+
 TEST(Command, CoexistenceBadParameters) {
   test::TempDir d;
   Result r = twinguard("run --set humans=5 --out " + d.path("x"));
