@@ -88,6 +88,7 @@ local function episode(p)
   }
   local fit = tg.fitness(raw, spec)
   local result = { f = fit.f, xi = fit.xi, subtasks = fit.subtasks, criteria = raw }
+  rec.settled = sr.settled  -- settling_time is then the time from the step to the run's end
   return result, rec
 end
 
@@ -121,10 +122,15 @@ if not tg.tuning() then
     tg.log(t, "avoid_weight", rec.tasks.avoid.weight[i])
     tg.log(t, "pole_distance", rec.tasks.avoid.distance[i])
   end
+  -- A response still outside its band at the run's end has not settled: its settling_time (the
+  -- time left after the step, what the fitness takes) is no settling time, and is not called one.
+  local settling = rec.settled and string.format("settling %.2f s", r.criteria.settling_time) or
+                   string.format("not settled by the run's end (%.3f s after the step)", r.criteria.settling_time)
+  tg.metric("settled", rec.settled)
   print(string.format("step_pole: f = %.4f (step %.3f, keep %.3f, avoid %.3f, xi %.3f); overshoot %.1f %%, " ..
-                      "settling %.2f s, keep RMS %.1f mm, min distance %.1f mm",
+                      "%s, keep RMS %.1f mm, min distance %.1f mm",
                       r.f, r.subtasks.step, r.subtasks.keep, r.subtasks.avoid, r.xi, r.criteria.overshoot_pct,
-                      r.criteria.settling_time, 1000 * r.criteria.keep_rms, 1000 * r.criteria.min_distance))
+                      settling, 1000 * r.criteria.keep_rms, 1000 * r.criteria.min_distance))
   local png = tg.output("plots/step_response.png")
   if png then
     tg.plot { file = png, title = "Step response and the left flange near the pole", xlabel = "time (s)",

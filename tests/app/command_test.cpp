@@ -1551,6 +1551,10 @@ TEST(Command, ShippedScenesSayWhatDidNotHappen) {
   EXPECT_NE(r.out.find("before the reach"), std::string::npos) << r.out;
   for (const char* f : {"screenshot.png", "depth_1.png", "color_3.png", "camera_2.json"})
     EXPECT_TRUE(std::filesystem::exists(d.path(std::string("demo/") + f))) << f;
+  // A step too late to settle is not reported as settling at once.
+  r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set duration=1 --set t_step=0.9 --out " + d.path("pole"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("not settled by the run's end (0.099 s after the step)"), std::string::npos) << r.out;
 }
 
 TEST(Command, CoexistenceBadParameters) {
