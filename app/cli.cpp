@@ -427,7 +427,8 @@ class Cli {
         ->type_name("ga|cmaes");
     add_threads(a);
     add_seed(a);
-    add_out(a, "Write ga.csv, best.json, checkpoint.json, table2.md and plots into DIR. Default: a new folder under out/.");
+    add_out(a, "Write ga.csv (cmaes.csv with --method cmaes), best.json, checkpoint.json, table2.md and plots into DIR. "
+               "Default: a new folder under out/.");
     a.add_flag("--resume", cmd_.resume, "Continue from the checkpoint in the --out folder.");
     add_sets(a, kSetHelp);
     add_budgets(a, "Wall-clock seconds the whole optimization may run (default 0: none; each episode has its own "
@@ -442,7 +443,8 @@ class Cli {
                {{"--grid"}, "sweep needs at least one --grid NAME=LOW:HIGH:N"},
                {{"--out"}, "sweep needs --out DIR"}};
     CLI::App& a = *t.app;
-    a.footer("Writes sweep.csv, summary.json, sweep_state.json and plots. Ctrl-C keeps what is done; --resume goes on.");
+    a.footer("Writes sweep.csv, summary.json, sweep_state.json and plots (none for --random, whose points are not on a grid). "
+             "Ctrl-C keeps what is done; --resume goes on.");
     add_scene(a, "The scene, with a tg.episode.");
     repeated(a.add_option_function<std::vector<std::string>>(
                   "--grid",

@@ -248,7 +248,15 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
     return exit_code ? *exit_code : 1;
   }
   if (!cmd.quiet) std::cout << "twinguard: finished " << scene << " in " << rt->wall_time_s() << " s\n";
+  // What the command's script wrote, then the files of the run itself.
   std::string files;
+  using Kind = tg::app::Command::Kind;
+  if (cmd.kind == Kind::Optimize)
+    files = (cmd.method == "cmaes" ? "cmaes.csv" : "ga.csv") + std::string(", best.json, checkpoint.json, table2.md, plots/");
+  else if (cmd.kind == Kind::Sweep)
+    files = cmd.random > 0 ? "sweep.csv, summary.json, sweep_state.json" : "sweep.csv, summary.json, sweep_state.json, plots/";
+  else if (cmd.kind == Kind::Campaign)
+    files = "campaign.csv, summary.json, report.md, plots/, worst/";
   for (const std::string& f : rt->output_files()) files += (files.empty() ? "" : ", ") + f;
   std::cout << "twinguard: results in " << out << "/ (" << files << ")\n";
   return 0;

@@ -201,6 +201,28 @@ function M.main(opts)
                                "varies them but they change nothing (the scene takes them once when it loads, not from " ..
                                "the episode's parameters)\n", table.concat(unread, ", "), finished))
       end
+      -- A first batch that scored 0 throughout gives the search nothing to go on: say which
+      -- criteria no episode measured (NaN: an episode too short to measure them).
+      local all_zero, finite = finished > 0, {}
+      local names_seen = {}
+      for _, r in ipairs(results) do
+        if not r.failure then
+          all_zero = all_zero and r.f == 0
+          for k, v in pairs(r.criteria or {}) do
+            names_seen[k] = true
+            if v == v and v > -math.huge and v < math.huge then finite[k] = true end
+          end
+        end
+      end
+      if all_zero then
+        local never = {}
+        for k in pairs(names_seen) do if not finite[k] then never[#never + 1] = k end end
+        table.sort(never)
+        io.write(string.format("optimize: warning: every one of the first %d evaluations scored f = 0%s: the fitness cannot " ..
+                               "tell the individuals apart\n", finished,
+                               #never > 0 and " (not measured in any: " .. table.concat(never, ", ") ..
+                                 "; are the episodes long enough?)" or ""))
+      end
     end
     return results
   end

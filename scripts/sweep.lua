@@ -260,7 +260,8 @@ function M.write(rows, info, dir, markers)
   -- anything, min_distance where every point failed) has nothing to draw: it is left out, said
   -- on the console and listed in summary.json's plots_skipped, instead of failing the sweep.
   local skipped = {}
-  if not info.random then M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped) end
+  if not info.random then M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped)
+  else io.write("sweep: no plots for --random (its points are not on a grid): sweep.csv holds them\n") end
   if #skipped > 0 then
     summary.plots_skipped = skipped
     io.write(string.format("sweep: no plot of %s: no point gave a finite value\n", table.concat(skipped, ", ")))

@@ -641,6 +641,23 @@ tg.episode(function(p) return { f = p.a * scale } end)
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("optimize: warning: the episode read scale in none of the first 4 evaluations"), std::string::npos)
       << r.out;
+  EXPECT_EQ(r.out.find("scored f = 0"), std::string::npos) << r.out;
+  // A first batch that scores 0 throughout (nothing measured) is said too.
+  const std::string unmeasured = d.file("unmeasured.lua", R"(
+tg.param("a", { default = 0.5, min = 0, max = 1, tune = true })
+tg.physics{ mode = "kinematic" }
+tg.compile()
+tg.episode(function(p) return { f = 0 * p.a, criteria = { rms = 0 / 0, distance = 1 } } end)
+)");
+  r = twinguard("optimize " + unmeasured + " --generations 1 --population 4 --quiet --out " + d.path("l5"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("optimize: warning: every one of the first 4 evaluations scored f = 0 (not measured in any: rms; are "
+                       "the episodes long enough?)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("results in " + d.path("l5") + "/ (ga.csv, best.json, checkpoint.json, table2.md, plots/, metrics.json"),
+            std::string::npos)
+      << r.out;
   // Errors: unknown name, out of range, malformed grid.
   r = twinguard("sweep " + scene + " --grid c=0:1:3 --out " + d.path("x"));
   EXPECT_EQ(r.code, 1);
