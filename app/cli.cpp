@@ -532,6 +532,8 @@ class Cli {
                {{"--y", "--right"}, "plot needs --y COLUMN[,COLUMN...]"},
                {{"--out"}, "plot needs --out FILE.png"}};
     CLI::App& a = *t.app;
+    a.footer("A column named that the file does not have is a bad command line (2); a file that cannot be read as CSV, "
+             "1.");
     a.add_option("table", cmd_.csv, "The table, a CSV file with a header line.")->type_name("TABLE.csv");
     a.add_option("--x", cmd_.x_column, "The column along the x axis.")->type_name("COLUMN");
     a.add_option_function<std::string>(

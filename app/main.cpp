@@ -269,15 +269,18 @@ int plot(const tg::app::Command& cmd) {
   }
   try {
     const tg::report::Table t = tg::report::read_csv(cmd.csv);
-    auto column = [&](const std::string& name) {
-      const int c = t.column(name);
-      if (c < 0) {
+    // A column the command line names and the file lacks: a bad command line (exit 2).
+    std::vector<std::string> named{cmd.x_column};
+    named.insert(named.end(), cmd.y_columns.begin(), cmd.y_columns.end());
+    named.insert(named.end(), cmd.right_columns.begin(), cmd.right_columns.end());
+    for (const std::string& name : named)
+      if (t.column(name) < 0) {
         std::string known;
         for (const auto& k : t.columns) known += (known.empty() ? "" : ", ") + k;
-        throw tg::Error(cmd.csv + ": no column '" + name + "'; columns are: " + known);
+        std::cerr << "twinguard: " << cmd.csv << ": no column '" << name << "'; columns are: " << known << "\n";
+        return 2;
       }
-      return t.values(c);
-    };
+    auto column = [&](const std::string& name) { return t.values(t.column(name)); };
     tg::report::Plot p;
     p.title = cmd.title.empty() ? cmd.csv : cmd.title;
     p.xlabel = cmd.xlabel.empty() ? cmd.x_column : cmd.xlabel;

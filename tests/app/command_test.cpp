@@ -169,7 +169,7 @@ TEST(Command, PlotDrawsCsvColumns) {
   EXPECT_GT(c[0], 300);
   EXPECT_GT(c[1], 300);
   r = twinguard("plot " + csv + " --x time --y c --out " + d.path("u.png"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // a column of the command line
   EXPECT_EQ(r.out, "twinguard: " + csv + ": no column 'c'; columns are: time, a, b\n");
   r = twinguard("plot " + csv + " --y a --out x.png");
   EXPECT_EQ(r.code, 2);
