@@ -169,6 +169,20 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
     return 2;
   }
   std::string failure;
+  // The images the command line asked for: the screenshot, the video, the frames. Output it
+  // asked for and the scene never gave is an error, never silence (after os.exit(0) too).
+  bool images_done = false;
+  const auto finish_images = [&] {
+    images_done = true;
+    if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
+    const std::string video = rt->close_video();
+    if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
+    if (!cmd.video.empty() && video.empty())
+      throw tg::Error("--video " + cmd.video + ": no frame was drawn (the scene stepped no simulation), so no video was written");
+    if (!cmd.frames_dir.empty() && rt->frames_written() == 0)
+      throw tg::Error("--frames " + cmd.frames_dir + ": no frame was drawn (the scene stepped no simulation for " +
+                      std::to_string(cmd.every) + " steps), so no PNG was written");
+  };
   try {
     rt->run();
     if (cmd.kind == tg::app::Command::Kind::Optimize) {
@@ -181,15 +195,7 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
           .set("method", cmd.method);
       rt->call_module("optimize", "main", o);
     }
-    if (!cmd.screenshot.empty()) rt->screenshot(cmd.screenshot);
-    const std::string video = rt->close_video();
-    if (!video.empty()) std::cout << "twinguard: video " << video << "\n";
-    // Output the command line asked for and the scene never gave: an error, never silence.
-    if (!cmd.video.empty() && video.empty())
-      throw tg::Error("--video " + cmd.video + ": no frame was drawn (the scene stepped no simulation), so no video was written");
-    if (!cmd.frames_dir.empty() && rt->frames_written() == 0)
-      throw tg::Error("--frames " + cmd.frames_dir + ": no frame was drawn (the scene stepped no simulation for " +
-                      std::to_string(cmd.every) + " steps), so no PNG was written");
+    finish_images();
     if (cmd.kind == tg::app::Command::Kind::Campaign) {
       std::string sets;
       for (const std::string& set : cmd.sets) sets += (sets.empty() ? "" : "\n") + set;
@@ -232,7 +238,14 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
   }
   // os.exit(code) ended the scene: its outputs are written as for any end, with its status.
   const std::optional<int> exit_code = rt->exit_code();
-  if (exit_code && *exit_code == 0) failure.clear();
+  if (exit_code && *exit_code == 0) {
+    failure.clear();
+    if (!images_done) try {
+        finish_images();
+      } catch (const tg::Error& e) {
+        failure = e.what();
+      }
+  }
   try {
     rt->write_outputs(out, failure);
   } catch (const tg::Error& e) {
@@ -245,7 +258,7 @@ int run(const tg::app::Command& cmd, tg::script::RemoteEvaluator* remote = nullp
   if (!failure.empty()) {
     std::cerr << "twinguard: " << failure << "\n";
     std::cerr << "twinguard: partial results in " << out << "\n";
-    return exit_code ? *exit_code : 1;
+    return exit_code && *exit_code != 0 ? *exit_code : 1;  // os.exit(0), then an image it could not give: 1
   }
   if (!cmd.quiet) std::cout << "twinguard: finished " << scene << " in " << rt->wall_time_s() << " s\n";
   // What the command's script wrote, then the files of the run itself.

@@ -105,8 +105,8 @@ function M.main(opts)
   if opts.resume then
     local ok, saved = pcall(tg.read_json, checkpoint)
     if not ok then
-      error("--resume: no checkpoint.json in " .. out .. " (" .. tostring(saved) .. "); a checkpoint.lua from an " ..
-            "earlier version is code, not data, and is not read: start a new run", 0)
+      tg.usage_error("--resume: no checkpoint.json in " .. out .. " (" .. tostring(saved) .. "); a checkpoint.lua from an " ..
+                     "earlier version is code, not data, and is not read: start a new run")
     end
     if type(saved) ~= "table" or type(saved.state) ~= "table" or type(saved.options) ~= "table" then
       error("--resume: " .. checkpoint .. " is not a twinguard optimize checkpoint", 0)
@@ -115,11 +115,12 @@ function M.main(opts)
     local saved_method = so.method or "ga"  -- checkpoints from before --method are the GA's
     if so.population ~= opts.population or so.seed ~= opts.seed or saved_method ~= method or
         table.concat(so.genes or {}, ",") ~= table.concat(run_options.genes, ",") then
-      error(string.format("--resume: the checkpoint in %s is of --method %s --population %s --seed %s over %s; resume with " ..
-                          "those (--generations may change), or start a new --out", out, saved_method,
-                          tostring(math.tointeger(so.population) or so.population),
-                          tostring(math.tointeger(so.seed) or so.seed),
-                          table.concat(so.genes or {}, ", ")), 0)
+      -- Options other than the checkpoint's: a bad command line.
+      tg.usage_error(string.format("--resume: the checkpoint in %s is of --method %s --population %s --seed %s over %s; " ..
+                                   "resume with those (--generations may change), or start a new --out", out, saved_method,
+                                   tostring(math.tointeger(so.population) or so.population),
+                                   tostring(math.tointeger(so.seed) or so.seed),
+                                   table.concat(so.genes or {}, ", ")))
     end
     start = saved.state
     check_state(start, genes, opts, method, checkpoint)

@@ -27,19 +27,20 @@ function M.levels(d)
   return v
 end
 
--- Checks names and ranges against the scene's declarations; errors list the parameters.
+-- Checks names and ranges against the scene's declarations: a bad command line (exit 2); an
+-- unknown name's error lists the parameters.
 function M.check(dims)
   local by_name, names = param_table()
   for _, d in ipairs(dims) do
     local p = by_name[d.name]
-    if not p then error(string.format("sweep: the scene has no parameter '%s'; it declares: %s", d.name, table.concat(names, ", ")), 0) end
-    if p.type ~= "number" then error(string.format("sweep: parameter '%s' is a %s, not a number", d.name, p.type), 0) end
-    if not (d.lo <= d.hi) then error(string.format("sweep: %s: low %g is above high %g", d.name, d.lo, d.hi), 0) end
+    if not p then tg.usage_error(string.format("sweep: the scene has no parameter '%s'; it declares: %s", d.name, table.concat(names, ", "))) end
+    if p.type ~= "number" then tg.usage_error(string.format("sweep: parameter '%s' is a %s, not a number", d.name, p.type)) end
+    if not (d.lo <= d.hi) then tg.usage_error(string.format("sweep: %s: low %g is above high %g", d.name, d.lo, d.hi)) end
     if (p.min and d.lo < p.min) or (p.max and d.hi > p.max) then
-      error(string.format("sweep: %s=%g:%g is outside its declared range [%g, %g]", d.name, d.lo, d.hi,
-                          p.min or -math.huge, p.max or math.huge), 0)
+      tg.usage_error(string.format("sweep: %s=%g:%g is outside its declared range [%g, %g]", d.name, d.lo, d.hi,
+                                   p.min or -math.huge, p.max or math.huge))
     end
-    if d.log and d.lo <= 0 then error(string.format("sweep: --log %s needs a positive range", d.name), 0) end
+    if d.log and d.lo <= 0 then tg.usage_error(string.format("sweep: --log %s needs a positive range", d.name)) end
   end
 end
 
@@ -137,11 +138,11 @@ function M.run(opts)
   if opts.resume then
     local ok, doc = pcall(tg.read_json, opts.state)
     if not ok or type(doc) ~= "table" or type(doc.results) ~= "table" or type(doc.plan) ~= "table" then
-      error("sweep: --resume: no sweep to continue (" .. tostring(opts.state) .. " is missing or unreadable)", 0)
+      tg.usage_error("sweep: --resume: no sweep to continue (" .. tostring(opts.state) .. " is missing or unreadable)")
     end
     if ser.json(doc.plan) ~= plan_text then
-      error("sweep: --resume: the sweep in " .. opts.state .. " has another scene or other --grid, --log, --random, --seed or --set options; " ..
-            "resume with the same ones, or drop --resume to start again", 0)
+      tg.usage_error("sweep: --resume: the sweep in " .. opts.state .. " has another scene or other --grid, --log, --random, --seed or --set options; " ..
+                     "resume with the same ones, or drop --resume to start again")
     end
     if #doc.results > #points then error("sweep: --resume: " .. opts.state .. " holds more results than the sweep has points", 0) end
     for i, r in ipairs(doc.results) do

@@ -436,8 +436,13 @@ int l_physics(lua_State* L) {
 // tg.compile() -> Model
 int l_compile(lua_State* L) {
   Runtime& rt = runtime_of(L);
-  // Catch a mistyped --set before a long run starts: parameters come before tg.compile().
-  rt.params().check_all_overrides_used(" before tg.compile()");
+  // Catch a mistyped --set before a long run starts: parameters come before tg.compile(). A bad
+  // command line (exit status 2, one line).
+  try {
+    rt.params().check_all_overrides_used(" before tg.compile()");
+  } catch (const Error& e) {
+    throw Error(std::string(kUsageMark) + e.what());
+  }
   if (rt.options().worker_model) {
     // A worker's builder stays empty; compiling it freezes it, so that a second tg.compile
     // fails as it does in the scene's own run.

@@ -554,7 +554,11 @@ void Runtime::run() {
   }
   protected_call(0, "error in scene");
   check_budget_cut();
-  params_.check_all_overrides_used();
+  try {
+    params_.check_all_overrides_used();
+  } catch (const Error& e) {
+    throw CommandLineError(e.what());  // a --set of a parameter the scene never declared
+  }
   trace_.finish();
 }
 

@@ -381,7 +381,7 @@ TEST(Command, OptimizeWithCmaEsResumesExactlyAfterCtrlC) {
   Result r = twinguard("optimize " + scene + " --method cmaes --generations 1 --population 4 --seed 5 --out " + d.path("o"));
   ASSERT_EQ(r.code, 0) << r.out;
   r = twinguard("optimize " + scene + " --generations 2 --population 4 --seed 5 --resume --out " + d.path("o"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("the checkpoint in " + d.path("o") + " is of --method cmaes --population 4 --seed 5 over a, b"),
             std::string::npos)
       << r.out;
@@ -413,10 +413,10 @@ TEST(Command, SweepResumesExactlyAfterCtrlC) {
     EXPECT_EQ(read(out + "/sweep.csv"), csv) << "trial " << trial << ", interrupted at " << ms << " ms";
   }
   r = twinguard("sweep " + scene + " --grid a=0:1:3 --threads 2 --seed 3 --resume --out " + d.path("ref"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("has another scene or other --grid, --log, --random, --seed or --set options"), std::string::npos) << r.out;
   r = twinguard(args + d.path("none") + " --resume");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("no sweep to continue"), std::string::npos) << r.out;
 }
 
@@ -660,10 +660,10 @@ tg.episode(function(p) return { f = 0 * p.a, criteria = { rms = 0 / 0, distance 
       << r.out;
   // Errors: unknown name, out of range, malformed grid.
   r = twinguard("sweep " + scene + " --grid c=0:1:3 --out " + d.path("x"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("sweep: the scene has no parameter 'c'; it declares: a, b"), std::string::npos) << r.out;
   r = twinguard("sweep " + scene + " --grid a=0:2:3 --out " + d.path("x"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("sweep: a=0:2 is outside its declared range [0, 1]"), std::string::npos) << r.out;
   r = twinguard("sweep " + scene + " --grid a=0:1 --out " + d.path("x"));
   EXPECT_EQ(r.code, 2);
@@ -1339,6 +1339,16 @@ os.exit(3)
   r = twinguard("run " + open + " --out " + d.path("p"));
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_json_file(d.path("p/metrics.json")).find("status")->string(), "ok");
+  // An image the command line asks for still has to come after os.exit(0): drawn from the last
+  // simulation, or an error when there was none (it ended with 0 and no PNG).
+  r = twinguard("run " + open + " --screenshot " + d.path("none.png") + " --out " + d.path("p0"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--screenshot: the scene ran no simulation to draw"), std::string::npos) << r.out;
+  const std::string stepped = d.file("stepped.lua", "require('dual_arm').build{ mode = 'kinematic' }\n"
+                                                    "tg.compile():new_state():step(10)\nos.exit(0)\n");
+  r = twinguard("run " + stepped + " --screenshot " + d.path("one.png") + " --out " + d.path("p1"), "ASAN_OPTIONS=detect_leaks=0");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(d.path("one.png")));
   // Tuning workers are always confined: an episode cannot lift its time limit with debug.sethook.
   const std::string batch = d.file("hook.lua", R"(
 tg.param("a", { default = 0, min = 0, max = 1 })
@@ -1568,6 +1578,13 @@ TEST(Command, ShippedScenesSayWhatDidNotHappen) {
   EXPECT_NE(r.out.find("before the reach"), std::string::npos) << r.out;
   for (const char* f : {"screenshot.png", "depth_1.png", "color_3.png", "camera_2.json"})
     EXPECT_TRUE(std::filesystem::exists(d.path(std::string("demo/") + f))) << f;
+  // A --set of a parameter the scene does not declare is a bad command line: one line, exit 2.
+  r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set sped=1 --out " + d.path("typo"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_EQ(r.out.find("stack traceback"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--set sped=1: the scene declares no parameter 'sped' before tg.compile(); it declares: params_file,"),
+            std::string::npos)
+      << r.out;
   // A step too late to settle is not reported as settling at once.
   r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set duration=1 --set t_step=0.9 --out " + d.path("pole"));
   EXPECT_EQ(r.code, 0) << r.out;
