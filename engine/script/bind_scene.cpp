@@ -92,7 +92,16 @@ int l_param(lua_State* L) {
     if (!known)
       throw Error(fn + ": live target '" + target + "' must be TASK.FIELD with FIELD one of kp, ybar, w, d0, alpha, ds, xi");
   }
-  push_param_value(L, runtime_of(L).params_mut().declare(d));
+  // declare's messages start with the declaration's place, which the error raised here gets
+  // anyway: said once.
+  ParamValue value;
+  try {
+    value = runtime_of(L).params_mut().declare(d);
+  } catch (const Error& e) {
+    const std::string msg = e.what(), place = d.where + ": ";
+    throw Error(msg.rfind(place, 0) == 0 ? msg.substr(place.size()) : msg);
+  }
+  push_param_value(L, value);
   return 1;
 }
 

@@ -217,6 +217,17 @@ end
   EXPECT_EQ(r.error, "");
 }
 
+// A declaration's error names its place once (the binding's error and the declaration's own
+// message both carried it).
+TEST(Runtime, ParameterDeclarationErrorsNameTheirPlaceOnce) {
+  SceneRun bad("tg.param('1abc', { default = 1.0 })\n");
+  EXPECT_NE(bad.error.find(":1: parameter name '1abc' must be"), std::string::npos) << bad.error;
+  const std::string head = bad.error.substr(0, bad.error.find("parameter name"));
+  EXPECT_EQ(head.find(":1: "), head.rfind(":1: ")) << "the place twice: " << bad.error;
+  SceneRun twice("tg.param('a', { default = 1.0 })\ntg.param('a', { default = 2.0 })\n");
+  EXPECT_NE(twice.error.find(":2: parameter 'a' is already declared at "), std::string::npos) << twice.error;
+}
+
 TEST(Runtime, RemovedPropHandleIsAnErrorNotACrash) {
   SceneRun r(std::string(kCell) + R"(
 local t = sim:prop("table")
