@@ -260,14 +260,16 @@ function M.write(rows, info, dir, markers)
   -- A criterion that no point gave a finite value of (keep_rms of episodes too short to avoid
   -- anything, min_distance where every point failed) has nothing to draw: it is left out, said
   -- on the console and listed in summary.json's plots_skipped, instead of failing the sweep.
+  -- summary.json is written first, so that a plot that fails leaves it; again with the list.
+  ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
   local skipped = {}
   if not info.random then M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped)
   else io.write("sweep: no plots for --random (its points are not on a grid): sweep.csv holds them\n") end
   if #skipped > 0 then
     summary.plots_skipped = skipped
     io.write(string.format("sweep: no plot of %s: no point gave a finite value\n", table.concat(skipped, ", ")))
+    ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
   end
-  ser.write(dir .. "/summary.json", ser.json(summary) .. "\n")
   return summary
 end
 

@@ -429,7 +429,7 @@ EpisodeResult Runtime::run_episode(const std::vector<std::pair<std::string, doub
   }
   const int top = lua_gettop(L_);
   lua_pushcfunction(L_, traceback);
-  lua_newtable(L_);  // the names of the job's parameters the episode read
+  lua_newtable(L_);  // the names of the declared parameters the episode read
   const int read_set = lua_gettop(L_);
   lua_rawgeti(L_, LUA_REGISTRYINDEX, impl_->episode_ref);
   // The episode's parameter table: every declared parameter, the job's values over the resolved
