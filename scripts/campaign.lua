@@ -91,7 +91,7 @@ end
 local FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contacts_while_stopped", "contact_speed_max_mps", "contact_by_box",
                "contact_time_s", "time_scaled_s", "time_stopped_s", "protective_stops", "stale_s", "hidden_by_filter_s",
                "worker_peak_speed_mps", "reach_target_x", "reach_target_y", "reach_target_z", "reach_shortfall_m", "min_true_distance_at_s",
-               "min_perceived_distance_m", "avoidance_time_s",
+               "min_perceived_distance_m", "avoidance_time_s", "reach_at_s",
                "sim_time_s", "wall_time_s" }
 local BLIND_FIGS = { "min_true_distance_m", "contacts", "contacts_while_moving", "contact_speed_max_mps", "contact_by_box", "min_true_distance_at_s" }
 
@@ -353,6 +353,13 @@ function M.write(runs, info, opts)
   end
   local blind_rate = n_blind > 0 and c_blind / n_blind or 0 / 0
   local tame = n_blind > 0 and blind_rate < 0.30
+  -- Runs that ended before the drawn reach was due (a scene that says when: reach_at_s): a
+  -- short --set duration, not intrusions that are too tame.
+  local c_early = 0
+  for _, r in ipairs(ok) do
+    local at, ended = r.figures.reach_at_s, r.figures.sim_time_s
+    if at and ended and ended < at then c_early = c_early + 1 end
+  end
   -- By walking speed (0.25 m/s bins) and by each drawn choice.
   local by_speed, by_choice = {}, {}
   local lo_speed, step = 0.5, 0.25
@@ -393,7 +400,8 @@ function M.write(runs, info, opts)
     failed_blind_twins = n_blind_fail, reach_short_runs = c_short, interrupted = info.interrupted,
     threads = opts.threads, sets = opts.sets,
     contacts_while_moving_runs = c_moving, contacts_while_stopped_runs = c_stopped, contact_runs = c_any,
-    blind_contact_runs = c_blind, blind_contact_rate = blind_rate, generator_too_tame = tame,
+    blind_contact_runs = c_blind, blind_contact_rate = blind_rate, generator_too_tame = tame and 2 * c_early <= n,
+    runs_ended_before_reach = c_early,
     min_true_distance_m = dist_summary(d_run), blind_min_true_distance_m = dist_summary(d_blind),
     time_scaled_s = { mean = mean(scaled), max = quantile(scaled, 1) }, time_stopped_s = { mean = mean(stopped), max = quantile(stopped, 1) },
     protective_stops = { mean = mean(stops), max = quantile(stops, 1) },
@@ -496,7 +504,11 @@ function M.write(runs, info, opts)
     string.format("**Runs with a contact while the robot moved: %s** of %d finished runs (the robot's command drove the link point at the contact faster than 0.01 m/s; docs/safety.md).", pct(c_moving, n), n),
     string.format("Runs with a contact with a stopped robot: %s.", pct(c_stopped, n)),
     string.format("Blind twins with a contact: %s of %d whose twin finished%s", pct(c_blind, n_blind), n_blind,
-                  tame and " — **fewer than 30 %: the intrusions are too tame to show much; widen the INTRUSIONS distributions.**" or "."),
+                  not tame and "." or
+                    (2 * c_early > n and
+                       string.format(" — **fewer than 30 %%, but %d of the %d runs ended before their reach was due: the " ..
+                                     "runs are too short to show much (--set duration).**", c_early, n) or
+                       " — **fewer than 30 %: the intrusions are too tame to show much; widen the INTRUSIONS distributions.**")),
     string.format("Nearest true distance with the safety chain: min %s, 5 %% %s, median %s, 95 %% %s; blind twins: min %s, 5 %% %s, median %s.",
                   cmq(summary.min_true_distance_m.min), cmq(summary.min_true_distance_m.p05), cmq(summary.min_true_distance_m.median),
                   cmq(summary.min_true_distance_m.p95), cmq(summary.blind_min_true_distance_m.min),

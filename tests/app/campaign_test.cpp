@@ -229,5 +229,41 @@ campaign.write(runs, { wall_s = 10, new_runs = 4, planned = 4, interrupted = fal
   EXPECT_NE(report.find("finished runs whose blind twin failed: 1"), std::string::npos) << report;
 }
 
+// Blind twins that rarely touch the worker are a generator too tame, unless the runs ended
+// before their reach was due (a short --set duration): the report says which.
+TEST(Campaign, RunsThatEndBeforeTheReachAreNotCalledTame) {
+  test::TempDir d;
+  const auto scene_of = [&](const std::string& name, double ended) {
+    return d.file(name, R"(
+INTRUSIONS = { { name = "speed", uniform = { 0.5, 2.0 }, unit = "m/s", doc = "walking speed" } }
+CAMPAIGN = {}
+local campaign = require("campaign")
+local runs = {}
+for seed = 1, 4 do
+  runs[seed] = { seed = seed, draw = campaign.draw(INTRUSIONS, seed), wall_s = 1.0,
+                 figures = { contacts = 0, min_true_distance_m = 2.5, reach_at_s = 5.0, sim_time_s = )" +
+                               std::to_string(ended) + R"( },
+                 blind = { contacts = 0, min_true_distance_m = 2.4 } }
+end
+campaign.write(runs, { wall_s = 10, new_runs = 4, planned = 4, interrupted = false },
+               { out = tg.out_dir(), scene = "scene.lua", seed = 1, runs = 4, threads = 1, shots = false })
+)");
+  };
+  Result r = twinguard("run " + scene_of("short.lua", 2.0) + " --out " + d.path("short"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string report = read(d.path("short/report.md"));
+  EXPECT_NE(report.find("but 4 of the 4 runs ended before their reach was due: the runs are too short to show much"),
+            std::string::npos)
+      << report;
+  EXPECT_EQ(report.find("widen the INTRUSIONS"), std::string::npos) << report;
+  EXPECT_NE(read(d.path("short/summary.json")).find("\"generator_too_tame\": false"), std::string::npos);
+  r = twinguard("run " + scene_of("tame.lua", 12.0) + " --out " + d.path("tame"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  report = read(d.path("tame/report.md"));
+  EXPECT_NE(report.find("the intrusions are too tame to show much; widen the INTRUSIONS distributions"), std::string::npos)
+      << report;
+  EXPECT_NE(read(d.path("tame/summary.json")).find("\"generator_too_tame\": true"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace tg::app
