@@ -432,7 +432,9 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("avoidance_time_s", avoid_.active_s());
   num("damper_infeasible_s", damper_infeasible_s_);
   num("recurrence", avoid_.count());
-  num("avoidance_off_at_s", avoid_.last_off_s());
+  // When the avoidance last switched off: none (NaN) while it is still on at the end, or if it
+  // never switched on.
+  num("avoidance_off_at_s", avoid_.count() == 0 || avoid_.active() ? kNaN : avoid_.last_off_s());
   num("back_on_trajectory_at_s", back.back_at_s);
   num("return_time_s", back.return_time_s);
   num("tracking_band_m", back.band_m);

@@ -1561,6 +1561,9 @@ TEST(Command, ShippedScenesSayWhatDidNotHappen) {
   for (const char* wrong : {"inf cm", "nan s", "measured peak", "screen_01.png"})
     EXPECT_EQ(report.find(wrong), std::string::npos) << wrong << "\n" << report;
   EXPECT_FALSE(std::filesystem::exists(d.path("early/screens")));
+  // The avoidance never switched on, so it never switched off: no time (null), not 0 s.
+  EXPECT_EQ(read_json_file(d.path("early/metrics.json")).find("metrics")->find("avoidance_off_at_s")->type(),
+            JsonValue::Type::Null);
   r = twinguard(co + " --set humans=0 --set screens=0 --out " + d.path("nobody"), env);
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(read(d.path("nobody/report.md")).find("0 person(s): nobody in the cell."), std::string::npos);

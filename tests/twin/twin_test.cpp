@@ -417,8 +417,13 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
     for (const auto& [ours, theirs] : names)
       if (f.name == ours) {
         const JsonValue* v = lua.find(theirs);
-        ASSERT_TRUE(v && v->is_number()) << theirs << " missing from the scene's metrics";
-        EXPECT_EQ(f.number, v->number()) << ours << " (C++) against " << theirs << " (Lua)";
+        ASSERT_TRUE(v) << theirs << " missing from the scene's metrics";
+        if (std::isnan(f.number)) {  // none (e.g. the avoidance still on at the end): null in JSON
+          EXPECT_EQ(v->type(), JsonValue::Type::Null) << theirs;
+        } else {
+          ASSERT_TRUE(v->is_number()) << theirs << " is not a number in the scene's metrics";
+          EXPECT_EQ(f.number, v->number()) << ours << " (C++) against " << theirs << " (Lua)";
+        }
         ++compared;
       }
   EXPECT_EQ(compared, static_cast<int>(names.size()));
@@ -433,7 +438,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
 // (Text figures carry no number and are left out.)
-constexpr std::uint64_t kCoexistenceHash = 0xf4115227ef86ab87ull;
+constexpr std::uint64_t kCoexistenceHash = 0xf29d1e807fa40dc2ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
