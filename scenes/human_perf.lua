@@ -95,12 +95,9 @@ local rows = {
 -- With no frame set in which the human was perceived there is no error to measure: NaN (null
 -- in table1.json, said in words in table1.md), not a mean of 0 or a largest error of -inf.
 local em, es = stats(errors)
-local worst_over, worst_under = 0 / 0, 0 / 0
-if #errors == 0 then em, es = 0 / 0, 0 / 0 end
-for i, e in ipairs(errors) do
-  worst_over = i == 1 and e or math.max(worst_over, e)
-  worst_under = i == 1 and -e or math.max(worst_under, -e)
-end
+local worst_over, worst_under = -math.huge, -math.huge
+for _, e in ipairs(errors) do worst_over = math.max(worst_over, e); worst_under = math.max(worst_under, -e) end
+if #errors == 0 then em, es, worst_over, worst_under = 0 / 0, 0 / 0, 0 / 0, 0 / 0 end
 
 local label = setup == "three" and "three 320 x 240 cameras" or "one 640 x 480 camera"
 local md = tg.markdown()

@@ -328,7 +328,9 @@ function M.write(runs, info, opts)
   end
   local n = #ok
   local n_blind = n - n_blind_fail  -- finished runs whose blind twin finished too
-  local c_moving, c_stopped, c_any, c_blind, c_short = 0, 0, 0, 0, 0
+  -- c_early: runs that ended before their drawn reach was due (a scene that says when:
+  -- reach_at_s), a short --set duration rather than intrusions too tame.
+  local c_moving, c_stopped, c_any, c_blind, c_short, c_early = 0, 0, 0, 0, 0, 0
   local d_run, d_blind, scaled, stopped, stops = {}, {}, {}, {}, {}
   for _, r in ipairs(ok) do
     if moving(r) then c_moving = c_moving + 1 end
@@ -336,6 +338,7 @@ function M.write(runs, info, opts)
     if touched(r) then c_any = c_any + 1 end
     if blind_ok(r) and blind_touched(r) then c_blind = c_blind + 1 end
     if (r.figures.reach_shortfall_m or 0) > 0.05 then c_short = c_short + 1 end
+    if r.figures.reach_at_s and r.figures.sim_time_s and r.figures.sim_time_s < r.figures.reach_at_s then c_early = c_early + 1 end
     local a, b = r.figures.min_true_distance_m, r.blind.min_true_distance_m
     if a and a < math.huge then d_run[#d_run + 1] = a end
     if blind_ok(r) and b and b < math.huge then d_blind[#d_blind + 1] = b end
@@ -352,14 +355,11 @@ function M.write(runs, info, opts)
     return { min = quantile(xs, 0), p05 = quantile(xs, 0.05), median = quantile(xs, 0.5), p95 = quantile(xs, 0.95), runs = #xs }
   end
   local blind_rate = n_blind > 0 and c_blind / n_blind or 0 / 0
-  local tame = n_blind > 0 and blind_rate < 0.30
-  -- Runs that ended before the drawn reach was due (a scene that says when: reach_at_s): a
-  -- short --set duration, not intrusions that are too tame.
-  local c_early = 0
-  for _, r in ipairs(ok) do
-    local at, ended = r.figures.reach_at_s, r.figures.sim_time_s
-    if at and ended and ended < at then c_early = c_early + 1 end
-  end
+  -- Few blind twins touching: the intrusions too tame, or (most runs ended before their reach)
+  -- the runs too short.
+  local few = n_blind > 0 and blind_rate < 0.30
+  local too_short = few and 2 * c_early > n
+  local tame = few and not too_short
   -- By walking speed (0.25 m/s bins) and by each drawn choice.
   local by_speed, by_choice = {}, {}
   local lo_speed, step = 0.5, 0.25
@@ -400,7 +400,7 @@ function M.write(runs, info, opts)
     failed_blind_twins = n_blind_fail, reach_short_runs = c_short, interrupted = info.interrupted,
     threads = opts.threads, sets = opts.sets,
     contacts_while_moving_runs = c_moving, contacts_while_stopped_runs = c_stopped, contact_runs = c_any,
-    blind_contact_runs = c_blind, blind_contact_rate = blind_rate, generator_too_tame = tame and 2 * c_early <= n,
+    blind_contact_runs = c_blind, blind_contact_rate = blind_rate, generator_too_tame = tame,
     runs_ended_before_reach = c_early,
     min_true_distance_m = dist_summary(d_run), blind_min_true_distance_m = dist_summary(d_blind),
     time_scaled_s = { mean = mean(scaled), max = quantile(scaled, 1) }, time_stopped_s = { mean = mean(stopped), max = quantile(stopped, 1) },
@@ -504,8 +504,8 @@ function M.write(runs, info, opts)
     string.format("**Runs with a contact while the robot moved: %s** of %d finished runs (the robot's command drove the link point at the contact faster than 0.01 m/s; docs/safety.md).", pct(c_moving, n), n),
     string.format("Runs with a contact with a stopped robot: %s.", pct(c_stopped, n)),
     string.format("Blind twins with a contact: %s of %d whose twin finished%s", pct(c_blind, n_blind), n_blind,
-                  not tame and "." or
-                    (2 * c_early > n and
+                  not few and "." or
+                    (too_short and
                        string.format(" — **fewer than 30 %%, but %d of the %d runs ended before their reach was due: the " ..
                                      "runs are too short to show much (--set duration).**", c_early, n) or
                        " — **fewer than 30 %: the intrusions are too tame to show much; widen the INTRUSIONS distributions.**")),

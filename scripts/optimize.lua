@@ -195,7 +195,8 @@ function M.main(opts)
     if not checked then
       local names = {}
       for i, g in ipairs(genes) do names[i] = g.name end
-      local unread, finished = require("sweep").unread(names, results)
+      local sweep = require("sweep")
+      local unread, finished = sweep.unread(names, results)
       checked = finished > 0
       if #unread > 0 then
         io.write(string.format("optimize: warning: the episode read %s in none of the first %d evaluations: the search " ..
@@ -211,7 +212,7 @@ function M.main(opts)
           all_zero = all_zero and r.f == 0
           for k, v in pairs(r.criteria or {}) do
             names_seen[k] = true
-            if v == v and v > -math.huge and v < math.huge then finite[k] = true end
+            if sweep.finite(v) then finite[k] = true end
           end
         end
       end

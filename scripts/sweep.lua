@@ -273,10 +273,13 @@ function M.write(rows, info, dir, markers)
   return summary
 end
 
+-- A number that is neither NaN nor infinite (what a plot can draw).
+function M.finite(v) return type(v) == "number" and v == v and v > -math.huge and v < math.huge end
+local finite = M.finite
+
 -- The plots of M.write (names of those with nothing to draw go into skipped).
 function M.plots(rows, info, sub_names, crit_names, crit, markers, dir, skipped)
   local dims = info.dims
-  local function finite(v) return type(v) == "number" and v == v and v > -math.huge and v < math.huge end
   if #dims == 1 then
     local d = dims[1]
     local xs = {}
