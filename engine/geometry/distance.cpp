@@ -682,6 +682,8 @@ struct HullGapQueries::Impl {
 
 HullGapQueries::HullGapQueries() : impl_(std::make_unique<Impl>()) {}
 HullGapQueries::~HullGapQueries() = default;
+HullGapQueries::HullGapQueries(HullGapQueries&&) noexcept = default;
+HullGapQueries& HullGapQueries::operator=(HullGapQueries&&) noexcept = default;
 
 void HullGapQueries::assign(std::span<const Vec3> points) {
   Impl& I = *impl_;

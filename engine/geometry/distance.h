@@ -64,6 +64,8 @@ class HullGapQueries {
  public:
   HullGapQueries();
   ~HullGapQueries();
+  HullGapQueries(HullGapQueries&&) noexcept;
+  HullGapQueries& operator=(HullGapQueries&&) noexcept;
   void assign(std::span<const Vec3> points);
   void erase(std::size_t i);  // the later points move down by one, as in a vector
   std::size_t size() const;

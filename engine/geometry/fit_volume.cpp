@@ -29,17 +29,21 @@ void validate(const FitParams& p) {
   if (p.max_passes < 1) throw Error("volume fit: max_passes must be at least 1");
 }
 
-FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, const FitParams& p) {
+FitStats simplify_volume(std::span<const Vec3> support, std::span<const Vec3> cover, const FitParams& p, FitScratch& s,
+                         Volume& volume) {
   validate(p);
-  FitResult out;
+  FitStats out;
+  std::vector<Vec3>& pts = volume.points;
+  pts.assign(support.begin(), support.end());
   double r = p.r_init;
   double used = p.r_init;  // the radius of the last removal pass
   // gap[i]: a lower bound of the distance from point i to the hull of the others. Removing
   // points only shrinks the hull, so a stored bound stays one: a point whose stored gap exceeds
   // r cannot be covered and needs no query. The decisions are exactly the paper's, in order.
-  HullGapQueries queries;  // point i within r of the hull of the others? (GJK stops as soon as it knows)
+  HullGapQueries& queries = s.queries;  // point i within r of the hull of the others? (GJK stops as soon as it knows)
   queries.assign(pts);
-  std::vector<double> gap(pts.size(), -1.0);  // -1: not computed yet (always a candidate)
+  std::vector<double>& gap = s.gap;
+  gap.assign(pts.size(), -1.0);  // -1: not computed yet (always a candidate)
   while (static_cast<int>(pts.size()) > p.n_max) {
     if (out.passes >= p.max_passes)
       throw Error("volume fit: still " + std::to_string(pts.size()) + " points after " + std::to_string(p.max_passes) +
@@ -73,29 +77,42 @@ FitResult simplify_volume(std::vector<Vec3> pts, std::span<const Vec3> cover, co
     if (!distance_at_most(in, 0.0)) shortfall = std::max(shortfall, point_distance(q, pts, used));
   }
   out.coverage_growth = shortfall > 0.0 ? shortfall + 1e-12 : 0.0;
-  out.volume.points = std::move(pts);
-  out.volume.radius = used + out.coverage_growth;
+  volume.radius = used + out.coverage_growth;
+  return out;
+}
+
+FitResult simplify_volume(std::vector<Vec3> support, std::span<const Vec3> cover, const FitParams& p) {
+  FitScratch s;
+  FitResult out;
+  static_cast<FitStats&>(out) = simplify_volume(support, cover, p, s, out.volume);
+  return out;
+}
+
+FitStats fit_volume(std::span<const Vec3> cluster, const FitParams& p, FitScratch& s, Volume& volume) {
+  validate(p);
+  if (cluster.empty()) throw Error("volume fit: the cluster has no points");
+  Hull& hull = s.hull;
+  try {
+    convex_hull(cluster, hull, s.hull_scratch);
+  } catch (const Error& e) {
+    throw Error(std::string("volume fit: ") + e.what());
+  }
+  std::vector<Vec3>& support = s.support;
+  support.clear();
+  for (int i : hull.vertices) support.push_back(cluster[static_cast<std::size_t>(i)]);
+  // The hull's vertices span the cluster: covering them covers every point (the start volume
+  // is copied, so they stay as they are to be covered).
+  FitStats out = simplify_volume(support, support, p, s, volume);
+  out.hull_kind = hull.kind;
+  out.hull_vertices = static_cast<int>(hull.vertices.size());
+  out.hull_facets = hull.facets;
   return out;
 }
 
 FitResult fit_volume(std::span<const Vec3> cluster, const FitParams& p) {
-  validate(p);
-  if (cluster.empty()) throw Error("volume fit: the cluster has no points");
-  Hull hull;
-  try {
-    hull = convex_hull(cluster);
-  } catch (const Error& e) {
-    throw Error(std::string("volume fit: ") + e.what());
-  }
-  std::vector<Vec3> support;
-  support.reserve(hull.vertices.size());
-  for (int i : hull.vertices) support.push_back(cluster[static_cast<std::size_t>(i)]);
-  // The hull's vertices span the cluster: covering them covers every point.
-  const std::vector<Vec3> cover = support;
-  FitResult out = simplify_volume(std::move(support), cover, p);
-  out.hull_kind = hull.kind;
-  out.hull_vertices = static_cast<int>(hull.vertices.size());
-  out.hull_facets = hull.facets;
+  FitScratch s;
+  FitResult out;
+  static_cast<FitStats&>(out) = fit_volume(cluster, p, s, out.volume);
   return out;
 }
 

@@ -19,9 +19,9 @@ namespace {
 // Relative thickness below which a cluster counts as flat (or thin, or a point).
 constexpr double kFlat = 1e-9;
 
-// Extreme points of a 2-D point set, by Andrew's monotone chain; returns input indices.
-std::vector<int> hull_2d(const std::vector<Eigen::Vector2d>& p) {
-  std::vector<int> idx(p.size());
+// Extreme points of a 2-D point set, by Andrew's monotone chain, into h (input indices).
+void hull_2d(const std::vector<Eigen::Vector2d>& p, std::vector<int>& idx, std::vector<int>& h) {
+  idx.resize(p.size());
   for (std::size_t i = 0; i < p.size(); ++i) idx[i] = static_cast<int>(i);
   std::sort(idx.begin(), idx.end(), [&](int a, int b) {
     return p[static_cast<std::size_t>(a)].x() < p[static_cast<std::size_t>(b)].x() ||
@@ -33,7 +33,7 @@ std::vector<int> hull_2d(const std::vector<Eigen::Vector2d>& p) {
     const Eigen::Vector2d ob = p[static_cast<std::size_t>(b)] - p[static_cast<std::size_t>(o)];
     return oa.x() * ob.y() - oa.y() * ob.x();
   };
-  std::vector<int> h(2 * idx.size());
+  h.resize(2 * idx.size());
   std::size_t k = 0;
   for (int i : idx) {
     while (k >= 2 && cross(h[k - 2], h[k - 1], i) <= 0.0) --k;
@@ -45,7 +45,6 @@ std::vector<int> hull_2d(const std::vector<Eigen::Vector2d>& p) {
     h[k++] = i;
   }
   h.resize(k > 1 ? k - 1 : k);
-  return h;
 }
 
 Hull qhull_solid(std::span<const Vec3> points) {
@@ -112,6 +111,13 @@ const char* hull_kind_name(HullKind k) {
 }
 
 Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
+  HullScratch scratch;
+  Hull h;
+  convex_hull(points, h, scratch, method);
+  return h;
+}
+
+void convex_hull(std::span<const Vec3> points, Hull& h, HullScratch& scratch, HullMethod method) {
   if (points.empty()) throw Error("convex hull of an empty point set");
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!points[i].allFinite())
@@ -153,11 +159,12 @@ Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
   }
   const Vec3 extent(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
   const double size = std::max(extent[2], 1e-300);
-  Hull h;
+  h.facets = 0;
+  h.triangles.clear();
   if (extent[2] <= 1e-12 * (1.0 + mean.norm())) {
     h.kind = HullKind::Point;
-    h.vertices = {0};
-    return h;
+    h.vertices.assign(1, 0);
+    return;
   }
   if (extent[1] <= kFlat * size) {
     h.kind = HullKind::Linear;
@@ -168,30 +175,32 @@ Hull convex_hull(std::span<const Vec3> points, HullMethod method) {
       if (t < amin) amin = t, a = static_cast<int>(i);
       if (t > bmax) bmax = t, b = static_cast<int>(i);
     }
-    h.vertices = {std::min(a, b), std::max(a, b)};
-    return h;
+    h.vertices.assign({std::min(a, b), std::max(a, b)});
+    return;
   }
   if (extent[0] > kFlat * size && points.size() >= 4) {
-    if (method == HullMethod::Fast) {
-      Hull fast;
-      if (quickhull(points, fast.vertices, fast.triangles)) {
-        fast.facets = static_cast<int>(fast.triangles.size());
-        return fast;
-      }
+    if (method == HullMethod::Fast && quickhull(points, h.vertices, h.triangles, scratch.quick)) {
+      h.kind = HullKind::Solid;
+      h.facets = static_cast<int>(h.triangles.size());
+      return;
     }
     try {
-      return qhull_solid(points);
+      h = qhull_solid(points);
+      return;
     } catch (const Error&) {
       // Nearly flat input that Qhull rejects: treat it as planar below.
     }
   }
   h.kind = HullKind::Planar;
-  std::vector<Eigen::Vector2d> p2(points.size());
+  h.facets = 0;
+  h.triangles.clear();
+  std::vector<Eigen::Vector2d>& p2 = scratch.planar;
+  p2.resize(points.size());
   for (std::size_t i = 0; i < points.size(); ++i)
     p2[i] = Eigen::Vector2d(axes.col(2).dot(points[i] - mean), axes.col(1).dot(points[i] - mean));
-  h.vertices = hull_2d(p2);
+  hull_2d(p2, scratch.order, scratch.chain);
+  h.vertices.assign(scratch.chain.begin(), scratch.chain.end());
   std::sort(h.vertices.begin(), h.vertices.end());
-  return h;
 }
 
 }  // namespace tg::geometry

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/types.h"
+#include "geometry/quickhull.h"
 
 namespace tg::geometry {
 
@@ -25,5 +26,15 @@ enum class HullMethod { Fast, Qhull };
 
 // tg::Error for empty input or a non-finite coordinate (naming the point).
 Hull convex_hull(std::span<const Vec3> points, HullMethod method = HullMethod::Fast);
+
+// Buffers for hull after hull (the volumes stage's clusters): with them and a Hull that is
+// reused, convex_hull allocates nothing once they have grown, except where Qhull builds the
+// hull (the fallback for input our quickhull refuses, and HullMethod::Qhull).
+struct HullScratch {
+  QuickhullScratch quick;
+  std::vector<Eigen::Vector2d> planar;  // a flat cluster in its plane
+  std::vector<int> order, chain;        // the monotone chain's sorted points and its hull
+};
+void convex_hull(std::span<const Vec3> points, Hull& out, HullScratch& scratch, HullMethod method = HullMethod::Fast);
 
 }  // namespace tg::geometry

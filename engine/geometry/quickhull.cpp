@@ -13,19 +13,30 @@ namespace {
 // points joined it: no allocation per face.
 class Builder {
  public:
-  Builder(std::span<const Vec3> p, double eps) : p_(p), eps_(eps), next_(p.size(), -1) {
+  // The caller's buffers are swapped in for the construction and back out after it, so that
+  // the loops index members of the builder's own.
+  Builder(std::span<const Vec3> p, double eps, QuickhullScratch& s) : p_(p), eps_(eps), caller_(s) {
+    std::swap(b_, caller_);
+    b_.next.assign(p.size(), -1);
     const std::size_t guess = std::min<std::size_t>(8 * p.size() + 16, 2048);  // faces made (they grow past it)
-    v_.reserve(guess);
-    nx_.reserve(guess);
-    ny_.reserve(guess);
-    nz_.reserve(guess);
-    d_.reserve(guess);
-    alive_.reserve(guess);
-    head_.reserve(guess);
-    tail_.reserve(guess);
-    farthest_.reserve(guess);
-    far_dist_.reserve(guess);
+    auto fresh = [&](auto& v) {
+      v.clear();
+      v.reserve(guess);
+    };
+    fresh(b_.faces);
+    fresh(b_.nx);
+    fresh(b_.ny);
+    fresh(b_.nz);
+    fresh(b_.d);
+    fresh(b_.alive);
+    fresh(b_.head);
+    fresh(b_.tail);
+    fresh(b_.farthest);
+    fresh(b_.far_dist);
   }
+  ~Builder() { std::swap(b_, caller_); }
+  Builder(const Builder&) = delete;
+  Builder& operator=(const Builder&) = delete;
 
   bool add_face(int a, int b, int c, const Vec3& interior) {
     const Vec3 n = (p_[static_cast<std::size_t>(b)] - p_[static_cast<std::size_t>(a)])
@@ -35,37 +46,37 @@ class Builder {
     const Vec3 u = n / len;
     const double d = u.dot(p_[static_cast<std::size_t>(a)]);
     if (u.dot(interior) - d > -eps_) return false;  // interior must be strictly inside
-    v_.push_back({a, b, c});
-    nx_.push_back(u.x());
-    ny_.push_back(u.y());
-    nz_.push_back(u.z());
-    d_.push_back(d);
-    alive_.push_back(1);
-    head_.push_back(-1);
-    tail_.push_back(-1);
-    farthest_.push_back(-1);
-    far_dist_.push_back(0.0);
+    b_.faces.push_back({a, b, c});
+    b_.nx.push_back(u.x());
+    b_.ny.push_back(u.y());
+    b_.nz.push_back(u.z());
+    b_.d.push_back(d);
+    b_.alive.push_back(1);
+    b_.head.push_back(-1);
+    b_.tail.push_back(-1);
+    b_.farthest.push_back(-1);
+    b_.far_dist.push_back(0.0);
     return true;
   }
 
   // n.q - d in scalars, summed as Eigen's dot (x, then y, then z): the same bits without its
   // packet shuffles, in the loops that test every point against faces.
-  double height(std::size_t k, const Vec3& q) const { return nx_[k] * q.x() + ny_[k] * q.y() + nz_[k] * q.z() - d_[k]; }
+  double height(std::size_t k, const Vec3& q) const { return b_.nx[k] * q.x() + b_.ny[k] * q.y() + b_.nz[k] * q.z() - b_.d[k]; }
 
   // Puts point i in the outside set of the first face (from `first`) it is above.
   [[gnu::always_inline]] inline void assign(int i, std::size_t first) {
     const Vec3& q = p_[static_cast<std::size_t>(i)];
-    for (std::size_t k = first; k < v_.size(); ++k) {
-      if (!alive_[k]) continue;
+    for (std::size_t k = first; k < b_.faces.size(); ++k) {
+      if (!b_.alive[k]) continue;
       const double h = height(k, q);
       if (h > eps_) {
-        next_[static_cast<std::size_t>(i)] = -1;
-        if (tail_[k] < 0) head_[k] = i;
-        else next_[static_cast<std::size_t>(tail_[k])] = i;
-        tail_[k] = i;
-        if (h > far_dist_[k]) {
-          far_dist_[k] = h;
-          farthest_[k] = i;
+        b_.next[static_cast<std::size_t>(i)] = -1;
+        if (b_.tail[k] < 0) b_.head[k] = i;
+        else b_.next[static_cast<std::size_t>(b_.tail[k])] = i;
+        b_.tail[k] = i;
+        if (h > b_.far_dist[k]) {
+          b_.far_dist[k] = h;
+          b_.farthest[k] = i;
         }
         return;
       }
@@ -85,24 +96,25 @@ class Builder {
     for (int i = 0; i < static_cast<int>(p_.size()); ++i)
       if (i != i0 && i != i1 && i != i2 && i != i3) assign(i, 0);
 
-    std::vector<std::size_t> visible;
-    std::vector<std::array<int, 2>> horizon;
-    std::vector<std::uint64_t> edges;
-    std::vector<int> orphans;
+    std::vector<std::size_t>& visible = b_.visible;
+    std::vector<std::array<int, 2>>& horizon = b_.horizon;
+    std::vector<std::uint64_t>& edges = b_.edges;
+    std::vector<int>& orphans = b_.orphans;
     // The live faces in index order, and the first face that may still have an outside set:
     // points only ever join the outside sets of faces made after it, so faces before it stay
     // dead or empty. Both give the scans over every face the same faces in the same order,
     // without walking the dead ones (which outnumber the live ones many times over).
-    std::vector<std::size_t> live;
-    for (std::size_t k = 0; k < v_.size(); ++k) live.push_back(k);
+    std::vector<std::size_t>& live = b_.live;
+    live.clear();
+    for (std::size_t k = 0; k < b_.faces.size(); ++k) live.push_back(k);
     std::size_t open = 0;
     const std::size_t max_steps = 4 * p_.size() + 16;
     for (std::size_t step = 0;; ++step) {
       if (step > max_steps) return false;
-      while (open < v_.size() && (!alive_[open] || head_[open] < 0)) ++open;
+      while (open < b_.faces.size() && (!b_.alive[open] || b_.head[open] < 0)) ++open;
       const std::size_t fi = open;
-      if (fi == v_.size()) break;
-      const int apex = farthest_[fi];
+      if (fi == b_.faces.size()) break;
+      const int apex = b_.farthest[fi];
       const Vec3& q = p_[static_cast<std::size_t>(apex)];
       visible.clear();
       // The visible faces die in this step: the others move up in the live list as they are
@@ -122,32 +134,33 @@ class Builder {
       const auto pack = [](int a, int b) { return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b); };
       edges.clear();
       for (std::size_t k : visible)
-        for (int e = 0; e < 3; ++e) edges.push_back(pack(v_[k][e], v_[k][(e + 1) % 3]));
+        for (int e = 0; e < 3; ++e) edges.push_back(pack(b_.faces[k][e], b_.faces[k][(e + 1) % 3]));
       std::sort(edges.begin(), edges.end());
       for (std::size_t k : visible)
         for (int e = 0; e < 3; ++e) {
-          const int a = v_[k][e], b = v_[k][(e + 1) % 3];
+          const int a = b_.faces[k][e], b = b_.faces[k][(e + 1) % 3];
           if (!std::binary_search(edges.begin(), edges.end(), pack(b, a))) horizon.push_back({a, b});
         }
       if (horizon.size() < 3) return false;
       orphans.clear();
       for (std::size_t k : visible) {
-        alive_[k] = 0;
-        for (int i = head_[k]; i >= 0; i = next_[static_cast<std::size_t>(i)])
+        b_.alive[k] = 0;
+        for (int i = b_.head[k]; i >= 0; i = b_.next[static_cast<std::size_t>(i)])
           if (i != apex) orphans.push_back(i);
-        head_[k] = tail_[k] = -1;
+        b_.head[k] = b_.tail[k] = -1;
       }
-      const std::size_t first_new = v_.size();
+      const std::size_t first_new = b_.faces.size();
       for (const auto& e : horizon)
         if (!add_face(e[0], e[1], apex, interior)) return false;
-      for (std::size_t k = first_new; k < v_.size(); ++k) live.push_back(k);
+      for (std::size_t k = first_new; k < b_.faces.size(); ++k) live.push_back(k);
       for (int i : orphans) assign(i, first_new);
     }
-    std::vector<bool> used(p_.size(), false);
-    for (std::size_t k = 0; k < v_.size(); ++k) {
-      if (!alive_[k]) continue;
-      tris.push_back(v_[k]);
-      for (int v : v_[k]) used[static_cast<std::size_t>(v)] = true;
+    std::vector<char>& used = b_.used;
+    used.assign(p_.size(), 0);
+    for (std::size_t k = 0; k < b_.faces.size(); ++k) {
+      if (!b_.alive[k]) continue;
+      tris.push_back(b_.faces[k]);
+      for (int v : b_.faces[k]) used[static_cast<std::size_t>(v)] = 1;
     }
     for (std::size_t i = 0; i < used.size(); ++i)
       if (used[i]) vertices.push_back(static_cast<int>(i));
@@ -158,18 +171,19 @@ class Builder {
  private:
   std::span<const Vec3> p_;
   double eps_;
-  std::vector<std::array<int, 3>> v_;     // per face: its vertices (counter-clockwise seen from outside)
-  std::vector<double> nx_, ny_, nz_, d_;  // per face: its unit normal and offset
-  std::vector<char> alive_;
-  std::vector<int> head_, tail_;          // per face: its outside set's first and last point (-1: empty)
-  std::vector<int> farthest_;             // per face: its outside point farthest above it (-1: none yet)
-  std::vector<double> far_dist_;
-  std::vector<int> next_;                 // per point: the next point of its outside set (-1: the last)
+  QuickhullScratch& caller_;
+  QuickhullScratch b_;  // the caller's buffers while the builder runs
 };
 
 }  // namespace
 
 bool quickhull(std::span<const Vec3> p, std::vector<int>& vertices, std::vector<std::array<int, 3>>& triangles) {
+  QuickhullScratch scratch;
+  return quickhull(p, vertices, triangles, scratch);
+}
+
+bool quickhull(std::span<const Vec3> p, std::vector<int>& vertices, std::vector<std::array<int, 3>>& triangles,
+               QuickhullScratch& scratch) {
   vertices.clear();
   triangles.clear();
   if (p.size() < 4) return false;
@@ -227,7 +241,7 @@ bool quickhull(std::span<const Vec3> p, std::vector<int>& vertices, std::vector<
     }
   }
   if (i3 < 0 || best <= 1e3 * eps) return false;
-  Builder b(p, eps);
+  Builder b(p, eps, scratch);
   if (!b.build(i0, i1, i2, i3, vertices, triangles)) {
     vertices.clear();
     triangles.clear();

@@ -16,28 +16,30 @@ Vec3 centroid(std::span<const Vec3> pts) {
   return c / static_cast<double>(pts.size());
 }
 
-// Volume for a matched track: the previous support points that the data still supports
-// (within drop_distance of a current point) joined with the cluster's own hull vertices, then
-// hull + Algorithm 1 over that set, covering the whole cluster. Measuring coverage against the
-// cluster's hull, not the previous radius, keeps the radius from ratcheting up frame by frame.
-Volume refit(const Volume& previous, std::span<const Vec3> cluster, const TrackParams& p) {
-  const Hull cluster_hull = convex_hull(cluster);
-  std::vector<Vec3> cover;
-  cover.reserve(cluster_hull.vertices.size());
-  for (int i : cluster_hull.vertices) cover.push_back(cluster[static_cast<std::size_t>(i)]);
-  std::vector<Vec3> seed = cover;
+// Volume for a matched track, in place of its previous one: the previous support points that
+// the data still supports (within drop_distance of a current point) joined with the cluster's
+// own hull vertices, then hull + Algorithm 1 over that set, covering the whole cluster.
+// Measuring coverage against the cluster's hull, not the previous radius, keeps the radius from
+// ratcheting up frame by frame.
+void refit(Volume& volume, std::span<const Vec3> cluster, const TrackParams& p, FitScratch& s, std::vector<Vec3>& seed) {
+  Hull& hull = s.hull;
+  convex_hull(cluster, hull, s.hull_scratch);
+  std::vector<Vec3>& cover = s.cover;
+  cover.clear();
+  for (int i : hull.vertices) cover.push_back(cluster[static_cast<std::size_t>(i)]);
+  seed.assign(cover.begin(), cover.end());
   const double drop2 = p.drop_distance * p.drop_distance;
-  for (const Vec3& s : previous.points)
+  for (const Vec3& v : volume.points)
     for (const Vec3& q : cluster)
-      if ((q - s).squaredNorm() <= drop2) {
-        seed.push_back(s);
+      if ((q - v).squaredNorm() <= drop2) {
+        seed.push_back(v);
         break;
       }
-  const Hull hull = convex_hull(seed);
-  std::vector<Vec3> support;
-  support.reserve(hull.vertices.size());
+  convex_hull(seed, hull, s.hull_scratch);
+  std::vector<Vec3>& support = s.support;
+  support.clear();
   for (int i : hull.vertices) support.push_back(seed[static_cast<std::size_t>(i)]);
-  return simplify_volume(std::move(support), cover, p.fit).volume;
+  simplify_volume(support, cover, p.fit, s, volume);
 }
 
 // Whether a track's volume is within `reach` of one of the hiding volumes.
@@ -69,7 +71,8 @@ VolumeTracker::VolumeTracker(const TrackParams& params) : params_(params) { vali
 void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters, const TrackFrame& frame) {
   if (!(std::isfinite(frame.dt) && frame.dt >= 0.0)) throw Error("tracker: the frame's dt must be a finite number >= 0");
   if (!(std::isfinite(frame.reach) && frame.reach >= 0.0)) throw Error("tracker: the frame's reach must be a finite number >= 0");
-  std::vector<Vec3> centroids;
+  std::vector<Vec3>& centroids = centroids_;
+  centroids.clear();
   for (std::size_t c = 0; c < clusters.size(); ++c) {
     if (clusters[c].empty()) throw Error("tracker: cluster " + std::to_string(c + 1) + " has no points");
     for (const Vec3& q : clusters[c])
@@ -77,11 +80,8 @@ void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters, c
     centroids.push_back(centroid(clusters[c]));
   }
   // Greedy one-to-one matching, nearest pairs first.
-  struct Pair {
-    double d;
-    std::size_t track, cluster;
-  };
-  std::vector<Pair> pairs;
+  std::vector<Pair>& pairs = pairs_;
+  pairs.clear();
   for (std::size_t t = 0; t < tracks_.size(); ++t)
     for (std::size_t c = 0; c < clusters.size(); ++c) {
       const double d = (tracks_[t].centroid - centroids[c]).norm();
@@ -90,20 +90,23 @@ void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters, c
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
     return a.d < b.d || (a.d == b.d && (a.track < b.track || (a.track == b.track && a.cluster < b.cluster)));
   });
-  std::vector<int> track_cluster(tracks_.size(), -1);
-  std::vector<bool> used(clusters.size(), false);
+  std::vector<int>& track_cluster = track_cluster_;
+  track_cluster.assign(tracks_.size(), -1);
+  std::vector<char>& used = used_;
+  used.assign(clusters.size(), 0);
   for (const Pair& p : pairs) {
     if (track_cluster[p.track] >= 0 || used[p.cluster]) continue;
     track_cluster[p.track] = static_cast<int>(p.cluster);
-    used[p.cluster] = true;
+    used[p.cluster] = 1;
   }
-  std::vector<Track> next;
+  // The tracks that stay move up in their order; a retired one goes to the spares.
+  std::size_t kept = 0;
   for (std::size_t t = 0; t < tracks_.size(); ++t) {
-    Track tr = tracks_[t];
+    Track& tr = tracks_[t];
     ++tr.age;
     const int c = track_cluster[t];
     if (c >= 0) {
-      tr.volume = refit(tr.volume, clusters[static_cast<std::size_t>(c)], params_);
+      refit(tr.volume, clusters[static_cast<std::size_t>(c)], params_, fit_, seed_);
       const Vec3& now = centroids[static_cast<std::size_t>(c)];
       // The displacement since the frame it was last seen in, over the time between them.
       const double dt = tr.since_seen_s + frame.dt;
@@ -124,22 +127,28 @@ void VolumeTracker::update(const std::vector<std::span<const Vec3>>& clusters, c
       if (tr.coasting) tr.hidden_s += frame.dt;
       if (++tr.missed > (tr.coasting ? std::max(params_.max_coast, params_.max_missed) : params_.max_missed)) {
         ++retired_;
+        spare_.push_back(std::move(tr));
         continue;
       }
     }
-    next.push_back(std::move(tr));
+    if (kept != t) tracks_[kept] = std::move(tr);
+    ++kept;
   }
+  tracks_.resize(kept);
   for (std::size_t c = 0; c < clusters.size(); ++c) {
     if (used[c]) continue;
     Track tr;
+    if (!spare_.empty()) {
+      tr.volume = std::move(spare_.back().volume);
+      spare_.pop_back();
+    }
+    fit_volume(clusters[c], params_.fit, fit_, tr.volume);
     tr.id = next_id_++;
-    tr.volume = fit_volume(clusters[c], params_.fit).volume;
     tr.centroid = centroids[c];
     tr.cluster = static_cast<int>(c);
     ++born_;
-    next.push_back(std::move(tr));
+    tracks_.push_back(std::move(tr));
   }
-  tracks_ = std::move(next);
 }
 
 }  // namespace tg::geometry

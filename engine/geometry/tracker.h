@@ -57,6 +57,10 @@ struct TrackFrame {
 class VolumeTracker {
  public:
   explicit VolumeTracker(const TrackParams& params = {});
+  VolumeTracker(const VolumeTracker&) = delete;
+  VolumeTracker& operator=(const VolumeTracker&) = delete;
+  VolumeTracker(VolumeTracker&&) = default;
+  VolumeTracker& operator=(VolumeTracker&&) = default;
   // One sensor frame: every cluster is a span of world points. tg::Error for bad points or a
   // negative or non-finite dt. A missed track retires after max_missed frames, or max_coast
   // frames while it is hidden; velocities are updated only where dt > 0.
@@ -71,6 +75,20 @@ class VolumeTracker {
   std::vector<Track> tracks_;
   int next_id_ = 1;
   int born_ = 0, retired_ = 0;
+  // Frame to frame (no allocation once they have grown): the clusters' centroids, the candidate
+  // pairs, each track's cluster, the clusters taken, the retired tracks whose volumes' storage
+  // the next births reuse, and the fits' buffers.
+  struct Pair {
+    double d;
+    std::size_t track, cluster;
+  };
+  std::vector<Vec3> centroids_;
+  std::vector<Pair> pairs_;
+  std::vector<int> track_cluster_;
+  std::vector<char> used_;
+  std::vector<Track> spare_;
+  FitScratch fit_;
+  std::vector<Vec3> seed_;
 };
 
 }  // namespace tg::geometry

@@ -4,11 +4,23 @@ namespace tg::geometry {
 
 Volume Volume::box(const Pose& X, const Vec3& size, double r) {
   Volume v;
+  set_box(v, X, size, r);
+  return v;
+}
+
+void set_capsule(Volume& v, const Vec3& a, const Vec3& b, double r) {
+  v.points.resize(2);
+  v.points[0] = a;
+  v.points[1] = b;
   v.radius = r;
+}
+
+void set_box(Volume& v, const Pose& X, const Vec3& size, double r) {
+  v.radius = r;
+  v.points.resize(8);
   const Vec3 h = size * 0.5;
   for (int i = 0; i < 8; ++i)
-    v.points.push_back(X * Vec3((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z()));
-  return v;
+    v.points[static_cast<std::size_t>(i)] = X * Vec3((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z());
 }
 
 BoundingSphere bounding_sphere(std::span<const Vec3> points, double buffer) {

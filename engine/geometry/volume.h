@@ -18,6 +18,11 @@ struct Volume {
   static Volume box(const Pose& X, const Vec3& size, double r = 0.0);
 };
 
+// The same volumes written into v, reusing its points' storage (no allocation once it has
+// room): the step loop's way to refresh volumes it keeps.
+void set_capsule(Volume& v, const Vec3& a, const Vec3& b, double r);
+void set_box(Volume& v, const Pose& X, const Vec3& size, double r = 0.0);
+
 // Centre and radius of a sphere that contains the whole volume (points and buffer).
 struct BoundingSphere {
   Vec3 center = Vec3::Zero();

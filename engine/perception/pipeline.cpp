@@ -791,7 +791,10 @@ void Perception::update_volumes() {
     frame.reach = robot_margin_ + P.coast_reach;
     tracker_.update(cluster_spans_, frame);
     const std::vector<geometry::Track>& tracks = tracker_.tracks();
-    obstacles_.resize(tracks.size());
+    // The volumes of tracks that retired stay in obstacles_ beyond the count, their storage
+    // kept for the next tracks.
+    if (obstacles_.size() < tracks.size()) obstacles_.resize(tracks.size());
+    obstacle_count_ = tracks.size();
     speeds_.resize(tracks.size());
     coasting_ = 0;
     for (std::size_t k = 0; k < tracks.size(); ++k) {

@@ -115,8 +115,9 @@ class Perception {
   const std::vector<Vec3>& cloud() const { return cloud_; }  // after the self-filter
   const EuclideanClustering& clusters() const { return clustering_; }
   // Obstacle volumes of this frame (tracked; inflated), and the tracks behind them.
-  const std::vector<geometry::Volume>& obstacles() const { return obstacles_; }
+  std::span<const geometry::Volume> obstacles() const { return {obstacles_.data(), obstacle_count_}; }
   const std::vector<geometry::Track>& tracks() const { return tracker_.tracks(); }
+  int tracks_born() const { return tracker_.born(); }  // since the last reset_tracks()
   const PerceptionTimings& timings() const { return timings_; }
   const PerceptionParams& params() const { return params_; }
   // Counts of this frame: foreground pixels, cloud points before / after the self-filter.
@@ -208,7 +209,8 @@ class Perception {
   std::vector<std::vector<Vec3>> cluster_points_;
   std::vector<std::span<const Vec3>> cluster_spans_;
   geometry::VolumeTracker tracker_;
-  std::vector<geometry::Volume> obstacles_;
+  std::vector<geometry::Volume> obstacles_;  // the first obstacle_count_ are this frame set's
+  std::size_t obstacle_count_ = 0;
   PerceptionTimings timings_;
   long long foreground_ = 0, points_before_ = 0;
 };

@@ -412,7 +412,7 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
         point_labels.push_back(labels[static_cast<std::size_t>(k)]);
       }
     }
-    r.volumes = perc.obstacles();
+    r.volumes.assign(perc.obstacles().begin(), perc.obstacles().end());
     for (const auto& t : perc.tracks()) {
       r.track_ids.push_back(t.id);
       r.volume_labels.push_back(t.cluster >= 0 ? labels[static_cast<std::size_t>(t.cluster)] : 0);

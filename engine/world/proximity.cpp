@@ -120,32 +120,39 @@ void Proximity::link_pairs(double cutoff, std::vector<LinkPairDistance>& out) {
 }
 
 void human_volumes(const State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>* ids) {
+  std::size_t n = 0;
+  auto next = [&]() -> geometry::Volume& {
+    if (n == out.size()) out.emplace_back();
+    return out[n++];
+  };
+  if (ids) ids->clear();
   for (int h = 0; h < s.human_count(); ++h) {
     if (!s.human_pose(h).present) continue;
     for (int seg = 0; seg < kHumanSegments; ++seg) {
       Vec3 a, b;
       double r;
       s.human_capsule(h, seg, a, b, r);
-      out.push_back(geometry::Volume::capsule(a, b, r));
+      geometry::set_capsule(next(), a, b, r);
       if (ids) ids->emplace_back(h, seg);
     }
     Pose X_WB;
     Vec3 half;
     if (s.human_box(h, X_WB, half)) {
-      out.push_back(geometry::Volume::box(X_WB, 2.0 * half));
+      geometry::set_box(next(), X_WB, 2.0 * half);
       if (ids) ids->emplace_back(h, kHumanBoxSegment);
     }
   }
+  out.resize(n);
 }
 
 HumanDistance nearest_human(Proximity& prox, const State& s) {
-  std::vector<geometry::Volume> vols;
-  std::vector<std::pair<int, int>> ids;
+  std::vector<geometry::Volume>& vols = prox.human_volumes_;
+  std::vector<std::pair<int, int>>& ids = prox.human_ids_;
   human_volumes(s, vols, &ids);
   HumanDistance best;
   if (vols.empty()) return best;
   prox.update_links(s.kinematics());
-  std::vector<ObstacleDistance> out;
+  std::vector<ObstacleDistance>& out = prox.human_nearest_;
   prox.nearest_obstacles(vols, std::numeric_limits<double>::infinity(), out);
   for (const auto& o : out) {
     if (o.obstacle < 0 || o.result.distance >= best.distance) continue;

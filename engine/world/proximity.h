@@ -32,6 +32,18 @@ struct ProximityStats {
   long long culled = 0;   // pairs skipped by bounding spheres
 };
 
+// The true smallest distance between the robot's link volumes and any present human capsule.
+struct HumanDistance {
+  double distance = std::numeric_limits<double>::infinity();  // +inf when nobody is there
+  int link = -1, human = -1, segment = -1;
+  Vec3 link_point = Vec3::Zero(), human_point = Vec3::Zero();
+};
+class State;
+class Proximity;
+// `prox` must be a Proximity of s's model; its links are updated to s here. Its buffers hold the
+// humans' volumes between calls: no allocation while the humans' volumes stay as many.
+HumanDistance nearest_human(Proximity& prox, const State& s);
+
 class Proximity {
  public:
   explicit Proximity(std::shared_ptr<const Model> model);
@@ -60,22 +72,16 @@ class Proximity {
   std::vector<std::pair<int, int>> pairs_;
   std::vector<geometry::DistanceCache> pair_cache_;
   ProximityStats stats_;
+  // nearest_human's volumes, their human and segment, and its distances.
+  std::vector<geometry::Volume> human_volumes_;
+  std::vector<std::pair<int, int>> human_ids_;
+  std::vector<ObstacleDistance> human_nearest_;
+  friend HumanDistance nearest_human(Proximity& prox, const State& s);
 };
 
-class State;
-
-// The capsules of every present human as volumes, and (when ids is given) the human and
-// segment of each.
+// The capsules (and carried boxes) of every present human as volumes, and (when ids is given)
+// the human and segment of each: out's contents are replaced, its volumes' storage reused.
 void human_volumes(const State& s, std::vector<geometry::Volume>& out, std::vector<std::pair<int, int>>* ids = nullptr);
-
-// The true smallest distance between the robot's link volumes and any present human capsule.
-struct HumanDistance {
-  double distance = std::numeric_limits<double>::infinity();  // +inf when nobody is there
-  int link = -1, human = -1, segment = -1;
-  Vec3 link_point = Vec3::Zero(), human_point = Vec3::Zero();
-};
-// `prox` must be a Proximity of s's model; its links are updated to s here.
-HumanDistance nearest_human(Proximity& prox, const State& s);
 
 // A prop as an obstacle volume at its pose (cylinders become capsules).
 geometry::Volume prop_volume(const PropSpec& prop, const Pose& X_WP);

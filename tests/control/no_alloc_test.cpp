@@ -1,7 +1,7 @@
 // DESIGN.md: no allocation inside the step loop. Counts malloc calls (this binary replaces
 // malloc; built only without sanitizers) during the twin's steps: distance queries, control
-// cycles, the metrics recorder and the physics; the sense stage on the CPU depth path and the
-// perceive stage (they need EGL and skip without it).
+// cycles, the metrics recorder and the physics; the sense stage on the CPU depth path, the
+// perceive and the volumes stage (they need EGL and skip without it).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -121,8 +121,8 @@ TEST(NoAlloc, SpeedSeparationMonitorApplyAndTheSafetyStage) {
 }
 
 // The perceive stage (background, cloud, self-filter, clustering) on the coexistence cell's three
-// cameras once the worker is in view: the chain reuses its buffers frame after frame. (The volumes
-// stage, Algorithm 1 and the tracker, still allocates its hulls and candidate lists.)
+// cameras once the worker is in view: the chain reuses its buffers frame after frame. (The
+// volumes stage is counted on a moving sequence below.)
 TEST(NoAlloc, PerceiveStageOnAFrameSet) {
   std::string why;
   auto device = twin::RenderDevice::create(&why);
@@ -149,6 +149,78 @@ TEST(NoAlloc, PerceiveStageOnAFrameSet) {
   EXPECT_EQ(n, 0) << "allocations in 20 perceive stages";
   EXPECT_GT(chain.clusters().cluster_count(), 0);
   EXPECT_GT(e.perception->chain().obstacles().size(), 0u);
+}
+
+// The twin's steps between frame sets with a person in the cell: distances, control, the
+// recorder with its true distance to the person (every step), the physics. 8 s of the
+// coexistence episode, the worker walking up and reaching; counted from 0.5 s on.
+TEST(NoAlloc, StepsBetweenFrameSetsWithAMovingWorker) {
+  std::string why;
+  auto device = twin::RenderDevice::create(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  device->renderer().set_depth_backend(render::DepthBackend::Cpu);
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 8.0, 1, 10, 0.0);
+  e.twin->begin_episode(8000);
+  long between = 0;
+  int counted = 0;
+  for (int k = 0; k < 8000; ++k) {
+    const long long frames = e.cameras[0]->frame_count();
+    const long n = count([&] { twin::step(*e.model, *e.twin); });
+    if (k < 500 || e.cameras[0]->frame_count() != frames) continue;
+    between += n;
+    ++counted;
+  }
+  EXPECT_EQ(between, 0) << "allocations in " << counted << " steps without a frame set";
+  EXPECT_GT(counted, 7000);
+  EXPECT_GT(e.perception->chain().tracks_born(), 0);
+}
+
+// The perceive and volumes stages (Algorithm 1, the tracker) on a recorded stretch of the
+// coexistence episode, 24 frame sets of the worker coming up to the table, run twice: once to
+// grow the buffers, then counted. At the wrap the worker jumps back, so the second pass has the
+// tracks it knows retire and new ones born (from the retired ones' storage) besides the frames'
+// matches and refits.
+TEST(NoAlloc, PerceiveAndVolumesOnARecordedApproach) {
+  std::string why;
+  auto device = twin::RenderDevice::create(&why);
+  if (!device) GTEST_SKIP() << "no EGL display: " << why;
+  device->renderer().set_depth_backend(render::DepthBackend::Cpu);
+  test::CoexistenceEpisode e = test::coexistence_episode(device, 8.0, 1, 10, 0.0);
+  e.twin->begin_episode(3000);
+  world::Proximity robot(e.model);
+  struct Set {
+    std::vector<std::vector<float>> depth;
+    std::vector<geometry::Volume> robot;
+  };
+  std::vector<Set> sets;
+  for (int k = 0; k < 3000; ++k) {
+    const long long frames = e.cameras[0]->frame_count();
+    twin::step(*e.model, *e.twin);
+    if (k < 1700 || e.cameras[0]->frame_count() == frames || sets.size() == 24) continue;
+    Set set;
+    for (const auto& c : e.cameras) set.depth.push_back(c->frame().depth);
+    robot.update_links(e.twin->state().kinematics());
+    set.robot = robot.world_volumes();
+    sets.push_back(std::move(set));
+  }
+  ASSERT_EQ(sets.size(), 24u);
+  perception::Perception& chain = e.perception->chain();
+  std::vector<perception::DepthView> views(e.cameras.size());
+  auto replay = [&] {
+    for (const Set& set : sets) {
+      for (std::size_t i = 0; i < views.size(); ++i) {
+        const render::Intrinsics& K = e.cameras[i]->spec().K;
+        views[i] = {{K.width, K.height, K.fx, K.fy, K.cx, K.cy, e.cameras[i]->last_pose()}, set.depth[i].data()};
+      }
+      chain.update(views, set.robot);
+    }
+  };
+  replay();
+  const int born = chain.tracks_born();
+  const long n = count(replay);
+  EXPECT_EQ(n, 0) << "allocations in 24 perceive and volumes stages";
+  EXPECT_GT(chain.tracks_born(), born) << "no track was born in the counted pass";
+  EXPECT_GT(chain.obstacles().size(), 0u);
 }
 
 // The sense stage on the CPU depth path (what llvmpipe machines take): three noisy cameras of
