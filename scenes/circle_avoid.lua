@@ -123,6 +123,10 @@ tg.metric("entry_acceleration_max_mps2", f.entry_acceleration_max_mps2)
 tg.metric("exit_acceleration_max_mps2", f.exit_acceleration_max_mps2)
 tg.metric("avoidance_time_s", f.avoidance_time_s)
 tg.metric("damper_infeasible_s", f.damper_infeasible_s)
+tg.metric("damper_qp_failed_s", f.damper_qp_failed_s)
+if f.damper_qp_failed_s > 0 then
+  print(string.format("warning: the dampers' QP gave no command for %.3f s (the arm was stopped then)", f.damper_qp_failed_s))
+end
 tg.metric("limits_ok", f.limits_ok)
 tg.metric("max_joint_speed_ratio", f.max_joint_speed_ratio)
 tg.metric("obstacle_in_s", t_in)

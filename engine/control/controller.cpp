@@ -317,13 +317,21 @@ const VecX& Controller::update(double t, const VecX& q, const model::KinematicsD
 
 void Controller::solve_dampers(double t, const VecX& q) {
   const int n = tree_.dof();
-  // Objective: |A qd - y|^2 + lambda^2 |qd|^2 + rho s^2 (halved).
+  // Objective: |A qd - y|^2 + qd^T D qd + mu |qd|^2 + rho s^2 (halved). D is Eq. 7's damping of
+  // the same stack, block by block, as the field's solve applies it: without an active
+  // constraint the QP's command is the field's damped least squares (to within mu), so the two
+  // methods differ by their avoidance alone. mu, 1e-8 (1 + sigma_max^2), keeps the objective
+  // strictly convex where D is 0 (no joint near a singularity, or lambda_max = 0) and the task
+  // rows leave joints free (a redundant arm, an arm without tasks).
   const auto A = solver_.stacked();
   const auto y = solver_.outputs();
+  solver_.solve(params_.solver, &qp_D_);
+  const double smax = solver_.report().sigma_max;
+  const double mu = 1e-8 * (1.0 + smax * smax);
   qp_G_.setZero();
   qp_G_.topLeftCorner(n, n).noalias() = A.transpose() * A;
-  const double lambda = params_.solver.lambda_max;
-  for (int i = 0; i < n; ++i) qp_G_(i, i) += lambda * lambda;
+  qp_G_.topLeftCorner(n, n) += qp_D_;
+  for (int i = 0; i < n; ++i) qp_G_(i, i) += mu;
   qp_G_(n, n) = params_.damper.rho;
   qp_a_.head(n).noalias() = -(A.transpose() * y);
   qp_a_[n] = 0.0;
@@ -373,7 +381,8 @@ void Controller::solve_dampers(double t, const VecX& q) {
     }
   } else {
     u_.setZero();  // no command satisfies the joint bounds themselves: stop
-    damper_.infeasible = true;
+    damper_.failed = true;
+    damper_.infeasible = damper_rows_ > 0;
     for (int k = 0; k < damper_rows_; ++k) given_way_[static_cast<std::size_t>(damper_link_[static_cast<std::size_t>(k)])] = 1;
   }
   for (char g : given_way_) damper_.given_way += g;

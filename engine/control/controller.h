@@ -99,6 +99,9 @@ struct DamperReport {
   double slack = 0.0;       // m/s: how far the dampers had to give
   bool infeasible = false;  // slack > 0: no motion met every damper
   int given_way = 0;        // links whose damper row binds with the slack (gave way) when infeasible
+  // The QP returned no command (status not Optimal: an iteration limit, bounds that exclude
+  // each other): the arm was commanded to stop, and every damper row counts as given way.
+  bool failed = false;
 };
 void validate(const ControllerParams& p);
 
@@ -181,6 +184,7 @@ class Controller {
   // The damper QP (dof + 1 variables: the joint speeds and the slack), its rows and last command.
   QpSolver qp_;
   Eigen::MatrixXd qp_G_, qp_C_;
+  JointMatrix qp_D_;  // Eq. 7's damping of this cycle's stack (DampedSolver::solve)
   Eigen::VectorXd qp_a_, qp_b_, u_prev_;
   int damper_rows_ = 0;
   std::vector<int> damper_link_;   // per damper row: its link (capacity kMaxQpRows)

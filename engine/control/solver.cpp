@@ -46,11 +46,12 @@ void DampedSolver::add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Ei
   }
 }
 
-const JointVector& DampedSolver::solve(const SolverParams& p) {
+const JointVector& DampedSolver::solve(const SolverParams& p, JointMatrix* damping) {
   report_ = {};
   report_.rows = rows_;
   report_.sigma_min = std::numeric_limits<double>::infinity();
   u_.setZero(dof_);
+  if (damping) damping->setZero(dof_, dof_);
   if (rows_ == 0) {
     report_.sigma_min = 0.0;
     return u_;
@@ -81,7 +82,7 @@ const JointVector& DampedSolver::solve(const SolverParams& p) {
     ncols_ = 0;
     for (int c = 0; c < dof_; ++c)
       if (used[c] && find(c) == root) block_cols_[ncols_++] = c;
-    solve_block(p);
+    solve_block(p, damping);
     ++report_.blocks;
   }
   if (!std::isfinite(report_.sigma_min)) report_.sigma_min = 0.0;
@@ -120,7 +121,7 @@ double DampedSolver::damping_for(const SolverParams& p, const Values& s, double 
   return delta2;
 }
 
-void DampedSolver::solve_block(const SolverParams& p) {
+void DampedSolver::solve_block(const SolverParams& p, JointMatrix* D) {
   // Gather the rows that touch this block's joints (they touch no other joint).
   int nr = 0;
   B_.resize(kMaxRows, ncols_);
@@ -142,9 +143,13 @@ void DampedSolver::solve_block(const SolverParams& p) {
     const double tol = p.zero_tol * std::max(smax, 1e-300);
     for (Eigen::Index i = 0; i < s.size(); ++i) {
       if (s[i] <= tol) continue;
-      const double c = s[i] / (s[i] * s[i] + applied_delta2(p, s[i], delta2)) * U.col(i).head(nr).dot(yb_.head(nr));
+      const double d2 = applied_delta2(p, s[i], delta2);
+      const double c = s[i] / (s[i] * s[i] + d2) * U.col(i).head(nr).dot(yb_.head(nr));
       for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * V(k, i);
+      if (D && p.damping == SolverParams::Damping::Each) add_outer(*D, d2, [&](int k) { return V(k, i); });
     }
+    if (D && p.damping == SolverParams::Damping::Smallest)
+      for (int k = 0; k < ncols_; ++k) (*D)(block_cols_[k], block_cols_[k]) += delta2;
     return;
   }
   // Normal equations: B^T B = V S^2 V^T (tall) or B B^T = U S^2 U^T (wide), the smaller one.
@@ -169,8 +174,10 @@ void DampedSolver::solve_block(const SolverParams& p) {
       const double si = s[i];
       if (si <= tol) continue;
       const auto v = E.col(m - 1 - i);
-      const double c = v.dot(g) / (si * si + applied_delta2(p, si, delta2));
+      const double d2 = applied_delta2(p, si, delta2);
+      const double c = v.dot(g) / (si * si + d2);
       for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += c * v[k];
+      if (D && p.damping == SolverParams::Damping::Each) add_outer(*D, d2, [&](int k) { return v[k]; });
     }
   } else {
     // u = B^T U diag(1 / (s^2 + d^2)) U^T y
@@ -179,11 +186,26 @@ void DampedSolver::solve_block(const SolverParams& p) {
       const double si = s[i];
       if (si <= tol) continue;
       const auto uvec = E.col(m - 1 - i);
-      z += (uvec.dot(yb_.head(nr)) / (si * si + applied_delta2(p, si, delta2))) * uvec;
+      const double d2 = applied_delta2(p, si, delta2);
+      z += (uvec.dot(yb_.head(nr)) / (si * si + d2)) * uvec;
+      if (D && p.damping == SolverParams::Damping::Each) {
+        // The right singular vector v_i = B^T u_i / s_i.
+        const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> v = Bb.transpose() * uvec / si;
+        add_outer(*D, d2, [&](int k) { return v[k]; });
+      }
     }
     const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1> ub = Bb.transpose() * z;
     for (int k = 0; k < ncols_; ++k) u_[block_cols_[k]] += ub[k];
   }
+  if (D && p.damping == SolverParams::Damping::Smallest)
+    for (int k = 0; k < ncols_; ++k) (*D)(block_cols_[k], block_cols_[k]) += delta2;
+}
+
+template <class V>
+void DampedSolver::add_outer(JointMatrix& D, double d2, V&& v) const {
+  if (d2 == 0.0) return;
+  for (int a = 0; a < ncols_; ++a)
+    for (int b = 0; b < ncols_; ++b) D(block_cols_[a], block_cols_[b]) += d2 * v(a) * v(b);
 }
 
 }  // namespace tg::control

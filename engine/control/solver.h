@@ -21,6 +21,7 @@ constexpr int kMaxDof = 32;   // joints
 using StackMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxRows, kMaxDof>;
 using StackVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRows, 1>;
 using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxDof, 1>;
+using JointMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxDof, kMaxDof>;
 
 struct SolverParams {
   double eps = 0.05;        // singular value below which damping starts
@@ -61,8 +62,12 @@ class DampedSolver {
   // tg::Error when the stack would exceed kMaxRows.
   void add_rows(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::VectorXd>& y,
                 const Eigen::Ref<const Eigen::VectorXd>& w, bool weight_outputs = true);
-  // u = A+ y with the damping of Eq. 7.
-  const JointVector& solve(const SolverParams& p);
+  // u = A+ y with the damping of Eq. 7. With `damping`, also the damping as a matrix D over the
+  // joints, such that u = (A^T A + D)^-1 A^T y wherever A^T A + D is invertible: per block
+  // delta^2 on its joints (Smallest: the classical damped least squares), or the sum of
+  // delta_i^2 v_i v_i^T over its singular vectors (Each). The velocity dampers' QP takes it as
+  // its regularization, so that without an active constraint it gives the field's command.
+  const JointVector& solve(const SolverParams& p, JointMatrix* damping = nullptr);
   const SolverReport& report() const { return report_; }
   int dof() const { return dof_; }
   // The stacked (weighted) rows and outputs added since clear(): the velocity dampers' QP takes
@@ -72,7 +77,10 @@ class DampedSolver {
   auto outputs() const { return y_.head(rows_); }
 
  private:
-  void solve_block(const SolverParams& p);
+  void solve_block(const SolverParams& p, JointMatrix* damping);
+  // D += d2 v v^T over the block's joints (v(k): the block's k-th entry).
+  template <class V>
+  void add_outer(JointMatrix& D, double d2, V&& v) const;
   template <class Values>
   double damping_for(const SolverParams& p, const Values& s, double smax, double zero_tol);
 

@@ -106,8 +106,8 @@ constexpr NumberRule kJointRules[] = {
     {"axis", "xyz", 3, NumberRule::Any, false, kNoBound, ""},
     {"limit", "lower", 1, NumberRule::Any, false, kNoBound, ""},
     {"limit", "upper", 1, NumberRule::Any, false, kNoBound, ""},
-    {"limit", "effort", 1, NumberRule::NonNegative, false, kNoBound, ""},
-    {"limit", "velocity", 1, NumberRule::NonNegative, false, kNoBound, ""},
+    {"limit", "effort", 1, NumberRule::NonNegative, true, kNoBound, ""},
+    {"limit", "velocity", 1, NumberRule::NonNegative, true, kNoBound, ""},
     {"dynamics", "damping", 1, NumberRule::NonNegative, false, kNoBound, ""},
     {"dynamics", "friction", 1, NumberRule::NonNegative, false, kNoBound, ""},
     {"safety_controller", "soft_lower_limit", 1, NumberRule::Any, false, kNoBound, ""},
@@ -172,6 +172,35 @@ void check_numbers(const TiXmlElement* owner, const std::function<std::string(in
           throw Error(where + " = \"" + text + "\": beyond +-" + number_text(r.max_abs) +
                       (*r.unit ? std::string(" ") + r.unit : std::string()) + ", more than a robot's can be (a wrong unit or exponent?)");
       }
+    }
+  }
+}
+
+// Each <collision> and <visual> holds one <geometry> with one shape URDF defines: urdfdom drops
+// an unknown shape (a <capsule>, a typo), an empty <geometry> or a <mesh> without a file with a
+// console warning, and the link is then left without that volume (for a collision element:
+// invisible to the distances and the physics).
+void check_geometry(const TiXmlElement* link, const std::function<std::string(int)>& at) {
+  static const char* const kShapes = "box, cylinder, sphere or mesh";
+  for (const TiXmlElement* e = link->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    if (e->ValueStr() != "collision" && e->ValueStr() != "visual") continue;
+    const std::string where = at(e->Row()) + "<" + e->ValueStr() + ">";
+    const TiXmlElement* g = e->FirstChildElement("geometry");
+    if (!g) throw Error(where + " has no <geometry> (it needs one shape: " + kShapes + ")");
+    if (const TiXmlElement* again = g->NextSiblingElement("geometry"))
+      throw Error(at(again->Row()) + "<" + e->ValueStr() + "> has a second <geometry>: give each shape its own <" +
+                  e->ValueStr() + ">");
+    const TiXmlElement* shape = g->FirstChildElement();
+    if (!shape) throw Error(at(g->Row()) + "<geometry> of a <" + e->ValueStr() + "> is empty (it needs one shape: " + kShapes + ")");
+    const std::string kind = shape->ValueStr();
+    if (kind != "box" && kind != "cylinder" && kind != "sphere" && kind != "mesh")
+      throw Error(at(shape->Row()) + "<" + kind + "> is not a URDF shape (a <geometry> holds one " + kShapes + ")");
+    if (const TiXmlElement* second = shape->NextSiblingElement())
+      throw Error(at(second->Row()) + "<geometry> holds <" + kind + "> and <" + second->ValueStr() +
+                  ">: one shape per <geometry>, so give each its own <" + e->ValueStr() + ">");
+    if (kind == "mesh") {
+      const char* file = shape->Attribute("filename");
+      if (!file || !*file) throw Error(at(shape->Row()) + "<mesh> has no filename");
     }
   }
 }
@@ -248,19 +277,30 @@ LineIndex index_lines(const std::string& xml, const std::string& source) {
   // Parent of each child link, to reject loops here: urdfdom leaks the cyclic graph it builds.
   std::map<std::string, std::pair<std::string, std::string>> parent_of;  // child -> (parent, joint)
   for (const TiXmlElement* e = robot->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    const bool link = e->ValueStr() == "link", joint = e->ValueStr() == "joint";
     const char* name = e->Attribute("name");
-    if (!name) continue;
+    if (!name || !*name) {
+      if (link || joint) throw Error(source + ":" + std::to_string(e->Row()) + ": a <" + e->ValueStr() + "> without a name");
+      continue;
+    }
     const std::function<std::string(int)> at_row = [&](int row) {
       return source + ":" + std::to_string(row) + ": " + e->ValueStr() + " '" + name + "': ";
     };
-    if (e->ValueStr() == "link") {
-      out.links.emplace(name, e->Row());
+    auto unique = [&](std::map<std::string, int>& seen) {
+      const auto [it, fresh] = seen.emplace(name, e->Row());
+      if (!fresh)
+        throw Error(source + ":" + std::to_string(e->Row()) + ": a second " + e->ValueStr() + " named '" + name +
+                    "' (the first is at line " + std::to_string(it->second) + ")");
+    };
+    if (link) {
+      unique(out.links);
       check_numbers(e, at_row, kLinkRules);
       check_inertia(e, at_row);
+      check_geometry(e, at_row);
     }
-    if (e->ValueStr() != "joint") continue;
+    if (!joint) continue;
     check_numbers(e, at_row, kJointRules);
-    out.joints.emplace(name, e->Row());
+    unique(out.joints);
     const TiXmlElement* parent = e->FirstChildElement("parent");
     const TiXmlElement* child = e->FirstChildElement("child");
     const char* p = parent ? parent->Attribute("link") : nullptr;

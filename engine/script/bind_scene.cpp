@@ -258,11 +258,31 @@ int l_robot_info(lua_State* L) {
   model::KinematicsData kin;
   kin.resize(tree);
   model::forward_kinematics(tree, VecX::Zero(tree.dof()), kin);
+  // The shapes themselves, not their collision volumes (a cylinder's capsule reaches its radius
+  // below the cylinder's end, a mesh's volume its buffer below the mesh).
   double lowest = inf;
   for (int li = 0; li < tree.link_count(); ++li)
     for (const model::Shape& s : r.links[static_cast<std::size_t>(tree.link(li).robot_link)].collisions) {
-      const geometry::Volume v = world::shape_volume(s, geometry::FitParams{});
-      for (const Vec3& p : v.points) lowest = std::min(lowest, (kin.X_WL[static_cast<std::size_t>(li)] * p).z() - v.radius);
+      const Pose X = kin.X_WL[static_cast<std::size_t>(li)] * s.X_LS;
+      switch (s.kind) {
+        case model::ShapeKind::Box:
+          for (int c = 0; c < 8; ++c) {
+            const Vec3 corner(c & 1 ? 0.5 : -0.5, c & 2 ? 0.5 : -0.5, c & 4 ? 0.5 : -0.5);
+            lowest = std::min(lowest, (X * corner.cwiseProduct(s.box_size)).z());
+          }
+          break;
+        case model::ShapeKind::Sphere: lowest = std::min(lowest, X.translation().z() - s.radius); break;
+        case model::ShapeKind::Cylinder: {
+          // Its lowest rim point: the end the axis lowers, then the radius along the end disc.
+          const double az = X.linear()(2, 2);
+          lowest = std::min(lowest, X.translation().z() - std::fabs(az) * 0.5 * s.length -
+                                        s.radius * std::sqrt(std::max(0.0, 1.0 - az * az)));
+          break;
+        }
+        case model::ShapeKind::Mesh:
+          for (const Vec3& p : s.points) lowest = std::min(lowest, (X * p).z());
+          break;
+      }
     }
   lua_pushnumber(L, lowest);
   lua_setfield(L, -2, "lowest_z");

@@ -233,6 +233,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
   }
 
   if (c.damper_report().infeasible) damper_infeasible_s_ += dt;
+  if (c.damper_report().failed) damper_failed_s_ += dt;
   if (unit) {
     if (const twin::Watchdog* w = data.watchdog(*unit)) {
       if (w->health() != control::PerceptionHealth::Fresh) stale_s_ += dt;
@@ -431,6 +432,7 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("follow_rms_avoiding_m", follow_in_.value());
   num("avoidance_time_s", avoid_.active_s());
   num("damper_infeasible_s", damper_infeasible_s_);
+  num("damper_qp_failed_s", damper_failed_s_);
   num("recurrence", avoid_.count());
   // When the avoidance last switched off: none (NaN) while it is still on at the end, or if it
   // never switched on.

@@ -201,6 +201,7 @@ class AvoidanceMetrics : public twin::Recorder {
   // (time a tracked person coasted hidden by it, points it removed beside a tracked person).
   double stale_s_ = 0.0, lost_s_ = 0.0, hidden_s_ = 0.0;
   double damper_infeasible_s_ = 0.0;  // velocity dampers: cycles whose QP needed its slack
+  double damper_failed_s_ = 0.0;      // velocity dampers: cycles whose QP gave no command (the arm stopped)
   long long removed_near_person_ = 0;
   // People's walking speed: their pelvis's horizontal displacement over speed_steps_ steps.
   long long speed_steps_ = 100;

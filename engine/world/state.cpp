@@ -536,7 +536,10 @@ void State::step() {
       q_ref_[qi] = std::clamp(std::clamp(lead, q_[qi] - kMaxLag, q_[qi] + kMaxLag), m.q_lower[qi], m.q_upper[qi]);
       btMultiBodyJointMotor* motor = P.motors[static_cast<std::size_t>(qi)];
       motor->setPositionTarget(q_ref_[qi], kServoGain);
-      motor->setVelocityTarget(u_[qi], 1.0);
+      // At a position limit with the command pointing past it, no feed-forward past the limit
+      // (the joint overshot it by its speed's worth otherwise).
+      const bool past = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi]) || (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi]);
+      motor->setVelocityTarget(past ? 0.0 : u_[qi], 1.0);
     }
     for (const Physics::Mimic& mj : P.mimics) {
       mj.motor->setPositionTarget(mj.scale * q_ref_[mj.q] + mj.bias, kServoGain);
@@ -552,7 +555,10 @@ void State::step() {
       const double ratio = std::abs(qd_[qi]) / m.qd_max[qi];
       warnings_.overspeed_max_ratio = std::max(warnings_.overspeed_max_ratio, ratio);
       over = over || ratio > Warnings::kOverspeedFactor;
-      pushed = pushed || std::abs(qd_[qi] - u_[qi]) > Warnings::kPushedFraction * m.qd_max[qi];
+      // A joint held at its position limit while its command points past it is stopped by the
+      // limit, as kinematic mode stops it, not pushed off its command by a contact.
+      const bool at_limit = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi]) || (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi]);
+      pushed = pushed || (!at_limit && std::abs(qd_[qi] - u_[qi]) > Warnings::kPushedFraction * m.qd_max[qi]);
     }
     warnings_.joint_overspeed += over ? 1 : 0;
     warnings_.joint_pushed += pushed ? 1 : 0;

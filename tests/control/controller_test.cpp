@@ -461,6 +461,103 @@ TEST(Solver, NormalEquationsAgreeWithJacobiSvd) {
   }
 }
 
+// The damping as a matrix: u = (A^T A + D)^-1 A^T y on the rows the command comes from, for
+// both readings of Eq. 7 and both methods, on stacks near a singularity (D not 0) and far from
+// one, tall and wide, over one arm or both.
+TEST(Solver, DampingMatrixReproducesTheCommand) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int damped = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int dof = 14;
+    const int rows = 2 + trial % 20;
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, dof);
+    for (int r = 0; r < rows; ++r) {
+      const int lo = (r % 3 == 1) ? 7 : 0, hi = (r % 3 == 0) ? 7 : 14;
+      for (int c = lo; c < hi; ++c) J(r, c) = g(rng);
+      if (r > 0 && trial % 3 == 0) J.row(r) = J.row(r - 1) + 1e-3 * J.row(r);  // nearly dependent
+    }
+    const Eigen::VectorXd y = Eigen::VectorXd::NullaryExpr(rows, [&] { return g(rng); });
+    const Eigen::VectorXd w = Eigen::VectorXd::Constant(rows, 0.7);
+    SolverParams p;
+    p.method = trial % 2 ? SolverParams::Method::Svd : SolverParams::Method::NormalEquations;
+    p.damping = (trial / 2) % 2 ? SolverParams::Damping::Each : SolverParams::Damping::Smallest;
+    p.zero_tol = 1e-7;
+    DampedSolver s(dof);
+    s.add_rows(J, y, w);
+    JointMatrix D;
+    const JointVector u = s.solve(p, &D);
+    ASSERT_EQ(D.rows(), dof);
+    EXPECT_LT((D - D.transpose()).norm(), 1e-12);
+    damped += D.norm() > 0.0;
+    const Eigen::MatrixXd A = s.stacked();
+    // (A^T A + D) u = A^T y wherever the command can move (A^T A + D may be singular on joints
+    // no row touches, where u is 0).
+    const Eigen::VectorXd lhs = (A.transpose() * A + Eigen::MatrixXd(D)) * u;
+    const Eigen::VectorXd rhs = A.transpose() * s.outputs();
+    EXPECT_LT((lhs - rhs).norm(), 1e-6 * (1.0 + rhs.norm())) << "trial " << trial;
+    // The same command without the matrix.
+    DampedSolver t(dof);
+    t.add_rows(J, y, w);
+    EXPECT_LT((t.solve(p) - u).norm(), 1e-15 * (1.0 + u.norm()));
+  }
+  EXPECT_GT(damped, 40) << "too few trials near a singularity";
+}
+
+// With the obstacle beyond d0 (no damper row) the dampers' QP commands what the field's solve
+// does, near a singularity too (the damping of Eq. 7 is the QP's), and with lambda_max = 0 the
+// arm still moves (it stood still when the QP's only regularization was lambda_max^2).
+TEST(Controller, DampersWithoutAnActiveRowCommandTheFieldsMotion) {
+  for (const double lambda_max : {0.1, 0.0})
+    for (const SolverParams::Damping damping : kDampings) {
+      Rig r;
+      // With damping, the left arm stretched towards a singularity (joint 4 nearly straight): D
+      // is not 0 there. Without (lambda_max = 0), away from one: near it the undamped command's
+      // gain 1 / sigma meets the QP's mu / sigma^2.
+      VecX q = test::home_q();
+      if (lambda_max > 0.0) q[3] = 0.02;
+      r.state.set_q(q);
+      ControllerParams pf;
+      pf.solver.lambda_max = lambda_max;
+      pf.solver.damping = damping;
+      ControllerParams pd = pf;
+      pd.avoidance = AvoidanceMethod::Damper;
+      pd.damper.acceleration = 0.0;  // no bound from the last command
+      Controller field{r.model->tree, r.model->q_lower, r.model->q_upper, r.model->qd_max, pf};
+      Controller dampers{r.model->tree, r.model->q_lower, r.model->q_upper, r.model->qd_max, pd};
+      for (Controller* c : {&field, &dampers}) {
+        PoseTaskSpec go = reach(r, "go", "left_tool", Vec3(0.05, 0.02, -0.03));
+        go.kp.setConstant(1.0);
+        c->add_pose_task(go);
+        c->add_pose_task(reach(r, "hold", "right_tool", Vec3(0.0, 0.01, 0.0)));
+        AvoidSpec a;
+        a.name = "avoid";
+        a.links = {r.link("left_tool")};
+        a.d0 = 0.15;
+        a.ds = 0.05;
+        c->add_avoidance(a);
+      }
+      AvoidInput far;
+      far.link = r.link("left_tool");
+      far.distance = 0.5;  // beyond d0: no damper row, no field row
+      far.link_point = r.pose("left_tool").translation();
+      far.away = Vec3::UnitX();
+      const std::span<const AvoidInput> in(&far, 1);
+      const VecX uf = field.update(0.0, r.state.q(), r.state.kinematics(), in);
+      const VecX ud = dampers.update(0.0, r.state.q(), r.state.kinematics(), in);
+      EXPECT_EQ(dampers.damper_report().rows, 0);
+      EXPECT_EQ(dampers.damper_report().status, QpStatus::Optimal);
+      EXPECT_FALSE(dampers.damper_report().failed);
+      EXPECT_FALSE(dampers.damper_report().infeasible);
+      EXPECT_GT(uf.norm(), 1e-3);
+      EXPECT_LT((uf - ud).norm(), 1e-4 * uf.norm()) << "lambda_max " << lambda_max << ", field " << uf.transpose()
+                                                     << "\ndampers " << ud.transpose();
+      if (lambda_max > 0.0) {
+        EXPECT_GT(field.solver_report().damping, 0.0) << "the pose was not near a singularity";
+      }
+    }
+}
+
 TEST(Solver, IndependentArmsAreSolvedAndDampedApart) {
   DampedSolver s(14);
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(4, 14);

@@ -367,6 +367,63 @@ TEST(UrdfLoader, ValuesBeyondARobotsSizeAreErrors) {
   expect_error(q, {q + ":4:", "<sphere> attribute 'radius' = \"1e12\": beyond +-1000 m"});
 }
 
+// A shape urdfdom does not know, an empty or missing <geometry>, a mesh without a file: urdfdom
+// drops the element with a console warning and the link loses that volume (for a collision
+// element: invisible to the distances and the physics). Each is an error naming the line.
+TEST(UrdfLoader, AGeometryUrdfdomWouldDropIsAnError) {
+  TempDir dir;
+  struct Case {
+    const char* element;
+    const char* fragment;
+  };
+  const Case cases[] = {
+      {R"(<collision><geometry><capsule radius="0.02" length="0.3"/></geometry></collision>)",
+       "<capsule> is not a URDF shape (a <geometry> holds one box, cylinder, sphere or mesh)"},
+      {R"(<collision><geometry><cylindre radius="0.02" length="0.3"/></geometry></collision>)", "<cylindre> is not a URDF shape"},
+      {R"(<collision><geometry></geometry></collision>)", "<geometry> of a <collision> is empty"},
+      {R"(<collision><origin xyz="0 0 0"/></collision>)", "<collision> has no <geometry>"},
+      {R"(<collision><geometry><mesh/></geometry></collision>)", "<mesh> has no filename"},
+      {R"(<collision><geometry><box size="1 1 1"/><sphere radius="1"/></geometry></collision>)",
+       "<geometry> holds <box> and <sphere>: one shape per <geometry>"},
+      {R"(<visual><geometry><capsule radius="0.02" length="0.3"/></geometry></visual>)", "<capsule> is not a URDF shape"},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const std::string p = dir.file("shape" + std::to_string(k++) + ".urdf", std::string(R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a">
+    )") + c.element + R"(
+  </link>
+</robot>
+)");
+    expect_error(p, {p + ":4: link 'a': ", c.fragment});
+  }
+}
+
+// Names urdfdom reports without a place: a second link or joint of one name, an element without
+// a name, a <limit> without its effort or velocity.
+TEST(UrdfLoader, NamesAndLimitsUrdfdomReportsWithoutAPlace) {
+  TempDir dir;
+  const std::string twice = dir.file("twice.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a"/>
+  <link name="a"/>
+</robot>
+)");
+  expect_error(twice, {twice + ":4: a second link named 'a' (the first is at line 3)"});
+  const std::string unnamed = dir.file("unnamed.urdf", R"(<?xml version="1.0"?>
+<robot name="one">
+  <link name="a"/>
+  <link/>
+</robot>
+)");
+  expect_error(unnamed, {unnamed + ":4: a <link> without a name"});
+  for (const char* limit : {R"(<limit lower="-1" upper="1" velocity="1"/>)", R"(<limit lower="-1" upper="1" effort="1"/>)"}) {
+    const std::string p = dir.file("limit.urdf", two_links("revolute", "0 0 1", limit));
+    expect_error(p, {p + ":10: joint 'j': <limit> attribute '", "' is missing"});
+  }
+}
+
 TEST(UrdfLoader, InertiaMustBePositiveDefinite) {
   TempDir dir;
   const std::string p = dir.file("bad.urdf", R"(<?xml version="1.0"?>

@@ -170,6 +170,38 @@ TEST(Runtime, LinkWithoutCollisionGeometryMustBeAccepted) {
   EXPECT_EQ(accepted.error, "");
 }
 
+// tg.robot_info's lowest_z is the shapes' lowest point at q = 0, not their collision volumes'
+// (a cylinder's capsule reaches its radius lower): what scripts/dual_arm.lua stands an arm on.
+// A cylinder from z = 0 to 0.1, a tilted one, a box and a sphere; then the shipped iiwa, upright
+// at q = 0 on its base, which stands at z = 0 in its URDF.
+TEST(Runtime, RobotInfoGivesTheLowestPointOfTheShapes) {
+  TempDir d;
+  auto urdf = [&](const std::string& name, const std::string& base) {
+    return d.file(name, R"(<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"><collision>)" + base + R"(</collision></link>
+  <link name="arm"><collision><origin xyz="0 0 0.5"/><geometry><box size="0.1 0.1 0.2"/></geometry></collision></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="1" effort="1"/></joint>
+</robot>
+)");
+  };
+  const std::string cyl = urdf("cyl.urdf", R"(<origin xyz="0 0 0.05"/><geometry><cylinder radius="0.05" length="0.1"/></geometry>)");
+  // Axis tilted 90 degrees (along x): its lowest point is its side, 0.2 - 0.05.
+  const std::string tilted = urdf("tilted.urdf", R"(<origin xyz="0 0 0.2" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.05" length="0.4"/></geometry>)");
+  const std::string box = urdf("box.urdf", R"(<origin xyz="0 0 0.1" rpy="0 0 0.7"/><geometry><box size="0.2 0.3 0.2"/></geometry>)");
+  const std::string sphere = urdf("sphere.urdf", R"(<origin xyz="0 0 0.3"/><geometry><sphere radius="0.1"/></geometry>)");
+  SceneRun r("local function z(f) return tg.robot_info(f).lowest_z end\n"
+             "tg.metric('cyl', z('" + cyl + "'))\ntg.metric('tilted', z('" + tilted + "'))\n"
+             "tg.metric('box', z('" + box + "'))\ntg.metric('sphere', z('" + sphere + "'))\n"
+             "tg.metric('iiwa', z('robots/iiwa14.urdf'))\n");
+  ASSERT_EQ(r.error, "");
+  const auto& m = r.rt->metrics().items();
+  ASSERT_EQ(m.size(), 5u);
+  const double expected[] = {0.0, 0.15, 0.0, 0.2, 0.0};
+  for (std::size_t i = 0; i < m.size(); ++i) EXPECT_NEAR(std::get<double>(m[i].second), expected[i], 1e-9) << m[i].first;
+}
+
 // An episode that starts a batch of its own fails with its reason (it crashed before).
 TEST(Runtime, NestedEvaluateIsAnErrorOfThatEpisode) {
   SceneRun r(R"(

@@ -338,6 +338,26 @@ TEST(HumanInWorld, APersonInsideTheArmIsAPhysicsFaultWarning) {
   EXPECT_GT(pushed.warnings().joint_pushed, 0);
 }
 
+// A joint commanded into its position limit stops there, as in kinematic mode: the limit, not
+// a contact, holds it off its command, and it is no push (it counted one every step before).
+TEST(HumanInWorld, AJointHeldAtItsLimitIsNotPushed) {
+  world::ModelBuilder b;
+  b.set_settings(world::PhysicsSettings{});  // dynamic
+  b.add_robot("left", test::iiwa("left_"), make_pose(Vec3(0, 0, 0.9), Mat3::Identity()));
+  world::State st(b.compile());
+  VecX q0 = VecX::Zero(7);
+  q0[0] = st.model().q_upper[0] - 0.05;
+  st.set_q(q0);
+  VecX u = VecX::Zero(7);
+  u[0] = 1.0;  // into the upper limit, reached after 50 ms
+  for (int i = 0; i < 1000; ++i) {
+    st.command(u);
+    st.step();
+  }
+  EXPECT_NEAR(st.q()[0], st.model().q_upper[0], 2e-3);
+  EXPECT_EQ(st.warnings().joint_pushed, 0);
+}
+
 TEST(HumanInWorld, ContactsWithArmsNameTheSegment) {
   HumanSpec h = worker();
   h.start = Vec3(0.22, 0.0, 0.0);  // torso overlapping the arm's first links
