@@ -1,9 +1,18 @@
 -- The functions of `twinguard repl`: look at and change the scene's parameters, run episodes and
 -- small sweeps, plot the last episode, reload the scene. Installed as globals by install().
+--
+-- What run() can change: the episode gets a table of the scene's numbers, integers and booleans
+-- (tg.evaluate carries no strings), and a scene reads some parameters only once, when it loads
+-- (a string such as avoidance or mode, which builds the controller or the cell, and often a
+-- duration or a flag kept in a local). set() refuses a string other than the value the scene
+-- loaded with; a number or boolean that the episode did not read (its params_read) is said after
+-- the run that ignored it, set back to the loaded value, and refused by set() from then on.
 local M = {}
 
 local current = {}  -- parameter values used by run() and sweep()
 local info = {}
+local by_name = {}
+local reads     -- the names the last finished episode read from its table (nil before one)
 local last
 local last_result, last_sweep
 
@@ -19,7 +28,7 @@ local function table_print(header, rows)
   local function line(cells)
     local out = {}
     for i, c in ipairs(cells) do out[i] = c .. string.rep(" ", widths[i] - #c) end
-    print(table.concat(out, "  "))
+    print((table.concat(out, "  "):gsub("%s+$", "")))
   end
   line(header)
   local sep = {}
@@ -35,63 +44,156 @@ local function sorted(t)
   return k
 end
 
+local function names_of(list)
+  local out = {}
+  for _, n in ipairs(list) do out[#out + 1] = n end
+  return table.concat(out, ", ")
+end
+
+-- The choices of a string parameter, when tg.param_info gives them.
+local function choices_of(p)
+  return (type(p.choices) == "table" and #p.choices > 0) and p.choices or nil
+end
+
+local function per_episode(p) return p.type == "number" or p.type == "integer" or p.type == "boolean" end
+
+-- Why `value` cannot be given to parameter `name` (nil when it can): the checks of --set (type,
+-- range, whole number, choices) and whether run() can change it at all.
+local function refusal(name, value)
+  local p = by_name[name]
+  if not p then
+    local names = {}
+    for _, q in ipairs(info) do names[#names + 1] = q.name end
+    return "no parameter '" .. tostring(name) .. "'; the scene declares: " .. table.concat(names, ", ")
+  end
+  if p.type == "number" or p.type == "integer" then
+    if type(value) ~= "number" then return string.format("%s expects a number, got %s", name, fmt(value)) end
+    if value ~= value or value == math.huge or value == -math.huge then return name .. " must be finite" end
+    if p.type == "integer" and value ~= math.floor(value) then
+      return string.format("%s expects a whole number, got %s", name, fmt(value))
+    end
+    if (p.min and value < p.min) or (p.max and value > p.max) then
+      return string.format("%s = %s is out of range [%s, %s]", name, fmt(value), fmt(p.min or -math.huge), fmt(p.max or math.huge))
+    end
+  elseif p.type == "boolean" then
+    if type(value) ~= "boolean" then return string.format("%s expects true or false, got %s", name, fmt(value)) end
+  else
+    local choices = choices_of(p)
+    if type(value) ~= "string" then
+      return string.format("%s expects %s, got %s", name,
+                           choices and "one of: " .. names_of(choices) or "a string", fmt(value))
+    end
+    if choices then
+      local known = false
+      for _, c in ipairs(choices) do known = known or c == value end
+      if not known then return string.format("%s = '%s' is not one of: %s", name, value, names_of(choices)) end
+    end
+    if value ~= p.value then
+      return string.format("%s is a string, which the scene reads once when it loads (the episode's table carries " ..
+                           "numbers and booleans only), so run() would still use %s = '%s'. Run the scene with " ..
+                           "--set %s=%s (twinguard run, sweep or optimize), or change its default in the scene and reload()",
+                           name, name, fmt(p.value), name, value)
+    end
+    return nil
+  end
+  if reads and not reads[name] and value ~= p.value then
+    return string.format("%s is not read by the scene's episode (the scene reads it once when it loads), so run() would " ..
+                         "still use %s = %s. Run the scene with --set %s=%s, or change its default in the scene and reload()",
+                         name, name, fmt(p.value), name, fmt(value))
+  end
+  return nil
+end
+
+-- After episodes: the values set that they did not read go back to what the scene loaded with,
+-- and are said (they changed nothing).
+local function note_unread(results)
+  local read, finished = {}, false
+  for _, r in ipairs(results) do
+    if not r.failure and r.params_read then
+      finished = true
+      for _, n in ipairs(r.params_read) do read[n] = true end
+    end
+  end
+  if not finished then return end
+  reads = read
+  local ignored = {}
+  for _, p in ipairs(info) do
+    if per_episode(p) and not read[p.name] and current[p.name] ~= p.value then
+      ignored[#ignored + 1] = string.format("%s = %s (set %s)", p.name, fmt(p.value), fmt(current[p.name]))
+      current[p.name] = p.value
+    end
+  end
+  if #ignored > 0 then
+    print("note: the episode did not read " .. table.concat(ignored, ", ") .. ": the scene reads " ..
+          (#ignored > 1 and "them" or "it") .. " once when it loads, so this used the loaded value" ..
+          (#ignored > 1 and "s" or "") .. ", which params() shows again; --set on the command line changes " ..
+          (#ignored > 1 and "them" or "it"))
+  end
+end
+
 function M.install()
   info = tg.param_info()
-  for _, p in ipairs(info) do current[p.name] = p.value end
+  by_name = {}
+  for _, p in ipairs(info) do
+    current[p.name] = p.value
+    by_name[p.name] = p
+  end
 
   function help()
     print([[
 twinguard repl: the engine (tg) and the scene are loaded. Lua statements and expressions work.
-  params()                 list the scene's parameters with their current values and ranges
-  set("kp_s", 2.0)         change a parameter for the next run() (type and range checked)
+  params()                 list the scene's parameters with their current values, ranges and choices
+  set("kp_s", 2.0)         change a parameter for the next run() (type, range and choices checked)
   run()                    run one episode with the current values; prints criteria and fitness
-  run{kp_s = 2.0}          the same with some values changed for this run only
+  run{kp_s = 2.0}          the same with some values changed for this run only (checked alike)
   result()                 the last episode's result table
   sweep("kp_a", 0.01, 1, 5 [, true for a log scale])   a small sweep; prints a table
   plot("last.png")         plot the last episode's curves (the scene's trace function)
-  reload()                 load the scene again after editing it (parameters keep their values)
+  reload()                 load the scene again after editing it (numbers and booleans keep their values)
   help()                   this text
+run() changes what the episode reads from its parameters: numbers and booleans. A string
+(avoidance, mode, ...) is read once when the scene loads: set() refuses another value (give it
+with --set to twinguard run); a value the episode did not read is said after the run and set back.
 Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   end
 
   function params()
     local rows = {}
     for _, p in ipairs(info) do
+      local choices = choices_of(p)
+      local per_run = ""
+      if not per_episode(p) then per_run = "no"
+      elseif reads then per_run = reads[p.name] and "yes" or "no" end
       rows[#rows + 1] = { p.name, fmt(current[p.name]), p.min and fmt(p.min) or "", p.max and fmt(p.max) or "",
-                          p.tune and "yes" or "", p.doc or "" }
+                          choices and names_of(choices) or "", p.tune and "yes" or "", per_run, p.doc or "" }
     end
-    table_print({ "parameter", "value", "min", "max", "tune", "doc" }, rows)
+    table_print({ "parameter", "value", "min", "max", "choices", "tune", "run()", "doc" }, rows)
   end
 
   function set(name, value)
-    local p
-    for _, q in ipairs(info) do if q.name == name then p = q end end
-    if not p then
-      local names = {}
-      for _, q in ipairs(info) do names[#names + 1] = q.name end
-      error("no parameter '" .. tostring(name) .. "'; the scene declares: " .. table.concat(names, ", "), 2)
-    end
-    if p.type == "number" or p.type == "integer" then
-      if type(value) ~= "number" then error(name .. " expects a number", 2) end
-      if (p.min and value < p.min) or (p.max and value > p.max) then
-        error(string.format("%s = %s is out of range [%s, %s]", name, fmt(value), fmt(p.min or -math.huge), fmt(p.max or math.huge)), 2)
-      end
-    end
+    local why = refusal(name, value)
+    if why then error(why, 2) end
     current[name] = value
     print(name .. " = " .. fmt(value))
   end
 
-  local function numeric(overrides)
+  -- The episode's table: the current numbers, integers and booleans, with `overrides` over them.
+  local function episode_params(overrides)
     local p = {}
     for _, q in ipairs(info) do
-      if (q.type == "number" or q.type == "integer") and type(current[q.name]) == "number" then p[q.name] = current[q.name] end
+      if per_episode(q) and current[q.name] ~= nil then p[q.name] = current[q.name] end
     end
-    for k, v in pairs(overrides or {}) do p[k] = v end
+    for _, k in ipairs(sorted(overrides)) do
+      local why = refusal(k, overrides[k])
+      if why then error(why, 3) end
+      if per_episode(by_name[k]) then p[k] = overrides[k] end
+    end
     return p
   end
 
   function run(overrides)
-    local p = numeric(overrides)
+    if overrides ~= nil and type(overrides) ~= "table" then error("run takes a table of values, e.g. run{kp_s = 2}", 2) end
+    local p = episode_params(overrides)
     local r = tg.evaluate({ p })[1]
     last = p
     if r.failure then print("episode failed: " .. r.failure) end
@@ -102,19 +204,36 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
     rows[#rows + 1] = { "f", fmt(r.f) }
     table_print({ "criterion", "value" }, rows)
     last_result = r
+    -- A value of this run only (run{...}) that the episode did not read is said too.
+    local unread = {}
+    if not r.failure and r.params_read then
+      local read = {}
+      for _, n in ipairs(r.params_read) do read[n] = true end
+      for _, k in ipairs(sorted(overrides)) do
+        if not read[k] and overrides[k] ~= by_name[k].value then unread[#unread + 1] = k end
+      end
+    end
+    note_unread({ r })
+    if #unread > 0 then
+      print("note: the episode did not read " .. table.concat(unread, ", ") .. " of run{...}: the scene reads " ..
+            (#unread > 1 and "them" or "it") .. " once when it loads, so this run used the loaded value" ..
+            (#unread > 1 and "s" or ""))
+    end
   end
 
-  -- The last episode's full result table (criteria, subtasks, f, failure).
+  -- The last episode's full result table (criteria, subtasks, f, failure, params_read).
   function result() return last_result end
 
   function sweep(name, lo, hi, n, log)
     local rows = require("sweep").run { grids = { { name = name, lo = lo, hi = hi, n = n or 5, log = log } }, threads = 1,
-                                        progress = false, base = numeric() }
-    local out = {}
-    for _, r in ipairs(rows) do
+                                        progress = false, base = episode_params() }
+    local out, results = {}, {}
+    for i, r in ipairs(rows) do
       out[#out + 1] = { fmt(r.params[name]), fmt(r.result.f), r.result.failure or "" }
+      results[i] = r.result
     end
     table_print({ name, "f", "failure" }, out)
+    note_unread(results)
     last_sweep = rows
   end
 
@@ -133,11 +252,22 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   end
 end
 
--- Values to carry over a reload.
-function M.values() return current end
+-- Values to carry over a reload: the numbers, integers and booleans set (a string is the one
+-- the scene loads with). One the reloaded scene no longer accepts (another type, a narrowed
+-- range) is dropped and said.
+function M.values()
+  local v = {}
+  for _, p in ipairs(info) do
+    if per_episode(p) and current[p.name] ~= p.value then v[p.name] = current[p.name] end
+  end
+  return v
+end
 function M.restore(values)
-  for k, v in pairs(values or {}) do
-    for _, q in ipairs(info) do if q.name == k then current[k] = v end end
+  for _, k in ipairs(sorted(values)) do
+    if by_name[k] then
+      local why = refusal(k, values[k])
+      if why then print("not kept: " .. why) else current[k] = values[k] end
+    end
   end
 end
 

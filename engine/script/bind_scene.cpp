@@ -143,6 +143,12 @@ int l_param_info(lua_State* L) {
       lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
     }
     lua_setfield(L, -2, "live");
+    lua_createtable(L, static_cast<int>(p.decl.choices.size()), 0);
+    for (std::size_t k = 0; k < p.decl.choices.size(); ++k) {
+      lua_pushstring(L, p.decl.choices[k].c_str());
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "choices");
     lua_pushstring(L, p.decl.doc.c_str());
     lua_setfield(L, -2, "doc");
     lua_pushboolean(L, p.overridden);

@@ -704,6 +704,34 @@ TEST(Command, ReplRunsAScriptedSession) {
   EXPECT_NE(s.out.find("values().kp_s)\n2\n"), std::string::npos) << s.out;
 }
 
+// What run() cannot change is refused or said, never silently ignored: a string (read once when
+// the scene loads: avoidance, mode) other than the loaded value is refused by set() and run{...};
+// a value of the wrong type or not one of the choices is refused; a boolean or number that the
+// episode did not read (step_pole takes regularize and step when it loads) is said after the run,
+// set back to the loaded value, and refused by set() from then on. params() lists the choices.
+TEST(Command, ReplRefusesWhatRunCannotChange) {
+  test::TempDir d;
+  const std::string input = d.file("in.txt", "set(\"avoidance\", \"damper\")\nset(\"avoidance\", \"field\")\nset(\"mode\", 42)\n"
+                                             "set(\"mode\", \"fast\")\nset(\"record_every\", 2.5)\nset(\"regularize\", 1)\n"
+                                             "set(\"regularize\", false)\nset(\"kp_s\", 2.0)\nrun()\nset(\"step\", 0.05)\n"
+                                             "run{regularize = false}\nrun{avoidance = \"damper\"}\nparams()\nexit\n");
+  const Result s = twinguard("repl " + test::root_path("scenes/step_pole.lua") + " < " + input);
+  ASSERT_EQ(s.code, 0) << s.out;
+  EXPECT_NE(s.out.find("avoidance is a string, which the scene reads once when it loads"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("Run the scene with --set avoidance=damper"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("avoidance = field\n"), std::string::npos) << s.out;  // the loaded value is accepted
+  EXPECT_NE(s.out.find("mode expects one of: dynamic, kinematic, got 42"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("mode = 'fast' is not one of: dynamic, kinematic"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("record_every expects a whole number, got 2.5"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("regularize expects true or false, got 1"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("note: the episode did not read regularize = true (set false)"), std::string::npos) << s.out;
+  EXPECT_EQ(s.out.find("kp_s = 2 (set"), std::string::npos) << s.out;  // kp_s is read: kept
+  EXPECT_NE(s.out.find("step is not read by the scene's episode"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("regularize is not read by the scene's episode"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("max   choices"), std::string::npos) << s.out;  // params() has a choices column
+  EXPECT_EQ(s.out.find("step = 0.05\n"), std::string::npos) << s.out;
+}
+
 // Runs `twinguard args` (stdin from `input`, output into `log`) and sends it `signal` once the
 // file `mark` exists; a watchdog kills a process that outlives the signal by a minute. The
 // shell's exit status: twinguard's.

@@ -94,6 +94,18 @@ TEST(Options, LiveTargetsNeedATunableParameterAndATaskField) {
             "");
 }
 
+// tg.param_info() gives a string parameter's choices (what the repl's params() shows and set()
+// checks against), and an empty list for free text and for the other types.
+TEST(Options, ParamInfoListsChoices) {
+  EXPECT_EQ(error_of_scene("tg.param('m', { default = 'field', choices = { 'field', 'damper' } })\n"
+                           "tg.param('f', { default = '' })\n"
+                           "tg.param('k', { default = 1.0, min = 0, max = 2 })\n"
+                           "local i = tg.param_info()\n"
+                           "assert(#i[1].choices == 2 and i[1].choices[1] == 'field' and i[1].choices[2] == 'damper')\n"
+                           "assert(#i[2].choices == 0 and #i[3].choices == 0)\n"),
+            "");
+}
+
 TEST(Options, PerceptionListsItsOwnKeysAndTheChainsParameters) {
   std::string known = "background_frames, hide";
   for (const std::string& n : perception::param_names()) known += ", " + n;
