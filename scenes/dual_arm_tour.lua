@@ -22,13 +22,36 @@ local home = cell.home
 sim:set_q(home, "left")
 sim:set_q(home, "right")
 
--- Left reaches over the table to its side and inward (the arm's tour in robots/NAME.lua); right
--- mirrors it.
-local left_wps = {}
-for _, q in ipairs(cell.arm.tour) do left_wps[#left_wps + 1] = q end
+-- Left reaches over the table to its side and inward (the arm's tour in robots/NAME.json); right
+-- mirrors it; both end at home. A waypoint outside an arm's joint limits could never be reached
+-- (the joint stops at its limit and the tour times out): each is clamped into them, and the
+-- console says so once per arm. The mirror image leaves the right arm's limits where they are not
+-- symmetric about 0 (joint 1 from -0.2 to 1.5: the left's 0.3 becomes -0.3).
+local clamped = { left = {}, right = {} }
+local function note(side, wp, moved)
+  for _, m in ipairs(moved) do
+    local c = clamped[side]
+    c[#c + 1] = string.format("waypoint %d joint %d: %.3f outside [%.3f, %.3f]", wp, m.joint, m.value, m.lower, m.upper)
+  end
+end
+local left_wps, right_wps = {}, {}
+for i, q in ipairs(cell.arm.tour) do
+  local moved
+  left_wps[i], moved = dual_arm.clamp(q, model:limits("left"))
+  note("left", i, moved)
+  right_wps[i], moved = dual_arm.mirror(cell.arm, left_wps[i], model:limits("right"))
+  note("right", i, moved)
+end
 left_wps[#left_wps + 1] = home
-local right_wps = {}
-for i, q in ipairs(left_wps) do right_wps[i] = dual_arm.mirror(cell.arm, q) end
+right_wps[#right_wps + 1] = home
+for _, side in ipairs { "left", "right" } do
+  local c = clamped[side]
+  if #c > 0 then
+    print(string.format("dual_arm_tour: the %s arm's %s leaves its joint limits (%s%s); clamped into them%s", side,
+                        side == "right" and "mirrored tour" or "tour", c[1], #c > 1 and string.format(", and %d more", #c - 1) or "",
+                        side == "right" and ", so the arms' tours are no longer mirror images there" or ""))
+  end
+end
 
 local opts = { kp = kp, vmax = speed, tolerance = 0.005, dwell = 0.2 }
 local left = motion.follower(sim, "left", left_wps, opts)
@@ -61,9 +84,19 @@ end)
 local function dist(a, b)
   return math.sqrt((a[1] - b[1]) ^ 2 + (a[2] - b[2]) ^ 2 + (a[3] - b[3]) ^ 2)
 end
+-- A tour that did not finish within `timeout` ends the run well (a short timeout is how a
+-- screenshot or a video of the first seconds is taken) but is flagged: finished false, the
+-- waypoints each arm completed, and a `warning` in metrics.json and on the console. Its home
+-- errors are where the arms were when time ran out, not how closely they returned home.
 local finished = left.done and right.done
+local function completed(f) return f.done and #f.waypoints or f.index - 1 end
 tg.metric("finished", finished)
 tg.metric("duration_s", sim:time())
+tg.metric("waypoints", #left_wps)
+tg.metric("left_waypoints_done", completed(left))
+tg.metric("right_waypoints_done", completed(right))
+tg.metric("left_tour_clamped", #clamped.left > 0)
+tg.metric("right_tour_clamped", #clamped.right > 0)
 tg.metric("left_home_error_m", dist(sim:link_pose(cell.left_tool).pos, start_tool.left))
 tg.metric("right_home_error_m", dist(sim:link_pose(cell.right_tool).pos, start_tool.right))
 tg.metric("max_joint_speed_ratio", max_speed_ratio)
@@ -73,3 +106,15 @@ print(string.format("dual_arm_tour: %s after %.2f s simulated; home error left %
                     finished and "finished" or "timed out", sim:time(),
                     1000 * dist(sim:link_pose(cell.left_tool).pos, start_tool.left),
                     1000 * dist(sim:link_pose(cell.right_tool).pos, start_tool.right), 100 * max_speed_ratio))
+if not finished then
+  local parts = {}
+  for _, f in ipairs { left, right } do
+    if not f.done then
+      parts[#parts + 1] = string.format("the %s arm completed %d of %d waypoints", f.robot, completed(f), #left_wps)
+    end
+  end
+  local warning = string.format("the tour did not finish within timeout = %g s (%s): its home errors are where the arms " ..
+                                "stopped, not a return home", timeout, table.concat(parts, ", "))
+  tg.metric("warning", warning)
+  print("dual_arm_tour: warning: " .. warning)
+end

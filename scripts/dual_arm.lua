@@ -11,7 +11,8 @@
 -- a URDF without a table: the tool is the end of its longest chain of moving joints (followed
 -- through fixed joints), home is q = 0 clamped into the joint limits, the base stands on the
 -- stand's top with its lowest collision point there, and the tour moves joints 1 and 2 by
--- +-0.3 rad around home (mirrored by flipping joint 1).
+-- +-0.3 rad around home, clamped into the joint limits (mirrored by flipping joint 1; the
+-- mirror image is clamped into the right arm's limits by M.mirror(arm, q, limits)).
 local M = {}
 
 M.stand = { size = { 0.40, 1.00, 0.90 }, xyz = { 0.0, 0.0, 0.45 } }
@@ -96,11 +97,27 @@ function M.build(opts)
            left_tool = "left_" .. arm.tool, right_tool = "right_" .. arm.tool }
 end
 
--- q mirrored across the cell's x-z plane (the right arm's copy of a left arm's pose).
-function M.mirror(arm, q)
+-- q clamped into `limits` ({lower, upper}, as model:limits(robot) gives them), and the joints
+-- that were outside them: {{joint = i, value = q[i], lower, upper}, ...} (empty when none).
+function M.clamp(q, limits)
+  local out, moved = {}, {}
+  for i = 1, #q do
+    local lo, hi = limits.lower[i] or -math.huge, limits.upper[i] or math.huge
+    out[i] = math.max(lo, math.min(hi, q[i]))
+    if out[i] ~= q[i] then moved[#moved + 1] = { joint = i, value = q[i], lower = lo, upper = hi } end
+  end
+  return out, moved
+end
+
+-- q mirrored across the cell's x-z plane (the right arm's copy of a left arm's pose). A joint
+-- whose limits are not symmetric about 0 can take a mirrored value outside them: with `limits`
+-- (the right arm's model:limits("right")) the copy is clamped into them, and the second result
+-- lists the joints that were (M.clamp's list; empty when the mirror image is within them).
+function M.mirror(arm, q, limits)
   local out = {}
   for i = 1, #q do out[i] = q[i] * (arm.mirror and arm.mirror[i] or 1) end
-  return out
+  if limits then return M.clamp(out, limits) end
+  return out, {}
 end
 
 return M

@@ -21,7 +21,7 @@ function M.follower(sim, robot, waypoints, opts)
   local tol = opts.tolerance or 0.01
   local dwell = opts.dwell or 0.2
   local limits = sim:model():limits(robot).velocity
-  local f = { index = 1, reached_at = nil, done = false, robot = robot }
+  local f = { index = 1, reached_at = nil, done = false, robot = robot, waypoints = waypoints }
 
   -- Commands the next velocity; returns true once the last waypoint has been held for `dwell`.
   function f.update()

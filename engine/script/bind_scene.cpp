@@ -219,9 +219,10 @@ int l_path(lua_State* L) {
   return 1;
 }
 
-// tg.robot_info(urdf) -> {name, dof, joints = {..}, lower = {..}, upper = {..}, velocity = {..},
-//                        links = {..}, tool = link, lowest_z = m}: a URDF read without building
-// anything (what scripts/dual_arm.lua derives a cell from). lower/upper are -inf/inf and
+// tg.robot_info(urdf) -> {name, dof, joints = {..}, types = {..}, lower = {..}, upper = {..},
+//                        velocity = {..}, links = {..}, tool = link, lowest_z = m}: a URDF read
+// without building anything (what scripts/dual_arm.lua derives a cell from). types: each moving
+// joint's "revolute", "continuous" or "prismatic" (rad or m). lower/upper are -inf/inf and
 // velocity is inf where the URDF gives none; lowest_z is the lowest collision point at q = 0
 // in the root link's frame.
 int l_robot_info(lua_State* L) {
@@ -238,14 +239,15 @@ int l_robot_info(lua_State* L) {
   lua_setfield(L, -2, "dof");
   lua_pushstring(L, path.c_str());
   lua_setfield(L, -2, "urdf");
-  const char* fields[] = {"joints", "lower", "upper", "velocity"};
-  for (int f = 0; f < 4; ++f) {
+  const char* fields[] = {"joints", "types", "lower", "upper", "velocity"};
+  for (int f = 0; f < 5; ++f) {
     lua_newtable(L);
     for (int i = 0; i < r.dof(); ++i) {
       const model::Joint& j = r.joints[static_cast<std::size_t>(r.dof_joints[static_cast<std::size_t>(i)])];
       if (f == 0) lua_pushstring(L, j.name.c_str());
-      else if (f == 1) lua_pushnumber(L, j.has_limits ? j.lower : -inf);
-      else if (f == 2) lua_pushnumber(L, j.has_limits ? j.upper : inf);
+      else if (f == 1) lua_pushstring(L, model::joint_type_name(j.type));
+      else if (f == 2) lua_pushnumber(L, j.has_limits ? j.lower : -inf);
+      else if (f == 3) lua_pushnumber(L, j.has_limits ? j.upper : inf);
       else lua_pushnumber(L, j.velocity > 0.0 ? j.velocity : inf);
       lua_rawseti(L, -2, i + 1);
     }

@@ -1132,6 +1132,93 @@ TEST(Command, AnyArmInTheCell) {
   EXPECT_NE(r.out.find("file not found: /nonexistent/arm.urdf"), std::string::npos) << r.out;
 }
 
+// A three-joint arm whose joint 1 may go from -0.2 to 1.5 rad (type: replaced by the tests).
+const char* const kAsymmetricArm = R"(<?xml version="1.0"?>
+<robot name="planar3">
+  <link name="base">
+    <inertial><mass value="2"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><cylinder radius="0.06" length="0.1"/></geometry><origin xyz="0 0 0.05"/></collision>
+  </link>
+  <link name="l1">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.05 0.05 0.3"/></geometry><origin xyz="0 0 0.15"/></collision>
+  </link>
+  <link name="l2">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.3 0.04 0.04"/></geometry><origin xyz="0.15 0 0"/></collision>
+  </link>
+  <link name="l3">
+    <inertial><mass value="0.5"/><inertia ixx="0.005" iyy="0.005" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.2 0.03 0.03"/></geometry><origin xyz="0.1 0 0"/></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-0.2" upper="1.5" velocity="1.5" effort="100"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" velocity="1.5" effort="100"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" velocity="1.5" effort="100"/></joint>
+</robot>
+)";
+
+// The right arm's tour is the left's mirrored: where joint 1's limits are not symmetric about 0
+// the mirror image (-0.3) is clamped into them, said once, and the tour finishes (it timed out
+// with the right arm pressed against its limit). A tour cut short by its timeout ends well but
+// is flagged: finished false, the waypoints done, a warning in metrics.json and on the console.
+TEST(Command, TourClampsAMirroredTourIntoTheLimits) {
+  test::TempDir d;
+  const std::string urdf = d.file("arm.urdf", kAsymmetricArm);
+  Result r = twinguard("run " + tour() + " --set robot=" + urdf + " --set mode=kinematic --out " + d.path("t"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: the right arm's mirrored tour leaves its joint limits (waypoint 1 joint 1: -0.300 "
+                       "outside [-0.200, 1.500]); clamped into them"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("the left arm's tour leaves"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: finished"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("t/metrics.json")).find("metrics");
+  EXPECT_TRUE(m.find("finished")->boolean());
+  EXPECT_TRUE(m.find("right_tour_clamped")->boolean());
+  EXPECT_FALSE(m.find("left_tour_clamped")->boolean());
+  EXPECT_LT(m.find("right_home_error_m")->number(), 0.005);
+  EXPECT_EQ(m.find("warning"), nullptr);
+  r = twinguard("run " + tour() + " --set robot=" + urdf + " --set mode=kinematic --set timeout=1 --out " + d.path("short"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: warning: the tour did not finish within timeout = 1 s (the left arm completed 0 of 3 "
+                       "waypoints, the right arm completed 0 of 3 waypoints)"),
+            std::string::npos)
+      << r.out;
+  const JsonValue s = *read_json_file(d.path("short/metrics.json")).find("metrics");
+  EXPECT_FALSE(s.find("finished")->boolean());
+  EXPECT_EQ(s.find("right_waypoints_done")->number(), 0.0);
+  ASSERT_NE(s.find("warning"), nullptr);
+  EXPECT_NE(s.find("warning")->string().find("did not finish within timeout = 1 s"), std::string::npos);
+}
+
+// robot_check gives joint 1's motion in its own unit: m for a prismatic joint, rad otherwise.
+TEST(Command, RobotCheckUsesEachJointsUnit) {
+  test::TempDir d;
+  std::string prismatic = kAsymmetricArm;
+  const std::string revolute = "name=\"j1\" type=\"revolute\"";
+  const std::size_t at = prismatic.find(revolute);
+  ASSERT_NE(at, std::string::npos);
+  prismatic.replace(at, revolute.size(), "name=\"j1\" type=\"prismatic\"");
+  const std::string check = "run " + test::root_path("scripts/robot_check.lua") + " --set urdf=";
+  Result r = twinguard(check + d.file("p.urdf", prismatic) + " --out " + d.path("p"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("joint 1 (prismatic) moved 0.2"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" m (+"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("p/metrics.json")).find("metrics");
+  ASSERT_NE(m.find("joint1_type"), nullptr);
+  EXPECT_EQ(m.find("joint1_type")->string(), "prismatic");
+  EXPECT_NE(m.find("joint1_moved_m"), nullptr);
+  EXPECT_EQ(m.find("joint1_moved_rad"), nullptr);
+  r = twinguard(check + d.file("r.urdf", kAsymmetricArm) + " --out " + d.path("r"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("joint 1 (revolute) moved 0.2"), std::string::npos) << r.out;
+  const JsonValue rm = *read_json_file(d.path("r/metrics.json")).find("metrics");
+  EXPECT_NE(rm.find("joint1_moved_rad"), nullptr);
+}
+
 // A command beyond the velocity limits is scaled down to them: the run says so at its end (the
 // speed asked for was not commanded), and names every file it wrote, self_collision.json too.
 TEST(Command, ClampedCommandsAreWarnedAbout) {
