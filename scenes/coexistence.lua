@@ -456,7 +456,12 @@ local d = main.plan.draw
 
 for k, v in pairs(f) do tg.metric(k, v) end
 tg.metric("parameter_set", main_label)
+tg.metric("avoidance", av.method)
 for _, k in ipairs(KEYS) do tg.metric("param_" .. k, main_set[k]) end
+if av.method == "damper" then
+  tg.metric("param_ds", av.ds)
+  tg.metric("param_xi", av.xi)
+end
 for _, spec in ipairs(INTRUSIONS) do
   if d[spec.name] ~= nil then tg.metric("intrusion_" .. spec.name, d[spec.name]) end
 end
@@ -596,9 +601,18 @@ if d.people > 0 then
     d.box == "carried" and string.format(" with a %.2f x %.2f x %.2f m box held in that hand (it reaches %.2f m beyond the hand)",
                                          BOX_SIZE[1], BOX_SIZE[2], BOX_SIZE[3], BOX_SIZE[1] - 0.05) or "")
 end
-w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f, kp_a %.3f, d0_a %.3f, ybar_a %.3f).",
-  main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k,
-  main_set.kp_a, main_set.d0_a, main_set.ybar_a)
+-- The parameters the avoidance method reads: the field kp_a, d0_a and ybar_a (Eq. 2-4); the
+-- dampers d0_a (where a damper starts), ds and xi, and not kp_a or ybar_a.
+local avoid_words
+if av.method == "damper" then
+  avoid_words = string.format("avoidance by velocity dampers, hard constraints of a QP (docs/controller.md): d0_a %.3f, " ..
+                              "ds %.3f, xi %.3f", main_set.d0_a, av.ds, av.xi)
+else
+  avoid_words = string.format("avoidance by the paper's potential field (Eq. 2-4): kp_a %.3f, d0_a %.3f, ybar_a %.3f",
+                              main_set.kp_a, main_set.d0_a, main_set.ybar_a)
+end
+w("Parameter set: %s (kp_s %.3f, w_s %.3f, ybar_s %.3f, kp_k %.3f, w_k %.3f, ybar_k %.3f; %s).",
+  main_label, main_set.kp_s, main_set.w_s, main_set.ybar_s, main_set.kp_k, main_set.w_k, main_set.ybar_k, avoid_words)
 para()
 md:heading(2, "What happened")
 if d.people == 0 then
@@ -743,7 +757,7 @@ md:paragraph { "Sensing stages (sense, perceive, volumes, perception: ...) per f
                "Each stage is timed by the engine's step itself; script is this scene's callback (screenshots), " ..
                "view the video frames." }
 md:heading(2, "Not modelled")
-md:bullets {
+local not_modelled = {
   ssm and "Speed and separation monitoring follows ISO/TS 15066 5.5.4 with the documented defaults (docs/safety.md): " ..
     "the deceleration limits are assumed (KUKA does not publish them), the robot's speed is that of its point nearest " ..
     "the perceived person, and S_p uses the perceived separation, so it is only as good as perception." or
@@ -764,6 +778,14 @@ md:bullets {
   "The arms are velocity-servoed Bullet multibodies: the KUKA controller's dynamics, its own safety functions and " ..
     "the FRI link's latency are not modelled.",
 }
+if av.method == "damper" then
+  not_modelled[#not_modelled + 1] =
+    "The velocity damper constraint takes the obstacle as still (docs/controller.md): it bounds the rate at which the " ..
+    "arm's own motion closes the distance, n^T J_p qd >= -xi (d - ds) / (d0 - ds), and not the person's motion, so a " ..
+    "person walking towards the arm closes the distance faster than xi at d0 and can come nearer than ds; only a " ..
+    "person standing still is kept at ds."
+end
+md:bullets(not_modelled)
 md:heading(2, "Files")
 local files = {}
 for _, file in ipairs(fig) do files[#files + 1] = string.format("![%s](%s)", file, file) end

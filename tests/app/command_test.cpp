@@ -1709,6 +1709,36 @@ TEST(Command, ShippedScenesSayWhatDidNotHappen) {
   EXPECT_NE(r.out.find("not settled by the run's end (0.099 s after the step)"), std::string::npos) << r.out;
 }
 
+// report.md names the avoidance method and lists the parameters it reads: the field kp_a, d0_a
+// and ybar_a; the dampers d0_a, ds and xi (not kp_a or ybar_a), and, among what is not
+// modelled, that their constraint takes the obstacle as still.
+TEST(Command, CoexistenceReportNamesTheAvoidanceMethod) {
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";  // Mesa's allocations (see tests/CMakeLists.txt)
+  const std::string co = "run " + test::root_path("scenes/coexistence.lua") +
+                         " --set duration=2 --set compare=false --set video=false --set screens=0 --set blind_twin=false";
+  Result r = twinguard(co + " --out " + d.path("field"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string report = read(d.path("field/report.md"));
+  EXPECT_NE(report.find("avoidance by the paper's potential field (Eq. 2-4): kp_a "), std::string::npos) << report;
+  EXPECT_NE(report.find(", ybar_a "), std::string::npos) << report;
+  EXPECT_EQ(report.find(", ds "), std::string::npos) << report;
+  EXPECT_EQ(report.find("the obstacle as still"), std::string::npos) << report;
+  r = twinguard(co + " --set avoidance=damper --set ds=0.04 --set xi=0.3 --out " + d.path("damper"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  report = read(d.path("damper/report.md"));
+  EXPECT_NE(report.find("avoidance by velocity dampers, hard constraints of a QP (docs/controller.md): d0_a "), std::string::npos)
+      << report;
+  EXPECT_NE(report.find(", ds 0.040, xi 0.300)."), std::string::npos) << report;
+  EXPECT_EQ(report.find("kp_a"), std::string::npos) << report;
+  EXPECT_EQ(report.find("ybar_a"), std::string::npos) << report;
+  EXPECT_NE(report.find("The velocity damper constraint takes the obstacle as still"), std::string::npos) << report;
+  const JsonValue m = *read_json_file(d.path("damper/metrics.json")).find("metrics");
+  EXPECT_EQ(m.find("avoidance")->string(), "damper");
+  EXPECT_EQ(m.find("param_ds")->number(), 0.04);
+  EXPECT_EQ(m.find("param_xi")->number(), 0.3);
+}
+
 TEST(Command, CoexistenceBadParameters) {
   test::TempDir d;
   Result r = twinguard("run --set humans=5 --out " + d.path("x"));
