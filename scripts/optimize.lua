@@ -51,8 +51,9 @@ local function check_state(state, genes, opts, method, file)
   end
   state.generation = whole(state.generation, "the generation", 0)
   if state.generation > opts.generations then
-    bad(string.format("it is at generation %d, past --generations %d (resume with --generations %d or more)",
-                      state.generation, opts.generations, state.generation))
+    -- A run asked to stop before where it already is: a bad command line, not a damaged file.
+    tg.usage_error(string.format("--resume: %s is at generation %d: --generations must be %d or more, got %d", file,
+                                 state.generation, state.generation, opts.generations))
   end
   state.evaluations = whole(state.evaluations, "the count of evaluations", 0)
   if type(state.population) ~= "table" or #state.population ~= opts.population then
@@ -100,8 +101,17 @@ function M.main(opts)
   local subtask_names = {}
   local start
   local checkpoint = out .. "/checkpoint.json"
-  local run_options = { population = opts.population, seed = opts.seed, genes = {}, method = method }
+  -- params: the value of every parameter not tuned (its default or --set), which with the genes
+  -- make the fitness function; a resume with other values would join two functions in one run.
+  local run_options = { population = opts.population, seed = opts.seed, genes = {}, method = method, params = {} }
   for i, g in ipairs(genes) do run_options.genes[i] = g.name end
+  local fixed = {}
+  for _, p in ipairs(tg.param_info()) do
+    if not p.tune then
+      run_options.params[p.name] = p.value
+      fixed[#fixed + 1] = p
+    end
+  end
   if opts.resume then
     local ok, saved = pcall(tg.read_json, checkpoint)
     if not ok then
@@ -121,6 +131,33 @@ function M.main(opts)
                                    tostring(math.tointeger(so.population) or so.population),
                                    tostring(math.tointeger(so.seed) or so.seed),
                                    table.concat(so.genes or {}, ", ")))
+    end
+    -- The same values of the parameters not tuned (a checkpoint from before they were recorded
+    -- holds none, and is not checked), or the generations to come would score another function.
+    if type(so.params) == "table" then
+      local function text(v) return type(v) == "string" and "'" .. v .. "'" or tostring(math.tointeger(v) or v) end
+      local differ = {}
+      for _, p in ipairs(fixed) do
+        if so.params[p.name] ~= p.value then differ[#differ + 1] = p end  -- 10 == 10.0: JSON's numbers are floats
+      end
+      for name in pairs(so.params) do
+        local declared = false
+        for _, p in ipairs(fixed) do declared = declared or p.name == name end
+        if not declared then differ[#differ + 1] = { name = name, gone = true } end
+      end
+      if #differ > 0 then
+        local parts = {}
+        for _, p in ipairs(differ) do
+          if p.gone then
+            parts[#parts + 1] = string.format("%s = %s, which the scene no longer declares", p.name, text(so.params[p.name]))
+          else
+            parts[#parts + 1] = string.format("%s = %s, not %s (%s)", p.name, text(so.params[p.name]), text(p.value),
+                                              p.set and "--set " .. p.name .. "=" .. tostring(p.value) or "its default")
+          end
+        end
+        tg.usage_error(string.format("--resume: the checkpoint in %s was run with %s: resume with the checkpoint's values " ..
+                                     "(the same --set), or start a new --out", out, table.concat(parts, "; ")))
+      end
     end
     start = saved.state
     check_state(start, genes, opts, method, checkpoint)

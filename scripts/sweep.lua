@@ -140,6 +140,13 @@ function M.run(opts)
     if not ok or type(doc) ~= "table" or type(doc.results) ~= "table" or type(doc.plan) ~= "table" then
       tg.usage_error("sweep: --resume: no sweep to continue (" .. tostring(opts.state) .. " is missing or unreadable)")
     end
+    -- Other --set values are named (the points to come would be other episodes than those kept).
+    local had, now = doc.plan.sets, plan_of(opts).sets
+    if type(had) == "string" and had ~= now then
+      local function words(sets) return sets == "" and "no --set" or "--set " .. (sets:gsub("\n", " --set ")) end
+      tg.usage_error(string.format("sweep: --resume: the sweep in %s ran with %s, not %s; resume with the same ones, or " ..
+                                   "drop --resume to start again", opts.state, words(had), words(now)))
+    end
     if ser.json(doc.plan) ~= plan_text then
       tg.usage_error("sweep: --resume: the sweep in " .. opts.state .. " has another scene or other --grid, --log, --random, --seed or --set options; " ..
                      "resume with the same ones, or drop --resume to start again")

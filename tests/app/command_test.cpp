@@ -415,6 +415,17 @@ TEST(Command, SweepResumesExactlyAfterCtrlC) {
   r = twinguard("sweep " + scene + " --grid a=0:1:3 --threads 2 --seed 3 --resume --out " + d.path("ref"));
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("has another scene or other --grid, --log, --random, --seed or --set options"), std::string::npos) << r.out;
+  // Other --set values are named, both lists.
+  const std::string one = "sweep " + scene + " --grid a=0:1:3 --threads 2 --quiet --out " + d.path("sets");
+  r = twinguard(one + " --set b=0.1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = twinguard(one + " --resume --set b=0.2");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: sweep: --resume: the sweep in " + d.path("sets") + "/sweep_state.json ran with --set b=0.1, "
+                   "not --set b=0.2; resume with the same ones, or drop --resume to start again\n");
+  r = twinguard(one + " --resume");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("ran with --set b=0.1, not no --set;"), std::string::npos) << r.out;
   r = twinguard(args + d.path("none") + " --resume");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("no sweep to continue"), std::string::npos) << r.out;
@@ -442,7 +453,6 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
   const std::size_t hall = good.find("\"hall\"");
   ASSERT_NE(hall, std::string::npos);
   const Case cases[] = {
-      {"\"generation\": 1", "\"generation\": 10", "it is at generation 10, past --generations 2"},
       {"\"generation\": 1", "\"generation\": 1.5", "the generation is 1.5, not a whole number >= 0"},
       {"\"population\": [", "\"population\": [7, ", "its population has 5 individuals, not --population 4"},
       {"\"genes\": [", "\"genes\": [\"x\", ", "has 3 genes, the scene tunes 2"},
@@ -461,6 +471,20 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
     EXPECT_NE(r.out.find(c.message), std::string::npos) << c.to << "\n" << r.out;
     EXPECT_NE(r.out.find("the checkpoint is damaged or was edited"), std::string::npos) << r.out;
   }
+  {
+    // A checkpoint past --generations is a bad command line, not a damaged file: one line, exit 2.
+    std::string text = good;
+    const std::size_t at = text.find("\"generation\": 1");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 15, "\"generation\": 10");
+    test::TempDir e;
+    std::filesystem::create_directories(e.path("o"));
+    e.file("o/checkpoint.json", text);
+    r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: " + e.path("o") + "/checkpoint.json is at generation 10: --generations must be 10 "
+                     "or more, got 2\n");
+  }
   // A gene outside its bounds.
   std::string text = good;
   const std::size_t g = text.find("\"genes\": [", hall);
@@ -471,6 +495,37 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
   r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("the best (hall)'s a is 5.0, outside its bounds [0, 1]"), std::string::npos) << r.out;
+}
+
+// --resume with a smaller --generations than the checkpoint reached, or with other values of the
+// parameters not tuned (another fitness function: ga.csv and cmaes.csv would join two), is a bad
+// command line that says what to give; the same values resume, whichever way they are given.
+TEST(Command, OptimizeResumeRefusesOtherGenerationsAndSetValues) {
+  test::TempDir d;
+  const std::string scene = d.file("toy.lua", "tg.param('a', { default = 0.5, min = 0, max = 1, tune = true })\n"
+                                              "local reg = tg.param('regularize', { default = true })\n"
+                                              "local step = tg.param('step', { default = 0.2, min = 0.01, max = 0.4 })\n"
+                                              "tg.physics{ mode = 'kinematic' }\ntg.compile()\n"
+                                              "tg.episode(function(p) return { f = 1 - (p.a - 0.3) ^ 2 - step - "
+                                              "(reg and 0 or 0.1) } end)\n");
+  for (const std::string method : {"ga", "cmaes"}) {
+    const std::string out = d.path(method);
+    const std::string args = "optimize " + scene + " --method " + method + " --population 4 --quiet --out " + out;
+    Result r = twinguard(args + " --generations 3");
+    ASSERT_EQ(r.code, 0) << r.out;
+    r = twinguard(args + " --generations 2 --resume");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: " + out + "/checkpoint.json is at generation 3: --generations must be 3 or more, "
+                     "got 2\n");
+    r = twinguard(args + " --generations 4 --resume --set regularize=false --set step=0.05");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: the checkpoint in " + out + " was run with regularize = true, not false (--set "
+                     "regularize=false); step = 0.2, not 0.05 (--set step=0.05): resume with the checkpoint's values (the "
+                     "same --set), or start a new --out\n");
+    r = twinguard(args + " --generations 4 --resume --set step=0.2");  // the default, given: the same function
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("resuming at generation 3 of 4"), std::string::npos) << r.out;
+  }
 }
 
 TEST(Command, OptimizeUsageErrors) {
