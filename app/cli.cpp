@@ -415,7 +415,8 @@ class Cli {
     t.needs.push_back({{"scene"}, "optimize needs a scene (e.g. scenes/step_pole.lua)"});
     CLI::App& a = *t.app;
     add_scene(a, "The scene, with tunable parameters and a tg.episode.");
-    add_integer(a, "--generations", cmd_.generations, 0, 100000, "Generations to run (default 50).");
+    add_integer(a, "--generations", cmd_.generations, 0, 100000, "Generations after the first batch (default 50): generation 0, the initial population, and N more, so N+1 "
+                "batches in all.");
     add_integer(a, "--population", cmd_.population, 2, 100000, "Individuals per generation (default 100; CMA-ES: at least 4).");
     a.add_option_function<std::string>(
          "--method",

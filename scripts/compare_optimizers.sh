@@ -3,6 +3,8 @@
 # paper's 9 on step_pole): SEEDS runs of each method, then per evaluation count the median and
 # interquartile band of the best fitness so far, in OUT/compare.csv and OUT/compare.png.
 #   bash scripts/compare_optimizers.sh [OUT] [SEEDS] [POPULATION] [GENERATIONS] [SCENE]
+# GENERATIONS is optimize's --generations: the generations after the first batch, so each run
+# evaluates GENERATIONS + 1 batches (CMA-ES: POPULATION x (GENERATIONS + 1) episodes).
 # GA_GENERATIONS (default GENERATIONS) lets the GA, which evaluates only the individuals that
 # crossover or mutation changed, run long enough to spend the same budget; THREADS (default 2);
 # METHODS (default "ga cmaes") runs only those, keeping the other's runs already in OUT.

@@ -204,10 +204,21 @@ function M.main(opts)
       lines[#lines + 1] = table.concat(cells, ",")
     end
     ser.write(out .. "/" .. csv_name, table.concat(lines, "\n") .. "\n")
-    -- best.json: what the best scored, without the episode's wall time (the file repeats exactly).
+    -- best.json: what the best scored, without the episode's wall time (the file repeats exactly);
+    -- generation: the last one run; found_at_generation: the first whose batch scored the best
+    -- (the hall changes only for a strictly higher f, so the first row of the history with its
+    -- best_f, which a resumed run rebuilds as it was).
     local result = {}
     for k, v in pairs(state.hall.result) do if k ~= "wall_s" then result[k] = v end end
-    local best = { f = state.hall.result.f, generation = state.generation, parameters = {}, result = result }
+    local found_at = state.generation
+    for _, r in ipairs(state.history) do
+      if r.best_f == state.hall.result.f then
+        found_at = r.generation
+        break
+      end
+    end
+    local best = { f = state.hall.result.f, generation = state.generation, found_at_generation = found_at, parameters = {},
+                   result = result }
     for k, g in ipairs(genes_) do best.parameters[g.name] = state.hall.genes[k] end
     ser.write(out .. "/best.json", ser.json(best) .. "\n")
     ser.write(checkpoint, ser.json({ options = run_options, state = state }) .. "\n")

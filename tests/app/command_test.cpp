@@ -301,6 +301,23 @@ TEST(Command, OptimizeWritesItsFilesAndResumes) {
     EXPECT_TRUE(std::filesystem::exists(d.path(std::string("ga/") + f))) << f;
   const std::string csv = read(d.path("ga/ga.csv"));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + generations 0, 1, 2
+  {
+    // best.json: the last generation run, and the first whose batch scored the best (the first
+    // row of ga.csv with the final best_f: the best changes only for a higher f).
+    const JsonValue best = read_json_file(d.path("ga/best.json"));
+    EXPECT_EQ(best.find("generation")->number(), 2.0);
+    ASSERT_NE(best.find("found_at_generation"), nullptr);
+    const auto records = report::parse_csv(csv, "ga.csv");
+    ASSERT_EQ(records.size(), 4u);
+    const std::size_t col = static_cast<std::size_t>(
+        std::find(records[0].begin(), records[0].end(), "best_f") - records[0].begin());
+    ASSERT_LT(col, records[0].size());
+    std::size_t first = 1;
+    while (records[first][col] != records.back()[col]) ++first;
+    EXPECT_EQ(best.find("found_at_generation")->number(), std::stod(records[first][0])) << csv;
+  }
+  // --generations counts the generations after the first batch: its help says so.
+  EXPECT_NE(twinguard("optimize --help").out.find("Generations after the first batch"), std::string::npos);
   // Continue to 4 generations from the checkpoint: the first rows stay as they were.
   r = twinguard("optimize " + scene + " --generations 4 --population 6 --threads 2 --seed 3 --set duration=1 --resume --out " +
                 d.path("ga"));
