@@ -797,7 +797,7 @@ TEST(Command, ReplRefusesWhatRunCannotChange) {
   EXPECT_NE(s.out.find("record_every expects a whole number, got 2.5"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("regularize expects true or false, got 1"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("note: the episode did not read regularize = true (set false)"), std::string::npos) << s.out;
-  EXPECT_EQ(s.out.find("kp_s = 2 (set"), std::string::npos) << s.out;  // kp_s is read: kept
+  EXPECT_EQ(s.out.find("kp_s = 1.5 (set"), std::string::npos) << s.out;  // kp_s is read: kept
   EXPECT_NE(s.out.find("step is not read by the scene's episode"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("regularize is not read by the scene's episode"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("max   choices"), std::string::npos) << s.out;  // params() has a choices column
