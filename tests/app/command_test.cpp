@@ -301,6 +301,23 @@ TEST(Command, OptimizeWritesItsFilesAndResumes) {
     EXPECT_TRUE(std::filesystem::exists(d.path(std::string("ga/") + f))) << f;
   const std::string csv = read(d.path("ga/ga.csv"));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + generations 0, 1, 2
+  {
+    // best.json: the last generation run, and the first whose batch scored the best (the first
+    // row of ga.csv with the final best_f: the best changes only for a higher f).
+    const JsonValue best = read_json_file(d.path("ga/best.json"));
+    EXPECT_EQ(best.find("generation")->number(), 2.0);
+    ASSERT_NE(best.find("found_at_generation"), nullptr);
+    const auto records = report::parse_csv(csv, "ga.csv");
+    ASSERT_EQ(records.size(), 4u);
+    const std::size_t col = static_cast<std::size_t>(
+        std::find(records[0].begin(), records[0].end(), "best_f") - records[0].begin());
+    ASSERT_LT(col, records[0].size());
+    std::size_t first = 1;
+    while (records[first][col] != records.back()[col]) ++first;
+    EXPECT_EQ(best.find("found_at_generation")->number(), std::stod(records[first][0])) << csv;
+  }
+  // --generations counts the generations after the first batch: its help says so.
+  EXPECT_NE(twinguard("optimize --help").out.find("Generations after the first batch"), std::string::npos);
   // Continue to 4 generations from the checkpoint: the first rows stay as they were.
   r = twinguard("optimize " + scene + " --generations 4 --population 6 --threads 2 --seed 3 --set duration=1 --resume --out " +
                 d.path("ga"));
@@ -415,6 +432,17 @@ TEST(Command, SweepResumesExactlyAfterCtrlC) {
   r = twinguard("sweep " + scene + " --grid a=0:1:3 --threads 2 --seed 3 --resume --out " + d.path("ref"));
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("has another scene or other --grid, --log, --random, --seed or --set options"), std::string::npos) << r.out;
+  // Other --set values are named, both lists.
+  const std::string one = "sweep " + scene + " --grid a=0:1:3 --threads 2 --quiet --out " + d.path("sets");
+  r = twinguard(one + " --set b=0.1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = twinguard(one + " --resume --set b=0.2");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "twinguard: sweep: --resume: the sweep in " + d.path("sets") + "/sweep_state.json ran with --set b=0.1, "
+                   "not --set b=0.2; resume with the same ones, or drop --resume to start again\n");
+  r = twinguard(one + " --resume");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("ran with --set b=0.1, not no --set;"), std::string::npos) << r.out;
   r = twinguard(args + d.path("none") + " --resume");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("no sweep to continue"), std::string::npos) << r.out;
@@ -442,7 +470,6 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
   const std::size_t hall = good.find("\"hall\"");
   ASSERT_NE(hall, std::string::npos);
   const Case cases[] = {
-      {"\"generation\": 1", "\"generation\": 10", "it is at generation 10, past --generations 2"},
       {"\"generation\": 1", "\"generation\": 1.5", "the generation is 1.5, not a whole number >= 0"},
       {"\"population\": [", "\"population\": [7, ", "its population has 5 individuals, not --population 4"},
       {"\"genes\": [", "\"genes\": [\"x\", ", "has 3 genes, the scene tunes 2"},
@@ -461,6 +488,20 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
     EXPECT_NE(r.out.find(c.message), std::string::npos) << c.to << "\n" << r.out;
     EXPECT_NE(r.out.find("the checkpoint is damaged or was edited"), std::string::npos) << r.out;
   }
+  {
+    // A checkpoint past --generations is a bad command line, not a damaged file: one line, exit 2.
+    std::string text = good;
+    const std::size_t at = text.find("\"generation\": 1");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 15, "\"generation\": 10");
+    test::TempDir e;
+    std::filesystem::create_directories(e.path("o"));
+    e.file("o/checkpoint.json", text);
+    r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: " + e.path("o") + "/checkpoint.json is at generation 10: --generations must be 10 "
+                     "or more, got 2\n");
+  }
   // A gene outside its bounds.
   std::string text = good;
   const std::size_t g = text.find("\"genes\": [", hall);
@@ -471,6 +512,37 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
   r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("the best (hall)'s a is 5.0, outside its bounds [0, 1]"), std::string::npos) << r.out;
+}
+
+// --resume with a smaller --generations than the checkpoint reached, or with other values of the
+// parameters not tuned (another fitness function: ga.csv and cmaes.csv would join two), is a bad
+// command line that says what to give; the same values resume, whichever way they are given.
+TEST(Command, OptimizeResumeRefusesOtherGenerationsAndSetValues) {
+  test::TempDir d;
+  const std::string scene = d.file("toy.lua", "tg.param('a', { default = 0.5, min = 0, max = 1, tune = true })\n"
+                                              "local reg = tg.param('regularize', { default = true })\n"
+                                              "local step = tg.param('step', { default = 0.2, min = 0.01, max = 0.4 })\n"
+                                              "tg.physics{ mode = 'kinematic' }\ntg.compile()\n"
+                                              "tg.episode(function(p) return { f = 1 - (p.a - 0.3) ^ 2 - step - "
+                                              "(reg and 0 or 0.1) } end)\n");
+  for (const std::string method : {"ga", "cmaes"}) {
+    const std::string out = d.path(method);
+    const std::string args = "optimize " + scene + " --method " + method + " --population 4 --quiet --out " + out;
+    Result r = twinguard(args + " --generations 3");
+    ASSERT_EQ(r.code, 0) << r.out;
+    r = twinguard(args + " --generations 2 --resume");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: " + out + "/checkpoint.json is at generation 3: --generations must be 3 or more, "
+                     "got 2\n");
+    r = twinguard(args + " --generations 4 --resume --set regularize=false --set step=0.05");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "twinguard: --resume: the checkpoint in " + out + " was run with regularize = true, not false (--set "
+                     "regularize=false); step = 0.2, not 0.05 (--set step=0.05): resume with the checkpoint's values (the "
+                     "same --set), or start a new --out\n");
+    r = twinguard(args + " --generations 4 --resume --set step=0.2");  // the default, given: the same function
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("resuming at generation 3 of 4"), std::string::npos) << r.out;
+  }
 }
 
 TEST(Command, OptimizeUsageErrors) {
@@ -702,6 +774,34 @@ TEST(Command, ReplRunsAScriptedSession) {
   EXPECT_NE(s.out.find("..> 2)\n3\n"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("reloading the scene"), std::string::npos);
   EXPECT_NE(s.out.find("values().kp_s)\n2\n"), std::string::npos) << s.out;
+}
+
+// What run() cannot change is refused or said, never silently ignored: a string (read once when
+// the scene loads: avoidance, mode) other than the loaded value is refused by set() and run{...};
+// a value of the wrong type or not one of the choices is refused; a boolean or number that the
+// episode did not read (step_pole takes regularize and step when it loads) is said after the run,
+// set back to the loaded value, and refused by set() from then on. params() lists the choices.
+TEST(Command, ReplRefusesWhatRunCannotChange) {
+  test::TempDir d;
+  const std::string input = d.file("in.txt", "set(\"avoidance\", \"damper\")\nset(\"avoidance\", \"field\")\nset(\"mode\", 42)\n"
+                                             "set(\"mode\", \"fast\")\nset(\"record_every\", 2.5)\nset(\"regularize\", 1)\n"
+                                             "set(\"regularize\", false)\nset(\"kp_s\", 2.0)\nrun()\nset(\"step\", 0.05)\n"
+                                             "run{regularize = false}\nrun{avoidance = \"damper\"}\nparams()\nexit\n");
+  const Result s = twinguard("repl " + test::root_path("scenes/step_pole.lua") + " < " + input);
+  ASSERT_EQ(s.code, 0) << s.out;
+  EXPECT_NE(s.out.find("avoidance is a string, which the scene reads once when it loads"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("Run the scene with --set avoidance=damper"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("avoidance = field\n"), std::string::npos) << s.out;  // the loaded value is accepted
+  EXPECT_NE(s.out.find("mode expects one of: dynamic, kinematic, got 42"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("mode = 'fast' is not one of: dynamic, kinematic"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("record_every expects a whole number, got 2.5"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("regularize expects true or false, got 1"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("note: the episode did not read regularize = true (set false)"), std::string::npos) << s.out;
+  EXPECT_EQ(s.out.find("kp_s = 1.5 (set"), std::string::npos) << s.out;  // kp_s is read: kept
+  EXPECT_NE(s.out.find("step is not read by the scene's episode"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("regularize is not read by the scene's episode"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("max   choices"), std::string::npos) << s.out;  // params() has a choices column
+  EXPECT_EQ(s.out.find("step = 0.05\n"), std::string::npos) << s.out;
 }
 
 // Runs `twinguard args` (stdin from `input`, output into `log`) and sends it `signal` once the
@@ -1102,6 +1202,93 @@ TEST(Command, AnyArmInTheCell) {
   r = twinguard("run " + tour() + " --set robot=/nonexistent/arm.urdf --quiet");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("file not found: /nonexistent/arm.urdf"), std::string::npos) << r.out;
+}
+
+// A three-joint arm whose joint 1 may go from -0.2 to 1.5 rad (type: replaced by the tests).
+const char* const kAsymmetricArm = R"(<?xml version="1.0"?>
+<robot name="planar3">
+  <link name="base">
+    <inertial><mass value="2"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><cylinder radius="0.06" length="0.1"/></geometry><origin xyz="0 0 0.05"/></collision>
+  </link>
+  <link name="l1">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.05 0.05 0.3"/></geometry><origin xyz="0 0 0.15"/></collision>
+  </link>
+  <link name="l2">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.3 0.04 0.04"/></geometry><origin xyz="0.15 0 0"/></collision>
+  </link>
+  <link name="l3">
+    <inertial><mass value="0.5"/><inertia ixx="0.005" iyy="0.005" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.2 0.03 0.03"/></geometry><origin xyz="0.1 0 0"/></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-0.2" upper="1.5" velocity="1.5" effort="100"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" velocity="1.5" effort="100"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" velocity="1.5" effort="100"/></joint>
+</robot>
+)";
+
+// The right arm's tour is the left's mirrored: where joint 1's limits are not symmetric about 0
+// the mirror image (-0.3) is clamped into them, said once, and the tour finishes (it timed out
+// with the right arm pressed against its limit). A tour cut short by its timeout ends well but
+// is flagged: finished false, the waypoints done, a warning in metrics.json and on the console.
+TEST(Command, TourClampsAMirroredTourIntoTheLimits) {
+  test::TempDir d;
+  const std::string urdf = d.file("arm.urdf", kAsymmetricArm);
+  Result r = twinguard("run " + tour() + " --set robot=" + urdf + " --set mode=kinematic --out " + d.path("t"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: the right arm's mirrored tour leaves its joint limits (waypoint 1 joint 1: -0.300 "
+                       "outside [-0.200, 1.500]); clamped into them"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("the left arm's tour leaves"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: finished"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("t/metrics.json")).find("metrics");
+  EXPECT_TRUE(m.find("finished")->boolean());
+  EXPECT_TRUE(m.find("right_tour_clamped")->boolean());
+  EXPECT_FALSE(m.find("left_tour_clamped")->boolean());
+  EXPECT_LT(m.find("right_home_error_m")->number(), 0.005);
+  EXPECT_EQ(m.find("warning"), nullptr);
+  r = twinguard("run " + tour() + " --set robot=" + urdf + " --set mode=kinematic --set timeout=1 --out " + d.path("short"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("dual_arm_tour: warning: the tour did not finish within timeout = 1 s (the left arm completed 0 of 3 "
+                       "waypoints, the right arm completed 0 of 3 waypoints)"),
+            std::string::npos)
+      << r.out;
+  const JsonValue s = *read_json_file(d.path("short/metrics.json")).find("metrics");
+  EXPECT_FALSE(s.find("finished")->boolean());
+  EXPECT_EQ(s.find("right_waypoints_done")->number(), 0.0);
+  ASSERT_NE(s.find("warning"), nullptr);
+  EXPECT_NE(s.find("warning")->string().find("did not finish within timeout = 1 s"), std::string::npos);
+}
+
+// robot_check gives joint 1's motion in its own unit: m for a prismatic joint, rad otherwise.
+TEST(Command, RobotCheckUsesEachJointsUnit) {
+  test::TempDir d;
+  std::string prismatic = kAsymmetricArm;
+  const std::string revolute = "name=\"j1\" type=\"revolute\"";
+  const std::size_t at = prismatic.find(revolute);
+  ASSERT_NE(at, std::string::npos);
+  prismatic.replace(at, revolute.size(), "name=\"j1\" type=\"prismatic\"");
+  const std::string check = "run " + test::root_path("scripts/robot_check.lua") + " --set urdf=";
+  Result r = twinguard(check + d.file("p.urdf", prismatic) + " --out " + d.path("p"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("joint 1 (prismatic) moved 0.2"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" m (+"), std::string::npos) << r.out;
+  const JsonValue m = *read_json_file(d.path("p/metrics.json")).find("metrics");
+  ASSERT_NE(m.find("joint1_type"), nullptr);
+  EXPECT_EQ(m.find("joint1_type")->string(), "prismatic");
+  EXPECT_NE(m.find("joint1_moved_m"), nullptr);
+  EXPECT_EQ(m.find("joint1_moved_rad"), nullptr);
+  r = twinguard(check + d.file("r.urdf", kAsymmetricArm) + " --out " + d.path("r"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("joint 1 (revolute) moved 0.2"), std::string::npos) << r.out;
+  const JsonValue rm = *read_json_file(d.path("r/metrics.json")).find("metrics");
+  EXPECT_NE(rm.find("joint1_moved_rad"), nullptr);
 }
 
 // A command beyond the velocity limits is scaled down to them: the run says so at its end (the
@@ -1592,6 +1779,36 @@ TEST(Command, ShippedScenesSayWhatDidNotHappen) {
   r = twinguard("run " + test::root_path("scenes/step_pole.lua") + " --set duration=1 --set t_step=0.9 --out " + d.path("pole"));
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("not settled by the run's end (0.099 s after the step)"), std::string::npos) << r.out;
+}
+
+// report.md names the avoidance method and lists the parameters it reads: the field kp_a, d0_a
+// and ybar_a; the dampers d0_a, ds and xi (not kp_a or ybar_a), and, among what is not
+// modelled, that their constraint takes the obstacle as still.
+TEST(Command, CoexistenceReportNamesTheAvoidanceMethod) {
+  test::TempDir d;
+  const std::string env = "ASAN_OPTIONS=detect_leaks=0";  // Mesa's allocations (see tests/CMakeLists.txt)
+  const std::string co = "run " + test::root_path("scenes/coexistence.lua") +
+                         " --set duration=2 --set compare=false --set video=false --set screens=0 --set blind_twin=false";
+  Result r = twinguard(co + " --out " + d.path("field"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string report = read(d.path("field/report.md"));
+  EXPECT_NE(report.find("avoidance by the paper's potential field (Eq. 2-4): kp_a "), std::string::npos) << report;
+  EXPECT_NE(report.find(", ybar_a "), std::string::npos) << report;
+  EXPECT_EQ(report.find(", ds "), std::string::npos) << report;
+  EXPECT_EQ(report.find("the obstacle as still"), std::string::npos) << report;
+  r = twinguard(co + " --set avoidance=damper --set ds=0.04 --set xi=0.3 --out " + d.path("damper"), env);
+  ASSERT_EQ(r.code, 0) << r.out;
+  report = read(d.path("damper/report.md"));
+  EXPECT_NE(report.find("avoidance by velocity dampers, hard constraints of a QP (docs/controller.md): d0_a "), std::string::npos)
+      << report;
+  EXPECT_NE(report.find(", ds 0.040, xi 0.300)."), std::string::npos) << report;
+  EXPECT_EQ(report.find("kp_a"), std::string::npos) << report;
+  EXPECT_EQ(report.find("ybar_a"), std::string::npos) << report;
+  EXPECT_NE(report.find("The velocity damper constraint takes the obstacle as still"), std::string::npos) << report;
+  const JsonValue m = *read_json_file(d.path("damper/metrics.json")).find("metrics");
+  EXPECT_EQ(m.find("avoidance")->string(), "damper");
+  EXPECT_EQ(m.find("param_ds")->number(), 0.04);
+  EXPECT_EQ(m.find("param_xi")->number(), 0.3);
 }
 
 TEST(Command, CoexistenceBadParameters) {
