@@ -41,8 +41,19 @@ recorded::PerceiveOptions perceive_options(const Command& cmd) {
   o.planes = cmd.planes;
   o.plane_min_points = cmd.plane_min_points;
   o.out_dir = cmd.out_dir;
-  // The parameters --set names (their values are read, and checked, when the command runs).
-  for (const std::string& set : cmd.sets) o.params_given.push_back(set.substr(0, set.find('=')));
+  // The parameters --set gives, with their values (tg::Error for an unknown name or a value that
+  // is not a number; the chain's checks come with recorded::validate).
+  for (const std::string& set : cmd.sets) {
+    const std::size_t eq = set.find('=');
+    const std::string name = set.substr(0, eq);
+    o.params_given.push_back(name);
+    if (eq == std::string::npos) continue;  // a usage error of its own (check())
+    const std::optional<double> x = parse_number<double>(std::string_view(set).substr(eq + 1));
+    if (!x) throw Error("--set " + set + ": the value must be a number");
+    perception::set_param(o.params, name, *x);
+    o.min_depth_given = o.min_depth_given || name == "min_depth";
+    o.max_depth_given = o.max_depth_given || name == "max_depth";
+  }
   return o;
 }
 
@@ -634,6 +645,8 @@ class Cli {
 
   // The checks that tie options together, after the options' own.
   void check(const Table& t) {
+    for (const std::string& set : cmd_.sets)
+      if (set.find('=') == std::string::npos || set[0] == '=') usage_error("--set " + set + ": expected NAME=VALUE");
     if (t.kind == Command::Kind::Perceive) {
       try {
         recorded::validate(perceive_options(cmd_), recorded::Spelling::CommandLine);
@@ -641,8 +654,6 @@ class Cli {
         usage_error(e.what());
       }
     }
-    for (const std::string& set : cmd_.sets)
-      if (set.find('=') == std::string::npos || set[0] == '=') usage_error("--set " + set + ": expected NAME=VALUE");
     if (t.kind == Command::Kind::Run) {
       if (!cmd_.frames_dir.empty() && cmd_.every == 0) cmd_.every = 100;  // 10 frames per simulated second at 1 kHz
       if (cmd_.frames_dir.empty() && cmd_.every > 0) usage_error("--every needs --frames DIR");

@@ -331,17 +331,18 @@ int perceive(const tg::app::Command& cmd) {
       std::cerr << "twinguard: recorded frame not found: " << in << "\n";
       return 2;
     }
-  try {
-    for (const std::string& set : cmd.sets) {
-      const std::size_t eq = set.find('=');
-      const std::optional<double> x = tg::app::parse_number<double>(std::string_view(set).substr(eq + 1));
-      if (!x) throw tg::Error("--set " + set + ": the value must be a number");
-      const std::string name = set.substr(0, eq);
-      tg::perception::set_param(o.params, name, *x);
-      o.min_depth_given = o.min_depth_given || name == "min_depth";
-      o.max_depth_given = o.max_depth_given || name == "max_depth";
+  // The other files the command line names: missing ones are bad command lines too.
+  for (const std::string& b : cmd.background)
+    if (!fs::exists(b)) {
+      std::cerr << "twinguard: --background " << b << " not found\n";
+      return 2;
     }
-    tg::perception::validate(o.params);
+  for (const auto& [file, option] : {std::pair{cmd.intrinsics, "--intrinsics"}, std::pair{cmd.trajectory, "--trajectory"}})
+    if (!file.empty() && !fs::exists(file)) {
+      std::cerr << "twinguard: " << option << " " << file << " not found\n";
+      return 2;
+    }
+  try {
     const auto result = tg::recorded::perceive(o, cmd.quiet ? nullptr : &std::cout);
     if (!cmd.quiet) {
       // The stages that ran, each over the frames it ran on.

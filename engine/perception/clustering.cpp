@@ -137,11 +137,21 @@ void EuclideanClustering::run(std::span<const Vec3> points, const ClusterParams&
   }
   offsets_.assign(1, 0);
   labels_.assign(n, -1);
+  dropped_ = {};
   int k = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t r = static_cast<std::size_t>(find(cell_of_[i]));
     if (first[r] != static_cast<int>(i)) continue;  // not the component's first point
-    if (counts_[r] < params.min_points || counts_[r] > params.max_points) continue;
+    if (counts_[r] < params.min_points) {
+      ++dropped_.small_clusters;
+      dropped_.small_points += counts_[r];
+      continue;
+    }
+    if (counts_[r] > params.max_points) {
+      ++dropped_.large_clusters;
+      dropped_.large_points += counts_[r];
+      continue;
+    }
     root_label_[r] = k++;
     offsets_.push_back(offsets_.back() + counts_[r]);
   }

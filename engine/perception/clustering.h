@@ -34,6 +34,13 @@ class EuclideanClustering {
   }
   // Per point: its cluster, or -1 when dropped.
   const std::vector<int>& labels() const { return labels_; }
+  // The components the last run dropped: below min_points (noise) and above max_points (a
+  // whole object, which the volumes then do not see), and their points.
+  struct Dropped {
+    int small_clusters = 0, large_clusters = 0;
+    long long small_points = 0, large_points = 0;
+  };
+  const Dropped& dropped() const { return dropped_; }
 
  private:
   int find(int i);
@@ -45,6 +52,7 @@ class EuclideanClustering {
   std::vector<int> cell_start_, cell_points_;  // points of each cell, cell-major
   std::vector<std::int64_t> cell_key_;
   std::vector<int> labels_, indices_, offsets_, root_label_, counts_;
+  Dropped dropped_;
 };
 
 }  // namespace tg::perception

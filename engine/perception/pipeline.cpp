@@ -232,7 +232,9 @@ void validate(const PerceptionParams& p) {
     throw Error("perception: frame_period must be in (0, 10] s, got " + std::to_string(p.frame_period));
   nonneg(p.voxel, "voxel");
   if (p.voxel > 0 && p.voxel < 1e-3) throw Error("perception: voxel must be 0 (off) or >= 0.001 m");
-  if (!(p.min_depth >= 0 && p.max_depth > p.min_depth)) throw Error("perception: needs 0 <= min_depth < max_depth");
+  if (!(p.min_depth >= 0 && p.max_depth > p.min_depth))
+    throw Error("perception: needs 0 <= min_depth < max_depth, got min_depth " + number_text(p.min_depth) + " and max_depth " +
+                number_text(p.max_depth) + " m");
   validate(p.cluster);
   geometry::validate(p.track);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -77,8 +78,17 @@ bool any_input(const std::vector<std::string>& inputs, const char* ext) {
   return std::any_of(inputs.begin(), inputs.end(), [&](const std::string& in) { return lower_extension(in) == ext; });
 }
 
+// Bounds included, to within the precision the coordinates were stored in (PCD floats, depths
+// deprojected in float): a point written as 0.6 is 0.6000000238 as a float, and would fall
+// outside a bound of 0.6 compared in double.
 bool inside(const CropBox& b, const Vec3& p) {
-  return (p.array() >= b.lo.array()).all() && (p.array() <= b.hi.array()).all();
+  constexpr double kFloat = 4.0 * std::numeric_limits<float>::epsilon();
+  for (int k = 0; k < 3; ++k) {
+    const double lo = b.lo[k] - kFloat * std::max(1.0, std::fabs(b.lo[k]));
+    const double hi = b.hi[k] + kFloat * std::max(1.0, std::fabs(b.hi[k]));
+    if (!(p[k] >= lo && p[k] <= hi)) return false;
+  }
+  return true;
 }
 
 // The stages a recorded frame can run, in chain order, and the frame's total.
@@ -133,6 +143,15 @@ void write_counts(JsonWriter& j, const FrameResult& r) {
   }
   j.end_array();
   j.key("clustered_points").value(r.clustered);
+  j.key("small_clusters_left_out").value(static_cast<long long>(r.small_clusters));
+  j.key("small_cluster_points").value(r.small_cluster_points);
+  j.key("large_clusters_left_out").value(static_cast<long long>(r.large_clusters));
+  j.key("large_cluster_points").value(r.large_cluster_points);
+}
+
+// Volumes whose tracks found no cluster in the frame: carried over from an earlier one.
+long long carried_volumes(const FrameResult& r) {
+  return std::count_if(r.volume_missed.begin(), r.volume_missed.end(), [](int m) { return m > 0; });
 }
 
 }  // namespace
@@ -153,6 +172,19 @@ void check_crop(const CropBox& b, const std::string& option) {
       throw Error(option + ": " + axis[k] + " min " + number_text(b.lo[k]) + " must be below " + axis[k] + " max " +
                   number_text(b.hi[k]));
   }
+}
+
+// The chain's parameters: of clouds alone, a depth limit not given is none (the defaults are a
+// depth camera's, and a cloud takes only the limits given), so that --set max_depth=0.05 is not
+// checked against a min_depth of 0.3 the user never set.
+perception::PerceptionParams chain_params(const PerceiveOptions& o) {
+  perception::PerceptionParams p = o.params;
+  const bool png = any_input(o.inputs, ".png"), pcd = any_input(o.inputs, ".pcd");
+  if (pcd && !png) {
+    if (!o.min_depth_given) p.min_depth = 0.0;
+    if (!o.max_depth_given) p.max_depth = std::numeric_limits<double>::max();
+  }
+  return p;
 }
 
 void validate(const PerceiveOptions& o, Spelling s) {
@@ -178,6 +210,9 @@ void validate(const PerceiveOptions& o, Spelling s) {
                                " take the room out of it)"
                          : std::string(option) == "trajectory" ? " (a cloud's pose is its VIEWPOINT)" : ""));
   }
+  if (o.cameras > 1 && !o.intrinsics.empty())
+    throw Error("perceive: " + name("intrinsics") + " gives one camera's intrinsics and pose to every frame, and a frame set of " +
+                std::to_string(o.cameras) + " cameras has a pose per camera: leave it out and put each frame's JSON beside it");
   if (o.cameras > 1)
     for (const std::string& in : o.inputs)
       if (lower_extension(in) == ".pcd")
@@ -211,7 +246,7 @@ void validate(const PerceiveOptions& o, Spelling s) {
       why = "belongs to the tracker, and " + name("independent") + " frames are not tracked";
     if (!why.empty()) throw Error("perceive: " + set + p + " " + why);
   }
-  perception::validate(o.params);
+  perception::validate(chain_params(o));
 }
 
 PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
@@ -252,7 +287,7 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
   if (!o.trajectory.empty()) trajectory = read_trajectory_log(o.trajectory);
 
   InfoCache infos(o);
-  perception::Perception perc(o.params);
+  perception::Perception perc(chain_params(o));
   perc.begin_background(N);
   std::vector<int> cam_w(n, 0), cam_h(n, 0);  // each camera's image size, from its first frame
   auto check_size = [&](std::size_t c, const DepthFrame& f) {
@@ -266,9 +301,37 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
                   " but the frames before it (and the background) " + (N > 1 ? "of camera " + std::to_string(c + 1) + " " : "") +
                   "are " + std::to_string(cam_w[c]) + " x " + std::to_string(cam_h[c]));
   };
+  // Each camera's background pose (from its frames' JSON, where they give one): a background is
+  // learned by the camera that takes the frames, and one learned by another camera (a frame set
+  // in another order, a folder of another camera's frames) subtracts the wrong scene.
+  std::vector<std::optional<Pose>> bg_pose(n);
+  std::vector<std::string> bg_pose_file(n);
+  auto check_pose = [&](std::size_t c, const std::string& file, const CameraInfo& info, bool background_frame) {
+    if (!info.has_pose || !o.trajectory.empty()) return;
+    if (!bg_pose[c]) {
+      if (!background_frame) return;  // the background gave no pose to check against
+      bg_pose[c] = info.camera.X_WC;
+      bg_pose_file[c] = file;
+      return;
+    }
+    const Pose& B = *bg_pose[c];
+    const double dp = (info.camera.X_WC.translation() - B.translation()).norm();
+    const double da = Eigen::AngleAxisd(B.linear().transpose() * info.camera.X_WC.linear()).angle();
+    if (dp > 1e-3 || da > 1e-3) {
+      char what[160];
+      std::snprintf(what, sizeof what, "%.3f m and %.1f deg", dp, da * 180.0 / M_PI);
+      throw Error(file + ": " + (N > 1 ? "camera " + std::to_string(c + 1) + "'s" : std::string("its camera's")) + " pose (" +
+                  info.source + ") is " + what + " from that of the background frame " + bg_pose_file[c] +
+                  ": a background is learned by the camera that takes the frames (" +
+                  (N > 1 ? "give the background sets and the frame sets in the same camera order" : "give this camera's background") +
+                  ")");
+    }
+  };
   for (std::size_t k = 0; k < background.size(); ++k) {
-    const DepthFrame f = read_depth_frame(background[k], infos.for_png(background[k]));
+    const CameraInfo& info = infos.for_png(background[k]);
+    const DepthFrame f = read_depth_frame(background[k], info);
     check_size(k % n, f);
+    check_pose(k % n, background[k], info, true);
     perc.learn_background(static_cast<int>(k % n), f.view());
   }
 
@@ -361,7 +424,9 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     } else {
       for (std::size_t c = 0; c < n; ++c) {
         const std::string& file = r.inputs[c];
-        frames[c] = read_depth_frame(file, infos.for_png(file));
+        const CameraInfo& info = infos.for_png(file);
+        frames[c] = read_depth_frame(file, info);
+        if (!background.empty()) check_pose(c, file, info, false);
         if (!trajectory.empty()) {
           if (depth_index >= static_cast<int>(trajectory.size()))
             throw Error(o.trajectory + ": has " + std::to_string(trajectory.size()) + " poses, too few for depth frame " +
@@ -374,7 +439,10 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
         views[c] = frames[c].view();
         X_CW[c] = frames[c].camera.X_WC.inverse();
         r.valid_pixels += frames[c].valid;
-        for (const float z : frames[c].depth) r.outside_depth += z > 0.0f && !(z > min_depth && z < max_depth);
+        // In float, as the chain's mask compares them (a pixel at exactly min_depth is outside
+        // the range there, and was counted nowhere when this compared in double).
+        const float lo = static_cast<float>(min_depth), hi = static_cast<float>(max_depth);
+        for (const float z : frames[c].depth) r.outside_depth += z > 0.0f && !(z > lo && z < hi);
       }
       background_set = true;
       t0 = now_seconds();
@@ -412,10 +480,16 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
         point_labels.push_back(labels[static_cast<std::size_t>(k)]);
       }
     }
+    r.small_clusters = cl.dropped().small_clusters;
+    r.small_cluster_points = cl.dropped().small_points;
+    r.large_clusters = cl.dropped().large_clusters;
+    r.large_cluster_points = cl.dropped().large_points;
     r.volumes.assign(perc.obstacles().begin(), perc.obstacles().end());
     for (const auto& t : perc.tracks()) {
       r.track_ids.push_back(t.id);
       r.volume_labels.push_back(t.cluster >= 0 ? labels[static_cast<std::size_t>(t.cluster)] : 0);
+      r.volume_missed.push_back(t.missed);
+      r.volume_coasting.push_back(t.coasting);
     }
 
     const fs::path base = fs::path(o.out_dir) / r.stem;
@@ -447,6 +521,8 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     for (std::size_t k = 0; k < r.volumes.size(); ++k) {
       j.begin_object().key("track").value(static_cast<long long>(r.track_ids[k]));
       j.key("cluster_label").value(static_cast<long long>(r.volume_labels[k]));
+      j.key("missed_frames").value(static_cast<long long>(r.volume_missed[k]));
+      j.key("coasting").value(r.volume_coasting[k] != 0);
       j.key("radius").value(r.volumes[k].radius);
       j.key("points").begin_array();
       for (const Vec3& p : r.volumes[k].points) write_point(j, p);
@@ -498,7 +574,20 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
              << " or more (the largest: " << r.smaller_plane << ")";
       char ms[32];
       std::snprintf(ms, sizeof ms, "%.2f", r.total_ms);
-      *log << ", " << cl.cluster_count() << " clusters, " << r.volumes.size() << " volumes, " << ms << " ms\n";
+      *log << ", " << cl.cluster_count() << " clusters";
+      std::string dropped;
+      if (r.large_clusters > 0)
+        dropped += std::to_string(r.large_clusters) + " of more than max_points = " + std::to_string(o.params.cluster.max_points) +
+                   " (" + std::to_string(r.large_cluster_points) + grain + ": no volume)";
+      if (r.small_clusters > 0)
+        dropped += (dropped.empty() ? "" : ", ") + std::to_string(r.small_clusters) + " of fewer than min_points = " +
+                   std::to_string(o.params.cluster.min_points) + " (" + std::to_string(r.small_cluster_points) + grain + ")";
+      if (!dropped.empty()) *log << " (left out: " << dropped << ")";
+      *log << ", " << r.volumes.size() << " volumes";
+      if (const long long carried = carried_volumes(r); carried > 0)
+        *log << " (" << carried << " carried over: " << (carried == 1 ? "its track" : "their tracks")
+             << " found no cluster in this frame)";
+      *log << ", " << ms << " ms\n";
     }
     result.frames.push_back(std::move(r));
   }
@@ -517,6 +606,7 @@ PerceiveResult perceive(const PerceiveOptions& o, std::ostream* log) {
     for (const int size : r.cluster_sizes) j.value(static_cast<long long>(size));
     j.end_array();
     j.key("volumes").value(static_cast<long long>(r.volumes.size()));
+    j.key("volumes_carried_over").value(carried_volumes(r));
     j.key("total_ms").value(r.total_ms);
     j.end_object();
   }

@@ -82,9 +82,15 @@ struct FrameResult {
   long long smaller_plane = 0;       // the points of the plane left for being under plane_min_points
   long long clustered = 0;           // points that clustering saw (voxels less the planes')
   std::vector<int> cluster_sizes;    // points per cluster, largest first: cluster label k + 1
+  // Components clustering left out: below min_points (noise), above max_points (an object the
+  // volumes then do not see), and their points.
+  int small_clusters = 0, large_clusters = 0;
+  long long small_cluster_points = 0, large_cluster_points = 0;
   std::vector<geometry::Volume> volumes;
   std::vector<int> track_ids;
-  std::vector<int> volume_labels;    // the cluster label of each volume (0: a coasting track)
+  std::vector<int> volume_labels;    // the cluster label of each volume (0: its track found no cluster in this frame)
+  std::vector<int> volume_missed;    // per volume: frames since its track last had a cluster (0: this frame)
+  std::vector<char> volume_coasting; // per volume: missed while hidden beside the robot (perception.md)
   double total_ms = 0.0;
 };
 

@@ -116,9 +116,11 @@ DepthFrame read_depth_frame(const std::string& png, const CameraInfo& info) {
   f.path = png;
   f.camera = info.camera;
   f.depth.resize(img.values.size());
-  const float inv = static_cast<float>(1.0 / info.depth_scale);
+  // Each depth rounded once from the exact quotient (3000 / 1000 is 3 m exactly, 700 / 1000 the
+  // float nearest 0.7 m, which the depth range's bounds compare equal to).
+  const double scale = info.depth_scale;
   for (std::size_t i = 0; i < img.values.size(); ++i) {
-    f.depth[i] = static_cast<float>(img.values[i]) * inv;
+    f.depth[i] = static_cast<float>(static_cast<double>(img.values[i]) / scale);
     f.valid += img.values[i] != 0;
   }
   return f;

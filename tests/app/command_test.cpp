@@ -1067,13 +1067,92 @@ TEST(Command, PerceiveRecordedFrames) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("bad.pcd:1: unknown header entry 'garbage'"), std::string::npos) << r.out;
   r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --set tolerance=abc");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("--set tolerance=abc: the value must be a number"), std::string::npos) << r.out;
   r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --depth-scale 0");
   EXPECT_EQ(r.code, 2);
   r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("x") + " --cameras 0");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("perceive: cameras must be 1..16, got 0"), std::string::npos) << r.out;
+}
+
+// What the chain leaves out is said, not dropped without a word: clusters beyond max_points (a
+// whole object without a volume) or under min_points, volumes carried over from earlier frames;
+// pixels exactly at min_depth count as outside the range (they counted nowhere); crop bounds
+// hold points written at them; --intrinsics with a frame set, a background of another camera
+// and missing files named on the command line are errors.
+TEST(Command, PerceiveSaysWhatItLeavesOut) {
+  test::TempDir d;
+  std::size_t small_box = 0, large_box = 0;
+  const std::vector<Vec3> pts = test::floor_and_boxes(&small_box, &large_box);
+  const std::string room = d.path("room.pcd");
+  recorded::write_labelled_cloud(room, pts, std::vector<int>(pts.size(), 0));
+  Result r = twinguard("perceive " + room + " --out " + d.path("a") + " --set voxel=0 --set max_points=1000");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find(" (left out: 1 of more than max_points = 1000 ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" points: no volume)"), std::string::npos) << r.out;
+  const JsonValue frame = read_json_file(d.path("a/perceive.json")).find("frames")->array()[0];
+  EXPECT_EQ(frame.find("large_clusters_left_out")->number(), 1);
+  EXPECT_GT(frame.find("large_cluster_points")->number(), 1000);
+  // A cloud takes only the depth limits given: max_depth alone is not checked against the
+  // depth camera's min_depth of 0.3 m.
+  r = twinguard("perceive " + room + " --out " + d.path("b") + " --set max_depth=0.05");
+  EXPECT_EQ(r.code, 0) << r.out;
+  // A box, then nothing: its volume is carried over, and said to be.
+  const std::vector<Vec3> box(pts.begin() + static_cast<std::ptrdiff_t>(small_box), pts.begin() + static_cast<std::ptrdiff_t>(small_box) + 200);
+  recorded::write_labelled_cloud(d.path("s1.pcd"), box, std::vector<int>(box.size(), 0));
+  const std::vector<Vec3> far = {Vec3(9, 9, 9)};
+  recorded::write_labelled_cloud(d.path("s2.pcd"), far, std::vector<int>(1, 0));
+  r = twinguard("perceive " + d.path("s1.pcd") + " " + d.path("s2.pcd") + " --out " + d.path("c") + " --set min_points=5");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("0 clusters (left out: 1 of fewer than min_points = 5 (1 voxels)), 1 volumes (1 carried over: its track "
+                       "found no cluster in this frame)"),
+            std::string::npos)
+      << r.out;
+  const JsonValue carried = read_json_file(d.path("c/s2_volumes.json"));
+  EXPECT_EQ(carried.find("volumes")->array()[0].find("missed_frames")->number(), 1);
+  EXPECT_EQ(carried.find("volumes")->array()[0].find("cluster_label")->number(), 0);
+  // Crop bounds included for points written at them (0.6 as a float is 0.6000000238).
+  const std::vector<Vec3> edge = {Vec3(0.6, 0.0, 1.0), Vec3(0.6, 0.01, 1.0)};
+  recorded::write_labelled_cloud(d.path("edge.pcd"), edge, std::vector<int>(2, 0));
+  r = twinguard("perceive " + d.path("edge.pcd") + " --out " + d.path("e") + " --set voxel=0 --crop=0:0.6,-1:1,0:2");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("2 points read, 2 points kept"), std::string::npos) << r.out;
+  // Depths of exactly min_depth are outside the range: valid = foreground + outside.
+  std::vector<std::uint16_t> depth(160 * 120, 300);
+  for (std::size_t i = 0; i < depth.size() / 2; ++i) depth[i] = 1200;
+  report::write_png_gray16(d.path("f.png"), 160, 120, depth.data());
+  const char* info = R"({"width": 160, "height": 120, "fx": 150, "fy": 150, "cx": 79.5, "cy": 59.5, )"
+                     R"("camera_to_world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
+  d.file("f.json", info);
+  r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("f"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const JsonValue pf = read_json_file(d.path("f/perceive.json")).find("frames")->array()[0];
+  EXPECT_EQ(pf.find("valid_pixels")->number(), 19200);
+  EXPECT_EQ(pf.find("foreground_pixels")->number(), 9600);
+  EXPECT_EQ(pf.find("outside_depth")->number(), 9600);
+  // A background taken by a camera 1 m away.
+  report::write_png_gray16(d.path("bg.png"), 160, 120, std::vector<std::uint16_t>(160 * 120, 2500).data());
+  d.file("bg.json", R"({"width": 160, "height": 120, "fx": 150, "fy": 150, "cx": 79.5, "cy": 59.5, )"
+                    R"("camera_to_world": [[1,0,0,1],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})");
+  r = twinguard("perceive " + d.path("f.png") + " --background " + d.path("bg.png") + " --out " + d.path("g"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("f.png: its camera's pose (" + d.path("f.json") + ") is 1.000 m and 0.0 deg from that of the background frame " +
+                       d.path("bg.png") + ": a background is learned by the camera that takes the frames"),
+            std::string::npos)
+      << r.out;
+  // Bad command lines.
+  r = twinguard("perceive " + d.path("f.png") + " " + d.path("f.png") + " --cameras 2 --intrinsics " + d.path("f.json") + " --out " +
+                d.path("h"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--intrinsics gives one camera's intrinsics and pose to every frame"), std::string::npos) << r.out;
+  for (const char* option : {"--background", "--intrinsics", "--trajectory"}) {
+    r = twinguard("perceive " + d.path("f.png") + " " + option + " " + d.path("nothere") + " --out " + d.path("i"));
+    EXPECT_EQ(r.code, 2) << option << ": " << r.out;
+    EXPECT_EQ(r.out, std::string("twinguard: ") + option + " " + d.path("nothere") + " not found\n");
+  }
+  r = twinguard("perceive " + d.path("f.png") + " --out " + d.path("j") + " --set voxel=nan");
+  EXPECT_EQ(r.code, 2) << r.out;
 }
 
 // The command line and tg.perceive check perceive's camera count and depth scale in one place
