@@ -588,7 +588,7 @@ class Cli {
          "Depth units per metre (default: the intrinsics' depth_scale, else 1000).")
         ->type_name("S");
     a_path(a.add_option("--trajectory", cmd_.trajectory, "Camera poses per frame (a .log trajectory)."))->type_name("FILE.log");
-    repeated(a.add_option("--background", cmd_.background, "Background frames (files or a folder; repeatable).")
+    repeated(a.add_option("--background", cmd_.background, "Background frames: a depth .png or a folder of them, one per --background (repeat the option for more files).")
                  ->type_name("FILE.png"));
     // Its range is recorded::validate's, reported in tg.perceive's words (check()).
     add_integer(a, "--cameras", cmd_.cameras, std::numeric_limits<int>::min(), std::numeric_limits<int>::max(),
