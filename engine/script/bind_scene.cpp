@@ -97,6 +97,8 @@ int l_param(lua_State* L) {
   ParamValue value;
   try {
     value = runtime_of(L).params_mut().declare(d);
+  } catch (const ParamOverrideError& e) {
+    throw Error(std::string(kUsageMark) + e.what());  // a bad command line: one line, exit status 2
   } catch (const Error& e) {
     const std::string msg = e.what(), place = d.where + ": ";
     throw Error(msg.rfind(place, 0) == 0 ? msg.substr(place.size()) : msg);

@@ -133,8 +133,12 @@ ParamValue ParamSet::declare(const ParamDecl& decl) {
   ResolvedParam r{decl, decl.default_value, false};
   if (auto it = overrides_.find(decl.name); it != overrides_.end()) {
     const std::string origin = "--set " + decl.name + "=" + it->second;
-    r.value = parse_as(decl, it->second, origin);
-    check_value(decl, r.value, origin);
+    try {
+      r.value = parse_as(decl, it->second, origin);
+      check_value(decl, r.value, origin);
+    } catch (const Error& e) {
+      throw ParamOverrideError(e.what());
+    }
     r.overridden = true;
   }
   resolved_.push_back(std::move(r));

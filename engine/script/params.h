@@ -7,6 +7,8 @@
 #include <variant>
 #include <vector>
 
+#include "core/error.h"
+
 namespace tg::script {
 
 enum class ParamType { Number, Integer, Boolean, String };
@@ -36,13 +38,19 @@ struct ResolvedParam {
 
 std::string param_value_text(const ParamValue& v);
 
+// A --set value that does not fit its declaration (type, range, choices): a bad command line,
+// where the declaration's own errors are the scene's.
+struct ParamOverrideError : Error {
+  using Error::Error;
+};
+
 class ParamSet {
  public:
   // Parses "name=value" from the command line; tg::Error when malformed or repeated.
   void add_override(const std::string& assignment);
   // Declares a parameter and returns its value (the override when one was given). tg::Error
-  // when the default or the override has the wrong type or is out of range, or the name is
-  // declared twice.
+  // when the default has the wrong type or is out of range, or the name is declared twice;
+  // ParamOverrideError when the override is.
   ParamValue declare(const ParamDecl& decl);
   // tg::Error naming the first --set that no declaration used, with the declared names;
   // `when` says at which point of the scene the check ran ("" or " before tg.compile()").

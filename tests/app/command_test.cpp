@@ -116,12 +116,23 @@ TEST(Command, MalformedUrdfNamesFileAndElement) {
   EXPECT_NE(r.out.find("[spin]"), std::string::npos) << r.out;
 }
 
-TEST(Command, BadParameterValueExitsOne) {
+// A --set value that does not fit its declaration is a bad command line: one line, exit 2,
+// nothing written (it exited 1 with a traceback, as if the scene had failed).
+TEST(Command, BadParameterValueIsABadCommandLine) {
   test::TempDir d;
-  const Result r = twinguard("run " + tour() + " --set speed=7 --set mode=kinematic --out " + d.path("out"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("--set speed=7: parameter 'speed'"), std::string::npos) << r.out;
+  Result r = twinguard("run " + tour() + " --set speed=7 --set mode=kinematic --out " + d.path("out"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out.find("--set speed=7: parameter 'speed'"), std::string("twinguard: ").size()) << r.out;
   EXPECT_NE(r.out.find("out of range [0.05, 1]"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("traceback"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(d.path("out/metrics.json")));
+  r = twinguard("run " + tour() + " --set mode=fast --out " + d.path("out"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("'fast' is not one of: dynamic, kinematic"), std::string::npos) << r.out;
+  // The scene's own declaration errors are the scene's (exit 1).
+  const std::string bad = d.file("bad.lua", "tg.param('x', { default = 5, min = 0, max = 2 })\n");
+  r = twinguard("run " + bad + " --out " + d.path("b"));
+  EXPECT_EQ(r.code, 1) << r.out;
 }
 
 TEST(Command, TourRunsAndWritesItsResults) {
@@ -225,7 +236,7 @@ TEST(Command, CircleAvoidWithVelocityDampers) {
   EXPECT_LT(metric(m, "entry_acceleration_max_mps2"), 0.1 * metric(f, "entry_acceleration_max_mps2")) << m;
   EXPECT_NE(m.find("\"limits_ok\": true"), std::string::npos) << m;
   r = twinguard(run + " --set avoidance=qp --quiet");
-  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;  // a bad command line
   EXPECT_NE(r.out.find("avoidance"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("field, damper"), std::string::npos) << r.out;
   r = twinguard(run + " --set avoidance=damper --set ds=0.5 --quiet");
@@ -271,7 +282,7 @@ TEST(Command, CircleAvoidEntryTransientByDamping) {
   EXPECT_GT(metric(each, "min_distance_m"), 0.0) << each;
   EXPECT_GT(metric(each, "min_true_distance_m"), 0.0) << each;
   r = twinguard(run + " --set damping=most --out " + d.path("bad"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("damping"), std::string::npos) << r.out;
 }
 
@@ -1893,7 +1904,7 @@ TEST(Command, CoexistenceReportNamesTheAvoidanceMethod) {
 TEST(Command, CoexistenceBadParameters) {
   test::TempDir d;
   Result r = twinguard("run --set humans=5 --out " + d.path("x"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("parameter 'humans'"), std::string::npos) << r.out;
   r = twinguard("run --set params_file=" + d.file("bad.json", "{\"parameters\": {\"kp_s\": 1}}") + " --out " + d.path("y"));
   EXPECT_EQ(r.code, 1);
