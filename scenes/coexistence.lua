@@ -378,6 +378,7 @@ local function episode(p, opts)
     protective_stops = f.protective_stops, safety_margin_min_m = f.safety_margin_min_m,
     stale_s = f.stale_s, lost_s = f.lost_s, hidden_by_filter_s = f.hidden_by_filter_s,
     filtered_near_person_points = f.filtered_near_person_points, damper_infeasible_s = f.damper_infeasible_s,
+    clusters_over_max_points = f.clusters_over_max_points,
   }
   r.plan, r.fault, r.cameras, r.shots = plan, fault, #cams, shots_taken
   r.perc_timings, r.stage_timings = perc and perc:timings() or nil, sim:timings()
@@ -733,6 +734,10 @@ if not blind then
                                                   math.min(main.cameras, d.fault_camera), main.fault.from, main.fault.to) or "")
   w("robot self-filter (coasted) for %.2f s, and the filter removed %d points beside a tracked person.", f.hidden_by_filter_s,
     math.tointeger(f.filtered_near_person_points) or 0)
+  if (f.clusters_over_max_points or 0) > 0 then
+    w("**%d perceived clusters were left out for exceeding max_points**: objects the volumes, and so the avoidance, did not see.",
+      math.tointeger(f.clusters_over_max_points))
+  end
 end
 w("Joint limits and joint speed limits were %s (largest speed %.0f %% of the limit).", f.limits_ok and "kept" or "EXCEEDED",
   100 * f.max_joint_speed_ratio)

@@ -769,6 +769,7 @@ void Perception::filter_and_cluster(std::span<const geometry::Volume> robot, dou
   {
     Timer t(timings_.clustering);
     clustering_.run(cloud_, P.cluster);
+    large_clusters_total_ += clustering_.dropped().large_clusters;
   }
 }
 

@@ -131,6 +131,9 @@ class Perception {
   // sum over every frame set so far.
   long long removed_near_person() const { return removed_near_; }
   long long removed_near_person_total() const { return removed_near_total_; }
+  // Clusters left out for being larger than max_points, over every frame set: objects the
+  // volumes did not see.
+  long long large_clusters_dropped_total() const { return large_clusters_total_; }
   // Tracks coasting in this frame set: their clusters vanished beside a link's filter volume.
   int coasting_tracks() const { return coasting_; }
   bool coasting() const { return coasting_ > 0; }
@@ -200,6 +203,7 @@ class Perception {
   std::vector<geometry::BoundingSphere> track_spheres_;  // last tracks, grown by near_person
   std::vector<long long> bg_valid_;                      // per camera: background pixels with a depth
   long long removed_near_ = 0, removed_near_total_ = 0;
+  long long large_clusters_total_ = 0;
   int coasting_ = 0;
   double hidden_s_ = 0.0;
   std::vector<double> speeds_;

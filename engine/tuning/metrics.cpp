@@ -241,6 +241,7 @@ void AvoidanceMetrics::sample(const twin::Twin& data) {
     }
     hidden_s_ = unit->chain().hidden_s();
     removed_near_person_ = unit->chain().removed_near_person_total();
+    large_clusters_dropped_ = unit->chain().large_clusters_dropped_total();
   }
 
   bool active = false;
@@ -425,6 +426,7 @@ std::vector<Figure> AvoidanceMetrics::figures(double wall_s, double sim_s) const
   num("lost_s", lost_s_);
   num("hidden_by_filter_s", hidden_s_);
   num("filtered_near_person_points", static_cast<double>(removed_near_person_));
+  num("clusters_over_max_points", static_cast<double>(large_clusters_dropped_));
   num("first_human_peak_speed_mps", peak_speed_.empty() ? 0.0 : peak_speed_[0]);
   num("tracking_rms_outside_m", track_out_.value());
   num("tracking_rms_avoiding_m", track_in_.value());

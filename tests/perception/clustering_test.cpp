@@ -136,6 +136,25 @@ TEST(Clustering, TheBunnyIsOneCluster) {
   EXPECT_GE(agreement(ours, ref, pts.size()), 0.99);
 }
 
+// Components outside [min_points, max_points] are left out and counted: the small ones as
+// noise, the large ones (a whole object without a volume) apart.
+TEST(Clustering, ComponentsLeftOutAreCounted) {
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 30; ++i) pts.emplace_back(0.01 * i, 0, 0);        // 30 points
+  for (int i = 0; i < 5; ++i) pts.emplace_back(5 + 0.01 * i, 0, 0);     // 5
+  for (int i = 0; i < 300; ++i) pts.emplace_back(10 + 0.01 * i, 0, 0);  // 300
+  perception::EuclideanClustering ours;
+  ours.run(pts, {0.05, 10, 100});
+  EXPECT_EQ(ours.cluster_count(), 1);
+  EXPECT_EQ(ours.dropped().small_clusters, 1);
+  EXPECT_EQ(ours.dropped().small_points, 5);
+  EXPECT_EQ(ours.dropped().large_clusters, 1);
+  EXPECT_EQ(ours.dropped().large_points, 300);
+  ours.run(pts, {0.05, 1, 1000});
+  EXPECT_EQ(ours.cluster_count(), 3);
+  EXPECT_EQ(ours.dropped().small_clusters + ours.dropped().large_clusters, 0);
+}
+
 TEST(Clustering, BadInputIsAnError) {
   perception::EuclideanClustering ours;
   std::vector<Vec3> pts = {Vec3(0, 0, 0), Vec3(std::nan(""), 0, 0)};

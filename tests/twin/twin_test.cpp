@@ -438,7 +438,7 @@ TEST(CoexistenceEpisode, CppEpisodeEqualsTheLuaScene) {
 // `build/tests/twin_test --gtest_filter='Determinism.*'`, check that the new behaviour is
 // intended, and write the hash it prints here.
 // (Text figures carry no number and are left out.)
-constexpr std::uint64_t kCoexistenceHash = 0x05714fd2401e0742ull;
+constexpr std::uint64_t kCoexistenceHash = 0x63f389f8c7bb3382ull;
 
 std::uint64_t episode_hash(const std::shared_ptr<twin::RenderDevice>& device) {
   test::CoexistenceEpisode e = test::coexistence_episode(device, 3.5, 1, 10, 0.0);
