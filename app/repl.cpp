@@ -5,6 +5,7 @@
 #include <sys/select.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <iostream>
 #include <memory>
@@ -15,12 +16,19 @@
 namespace tg::app {
 namespace {
 
+// The scene loaded with `sets` (NAME=VALUE lines, as --set gives them: what set() of a value the
+// scene reads when it loads asks for).
 std::unique_ptr<script::Runtime> load(const std::string& scene, const std::string& root, std::uint64_t seed,
-                                      std::ostream& out) {
+                                      std::ostream& out, const std::string& sets = "") {
   script::RunOptions o;
   o.scene_path = scene;
   o.root = root;
   o.seed = seed;
+  for (std::size_t at = 0; at < sets.size();) {
+    const std::size_t end = std::min(sets.find('\n', at), sets.size());
+    if (end > at) o.sets.push_back(sets.substr(at, end - at));
+    at = end + 1;
+  }
   o.tuning = true;
   // Ctrl-C ends the statement that runs (a loop in Lua, an episode), not the session.
   o.stop_on_interrupt = true;
@@ -34,6 +42,10 @@ std::unique_ptr<script::Runtime> load(const std::string& scene, const std::strin
     }
   }
   rt->run_string("require('repl').install()", "=repl");
+  // As a long string of a level its text does not close.
+  std::string level;
+  while (sets.find("]" + level + "]") != std::string::npos) level += "=";
+  rt->run_string("require('repl').keep_load_sets([" + level + "[" + sets + "]" + level + "])", "=repl");
   return rt;
 }
 
@@ -130,7 +142,8 @@ int run_repl(const std::string& scene, const std::string& root, std::uint64_t se
     try {
       if (rt->eval_string("return TG_RELOAD == true") == "true") {
         const std::string values = rt->eval_string("return require('serialize').lua(require('repl').values())");
-        auto fresh = load(scene, root, seed, out);
+        const std::string sets = rt->eval_string("return require('repl').load_sets()");
+        auto fresh = load(scene, root, seed, out, sets);
         rt.swap(fresh);
         rt->run_string("require('repl').restore(" + values + ")", "=repl");
       }

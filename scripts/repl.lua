@@ -4,10 +4,13 @@
 -- What run() can change: the episode gets a table of the scene's numbers, integers and booleans
 -- (tg.evaluate carries no strings), and a scene reads some parameters only once, when it loads
 -- (a string such as avoidance or mode, which builds the controller or the cell, and often a
--- duration or a flag kept in a local). set() refuses a string other than the value the scene
--- loaded with; a number or boolean that the episode did not read (its params_read) is said after
--- the run that ignored it, set back to the loaded value, and refused by set() from then on.
+-- duration or a flag kept in a local). set() of such a parameter (a string; a number or boolean
+-- that the last episode did not read, its params_read) reloads the scene with it, as --set NAME=
+-- VALUE would load it; a number or boolean that an episode ignored is said after that run and
+-- set back to the loaded value.
 local M = {}
+
+local load_sets = {}  -- name -> value: what the scene was loaded with (--set), kept over reloads
 
 local current = {}  -- parameter values used by run() and sweep()
 local info = {}
@@ -88,20 +91,16 @@ local function refusal(name, value)
       for _, c in ipairs(choices) do known = known or c == value end
       if not known then return string.format("%s = '%s' is not one of: %s", name, value, names_of(choices)) end
     end
-    if value ~= p.value then
-      return string.format("%s is a string, which the scene reads once when it loads (the episode's table carries " ..
-                           "numbers and booleans only), so run() would still use %s = '%s'. Run the scene with " ..
-                           "--set %s=%s (twinguard run, sweep or optimize), or change its default in the scene and reload()",
-                           name, name, fmt(p.value), name, value)
-    end
     return nil
   end
-  if reads and not reads[name] and value ~= p.value then
-    return string.format("%s is not read by the scene's episode (the scene reads it once when it loads), so run() would " ..
-                         "still use %s = %s. Run the scene with --set %s=%s, or change its default in the scene and reload()",
-                         name, name, fmt(p.value), name, fmt(value))
-  end
   return nil
+end
+
+-- Whether the scene takes `name` only when it loads: a string, or a value the last episode did
+-- not read.
+local function at_load(name)
+  local p = by_name[name]
+  return not per_episode(p) or (reads ~= nil and not reads[name])
 end
 
 -- After episodes: the values set that they did not read go back to what the scene loaded with,
@@ -151,9 +150,10 @@ twinguard repl: the engine (tg) and the scene are loaded. Lua statements and exp
   plot("last.png")         plot the last episode's curves (the scene's trace function)
   reload()                 load the scene again after editing it (numbers and booleans keep their values)
   help()                   this text
-run() changes what the episode reads from its parameters: numbers and booleans. A string
-(avoidance, mode, ...) is read once when the scene loads: set() refuses another value (give it
-with --set to twinguard run); a value the episode did not read is said after the run and set back.
+run() changes what the episode reads from its parameters: numbers and booleans. A value the scene
+reads when it loads (a string such as avoidance or mode; a number the last episode did not read)
+is set by loading the scene again with it, as --set would; run{...} refuses one; a value an
+episode did not read is said after that run and set back.
 Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   end
 
@@ -173,6 +173,14 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   function set(name, value)
     local why = refusal(name, value)
     if why then error(why, 2) end
+    if at_load(name) and value ~= by_name[name].value then
+      -- Read when the scene loads: load it again with the value, as --set would.
+      load_sets[name] = value
+      TG_RELOAD = true
+      print(string.format("%s = %s: the scene reads it when it loads, so it is loaded again with --set %s=%s",
+                          name, fmt(value), name, tostring(value)))
+      return
+    end
     current[name] = value
     print(name .. " = " .. fmt(value))
   end
@@ -186,12 +194,21 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
     for _, k in ipairs(sorted(overrides)) do
       local why = refusal(k, overrides[k])
       if why then error(why, 3) end
-      if per_episode(by_name[k]) then p[k] = overrides[k] end
+      if at_load(k) and overrides[k] ~= by_name[k].value then
+        error(string.format("%s is read when the scene loads, not by the episode: set(%q, %s) loads the scene with it",
+                            k, k, type(overrides[k]) == "string" and string.format("%q", overrides[k]) or fmt(overrides[k])), 3)
+      end
+      p[k] = overrides[k]
     end
     return p
   end
 
+  local function loaded()
+    if TG_RELOAD then error("the scene is loaded again after this line (set() of a value it reads when it loads): run on the next line", 3) end
+  end
+
   function run(overrides)
+    loaded()
     if overrides ~= nil and type(overrides) ~= "table" then error("run takes a table of values, e.g. run{kp_s = 2}", 2) end
     local p = episode_params(overrides)
     local r = tg.evaluate({ p })[1]
@@ -225,6 +242,7 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   function result() return last_result end
 
   function sweep(name, lo, hi, n, log)
+    loaded()
     local rows = require("sweep").run { grids = { { name = name, lo = lo, hi = hi, n = n or 5, log = log } }, threads = 1,
                                         progress = false, base = episode_params() }
     local out, results = {}, {}
@@ -249,6 +267,24 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
   function reload()
     TG_RELOAD = true
     print("reloading the scene")
+  end
+end
+
+-- The values the scene is loaded with (--set NAME=VALUE), one per line, for the next load.
+function M.load_sets()
+  local out = {}
+  for _, k in ipairs(sorted(load_sets)) do out[#out + 1] = k .. "=" .. tostring(load_sets[k]) end
+  return table.concat(out, "\n")
+end
+function M.keep_load_sets(text)
+  load_sets = {}
+  for line in text:gmatch("[^\n]+") do
+    local k, v = line:match("^([^=]+)=(.*)$")
+    local p = by_name[k]
+    if p then
+      if p.type == "number" or p.type == "integer" then v = tonumber(v) elseif p.type == "boolean" then v = v == "true" end
+      load_sets[k] = v
+    end
   end
 end
 

@@ -792,27 +792,37 @@ TEST(Command, ReplRunsAScriptedSession) {
 // a value of the wrong type or not one of the choices is refused; a boolean or number that the
 // episode did not read (step_pole takes regularize and step when it loads) is said after the run,
 // set back to the loaded value, and refused by set() from then on. params() lists the choices.
-TEST(Command, ReplRefusesWhatRunCannotChange) {
+// What run() cannot change through the episode's table (a string such as avoidance, a number
+// the episode does not read) is set by loading the scene again with it, as --set would: the
+// next run is the dampers' (f 0.2453 against the field's 0.0326 with the paper's set; it was the
+// field's, with avoidance = damper shown by params()). Every value is checked as --set checks it.
+TEST(Command, ReplSetsWhatTheSceneReadsWhenItLoads) {
   test::TempDir d;
-  const std::string input = d.file("in.txt", "set(\"avoidance\", \"damper\")\nset(\"avoidance\", \"field\")\nset(\"mode\", 42)\n"
+  const std::string input = d.file("in.txt", "run()\nset(\"avoidance\", \"damper\")\nrun()\nset(\"mode\", 42)\n"
                                              "set(\"mode\", \"fast\")\nset(\"record_every\", 2.5)\nset(\"regularize\", 1)\n"
-                                             "set(\"regularize\", false)\nset(\"kp_s\", 2.0)\nrun()\nset(\"step\", 0.05)\n"
-                                             "run{regularize = false}\nrun{avoidance = \"damper\"}\nparams()\nexit\n");
+                                             "set(\"kp_s\", 2.0)\nrun()\nrun{step = 0.05}\n"
+                                             "set(\"step\", 0.05); run()\nrun()\nparams()\nexit\n");
   const Result s = twinguard("repl " + test::root_path("scenes/step_pole.lua") + " < " + input);
   ASSERT_EQ(s.code, 0) << s.out;
-  EXPECT_NE(s.out.find("avoidance is a string, which the scene reads once when it loads"), std::string::npos) << s.out;
-  EXPECT_NE(s.out.find("Run the scene with --set avoidance=damper"), std::string::npos) << s.out;
-  EXPECT_NE(s.out.find("avoidance = field\n"), std::string::npos) << s.out;  // the loaded value is accepted
+  const std::size_t field = s.out.find("f                   0.0326");
+  const std::size_t reload = s.out.find("avoidance = damper: the scene reads it when it loads, so it is loaded again with --set avoidance=damper");
+  const std::size_t damper = s.out.find("f                   0.2453");
+  EXPECT_NE(field, std::string::npos) << s.out;
+  EXPECT_NE(reload, std::string::npos) << s.out;
+  EXPECT_NE(damper, std::string::npos) << s.out;
+  EXPECT_TRUE(field < reload && reload < damper) << s.out;
   EXPECT_NE(s.out.find("mode expects one of: dynamic, kinematic, got 42"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("mode = 'fast' is not one of: dynamic, kinematic"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("record_every expects a whole number, got 2.5"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("regularize expects true or false, got 1"), std::string::npos) << s.out;
-  EXPECT_NE(s.out.find("note: the episode did not read regularize = true (set false)"), std::string::npos) << s.out;
-  EXPECT_EQ(s.out.find("kp_s = 1.5 (set"), std::string::npos) << s.out;  // kp_s is read: kept
-  EXPECT_NE(s.out.find("step is not read by the scene's episode"), std::string::npos) << s.out;
-  EXPECT_NE(s.out.find("regularize is not read by the scene's episode"), std::string::npos) << s.out;
+  EXPECT_EQ(s.out.find("kp_s = 1.5 (set"), std::string::npos) << s.out;  // kp_s is read by the episode: kept
+  // step is taken when the scene loads: run{} refuses it, set() loads the scene with it, and a
+  // run on the same line as that set() is refused (the scene reloads after the line).
+  EXPECT_NE(s.out.find("step is read when the scene loads, not by the episode"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("step = 0.05: the scene reads it when it loads, so it is loaded again with --set step=0.05"), std::string::npos)
+      << s.out;
+  EXPECT_NE(s.out.find("the scene is loaded again after this line"), std::string::npos) << s.out;
   EXPECT_NE(s.out.find("max   choices"), std::string::npos) << s.out;  // params() has a choices column
-  EXPECT_EQ(s.out.find("step = 0.05\n"), std::string::npos) << s.out;
 }
 
 // Runs `twinguard args` (stdin from `input`, output into `log`) and sends it `signal` once the
