@@ -45,7 +45,7 @@ std::unique_ptr<script::Runtime> load(const std::string& scene, const std::strin
   // As a long string of a level its text does not close.
   std::string level;
   while (sets.find("]" + level + "]") != std::string::npos) level += "=";
-  rt->run_string("require('repl').keep_load_sets([" + level + "[" + sets + "]" + level + "])", "=repl");
+  rt->run_string("require('repl').keep_load_sets([" + level + "[" + sets + "\n]" + level + "])", "=repl");
   return rt;
 }
 
@@ -143,6 +143,7 @@ int run_repl(const std::string& scene, const std::string& root, std::uint64_t se
       if (rt->eval_string("return TG_RELOAD == true") == "true") {
         const std::string values = rt->eval_string("return require('serialize').lua(require('repl').values())");
         const std::string sets = rt->eval_string("return require('repl').load_sets()");
+        rt->run_string("TG_RELOAD = nil", "=repl");  // a load that fails is not tried again on every line
         auto fresh = load(scene, root, seed, out, sets);
         rt.swap(fresh);
         rt->run_string("require('repl').restore(" + values + ")", "=repl");

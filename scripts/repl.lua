@@ -86,6 +86,7 @@ local function refusal(name, value)
       return string.format("%s expects %s, got %s", name,
                            choices and "one of: " .. names_of(choices) or "a string", fmt(value))
     end
+    if value:find("[\r\n]") then return string.format("%s: a value with a line break cannot be given as --set", name) end
     if choices then
       local known = false
       for _, c in ipairs(choices) do known = known or c == value end
@@ -181,6 +182,7 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
                           name, fmt(value), name, tostring(value)))
       return
     end
+    if load_sets[name] ~= nil then load_sets[name] = value end  -- a load set asked for on this line is undone
     current[name] = value
     print(name .. " = " .. fmt(value))
   end
@@ -198,7 +200,7 @@ Examples: set("d0_a", 0.3); run()     sweep("kp_s", 0.5, 4, 8)]])
         error(string.format("%s is read when the scene loads, not by the episode: set(%q, %s) loads the scene with it",
                             k, k, type(overrides[k]) == "string" and string.format("%q", overrides[k]) or fmt(overrides[k])), 3)
       end
-      p[k] = overrides[k]
+      if per_episode(by_name[k]) then p[k] = overrides[k] end
     end
     return p
   end
@@ -273,18 +275,22 @@ end
 -- The values the scene is loaded with (--set NAME=VALUE), one per line, for the next load.
 function M.load_sets()
   local out = {}
-  for _, k in ipairs(sorted(load_sets)) do out[#out + 1] = k .. "=" .. tostring(load_sets[k]) end
+  for _, k in ipairs(sorted(load_sets)) do
+    local v = load_sets[k]
+    out[#out + 1] = k .. "=" .. (math.type(v) == "float" and string.format("%.17g", v) or tostring(v))
+  end
   return table.concat(out, "\n")
 end
+-- Kept as given where the scene did not declare the name (it did not load: a later reload
+-- still asks for them).
 function M.keep_load_sets(text)
   load_sets = {}
   for line in text:gmatch("[^\n]+") do
     local k, v = line:match("^([^=]+)=(.*)$")
     local p = by_name[k]
-    if p then
-      if p.type == "number" or p.type == "integer" then v = tonumber(v) elseif p.type == "boolean" then v = v == "true" end
-      load_sets[k] = v
-    end
+    if p and (p.type == "number" or p.type == "integer") then v = tonumber(v) or v
+    elseif p and p.type == "boolean" then v = v == "true" end
+    if k then load_sets[k] = v end
   end
 end
 

@@ -62,7 +62,8 @@ class VolumeTracker {
   VolumeTracker(VolumeTracker&&) = default;
   VolumeTracker& operator=(VolumeTracker&&) = default;
   // One sensor frame: every cluster is a span of world points. tg::Error for bad points or a
-  // negative or non-finite dt. A missed track retires after max_missed frames, or max_coast
+  // negative or non-finite dt (before any track changes), or from a fit (then the tracks are
+  // left part-updated: reset the tracker before its next frame). A missed track retires after max_missed frames, or max_coast
   // frames while it is hidden; velocities are updated only where dt > 0.
   void update(const std::vector<std::span<const Vec3>>& clusters, const TrackFrame& frame = {});
   const std::vector<Track>& tracks() const { return tracks_; }

@@ -201,8 +201,8 @@ class AvoidanceMetrics : public twin::Recorder {
   // (time a tracked person coasted hidden by it, points it removed beside a tracked person).
   double stale_s_ = 0.0, lost_s_ = 0.0, hidden_s_ = 0.0;
   double damper_infeasible_s_ = 0.0;  // velocity dampers: cycles whose QP needed its slack
-  double damper_failed_s_ = 0.0;
-  long long large_clusters_dropped_ = 0;  // perceived clusters left out for exceeding max_points (no volume)      // velocity dampers: cycles whose QP gave no command (the arm stopped)
+  double damper_failed_s_ = 0.0;      // velocity dampers: cycles whose QP gave no command (the arm stopped)
+  long long large_clusters_dropped_ = 0;  // perceived clusters left out for exceeding max_points (no volume)
   long long removed_near_person_ = 0;
   // People's walking speed: their pelvis's horizontal displacement over speed_steps_ steps.
   long long speed_steps_ = 100;

@@ -556,8 +556,12 @@ void State::step() {
       warnings_.overspeed_max_ratio = std::max(warnings_.overspeed_max_ratio, ratio);
       over = over || ratio > Warnings::kOverspeedFactor;
       // A joint held at its position limit while its command points past it is stopped by the
-      // limit, as kinematic mode stops it, not pushed off its command by a contact.
-      const bool at_limit = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi]) || (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi]);
+      // limit, as kinematic mode stops it, not pushed off its command by a contact: its servo's
+      // reference is clamped at the limit and the joint is there (within 2 mrad; a joint held
+      // short of its limit by a contact, its reference running up to it, is pushed).
+      constexpr double kAtLimit = 2e-3;
+      const bool at_limit = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi] && q_[qi] >= m.q_upper[qi] - kAtLimit) ||
+                            (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi] && q_[qi] <= m.q_lower[qi] + kAtLimit);
       pushed = pushed || (!at_limit && std::abs(qd_[qi] - u_[qi]) > Warnings::kPushedFraction * m.qd_max[qi]);
     }
     warnings_.joint_overspeed += over ? 1 : 0;

@@ -486,15 +486,19 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
       {"\"genes\": [", "\"genes\": [\"x\", ", "has 3 genes, the scene tunes 2"},
       {"\"f\": ", "\"f\": \"abc\", \"was\": ", "fitness f is abc, not a number"},
   };
+  // Resumes from `text` as the checkpoint of a fresh folder (kept in `e`).
+  auto resume_from = [&](const std::string& text, test::TempDir& e) {
+    std::filesystem::create_directories(e.path("o"));
+    e.file("o/checkpoint.json", text);
+    return twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+  };
   for (const Case& c : cases) {
     std::string text = good;
     const std::size_t at = text.find(c.from, c.from.starts_with("\"genes") || c.from.starts_with("\"f\"") ? hall : 0);
     ASSERT_NE(at, std::string::npos) << c.from;
     text.replace(at, c.from.size(), c.to);
     test::TempDir e;
-    std::filesystem::create_directories(e.path("o"));
-    e.file("o/checkpoint.json", text);
-    r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+    r = resume_from(text, e);
     EXPECT_EQ(r.code, 1) << c.to << "\n" << r.out;
     EXPECT_NE(r.out.find(c.message), std::string::npos) << c.to << "\n" << r.out;
     EXPECT_NE(r.out.find("the checkpoint is damaged or was edited"), std::string::npos) << r.out;
@@ -506,9 +510,7 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
     ASSERT_NE(at, std::string::npos);
     text.replace(at, 15, "\"generation\": 10");
     test::TempDir e;
-    std::filesystem::create_directories(e.path("o"));
-    e.file("o/checkpoint.json", text);
-    r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+    r = resume_from(text, e);
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_EQ(r.out, "twinguard: --resume: " + e.path("o") + "/checkpoint.json is at generation 10: --generations must be 10 "
                      "or more, got 2\n");
@@ -518,9 +520,7 @@ TEST(Command, OptimizeRefusesADamagedCheckpoint) {
   const std::size_t g = text.find("\"genes\": [", hall);
   text.replace(g, 10, "\"genes\": [5, 0.1],\"old\":[");
   test::TempDir e;
-  std::filesystem::create_directories(e.path("o"));
-  e.file("o/checkpoint.json", text);
-  r = twinguard("optimize " + scene + " --generations 2 --population 4 --resume --quiet --out " + e.path("o"));
+  r = resume_from(text, e);
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("the best (hall)'s a is 5.0, outside its bounds [0, 1]"), std::string::npos) << r.out;
 }
@@ -798,7 +798,8 @@ TEST(Command, ReplRunsAScriptedSession) {
 // field's, with avoidance = damper shown by params()). Every value is checked as --set checks it.
 TEST(Command, ReplSetsWhatTheSceneReadsWhenItLoads) {
   test::TempDir d;
-  const std::string input = d.file("in.txt", "run()\nset(\"avoidance\", \"damper\")\nrun()\nset(\"mode\", 42)\n"
+  // run{...} with a load-time value equal to the loaded one runs (the field's f).
+  const std::string input = d.file("in.txt", "run{avoidance = \"field\"}\nset(\"avoidance\", \"damper\")\nrun()\nset(\"mode\", 42)\n"
                                              "set(\"mode\", \"fast\")\nset(\"record_every\", 2.5)\nset(\"regularize\", 1)\n"
                                              "set(\"kp_s\", 2.0)\nrun()\nrun{step = 0.05}\n"
                                              "set(\"step\", 0.05); run()\nrun()\nparams()\nexit\n");
