@@ -518,6 +518,12 @@ void State::step() {
   const Model& m = *model_;
   Physics& P = *physics_;
   const double dt = m.settings.dt();
+  // Dynamic mode: the servo's reference clamped at a position limit with the command pointing
+  // past it (the servo then feeds nothing forward past the limit, and a joint there is held by
+  // the limit, not pushed).
+  auto commanded_past_limit = [&](int qi) {
+    return (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi]) || (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi]);
+  };
   if (m.settings.mode == SimMode::Kinematic) {
     // Ideal velocity tracking: integrate the command exactly and stop at the limits.
     for (int i = 0; i < q_.size(); ++i) {
@@ -536,10 +542,8 @@ void State::step() {
       q_ref_[qi] = std::clamp(std::clamp(lead, q_[qi] - kMaxLag, q_[qi] + kMaxLag), m.q_lower[qi], m.q_upper[qi]);
       btMultiBodyJointMotor* motor = P.motors[static_cast<std::size_t>(qi)];
       motor->setPositionTarget(q_ref_[qi], kServoGain);
-      // At a position limit with the command pointing past it, no feed-forward past the limit
-      // (the joint overshot it by its speed's worth otherwise).
-      const bool past = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi]) || (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi]);
-      motor->setVelocityTarget(past ? 0.0 : u_[qi], 1.0);
+      // No feed-forward past a limit (the joint overshot it by its speed's worth otherwise).
+      motor->setVelocityTarget(commanded_past_limit(qi) ? 0.0 : u_[qi], 1.0);
     }
     for (const Physics::Mimic& mj : P.mimics) {
       mj.motor->setPositionTarget(mj.scale * q_ref_[mj.q] + mj.bias, kServoGain);
@@ -560,8 +564,8 @@ void State::step() {
       // reference is clamped at the limit and the joint is there (within 2 mrad; a joint held
       // short of its limit by a contact, its reference running up to it, is pushed).
       constexpr double kAtLimit = 2e-3;
-      const bool at_limit = (u_[qi] > 0.0 && q_ref_[qi] >= m.q_upper[qi] && q_[qi] >= m.q_upper[qi] - kAtLimit) ||
-                            (u_[qi] < 0.0 && q_ref_[qi] <= m.q_lower[qi] && q_[qi] <= m.q_lower[qi] + kAtLimit);
+      const bool at_limit = commanded_past_limit(qi) && (u_[qi] > 0.0 ? q_[qi] >= m.q_upper[qi] - kAtLimit
+                                                                      : q_[qi] <= m.q_lower[qi] + kAtLimit);
       pushed = pushed || (!at_limit && std::abs(qd_[qi] - u_[qi]) > Warnings::kPushedFraction * m.qd_max[qi]);
     }
     warnings_.joint_overspeed += over ? 1 : 0;
